@@ -1,0 +1,154 @@
+# meshtune: one Makefile, read top to bottom.
+#   make            all binaries into $(BUILD)/
+#   make test       criterion suites + integration tests (scripts/run-tests)
+#   make check      the same under AddressSanitizer + UBSan, plus a short libFuzzer run
+#   make bench      the benchmarks under bench/
+#   make install PREFIX=/usr/local
+#   make clean
+
+BUILD   ?= build
+PREFIX  ?= /usr/local
+CC      ?= cc
+CXX     ?= c++
+CLANG   ?= clang
+OPT     ?= -O2 -g
+SAN     ?=
+
+CFLAGS_ALL   = -std=c11 $(OPT) -Wall -Wextra -Werror -D_POSIX_C_SOURCE=200809L \
+               -D_DEFAULT_SOURCE $(SAN) $(shell pkg-config --cflags jansson libuv sqlite3) $(CFLAGS)
+CXXFLAGS_ALL = -std=c++17 $(OPT) -Wall -Wextra -Werror -I/usr/include/netgen $(SAN) $(CXXFLAGS)
+LDFLAGS_ALL  = $(SAN) -Wl,--as-needed $(LDFLAGS)
+LIBS_JSON    = $(shell pkg-config --libs jansson)
+LIBS_UV      = $(shell pkg-config --libs libuv)
+LIBS_SQLITE  = $(shell pkg-config --libs sqlite3)
+LIBS_GMSH    = -lgmsh
+NGLIB_DIR    = /usr/lib/x86_64-linux-gnu/netgen
+LIBS_NGLIB   = -L$(NGLIB_DIR) -Wl,-rpath,$(NGLIB_DIR) -lnglib -linterface -lgeom2d -lmesh -lngcore
+
+# ---- the mesh library: model, MSH formats, metric (no libuv, no SQLite) ----
+MESH_SRC := $(wildcard mesh/*.c)
+MESH_OBJ := $(MESH_SRC:%.c=$(BUILD)/%.o)
+LIBMESH  := $(BUILD)/libmesh.a
+
+# ---- the genetic algorithm (pure computation, JSON state) ----
+GA_SRC := $(wildcard ga/*.c)
+GA_OBJ := $(GA_SRC:%.c=$(BUILD)/%.o)
+LIBGA  := $(BUILD)/libga.a
+
+# ---- mesher workers: adapters/worker.c + one adapter each ----
+WORKER_COMMON := $(filter-out adapters/gmsh.c adapters/netgen.c adapters/exec.c, \
+                 $(wildcard adapters/*.c))
+WORKER_OBJ    := $(WORKER_COMMON:%.c=$(BUILD)/%.o)
+WORKERS       :=
+ifneq ($(wildcard adapters/gmsh.c),)
+WORKERS += $(BUILD)/meshtune-worker-gmsh
+endif
+ifneq ($(wildcard adapters/netgen.c),)
+WORKERS += $(BUILD)/meshtune-worker-netgen
+endif
+ifneq ($(wildcard adapters/exec.c),)
+WORKERS += $(BUILD)/meshtune-worker-exec
+endif
+
+# ---- the daemon: everything in daemon/ but main.c is a library the tests link ----
+DAEMON_SRC := $(filter-out daemon/main.c, $(wildcard daemon/*.c))
+DAEMON_OBJ := $(DAEMON_SRC:%.c=$(BUILD)/%.o)
+LIBDAEMON  := $(BUILD)/libdaemon.a
+DAEMON_BIN := $(if $(wildcard daemon/main.c),$(BUILD)/meshtuned)
+
+# ---- the client ----
+CLIENT_SRC := $(wildcard client/*.c)
+CLIENT_OBJ := $(CLIENT_SRC:%.c=$(BUILD)/%.o)
+CLIENT_BIN := $(BUILD)/meshtune
+
+LIBS_PROJECT = $(LIBDAEMON) $(LIBGA) $(LIBMESH)
+LIBS_SYSTEM  = $(LIBS_UV) $(LIBS_SQLITE) $(LIBS_JSON) -lm
+
+TEST_SRC  := $(wildcard tests/test_*.c)
+TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
+BENCH_SRC := $(wildcard bench/bench_*.c)
+BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
+
+.PHONY: all test check bench install clean fuzz
+all: $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS)
+
+$(BUILD)/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(BUILD)/%.o: %.cpp
+	@mkdir -p $(dir $@)
+	$(CXX) $(CXXFLAGS_ALL) -MMD -MP -c $< -o $@
+
+$(LIBMESH): $(MESH_OBJ)
+$(LIBGA): $(GA_OBJ)
+$(LIBDAEMON): $(DAEMON_OBJ)
+$(LIBMESH) $(LIBGA) $(LIBDAEMON):
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^ $(if $^,,$(BUILD)/empty.o)
+
+# An archive with no members is still a valid archive for the linker.
+$(BUILD)/empty.o:
+	@mkdir -p $(dir $@)
+	echo 'typedef int meshtune_empty;' | $(CC) -x c -c - -o $@
+$(LIBGA) $(LIBDAEMON): | $(BUILD)/empty.o
+
+$(CLIENT_BIN): $(CLIENT_OBJ) $(LIBS_PROJECT)
+	$(CC) $(LDFLAGS_ALL) -o $@ $(CLIENT_OBJ) $(LIBS_PROJECT) $(LIBS_SYSTEM)
+
+$(BUILD)/meshtuned: $(BUILD)/daemon/main.o $(LIBS_PROJECT)
+	$(CC) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) $(LIBS_SYSTEM)
+
+$(BUILD)/meshtune-worker-gmsh: $(BUILD)/adapters/gmsh.o $(WORKER_OBJ) $(LIBMESH)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_GMSH) $(LIBS_JSON) -lm
+
+$(BUILD)/meshtune-worker-netgen: $(BUILD)/adapters/netgen.o $(BUILD)/adapters/nglib_shim.o \
+                                 $(WORKER_OBJ) $(LIBMESH)
+	$(CXX) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_NGLIB) $(LIBS_JSON) -lm
+
+$(BUILD)/meshtune-worker-exec: $(BUILD)/adapters/exec.o $(WORKER_OBJ) $(LIBMESH)
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_JSON) -lm
+
+$(BUILD)/tests/%: tests/%.c $(LIBS_PROJECT)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) -lcriterion $(LIBS_GMSH) \
+	    $(LIBS_SYSTEM)
+
+$(BUILD)/bench/%: bench/%.c $(LIBS_PROJECT)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) $(LIBS_GMSH) $(LIBS_SYSTEM)
+
+test: all $(TEST_BIN)
+	BUILD=$(BUILD) scripts/run-tests
+
+# The fuzz target is built with clang's libFuzzer; its crash corpus lives in tests/fuzz/corpus
+# and is also replayed by tests/test_msh.c, so a fixed crash stays fixed without clang.
+FUZZ_BIN := $(BUILD)/fuzz/fuzz_msh
+FUZZ_SECONDS ?= 60
+$(FUZZ_BIN): tests/fuzz/fuzz_msh.c $(MESH_SRC)
+	@mkdir -p $(dir $@)
+	$(CLANG) -std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -fsanitize=fuzzer,address,undefined \
+	    -o $@ $^ -lm
+fuzz: $(FUZZ_BIN)
+	@mkdir -p $(BUILD)/fuzz/work
+	$(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 \
+	    -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/work tests/fuzz/corpus
+
+check:
+	$(MAKE) BUILD=build/san OPT="-O1 -g" \
+	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test
+	$(MAKE) BUILD=build/san fuzz
+
+bench: all $(BENCH_BIN)
+	BUILD=$(BUILD) scripts/run-bench
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/meshtune
+	install -m 755 $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS) $(DESTDIR)$(PREFIX)/bin/
+	cp -r data/. $(DESTDIR)$(PREFIX)/share/meshtune/
+
+clean:
+	rm -rf build
+
+-include $(shell find $(BUILD) -name '*.d' 2>/dev/null)

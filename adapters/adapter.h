@@ -1,0 +1,51 @@
+/* adapter.h: what a mesher adapter provides to the worker loop (adapters/worker.c).
+ *
+ * A worker binary is worker.c (the stdin/stdout JSON-lines protocol, geometry cache, limits,
+ * scoring with mesh/metric) linked with exactly one adapter that exports `adapter_ops`. The
+ * adapter only turns (geometry, parameter values) into a struct mesh; it never scores and never
+ * writes to stdout (stdout is the protocol channel; logs go to stderr).
+ */
+#ifndef ADAPTERS_ADAPTER_H
+#define ADAPTERS_ADAPTER_H
+
+#include <stddef.h>
+
+#include <jansson.h>
+
+#include "../mesh/mesh.h"
+
+enum adapter_param_type { PARAM_REAL, PARAM_INT, PARAM_CATEGORICAL, PARAM_BOOL };
+
+/* One tunable parameter of the mesher. For PARAM_CATEGORICAL `values` lists the allowed numeric
+ * values (e.g. Gmsh algorithm numbers); `def` is the mesher's own default. `relative` marks a
+ * length that a request may give as a fraction of the job's target size S (the paper's ESIZE). */
+struct adapter_param {
+    const char *name;
+    enum adapter_param_type type;
+    double min, max;
+    const double *values;
+    size_t nvalues;
+    double def;
+    int relative;
+    const char *meaning;
+};
+
+struct adapter_ops {
+    const char *name;
+    /* Writes the mesher's version ("4.8.4") into buf. */
+    void (*version)(char *buf, size_t len);
+    /* The parameter space (borrowed, static or valid for the process lifetime). */
+    const struct adapter_param *(*space)(size_t *n);
+    /* Loads a geometry file once; *handle is the adapter's own (freed with unload). Returns 0 or
+     * a negative code with a message naming the file and what was wrong. */
+    int (*load)(const char *path, void **handle, char *err, size_t errlen);
+    void (*unload)(void *handle);
+    /* Meshes a loaded geometry with `params` (object of name -> number; every parameter the
+     * space lists is present, already validated and with relative sizes resolved). Fills `out`
+     * (initialised by the caller). Returns 0 or a negative code with a message. */
+    int (*mesh)(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen);
+};
+
+extern const struct adapter_ops adapter_ops;
+
+#endif

@@ -1,0 +1,96 @@
+/* metric.h: the paper's mesh quality metric (../shared/seed, section 2; DEVELOPERS.md).
+ *
+ * Two steps, kept apart on purpose: metric_measure() reduces a mesh to raw statistics (means,
+ * deviations, node counts, area, ...), and metric_score() weighs raw statistics into a total.
+ * Raw statistics are what the daemon stores, so an evaluation can be re-scored under other
+ * weights and typical values without meshing again. Lower scores are better.
+ */
+#ifndef MESH_METRIC_H
+#define MESH_METRIC_H
+
+#include <stddef.h>
+
+#include "mesh.h"
+
+/* Shape of one element, from its corner nodes (ANSYS shape-test definitions). */
+struct metric_shape {
+    double aspect_ratio;       /* ideal 1 */
+    double max_angle;          /* degrees; above 180 for a reflex quad corner */
+    double parallel_deviation; /* degrees, quads only; NAN for triangles */
+    double area;               /* unsigned area */
+    double longest_edge;
+    int degenerate;            /* zero area, or a quad that folds over itself */
+};
+
+/* Shape of a quad / triangle given corner coordinates (3 doubles each) in node order. `normal`
+ * (3 doubles, need not be unit) orients the element's plane for reflex-angle detection; NULL
+ * uses the element's own area vector. Always fills *s; returns s->degenerate. */
+int metric_quad_shape(const double *p0, const double *p1, const double *p2, const double *p3,
+                      const double *normal, struct metric_shape *s);
+int metric_tri_shape(const double *p0, const double *p1, const double *p2,
+                     struct metric_shape *s);
+
+/* What one mesh measures to. Sums/counts only: nothing here depends on weights. */
+struct metric_stats {
+    size_t nodes;     /* N of eq. (5): distinct corner nodes of the surface elements */
+    size_t elements;  /* surface elements */
+    size_t quads, triangles;
+    size_t inverted;  /* degenerate or inverted elements (not in the shape statistics) */
+    size_t interior4; /* I of eq. (5): interior nodes shared by exactly four elements */
+    size_t boundary2; /* E of eq. (5): boundary nodes shared by exactly two elements */
+    double area;      /* meshed area: sum of element areas */
+    double aspect_ratio_mean, aspect_ratio_dev;             /* over valid elements */
+    double corner_angle_excess_mean, corner_angle_excess_dev; /* degrees over 90 / 60 */
+    double parallel_deviation_mean, parallel_deviation_dev; /* over valid quads */
+    size_t shape_elements; /* valid elements behind the aspect/angle statistics */
+    size_t shape_quads;    /* valid quads behind the parallel deviation statistics */
+    double max_edge;       /* the edge-length limit the oversize count used; 0 = none */
+    size_t oversize;       /* elements with an edge longer than max_edge */
+    double longest_edge;
+};
+
+/* Weights and "typical" values: how raw statistics become a score. */
+struct metric_weights {
+    double pattern, quality, count, triangle, oversize, invalid;
+};
+struct metric_typical {
+    double aspect_ratio_mean, aspect_ratio_dev;
+    double corner_angle_mean, corner_angle_dev;
+    double parallel_deviation_mean, parallel_deviation_dev;
+};
+struct metric_settings {
+    double size;     /* target element size S; <= 0: no element count term */
+    double max_edge; /* oversize limit L; <= 0: no oversize term */
+    struct metric_weights weights;
+    struct metric_typical typical;
+};
+
+/* The weighted breakdown. A term that does not apply is NAN and adds nothing to the total. */
+struct metric_score {
+    double element_quality; /* sum of the (up to) six scaled terms, eq. (1)-(2) */
+    double pattern;         /* eq. (5) */
+    double element_count;   /* eq. (3); NAN without a target size */
+    double triangle;        /* 0 or 1 */
+    double oversize;        /* share of oversize elements; NAN without a limit */
+    double invalid;         /* 0, or 1 + share of inverted elements */
+    double total;
+};
+
+/* Defaults: weights pattern 3, quality 2, count 1, triangle 1, oversize 1, invalid 10; typical
+ * values 1.5/0.25, 25/10, 25/10; no size, no max edge. */
+void metric_settings_default(struct metric_settings *s);
+
+/* Measures `m` (oversize against `max_edge`, <= 0 for none). Returns 0, MESH_EINVAL if the mesh
+ * has no surface elements, MESH_ENOMEM. */
+int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *out);
+
+/* Weighs raw statistics into a breakdown. The oversize term uses the count measured at
+ * st->max_edge; the caller measures again if its limit differs. Pure arithmetic. */
+void metric_score(const struct metric_stats *st, const struct metric_settings *s,
+                  struct metric_score *out);
+
+/* Shape of element `i` of `m`, oriented against its surface (used for per-element colouring);
+ * sets *inverted when the element is degenerate or turned against its neighbours. */
+int metric_elem_shape(const struct mesh *m, size_t i, struct metric_shape *s, int *inverted);
+
+#endif
