@@ -1,0 +1,74 @@
+/* adapters_config.h: the adapter registry — which worker programs the pool may start, and how.
+ *
+ * Parses the operator's JSON registry file (format in adapters/PROTOCOL.md, "Adapter registry")
+ * and always provides the built-in `gmsh` and `netgen` adapters, so the daemon works with no
+ * config at all. It only describes workers; starting, feeding and restarting them is
+ * daemon/pool.c's job. No libuv here.
+ */
+#ifndef DAEMON_ADAPTERS_CONFIG_H
+#define DAEMON_ADAPTERS_CONFIG_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include <jansson.h>
+
+#define ADAPTERS_CONFIG_DEFAULT_INSTANCES 1
+#define ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS 30000
+/* What the pool adds to an adapter's timeout before it kills the worker itself: the worker
+ * enforces `timeout_ms` on its own meshing child and answers "timeout after N s"; the pool's
+ * SIGTERM/SIGKILL is the backstop for a worker that stops answering altogether (a hung geometry
+ * load, a stopped process). */
+#define ADAPTERS_CONFIG_POOL_GRACE_MS 5000
+
+/* One registered adapter. Every string and array is owned by the entry. */
+struct adapter_entry {
+    char *name;       /* registry name, e.g. "gmsh"; unique in a config */
+    char *executable; /* the worker program: absolute, or resolved against the config's folder */
+    char **args;      /* extra arguments after the executable (not NULL-terminated) */
+    size_t nargs;
+    char **launcher;  /* argv prefix, e.g. {"ssh", "node3"}; nlauncher == 0 for none */
+    size_t nlauncher;
+    unsigned instances;    /* workers the pool keeps running for this adapter, >= 1 */
+    unsigned timeout_ms;   /* per evaluation; enforced by the worker, backstopped by the pool */
+    uint64_t memory_limit; /* bytes of address space per evaluation (RLIMIT_AS); 0 = none */
+    json_t *space;         /* parameter space overrides (object) or NULL; owned reference */
+    int builtin;           /* 1 for the built-in gmsh / netgen entries */
+};
+
+struct adapters_config {
+    struct adapter_entry *entries; /* owned */
+    size_t n;
+};
+
+/* Builds the registry: the built-ins first, then the entries of the JSON file `path` (NULL: no
+ * file). An entry named like a built-in replaces it. `worker_dir` is where the built-in worker
+ * binaries live (meshtune-worker-gmsh, meshtune-worker-netgen); NULL means "the folder of the
+ * running executable" (adapters_config_self_dir()). On error returns a negative code, writes
+ * a message naming the file and the entry/field ("adapters.json: adapter "x": "instances" must
+ * be an integer 1..64") into err, and leaves *cfg empty. */
+int adapters_config_load(struct adapters_config *cfg, const char *path, const char *worker_dir,
+                         char *err, size_t errlen);
+
+/* The same from an already parsed JSON document (borrowed). `base_dir` resolves relative
+ * executables (NULL: the current directory); `origin` names the source in messages. */
+int adapters_config_parse(struct adapters_config *cfg, json_t *root, const char *base_dir,
+                          const char *worker_dir, const char *origin, char *err, size_t errlen);
+
+void adapters_config_free(struct adapters_config *cfg);
+
+/* The entry called `name`, or NULL. Borrowed: valid until adapters_config_free(). */
+const struct adapter_entry *adapters_config_find(const struct adapters_config *cfg,
+                                                 const char *name);
+
+/* The full argv to start one worker of `e`: launcher prefix, executable, args, then the limit
+ * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --space JSON). Returns a
+ * new NULL-terminated array (free with adapters_config_argv_free) or NULL when out of memory. */
+char **adapters_config_argv(const struct adapter_entry *e);
+void adapters_config_argv_free(char **argv);
+
+/* Writes the folder of the running executable (from /proc/self/exe) into buf. Returns 0 or a
+ * negative errno-style code. */
+int adapters_config_self_dir(char *buf, size_t len);
+
+#endif
