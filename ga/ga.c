@@ -1,0 +1,755 @@
+/* ga/ga.c: the generational loop of the paper's genetic algorithm (section 4): building
+ * generations, clone lookup in the history, elitist survivor selection, convergence and the
+ * stop rules. Operators are in ga/ops.c, encoding in ga/codec.c, state files in ga/json.c. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "codec.h"
+#include "ga_int.h"
+#include "ops.h"
+
+int ga_error(char *err, size_t errlen, int code, const char *fmt, ...)
+{
+    if (err && errlen) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, errlen, fmt, ap);
+        va_end(ap);
+    }
+    return code;
+}
+
+const char *ga_strerror(int code)
+{
+    switch (code) {
+    case 0: return "success";
+    case GA_EINVAL: return "invalid argument";
+    case GA_ENOMEM: return "out of memory";
+    case GA_ESTATE: return "not allowed in the current state";
+    case GA_ENOENT: return "no such entry";
+    }
+    return "unknown error";
+}
+
+const char *ga_stop_name(enum ga_stop stop)
+{
+    switch (stop) {
+    case GA_RUNNING: return "running";
+    case GA_CONVERGED: return "converged";
+    case GA_MAX_GENERATIONS: return "max_generations";
+    case GA_MAX_ITERATIONS: return "max_iterations";
+    }
+    return "unknown";
+}
+
+/* ---- presets ---- */
+
+struct preset {
+    const char *name;
+    struct ga_config cfg;
+};
+
+/* paper Table 1: initial population, subsequent population, generations, crossover,
+ * mutation, convergence (n within tol), maximum iterations. */
+static const struct preset presets[] = {
+    {"fast", {20, 10, 20, 1.00, 0.001, 5, 0.1, 50, GA_ROULETTE, 2}},
+    {"medium", {40, 20, 20, 1.00, 0.001, 5, 0.1, 90, GA_ROULETTE, 2}},
+    {"slow", {60, 30, 20, 0.80, 0.05, 7, 0.1, 400, GA_ROULETTE, 2}},
+};
+
+int ga_config_preset(const char *name, struct ga_config *cfg)
+{
+    for (size_t i = 0; name && i < sizeof presets / sizeof presets[0]; i++) {
+        if (strcmp(name, presets[i].name) == 0) {
+            *cfg = presets[i].cfg;
+            return 0;
+        }
+    }
+    return GA_EINVAL;
+}
+
+/* ---- construction ---- */
+
+static int check_space(const struct ga_space *space, char *err, size_t errlen)
+{
+    if (!space || !space->vars || space->nvars == 0)
+        return ga_error(err, errlen, GA_EINVAL, "the design space has no variables");
+    for (size_t i = 0; i < space->nvars; i++) {
+        const struct ga_var *v = &space->vars[i];
+        const char *name = v->name ? v->name : "?";
+        unsigned bits = ga_codec_bits(v);
+        if (!v->name || !v->name[0])
+            return ga_error(err, errlen, GA_EINVAL, "variable %zu has no name", i);
+        if (bits > GA_BITS_MAX)
+            return ga_error(err, errlen, GA_EINVAL, "variable \"%s\": %u bits, at most %d",
+                            name, bits, GA_BITS_MAX);
+        switch (v->type) {
+        case GA_INT:
+            if (v->min != round(v->min) || v->max != round(v->max))
+                return ga_error(err, errlen, GA_EINVAL,
+                                "variable \"%s\": integer bounds must be integers", name);
+            /* fall through */
+        case GA_REAL:
+            if (!isfinite(v->min) || !isfinite(v->max) || v->min > v->max)
+                return ga_error(err, errlen, GA_EINVAL,
+                                "variable \"%s\": bounds [%g, %g] are not a finite range",
+                                name, v->min, v->max);
+            break;
+        case GA_CATEGORICAL:
+            if (v->nvalues < 1 || (uint64_t)v->nvalues > ((uint64_t)1 << bits))
+                return ga_error(err, errlen, GA_EINVAL,
+                                "variable \"%s\": %u values do not fit %u bits (1 .. %llu)",
+                                name, v->nvalues, bits,
+                                (unsigned long long)((uint64_t)1 << bits));
+            break;
+        case GA_BOOL:
+            break;
+        default:
+            return ga_error(err, errlen, GA_EINVAL, "variable \"%s\": unknown type %d",
+                            name, (int)v->type);
+        }
+    }
+    return 0;
+}
+
+static int check_config(const struct ga_config *c, char *err, size_t errlen)
+{
+    if (!c)
+        return ga_error(err, errlen, GA_EINVAL, "no configuration");
+    if (c->initial_population < 1 || c->population < 1)
+        return ga_error(err, errlen, GA_EINVAL, "population sizes must be at least 1");
+    if (c->max_generations < 1)
+        return ga_error(err, errlen, GA_EINVAL, "max_generations must be at least 1");
+    if (!(c->crossover >= 0 && c->crossover <= 1))
+        return ga_error(err, errlen, GA_EINVAL, "crossover probability %g is not in [0, 1]",
+                        c->crossover);
+    if (!(c->mutation >= 0 && c->mutation <= 1))
+        return ga_error(err, errlen, GA_EINVAL, "mutation probability %g is not in [0, 1]",
+                        c->mutation);
+    if (!(c->converge_tol >= 0) || !isfinite(c->converge_tol))
+        return ga_error(err, errlen, GA_EINVAL, "convergence tolerance %g is not >= 0",
+                        c->converge_tol);
+    if (c->selection != GA_ROULETTE && c->selection != GA_TOURNAMENT)
+        return ga_error(err, errlen, GA_EINVAL, "unknown selection %d", (int)c->selection);
+    if (c->selection == GA_TOURNAMENT && c->tournament_size < 1)
+        return ga_error(err, errlen, GA_EINVAL, "tournament size must be at least 1");
+    /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */
+    if (c->initial_population > 1000000 || c->population > 1000000 || c->converge_n > 1000000)
+        return ga_error(err, errlen, GA_EINVAL, "population or convergence sizes above 1000000");
+    return 0;
+}
+
+static int group_init(struct ga_group *g, size_t cap, size_t nbits, size_t nvars)
+{
+    g->n = 0;
+    g->cap = cap;
+    g->genes = calloc(cap, nbits);
+    g->values = calloc(cap * nvars, sizeof *g->values);
+    g->score = calloc(cap, sizeof *g->score);
+    g->failed = calloc(cap, sizeof *g->failed);
+    return g->genes && g->values && g->score && g->failed ? 0 : GA_ENOMEM;
+}
+
+static void group_free(struct ga_group *g)
+{
+    free(g->genes);
+    free(g->values);
+    free(g->score);
+    free(g->failed);
+}
+
+void ga_free(struct ga *ga)
+{
+    if (!ga)
+        return;
+    for (size_t i = 0; ga->vars && i < ga->nvars; i++)
+        free((char *)ga->vars[i].name);
+    free(ga->vars);
+    free(ga->seeds);
+    group_free(&ga->parents);
+    group_free(&ga->spare);
+    group_free(&ga->gen);
+    free(ga->cand);
+    free(ga->hvalues);
+    free(ga->hscore);
+    free(ga->hfailed);
+    free(ga->hexternal);
+    free(ga->table);
+    free(ga->order);
+    free(ga->scratch);
+    free(ga->children);
+    free(ga->topn);
+    free(ga);
+}
+
+struct ga *ga_alloc(const struct ga_space *space, const struct ga_config *cfg,
+                    char *err, size_t errlen)
+{
+    struct ga *ga;
+    size_t gencap, poolcap;
+
+    if (check_space(space, err, errlen) < 0 || check_config(cfg, err, errlen) < 0)
+        return NULL;
+    ga = calloc(1, sizeof *ga);
+    if (!ga)
+        goto nomem;
+    ga->nvars = space->nvars;
+    ga->vars = calloc(space->nvars, sizeof *ga->vars);
+    if (!ga->vars)
+        goto nomem;
+    for (size_t i = 0; i < space->nvars; i++) {
+        ga->vars[i] = space->vars[i];
+        ga->vars[i].bits = ga_codec_bits(&space->vars[i]);
+        if (ga->vars[i].type == GA_BOOL)
+            ga->vars[i].nvalues = 2;
+        else if (ga->vars[i].type != GA_CATEGORICAL)
+            ga->vars[i].nvalues = 0;
+        ga->vars[i].name = strdup(space->vars[i].name);
+        if (!ga->vars[i].name)
+            goto nomem;
+        ga->nbits += ga->vars[i].bits;
+    }
+    ga->space.vars = ga->vars;
+    ga->space.nvars = ga->nvars;
+    ga->cfg = *cfg;
+    ga->best = SIZE_MAX;
+
+    gencap = cfg->initial_population > cfg->population ? cfg->initial_population
+                                                        : cfg->population;
+    poolcap = cfg->population + gencap;
+    if (group_init(&ga->parents, cfg->population, ga->nbits, ga->nvars) < 0 ||
+        group_init(&ga->spare, cfg->population, ga->nbits, ga->nvars) < 0 ||
+        group_init(&ga->gen, gencap, ga->nbits, ga->nvars) < 0)
+        goto nomem;
+    ga->cand = calloc(gencap, sizeof *ga->cand);
+    ga->seeds = calloc(cfg->initial_population * ga->nvars, sizeof *ga->seeds);
+    ga->order = calloc(2 * poolcap, sizeof *ga->order);
+    ga->topn = calloc(cfg->converge_n ? cfg->converge_n : 1, sizeof *ga->topn);
+    ga->scratch = calloc(poolcap, sizeof *ga->scratch);
+    ga->children = calloc(2, ga->nbits);
+    if (!ga->cand || !ga->seeds || !ga->order || !ga->scratch || !ga->children ||
+        !ga->topn)
+        goto nomem;
+    return ga;
+
+nomem:
+    ga_free(ga);
+    ga_error(err, errlen, GA_ENOMEM, "out of memory");
+    return NULL;
+}
+
+struct ga *ga_new(const struct ga_space *space, const struct ga_config *cfg, uint64_t seed,
+                  char *err, size_t errlen)
+{
+    struct ga *ga = ga_alloc(space, cfg, err, errlen);
+    if (ga)
+        ga_rng_seed(&ga->rng, seed);
+    return ga;
+}
+
+size_t ga_nvars(const struct ga *ga)
+{
+    return ga->nvars;
+}
+
+/* ---- history: every distinct parameter set told, looked up by value ---- */
+
+/* -0.0 and 0.0 are the same parameter; the hash must agree with ==. */
+static uint64_t value_bits(double v)
+{
+    uint64_t bits;
+    if (v == 0)
+        v = 0;
+    memcpy(&bits, &v, sizeof bits);
+    return bits;
+}
+
+static uint64_t hash_values(const double *values, size_t n)
+{
+    uint64_t h = 0x243f6a8885a308d3u;
+    for (size_t i = 0; i < n; i++) {
+        h ^= value_bits(values[i]);
+        h *= 0x9e3779b97f4a7c15u;
+        h ^= h >> 29;
+    }
+    return h;
+}
+
+static int same_values(const double *a, const double *b, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (a[i] != b[i])
+            return 0;
+    return 1;
+}
+
+size_t ga_history_find(const struct ga *ga, const double *values)
+{
+    if (ga->tablecap == 0)
+        return SIZE_MAX;
+    size_t mask = ga->tablecap - 1;
+    for (size_t slot = hash_values(values, ga->nvars) & mask;; slot = (slot + 1) & mask) {
+        size_t h = ga->table[slot];
+        if (h == SIZE_MAX)
+            return SIZE_MAX;
+        if (same_values(&ga->hvalues[h * ga->nvars], values, ga->nvars))
+            return h;
+    }
+}
+
+static void table_put(struct ga *ga, size_t h)
+{
+    size_t mask = ga->tablecap - 1;
+    size_t slot = hash_values(&ga->hvalues[h * ga->nvars], ga->nvars) & mask;
+    while (ga->table[slot] != SIZE_MAX)
+        slot = (slot + 1) & mask;
+    ga->table[slot] = h;
+}
+
+static int history_reserve(struct ga *ga)
+{
+    if (ga->nhist == ga->histcap) {
+        size_t cap = ga->histcap ? 2 * ga->histcap : 64;
+        double *v = realloc(ga->hvalues, cap * ga->nvars * sizeof *v);
+        if (!v)
+            return GA_ENOMEM;
+        ga->hvalues = v;
+        double *s = realloc(ga->hscore, cap * sizeof *s);
+        if (!s)
+            return GA_ENOMEM;
+        ga->hscore = s;
+        uint8_t *f = realloc(ga->hfailed, cap);
+        if (!f)
+            return GA_ENOMEM;
+        ga->hfailed = f;
+        uint8_t *e = realloc(ga->hexternal, cap);
+        if (!e)
+            return GA_ENOMEM;
+        ga->hexternal = e;
+        ga->histcap = cap;
+    }
+    /* Keep the table at most half full so probes stay short. */
+    if (2 * (ga->nhist + 1) > ga->tablecap) {
+        size_t cap = ga->tablecap ? 2 * ga->tablecap : 128;
+        size_t *t = malloc(cap * sizeof *t);
+        if (!t)
+            return GA_ENOMEM;
+        free(ga->table);
+        ga->table = t;
+        ga->tablecap = cap;
+        for (size_t i = 0; i < cap; i++)
+            t[i] = SIZE_MAX;
+        for (size_t h = 0; h < ga->nhist; h++)
+            table_put(ga, h);
+    }
+    return 0;
+}
+
+int ga_history_add(struct ga *ga, const double *values, double score, int failed,
+                   int external)
+{
+    int rc = history_reserve(ga);
+    if (rc < 0)
+        return rc;
+    size_t h = ga->nhist++;
+    memcpy(&ga->hvalues[h * ga->nvars], values, ga->nvars * sizeof *values);
+    ga->hscore[h] = failed ? 0 : score;
+    ga->hfailed[h] = failed != 0;
+    ga->hexternal[h] = external != 0;
+    table_put(ga, h);
+    if (failed)
+        ga->failures++;
+    else if (ga->best == SIZE_MAX || score < ga->hscore[ga->best])
+        ga->best = h; /* strict <: ties keep the earliest */
+    return 0;
+}
+
+/* ---- building a generation ---- */
+
+void ga_link_candidates(struct ga *ga)
+{
+    ga->untold = 0;
+    for (size_t i = 0; i < ga->gen.n; i++) {
+        ga->cand[i].values = &ga->gen.values[i * ga->nvars];
+        if (!ga->cand[i].told)
+            ga->untold++;
+    }
+}
+
+void ga_mark_clones(struct ga *ga)
+{
+    for (size_t i = 0; i < ga->gen.n; i++) {
+        struct ga_candidate *c = &ga->cand[i];
+        const double *v = &ga->gen.values[i * ga->nvars];
+        size_t h = ga_history_find(ga, v);
+
+        c->clone = GA_CLONE_NONE;
+        c->clone_of = 0;
+        c->told = 0;
+        c->failed = 0;
+        c->score = 0;
+        if (h != SIZE_MAX) {
+            /* paper: "reverse lookup ... it just uses the fitness value from the history" */
+            c->clone = GA_CLONE_HISTORY;
+            c->told = 1;
+            c->failed = ga->hfailed[h];
+            c->score = ga->hscore[h];
+            ga->clones++;
+            continue;
+        }
+        for (size_t j = 0; j < i; j++) {
+            if (ga->cand[j].clone == GA_CLONE_NONE &&
+                same_values(&ga->gen.values[j * ga->nvars], v, ga->nvars)) {
+                c->clone = GA_CLONE_SIBLING;
+                c->clone_of = j;
+                ga->clones++;
+                break;
+            }
+        }
+    }
+    ga_link_candidates(ga);
+}
+
+static void put_child(struct ga *ga, const uint8_t *genes)
+{
+    size_t i = ga->gen.n++;
+    memcpy(&ga->gen.genes[i * ga->nbits], genes, ga->nbits);
+    ga_codec_decode_all(&ga->space, genes, &ga->gen.values[i * ga->nvars]);
+    memset(&ga->cand[i], 0, sizeof ga->cand[i]);
+}
+
+static void build_initial(struct ga *ga)
+{
+    uint8_t *genes;
+    ga->gen.n = 0;
+    for (size_t s = 0; s < ga->nseeds; s++) {
+        size_t i = ga->gen.n++;
+        const double *v = &ga->seeds[s * ga->nvars];
+        size_t offset = 0;
+        genes = &ga->gen.genes[i * ga->nbits];
+        for (size_t k = 0; k < ga->nvars; k++) {
+            uint32_t gene = 0;
+            (void)ga_codec_encode(&ga->vars[k], v[k], &gene); /* checked at seeding */
+            ga_codec_set(genes, offset, ga->vars[k].bits, gene);
+            offset += ga->vars[k].bits;
+        }
+        memcpy(&ga->gen.values[i * ga->nvars], v, ga->nvars * sizeof *v);
+        memset(&ga->cand[i], 0, sizeof ga->cand[i]);
+        ga->cand[i].seeded = 1;
+    }
+    while (ga->gen.n < ga->cfg.initial_population) {
+        genes = &ga->gen.genes[ga->gen.n * ga->nbits]; /* scratch in place: put_child copies */
+        for (size_t b = 0; b < ga->nbits; b++)
+            genes[b] = (uint8_t)(ga_rng_next(&ga->rng) >> 63);
+        put_child(ga, genes);
+    }
+    ga->nseeds = 0;
+    ga->generation = 1;
+    ga->started = 1;
+    ga_mark_clones(ga);
+}
+
+static size_t select_parent(struct ga *ga, const double *fitness)
+{
+    const struct ga_group *p = &ga->parents;
+    if (ga->cfg.selection == GA_TOURNAMENT)
+        return ga_ops_tournament(p->score, p->failed, p->n, ga->cfg.tournament_size,
+                                 &ga->rng);
+    return ga_ops_roulette(fitness, p->n, &ga->rng);
+}
+
+/* Breeds `population` children from the parents: pairs chosen by selection, crossed over
+ * with probability pc at one point, every bit then flipped with probability pm. */
+static void breed(struct ga *ga)
+{
+    const struct ga_group *p = &ga->parents;
+    size_t nbits = ga->nbits;
+    uint8_t *c1 = ga->children, *c2 = ga->children + nbits;
+    double *fitness = ga->scratch;
+
+    if (ga->cfg.selection == GA_ROULETTE)
+        ga_ops_fitness(p->score, p->failed, p->n, fitness);
+    ga->gen.n = 0;
+    while (ga->gen.n < ga->cfg.population) {
+        const uint8_t *a = &p->genes[select_parent(ga, fitness) * nbits];
+        const uint8_t *b = &p->genes[select_parent(ga, fitness) * nbits];
+        if (nbits > 1 && ga_rng_uniform(&ga->rng) < ga->cfg.crossover) {
+            size_t point = 1 + (size_t)ga_rng_below(&ga->rng, nbits - 1);
+            ga_ops_crossover(a, b, nbits, point, c1, c2);
+        } else {
+            memcpy(c1, a, nbits);
+            memcpy(c2, b, nbits);
+        }
+        ga_ops_mutate(c1, nbits, ga->cfg.mutation, &ga->rng);
+        put_child(ga, c1);
+        if (ga->gen.n < ga->cfg.population) {
+            ga_ops_mutate(c2, nbits, ga->cfg.mutation, &ga->rng);
+            put_child(ga, c2);
+        }
+    }
+    ga_mark_clones(ga);
+}
+
+/* ---- the end of a generation ---- */
+
+static int pool_score(const struct ga *ga, size_t i, double *score)
+{
+    if (i < ga->parents.n) {
+        *score = ga->parents.score[i];
+        return ga->parents.failed[i];
+    }
+    *score = ga->cand[i - ga->parents.n].score;
+    return ga->cand[i - ga->parents.n].failed;
+}
+
+static const double *pool_values(const struct ga *ga, size_t i)
+{
+    if (i < ga->parents.n)
+        return &ga->parents.values[i * ga->nvars];
+    return &ga->gen.values[(i - ga->parents.n) * ga->nvars];
+}
+
+static const uint8_t *pool_genes(const struct ga *ga, size_t i)
+{
+    if (i < ga->parents.n)
+        return &ga->parents.genes[i * ga->nbits];
+    return &ga->gen.genes[(i - ga->parents.n) * ga->nbits];
+}
+
+/* Successes before failures, then lower score. Equal keys keep pool order (the sort is
+ * stable), so on a tie a parent stays ahead of its child and older ahead of newer. */
+static int pool_before(const struct ga *ga, size_t a, size_t b)
+{
+    double sa, sb;
+    int fa = pool_score(ga, a, &sa), fb = pool_score(ga, b, &sb);
+    if (fa != fb)
+        return !fa;
+    return !fa && sa < sb;
+}
+
+/* Bottom-up merge sort of idx[0..n) with buf[0..n) as room: stable and independent of the
+ * C library's qsort, so the same on every machine. */
+static void pool_sort(const struct ga *ga, size_t *idx, size_t *buf, size_t n)
+{
+    for (size_t width = 1; width < n; width *= 2) {
+        for (size_t lo = 0; lo < n; lo += 2 * width) {
+            size_t mid = lo + width < n ? lo + width : n;
+            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
+            size_t i = lo, j = mid, k = lo;
+            while (i < mid && j < hi)
+                buf[k++] = pool_before(ga, idx[j], idx[i]) ? idx[j++] : idx[i++];
+            while (i < mid)
+                buf[k++] = idx[i++];
+            while (j < hi)
+                buf[k++] = idx[j++];
+        }
+        memcpy(idx, buf, n * sizeof *idx);
+    }
+}
+
+/* paper: "Each generation of children was compared to the generation of parents and the
+ * best of the group is selected to be parents for the generation to follow."
+ * Beyond the paper: a parameter set is kept once. A child that is a clone of its parent
+ * would otherwise take a second parent slot, and with elitism the parents collapse onto
+ * copies of the best within a few generations (only clones are bred, nothing is learnt).
+ * Duplicates fill the remaining slots only when there are not enough distinct sets. */
+static void select_survivors(struct ga *ga)
+{
+    size_t n = ga->parents.n + ga->gen.n;
+    size_t *idx = ga->order, *buf = ga->order + n;
+    size_t want = ga->cfg.population, kept = 0, nskipped = 0;
+    struct ga_group *next = &ga->spare;
+
+    for (size_t i = 0; i < n; i++)
+        idx[i] = i;
+    pool_sort(ga, idx, buf, n);
+
+    /* First pass picks distinct sets into the front of idx; skipped ones go to buf. */
+    for (size_t i = 0; i < n; i++) {
+        int dup = 0;
+        for (size_t k = 0; k < kept && !dup; k++)
+            dup = same_values(pool_values(ga, idx[k]), pool_values(ga, idx[i]), ga->nvars);
+        if (dup)
+            buf[nskipped++] = idx[i];
+        else
+            idx[kept++] = idx[i];
+    }
+    for (size_t i = 0; i < nskipped && kept < n; i++)
+        idx[kept++] = buf[i];
+
+    next->n = want < n ? want : n;
+    for (size_t k = 0; k < next->n; k++) {
+        size_t i = idx[k];
+        memcpy(&next->genes[k * ga->nbits], pool_genes(ga, i), ga->nbits);
+        memcpy(&next->values[k * ga->nvars], pool_values(ga, i), ga->nvars * sizeof(double));
+        next->failed[k] = pool_score(ga, i, &next->score[k]);
+    }
+    struct ga_group tmp = ga->parents;
+    ga->parents = ga->spare;
+    ga->spare = tmp;
+}
+
+/* paper Table 1: "the C code sorts the entire history and checks the best n values to see
+ * if they are within a numerical tolerance. Clones are not counted." The history holds each
+ * parameter set once, so clones are not counted by construction; failures are left out. */
+static int converged(struct ga *ga)
+{
+    size_t want = ga->cfg.converge_n, have = 0;
+    double *top = ga->topn; /* the `have` smallest scores so far, ascending */
+
+    if (want == 0)
+        return 0;
+    for (size_t h = 0; h < ga->nhist; h++) {
+        if (ga->hfailed[h])
+            continue;
+        double s = ga->hscore[h];
+        if (have == want && s >= top[have - 1])
+            continue;
+        size_t k = have < want ? have++ : have - 1;
+        while (k > 0 && top[k - 1] > s) {
+            top[k] = top[k - 1];
+            k--;
+        }
+        top[k] = s;
+    }
+    return have == want && top[want - 1] - top[0] <= ga->cfg.converge_tol;
+}
+
+static enum ga_stop stop_reason(struct ga *ga)
+{
+    if (converged(ga))
+        return GA_CONVERGED;
+    /* paper Table 1: "Once the actual number of meshes generated exceeds this value, the
+     * macro restores the best". Checked between generations, so the last one may overshoot;
+     * we stop on reaching the value, which matches Table 2's fast runs ending at exactly 50
+     * (20 + 3 x 10) with a maximum of 50. */
+    if (ga->cfg.max_iterations && ga->meshes >= ga->cfg.max_iterations)
+        return GA_MAX_ITERATIONS;
+    if (ga->generation >= ga->cfg.max_generations)
+        return GA_MAX_GENERATIONS;
+    return GA_RUNNING;
+}
+
+/* Called when every candidate of the generation is known. A bred generation made only of
+ * history clones is complete at once; it still counts as a generation, which is what ends a
+ * run whose population has collapsed. */
+static void complete_generation(struct ga *ga)
+{
+    for (;;) {
+        select_survivors(ga);
+        ga->stop = stop_reason(ga);
+        if (ga->stop != GA_RUNNING)
+            return;
+        ga->generation++;
+        breed(ga);
+        if (ga->untold > 0)
+            return;
+    }
+}
+
+/* ---- the public loop ---- */
+
+int ga_seed_design(struct ga *ga, const double *values, char *err, size_t errlen)
+{
+    if (ga->started)
+        return ga_error(err, errlen, GA_ESTATE, "designs can be seeded only before the first ask");
+    if (ga->nseeds == ga->cfg.initial_population)
+        return ga_error(err, errlen, GA_ESTATE, "already %zu seeded designs, the initial "
+                        "population size", ga->nseeds);
+    for (size_t k = 0; k < ga->nvars; k++) {
+        const struct ga_var *v = &ga->vars[k];
+        uint32_t gene;
+        if (ga_codec_encode(v, values[k], &gene) < 0) {
+            if (v->type == GA_REAL || v->type == GA_INT)
+                return ga_error(err, errlen, GA_EINVAL, "variable \"%s\": %g is not %s in "
+                                "[%g, %g]", v->name, values[k],
+                                v->type == GA_INT ? "an integer" : "a value", v->min, v->max);
+            return ga_error(err, errlen, GA_EINVAL, "variable \"%s\": %g is not an index "
+                            "0 .. %u", v->name, values[k], v->nvalues - 1);
+        }
+    }
+    memcpy(&ga->seeds[ga->nseeds * ga->nvars], values, ga->nvars * sizeof *values);
+    ga->nseeds++;
+    return 0;
+}
+
+int ga_ask(struct ga *ga, const struct ga_candidate **cands, size_t *n)
+{
+    if (!ga->started)
+        build_initial(ga);
+    *cands = ga->cand;
+    *n = ga->stop == GA_RUNNING ? ga->gen.n : 0;
+    return 0;
+}
+
+int ga_tell(struct ga *ga, size_t index, double score, int failed, int external,
+            char *err, size_t errlen)
+{
+    struct ga_candidate *c;
+    int rc;
+
+    if (!ga->started || ga->stop != GA_RUNNING)
+        return ga_error(err, errlen, GA_ESTATE, ga->started ? "the GA has stopped"
+                        : "nothing was asked yet");
+    if (index >= ga->gen.n)
+        return ga_error(err, errlen, GA_EINVAL, "candidate %zu of %zu does not exist",
+                        index, ga->gen.n);
+    c = &ga->cand[index];
+    if (c->clone != GA_CLONE_NONE)
+        return ga_error(err, errlen, GA_ESTATE, "candidate %zu is a clone; its score is %s",
+                        index, c->clone == GA_CLONE_HISTORY ? "known" : "its original's");
+    if (c->told)
+        return ga_error(err, errlen, GA_ESTATE, "candidate %zu was already told", index);
+    if (!failed && !isfinite(score))
+        return ga_error(err, errlen, GA_EINVAL, "candidate %zu: score %g is not finite",
+                        index, score);
+
+    rc = ga_history_add(ga, c->values, score, failed, external);
+    if (rc < 0)
+        return ga_error(err, errlen, rc, "out of memory");
+    if (external)
+        ga->external++;
+    else
+        ga->meshes++;
+    for (size_t i = index; i < ga->gen.n; i++) {
+        struct ga_candidate *s = &ga->cand[i];
+        if (i == index || (s->clone == GA_CLONE_SIBLING && s->clone_of == index)) {
+            s->told = 1;
+            s->failed = failed != 0;
+            s->score = failed ? 0 : score;
+            ga->untold--;
+        }
+    }
+    if (ga->untold == 0)
+        complete_generation(ga);
+    return 0;
+}
+
+enum ga_stop ga_done(const struct ga *ga)
+{
+    return ga->stop;
+}
+
+int ga_best(const struct ga *ga, double *values, double *score)
+{
+    if (ga->best == SIZE_MAX)
+        return GA_ENOENT;
+    if (values)
+        memcpy(values, &ga->hvalues[ga->best * ga->nvars], ga->nvars * sizeof *values);
+    if (score)
+        *score = ga->hscore[ga->best];
+    return 0;
+}
+
+void ga_stats(const struct ga *ga, struct ga_stats *out)
+{
+    out->generation = ga->generation;
+    out->meshes = ga->meshes;
+    out->external = ga->external;
+    out->clones = ga->clones;
+    out->failures = ga->failures;
+    out->history = ga->nhist;
+}

@@ -1,0 +1,181 @@
+/* ga/ga.h: the genetic algorithm that tunes mesher parameters (paper section 4), as an
+ * ask/tell object. It does no I/O and knows nothing of meshers, pools or sockets: the caller
+ * asks for a generation of candidates, evaluates them anywhere, and tells the scores back.
+ *
+ * Scores are "lower is better"; an evaluation may also fail. A typical driver:
+ *
+ *     struct ga *ga = ga_new(&space, &cfg, seed, err, sizeof err);
+ *     ga_seed_design(ga, defaults, err, sizeof err);     // optional, before the first ask
+ *     while (ga_done(ga) == GA_RUNNING) {
+ *         const struct ga_candidate *c; size_t n;
+ *         ga_ask(ga, &c, &n);
+ *         for (size_t i = 0; i < n; i++)
+ *             if (!c[i].clone)                          // clones cost nothing: skip them
+ *                 ga_tell(ga, i, score_of(c[i].values), failed, from_cache);
+ *     }                                                 // the last tell of a generation
+ *     ga_best(ga, values, &score);                      // breeds the next one
+ *     ga_free(ga);
+ *
+ * Every function that can fail returns 0 or a negative GA_E* code, and when it takes
+ * `char *err, size_t errlen` writes a message there (err may be NULL). */
+#ifndef GA_GA_H
+#define GA_GA_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include <jansson.h>
+
+enum {
+    GA_EINVAL = -1, /* a bad argument: out of range, unknown name, malformed state */
+    GA_ENOMEM = -2, /* allocation failed */
+    GA_ESTATE = -3, /* the call does not fit the GA's state (told twice, seeded too late) */
+    GA_ENOENT = -4  /* nothing to return (no successful evaluation yet) */
+};
+
+/* A static string describing a GA_E* code. */
+const char *ga_strerror(int code);
+
+/* ---- the design space ---- */
+
+enum ga_var_type {
+    GA_REAL,        /* linear over [min, max] */
+    GA_INT,         /* linear over [min, max], rounded to the nearest integer */
+    GA_CATEGORICAL, /* an index 0 .. nvalues-1 into the caller's list of values */
+    GA_BOOL         /* 0 or 1 */
+};
+
+#define GA_BITS_DEFAULT 8 /* paper: "8 bits were used for each design variable" */
+#define GA_BITS_MAX 30
+
+struct ga_var {
+    const char *name;      /* copied by ga_new */
+    enum ga_var_type type;
+    double min, max;       /* GA_REAL, GA_INT (integers for GA_INT); ignored otherwise */
+    unsigned nvalues;      /* GA_CATEGORICAL: number of values (>= 1, <= 2^bits) */
+    unsigned bits;         /* gene width 1..GA_BITS_MAX; 0 means GA_BITS_DEFAULT */
+};
+
+struct ga_space {
+    const struct ga_var *vars; /* copied by ga_new */
+    size_t nvars;              /* >= 1 */
+};
+
+/* ---- the control settings (paper Table 1) ---- */
+
+enum ga_selection {
+    GA_ROULETTE,   /* paper's default: "converged more quickly" */
+    GA_TOURNAMENT
+};
+
+struct ga_config {
+    size_t initial_population; /* size of generation 1 (>= 1) */
+    size_t population;         /* parents kept and children bred per later generation (>= 1) */
+    unsigned max_generations;  /* stop after this many generations, generation 1 included */
+    double crossover;          /* probability pc that a pair is crossed over, in [0, 1] */
+    double mutation;           /* per-bit flip probability pm, in [0, 1] */
+    size_t converge_n;         /* converged when the best converge_n distinct evaluations */
+    double converge_tol;       /*   lie within converge_tol of each other; 0 disables */
+    size_t max_iterations;     /* stop once this many meshes were generated; 0 = no limit */
+    enum ga_selection selection;
+    unsigned tournament_size;  /* GA_TOURNAMENT only, >= 1 */
+};
+
+/* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette
+ * selection and tournament size 2. Returns GA_EINVAL for any other name. Every field may be
+ * overridden afterwards. */
+int ga_config_preset(const char *name, struct ga_config *cfg);
+
+/* ---- the GA ---- */
+
+struct ga;
+
+/* Returns a new GA over a copy of `space` and `cfg`, or NULL with a message in err.
+ * The same seed and the same told scores give the same candidates on any machine. */
+struct ga *ga_new(const struct ga_space *space, const struct ga_config *cfg, uint64_t seed,
+                  char *err, size_t errlen);
+
+void ga_free(struct ga *ga);
+
+/* Puts a given design into generation 1 (in place of a random individual), e.g. the
+ * mesher's defaults so the result is never worse than the default mesh. `values` holds
+ * space.nvars values in the decoded form (categoricals and bools as indices); it is copied
+ * and evaluated exactly as given, while its chromosome is the nearest encoding. Only before
+ * the first ga_ask; at most initial_population designs. */
+int ga_seed_design(struct ga *ga, const double *values, char *err, size_t errlen);
+
+enum ga_clone {
+    GA_CLONE_NONE = 0, /* new parameters: the caller must evaluate and tell it */
+    GA_CLONE_HISTORY,  /* evaluated in an earlier generation: score and failed are set */
+    GA_CLONE_SIBLING   /* same parameters as the earlier candidate `clone_of` of this
+                        * generation: its score arrives when that one is told */
+};
+
+struct ga_candidate {
+    const double *values;  /* nvars decoded values; borrowed, see ga_ask */
+    enum ga_clone clone;   /* non-zero: do not evaluate, do not tell */
+    size_t clone_of;       /* GA_CLONE_SIBLING: index of the original in this generation */
+    int seeded;            /* came from ga_seed_design */
+    int told;              /* score and failed are known */
+    int failed;
+    double score;
+};
+
+/* The candidates of the current generation. Borrowed: valid until the tell that completes
+ * the generation, or ga_free. When the GA is done, *n is 0. The candidates stay in place
+ * until the generation is complete, so asking again returns the same ones with the told
+ * fields updated. */
+int ga_ask(struct ga *ga, const struct ga_candidate **cands, size_t *n);
+
+/* Reports the evaluation of candidate `index` of the current generation, in any order.
+ * `score` must be finite unless `failed`. `external` says the score was not produced by a
+ * new mesh but found elsewhere (the cross-job cache): it enters the history like any
+ * evaluation but does not count against max_iterations. The tell that completes the
+ * generation selects the next parents and breeds the next generation (generations made only
+ * of clones are completed at once), or stops the GA. Telling a clone or telling twice is
+ * GA_ESTATE. */
+int ga_tell(struct ga *ga, size_t index, double score, int failed, int external,
+            char *err, size_t errlen);
+
+enum ga_stop {
+    GA_RUNNING = 0,
+    GA_CONVERGED,       /* the best converge_n distinct scores lie within converge_tol */
+    GA_MAX_GENERATIONS,
+    GA_MAX_ITERATIONS   /* the meshes generated reached max_iterations */
+};
+
+/* GA_RUNNING, or why the GA stopped. Checked at the end of each generation, in the order
+ * above when several hold. */
+enum ga_stop ga_done(const struct ga *ga);
+const char *ga_stop_name(enum ga_stop stop);
+
+/* Copies the best successful evaluation so far into values (nvars doubles) and *score
+ * (either may be NULL). Failed evaluations are never best; ties go to the earliest.
+ * Returns GA_ENOENT when nothing has succeeded yet. */
+int ga_best(const struct ga *ga, double *values, double *score);
+
+struct ga_stats {
+    unsigned generation;   /* 1-based number of the current (or last) generation */
+    size_t meshes;         /* evaluations told with external == 0 */
+    size_t external;       /* evaluations told with external != 0 */
+    size_t clones;         /* candidates that were clones (history or sibling) */
+    size_t failures;       /* failed evaluations in the history */
+    size_t history;        /* distinct parameter sets evaluated */
+};
+
+void ga_stats(const struct ga *ga, struct ga_stats *out);
+
+/* The number of design variables (the length of every values array). */
+size_t ga_nvars(const struct ga *ga);
+
+/* ---- resumable state (ga/json.c) ---- */
+
+/* Returns a new reference to the whole state: space, config, random generator, parents, the
+ * current generation with what has been told, history and counters. NULL on ENOMEM. */
+json_t *ga_to_json(const struct ga *ga);
+
+/* Returns a new GA from a state made by ga_to_json (borrowed), or NULL with a message. It
+ * continues exactly as the original would have: same candidates, same results. */
+struct ga *ga_from_json(const json_t *state, char *err, size_t errlen);
+
+#endif
