@@ -89,8 +89,10 @@ int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *o
 void metric_score(const struct metric_stats *st, const struct metric_settings *s,
                   struct metric_score *out);
 
-/* Shape of element `i` of `m`, oriented against its surface (used for per-element colouring);
- * sets *inverted when the element is degenerate or turned against its neighbours. */
-int metric_elem_shape(const struct mesh *m, size_t i, struct metric_shape *s, int *inverted);
+/* Shape of every surface element of `m`, and whether each is inverted (degenerate, folded, or
+ * facing against its surface): fills shapes[m->nelems] and inverted[m->nelems], both owned by
+ * the caller. Used for per-element colouring. Returns 0, MESH_EINVAL (no elements), MESH_ENOMEM. */
+int metric_elem_shapes(const struct mesh *m, struct metric_shape *shapes,
+                       unsigned char *inverted);
 
 #endif

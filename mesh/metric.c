@@ -1,0 +1,648 @@
+/* metric.c: the paper's mesh quality metric (section 2), per element and per mesh.
+ *
+ * Element shape tests follow the ANSYS shape-testing definitions the paper used (aspect ratio by
+ * the rectangle construction, maximum corner angle, maximum parallel deviation). The per-mesh
+ * part reduces them to raw statistics; metric_score() weighs those. No I/O here.
+ */
+#include "metric.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RAD2DEG (180.0 / 3.14159265358979323846)
+
+/* ---- small vector helpers (3D: surface meshes may live anywhere in space) ---- */
+
+static inline void vsub(double *r, const double *a, const double *b)
+{
+    r[0] = a[0] - b[0];
+    r[1] = a[1] - b[1];
+    r[2] = a[2] - b[2];
+}
+
+static inline void vmid(double *r, const double *a, const double *b)
+{
+    r[0] = 0.5 * (a[0] + b[0]);
+    r[1] = 0.5 * (a[1] + b[1]);
+    r[2] = 0.5 * (a[2] + b[2]);
+}
+
+static inline void vcross(double *r, const double *a, const double *b)
+{
+    r[0] = a[1] * b[2] - a[2] * b[1];
+    r[1] = a[2] * b[0] - a[0] * b[2];
+    r[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static inline double vdot(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static inline double vlen(const double *a)
+{
+    return sqrt(vdot(a, a));
+}
+
+/* Unsigned angle between a and b in degrees; atan2 keeps precision near 0 and 180. */
+static inline double vangle(const double *a, const double *b)
+{
+    double c[3];
+    vcross(c, a, b);
+    return atan2(vlen(c), vdot(a, b)) * RAD2DEG;
+}
+
+/* The ANSYS rectangle construction for one pair of lines: a rectangle whose length is `axis`
+ * and whose width is the extent of `other` perpendicular to it. Returns long/short side. */
+static double rectangle_ratio(const double *axis, const double *other)
+{
+    double c[3], len = vlen(axis), width;
+
+    if (len == 0.0)
+        return INFINITY;
+    vcross(c, other, axis);
+    width = vlen(c) / len;
+    if (width == 0.0)
+        return INFINITY;
+    return len > width ? len / width : width / len;
+}
+
+static double longest_of(const double *e, int n)
+{
+    double m = 0.0;
+    int i;
+    for (i = 0; i < n; i++) {
+        double l = vlen(e + 3 * i);
+        if (l > m)
+            m = l;
+    }
+    return m;
+}
+
+/* A relative tolerance for "zero area": below this share of the squared longest edge an element
+ * has no usable shape (its aspect ratio is effectively infinite). */
+#define DEGENERATE_AREA 1e-12
+
+int metric_quad_shape(const double *p0, const double *p1, const double *p2, const double *p3,
+                      const double *normal, struct metric_shape *s)
+{
+    const double *p[4] = {p0, p1, p2, p3};
+    double e[4][3], m[4][3], l1[3], l2[3], d1[3], d2[3], n[3], t[4][3];
+    double ar1, ar2, big = 0.0;
+    int i, folded;
+
+    for (i = 0; i < 4; i++) {
+        vsub(e[i], p[(i + 1) % 4], p[i]);
+        vmid(m[i], p[(i + 1) % 4], p[i]);
+    }
+
+    /* Aspect ratio: lines through midpoints of opposite edges, a rectangle on each. */
+    vsub(l1, m[2], m[0]);
+    vsub(l2, m[3], m[1]);
+    ar1 = rectangle_ratio(l1, l2);
+    ar2 = rectangle_ratio(l2, l1);
+    s->aspect_ratio = ar1 > ar2 ? ar1 : ar2;
+
+    /* Area vector from the diagonals: exactly the shoelace area for a planar quad. */
+    vsub(d1, p2, p0);
+    vsub(d2, p3, p1);
+    vcross(n, d1, d2);
+    s->area = 0.5 * vlen(n);
+    if (normal && vdot(normal, normal) > 0.0)
+        memcpy(n, normal, sizeof(n));
+
+    /* Corner angles measured inside the element, oriented by n: a corner turning the wrong way
+     * round (reflex) reads above 180. */
+    s->max_angle = 0.0;
+    for (i = 0; i < 4; i++) {
+        double a[3], b[3], c[3], ang;
+        memcpy(a, e[i], sizeof(a));               /* towards the next corner */
+        vsub(b, p[(i + 3) % 4], p[i]);            /* towards the previous corner */
+        vcross(c, a, b);
+        ang = atan2(vdot(c, n) / (vlen(n) > 0 ? vlen(n) : 1.0), vdot(a, b)) * RAD2DEG;
+        if (ang < 0.0)
+            ang += 360.0;
+        if (ang > s->max_angle)
+            s->max_angle = ang;
+    }
+
+    /* Parallel deviation: opposite edges oriented the same way (e2, e3 reversed). */
+    {
+        double r2[3] = {-e[2][0], -e[2][1], -e[2][2]};
+        double r3[3] = {-e[3][0], -e[3][1], -e[3][2]};
+        double a = vangle(e[0], r2), b = vangle(e[1], r3);
+        s->parallel_deviation = a > b ? a : b;
+    }
+
+    s->longest_edge = longest_of(&e[0][0], 4);
+    big = s->longest_edge * s->longest_edge;
+
+    /* Folded over itself (a "bowtie"): neither diagonal splits it into two triangles turning
+     * the same way. A non-convex (chevron) quad keeps one good diagonal and stays valid. */
+    for (i = 0; i < 4; i++) {
+        double a[3], b[3];
+        vsub(a, p[(i + 1) % 4], p[i]);
+        vsub(b, p[(i + 2) % 4], p[i]);
+        vcross(t[i], a, b); /* triangle (i, i+1, i+2) */
+    }
+    folded = vdot(t[0], t[2]) < 0.0 && vdot(t[1], t[3]) < 0.0;
+    /* A collapsed edge makes a quad a triangle in disguise: its Jacobian vanishes there. */
+    for (i = 0; i < 4; i++)
+        if (!(vdot(e[i], e[i]) > DEGENERATE_AREA * big))
+            folded = 1;
+    s->degenerate = folded || !(s->area > DEGENERATE_AREA * big) || !isfinite(s->aspect_ratio);
+    return s->degenerate;
+}
+
+int metric_tri_shape(const double *p0, const double *p1, const double *p2,
+                     struct metric_shape *s)
+{
+    const double *p[3] = {p0, p1, p2};
+    double e[3][3], n[3], worst = 0.0;
+    int i;
+
+    for (i = 0; i < 3; i++)
+        vsub(e[i], p[(i + 1) % 3], p[i]);
+    vcross(n, e[0], e[2]);
+    s->area = 0.5 * vlen(n);
+
+    /* Aspect ratio: from each corner, the median and the midline parallel to the opposite
+     * edge; a rectangle on each; the worst ratio over the corners, divided by sqrt(3) so the
+     * equilateral triangle reads 1. */
+    for (i = 0; i < 3; i++) {
+        const double *c = p[i], *a = p[(i + 1) % 3], *b = p[(i + 2) % 3];
+        double mab[3], mca[3], mcb[3], med[3], mid[3], r;
+        vmid(mab, a, b);
+        vmid(mca, c, a);
+        vmid(mcb, c, b);
+        vsub(med, mab, c);
+        vsub(mid, mcb, mca);
+        r = rectangle_ratio(med, mid);
+        if (r > worst)
+            worst = r;
+        r = rectangle_ratio(mid, med);
+        if (r > worst)
+            worst = r;
+    }
+    s->aspect_ratio = worst / sqrt(3.0);
+
+    s->max_angle = 0.0;
+    for (i = 0; i < 3; i++) {
+        double a[3], b[3], ang;
+        vsub(a, p[(i + 1) % 3], p[i]);
+        vsub(b, p[(i + 2) % 3], p[i]);
+        ang = vangle(a, b);
+        if (ang > s->max_angle)
+            s->max_angle = ang;
+    }
+    s->parallel_deviation = NAN;
+    s->longest_edge = longest_of(&e[0][0], 3);
+    s->degenerate = !(s->area > DEGENERATE_AREA * s->longest_edge * s->longest_edge) ||
+                    !isfinite(s->aspect_ratio);
+    return s->degenerate;
+}
+
+void metric_settings_default(struct metric_settings *s)
+{
+    memset(s, 0, sizeof(*s));
+    s->size = 0.0;
+    s->max_edge = 0.0;
+    s->weights = (struct metric_weights){
+        .pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1, .invalid = 10};
+    s->typical = (struct metric_typical){
+        .aspect_ratio_mean = 1.5, .aspect_ratio_dev = 0.25,
+        .corner_angle_mean = 25, .corner_angle_dev = 10,
+        .parallel_deviation_mean = 25, .parallel_deviation_dev = 10};
+}
+
+/* ---- per-mesh measurement ---- */
+
+/* Edge incidence in compressed rows keyed by the lower node index: for node a, the entries
+ * first[a]..first[a+1] hold every element edge (a, b) with a < b, packed as (b << 32 | element)
+ * and sorted, so the uses of one edge are adjacent. Counting sort makes this linear in the
+ * number of elements, which is what keeps scoring at millions of elements/s; sorting each row
+ * (instead of comparing all pairs in it) keeps a fan of a million triangles around one node
+ * from turning it quadratic. */
+struct edge_rows {
+    uint32_t *first; /* nnodes + 1 */
+    uint64_t *use;
+};
+
+#define USE_OTHER(u) ((uint32_t)((u) >> 32))
+#define USE_ELEM(u) ((uint32_t)((u)&0xffffffffu))
+
+static void edge_rows_free(struct edge_rows *r)
+{
+    free(r->first);
+    free(r->use);
+}
+
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+static void sort_row(uint64_t *u, size_t n)
+{
+    size_t i, j;
+
+    if (n > 16) {
+        qsort(u, n, sizeof(*u), cmp_u64);
+        return;
+    }
+    for (i = 1; i < n; i++) {
+        uint64_t v = u[i];
+        for (j = i; j > 0 && u[j - 1] > v; j--)
+            u[j] = u[j - 1];
+        u[j] = v;
+    }
+}
+
+static int edge_rows_build(const struct mesh *m, struct edge_rows *r)
+{
+    size_t i, nuse = 0;
+    uint32_t *fill;
+
+    memset(r, 0, sizeof(*r));
+    for (i = 0; i < m->nelems; i++)
+        nuse += m->elems[i].shape;
+    if (nuse >= UINT32_MAX || m->nnodes >= UINT32_MAX)
+        return MESH_ENOMEM;
+    r->first = calloc(m->nnodes + 1, sizeof(uint32_t));
+    r->use = malloc((nuse ? nuse : 1) * sizeof(uint64_t));
+    fill = malloc((m->nnodes ? m->nnodes : 1) * sizeof(uint32_t));
+    if (!r->first || !r->use || !fill) {
+        free(fill);
+        edge_rows_free(r);
+        return MESH_ENOMEM;
+    }
+    for (i = 0; i < m->nelems; i++) {
+        const struct mesh_elem *e = &m->elems[i];
+        int k, n = e->shape;
+        for (k = 0; k < n; k++) {
+            uint32_t a = e->node[k], b = e->node[(k + 1) % n];
+            r->first[(a < b ? a : b) + 1]++;
+        }
+    }
+    for (i = 0; i < m->nnodes; i++)
+        r->first[i + 1] += r->first[i];
+    memcpy(fill, r->first, m->nnodes * sizeof(uint32_t));
+    for (i = 0; i < m->nelems; i++) {
+        const struct mesh_elem *e = &m->elems[i];
+        int k, n = e->shape;
+        for (k = 0; k < n; k++) {
+            uint32_t a = e->node[k], b = e->node[(k + 1) % n];
+            uint32_t lo = a < b ? a : b, hi = a < b ? b : a;
+            r->use[fill[lo]++] = (uint64_t)hi << 32 | (uint64_t)i;
+        }
+    }
+    free(fill);
+    for (i = 0; i < m->nnodes; i++)
+        sort_row(r->use + r->first[i], r->first[i + 1] - r->first[i]);
+    return 0;
+}
+
+/* Length of the run of uses of the same edge starting at `a` in row [.., end). */
+static uint32_t edge_run(const struct edge_rows *r, uint32_t a, uint32_t end)
+{
+    uint32_t b = a + 1;
+    while (b < end && USE_OTHER(r->use[b]) == USE_OTHER(r->use[a]))
+        b++;
+    return b - a;
+}
+
+/* Per surface entity: the sum of its elements' area vectors. When the elements of an entity
+ * nearly all face one way (a planar cross-section, the common case) that sum is the reference
+ * orientation and any element facing against it is inverted. On a curved surface the sum means
+ * little, and each element is compared with its edge neighbours instead. */
+struct entity_sum {
+    int32_t tag;
+    double sum[3];
+    double abs_area;
+    int planar;
+};
+
+#define PLANAR_COHERENCE 0.9
+
+static int entity_index(struct entity_sum **es, size_t *n, size_t *cap, int32_t tag,
+                        size_t *last)
+{
+    size_t i;
+
+    if (*last < *n && (*es)[*last].tag == tag)
+        return (int)*last;
+    for (i = 0; i < *n; i++)
+        if ((*es)[i].tag == tag) {
+            *last = i;
+            return (int)i;
+        }
+    if (*n == *cap) {
+        size_t nc = *cap ? 2 * *cap : 8;
+        struct entity_sum *ne = realloc(*es, nc * sizeof(**es));
+        if (!ne)
+            return MESH_ENOMEM;
+        *es = ne;
+        *cap = nc;
+    }
+    memset(&(*es)[*n], 0, sizeof(**es));
+    (*es)[*n].tag = tag;
+    *last = *n;
+    return (int)(*n)++;
+}
+
+static void elem_area_vector(const struct mesh *m, const struct mesh_elem *e, double *n)
+{
+    const double *p0 = mesh_node_xyz(m, e->node[0]), *p1 = mesh_node_xyz(m, e->node[1]),
+                 *p2 = mesh_node_xyz(m, e->node[2]);
+    double a[3], b[3];
+
+    if (e->shape == MESH_QUAD) {
+        vsub(a, p2, p0);
+        vsub(b, mesh_node_xyz(m, e->node[3]), p1);
+    } else {
+        vsub(a, p1, p0);
+        vsub(b, p2, p0);
+    }
+    vcross(n, a, b);
+    n[0] *= 0.5;
+    n[1] *= 0.5;
+    n[2] *= 0.5;
+}
+
+static void elem_shape(const struct mesh *m, const struct mesh_elem *e, struct metric_shape *s)
+{
+    if (e->shape == MESH_QUAD)
+        metric_quad_shape(mesh_node_xyz(m, e->node[0]), mesh_node_xyz(m, e->node[1]),
+                          mesh_node_xyz(m, e->node[2]), mesh_node_xyz(m, e->node[3]), NULL, s);
+    else
+        metric_tri_shape(mesh_node_xyz(m, e->node[0]), mesh_node_xyz(m, e->node[1]),
+                         mesh_node_xyz(m, e->node[2]), s);
+}
+
+/* Everything metric_measure and metric_elem_shapes share: shapes, inversion flags and the
+ * edge rows (for the pattern counts). Arrays are indexed by element. */
+struct measure_work {
+    struct metric_shape *shape;
+    unsigned char *inverted;
+    struct edge_rows rows;
+};
+
+static void measure_work_free(struct measure_work *w)
+{
+    free(w->shape);
+    free(w->inverted);
+    edge_rows_free(&w->rows);
+}
+
+static int measure_work_build(const struct mesh *m, struct measure_work *w)
+{
+    struct entity_sum *es = NULL;
+    size_t nes = 0, capes = 0, last = 0, i;
+    double *area_vec = NULL, *ref = NULL;
+    int32_t *ent_of = NULL;
+    int rc = MESH_ENOMEM, need_neighbours = 0;
+
+    memset(w, 0, sizeof(*w));
+    if (m->nelems == 0)
+        return MESH_EINVAL;
+    w->shape = malloc(m->nelems * sizeof(*w->shape));
+    w->inverted = calloc(m->nelems, 1);
+    area_vec = malloc(m->nelems * 3 * sizeof(double));
+    ent_of = malloc(m->nelems * sizeof(int32_t));
+    if (!w->shape || !w->inverted || !area_vec || !ent_of)
+        goto out;
+
+    for (i = 0; i < m->nelems; i++) {
+        const struct mesh_elem *e = &m->elems[i];
+        double *n = area_vec + 3 * i;
+        int k;
+        elem_shape(m, e, &w->shape[i]);
+        elem_area_vector(m, e, n);
+        k = entity_index(&es, &nes, &capes, e->entity, &last);
+        if (k < 0)
+            goto out;
+        ent_of[i] = k;
+        es[k].sum[0] += n[0];
+        es[k].sum[1] += n[1];
+        es[k].sum[2] += n[2];
+        es[k].abs_area += vlen(n);
+    }
+    for (i = 0; i < nes; i++) {
+        es[i].planar = vlen(es[i].sum) > PLANAR_COHERENCE * es[i].abs_area;
+        if (!es[i].planar)
+            need_neighbours = 1;
+    }
+
+    if ((rc = edge_rows_build(m, &w->rows)) < 0)
+        goto out;
+    rc = MESH_ENOMEM;
+
+    if (need_neighbours) {
+        /* Reference of an element on a curved entity: the summed area vectors of the
+         * neighbours across its edges, in the same entity. */
+        ref = calloc(m->nelems * 3, sizeof(double));
+        if (!ref)
+            goto out;
+        for (i = 0; i < m->nnodes; i++) {
+            uint32_t a, end = w->rows.first[i + 1], run;
+            for (a = w->rows.first[i]; a < end; a += run) {
+                uint32_t ea, eb;
+                run = edge_run(&w->rows, a, end);
+                if (run != 2) /* boundary or non-manifold edge: no single neighbour */
+                    continue;
+                ea = USE_ELEM(w->rows.use[a]);
+                eb = USE_ELEM(w->rows.use[a + 1]);
+                if (ent_of[ea] != ent_of[eb])
+                    continue;
+                ref[3 * ea] += area_vec[3 * eb];
+                ref[3 * ea + 1] += area_vec[3 * eb + 1];
+                ref[3 * ea + 2] += area_vec[3 * eb + 2];
+                ref[3 * eb] += area_vec[3 * ea];
+                ref[3 * eb + 1] += area_vec[3 * ea + 1];
+                ref[3 * eb + 2] += area_vec[3 * ea + 2];
+            }
+        }
+    }
+
+    for (i = 0; i < m->nelems; i++) {
+        const struct entity_sum *s = &es[ent_of[i]];
+        const double *r = s->planar ? s->sum : ref + 3 * i;
+        w->inverted[i] = w->shape[i].degenerate || vdot(area_vec + 3 * i, r) < 0.0;
+    }
+    rc = 0;
+out:
+    free(es);
+    free(area_vec);
+    free(ref);
+    free(ent_of);
+    if (rc < 0)
+        measure_work_free(w);
+    return rc;
+}
+
+int metric_elem_shapes(const struct mesh *m, struct metric_shape *shapes,
+                       unsigned char *inverted)
+{
+    struct measure_work w;
+    int rc = measure_work_build(m, &w);
+
+    if (rc < 0)
+        return rc;
+    memcpy(shapes, w.shape, m->nelems * sizeof(*shapes));
+    memcpy(inverted, w.inverted, m->nelems);
+    measure_work_free(&w);
+    return 0;
+}
+
+/* Paper eq. (1): mean absolute deviation from the mean. */
+static void mean_dev(const struct measure_work *w, size_t n, int which, int quads_only,
+                     const struct mesh *m, double *mean, double *dev, size_t *count)
+{
+    double sum = 0.0, sd = 0.0;
+    size_t i, c = 0;
+
+    for (i = 0; i < n; i++) {
+        double v;
+        if (w->inverted[i] || (quads_only && m->elems[i].shape != MESH_QUAD))
+            continue;
+        v = which == 0   ? w->shape[i].aspect_ratio
+            : which == 1 ? w->shape[i].max_angle - (m->elems[i].shape == MESH_QUAD ? 90 : 60)
+                         : w->shape[i].parallel_deviation;
+        sum += v;
+        c++;
+    }
+    *count = c;
+    if (c == 0) {
+        *mean = *dev = NAN;
+        return;
+    }
+    *mean = sum / (double)c;
+    for (i = 0; i < n; i++) {
+        double v;
+        if (w->inverted[i] || (quads_only && m->elems[i].shape != MESH_QUAD))
+            continue;
+        v = which == 0   ? w->shape[i].aspect_ratio
+            : which == 1 ? w->shape[i].max_angle - (m->elems[i].shape == MESH_QUAD ? 90 : 60)
+                         : w->shape[i].parallel_deviation;
+        sd += fabs(v - *mean);
+    }
+    *dev = sd / (double)c;
+}
+
+int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *st)
+{
+    struct measure_work w;
+    uint32_t *valence = NULL;
+    unsigned char *on_boundary = NULL;
+    size_t i;
+    int rc;
+
+    memset(st, 0, sizeof(*st));
+    if ((rc = measure_work_build(m, &w)) < 0)
+        return rc;
+    valence = calloc(m->nnodes ? m->nnodes : 1, sizeof(uint32_t));
+    on_boundary = calloc(m->nnodes ? m->nnodes : 1, 1);
+    if (!valence || !on_boundary) {
+        rc = MESH_ENOMEM;
+        goto out;
+    }
+
+    st->elements = m->nelems;
+    st->max_edge = max_edge > 0 ? max_edge : 0;
+    for (i = 0; i < m->nelems; i++) {
+        const struct mesh_elem *e = &m->elems[i];
+        int k;
+        if (e->shape == MESH_QUAD)
+            st->quads++;
+        else
+            st->triangles++;
+        st->inverted += w.inverted[i];
+        st->area += w.shape[i].area;
+        if (w.shape[i].longest_edge > st->longest_edge)
+            st->longest_edge = w.shape[i].longest_edge;
+        if (max_edge > 0 && w.shape[i].longest_edge > max_edge)
+            st->oversize++;
+        for (k = 0; k < e->shape; k++)
+            valence[e->node[k]]++;
+    }
+
+    /* An edge used by exactly one element is on the boundary, and so are its two nodes. Edges
+     * used twice (also across two surfaces that share nodes) are interior. */
+    for (i = 0; i < m->nnodes; i++) {
+        uint32_t a, end = w.rows.first[i + 1], run;
+        for (a = w.rows.first[i]; a < end; a += run) {
+            run = edge_run(&w.rows, a, end);
+            if (run == 1) {
+                on_boundary[i] = 1;
+                on_boundary[USE_OTHER(w.rows.use[a])] = 1;
+            }
+        }
+    }
+    for (i = 0; i < m->nnodes; i++) {
+        if (!valence[i])
+            continue;
+        st->nodes++;
+        if (on_boundary[i])
+            st->boundary2 += valence[i] == 2;
+        else
+            st->interior4 += valence[i] == 4;
+    }
+
+    mean_dev(&w, m->nelems, 0, 0, m, &st->aspect_ratio_mean, &st->aspect_ratio_dev,
+             &st->shape_elements);
+    mean_dev(&w, m->nelems, 1, 0, m, &st->corner_angle_excess_mean,
+             &st->corner_angle_excess_dev, &st->shape_elements);
+    mean_dev(&w, m->nelems, 2, 1, m, &st->parallel_deviation_mean,
+             &st->parallel_deviation_dev, &st->shape_quads);
+    rc = 0;
+out:
+    free(valence);
+    free(on_boundary);
+    measure_work_free(&w);
+    return rc;
+}
+
+/* Paper eq. (2): (value - perfect) / (typical - perfect). A statistic that does not apply
+ * (NAN) adds nothing. */
+static double scaled(double value, double perfect, double typical)
+{
+    if (isnan(value))
+        return 0.0;
+    return (value - perfect) / (typical - perfect);
+}
+
+static double weighted(double w, double term)
+{
+    return isnan(term) ? 0.0 : w * term;
+}
+
+void metric_score(const struct metric_stats *st, const struct metric_settings *s,
+                  struct metric_score *out)
+{
+    const struct metric_typical *t = &s->typical;
+    double n = (double)st->elements;
+
+    out->element_quality = scaled(st->aspect_ratio_mean, 1.0, t->aspect_ratio_mean) +
+                           scaled(st->aspect_ratio_dev, 0.0, t->aspect_ratio_dev) +
+                           scaled(st->corner_angle_excess_mean, 0.0, t->corner_angle_mean) +
+                           scaled(st->corner_angle_excess_dev, 0.0, t->corner_angle_dev) +
+                           scaled(st->parallel_deviation_mean, 0.0, t->parallel_deviation_mean) +
+                           scaled(st->parallel_deviation_dev, 0.0, t->parallel_deviation_dev);
+    /* paper eq. (5): 1 - (I + E) / N */
+    out->pattern = st->nodes ? 1.0 - (double)(st->interior4 + st->boundary2) / (double)st->nodes
+                             : NAN;
+    /* paper eq. (3): N / (A / S^2) */
+    out->element_count = s->size > 0 && st->area > 0 ? n / (st->area / (s->size * s->size)) : NAN;
+    out->triangle = st->triangles ? 1.0 : 0.0;
+    out->oversize = s->max_edge > 0 && n > 0 ? (double)st->oversize / n : NAN;
+    out->invalid = st->inverted ? 1.0 + (double)st->inverted / n : 0.0;
+    out->total = weighted(s->weights.quality, out->element_quality) +
+                 weighted(s->weights.pattern, out->pattern) +
+                 weighted(s->weights.count, out->element_count) +
+                 weighted(s->weights.triangle, out->triangle) +
+                 weighted(s->weights.oversize, out->oversize) +
+                 weighted(s->weights.invalid, out->invalid);
+}
