@@ -1,0 +1,37 @@
+/* metric_json.h: the metric's statistics, settings and scores as JSON (jansson).
+ *
+ * One spelling of every field for the worker protocol, the daemon's store and `meshtune score
+ * --json`, so a statistic means the same thing wherever it travels.
+ */
+#ifndef MESH_METRIC_JSON_H
+#define MESH_METRIC_JSON_H
+
+#include <stddef.h>
+
+#include <jansson.h>
+
+#include "metric.h"
+
+/* Raw statistics as an object of numbers (means/deviations null where they do not apply).
+ * Returns a new reference, NULL on allocation failure. */
+json_t *metric_stats_to_json(const struct metric_stats *st);
+
+/* Reads what metric_stats_to_json wrote. Returns 0, or MESH_EINVAL with a message naming the
+ * field that is missing or not a number. */
+int metric_stats_from_json(const json_t *j, struct metric_stats *st, char *err, size_t errlen);
+
+/* Updates *s from an object {"size", "max_edge", "weights": {...}, "typical": {...}}; fields
+ * left out keep their value. Unknown fields, non-numbers, negative weights and typical values
+ * equal to the perfect value are refused with a message naming the field. */
+int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *err,
+                              size_t errlen);
+/* New reference. */
+json_t *metric_settings_to_json(const struct metric_settings *s);
+
+/* The user-facing breakdown: nodes, elements, quads, triangles, inverted, area,
+ * aspect_ratio{mean,dev}, corner_angle_excess{mean,dev}, parallel_deviation{mean,dev},
+ * element_quality, pattern, element_count, triangle, oversize, invalid, total (terms that do not
+ * apply are null). New reference. */
+json_t *metric_report_to_json(const struct metric_stats *st, const struct metric_score *sc);
+
+#endif
