@@ -1,0 +1,1016 @@
+/* tests/test_ga.c: the genetic algorithm (ga/): encoding at the range ends, each operator on
+ * fixed inputs, elitism, clones, the stop rules, presets, determinism and resumable state. */
+#include <criterion/criterion.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../ga/codec.h"
+#include "../ga/ga.h"
+#include "../ga/ops.h"
+#include "../ga/rng.h"
+
+/* ---- helpers ---- */
+
+static const struct ga_var mixed_vars[] = {
+    {"size", GA_REAL, 0.1, 0.7, 0, 0},
+    {"smoothing", GA_INT, 0, 10, 0, 4},
+    {"algorithm", GA_CATEGORICAL, 0, 0, 5, 0},
+    {"recombine", GA_BOOL, 0, 0, 0, 0},
+};
+static const struct ga_space mixed = {mixed_vars, 4};
+
+/* A smooth bowl with its minimum 0.5 at size 0.4, smoothing 7, algorithm 3, recombine 1. */
+static double bowl(const double *v)
+{
+    double d = (v[0] - 0.4) * 10;
+    return 0.5 + d * d + 0.1 * fabs(v[1] - 7) + (v[2] == 3 ? 0 : 1) + (v[3] ? 0 : 0.5);
+}
+
+static struct ga *make(const char *preset, uint64_t seed, struct ga_config *override)
+{
+    struct ga_config cfg;
+    char err[256] = "";
+    if (override)
+        cfg = *override;
+    else
+        cr_assert_eq(ga_config_preset(preset, &cfg), 0);
+    struct ga *ga = ga_new(&mixed, &cfg, seed, err, sizeof err);
+    cr_assert_not_null(ga, "ga_new: %s", err);
+    return ga;
+}
+
+typedef double objective_fn(const double *v, int *failed);
+
+static double bowl_ok(const double *v, int *failed)
+{
+    *failed = 0;
+    return bowl(v);
+}
+
+/* Tells every candidate of the current generation still to be told; returns how many. */
+static size_t tell_generation(struct ga *ga, objective_fn *f)
+{
+    const struct ga_candidate *c;
+    size_t n, told = 0;
+    char err[256];
+    cr_assert_eq(ga_ask(ga, &c, &n), 0);
+    /* The generation may complete (and c be replaced) on the last tell: read n first and
+     * stop at the index that completes it. */
+    size_t last = n;
+    for (size_t i = 0; i < n; i++)
+        if (!c[i].clone && !c[i].told)
+            last = i;
+    for (size_t i = 0; i < n; i++) {
+        if (c[i].clone || c[i].told)
+            continue;
+        int failed;
+        double s = f(c[i].values, &failed);
+        cr_assert_eq(ga_tell(ga, i, s, failed, 0, err, sizeof err), 0, "tell: %s", err);
+        told++;
+        if (i == last)
+            break;
+    }
+    return told;
+}
+
+static void run(struct ga *ga, objective_fn *f)
+{
+    for (int guard = 0; ga_done(ga) == GA_RUNNING; guard++) {
+        cr_assert_lt(guard, 10000);
+        tell_generation(ga, f);
+    }
+}
+
+/* A transcript of everything the GA asked, to compare two runs value by value. */
+struct transcript {
+    double *v;
+    size_t n, cap;
+};
+
+static void record(struct transcript *t, double x)
+{
+    if (t->n == t->cap) {
+        t->cap = t->cap ? 2 * t->cap : 1024;
+        t->v = realloc(t->v, t->cap * sizeof *t->v);
+        cr_assert_not_null(t->v);
+    }
+    t->v[t->n++] = x;
+}
+
+static void run_recorded(struct ga *ga, objective_fn *f, struct transcript *t)
+{
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(ga, &c, &n);
+        for (size_t i = 0; i < n; i++) {
+            for (size_t k = 0; k < ga_nvars(ga); k++)
+                record(t, c[i].values[k]);
+            record(t, c[i].clone);
+        }
+        tell_generation(ga, f);
+    }
+    double best;
+    cr_assert_eq(ga_best(ga, NULL, &best), 0);
+    record(t, best);
+    record(t, ga_done(ga));
+}
+
+static void assert_same(const struct transcript *a, const struct transcript *b)
+{
+    cr_assert_eq(a->n, b->n, "transcripts differ in length: %zu vs %zu", a->n, b->n);
+    for (size_t i = 0; i < a->n; i++)
+        cr_assert_eq(memcmp(&a->v[i], &b->v[i], sizeof(double)), 0,
+                     "transcripts differ at %zu: %.17g vs %.17g", i, a->v[i], b->v[i]);
+}
+
+/* ---- codec ---- */
+
+Test(codec, real_range_ends_are_exact)
+{
+    /* 0.1 + (0.7 - 0.1) * 1 is 0.69999999999999996 in doubles: the top gene must be max. */
+    static const struct {
+        double min, max;
+        unsigned bits;
+    } cases[] = {{0.1, 0.7, 8}, {-5, 5, 8}, {1e-3, 1e3, 12}, {0.3, 0.3, 8}, {-1, 2.2, 1}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        struct ga_var v = {"x", GA_REAL, cases[i].min, cases[i].max, 0, cases[i].bits};
+        uint32_t top = (1u << cases[i].bits) - 1;
+        cr_assert_eq(ga_codec_decode(&v, 0), cases[i].min, "case %zu min", i);
+        cr_assert_eq(ga_codec_decode(&v, top), cases[i].max, "case %zu max", i);
+        uint32_t g;
+        cr_assert_eq(ga_codec_encode(&v, cases[i].min, &g), 0);
+        cr_assert_eq(g, 0u);
+        cr_assert_eq(ga_codec_encode(&v, cases[i].max, &g), 0);
+        cr_assert_eq(g, cases[i].min == cases[i].max ? 0u : top);
+    }
+}
+
+Test(codec, real_round_trip_every_gene)
+{
+    struct ga_var v = {"x", GA_REAL, -5, 5, 0, 8};
+    double prev = -INFINITY;
+    for (uint32_t g = 0; g < 256; g++) {
+        double x = ga_codec_decode(&v, g);
+        uint32_t back;
+        cr_assert_gt(x, prev, "decoding must be increasing at gene %u", g);
+        prev = x;
+        cr_assert_eq(ga_codec_encode(&v, x, &back), 0);
+        cr_assert_eq(back, g, "gene %u -> %.17g -> gene %u", g, x, back);
+    }
+}
+
+Test(codec, int_rounds)
+{
+    struct ga_var v = {"n", GA_INT, 0, 10, 0, 4};
+    static const struct {
+        uint32_t gene;
+        double value;
+    } cases[] = {{0, 0}, {15, 10}, {7, 5 /* 4.67 */}, {1, 1 /* 0.67 */}, {3, 2}, {14, 9}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++)
+        cr_assert_eq(ga_codec_decode(&v, cases[i].gene), cases[i].value, "gene %u",
+                     cases[i].gene);
+    for (int n = 0; n <= 10; n++) {
+        uint32_t g;
+        cr_assert_eq(ga_codec_encode(&v, n, &g), 0);
+        cr_assert_eq(ga_codec_decode(&v, g), n, "int %d does not round-trip", n);
+    }
+}
+
+Test(codec, categorical_and_bool_bands)
+{
+    struct ga_var cat = {"alg", GA_CATEGORICAL, 0, 0, 3, 8};
+    struct ga_var flag = {"b", GA_BOOL, 0, 0, 0, 8};
+    /* floor(g * 3 / 256): bands 0..85, 86..170, 171..255 */
+    cr_assert_eq(ga_codec_decode(&cat, 0), 0);
+    cr_assert_eq(ga_codec_decode(&cat, 85), 0);
+    cr_assert_eq(ga_codec_decode(&cat, 86), 1);
+    cr_assert_eq(ga_codec_decode(&cat, 170), 1);
+    cr_assert_eq(ga_codec_decode(&cat, 171), 2);
+    cr_assert_eq(ga_codec_decode(&cat, 255), 2);
+    cr_assert_eq(ga_codec_decode(&flag, 127), 0);
+    cr_assert_eq(ga_codec_decode(&flag, 128), 1);
+    for (int i = 0; i < 3; i++) {
+        uint32_t g;
+        cr_assert_eq(ga_codec_encode(&cat, i, &g), 0);
+        cr_assert_eq(ga_codec_decode(&cat, g), i);
+    }
+    /* A categorical whose count equals 2^bits uses every gene for exactly one value. */
+    struct ga_var full = {"f", GA_CATEGORICAL, 0, 0, 4, 2};
+    for (uint32_t g = 0; g < 4; g++)
+        cr_assert_eq(ga_codec_decode(&full, g), g);
+}
+
+Test(codec, encode_rejects_outside_domain)
+{
+    struct ga_var r = {"x", GA_REAL, 0, 1, 0, 8};
+    struct ga_var n = {"n", GA_INT, 0, 10, 0, 8};
+    struct ga_var c = {"c", GA_CATEGORICAL, 0, 0, 3, 8};
+    uint32_t g;
+    cr_assert_eq(ga_codec_encode(&r, 1.0000001, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&r, -0.1, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&r, NAN, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&n, 2.5, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&n, 11, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&c, 3, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&c, 0.5, &g), GA_EINVAL);
+    cr_assert_eq(ga_codec_encode(&c, -1, &g), GA_EINVAL);
+}
+
+Test(codec, genes_are_msb_first)
+{
+    uint8_t chromo[8] = {0};
+    ga_codec_set(chromo, 2, 4, 0xB); /* 1011 */
+    uint8_t want[8] = {0, 0, 1, 0, 1, 1, 0, 0};
+    cr_assert_arr_eq(chromo, want, 8);
+    cr_assert_eq(ga_codec_get(chromo, 2, 4), 0xBu);
+    cr_assert_eq(ga_codec_get(chromo, 0, 8), 0x2Cu);
+}
+
+/* ---- operators ---- */
+
+Test(ops, one_point_crossover)
+{
+    uint8_t a[8] = {1, 1, 1, 1, 1, 1, 1, 1}, b[8] = {0, 1, 0, 1, 0, 1, 0, 1};
+    uint8_t c1[8], c2[8];
+    ga_ops_crossover(a, b, 8, 3, c1, c2);
+    uint8_t w1[8] = {1, 1, 1, 1, 0, 1, 0, 1}, w2[8] = {0, 1, 0, 1, 1, 1, 1, 1};
+    cr_assert_arr_eq(c1, w1, 8);
+    cr_assert_arr_eq(c2, w2, 8);
+}
+
+Test(ops, mutation_rate_extremes_and_mean)
+{
+    struct ga_rng rng;
+    uint8_t x[64] = {0}, zero[64] = {0};
+    ga_rng_seed(&rng, 1);
+    cr_assert_eq(ga_ops_mutate(x, 64, 0, &rng), 0u);
+    cr_assert_arr_eq(x, zero, 64);
+    cr_assert_eq(ga_ops_mutate(x, 64, 1, &rng), 64u);
+    for (int i = 0; i < 64; i++)
+        cr_assert_eq(x[i], 1);
+    size_t flips = 0;
+    for (int rep = 0; rep < 1000; rep++)
+        flips += ga_ops_mutate(x, 64, 0.05, &rng);
+    /* 64000 bits at 5 %: mean 3200, sd ~55 */
+    cr_assert(flips > 2900 && flips < 3500, "flips %zu", flips);
+}
+
+Test(ops, fitness_from_scores)
+{
+    /* worst 3, best 1, n 4: slice (3 - 1) / 4 = 0.5; failure 0 however low its score */
+    double score[] = {1, 2, 3, -100};
+    int failed[] = {0, 0, 0, 1};
+    double f[4];
+    ga_ops_fitness(score, failed, 4, f);
+    cr_assert_eq(f[0], 2.5);
+    cr_assert_eq(f[1], 1.5);
+    cr_assert_eq(f[2], 0.5);
+    cr_assert_eq(f[3], 0.0);
+
+    double same[] = {7, 7, 7};
+    int ok[] = {0, 1, 0};
+    ga_ops_fitness(same, ok, 3, f);
+    cr_assert(f[0] == 1 && f[1] == 0 && f[2] == 1);
+
+    int allfail[] = {1, 1, 1};
+    ga_ops_fitness(same, allfail, 3, f);
+    cr_assert(f[0] == 1 && f[1] == 1 && f[2] == 1);
+}
+
+Test(ops, roulette_follows_fitness)
+{
+    struct ga_rng rng;
+    ga_rng_seed(&rng, 7);
+    double only[] = {0, 2, 0};
+    for (int i = 0; i < 1000; i++)
+        cr_assert_eq(ga_ops_roulette(only, 3, &rng), 1u);
+    double w[] = {1, 3};
+    int hits = 0;
+    for (int i = 0; i < 20000; i++)
+        hits += ga_ops_roulette(w, 2, &rng) == 1;
+    cr_assert(hits > 14700 && hits < 15300, "index 1 drawn %d of 20000, want ~15000", hits);
+    double none[] = {0, 0, 0, 0};
+    int seen[4] = {0};
+    for (int i = 0; i < 400; i++)
+        seen[ga_ops_roulette(none, 4, &rng)]++;
+    for (int i = 0; i < 4; i++)
+        cr_assert_gt(seen[i], 50, "zero fitness must draw uniformly");
+}
+
+Test(ops, tournament_prefers_low_scores_and_successes)
+{
+    struct ga_rng rng;
+    ga_rng_seed(&rng, 3);
+    double score[] = {5, 1, 3, 0};
+    int failed[] = {0, 0, 0, 1};
+    int wins[4] = {0};
+    for (int i = 0; i < 4000; i++)
+        wins[ga_ops_tournament(score, failed, 4, 2, &rng)]++;
+    /* k = 2 with replacement: P(index 1 wins) = 1 - (3/4)^2 = 7/16 */
+    cr_assert(wins[1] > 1600 && wins[1] < 1900, "best won %d", wins[1]);
+    /* the failure wins only against itself: 1/16 */
+    cr_assert(wins[3] > 150 && wins[3] < 350, "failure won %d", wins[3]);
+    cr_assert_gt(wins[1], wins[2]);
+    cr_assert_gt(wins[2], wins[0]);
+}
+
+/* ---- random generator ---- */
+
+Test(rng, sequence_is_pinned)
+{
+    /* splitmix64(0) is 0xe220a8397b1dcdaf (Vigna's reference); the xoshiro256** outputs for
+     * seed 42 are pinned so that any change to the generator, which would change every run
+     * of every job, fails here. */
+    struct ga_rng rng;
+    ga_rng_seed(&rng, 0);
+    cr_assert_eq(rng.s[0], 0xe220a8397b1dcdafu);
+    ga_rng_seed(&rng, 42);
+    cr_assert_eq(ga_rng_next(&rng), 0x15780b2e0c2ec716u);
+    cr_assert_eq(ga_rng_next(&rng), 0x6104d9866d113a7eu);
+    cr_assert_eq(ga_rng_next(&rng), 0xae17533239e499a1u);
+}
+
+Test(rng, bounded_draws)
+{
+    struct ga_rng rng;
+    int seen[5] = {0};
+    ga_rng_seed(&rng, 9);
+    for (int i = 0; i < 5000; i++) {
+        uint64_t k = ga_rng_below(&rng, 5);
+        cr_assert_lt(k, 5u);
+        seen[k]++;
+        double u = ga_rng_uniform(&rng);
+        cr_assert(u >= 0 && u < 1);
+    }
+    for (int i = 0; i < 5; i++)
+        cr_assert(seen[i] > 850 && seen[i] < 1150, "value %d seen %d", i, seen[i]);
+}
+
+/* ---- configuration ---- */
+
+Test(config, presets_are_table_1)
+{
+    static const struct {
+        const char *name;
+        size_t init, pop;
+        unsigned gens;
+        double pc, pm;
+        size_t conv_n;
+        double tol;
+        size_t maxit;
+    } t[] = {
+        {"fast", 20, 10, 20, 1.00, 0.001, 5, 0.1, 50},
+        {"medium", 40, 20, 20, 1.00, 0.001, 5, 0.1, 90},
+        {"slow", 60, 30, 20, 0.80, 0.05, 7, 0.1, 400},
+    };
+    for (size_t i = 0; i < 3; i++) {
+        struct ga_config c;
+        cr_assert_eq(ga_config_preset(t[i].name, &c), 0);
+        cr_assert_eq(c.initial_population, t[i].init, "%s", t[i].name);
+        cr_assert_eq(c.population, t[i].pop, "%s", t[i].name);
+        cr_assert_eq(c.max_generations, t[i].gens, "%s", t[i].name);
+        cr_assert_eq(c.crossover, t[i].pc, "%s", t[i].name);
+        cr_assert_eq(c.mutation, t[i].pm, "%s", t[i].name);
+        cr_assert_eq(c.converge_n, t[i].conv_n, "%s", t[i].name);
+        cr_assert_eq(c.converge_tol, t[i].tol, "%s", t[i].name);
+        cr_assert_eq(c.max_iterations, t[i].maxit, "%s", t[i].name);
+        cr_assert_eq(c.selection, GA_ROULETTE);
+    }
+    struct ga_config c;
+    cr_assert_eq(ga_config_preset("turbo", &c), GA_EINVAL);
+    cr_assert_eq(ga_config_preset(NULL, &c), GA_EINVAL);
+}
+
+Test(config, bad_space_and_config_are_reported)
+{
+    struct ga_config cfg;
+    char err[256];
+    ga_config_preset("fast", &cfg);
+
+    struct ga_var inverted[] = {{"size", GA_REAL, 2, 1, 0, 0}};
+    struct ga_space s1 = {inverted, 1};
+    cr_assert_null(ga_new(&s1, &cfg, 1, err, sizeof err));
+    cr_assert_not_null(strstr(err, "size"), "message names the variable: %s", err);
+
+    struct ga_var crowded[] = {{"alg", GA_CATEGORICAL, 0, 0, 5, 2}};
+    struct ga_space s2 = {crowded, 1};
+    cr_assert_null(ga_new(&s2, &cfg, 1, err, sizeof err));
+    cr_assert_not_null(strstr(err, "alg"), "%s", err);
+
+    struct ga_var wide[] = {{"x", GA_REAL, 0, 1, 0, 31}};
+    struct ga_space s3 = {wide, 1};
+    cr_assert_null(ga_new(&s3, &cfg, 1, err, sizeof err));
+
+    struct ga_var fractional[] = {{"n", GA_INT, 0, 2.5, 0, 0}};
+    struct ga_space s4 = {fractional, 1};
+    cr_assert_null(ga_new(&s4, &cfg, 1, err, sizeof err));
+
+    struct ga_space none = {mixed_vars, 0};
+    cr_assert_null(ga_new(&none, &cfg, 1, err, sizeof err));
+
+    struct ga_config bad = cfg;
+    bad.mutation = 1.5;
+    cr_assert_null(ga_new(&mixed, &bad, 1, err, sizeof err));
+    cr_assert_not_null(strstr(err, "mutation"), "%s", err);
+    bad = cfg;
+    bad.population = 0;
+    cr_assert_null(ga_new(&mixed, &bad, 1, err, sizeof err));
+    bad = cfg;
+    bad.max_generations = 0;
+    cr_assert_null(ga_new(&mixed, &bad, 1, NULL, 0)); /* err may be NULL */
+}
+
+/* ---- ask / tell ---- */
+
+Test(ga, first_generation_and_tell_errors)
+{
+    struct ga *ga = make("fast", 1, NULL);
+    const struct ga_candidate *c;
+    size_t n;
+    char err[256];
+
+    cr_assert_eq(ga_tell(ga, 0, 1, 0, 0, err, sizeof err), GA_ESTATE, "tell before ask");
+    cr_assert_eq(ga_ask(ga, &c, &n), 0);
+    cr_assert_eq(n, 20u);
+    for (size_t i = 0; i < n; i++) {
+        cr_assert(c[i].values[0] >= 0.1 && c[i].values[0] <= 0.7);
+        cr_assert(c[i].values[1] >= 0 && c[i].values[1] <= 10);
+        cr_assert_eq(c[i].values[1], round(c[i].values[1]));
+        cr_assert(c[i].values[2] >= 0 && c[i].values[2] < 5);
+        cr_assert(c[i].values[3] == 0 || c[i].values[3] == 1);
+        cr_assert(!c[i].told && !c[i].seeded);
+    }
+    cr_assert_eq(ga_best(ga, NULL, NULL), GA_ENOENT);
+    cr_assert_eq(ga_tell(ga, 20, 1, 0, 0, err, sizeof err), GA_EINVAL);
+    cr_assert_eq(ga_tell(ga, 0, NAN, 0, 0, err, sizeof err), GA_EINVAL);
+    cr_assert_eq(ga_tell(ga, 0, INFINITY, 0, 0, err, sizeof err), GA_EINVAL);
+    cr_assert_eq(ga_tell(ga, 0, 2.0, 0, 0, err, sizeof err), 0);
+    cr_assert_eq(ga_tell(ga, 0, 1.0, 0, 0, err, sizeof err), GA_ESTATE, "told twice");
+    cr_assert(c[0].told && c[0].score == 2.0);
+    /* asking again mid-generation returns the same candidates */
+    const struct ga_candidate *again;
+    size_t n2;
+    ga_ask(ga, &again, &n2);
+    cr_assert_eq(again, c);
+    cr_assert_eq(n2, n);
+    ga_free(ga);
+}
+
+Test(ga, tell_order_does_not_matter)
+{
+    struct ga *a = make("fast", 11, NULL), *b = make("fast", 11, NULL);
+    const struct ga_candidate *ca, *cb;
+    size_t na, nb;
+    char err[256];
+    ga_ask(a, &ca, &na);
+    ga_ask(b, &cb, &nb);
+    cr_assert_eq(na, nb);
+    /* a in order, b in reverse; scores from the values, so both get the same */
+    int fa[64], fb[64];
+    for (size_t i = 0; i < na; i++) {
+        fa[i] = ca[i].clone;
+        fb[i] = cb[nb - 1 - i].clone;
+    }
+    for (size_t i = 0; i < na; i++)
+        if (!fa[i])
+            cr_assert_eq(ga_tell(a, i, bowl(ca[i].values), 0, 0, err, sizeof err), 0);
+    for (size_t i = 0; i < nb; i++) {
+        size_t j = nb - 1 - i;
+        if (!fb[i])
+            cr_assert_eq(ga_tell(b, j, bowl(cb[j].values), 0, 0, err, sizeof err), 0);
+    }
+    ga_ask(a, &ca, &na);
+    ga_ask(b, &cb, &nb);
+    cr_assert_eq(na, 10u);
+    cr_assert_eq(na, nb);
+    for (size_t i = 0; i < na; i++)
+        cr_assert_arr_eq(ca[i].values, cb[i].values, 4 * sizeof(double), "child %zu", i);
+    ga_free(a);
+    ga_free(b);
+}
+
+static double fails_above_half(const double *v, int *failed)
+{
+    *failed = v[0] > 0.4;
+    return *failed ? -1000 : bowl(v); /* a failure's score is ignored, however good */
+}
+
+Test(ga, failures_are_never_best)
+{
+    struct ga *ga = make("fast", 5, NULL);
+    run(ga, fails_above_half);
+    double v[4], s;
+    cr_assert_eq(ga_best(ga, v, &s), 0);
+    cr_assert_leq(v[0], 0.4);
+    cr_assert_eq(s, bowl(v));
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_gt(st.failures, 0u);
+    ga_free(ga);
+
+    /* when everything fails there is no best */
+    struct ga_config cfg;
+    ga_config_preset("fast", &cfg);
+    cfg.max_generations = 2;
+    ga = make(NULL, 5, &cfg);
+    const struct ga_candidate *c;
+    size_t n;
+    ga_ask(ga, &c, &n);
+    for (size_t i = 0; i < n; i++)
+        if (!c[i].clone)
+            ga_tell(ga, i, 0, 1, 0, NULL, 0);
+    cr_assert_eq(ga_best(ga, v, &s), GA_ENOENT);
+    ga_free(ga);
+}
+
+/* Parents are visible in the serialized state: after every generation the best evaluation so
+ * far must be among them (paper: generational elitism), and the best never gets worse. */
+Test(ga, elitism_keeps_the_best)
+{
+    struct ga_config cfg;
+    ga_config_preset("slow", &cfg);
+    cfg.converge_n = 0;
+    cfg.max_iterations = 0;
+    struct ga *ga = make(NULL, 21, &cfg);
+    double prev = INFINITY;
+    int generations = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        tell_generation(ga, bowl_ok);
+        generations++;
+        double best;
+        cr_assert_eq(ga_best(ga, NULL, &best), 0);
+        cr_assert_leq(best, prev);
+        prev = best;
+        json_t *st = ga_to_json(ga);
+        cr_assert_not_null(st);
+        json_t *parents = json_object_get(st, "parents");
+        int found = 0;
+        for (size_t i = 0; i < json_array_size(parents); i++) {
+            json_t *s = json_object_get(json_array_get(parents, i), "score");
+            found |= json_is_number(s) && json_number_value(s) == best;
+        }
+        cr_assert(found, "generation %d: best %g is not a parent", generations, best);
+        cr_assert_eq(json_array_size(parents), 30u);
+        json_decref(st);
+    }
+    cr_assert_eq(ga_done(ga), GA_MAX_GENERATIONS);
+    ga_free(ga);
+}
+
+/* ---- clones ---- */
+
+static double fails_sometimes(const double *v, int *failed)
+{
+    *failed = v[2] == 4;
+    return bowl(v);
+}
+
+
+static const struct ga_var tiny_vars[] = {
+    {"a", GA_BOOL, 0, 0, 0, 1},
+    {"b", GA_CATEGORICAL, 0, 0, 2, 1},
+};
+static const struct ga_space tiny = {tiny_vars, 2}; /* 4 parameter sets in all */
+
+static int evaluations;
+static double tiny_score(const double *v, int *failed)
+{
+    evaluations++;
+    *failed = v[0] == 1 && v[1] == 1;
+    return v[0] + 2 * v[1];
+}
+
+Test(ga, clones_are_looked_up_not_evaluated)
+{
+    struct ga_config cfg;
+    ga_config_preset("slow", &cfg);
+    cfg.initial_population = 8;
+    cfg.population = 4;
+    cfg.converge_n = 0;
+    char err[256];
+    struct ga *ga = ga_new(&tiny, &cfg, 2, err, sizeof err);
+    cr_assert_not_null(ga, "%s", err);
+
+    const struct ga_candidate *c;
+    size_t n, siblings = 0;
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(n, 8u);
+    /* 8 candidates over 4 sets: at least 4 are siblings, each naming an earlier original */
+    for (size_t i = 0; i < n; i++) {
+        if (c[i].clone != GA_CLONE_SIBLING)
+            continue;
+        siblings++;
+        cr_assert_lt(c[i].clone_of, i);
+        cr_assert_eq(c[c[i].clone_of].clone, GA_CLONE_NONE);
+        cr_assert_arr_eq(c[i].values, c[c[i].clone_of].values, 2 * sizeof(double));
+        cr_assert_eq(ga_tell(ga, i, 1, 0, 0, err, sizeof err), GA_ESTATE, "told a clone");
+    }
+    cr_assert_geq(siblings, 4u);
+
+    evaluations = 0;
+    run(ga, tiny_score);
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    /* the whole space is 4 sets: after that every child is a history clone, generations
+     * complete by themselves and the run ends on max_generations */
+    cr_assert_leq(evaluations, 4);
+    cr_assert_eq(st.meshes, (size_t)evaluations);
+    cr_assert_eq(st.history, st.meshes);
+    cr_assert_eq(ga_done(ga), GA_MAX_GENERATIONS);
+    cr_assert_eq(st.generation, 20u);
+    cr_assert_geq(st.clones, siblings + 4 * 19 - 4, "clones %zu", st.clones);
+    double v[2], s;
+    cr_assert_eq(ga_best(ga, v, &s), 0);
+    cr_assert(v[0] == 0 && v[1] == 0 && s == 0);
+    ga_free(ga);
+}
+
+/* With pm = 0.001 most children of the fast preset repeat a parent: they arrive as history
+ * clones, already told with the score (or failure) of the earlier evaluation. */
+Test(ga, history_clone_carries_score_and_failure)
+{
+    struct ga *ga = make("fast", 4, NULL);
+    int history_clones = 0;
+    tell_generation(ga, fails_sometimes);
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(ga, &c, &n);
+        for (size_t i = 0; i < n; i++) {
+            if (c[i].clone != GA_CLONE_HISTORY)
+                continue;
+            history_clones++;
+            int failed;
+            double s = fails_sometimes(c[i].values, &failed);
+            cr_assert(c[i].told);
+            cr_assert_eq(c[i].failed, failed);
+            if (!failed)
+                cr_assert_eq(c[i].score, s);
+        }
+        tell_generation(ga, fails_sometimes);
+    }
+    cr_assert_gt(history_clones, 0);
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_eq(st.history, st.meshes, "a clone is never evaluated twice");
+    ga_free(ga);
+}
+
+Test(ga, external_scores_do_not_count_as_meshes)
+{
+    struct ga_config cfg;
+    ga_config_preset("fast", &cfg);
+    cfg.converge_n = 0;
+    cfg.max_iterations = 25;
+    struct ga *ga = make(NULL, 8, &cfg);
+    /* every score comes from the cache: max_iterations never triggers */
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n, last = 0;
+        ga_ask(ga, &c, &n);
+        for (size_t i = 0; i < n; i++)
+            if (!c[i].clone)
+                last = i;
+        for (size_t i = 0; i <= last; i++)
+            if (!c[i].clone)
+                cr_assert_eq(ga_tell(ga, i, bowl(c[i].values), 0, 1, NULL, 0), 0);
+    }
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_eq(ga_done(ga), GA_MAX_GENERATIONS);
+    cr_assert_eq(st.meshes, 0u);
+    cr_assert_gt(st.external, 25u);
+    cr_assert_eq(st.external, st.history);
+    ga_free(ga);
+}
+
+/* ---- stopping ---- */
+
+Test(stop, max_iterations_counts_meshes)
+{
+    static const char *names[] = {"fast", "medium", "slow"};
+    for (int p = 0; p < 3; p++) {
+        struct ga_config cfg;
+        ga_config_preset(names[p], &cfg);
+        cfg.converge_n = 0;
+        cfg.max_generations = 100; /* slow's clones would end it on generations first */
+        struct ga *ga = make(NULL, 31, &cfg);
+        run(ga, bowl_ok);
+        struct ga_stats st;
+        ga_stats(ga, &st);
+        cr_assert_eq(ga_done(ga), GA_MAX_ITERATIONS, "%s stopped: %s", names[p],
+                     ga_stop_name(ga_done(ga)));
+        cr_assert_geq(st.meshes, cfg.max_iterations);
+        /* checked between generations: overshoot is less than one generation */
+        cr_assert_lt(st.meshes, cfg.max_iterations + cfg.population);
+        ga_free(ga);
+    }
+}
+
+Test(stop, max_generations)
+{
+    struct ga_config cfg;
+    ga_config_preset("medium", &cfg);
+    cfg.converge_n = 0;
+    cfg.max_iterations = 0;
+    cfg.max_generations = 3;
+    struct ga *ga = make(NULL, 3, &cfg);
+    int asked = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        tell_generation(ga, bowl_ok);
+        asked++;
+    }
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_eq(ga_done(ga), GA_MAX_GENERATIONS);
+    cr_assert_eq(st.generation, 3u);
+    cr_assert_leq(asked, 3);
+    const struct ga_candidate *c;
+    size_t n;
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(n, 0u, "a stopped GA asks nothing");
+    cr_assert_eq(ga_tell(ga, 0, 1, 0, 0, NULL, 0), GA_ESTATE);
+    ga_free(ga);
+}
+
+static double flat(const double *v, int *failed)
+{
+    *failed = 0;
+    return 2.0 + v[0] * 0.01; /* all within 0.006 */
+}
+
+static double steep(const double *v, int *failed)
+{
+    *failed = 0;
+    return 1000 * v[0] + 100 * v[1]; /* distinct sets are >= 2.3 apart */
+}
+
+Test(stop, convergence_on_the_best_n_of_the_history)
+{
+    struct ga *ga = make("fast", 4, NULL);
+    tell_generation(ga, flat);
+    cr_assert_eq(ga_done(ga), GA_CONVERGED, "stopped: %s", ga_stop_name(ga_done(ga)));
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_eq(st.generation, 1u);
+    ga_free(ga);
+
+    ga = make("fast", 4, NULL);
+    run(ga, steep);
+    cr_assert_neq(ga_done(ga), GA_CONVERGED);
+    ga_free(ga);
+
+    /* 5 within 0.1 but only 4 successes: not converged; failures are not counted */
+    struct ga_config cfg;
+    ga_config_preset("fast", &cfg);
+    cfg.initial_population = 8;
+    cfg.population = 4;
+    ga = make(NULL, 4, &cfg);
+    const struct ga_candidate *c;
+    size_t n;
+    ga_ask(ga, &c, &n);
+    size_t ok = 0, last = 0;
+    for (size_t i = 0; i < n; i++)
+        if (!c[i].clone)
+            last = i;
+    for (size_t i = 0; i <= last; i++)
+        if (!c[i].clone)
+            ga_tell(ga, i, 1.0, ok++ >= 4, 0, NULL, 0);
+    cr_assert_eq(ga_done(ga), GA_RUNNING);
+    ga_free(ga);
+}
+
+/* ---- seeds ---- */
+
+Test(seed, designs_lead_the_first_generation_exactly)
+{
+    struct ga *ga = make("fast", 6, NULL);
+    double defaults[4] = {0.4321, 7, 3, 1}; /* 0.4321 is not on the 8-bit grid */
+    double other[4] = {0.7, 0, 0, 0};
+    char err[256];
+    cr_assert_eq(ga_seed_design(ga, defaults, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(ga_seed_design(ga, other, err, sizeof err), 0, "%s", err);
+    double bad[4] = {0.8, 7, 3, 1};
+    cr_assert_eq(ga_seed_design(ga, bad, err, sizeof err), GA_EINVAL);
+    cr_assert_not_null(strstr(err, "size"), "%s", err);
+    double badcat[4] = {0.4, 7, 5, 1};
+    cr_assert_eq(ga_seed_design(ga, badcat, err, sizeof err), GA_EINVAL);
+
+    const struct ga_candidate *c;
+    size_t n;
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(n, 20u);
+    cr_assert_arr_eq(c[0].values, defaults, sizeof defaults);
+    cr_assert_arr_eq(c[1].values, other, sizeof other);
+    cr_assert(c[0].seeded && c[1].seeded && !c[2].seeded);
+    cr_assert_eq(ga_seed_design(ga, defaults, err, sizeof err), GA_ESTATE, "too late");
+
+    /* the result is never worse than the seeded default */
+    run(ga, bowl_ok);
+    double s;
+    ga_best(ga, NULL, &s);
+    cr_assert_leq(s, bowl(defaults));
+    ga_free(ga);
+
+    struct ga_config cfg;
+    ga_config_preset("fast", &cfg);
+    cfg.initial_population = 2;
+    ga = make(NULL, 6, &cfg);
+    cr_assert_eq(ga_seed_design(ga, defaults, NULL, 0), 0);
+    cr_assert_eq(ga_seed_design(ga, defaults, NULL, 0), 0);
+    cr_assert_eq(ga_seed_design(ga, defaults, NULL, 0), GA_ESTATE, "more than fit");
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(c[1].clone, GA_CLONE_SIBLING, "a repeated seed is a clone");
+    ga_free(ga);
+}
+
+/* ---- determinism and state ---- */
+
+Test(state, same_seed_same_run)
+{
+    struct transcript a = {0}, b = {0}, d = {0};
+    struct ga *x = make("slow", 77, NULL), *y = make("slow", 77, NULL), *z = make("slow", 78, NULL);
+    run_recorded(x, bowl_ok, &a);
+    run_recorded(y, bowl_ok, &b);
+    run_recorded(z, bowl_ok, &d);
+    assert_same(&a, &b);
+    cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0,
+              "another seed must give another run");
+    ga_free(x);
+    ga_free(y);
+    ga_free(z);
+    free(a.v);
+    free(b.v);
+    free(d.v);
+}
+
+static struct ga *reload(const struct ga *ga)
+{
+    char err[256] = "";
+    json_t *st = ga_to_json(ga);
+    cr_assert_not_null(st);
+    char *text = json_dumps(st, JSON_COMPACT);
+    json_decref(st);
+    json_error_t jerr;
+    json_t *back = json_loads(text, 0, &jerr);
+    cr_assert_not_null(back, "%s", jerr.text);
+    struct ga *copy = ga_from_json(back, err, sizeof err);
+    cr_assert_not_null(copy, "ga_from_json: %s", err);
+    /* the reloaded state serializes to the same text */
+    json_t *again = ga_to_json(copy);
+    char *text2 = json_dumps(again, JSON_COMPACT);
+    cr_assert_str_eq(text, text2);
+    free(text);
+    free(text2);
+    json_decref(again);
+    json_decref(back);
+    return copy;
+}
+
+
+/* Checkpoint at every kind of point (before start with seeds, mid-generation, between
+ * generations), resume from the JSON text, and the rest of the run is identical. */
+Test(state, resume_continues_identically)
+{
+    static const char *names[] = {"fast", "slow"};
+    for (int p = 0; p < 2; p++) {
+        for (int stop_after = 0; stop_after < 40; stop_after += 7) {
+            struct ga *orig = make(names[p], 1234, NULL);
+            double defaults[4] = {0.333, 2, 1, 0};
+            ga_seed_design(orig, defaults, NULL, 0);
+            struct ga *copy = NULL;
+            int tells = 0;
+            if (stop_after == 0)
+                copy = reload(orig);
+            while (!copy && ga_done(orig) == GA_RUNNING) {
+                const struct ga_candidate *c;
+                size_t n;
+                ga_ask(orig, &c, &n);
+                for (size_t i = 0; i < n && !copy; i++) {
+                    if (c[i].clone || c[i].told)
+                        continue;
+                    int failed;
+                    double s = fails_sometimes(c[i].values, &failed);
+                    int was_last = 0;
+                    size_t untold = 0;
+                    for (size_t j = 0; j < n; j++)
+                        untold += !c[j].clone && !c[j].told;
+                    was_last = untold == 1;
+                    cr_assert_eq(ga_tell(orig, i, s, failed, i % 5 == 0, NULL, 0), 0);
+                    if (++tells == stop_after)
+                        copy = reload(orig);
+                    if (was_last)
+                        break;
+                }
+            }
+            cr_assert_not_null(copy, "%s: run ended before %d tells", names[p], stop_after);
+            struct transcript a = {0}, b = {0};
+            run_recorded(orig, fails_sometimes, &a);
+            run_recorded(copy, fails_sometimes, &b);
+            assert_same(&a, &b);
+            struct ga_stats sa, sb;
+            ga_stats(orig, &sa);
+            ga_stats(copy, &sb);
+            cr_assert_eq(sa.generation, sb.generation);
+            cr_assert_eq(sa.meshes, sb.meshes);
+            cr_assert_eq(sa.external, sb.external);
+            cr_assert_eq(sa.clones, sb.clones);
+            cr_assert_eq(sa.failures, sb.failures);
+            cr_assert_eq(sa.history, sb.history);
+            free(a.v);
+            free(b.v);
+            ga_free(orig);
+            ga_free(copy);
+        }
+    }
+}
+
+Test(state, tournament_runs_resume_too)
+{
+    struct ga_config cfg;
+    ga_config_preset("medium", &cfg);
+    cfg.selection = GA_TOURNAMENT;
+    cfg.tournament_size = 3;
+    struct ga *orig = make(NULL, 99, &cfg);
+    tell_generation(orig, bowl_ok);
+    tell_generation(orig, bowl_ok);
+    struct ga *copy = reload(orig);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_ok, &a);
+    run_recorded(copy, bowl_ok, &b);
+    assert_same(&a, &b);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(copy);
+}
+
+static struct ga *load_text(const char *text, char *err, size_t errlen)
+{
+    json_error_t jerr;
+    json_t *j = json_loads(text, 0, &jerr);
+    cr_assert_not_null(j, "%s", jerr.text);
+    struct ga *ga = ga_from_json(j, err, errlen);
+    json_decref(j);
+    return ga;
+}
+
+/* Replaces the first occurrence of `from` in the serialized state with `to`. */
+static struct ga *load_tampered(const struct ga *ga, const char *from, const char *to,
+                                char *err, size_t errlen)
+{
+    json_t *st = ga_to_json(ga);
+    char *text = json_dumps(st, JSON_COMPACT);
+    json_decref(st);
+    char *at = strstr(text, from);
+    cr_assert_not_null(at, "%s not in state", from);
+    size_t len = strlen(text) - strlen(from) + strlen(to) + 1;
+    char *out = malloc(len);
+    size_t head = (size_t)(at - text);
+    memcpy(out, text, head);
+    strcpy(out + head, to);
+    strcat(out, at + strlen(from));
+    struct ga *loaded = load_text(out, err, errlen);
+    free(text);
+    free(out);
+    return loaded;
+}
+
+Test(state, bad_states_are_rejected_with_a_message)
+{
+    char err[256];
+    err[0] = '\0';
+    cr_assert_null(load_text("{\"format\":\"other\"}", err, sizeof err));
+    cr_assert_neq(err[0], '\0');
+    cr_assert_null(load_text("[1,2]", err, sizeof err));
+
+    struct ga *ga = make("fast", 12, NULL);
+    tell_generation(ga, bowl_ok);
+    struct ga *bad;
+    /* each tampering must be caught */
+    bad = load_tampered(ga, "\"genes\":\"", "\"genes\":\"2", err, sizeof err);
+    cr_assert_null(bad);
+    cr_assert_not_null(strstr(err, "genes"), "%s", err);
+    bad = load_tampered(ga, "\"type\":\"real\"", "\"type\":\"complex\"", err, sizeof err);
+    cr_assert_null(bad);
+    bad = load_tampered(ga, "\"selection\":\"roulette\"", "\"selection\":\"lottery\"", err,
+                        sizeof err);
+    cr_assert_null(bad);
+    bad = load_tampered(ga, "\"mutation\":", "\"mutation\":7,\"x\":", err, sizeof err);
+    cr_assert_null(bad, "mutation 7 must be rejected");
+    bad = load_tampered(ga, "\"rng\":[\"", "\"rng\":[\"zz", err, sizeof err);
+    cr_assert_null(bad);
+    bad = load_tampered(ga, "\"version\":1", "\"version\":2", err, sizeof err);
+    cr_assert_null(bad);
+    bad = load_tampered(ga, "\"history\":[", "\"history\":[{\"values\":[9,0,0,0],\"score\":1},",
+                        err, sizeof err);
+    cr_assert_null(bad, "a value outside the space must be rejected");
+    cr_assert_not_null(strstr(err, "history[0]"), "%s", err);
+    /* untampered, it loads */
+    bad = load_tampered(ga, "\"format\"", "\"format\"", err, sizeof err);
+    cr_assert_not_null(bad, "%s", err);
+    ga_free(bad);
+    ga_free(ga);
+}
