@@ -4,6 +4,12 @@
  * scoring with mesh/metric) linked with exactly one adapter that exports `adapter_ops`. The
  * adapter only turns (geometry, parameter values) into a struct mesh; it never scores and never
  * writes to stdout (stdout is the protocol channel; logs go to stderr).
+ *
+ * Process model (adapters/PROTOCOL.md, "Determinism"): load() runs in the worker process and
+ * its result is kept while the geometry is reused; mesh() runs in a child forked for that one
+ * evaluation, under the memory limit and the timeout, and the child exits afterwards. So mesh()
+ * may change global state freely (options, a generated mesh) and never needs to undo it, and a
+ * crash inside mesh() costs only that evaluation.
  */
 #ifndef ADAPTERS_ADAPTER_H
 #define ADAPTERS_ADAPTER_H
@@ -28,6 +34,11 @@ struct adapter_param {
     double def;
     int relative;
     const char *meaning;
+    /* Categorical values a request may ask for that stay out of the default search space (Gmsh's
+     * Mesh.Algorithm 8, which crashes Debian's build); describe lists them as "also_accepted".
+     * Optional: NULL / 0. */
+    const double *extra_values;
+    size_t nextra;
 };
 
 struct adapter_ops {
@@ -44,6 +55,11 @@ struct adapter_ops {
      * space lists is present, already validated and with relative sizes resolved). Fills `out`
      * (initialised by the caller). Returns 0 or a negative code with a message. */
     int (*mesh)(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen);
+    /* Optional (NULL if unused): called once at start-up with the command-line arguments the
+     * worker loop did not consume (argv[0] is the program), before version() or space(). The
+     * exec adapter reads its --config here. Returns 0 or a negative code with a message; the
+     * worker then exits with status 2. */
+    int (*init)(int argc, char **argv, char *err, size_t errlen);
 };
 
 extern const struct adapter_ops adapter_ops;
