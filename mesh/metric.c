@@ -115,25 +115,43 @@ int metric_quad_shape(const double *p0, const double *p1, const double *p2, cons
 
     /* Corner angles measured inside the element, oriented by n: a corner turning the wrong way
      * round (reflex) reads above 180. */
-    s->max_angle = 0.0;
-    for (i = 0; i < 4; i++) {
-        double a[3], b[3], c[3], ang;
-        memcpy(a, e[i], sizeof(a));               /* towards the next corner */
-        vsub(b, p[(i + 3) % 4], p[i]);            /* towards the previous corner */
-        vcross(c, a, b);
-        ang = atan2(vdot(c, n) / (vlen(n) > 0 ? vlen(n) : 1.0), vdot(a, b)) * RAD2DEG;
-        if (ang < 0.0)
-            ang += 360.0;
-        if (ang > s->max_angle)
-            s->max_angle = ang;
-    }
-
-    /* Parallel deviation: opposite edges oriented the same way (e2, e3 reversed). */
+    /* Corner angles measured inside the element, oriented by n: a corner turning the wrong way
+     * round (reflex) reads above 180. Corners are ranked by a pseudo-angle (monotone in the
+     * angle, no trigonometry) and only the largest is converted: atan2 was most of the cost. */
     {
-        double r2[3] = {-e[2][0], -e[2][1], -e[2][2]};
-        double r3[3] = {-e[3][0], -e[3][1], -e[3][2]};
-        double a = vangle(e[0], r2), b = vangle(e[1], r3);
-        s->parallel_deviation = a > b ? a : b;
+        double len[4], key_best = -1.0, nl = vlen(n);
+        int best = 0;
+        for (i = 0; i < 4; i++)
+            len[i] = vlen(e[i]);
+        for (i = 0; i < 4; i++) {
+            const double *a = e[i], *bp = e[(i + 3) % 4]; /* to the next; from the previous */
+            double c[3], cosn, key, ll = len[i] * len[(i + 3) % 4];
+            double b[3] = {-bp[0], -bp[1], -bp[2]};         /* towards the previous corner */
+            vcross(c, a, b);
+            cosn = ll > 0 ? vdot(a, b) / ll : 1.0;
+            key = vdot(c, n) >= 0.0 ? 1.0 - cosn : 3.0 + cosn;
+            if (key > key_best) {
+                key_best = key;
+                best = i;
+            }
+        }
+        {
+            const double *a = e[best], *bp = e[(best + 3) % 4];
+            double c[3], b[3] = {-bp[0], -bp[1], -bp[2]}, ang;
+            vcross(c, a, b);
+            ang = atan2(vdot(c, n) / (nl > 0 ? nl : 1.0), vdot(a, b)) * RAD2DEG;
+            s->max_angle = ang < 0.0 ? ang + 360.0 : ang;
+        }
+
+        /* Parallel deviation: opposite edges oriented the same way (e2, e3 reversed); the
+         * larger angle is the one with the smaller cosine. */
+        {
+            double c02 = len[0] * len[2] > 0 ? -vdot(e[0], e[2]) / (len[0] * len[2]) : 1.0;
+            double c13 = len[1] * len[3] > 0 ? -vdot(e[1], e[3]) / (len[1] * len[3]) : 1.0;
+            int k = c02 <= c13 ? 0 : 1;
+            double r[3] = {-e[k + 2][0], -e[k + 2][1], -e[k + 2][2]};
+            s->parallel_deviation = vangle(e[k], r);
+        }
     }
 
     s->longest_edge = longest_of(&e[0][0], 4);
@@ -188,14 +206,27 @@ int metric_tri_shape(const double *p0, const double *p1, const double *p2,
     }
     s->aspect_ratio = worst / sqrt(3.0);
 
-    s->max_angle = 0.0;
-    for (i = 0; i < 3; i++) {
-        double a[3], b[3], ang;
-        vsub(a, p[(i + 1) % 3], p[i]);
-        vsub(b, p[(i + 2) % 3], p[i]);
-        ang = vangle(a, b);
-        if (ang > s->max_angle)
-            s->max_angle = ang;
+    /* Rank corners by normalised cosine; one atan2 for the widest. */
+    {
+        double len[3], cbest = 2.0;
+        int best = 0;
+        for (i = 0; i < 3; i++)
+            len[i] = vlen(e[i]);
+        for (i = 0; i < 3; i++) {
+            /* corner i: edges e[i] (to the next) and -e[i-1] (to the previous) */
+            const double *bp = e[(i + 2) % 3];
+            double ll = len[i] * len[(i + 2) % 3];
+            double cosn = ll > 0 ? -vdot(e[i], bp) / ll : 1.0;
+            if (cosn < cbest) {
+                cbest = cosn;
+                best = i;
+            }
+        }
+        {
+            const double *bp = e[(best + 2) % 3];
+            double b[3] = {-bp[0], -bp[1], -bp[2]};
+            s->max_angle = vangle(e[best], b);
+        }
     }
     s->parallel_deviation = NAN;
     s->longest_edge = longest_of(&e[0][0], 3);
@@ -219,6 +250,41 @@ void metric_settings_default(struct metric_settings *s)
 
 /* ---- per-mesh measurement ---- */
 
+/* Scratch buffers by role. They live in a metric_workspace so that a caller scoring many meshes
+ * (a worker, the benchmark) reuses warm memory: at a million elements, first-touch page faults
+ * on fresh allocations cost more than the geometry itself. */
+enum ws_slot { WS_VAL, WS_INVERTED, WS_ENT_OF, WS_REF, WS_FIRST, WS_USE, WS_FILL, WS_VALENCE,
+               WS_BOUNDARY, WS_NSLOTS };
+_Static_assert(WS_NSLOTS == METRIC_WS_SLOTS, "metric.h sizes the workspace for every slot");
+
+/* Returns a buffer of at least `bytes` for `slot` (zeroed if asked), or NULL. Borrowed: valid
+ * until the workspace is freed or the slot is asked for again. */
+static void *ws_get(struct metric_workspace *ws, enum ws_slot slot, size_t bytes, int zero)
+{
+    if (bytes == 0)
+        bytes = 1;
+    if (ws->cap[slot] < bytes) {
+        void *p = realloc(ws->buf[slot], bytes);
+        if (!p)
+            return NULL;
+        ws->buf[slot] = p;
+        ws->cap[slot] = bytes;
+    }
+    if (zero)
+        memset(ws->buf[slot], 0, bytes);
+    return ws->buf[slot];
+}
+
+void metric_workspace_free(struct metric_workspace *ws)
+{
+    int i;
+    for (i = 0; i < METRIC_WS_SLOTS; i++) {
+        free(ws->buf[i]);
+        ws->buf[i] = NULL;
+        ws->cap[i] = 0;
+    }
+}
+
 /* Edge incidence in compressed rows keyed by the lower node index: for node a, the entries
  * first[a]..first[a+1] hold every element edge (a, b) with a < b, packed as (b << 32 | element)
  * and sorted, so the uses of one edge are adjacent. Counting sort makes this linear in the
@@ -232,12 +298,6 @@ struct edge_rows {
 
 #define USE_OTHER(u) ((uint32_t)((u) >> 32))
 #define USE_ELEM(u) ((uint32_t)((u)&0xffffffffu))
-
-static void edge_rows_free(struct edge_rows *r)
-{
-    free(r->first);
-    free(r->use);
-}
 
 static int cmp_u64(const void *a, const void *b)
 {
@@ -261,7 +321,7 @@ static void sort_row(uint64_t *u, size_t n)
     }
 }
 
-static int edge_rows_build(const struct mesh *m, struct edge_rows *r)
+static int edge_rows_build(const struct mesh *m, struct metric_workspace *ws, struct edge_rows *r)
 {
     size_t i, nuse = 0;
     uint32_t *fill;
@@ -271,14 +331,11 @@ static int edge_rows_build(const struct mesh *m, struct edge_rows *r)
         nuse += m->elems[i].shape;
     if (nuse >= UINT32_MAX || m->nnodes >= UINT32_MAX)
         return MESH_ENOMEM;
-    r->first = calloc(m->nnodes + 1, sizeof(uint32_t));
-    r->use = malloc((nuse ? nuse : 1) * sizeof(uint64_t));
-    fill = malloc((m->nnodes ? m->nnodes : 1) * sizeof(uint32_t));
-    if (!r->first || !r->use || !fill) {
-        free(fill);
-        edge_rows_free(r);
+    r->first = ws_get(ws, WS_FIRST, (m->nnodes + 1) * sizeof(uint32_t), 1);
+    r->use = ws_get(ws, WS_USE, nuse * sizeof(uint64_t), 0);
+    fill = ws_get(ws, WS_FILL, m->nnodes * sizeof(uint32_t), 0);
+    if (!r->first || !r->use || !fill)
         return MESH_ENOMEM;
-    }
     for (i = 0; i < m->nelems; i++) {
         const struct mesh_elem *e = &m->elems[i];
         int k, n = e->shape;
@@ -299,7 +356,6 @@ static int edge_rows_build(const struct mesh *m, struct edge_rows *r)
             r->use[fill[lo]++] = (uint64_t)hi << 32 | (uint64_t)i;
         }
     }
-    free(fill);
     for (i = 0; i < m->nnodes; i++)
         sort_row(r->use + r->first[i], r->first[i + 1] - r->first[i]);
     return 0;
@@ -382,44 +438,51 @@ static void elem_shape(const struct mesh *m, const struct mesh_elem *e, struct m
                          mesh_node_xyz(m, e->node[2]), s);
 }
 
-/* Everything metric_measure and metric_elem_shapes share: shapes, inversion flags and the
- * edge rows (for the pattern counts). Arrays are indexed by element. */
+/* Everything metric_measure and metric_elem_shapes share: per-element shape values, inversion
+ * flags and the edge rows (for the pattern counts). Arrays are indexed by element. Only three
+ * doubles per element are kept (aspect ratio, angle excess, parallel deviation): at a million
+ * elements, memory touched is what scoring time is made of. */
 struct measure_work {
-    struct metric_shape *shape;
+    double *val; /* 3 per element */
     unsigned char *inverted;
     struct edge_rows rows;
+    double area, longest_edge;
+    size_t oversize;
 };
 
-static void measure_work_free(struct measure_work *w)
-{
-    free(w->shape);
-    free(w->inverted);
-    edge_rows_free(&w->rows);
-}
-
-static int measure_work_build(const struct mesh *m, struct measure_work *w)
+static int measure_work_build(const struct mesh *m, double max_edge, struct metric_workspace *ws,
+                              struct measure_work *w)
 {
     struct entity_sum *es = NULL;
     size_t nes = 0, capes = 0, last = 0, i;
-    double *area_vec = NULL, *ref = NULL;
+    double *ref = NULL;
     int32_t *ent_of = NULL;
     int rc = MESH_ENOMEM, need_neighbours = 0;
 
     memset(w, 0, sizeof(*w));
     if (m->nelems == 0)
         return MESH_EINVAL;
-    w->shape = malloc(m->nelems * sizeof(*w->shape));
-    w->inverted = calloc(m->nelems, 1);
-    area_vec = malloc(m->nelems * 3 * sizeof(double));
-    ent_of = malloc(m->nelems * sizeof(int32_t));
-    if (!w->shape || !w->inverted || !area_vec || !ent_of)
+    w->val = ws_get(ws, WS_VAL, m->nelems * 3 * sizeof(double), 0);
+    w->inverted = ws_get(ws, WS_INVERTED, m->nelems, 0);
+    ent_of = ws_get(ws, WS_ENT_OF, m->nelems * sizeof(int32_t), 0);
+    if (!w->val || !w->inverted || !ent_of)
         goto out;
 
     for (i = 0; i < m->nelems; i++) {
         const struct mesh_elem *e = &m->elems[i];
-        double *n = area_vec + 3 * i;
+        struct metric_shape sh;
+        double n[3], *v = w->val + 3 * i;
         int k;
-        elem_shape(m, e, &w->shape[i]);
+        elem_shape(m, e, &sh);
+        v[0] = sh.aspect_ratio;
+        v[1] = sh.max_angle - (e->shape == MESH_QUAD ? 90.0 : 60.0);
+        v[2] = sh.parallel_deviation;
+        w->inverted[i] = (unsigned char)sh.degenerate;
+        w->area += sh.area;
+        if (sh.longest_edge > w->longest_edge)
+            w->longest_edge = sh.longest_edge;
+        if (max_edge > 0 && sh.longest_edge > max_edge)
+            w->oversize++;
         elem_area_vector(m, e, n);
         k = entity_index(&es, &nes, &capes, e->entity, &last);
         if (k < 0)
@@ -436,20 +499,21 @@ static int measure_work_build(const struct mesh *m, struct measure_work *w)
             need_neighbours = 1;
     }
 
-    if ((rc = edge_rows_build(m, &w->rows)) < 0)
+    if ((rc = edge_rows_build(m, ws, &w->rows)) < 0)
         goto out;
     rc = MESH_ENOMEM;
 
     if (need_neighbours) {
         /* Reference of an element on a curved entity: the summed area vectors of the
          * neighbours across its edges, in the same entity. */
-        ref = calloc(m->nelems * 3, sizeof(double));
+        ref = ws_get(ws, WS_REF, m->nelems * 3 * sizeof(double), 1);
         if (!ref)
             goto out;
         for (i = 0; i < m->nnodes; i++) {
             uint32_t a, end = w->rows.first[i + 1], run;
             for (a = w->rows.first[i]; a < end; a += run) {
                 uint32_t ea, eb;
+                double na[3], nb[3];
                 run = edge_run(&w->rows, a, end);
                 if (run != 2) /* boundary or non-manifold edge: no single neighbour */
                     continue;
@@ -457,61 +521,64 @@ static int measure_work_build(const struct mesh *m, struct measure_work *w)
                 eb = USE_ELEM(w->rows.use[a + 1]);
                 if (ent_of[ea] != ent_of[eb])
                     continue;
-                ref[3 * ea] += area_vec[3 * eb];
-                ref[3 * ea + 1] += area_vec[3 * eb + 1];
-                ref[3 * ea + 2] += area_vec[3 * eb + 2];
-                ref[3 * eb] += area_vec[3 * ea];
-                ref[3 * eb + 1] += area_vec[3 * ea + 1];
-                ref[3 * eb + 2] += area_vec[3 * ea + 2];
+                elem_area_vector(m, &m->elems[ea], na);
+                elem_area_vector(m, &m->elems[eb], nb);
+                ref[3 * ea] += nb[0];
+                ref[3 * ea + 1] += nb[1];
+                ref[3 * ea + 2] += nb[2];
+                ref[3 * eb] += na[0];
+                ref[3 * eb + 1] += na[1];
+                ref[3 * eb + 2] += na[2];
             }
         }
     }
 
+    /* The area vector is recomputed rather than kept: one cross product is cheaper than
+     * 24 bytes per element of memory traffic. */
     for (i = 0; i < m->nelems; i++) {
         const struct entity_sum *s = &es[ent_of[i]];
         const double *r = s->planar ? s->sum : ref + 3 * i;
-        w->inverted[i] = w->shape[i].degenerate || vdot(area_vec + 3 * i, r) < 0.0;
+        double n[3];
+        if (w->inverted[i])
+            continue;
+        elem_area_vector(m, &m->elems[i], n);
+        w->inverted[i] = vdot(n, r) < 0.0;
     }
     rc = 0;
 out:
     free(es);
-    free(area_vec);
-    free(ref);
-    free(ent_of);
-    if (rc < 0)
-        measure_work_free(w);
     return rc;
 }
 
 int metric_elem_shapes(const struct mesh *m, struct metric_shape *shapes,
                        unsigned char *inverted)
 {
+    struct metric_workspace ws = METRIC_WORKSPACE_INIT;
     struct measure_work w;
-    int rc = measure_work_build(m, &w);
+    size_t i;
+    int rc = measure_work_build(m, 0, &ws, &w);
 
-    if (rc < 0)
-        return rc;
-    memcpy(shapes, w.shape, m->nelems * sizeof(*shapes));
-    memcpy(inverted, w.inverted, m->nelems);
-    measure_work_free(&w);
-    return 0;
+    if (rc == 0) {
+        for (i = 0; i < m->nelems; i++)
+            elem_shape(m, &m->elems[i], &shapes[i]);
+        memcpy(inverted, w.inverted, m->nelems);
+    }
+    metric_workspace_free(&ws);
+    return rc;
 }
 
-/* Paper eq. (1): mean absolute deviation from the mean. */
-static void mean_dev(const struct measure_work *w, size_t n, int which, int quads_only,
-                     const struct mesh *m, double *mean, double *dev, size_t *count)
+/* Paper eq. (1): mean absolute deviation from the mean, over the valid elements (and only the
+ * quads for the parallel deviation). */
+static void mean_dev(const struct measure_work *w, const struct mesh *m, int which,
+                     double *mean, double *dev, size_t *count)
 {
     double sum = 0.0, sd = 0.0;
     size_t i, c = 0;
 
-    for (i = 0; i < n; i++) {
-        double v;
-        if (w->inverted[i] || (quads_only && m->elems[i].shape != MESH_QUAD))
+    for (i = 0; i < m->nelems; i++) {
+        if (w->inverted[i] || (which == 2 && m->elems[i].shape != MESH_QUAD))
             continue;
-        v = which == 0   ? w->shape[i].aspect_ratio
-            : which == 1 ? w->shape[i].max_angle - (m->elems[i].shape == MESH_QUAD ? 90 : 60)
-                         : w->shape[i].parallel_deviation;
-        sum += v;
+        sum += w->val[3 * i + which];
         c++;
     }
     *count = c;
@@ -520,19 +587,24 @@ static void mean_dev(const struct measure_work *w, size_t n, int which, int quad
         return;
     }
     *mean = sum / (double)c;
-    for (i = 0; i < n; i++) {
-        double v;
-        if (w->inverted[i] || (quads_only && m->elems[i].shape != MESH_QUAD))
+    for (i = 0; i < m->nelems; i++) {
+        if (w->inverted[i] || (which == 2 && m->elems[i].shape != MESH_QUAD))
             continue;
-        v = which == 0   ? w->shape[i].aspect_ratio
-            : which == 1 ? w->shape[i].max_angle - (m->elems[i].shape == MESH_QUAD ? 90 : 60)
-                         : w->shape[i].parallel_deviation;
-        sd += fabs(v - *mean);
+        sd += fabs(w->val[3 * i + which] - *mean);
     }
     *dev = sd / (double)c;
 }
 
 int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *st)
+{
+    struct metric_workspace ws = METRIC_WORKSPACE_INIT;
+    int rc = metric_measure_ws(m, max_edge, &ws, st);
+    metric_workspace_free(&ws);
+    return rc;
+}
+
+int metric_measure_ws(const struct mesh *m, double max_edge, struct metric_workspace *ws,
+                      struct metric_stats *st)
 {
     struct measure_work w;
     uint32_t *valence = NULL;
@@ -541,16 +613,17 @@ int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *s
     int rc;
 
     memset(st, 0, sizeof(*st));
-    if ((rc = measure_work_build(m, &w)) < 0)
+    if ((rc = measure_work_build(m, max_edge, ws, &w)) < 0)
         return rc;
-    valence = calloc(m->nnodes ? m->nnodes : 1, sizeof(uint32_t));
-    on_boundary = calloc(m->nnodes ? m->nnodes : 1, 1);
-    if (!valence || !on_boundary) {
-        rc = MESH_ENOMEM;
-        goto out;
-    }
+    valence = ws_get(ws, WS_VALENCE, m->nnodes * sizeof(uint32_t), 1);
+    on_boundary = ws_get(ws, WS_BOUNDARY, m->nnodes, 1);
+    if (!valence || !on_boundary)
+        return MESH_ENOMEM;
 
     st->elements = m->nelems;
+    st->area = w.area;
+    st->longest_edge = w.longest_edge;
+    st->oversize = w.oversize;
     st->max_edge = max_edge > 0 ? max_edge : 0;
     for (i = 0; i < m->nelems; i++) {
         const struct mesh_elem *e = &m->elems[i];
@@ -560,11 +633,6 @@ int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *s
         else
             st->triangles++;
         st->inverted += w.inverted[i];
-        st->area += w.shape[i].area;
-        if (w.shape[i].longest_edge > st->longest_edge)
-            st->longest_edge = w.shape[i].longest_edge;
-        if (max_edge > 0 && w.shape[i].longest_edge > max_edge)
-            st->oversize++;
         for (k = 0; k < e->shape; k++)
             valence[e->node[k]]++;
     }
@@ -591,18 +659,12 @@ int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *s
             st->interior4 += valence[i] == 4;
     }
 
-    mean_dev(&w, m->nelems, 0, 0, m, &st->aspect_ratio_mean, &st->aspect_ratio_dev,
+    mean_dev(&w, m, 0, &st->aspect_ratio_mean, &st->aspect_ratio_dev, &st->shape_elements);
+    mean_dev(&w, m, 1, &st->corner_angle_excess_mean, &st->corner_angle_excess_dev,
              &st->shape_elements);
-    mean_dev(&w, m->nelems, 1, 0, m, &st->corner_angle_excess_mean,
-             &st->corner_angle_excess_dev, &st->shape_elements);
-    mean_dev(&w, m->nelems, 2, 1, m, &st->parallel_deviation_mean,
-             &st->parallel_deviation_dev, &st->shape_quads);
-    rc = 0;
-out:
-    free(valence);
-    free(on_boundary);
-    measure_work_free(&w);
-    return rc;
+    mean_dev(&w, m, 2, &st->parallel_deviation_mean, &st->parallel_deviation_dev,
+             &st->shape_quads);
+    return 0;
 }
 
 /* Paper eq. (2): (value - perfect) / (typical - perfect). A statistic that does not apply

@@ -84,6 +84,19 @@ void metric_settings_default(struct metric_settings *s);
  * has no surface elements, MESH_ENOMEM. */
 int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *out);
 
+/* Reusable scratch memory for metric_measure_ws (zero-initialise with METRIC_WORKSPACE_INIT;
+ * release with metric_workspace_free). Not shared between threads. */
+#define METRIC_WS_SLOTS 9
+struct metric_workspace {
+    void *buf[METRIC_WS_SLOTS];
+    size_t cap[METRIC_WS_SLOTS];
+};
+#define METRIC_WORKSPACE_INIT {{0}, {0}}
+/* metric_measure, reusing `ws` (which keeps its buffers for the next call). */
+int metric_measure_ws(const struct mesh *m, double max_edge, struct metric_workspace *ws,
+                      struct metric_stats *out);
+void metric_workspace_free(struct metric_workspace *ws);
+
 /* Weighs raw statistics into a breakdown. The oversize term uses the count measured at
  * st->max_edge; the caller measures again if its limit differs. Pure arithmetic. */
 void metric_score(const struct metric_stats *st, const struct metric_settings *s,
