@@ -1,0 +1,215 @@
+/* cmd_score.c: `meshtune score MESH.msh`: reads a mesh and prints the paper's metric for it.
+ * Works without the daemon: it is the metric on its own, for any MSH file. */
+#include "commands.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <jansson.h>
+
+#include "../mesh/mesh.h"
+#include "../mesh/metric.h"
+#include "../mesh/metric_json.h"
+#include "../mesh/msh.h"
+
+static void score_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: meshtune score MESH.msh [--size S] [--max-edge L]\n"
+            "                      [--weights pattern=3,quality=2,count=1,triangle=1,"
+            "oversize=1,invalid=10]\n"
+            "                      [--typical aspect_ratio_mean=1.5,aspect_ratio_dev=0.25,...]\n"
+            "                      [--json]\n"
+            "  --size S      target element size: adds the element count term N / (A / S^2)\n"
+            "  --max-edge L  edge length limit: adds the share of elements with a longer edge\n"
+            "  --weights     weights of the terms (pattern quality count triangle oversize "
+            "invalid)\n"
+            "  --typical     typical values of eq. (2): aspect_ratio_mean aspect_ratio_dev\n"
+            "                corner_angle_mean corner_angle_dev parallel_deviation_mean\n"
+            "                parallel_deviation_dev\n"
+            "exit status: 0 scored, 1 bad arguments, 2 bad or unreadable mesh file\n");
+}
+
+static int parse_positive(const char *opt, const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtod(s, &end);
+    if (errno || end == s || *end || !isfinite(*out) || *out <= 0) {
+        fprintf(stderr, "meshtune score: %s: expected a positive number, got '%s'\n", opt, s);
+        return -1;
+    }
+    return 0;
+}
+
+/* "a=1,b=2" into a JSON object {"a": 1, "b": 2}, so that one validator (metric_json) judges
+ * names and values for the CLI, the protocol and the store alike. */
+static json_t *parse_pairs(const char *opt, const char *s)
+{
+    json_t *o = json_object();
+    char *copy = strdup(s), *save = NULL, *tok;
+
+    if (!o || !copy)
+        goto fail;
+    for (tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        char *eq = strchr(tok, '='), *end;
+        double v;
+        if (!eq || eq == tok) {
+            fprintf(stderr, "meshtune score: %s: expected NAME=VALUE, got '%s'\n", opt, tok);
+            goto fail;
+        }
+        *eq = '\0';
+        errno = 0;
+        v = strtod(eq + 1, &end);
+        if (errno || end == eq + 1 || *end || !isfinite(v)) {
+            fprintf(stderr, "meshtune score: %s: %s: expected a number, got '%s'\n", opt, tok,
+                    eq + 1);
+            goto fail;
+        }
+        json_object_set_new(o, tok, json_real(v));
+    }
+    free(copy);
+    return o;
+fail:
+    free(copy);
+    json_decref(o);
+    return NULL;
+}
+
+static void print_number(const char *label, double v, const char *unit)
+{
+    if (isnan(v))
+        printf("  %-26s %12s\n", label, "-");
+    else
+        printf("  %-26s %12.6g%s\n", label, v, unit);
+}
+
+static void print_term(const char *name, double value, double weight, const char *why_absent)
+{
+    if (isnan(value))
+        printf("  %-18s %12s %8g %12s  %s\n", name, "null", weight, "-", why_absent);
+    else
+        printf("  %-18s %12.6g %8g %12.6g\n", name, value, weight, weight * value);
+}
+
+static void print_table(const char *path, const struct metric_stats *st,
+                        const struct metric_settings *set, const struct metric_score *sc)
+{
+    printf("%s\n", path);
+    printf("  %zu nodes, %zu elements: %zu quads, %zu triangles, %zu inverted\n", st->nodes,
+           st->elements, st->quads, st->triangles, st->inverted);
+    print_number("meshed area", st->area, "");
+    print_number("longest edge", st->longest_edge, "");
+    printf("\n  element shape (valid elements)   mean          dev\n");
+    printf("  %-26s %12.6g %12.6g\n", "aspect ratio", st->aspect_ratio_mean,
+           st->aspect_ratio_dev);
+    printf("  %-26s %12.6g %12.6g\n", "corner angle excess (deg)",
+           st->corner_angle_excess_mean, st->corner_angle_excess_dev);
+    if (st->shape_quads)
+        printf("  %-26s %12.6g %12.6g\n", "parallel deviation (deg)",
+               st->parallel_deviation_mean, st->parallel_deviation_dev);
+    else
+        printf("  %-26s %12s %12s  no quads\n", "parallel deviation (deg)", "null", "null");
+    printf("\n  pattern: I=%zu interior nodes with 4 elements, E=%zu boundary nodes with 2, "
+           "N=%zu\n",
+           st->interior4, st->boundary2, st->nodes);
+    printf("\n  %-18s %12s %8s %12s\n", "term", "value", "weight", "weighted");
+    print_term("pattern", sc->pattern, set->weights.pattern, "");
+    print_term("element quality", sc->element_quality, set->weights.quality, "");
+    print_term("element count", sc->element_count, set->weights.count,
+               "no --size given: left out of the total");
+    print_term("triangle", sc->triangle, set->weights.triangle, "");
+    print_term("oversize", sc->oversize, set->weights.oversize,
+               "no --max-edge given: left out of the total");
+    print_term("invalid", sc->invalid, set->weights.invalid, "");
+    printf("  %-18s %12.6g   (lower is better)\n", "total", sc->total);
+}
+
+int cmd_score(int argc, char **argv)
+{
+    struct metric_settings set;
+    struct metric_stats st;
+    struct metric_score sc;
+    struct mesh m;
+    const char *path = NULL;
+    json_t *opts = json_object();
+    int json_out = 0, i, rc = 1;
+    char err[512];
+
+    metric_settings_default(&set);
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int has_value = i + 1 < argc;
+        if (!strcmp(a, "--json")) {
+            json_out = 1;
+        } else if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
+            score_usage(stdout);
+            rc = 0;
+            goto out;
+        } else if ((!strcmp(a, "--size") || !strcmp(a, "--max-edge")) && has_value) {
+            double v;
+            if (parse_positive(a, argv[++i], &v) < 0)
+                goto out;
+            json_object_set_new(opts, a[2] == 's' ? "size" : "max_edge", json_real(v));
+        } else if ((!strcmp(a, "--weights") || !strcmp(a, "--typical")) && has_value) {
+            json_t *pairs = parse_pairs(a, argv[++i]);
+            if (!pairs)
+                goto out;
+            json_object_set_new(opts, a + 2, pairs);
+        } else if (a[0] == '-' && a[1]) {
+            fprintf(stderr, "meshtune score: %s: %s\n", a,
+                    has_value ? "unknown option" : "unknown option or missing value");
+            score_usage(stderr);
+            goto out;
+        } else if (!path) {
+            path = a;
+        } else {
+            fprintf(stderr, "meshtune score: one mesh file at a time ('%s' and '%s')\n", path, a);
+            goto out;
+        }
+    }
+    if (!path) {
+        score_usage(stderr);
+        goto out;
+    }
+    if (metric_settings_from_json(opts, &set, err, sizeof(err)) < 0) {
+        /* Field names are spelled as in the protocol; say which option they came from. */
+        fprintf(stderr, "meshtune score: %s\n", strncmp(err, "metric.", 7) ? err : err + 7);
+        goto out;
+    }
+
+    mesh_init(&m);
+    if (msh_read_file(path, &m, err, sizeof(err)) < 0) {
+        fprintf(stderr, "meshtune score: %s\n", err);
+        rc = 2;
+        goto out;
+    }
+    if (metric_measure(&m, set.max_edge, &st) < 0) {
+        fprintf(stderr, "meshtune score: %s: no triangles or quadrilaterals to score\n", path);
+        mesh_free(&m);
+        rc = 2;
+        goto out;
+    }
+    mesh_free(&m);
+    metric_score(&st, &set, &sc);
+
+    if (json_out) {
+        json_t *rep = metric_report_to_json(&st, &sc);
+        if (set.size <= 0)
+            json_object_set_new(rep, "note",
+                                json_string("no --size given: element_count is null and left "
+                                            "out of the total"));
+        json_dumpf(rep, stdout, JSON_INDENT(2) | JSON_REAL_PRECISION(12));
+        putchar('\n');
+        json_decref(rep);
+    } else {
+        print_table(path, &st, &set, &sc);
+    }
+    rc = 0;
+out:
+    json_decref(opts);
+    return rc;
+}
