@@ -52,12 +52,17 @@ struct preset {
     struct ga_config cfg;
 };
 
+/* Beyond the paper, chosen with bench/bench_ga.c over 200 seeds (ga/README.md): stratified
+ * sampling of generation 1 and one bit flip for a clone child. More retries did worse. */
+#define PRESET_STRATIFIED 1
+#define PRESET_RETRIES 1
+
 /* paper Table 1: initial population, subsequent population, generations, crossover,
  * mutation, convergence (n within tol), maximum iterations. */
 static const struct preset presets[] = {
-    {"fast", {20, 10, 20, 1.00, 0.001, 5, 0.1, 50, GA_ROULETTE, 2}},
-    {"medium", {40, 20, 20, 1.00, 0.001, 5, 0.1, 90, GA_ROULETTE, 2}},
-    {"slow", {60, 30, 20, 0.80, 0.05, 7, 0.1, 400, GA_ROULETTE, 2}},
+    {"fast", {20, 10, 20, 1.00, 0.001, 5, 0.1, 50, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
+    {"medium", {40, 20, 20, 1.00, 0.001, 5, 0.1, 90, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
+    {"slow", {60, 30, 20, 0.80, 0.05, 7, 0.1, 400, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)
@@ -137,6 +142,8 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
     if (c->selection == GA_TOURNAMENT && c->tournament_size < 1)
         return ga_error(err, errlen, GA_EINVAL, "tournament size must be at least 1");
     /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */
+    if (c->clone_retries > 10000)
+        return ga_error(err, errlen, GA_EINVAL, "clone_retries above 10000");
     if (c->initial_population > 1000000 || c->population > 1000000 || c->converge_n > 1000000)
         return ga_error(err, errlen, GA_EINVAL, "population or convergence sizes above 1000000");
     return 0;
@@ -181,6 +188,7 @@ void ga_free(struct ga *ga)
     free(ga->order);
     free(ga->scratch);
     free(ga->children);
+    free(ga->child_values);
     free(ga->topn);
     free(ga);
 }
@@ -230,7 +238,8 @@ struct ga *ga_alloc(const struct ga_space *space, const struct ga_config *cfg,
     ga->topn = calloc(cfg->converge_n ? cfg->converge_n : 1, sizeof *ga->topn);
     ga->scratch = calloc(poolcap, sizeof *ga->scratch);
     ga->children = calloc(2, ga->nbits);
-    if (!ga->cand || !ga->seeds || !ga->order || !ga->scratch || !ga->children ||
+    ga->child_values = calloc(ga->nvars, sizeof *ga->child_values);
+    if (!ga->cand || !ga->seeds || !ga->order || !ga->scratch || !ga->children || !ga->child_values ||
         !ga->topn)
         goto nomem;
     return ga;
@@ -421,6 +430,40 @@ static void put_child(struct ga *ga, const uint8_t *genes)
     memset(&ga->cand[i], 0, sizeof ga->cand[i]);
 }
 
+/* Beyond the paper: overwrites the genes of individuals first .. first+m-1 with a Latin
+ * hypercube over the gene values. Each gene's range [0, 2^bits) is cut into m equal strata,
+ * one draw per stratum, and the strata are shuffled across individuals per variable, so m
+ * random individuals cover every part of every variable's range (and every categorical
+ * value about equally) instead of clumping as independent draws do. */
+static void stratify(struct ga *ga, size_t first, size_t m)
+{
+    size_t offset = 0;
+    size_t *perm = ga->order; /* m <= poolcap; order is free between generations */
+    for (size_t k = 0; k < ga->nvars; k++) {
+        unsigned bits = ga->vars[k].bits;
+        uint64_t levels = (uint64_t)1 << bits;
+        for (size_t i = 0; i < m; i++)
+            perm[i] = i;
+        for (size_t i = m - 1; i > 0; i--) {
+            size_t j = (size_t)ga_rng_below(&ga->rng, i + 1);
+            size_t t = perm[i];
+            perm[i] = perm[j];
+            perm[j] = t;
+        }
+        for (size_t i = 0; i < m; i++) {
+            /* stratum perm[i] is [perm[i] * L / m, (perm[i] + 1) * L / m) */
+            uint64_t lo = (uint64_t)perm[i] * levels / m;
+            uint64_t hi = ((uint64_t)perm[i] + 1) * levels / m;
+            uint64_t gene = hi > lo ? lo + ga_rng_below(&ga->rng, hi - lo) : lo;
+            ga_codec_set(&ga->gen.genes[(first + i) * ga->nbits], offset, bits, (uint32_t)gene);
+        }
+        offset += bits;
+    }
+    for (size_t i = first; i < first + m; i++)
+        ga_codec_decode_all(&ga->space, &ga->gen.genes[i * ga->nbits],
+                            &ga->gen.values[i * ga->nvars]);
+}
+
 static void build_initial(struct ga *ga)
 {
     uint8_t *genes;
@@ -440,12 +483,15 @@ static void build_initial(struct ga *ga)
         memset(&ga->cand[i], 0, sizeof ga->cand[i]);
         ga->cand[i].seeded = 1;
     }
+    size_t first = ga->gen.n, m = ga->cfg.initial_population - first;
     while (ga->gen.n < ga->cfg.initial_population) {
         genes = &ga->gen.genes[ga->gen.n * ga->nbits]; /* scratch in place: put_child copies */
         for (size_t b = 0; b < ga->nbits; b++)
             genes[b] = (uint8_t)(ga_rng_next(&ga->rng) >> 63);
         put_child(ga, genes);
     }
+    if (ga->cfg.stratified && m > 1)
+        stratify(ga, first, m);
     ga->nseeds = 0;
     ga->generation = 1;
     ga->started = 1;
@@ -459,6 +505,28 @@ static size_t select_parent(struct ga *ga, const double *fitness)
         return ga_ops_tournament(p->score, p->failed, p->n, ga->cfg.tournament_size,
                                  &ga->rng);
     return ga_ops_roulette(fitness, p->n, &ga->rng);
+}
+
+/* Beyond the paper: a child that repeats a parameter set already evaluated, or already bred
+ * in this generation, brings no information. With the fast and medium presets' pm = 0.001
+ * most children are such clones once the parents agree, and the run spends its generations
+ * on them (paper Table 2: "the algorithm will quickly settle on a local optimum"). Flipping
+ * one random bit turns the clone into a neighbour of its parents instead: a local search
+ * step exactly where the population has converged. After clone_retries flips it stays a
+ * clone, as in the paper. */
+static void avoid_clone(struct ga *ga, uint8_t *genes)
+{
+    double *v = ga->child_values;
+    for (unsigned r = 0; r < ga->cfg.clone_retries; r++) {
+        int known;
+        ga_codec_decode_all(&ga->space, genes, v);
+        known = ga_history_find(ga, v) != SIZE_MAX;
+        for (size_t j = 0; j < ga->gen.n && !known; j++)
+            known = same_values(&ga->gen.values[j * ga->nvars], v, ga->nvars);
+        if (!known)
+            return;
+        genes[ga_rng_below(&ga->rng, ga->nbits)] ^= 1;
+    }
 }
 
 /* Breeds `population` children from the parents: pairs chosen by selection, crossed over
@@ -484,9 +552,11 @@ static void breed(struct ga *ga)
             memcpy(c2, b, nbits);
         }
         ga_ops_mutate(c1, nbits, ga->cfg.mutation, &ga->rng);
+        avoid_clone(ga, c1);
         put_child(ga, c1);
         if (ga->gen.n < ga->cfg.population) {
             ga_ops_mutate(c2, nbits, ga->cfg.mutation, &ga->rng);
+            avoid_clone(ga, c2);
             put_child(ga, c2);
         }
     }

@@ -79,11 +79,15 @@ struct ga_config {
     size_t max_iterations;     /* stop once this many meshes were generated; 0 = no limit */
     enum ga_selection selection;
     unsigned tournament_size;  /* GA_TOURNAMENT only, >= 1 */
+    /* Beyond the paper (see ga/README.md); both 0 give the paper's algorithm. */
+    int stratified;            /* generation 1's random part is a Latin hypercube per gene */
+    unsigned clone_retries;    /* a bred child repeating a known set gets one random bit
+                                * flipped, up to this many times, before it is a clone */
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette
- * selection and tournament size 2. Returns GA_EINVAL for any other name. Every field may be
- * overridden afterwards. */
+ * selection, tournament size 2 and this project's stratified / clone_retries defaults.
+ * Returns GA_EINVAL for any other name. Every field may be overridden afterwards. */
 int ga_config_preset(const char *name, struct ga_config *cfg);
 
 /* ---- the GA ---- */

@@ -52,6 +52,7 @@ struct ga {
     size_t *order;                  /* scratch for survivor selection */
     double *scratch;                /* scratch: fitness, convergence scores */
     double *topn;                   /* scratch: the converge_n best scores */
+    double *child_values;           /* scratch: a child's values while avoiding clones */
     uint8_t *children;              /* scratch: the two chromosomes of a crossover */
 };
 

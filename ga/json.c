@@ -111,6 +111,8 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "selection", json_string(c->selection == GA_TOURNAMENT ? "tournament" : "roulette"),
         ok);
     set(o, "tournament_size", json_integer(c->tournament_size), ok);
+    set(o, "stratified", json_boolean(c->stratified), ok);
+    set(o, "clone_retries", json_integer(c->clone_retries), ok);
     return o;
 }
 
@@ -339,7 +341,7 @@ static int read_space(const json_t *arr, struct ga_var **vars, size_t *nvars, ch
 static int read_config(const json_t *o, struct ga_config *c, char *err, size_t errlen)
 {
     const char *what = "config", *sel;
-    size_t gens, tsize;
+    size_t gens, tsize, retries;
     if (!json_is_object(o))
         return ga_error(err, errlen, GA_EINVAL, "\"config\" must be an object");
     if (get_size(o, "initial_population", SIZE_MAX, &c->initial_population, what, err,
@@ -351,10 +353,13 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
         get_size(o, "converge_n", SIZE_MAX, &c->converge_n, what, err, errlen) < 0 ||
         get_double(o, "converge_tol", &c->converge_tol, what, err, errlen) < 0 ||
         get_size(o, "max_iterations", SIZE_MAX, &c->max_iterations, what, err, errlen) < 0 ||
-        get_size(o, "tournament_size", UINT32_MAX, &tsize, what, err, errlen) < 0)
+        get_size(o, "tournament_size", UINT32_MAX, &tsize, what, err, errlen) < 0 ||
+        get_bool(o, "stratified", &c->stratified, what, err, errlen) < 0 ||
+        get_size(o, "clone_retries", UINT32_MAX, &retries, what, err, errlen) < 0)
         return GA_EINVAL;
     c->max_generations = (unsigned)gens;
     c->tournament_size = (unsigned)tsize;
+    c->clone_retries = (unsigned)retries;
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;

@@ -377,6 +377,8 @@ Test(config, presets_are_table_1)
         cr_assert_eq(c.converge_tol, t[i].tol, "%s", t[i].name);
         cr_assert_eq(c.max_iterations, t[i].maxit, "%s", t[i].name);
         cr_assert_eq(c.selection, GA_ROULETTE);
+        cr_assert_eq(c.stratified, 1, "beyond the paper, on by default");
+        cr_assert_eq(c.clone_retries, 1u);
     }
     struct ga_config c;
     cr_assert_eq(ga_config_preset("turbo", &c), GA_EINVAL);
@@ -1013,4 +1015,71 @@ Test(state, bad_states_are_rejected_with_a_message)
     cr_assert_not_null(bad, "%s", err);
     ga_free(bad);
     ga_free(ga);
+}
+
+/* ---- beyond the paper ---- */
+
+/* A Latin hypercube: 20 individuals over a 256-level gene put exactly one gene in each of
+ * the 20 strata [floor(i * 256 / 20), floor((i + 1) * 256 / 20)), for every variable. */
+Test(extras, stratified_first_generation_covers_every_stratum)
+{
+    static const struct ga_var vars[] = {
+        {"a", GA_REAL, 0, 1, 0, 8}, {"b", GA_REAL, -3, 3, 0, 8}, {"c", GA_INT, 0, 255, 0, 8}};
+    static const struct ga_space sp = {vars, 3};
+    for (int stratified = 0; stratified <= 1; stratified++) {
+        struct ga_config cfg;
+        ga_config_preset("fast", &cfg);
+        cfg.stratified = stratified;
+        int all_covered = 1;
+        for (uint64_t seed = 0; seed < 5; seed++) {
+            struct ga *ga = ga_new(&sp, &cfg, seed, NULL, 0);
+            const struct ga_candidate *c;
+            size_t n;
+            ga_ask(ga, &c, &n);
+            cr_assert_eq(n, 20u);
+            for (size_t k = 0; k < 3; k++) {
+                int count[20] = {0};
+                for (size_t i = 0; i < n; i++) {
+                    uint32_t g;
+                    cr_assert_eq(ga_codec_encode(&vars[k], c[i].values[k], &g), 0);
+                    /* g is in stratum i when floor(i * 256 / 20) <= g, largest such i */
+                    count[(20 * (g + 1) - 1) / 256]++;
+                }
+                for (int st = 0; st < 20; st++) {
+                    if (stratified)
+                        cr_assert_eq(count[st], 1, "seed %d var %zu stratum %d: %d",
+                                     (int)seed, k, st, count[st]);
+                    all_covered &= count[st] == 1;
+                }
+            }
+            ga_free(ga);
+        }
+        if (!stratified)
+            cr_assert(!all_covered, "independent draws clump (this test must tell them apart)");
+    }
+}
+
+/* Clone retries turn most would-be clones of the low-mutation presets into new neighbours:
+ * over the same generations, more distinct meshes and fewer clones. */
+Test(extras, clone_retries_replace_clones_with_neighbours)
+{
+    struct ga_stats st[2];
+    for (int r = 0; r < 2; r++) {
+        struct ga_config cfg;
+        ga_config_preset("fast", &cfg);
+        cfg.converge_n = 0;
+        cfg.max_iterations = 0;
+        cfg.max_generations = 10;
+        cfg.clone_retries = r ? 8 : 0;
+        struct ga *ga = make(NULL, 17, &cfg);
+        run(ga, bowl_ok);
+        ga_stats(ga, &st[r]);
+        cr_assert_eq(ga_done(ga), GA_MAX_GENERATIONS);
+        ga_free(ga);
+    }
+    cr_assert_gt(st[1].meshes, st[0].meshes + 20, "meshes %zu vs %zu", st[1].meshes,
+                 st[0].meshes);
+    cr_assert_lt(st[1].clones, st[0].clones / 2, "clones %zu vs %zu", st[1].clones,
+                 st[0].clones);
+    cr_assert_eq(st[1].meshes, st[1].history);
 }
