@@ -39,6 +39,9 @@ LIBGA  := $(BUILD)/libga.a
 WORKER_COMMON := $(filter-out adapters/gmsh.c adapters/netgen.c adapters/exec.c, \
                  $(wildcard adapters/*.c))
 WORKER_OBJ    := $(WORKER_COMMON:%.c=$(BUILD)/%.o)
+# The same modules but the worker's main(), as a library the tests link (geo_check, space, ...).
+ADAPTERS_OBJ  := $(filter-out $(BUILD)/adapters/worker.o, $(WORKER_OBJ))
+LIBADAPTERS   := $(BUILD)/libadapters.a
 WORKERS       :=
 ifneq ($(wildcard adapters/gmsh.c),)
 WORKERS += $(BUILD)/meshtune-worker-gmsh
@@ -61,7 +64,7 @@ CLIENT_SRC := $(wildcard client/*.c)
 CLIENT_OBJ := $(CLIENT_SRC:%.c=$(BUILD)/%.o)
 CLIENT_BIN := $(BUILD)/meshtune
 
-LIBS_PROJECT = $(LIBDAEMON) $(LIBGA) $(LIBMESH)
+LIBS_PROJECT = $(LIBDAEMON) $(LIBADAPTERS) $(LIBGA) $(LIBMESH)
 LIBS_SYSTEM  = $(LIBS_UV) $(LIBS_SQLITE) $(LIBS_JSON) -lm
 
 TEST_SRC  := $(wildcard tests/test_*.c)
@@ -83,7 +86,8 @@ $(BUILD)/%.o: %.cpp
 $(LIBMESH): $(MESH_OBJ)
 $(LIBGA): $(GA_OBJ)
 $(LIBDAEMON): $(DAEMON_OBJ)
-$(LIBMESH) $(LIBGA) $(LIBDAEMON):
+$(LIBADAPTERS): $(ADAPTERS_OBJ)
+$(LIBMESH) $(LIBGA) $(LIBDAEMON) $(LIBADAPTERS):
 	@mkdir -p $(dir $@)
 	rm -f $@
 	ar rcs $@ $^ $(if $^,,$(BUILD)/empty.o)
@@ -92,7 +96,7 @@ $(LIBMESH) $(LIBGA) $(LIBDAEMON):
 $(BUILD)/empty.o:
 	@mkdir -p $(dir $@)
 	echo 'typedef int meshtune_empty;' | $(CC) -x c -c - -o $@
-$(LIBGA) $(LIBDAEMON): | $(BUILD)/empty.o
+$(LIBGA) $(LIBDAEMON) $(LIBADAPTERS): | $(BUILD)/empty.o
 
 $(CLIENT_BIN): $(CLIENT_OBJ) $(LIBS_PROJECT)
 	$(CC) $(LDFLAGS_ALL) -o $@ $(CLIENT_OBJ) $(LIBS_PROJECT) $(LIBS_SYSTEM)
