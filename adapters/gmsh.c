@@ -1,0 +1,419 @@
+/* gmsh.c: the Gmsh adapter — libgmsh's C API turns a geometry (.geo, STEP, BREP, IGES) and
+ * mesh options into a 2D surface mesh. Scoring, limits and the protocol are worker.c's.
+ *
+ * Each loaded geometry is its own Gmsh model (named "meshtune-N"), so a worker can keep several
+ * and mesh any of them; the evaluation child makes one current and meshes it.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gmshc.h>
+
+#include "adapter.h"
+#include "geo_check.h"
+
+static const double algorithm_values[] = {1, 2, 5, 6, 7, 9};
+/* 8 (Frontal-Delaunay for quads) segfaults in Debian's 4.8.4: accepted, never proposed. */
+static const double algorithm_extra[] = {8};
+static const double recombination_values[] = {0, 1, 2, 3};
+static const double subdivision_values[] = {0, 1, 3};
+static const double subdivision_extra[] = {2};
+
+/* Defaults are Gmsh 4.8.4's own (read with gmshOptionGetNumber after gmshInitialize;
+ * tests/test_worker_gmsh.c checks describe against the library). */
+static const struct adapter_param gmsh_space[] = {
+    {"Mesh.MeshSizeFactor", PARAM_REAL, 0.05, 20, NULL, 0, 1, 0,
+     "factor applied to every mesh element size (FAC)", NULL, 0},
+    {"Mesh.MeshSizeMin", PARAM_REAL, 0, 1e22, NULL, 0, 0, 1,
+     "minimum element size (ESIZE lower bound); may be relative to metric.size", NULL, 0},
+    {"Mesh.MeshSizeMax", PARAM_REAL, 0, 1e22, NULL, 0, 1e22, 1,
+     "maximum element size (ESIZE); may be relative to metric.size", NULL, 0},
+    {"Mesh.MeshSizeFromCurvature", PARAM_INT, 0, 120, NULL, 0, 0, 0,
+     "elements per 2*pi of curvature, 0 = off (ANGL)", NULL, 0},
+    {"Mesh.MeshSizeExtendFromBoundary", PARAM_BOOL, 0, 1, NULL, 0, 1, 0,
+     "extend element sizes from the boundary into the surface", NULL, 0},
+    {"Mesh.Algorithm", PARAM_CATEGORICAL, 0, 0, algorithm_values, 6, 6, 0,
+     "2D algorithm: 1 MeshAdapt, 2 Automatic, 5 Delaunay, 6 Frontal-Delaunay, 7 BAMG, "
+     "9 Packing of parallelograms (8 Frontal-Delaunay for quads: accepted, crashes 4.8.4)",
+     algorithm_extra, 1},
+    {"Mesh.RecombineAll", PARAM_BOOL, 0, 1, NULL, 0, 0, 0,
+     "recombine triangles into quadrangles on every surface", NULL, 0},
+    {"Mesh.RecombinationAlgorithm", PARAM_CATEGORICAL, 0, 0, recombination_values, 4, 1, 0,
+     "0 simple, 1 Blossom, 2 simple full-quad, 3 Blossom full-quad", NULL, 0},
+    {"Mesh.RecombineOptimizeTopology", PARAM_INT, 0, 20, NULL, 0, 5, 0,
+     "topological optimization passes of recombined meshes", NULL, 0},
+    {"Mesh.Smoothing", PARAM_INT, 0, 20, NULL, 0, 1, 0,
+     "Laplacian smoothing steps applied to the final mesh", NULL, 0},
+    {"Mesh.SubdivisionAlgorithm", PARAM_CATEGORICAL, 0, 0, subdivision_values, 3, 0, 0,
+     "0 none, 1 split into all quadrangles, 3 barycentric (2, all hexahedra, also accepted)",
+     subdivision_extra, 1},
+};
+
+#define GMSH_NPARAMS (sizeof gmsh_space / sizeof gmsh_space[0])
+
+static unsigned model_counter;
+
+static void gmsh_last_error(char *err, size_t errlen, const char *what)
+{
+    char *msg = NULL;
+    int ierr = 0;
+    gmshLoggerGetLastError(&msg, &ierr);
+    if (msg && *msg)
+        snprintf(err, errlen, "%s: %s", what, msg);
+    else
+        snprintf(err, errlen, "%s", what);
+    gmshFree(msg);
+}
+
+/* The settings every request shares, applied after every option reset. AbortOnError=2 makes
+ * errors come back through ierr (gmshInitialize sets it; a reset would clear it). */
+static void gmsh_fixed_options(void)
+{
+    int ierr;
+    gmshOptionSetNumber("General.Terminal", 0, &ierr);
+    gmshOptionSetNumber("General.AbortOnError", 2, &ierr);
+    gmshOptionSetNumber("General.NumThreads", 1, &ierr);
+    gmshOptionSetNumber("Mesh.MaxNumThreads2D", 1, &ierr);
+}
+
+/* Puts every option back to Gmsh's default: a .geo may set options while it loads, and they
+ * would otherwise leak into the evaluations of every geometry loaded later. The C API of 4.8.4
+ * has no call for this; the .geo command `Delete Options;` (ReInitOptions) does it, so we merge
+ * a one-line script from an anonymous in-memory file (nothing on disk, nothing to clean up). */
+static int gmsh_reset_options(char *err, size_t errlen)
+{
+    static const char script[] = "Delete Options;\n";
+    FILE *f = tmpfile();
+    if (!f) {
+        snprintf(err, errlen, "cannot create the option-reset script");
+        return -1;
+    }
+    fputs(script, f);
+    fflush(f);
+    char path[64];
+    snprintf(path, sizeof path, "/proc/self/fd/%d", fileno(f));
+    int ierr = 0;
+    gmshMerge(path, &ierr);
+    fclose(f);
+    gmsh_fixed_options();
+    if (ierr) {
+        gmsh_last_error(err, errlen, "cannot reset Gmsh's options");
+        return -1;
+    }
+    return 0;
+}
+
+static int gmsh_init(int argc, char **argv, char *err, size_t errlen)
+{
+    if (argc > 1) {
+        snprintf(err, errlen, "unknown argument %s", argv[1]);
+        return -1;
+    }
+    int ierr = 0;
+    gmshInitialize(0, NULL, 0, &ierr);
+    if (ierr) {
+        snprintf(err, errlen, "gmshInitialize failed");
+        return -1;
+    }
+    gmsh_fixed_options();
+    return 0;
+}
+
+static void gmsh_version(char *buf, size_t len)
+{
+    char *v = NULL;
+    int ierr = 0;
+    gmshOptionGetString("General.Version", &v, &ierr);
+    snprintf(buf, len, "%s", v && !ierr ? v : "unknown");
+    gmshFree(v);
+}
+
+static const struct adapter_param *gmsh_params(size_t *n)
+{
+    *n = GMSH_NPARAMS;
+    return gmsh_space;
+}
+
+static int has_ext(const char *path, const char *ext)
+{
+    size_t n = strlen(path), e = strlen(ext);
+    if (n < e)
+        return 0;
+    for (size_t i = 0; i < e; i++) {
+        char c = path[n - e + i];
+        if (c >= 'A' && c <= 'Z')
+            c = (char)(c + 32);
+        if (c != ext[i])
+            return 0;
+    }
+    return 1;
+}
+
+static int check_geo_file(const char *path, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        snprintf(err, errlen, "cannot open");
+        return -1;
+    }
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    while (buf) {
+        if (n == cap) {
+            char *nb = realloc(buf, cap * 2);
+            if (!nb) {
+                free(buf);
+                buf = NULL;
+                break;
+            }
+            buf = nb;
+            cap *= 2;
+        }
+        size_t k = fread(buf + n, 1, cap - n, f);
+        if (k == 0)
+            break;
+        n += k;
+    }
+    fclose(f);
+    if (!buf) {
+        snprintf(err, errlen, "out of memory reading the .geo");
+        return -1;
+    }
+    int rc = geo_check(buf, n, err, errlen);
+    free(buf);
+    return rc;
+}
+
+static int gmsh_load(const char *path, void **handle, char *err, size_t errlen)
+{
+    static const char *const exts[] = {".geo", ".step", ".stp", ".brep", ".iges", ".igs"};
+    int known = 0;
+    for (size_t i = 0; i < sizeof exts / sizeof exts[0]; i++)
+        known |= has_ext(path, exts[i]);
+    if (!known) {
+        snprintf(err, errlen, "unsupported geometry format (expected .geo, .step, .stp, .brep, "
+                 ".iges or .igs)");
+        return -1;
+    }
+    /* The untrusted-.geo check runs before Gmsh sees a single byte of the script. */
+    if (has_ext(path, ".geo") && check_geo_file(path, err, errlen) != 0)
+        return -1;
+
+    char name[32];
+    snprintf(name, sizeof name, "meshtune-%u", ++model_counter);
+    int ierr = 0;
+    gmshModelAdd(name, &ierr);
+    if (ierr) {
+        gmsh_last_error(err, errlen, "cannot create a Gmsh model");
+        return -1;
+    }
+    gmshMerge(path, &ierr);
+    int rc = -1;
+    if (ierr) {
+        gmsh_last_error(err, errlen, "Gmsh cannot read it");
+        goto out;
+    }
+    int *dimtags = NULL;
+    size_t ndimtags = 0;
+    gmshModelGetEntities(&dimtags, &ndimtags, 2, &ierr);
+    gmshFree(dimtags);
+    if (ierr || ndimtags == 0) {
+        snprintf(err, errlen, "the geometry has no surface to mesh");
+        goto out;
+    }
+    *handle = strdup(name);
+    rc = *handle ? 0 : -1;
+    if (rc)
+        snprintf(err, errlen, "out of memory");
+out:
+    if (rc) {
+        gmshModelSetCurrent(name, &ierr);
+        gmshModelRemove(&ierr);
+    }
+    char rerr[256];
+    if (gmsh_reset_options(rerr, sizeof rerr) != 0 && rc == 0) {
+        snprintf(err, errlen, "%s", rerr);
+        free(*handle);
+        *handle = NULL;
+        gmshModelSetCurrent(name, &ierr);
+        gmshModelRemove(&ierr);
+        rc = -1;
+    }
+    return rc;
+}
+
+static void gmsh_unload(void *handle)
+{
+    int ierr = 0;
+    if (!handle)
+        return;
+    gmshModelSetCurrent(handle, &ierr);
+    if (!ierr)
+        gmshModelRemove(&ierr);
+    free(handle);
+}
+
+/* Node tag -> index in the mesh, dense because Gmsh numbers nodes 1..N after meshing. */
+struct node_map {
+    uint32_t *index;
+    size_t ntags;
+};
+
+static int gmsh_convert(struct mesh *out, char *err, size_t errlen)
+{
+    int ierr = 0, rc = -1;
+    size_t *ntags = NULL, nn = 0, nc = 0, np = 0;
+    double *coord = NULL, *param = NULL;
+    int *dimtags = NULL;
+    size_t ndimtags = 0;
+    struct node_map map = {NULL, 0};
+
+    gmshModelMeshGetNodes(&ntags, &nn, &coord, &nc, &param, &np, -1, -1, 0, 0, &ierr);
+    if (ierr || nc != 3 * nn) {
+        gmsh_last_error(err, errlen, "cannot read the mesh nodes");
+        goto out;
+    }
+    size_t maxtag = 0;
+    for (size_t i = 0; i < nn; i++)
+        if (ntags[i] > maxtag)
+            maxtag = ntags[i];
+    if (maxtag > 16 * nn + 1024) {
+        snprintf(err, errlen, "node tags too sparse (largest %zu for %zu nodes)", maxtag, nn);
+        goto out;
+    }
+    map.ntags = maxtag + 1;
+    map.index = malloc(map.ntags * sizeof *map.index);
+    if (!map.index)
+        goto nomem;
+    memset(map.index, 0xff, map.ntags * sizeof *map.index);
+    for (size_t i = 0; i < nn; i++) {
+        int64_t k = mesh_add_node(out, ntags[i], coord[3 * i], coord[3 * i + 1], coord[3 * i + 2]);
+        if (k < 0)
+            goto nomem;
+        map.index[ntags[i]] = (uint32_t)k;
+    }
+
+    gmshModelGetEntities(&dimtags, &ndimtags, -1, &ierr);
+    for (size_t e = 0; !ierr && e < ndimtags / 2; e++) {
+        int dim = dimtags[2 * e], tag = dimtags[2 * e + 1];
+        int *phys = NULL;
+        size_t nphys = 0;
+        gmshModelGetPhysicalGroupsForEntity(dim, tag, &phys, &nphys, &ierr);
+        int add = mesh_add_entity(out, dim, tag, phys, nphys);
+        gmshFree(phys);
+        if (add)
+            goto nomem;
+
+        int *types = NULL;
+        size_t ntypes = 0, **etags = NULL, *etags_n = NULL, etags_nn = 0;
+        size_t **enodes = NULL, *enodes_n = NULL, enodes_nn = 0;
+        gmshModelMeshGetElements(&types, &ntypes, &etags, &etags_n, &etags_nn, &enodes,
+                                 &enodes_n, &enodes_nn, dim, tag, &ierr);
+        int bad = ierr != 0;
+        for (size_t t = 0; !bad && t < ntypes; t++) {
+            int nper = mesh_gmsh_type_nodes(types[t]);
+            if (nper <= 0 || enodes_n[t] != etags_n[t] * (size_t)nper) {
+                bad = 1;
+                break;
+            }
+            for (size_t k = 0; !bad && k < etags_n[t]; k++) {
+                uint32_t idx[64];
+                for (int j = 0; j < nper && j < 64; j++) {
+                    size_t nt = enodes[t][k * (size_t)nper + (size_t)j];
+                    if (nt >= map.ntags || map.index[nt] == UINT32_MAX) {
+                        bad = 1;
+                        break;
+                    }
+                    idx[j] = map.index[nt];
+                }
+                if (bad || nper > 64)
+                    break;
+                int tdim = mesh_gmsh_type_dim(types[t]);
+                int r = tdim == 2 && (types[t] == MESH_GMSH_TRI3 || types[t] == MESH_GMSH_QUAD4 ||
+                                      types[t] == MESH_GMSH_TRI6 || types[t] == MESH_GMSH_QUAD8 ||
+                                      types[t] == MESH_GMSH_QUAD9)
+                            ? mesh_add_elem(out, types[t], etags[t][k], tag, idx)
+                            : mesh_add_other(out, types[t], tdim, etags[t][k], tag, idx,
+                                             (size_t)nper);
+                if (r)
+                    bad = 1;
+            }
+        }
+        for (size_t t = 0; t < etags_nn; t++)
+            gmshFree(etags[t]);
+        for (size_t t = 0; t < enodes_nn; t++)
+            gmshFree(enodes[t]);
+        gmshFree(types);
+        gmshFree(etags);
+        gmshFree(etags_n);
+        gmshFree(enodes);
+        gmshFree(enodes_n);
+        if (bad) {
+            snprintf(err, errlen, "cannot convert the elements of entity (%d, %d)", dim, tag);
+            goto out;
+        }
+    }
+
+    int *groups = NULL;
+    size_t ngroups = 0;
+    gmshModelGetPhysicalGroups(&groups, &ngroups, -1, &ierr);
+    for (size_t g = 0; !ierr && g < ngroups / 2; g++) {
+        char *pname = NULL;
+        gmshModelGetPhysicalName(groups[2 * g], groups[2 * g + 1], &pname, &ierr);
+        int r = mesh_add_physical(out, groups[2 * g], groups[2 * g + 1], pname ? pname : "");
+        gmshFree(pname);
+        if (r) {
+            gmshFree(groups);
+            goto nomem;
+        }
+    }
+    gmshFree(groups);
+    rc = 0;
+    goto out;
+nomem:
+    snprintf(err, errlen, "out of memory converting the mesh");
+out:
+    free(map.index);
+    gmshFree(ntags);
+    gmshFree(coord);
+    gmshFree(param);
+    gmshFree(dimtags);
+    return rc;
+}
+
+/* Runs in the evaluation child (adapter.h): options changed here die with it. */
+static int gmsh_mesh(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen)
+{
+    int ierr = 0;
+    gmshModelSetCurrent(handle, &ierr);
+    if (ierr) {
+        snprintf(err, errlen, "geometry model %s is gone", (const char *)handle);
+        return -1;
+    }
+    gmsh_fixed_options();
+    for (size_t i = 0; i < GMSH_NPARAMS; i++) {
+        const char *name = gmsh_space[i].name;
+        gmshOptionSetNumber(name, json_number_value(json_object_get(params, name)), &ierr);
+        if (ierr) {
+            gmsh_last_error(err, errlen, name);
+            return -1;
+        }
+    }
+    gmshModelMeshGenerate(2, &ierr);
+    if (ierr) {
+        gmsh_last_error(err, errlen, "Gmsh failed to mesh");
+        return -1;
+    }
+    return gmsh_convert(out, err, errlen);
+}
+
+const struct adapter_ops adapter_ops = {
+    .name = "gmsh",
+    .version = gmsh_version,
+    .space = gmsh_params,
+    .load = gmsh_load,
+    .unload = gmsh_unload,
+    .mesh = gmsh_mesh,
+    .init = gmsh_init,
+};

@@ -1,0 +1,802 @@
+/* worker.c: the mesher worker process — the JSON-lines protocol of adapters/PROTOCOL.md, the
+ * geometry cache, limits, and scoring with mesh/metric. Linked with exactly one adapter.
+ *
+ * Every evaluation runs in a child forked from the worker after the geometry is loaded: the
+ * child meshes, scores, writes the mesh file if asked, sends its answer through a pipe and
+ * exits. That gives each evaluation the same starting state (the mesher cannot carry anything
+ * from one request to the next), confines a crash to one evaluation, and lets the worker apply
+ * the memory limit (RLIMIT_AS in the child) and the timeout (SIGKILL of the child) itself.
+ */
+#define _GNU_SOURCE
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <limits.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/time.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <jansson.h>
+
+#include "../mesh/metric.h"
+#include "../mesh/metric_json.h"
+#include "../mesh/msh.h"
+#include "../mesh/sha256.h"
+#include "adapter.h"
+#include "space.h"
+
+#define WORKER_PROTOCOL_VERSION 1
+#define WORKER_DEFAULT_MAX_LINE (1024 * 1024)
+#define WORKER_DEFAULT_CACHE 8
+#define WORKER_MAX_GEOMETRY_BYTES (256u * 1024 * 1024)
+#define WORKER_MAX_ANSWER (4u * 1024 * 1024)
+
+struct worker_geometry {
+    char *path;        /* as the request named it */
+    char sha256[65];
+    char *copy;        /* private copy the adapter loaded */
+    void *handle;
+    uint64_t last_used;
+};
+
+struct worker {
+    FILE *in, *out;    /* the protocol channel (private descriptors, see worker_claim_stdio) */
+    struct space space;
+    unsigned timeout_ms;
+    uint64_t memory_limit;
+    size_t max_line;
+    size_t cache_max;
+    struct worker_geometry *cache;
+    size_t ncache;
+    uint64_t clock;    /* request counter for LRU */
+    unsigned copies;   /* names private copies */
+    char scratch[PATH_MAX];
+};
+
+static double now_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+static void logf_(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
+static void logf_(const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "meshtune-worker-%s: ", adapter_ops.name);
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+}
+
+/* Moves the protocol off descriptors 0 and 1: stdin becomes /dev/null and stdout goes to stderr,
+ * so nothing a mesher library prints or reads (Gmsh's Printf, an interactive prompt) can corrupt
+ * or consume the protocol. The private descriptors are close-on-exec: meshers the exec adapter
+ * starts never inherit them. */
+static int worker_claim_stdio(struct worker *w)
+{
+    int in = fcntl(0, F_DUPFD_CLOEXEC, 3), out = fcntl(1, F_DUPFD_CLOEXEC, 3);
+    int null = open("/dev/null", O_RDONLY);
+    if (in < 0 || out < 0 || null < 0 || dup2(null, 0) < 0 || dup2(2, 1) < 0)
+        return -1;
+    close(null);
+    w->in = fdopen(in, "r");
+    w->out = fdopen(out, "w");
+    return w->in && w->out ? 0 : -1;
+}
+
+static void worker_send(struct worker *w, json_t *answer)
+{
+    char *s = json_dumps(answer, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (!s) {
+        fputs("{\"status\":\"failed\",\"reason\":\"worker out of memory\"}\n", w->out);
+    } else {
+        fputs(s, w->out);
+        fputc('\n', w->out);
+        free(s);
+    }
+    fflush(w->out);
+}
+
+static json_t *failed(const json_t *id, const char *reason)
+{
+    json_t *a = json_pack("{s:s, s:s}", "status", "failed", "reason", reason);
+    if (a && id)
+        json_object_set(a, "id", (json_t *)id);
+    return a;
+}
+
+/* ---- geometry cache ---- */
+
+static int read_whole(const char *path, char **buf, size_t *len, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    size_t cap = 65536, n = 0;
+    char *b = malloc(cap);
+    int rc = -1;
+    if (!b)
+        goto nomem;
+    for (;;) {
+        if (n == cap) {
+            if (cap >= WORKER_MAX_GEOMETRY_BYTES) {
+                snprintf(err, errlen, "%s: larger than %u MiB", path,
+                         WORKER_MAX_GEOMETRY_BYTES >> 20);
+                goto out;
+            }
+            char *nb = realloc(b, cap * 2);
+            if (!nb)
+                goto nomem;
+            b = nb;
+            cap *= 2;
+        }
+        size_t got = fread(b + n, 1, cap - n, f);
+        n += got;
+        if (got == 0) {
+            if (ferror(f)) {
+                snprintf(err, errlen, "%s: %s", path, strerror(errno));
+                goto out;
+            }
+            break;
+        }
+    }
+    *buf = b;
+    *len = n;
+    b = NULL;
+    rc = 0;
+    goto out;
+nomem:
+    snprintf(err, errlen, "%s: out of memory reading it", path);
+out:
+    free(b);
+    fclose(f);
+    return rc;
+}
+
+static void geometry_drop(struct worker *w, size_t i)
+{
+    struct worker_geometry *g = &w->cache[i];
+    adapter_ops.unload(g->handle);
+    if (g->copy)
+        unlink(g->copy);
+    free(g->copy);
+    free(g->path);
+    w->cache[i] = w->cache[--w->ncache];
+}
+
+/* Lowercase extension including the dot, "" if none (borrowed into buf). */
+static const char *file_ext(const char *path, char *buf, size_t len)
+{
+    const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+    if (!dot || (slash && dot < slash) || strlen(dot) >= len) {
+        buf[0] = '\0';
+        return buf;
+    }
+    size_t i = 0;
+    for (; dot[i]; i++)
+        buf[i] = (char)(dot[i] >= 'A' && dot[i] <= 'Z' ? dot[i] + 32 : dot[i]);
+    buf[i] = '\0';
+    return buf;
+}
+
+/* Finds or loads the geometry (path, sha256). The file is read once, its hash checked against
+ * the request, and the verified bytes copied to a private file that the adapter loads: what is
+ * loaded is what was hashed, whatever happens to the original meanwhile. A cache hit trusts the
+ * (path, sha256) pair without reading the file again. */
+static int geometry_get(struct worker *w, const char *path, const char *sha, void **handle,
+                        char *err, size_t errlen)
+{
+    for (size_t i = 0; i < w->ncache; i++) {
+        struct worker_geometry *g = &w->cache[i];
+        if (!strcmp(g->path, path) && (!sha || !strcmp(g->sha256, sha))) {
+            g->last_used = ++w->clock;
+            *handle = g->handle;
+            return 0;
+        }
+    }
+    char *buf = NULL;
+    size_t len = 0;
+    if (read_whole(path, &buf, &len, err, errlen))
+        return -1;
+    char hex[65];
+    sha256_hex(buf, len, hex);
+    if (sha && strcmp(hex, sha) != 0) {
+        snprintf(err, errlen, "%s: sha256 is %s, the request says %s", path, hex, sha);
+        free(buf);
+        return -1;
+    }
+    char ext[16];
+    file_ext(path, ext, sizeof ext);
+    char copy[PATH_MAX + 32];
+    snprintf(copy, sizeof copy, "%s/g%u%s", w->scratch, ++w->copies, ext);
+    int fd = open(copy, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+    size_t off = 0;
+    while (fd >= 0 && off < len) {
+        ssize_t k = write(fd, buf + off, len - off);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            break;
+        off += (size_t)k;
+    }
+    free(buf);
+    if (fd < 0 || off < len || close(fd) != 0) {
+        snprintf(err, errlen, "cannot copy %s into the worker's scratch folder: %s", path,
+                 strerror(errno));
+        if (fd >= 0)
+            unlink(copy);
+        return -1;
+    }
+    if (w->ncache >= w->cache_max) {
+        size_t oldest = 0;
+        for (size_t i = 1; i < w->ncache; i++)
+            if (w->cache[i].last_used < w->cache[oldest].last_used)
+                oldest = i;
+        geometry_drop(w, oldest);
+    }
+    char lerr[1024] = "";
+    void *h = NULL;
+    if (adapter_ops.load(copy, &h, lerr, sizeof lerr) != 0) {
+        /* Messages name the private copy; say which file the request meant. */
+        snprintf(err, errlen, "%s: %s", path, lerr[0] ? lerr : "cannot be loaded");
+        unlink(copy);
+        return -1;
+    }
+    struct worker_geometry *g = &w->cache[w->ncache];
+    g->path = strdup(path);
+    g->copy = strdup(copy);
+    if (!g->path || !g->copy) {
+        adapter_ops.unload(h);
+        free(g->path);
+        free(g->copy);
+        unlink(copy);
+        snprintf(err, errlen, "worker out of memory");
+        return -1;
+    }
+    memcpy(g->sha256, hex, sizeof hex);
+    g->handle = h;
+    g->last_used = ++w->clock;
+    w->ncache++;
+    *handle = h;
+    return 0;
+}
+
+/* ---- the evaluation child ---- */
+
+static const char *signal_name(int sig)
+{
+    switch (sig) {
+    case SIGSEGV: return "SIGSEGV";
+    case SIGABRT: return "SIGABRT";
+    case SIGBUS: return "SIGBUS";
+    case SIGFPE: return "SIGFPE";
+    case SIGILL: return "SIGILL";
+    case SIGKILL: return "SIGKILL";
+    case SIGTERM: return "SIGTERM";
+    case SIGXCPU: return "SIGXCPU";
+    case SIGTRAP: return "SIGTRAP";
+    case SIGPIPE: return "SIGPIPE";
+    default: return NULL;
+    }
+}
+
+/* Virtual size and resident size of this process, in bytes (/proc/self/statm). */
+static void memory_now(uint64_t *vm, uint64_t *rss)
+{
+    FILE *f = fopen("/proc/self/statm", "r");
+    unsigned long pages = 0, resident = 0;
+    if (f) {
+        if (fscanf(f, "%lu %lu", &pages, &resident) != 2)
+            pages = resident = 0;
+        fclose(f);
+    }
+    *vm = (uint64_t)pages * (uint64_t)sysconf(_SC_PAGESIZE);
+    *rss = (uint64_t)resident * (uint64_t)sysconf(_SC_PAGESIZE);
+}
+
+static void write_all(int fd, const char *s, size_t len)
+{
+    while (len) {
+        ssize_t k = write(fd, s, len);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            return;
+        s += k;
+        len -= (size_t)k;
+    }
+}
+
+struct evaluation {
+    void *handle;
+    json_t *params;    /* resolved */
+    struct metric_settings settings;
+    const char *output; /* mesh path or NULL */
+    int binary;
+};
+
+/* Runs in the child: mesh, measure, score, write; the answer's body goes to `fd`. Never
+ * returns. */
+static void evaluation_child(struct worker *w, const struct evaluation *ev, int fd)
+{
+    char err[1024] = "";
+    struct mesh m;
+    struct metric_stats st;
+    struct metric_score sc;
+    json_t *a = NULL;
+
+    mesh_init(&m);
+    double t0 = now_ms();
+    if (adapter_ops.mesh(ev->handle, ev->params, &m, err, sizeof err) != 0) {
+        a = failed(NULL, err[0] ? err : "the mesher failed without a message");
+        goto send;
+    }
+    double t1 = now_ms();
+    int rc = metric_measure(&m, ev->settings.max_edge, &st);
+    if (rc == MESH_EINVAL) {
+        a = failed(NULL, "the mesh has no surface elements");
+        goto send;
+    } else if (rc != 0) {
+        a = failed(NULL, "out of memory while scoring the mesh");
+        goto send;
+    }
+    metric_score(&st, &ev->settings, &sc);
+    double t2 = now_ms();
+    if (ev->output && msh_write_file(ev->output, &m, ev->binary, err, sizeof err) != 0) {
+        char reason[1200];
+        snprintf(reason, sizeof reason, "cannot write the mesh: %s", err);
+        a = failed(NULL, reason);
+        goto send;
+    }
+    a = json_pack("{s:s, s:o, s:o, s:o, s:f, s:f}", "status", "ok", "stats",
+                  metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
+                  "params", json_deep_copy(ev->params), "mesh_ms", t1 - t0, "score_ms", t2 - t1);
+    if (a && ev->output)
+        json_object_set_new(a, "mesh_file", json_string(ev->output));
+send:
+    (void)w;
+    if (a) {
+        char *s = json_dumps(a, JSON_COMPACT | JSON_REAL_PRECISION(17));
+        if (s)
+            write_all(fd, s, strlen(s));
+    }
+    _exit(a ? 0 : 3);
+}
+
+/* Forks the evaluation and waits for its answer within the timeout. Returns the answer (new
+ * reference) or a failed answer with the reason the child did not give one. */
+static json_t *evaluation_run(struct worker *w, const struct evaluation *ev, unsigned timeout_ms,
+                              uint64_t memory_limit)
+{
+    int pfd[2];
+    char reason[512];
+    if (pipe2(pfd, O_CLOEXEC) != 0) {
+        snprintf(reason, sizeof reason, "worker cannot create a pipe: %s", strerror(errno));
+        return failed(NULL, reason);
+    }
+    fflush(NULL);
+    uint64_t base_vm, base_rss;
+    memory_now(&base_vm, &base_rss);
+    pid_t pid = fork();
+    if (pid < 0) {
+        snprintf(reason, sizeof reason, "worker cannot fork: %s", strerror(errno));
+        close(pfd[0]);
+        close(pfd[1]);
+        return failed(NULL, reason);
+    }
+    if (pid == 0) {
+        close(pfd[0]);
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        signal(SIGPIPE, SIG_DFL);
+        if (memory_limit) {
+            /* The limit counts what the evaluation adds to the loaded worker. */
+            struct rlimit rl = {base_vm + memory_limit, base_vm + memory_limit};
+            setrlimit(RLIMIT_AS, &rl);
+        }
+        evaluation_child(w, ev, pfd[1]);
+    }
+    close(pfd[1]);
+
+    char *buf = malloc(WORKER_MAX_ANSWER + 1);
+    size_t len = 0;
+    int timed_out = 0, too_long = 0;
+    double deadline = now_ms() + timeout_ms;
+    while (buf) {
+        int left = timeout_ms ? (int)(deadline - now_ms()) : -1;
+        if (timeout_ms && left <= 0) {
+            timed_out = 1;
+            break;
+        }
+        struct pollfd p = {pfd[0], POLLIN, 0};
+        int r = poll(&p, 1, left);
+        if (r < 0 && errno == EINTR)
+            continue;
+        if (r == 0) {
+            timed_out = 1;
+            break;
+        }
+        if (len == WORKER_MAX_ANSWER) {
+            too_long = 1;
+            break;
+        }
+        ssize_t k = read(pfd[0], buf + len, WORKER_MAX_ANSWER - len);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            break;
+        len += (size_t)k;
+    }
+    close(pfd[0]);
+    if (timed_out || too_long || !buf)
+        kill(pid, SIGKILL);
+    int status = 0;
+    struct rusage ru;
+    while (wait4(pid, &status, 0, &ru) < 0 && errno == EINTR)
+        ;
+    json_t *answer = NULL;
+    if (!buf)
+        return failed(NULL, "worker out of memory");
+    buf[len] = '\0';
+
+    /* Peak resident memory is the one trace a limit leaves when the mesher dies of it (an
+     * allocation that fails inside a C++ library usually ends in abort() or a crash). */
+    uint64_t peak = (uint64_t)ru.ru_maxrss * 1024;
+    int near_limit = memory_limit && peak > base_rss && peak - base_rss >= memory_limit / 2;
+    if (timed_out) {
+        snprintf(reason, sizeof reason, "timeout after %g s", timeout_ms / 1000.0);
+        answer = failed(NULL, reason);
+    } else if (too_long) {
+        answer = failed(NULL, "the evaluation's answer is too long");
+    } else if (WIFSIGNALED(status)) {
+        const char *name = signal_name(WTERMSIG(status));
+        char sig[32];
+        if (!name) {
+            snprintf(sig, sizeof sig, "signal %d", WTERMSIG(status));
+            name = sig;
+        }
+        if (near_limit)
+            snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
+                     "crashed: %s", memory_limit >> 20, name);
+        else
+            snprintf(reason, sizeof reason, "mesher crashed: %s", name);
+        answer = failed(NULL, reason);
+    } else if (len == 0) {
+        snprintf(reason, sizeof reason, "mesher exited with status %d without an answer",
+                 WEXITSTATUS(status));
+        if (near_limit)
+            snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
+                     "exited with status %d", memory_limit >> 20, WEXITSTATUS(status));
+        answer = failed(NULL, reason);
+    } else {
+        json_error_t je;
+        answer = json_loadb(buf, len, 0, &je);
+        if (!answer)
+            answer = failed(NULL, "the evaluation child answered garbage");
+        else if (near_limit && json_object_get(answer, "reason")) {
+            snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): %s",
+                     memory_limit >> 20,
+                     json_string_value(json_object_get(answer, "reason")));
+            json_object_set_new(answer, "reason", json_string(reason));
+        }
+    }
+    free(buf);
+    return answer;
+}
+
+/* ---- requests ---- */
+
+static json_t *op_describe(struct worker *w)
+{
+    char version[128] = "";
+    adapter_ops.version(version, sizeof version);
+    json_t *params = json_array();
+    for (size_t i = 0; params && i < w->space.n; i++)
+        json_array_append_new(params, space_param_to_json(&w->space.params[i]));
+    return json_pack("{s:s, s:s, s:s, s:i, s:o, s:{s:I, s:I, s:I}}", "status", "ok", "adapter",
+                     adapter_ops.name, "version", version, "protocol", WORKER_PROTOCOL_VERSION,
+                     "parameters", params, "limits", "timeout_ms", (json_int_t)w->timeout_ms,
+                     "memory_limit", (json_int_t)w->memory_limit, "max_line",
+                     (json_int_t)w->max_line);
+}
+
+static int is_sha256_hex(const char *s)
+{
+    if (strlen(s) != 64)
+        return 0;
+    for (int i = 0; i < 64; i++)
+        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f')))
+            return 0;
+    return 1;
+}
+
+static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
+{
+    char err[1536];
+    json_t *geo = json_object_get(req, "geometry");
+    const char *path = json_string_value(json_object_get(geo, "path"));
+    json_t *jsha = json_object_get(geo, "sha256");
+    const char *sha = json_string_value(jsha);
+    if (!json_is_object(geo) || !path || !*path)
+        return failed(id, "geometry: expected {\"path\": ..., \"sha256\": ...}");
+    if (jsha && (!sha || !is_sha256_hex(sha)))
+        return failed(id, "geometry.sha256: expected 64 lowercase hex digits");
+
+    /* Metric settings first: a relative size resolves against metric.size. */
+    struct evaluation ev = {0};
+    metric_settings_default(&ev.settings);
+    json_t *jm = json_object_get(req, "metric");
+    json_t *metric = jm ? json_deep_copy(jm) : NULL;
+    if (jm && !json_is_object(jm)) {
+        json_decref(metric);
+        return failed(id, "metric: expected an object");
+    }
+    double size = json_number_value(json_object_get(metric, "size"));
+    json_t *rel = json_object_get(json_object_get(metric, "max_edge"), "relative");
+    if (rel) {
+        if (!json_is_number(rel) || !(size > 0)) {
+            json_decref(metric);
+            return failed(id, "metric.max_edge: {\"relative\": r} needs a number r and "
+                          "metric.size");
+        }
+        json_object_set_new(metric, "max_edge", json_real(json_number_value(rel) * size));
+    }
+    if (metric && metric_settings_from_json(metric, &ev.settings, err, sizeof err) != 0) {
+        json_decref(metric);
+        return failed(id, err);
+    }
+    json_decref(metric);
+
+    if (space_resolve(&w->space, json_object_get(req, "params"), ev.settings.size, &ev.params,
+                      err, sizeof err) != 0)
+        return failed(id, err);
+
+    unsigned timeout_ms = w->timeout_ms;
+    uint64_t memory_limit = w->memory_limit;
+    json_t *jt = json_object_get(req, "timeout_ms"), *jl = json_object_get(req, "memory_limit");
+    if (jt && (!json_is_integer(jt) || json_integer_value(jt) < 1 ||
+               json_integer_value(jt) > 24 * 3600 * 1000)) {
+        json_decref(ev.params);
+        return failed(id, "timeout_ms: expected an integer 1..86400000");
+    }
+    if (jl && (!json_is_integer(jl) || json_integer_value(jl) < 0)) {
+        json_decref(ev.params);
+        return failed(id, "memory_limit: expected a number of bytes >= 0");
+    }
+    if (jt)
+        timeout_ms = (unsigned)json_integer_value(jt);
+    if (jl)
+        memory_limit = (uint64_t)json_integer_value(jl);
+
+    json_t *out = json_object_get(req, "output");
+    if (out) {
+        ev.output = json_string_value(json_object_get(out, "path"));
+        json_t *bin = json_object_get(out, "binary");
+        if (!json_is_object(out) || !ev.output || !*ev.output || (bin && !json_is_boolean(bin))) {
+            json_decref(ev.params);
+            return failed(id, "output: expected {\"path\": ..., \"binary\": false}");
+        }
+        ev.binary = json_is_true(bin);
+    }
+
+    json_t *answer;
+    if (geometry_get(w, path, sha, &ev.handle, err, sizeof err) != 0) {
+        answer = failed(NULL, err);
+    } else {
+        answer = evaluation_run(w, &ev, timeout_ms, memory_limit);
+    }
+    json_decref(ev.params);
+    if (answer && id)
+        json_object_set(answer, "id", (json_t *)id);
+    return answer;
+}
+
+static json_t *handle_line(struct worker *w, const char *line, size_t len)
+{
+    json_error_t je;
+    json_t *req = json_loadb(line, len, JSON_REJECT_DUPLICATES, &je);
+    char reason[400];
+    if (!req) {
+        snprintf(reason, sizeof reason, "bad request: %s at column %d", je.text, je.column);
+        return failed(NULL, reason);
+    }
+    json_t *id = json_object_get(req, "id");
+    const char *op = json_string_value(json_object_get(req, "op"));
+    json_t *answer;
+    if (!json_is_object(req))
+        answer = failed(NULL, "bad request: expected one JSON object");
+    else if (!op)
+        answer = failed(id, "bad request: missing \"op\" (describe or mesh)");
+    else if (!strcmp(op, "describe")) {
+        answer = op_describe(w);
+        if (answer && id)
+            json_object_set(answer, "id", id);
+    } else if (!strcmp(op, "mesh"))
+        answer = op_mesh(w, req, id);
+    else {
+        snprintf(reason, sizeof reason, "bad request: unknown op \"%.64s\" (describe or mesh)",
+                 op);
+        answer = failed(id, reason);
+    }
+    json_decref(req);
+    return answer;
+}
+
+/* Reads one line of at most max_line bytes into *buf. Returns its length, -1 at end of input,
+ * or -2 for a line that was too long (then consumed up to its newline). */
+static ssize_t read_line(struct worker *w, char *buf)
+{
+    size_t n = 0;
+    int c, too_long = 0;
+    while ((c = getc_unlocked(w->in)) != EOF && c != '\n') {
+        if (n < w->max_line)
+            buf[n++] = (char)c;
+        else
+            too_long = 1;
+    }
+    if (c == EOF && n == 0 && !too_long)
+        return -1;
+    return too_long ? -2 : (ssize_t)n;
+}
+
+static int parse_u64(const char *s, uint64_t *out)
+{
+    char *end;
+    errno = 0;
+    unsigned long long v = strtoull(s, &end, 10);
+    if (errno || end == s || *end || s[0] == '-')
+        return -1;
+    *out = v;
+    return 0;
+}
+
+static void usage(void)
+{
+    fprintf(stderr, "usage: meshtune-worker-%s [--timeout-ms N] [--memory-limit BYTES] "
+            "[--space JSON] [--max-line BYTES] [--cache N] [adapter options]\n"
+            "Reads one JSON request per line on stdin, answers on stdout "
+            "(adapters/PROTOCOL.md).\n", adapter_ops.name);
+}
+
+static void scratch_remove(struct worker *w)
+{
+    while (w->ncache)
+        geometry_drop(w, w->ncache - 1);
+    if (w->scratch[0])
+        rmdir(w->scratch);
+}
+
+int main(int argc, char **argv)
+{
+    struct worker w = {0};
+    w.timeout_ms = 30000;
+    w.max_line = WORKER_DEFAULT_MAX_LINE;
+    w.cache_max = WORKER_DEFAULT_CACHE;
+    const char *space_overrides = NULL;
+    char err[1024] = "";
+    int rest_argc = 1;
+    char **rest = calloc((size_t)argc + 1, sizeof *rest);
+    if (!rest)
+        return 2;
+    rest[0] = argv[0];
+    for (int i = 1; i < argc; i++) {
+        uint64_t v;
+        const char *a = argv[i];
+        int has_value = i + 1 < argc;
+        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
+            usage();
+            return 0;
+        } else if (!strcmp(a, "--timeout-ms") && has_value && !parse_u64(argv[i + 1], &v) &&
+                   v > 0 && v <= UINT_MAX) {
+            w.timeout_ms = (unsigned)v;
+            i++;
+        } else if (!strcmp(a, "--memory-limit") && has_value && !parse_u64(argv[i + 1], &v)) {
+            w.memory_limit = v;
+            i++;
+        } else if (!strcmp(a, "--max-line") && has_value && !parse_u64(argv[i + 1], &v) &&
+                   v >= 1024 && v <= (1u << 30)) {
+            w.max_line = (size_t)v;
+            i++;
+        } else if (!strcmp(a, "--cache") && has_value && !parse_u64(argv[i + 1], &v) && v >= 1 &&
+                   v <= 1024) {
+            w.cache_max = (size_t)v;
+            i++;
+        } else if (!strcmp(a, "--space") && has_value) {
+            space_overrides = argv[++i];
+        } else if (!strcmp(a, "--timeout-ms") || !strcmp(a, "--memory-limit") ||
+                   !strcmp(a, "--max-line") || !strcmp(a, "--cache") || !strcmp(a, "--space")) {
+            fprintf(stderr, "meshtune-worker-%s: %s needs a valid value\n", adapter_ops.name, a);
+            return 2;
+        } else {
+            rest[rest_argc++] = argv[i];
+        }
+    }
+    signal(SIGPIPE, SIG_IGN);
+    if (worker_claim_stdio(&w) != 0) {
+        logf_("cannot set up the protocol channel: %s", strerror(errno));
+        return 2;
+    }
+    if (adapter_ops.init && adapter_ops.init(rest_argc, rest, err, sizeof err) != 0) {
+        logf_("%s", err);
+        return 2;
+    } else if (!adapter_ops.init && rest_argc > 1) {
+        logf_("unknown argument %s", rest[1]);
+        usage();
+        return 2;
+    }
+    size_t n = 0;
+    const struct adapter_param *sp = adapter_ops.space(&n);
+    if (space_copy(&w.space, sp, n) != 0) {
+        logf_("out of memory");
+        return 2;
+    }
+    if (space_overrides) {
+        json_error_t je;
+        json_t *o = json_loads(space_overrides, 0, &je);
+        if (!o) {
+            logf_("--space: %s", je.text);
+            return 2;
+        }
+        int rc = space_apply_overrides(&w.space, o, err, sizeof err);
+        json_decref(o);
+        if (rc) {
+            logf_("--space: %s", err);
+            return 2;
+        }
+    }
+    const char *tmp = getenv("TMPDIR");
+    snprintf(w.scratch, sizeof w.scratch, "%s/meshtune-worker-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    if (!mkdtemp(w.scratch)) {
+        logf_("cannot create a scratch folder in %s: %s", tmp && *tmp ? tmp : "/tmp",
+              strerror(errno));
+        return 2;
+    }
+    w.cache = calloc(w.cache_max, sizeof *w.cache);
+    char *line = malloc(w.max_line + 1);
+    if (!w.cache || !line) {
+        logf_("out of memory");
+        scratch_remove(&w);
+        return 2;
+    }
+    for (;;) {
+        ssize_t len = read_line(&w, line);
+        if (len == -1)
+            break;
+        json_t *answer;
+        if (len == -2) {
+            char reason[128];
+            snprintf(reason, sizeof reason, "bad request: line longer than %zu bytes", w.max_line);
+            answer = failed(NULL, reason);
+        } else if (len == 0) {
+            continue;
+        } else {
+            answer = handle_line(&w, line, (size_t)len);
+        }
+        if (!answer)
+            answer = failed(NULL, "worker out of memory");
+        worker_send(&w, answer);
+        json_decref(answer);
+    }
+    scratch_remove(&w);
+    space_free(&w.space);
+    free(w.cache);
+    free(line);
+    free(rest);
+    return 0;
+}
