@@ -74,8 +74,8 @@ struct ga_config {
     unsigned max_generations;  /* stop after this many generations, generation 1 included */
     double crossover;          /* probability pc that a pair is crossed over, in [0, 1] */
     double mutation;           /* per-bit flip probability pm, in [0, 1] */
-    size_t converge_n;         /* converged when the best converge_n distinct evaluations */
-    double converge_tol;       /*   lie within converge_tol of each other; 0 disables */
+    size_t converge_n;         /* converged when the best converge_n distinct successful */
+    double converge_tol;       /*   scores lie within converge_tol; converge_n 0 disables */
     size_t max_iterations;     /* stop once this many meshes were generated; 0 = no limit */
     enum ga_selection selection;
     unsigned tournament_size;  /* GA_TOURNAMENT only, >= 1 */
