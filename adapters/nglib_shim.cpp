@@ -77,9 +77,10 @@ extern "C" int ngshim_init(int verbosity, char *err, size_t errlen)
         else
             ngcore::testout = &null_stream;
         // Ng_GenerateMesh_2D() prints "N elements, M points" with `cout <<` regardless of the
-        // message level. Sharing stderr's buffer sends that (and any other stray std::cout use in
-        // netgen) to fd 2. This touches only C++ iostreams: C stdio's stdout is unaffected.
-        std::cout.rdbuf(std::cerr.rdbuf());
+        // message level. When silent, std::cout loses its buffer (writes go nowhere); otherwise
+        // it shares stderr's. Either way no stray std::cout use in netgen reaches fd 1. This
+        // touches only C++ iostreams: C stdio's stdout is unaffected.
+        std::cout.rdbuf(verbosity > 0 ? std::cerr.rdbuf() : nullptr);
         return 0;
     } catch (const std::exception &e) {
         set_err(err, errlen, "netgen initialisation failed", e.what());

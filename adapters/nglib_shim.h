@@ -33,8 +33,9 @@ struct ngshim_params {
 
 /* Makes netgen quiet and keeps its output off stdout (stdout is the worker's protocol channel):
  * netgen's message streams go to stderr, its message level is set to `verbosity` (0: silent;
- * netgen's own default is 5), its debug stream `testout` is discarded, and std::cout is rebound
- * to stderr's buffer, because Ng_GenerateMesh_2D() writes a summary line to std::cout directly.
+ * netgen's own default is 5), its debug stream `testout` is discarded, and std::cout, which
+ * Ng_GenerateMesh_2D() writes a summary line to directly, is discarded too (verbosity 0) or
+ * rebound to stderr's buffer.
  * Call once before anything else. Returns 0 or -1 with a message in err. */
 int ngshim_init(int verbosity, char *err, size_t errlen);
 void ngshim_exit(void);
