@@ -264,118 +264,6 @@ size_t ga_nvars(const struct ga *ga)
     return ga->nvars;
 }
 
-/* ---- history: every distinct parameter set told, looked up by value ---- */
-
-/* -0.0 and 0.0 are the same parameter; the hash must agree with ==. */
-static uint64_t value_bits(double v)
-{
-    uint64_t bits;
-    if (v == 0)
-        v = 0;
-    memcpy(&bits, &v, sizeof bits);
-    return bits;
-}
-
-static uint64_t hash_values(const double *values, size_t n)
-{
-    uint64_t h = 0x243f6a8885a308d3u;
-    for (size_t i = 0; i < n; i++) {
-        h ^= value_bits(values[i]);
-        h *= 0x9e3779b97f4a7c15u;
-        h ^= h >> 29;
-    }
-    return h;
-}
-
-static int same_values(const double *a, const double *b, size_t n)
-{
-    for (size_t i = 0; i < n; i++)
-        if (a[i] != b[i])
-            return 0;
-    return 1;
-}
-
-size_t ga_history_find(const struct ga *ga, const double *values)
-{
-    if (ga->tablecap == 0)
-        return SIZE_MAX;
-    size_t mask = ga->tablecap - 1;
-    for (size_t slot = hash_values(values, ga->nvars) & mask;; slot = (slot + 1) & mask) {
-        size_t h = ga->table[slot];
-        if (h == SIZE_MAX)
-            return SIZE_MAX;
-        if (same_values(&ga->hvalues[h * ga->nvars], values, ga->nvars))
-            return h;
-    }
-}
-
-static void table_put(struct ga *ga, size_t h)
-{
-    size_t mask = ga->tablecap - 1;
-    size_t slot = hash_values(&ga->hvalues[h * ga->nvars], ga->nvars) & mask;
-    while (ga->table[slot] != SIZE_MAX)
-        slot = (slot + 1) & mask;
-    ga->table[slot] = h;
-}
-
-static int history_reserve(struct ga *ga)
-{
-    if (ga->nhist == ga->histcap) {
-        size_t cap = ga->histcap ? 2 * ga->histcap : 64;
-        double *v = realloc(ga->hvalues, cap * ga->nvars * sizeof *v);
-        if (!v)
-            return GA_ENOMEM;
-        ga->hvalues = v;
-        double *s = realloc(ga->hscore, cap * sizeof *s);
-        if (!s)
-            return GA_ENOMEM;
-        ga->hscore = s;
-        uint8_t *f = realloc(ga->hfailed, cap);
-        if (!f)
-            return GA_ENOMEM;
-        ga->hfailed = f;
-        uint8_t *e = realloc(ga->hexternal, cap);
-        if (!e)
-            return GA_ENOMEM;
-        ga->hexternal = e;
-        ga->histcap = cap;
-    }
-    /* Keep the table at most half full so probes stay short. */
-    if (2 * (ga->nhist + 1) > ga->tablecap) {
-        size_t cap = ga->tablecap ? 2 * ga->tablecap : 128;
-        size_t *t = malloc(cap * sizeof *t);
-        if (!t)
-            return GA_ENOMEM;
-        free(ga->table);
-        ga->table = t;
-        ga->tablecap = cap;
-        for (size_t i = 0; i < cap; i++)
-            t[i] = SIZE_MAX;
-        for (size_t h = 0; h < ga->nhist; h++)
-            table_put(ga, h);
-    }
-    return 0;
-}
-
-int ga_history_add(struct ga *ga, const double *values, double score, int failed,
-                   int external)
-{
-    int rc = history_reserve(ga);
-    if (rc < 0)
-        return rc;
-    size_t h = ga->nhist++;
-    memcpy(&ga->hvalues[h * ga->nvars], values, ga->nvars * sizeof *values);
-    ga->hscore[h] = failed ? 0 : score;
-    ga->hfailed[h] = failed != 0;
-    ga->hexternal[h] = external != 0;
-    table_put(ga, h);
-    if (failed)
-        ga->failures++;
-    else if (ga->best == SIZE_MAX || score < ga->hscore[ga->best])
-        ga->best = h; /* strict <: ties keep the earliest */
-    return 0;
-}
-
 /* ---- building a generation ---- */
 
 void ga_link_candidates(struct ga *ga)
@@ -411,7 +299,7 @@ void ga_mark_clones(struct ga *ga)
         }
         for (size_t j = 0; j < i; j++) {
             if (ga->cand[j].clone == GA_CLONE_NONE &&
-                same_values(&ga->gen.values[j * ga->nvars], v, ga->nvars)) {
+                ga_history_same(&ga->gen.values[j * ga->nvars], v, ga->nvars)) {
                 c->clone = GA_CLONE_SIBLING;
                 c->clone_of = j;
                 ga->clones++;
@@ -522,7 +410,7 @@ static void avoid_clone(struct ga *ga, uint8_t *genes)
         ga_codec_decode_all(&ga->space, genes, v);
         known = ga_history_find(ga, v) != SIZE_MAX;
         for (size_t j = 0; j < ga->gen.n && !known; j++)
-            known = same_values(&ga->gen.values[j * ga->nvars], v, ga->nvars);
+            known = ga_history_same(&ga->gen.values[j * ga->nvars], v, ga->nvars);
         if (!known)
             return;
         genes[ga_rng_below(&ga->rng, ga->nbits)] ^= 1;
@@ -641,7 +529,7 @@ static void select_survivors(struct ga *ga)
     for (size_t i = 0; i < n; i++) {
         int dup = 0;
         for (size_t k = 0; k < kept && !dup; k++)
-            dup = same_values(pool_values(ga, idx[k]), pool_values(ga, idx[i]), ga->nvars);
+            dup = ga_history_same(pool_values(ga, idx[k]), pool_values(ga, idx[i]), ga->nvars);
         if (dup)
             buf[nskipped++] = idx[i];
         else

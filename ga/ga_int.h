@@ -1,5 +1,6 @@
-/* ga/ga_int.h: the layout of struct ga, shared by ga/ga.c (the algorithm) and ga/json.c (its
- * serialization) and by nothing else, as SQLite's sqliteInt.h is. Users see only ga.h. */
+/* ga/ga_int.h: the layout of struct ga, shared by ga/ga.c (the algorithm), ga/history.c (its
+ * clone lookup) and ga/json.c (its serialization) and by nothing else, as SQLite's
+ * sqliteInt.h is. Users see only ga.h. */
 #ifndef GA_GA_INT_H
 #define GA_GA_INT_H
 
@@ -66,6 +67,9 @@ int ga_history_add(struct ga *ga, const double *values, double score, int failed
 
 /* The history index of values, or SIZE_MAX. */
 size_t ga_history_find(const struct ga *ga, const double *values);
+
+/* Whether two value vectors are the same parameter set (== per value, so -0.0 is 0.0). */
+int ga_history_same(const double *a, const double *b, size_t n);
 
 /* Marks gen's candidate views from gen's arrays, computing clones against the history and
  * earlier siblings (used when a generation is built, not when it is restored). */
