@@ -1,0 +1,30 @@
+#!/bin/sh
+# fake-worker.sh: a deliberately misbehaving worker for tests/test_pool.c (a test fixture, not a
+# model of adapters/worker.c). It speaks the line protocol just enough: each request's "op"
+# picks a behaviour; "echo" answers properly. Arguments (--timeout-ms ...) are ignored.
+# FAKE_WORKER_STARTUP=exit makes it die before reading anything.
+[ "${FAKE_WORKER_STARTUP:-}" = exit ] && { echo "fake-worker: refusing to start" >&2; exit 7; }
+while IFS= read -r line; do
+    id=$(printf '%s\n' "$line" | sed -n 's/.*"id":\([0-9]*\).*/\1/p')
+    op=$(printf '%s\n' "$line" | sed -n 's/.*"op":"\([a-z-]*\)".*/\1/p')
+    case "$op" in
+    echo)      echo "fake-worker: answering $id" >&2
+               printf '{"id":%s,"status":"ok","echo":"%s"}\n' "$id" "$op" ;;
+    fail)      printf '{"id":%s,"status":"failed","reason":"bad geometry: line 3"}\n' "$id" ;;
+    slow)      sleep 1; printf '{"id":%s,"status":"ok"}\n' "$id" ;;
+    sleep)     sleep 30; printf '{"id":%s,"status":"ok"}\n' "$id" ;;
+    hang)      sleep 1000 ;;
+    hang-hard) trap '' TERM; sleep 1000 ;;
+    garbage)   echo 'this is not json' ;;
+    not-object) echo '[1,2,3]' ;;
+    wrong-id)  printf '{"id":%s,"status":"ok"}\n' "$((id + 1000))" ;;
+    no-status) printf '{"id":%s}\n' "$id" ;;
+    long-line) head -c 300000 /dev/zero | tr '\0' 'x'; echo ;;
+    exit)      echo "fake-worker: giving up" >&2; exit 3 ;;
+    segv)      kill -SEGV $$ ;;
+    abort)     kill -ABRT $$ ;;
+    answer-then-exit) printf '{"id":%s,"status":"ok"}\n' "$id"; exit 0 ;;
+    fork-orphan) sleep 1000 & printf '{"id":%s,"status":"ok","child":%s}\n' "$id" "$!" ;;
+    *)         printf '{"id":%s,"status":"failed","reason":"unknown op"}\n' "$id" ;;
+    esac
+done
