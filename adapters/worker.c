@@ -49,6 +49,8 @@ struct worker_geometry {
     char *copy;        /* private copy the adapter loaded */
     void *handle;
     uint64_t last_used;
+    pid_t zygote;      /* the geometry's process (see "evaluation processes") */
+    int cmd_fd, status_fd;
 };
 
 struct worker {
@@ -120,6 +122,9 @@ static json_t *failed(const json_t *id, const char *reason)
     return a;
 }
 
+static int zygote_start(struct worker_geometry *g);
+static void zygote_stop(struct worker_geometry *g);
+
 /* ---- geometry cache ---- */
 
 static int read_whole(const char *path, char **buf, size_t *len, char *err, size_t errlen)
@@ -173,6 +178,7 @@ out:
 static void geometry_drop(struct worker *w, size_t i)
 {
     struct worker_geometry *g = &w->cache[i];
+    zygote_stop(g);
     adapter_ops.unload(g->handle);
     if (g->copy)
         unlink(g->copy);
@@ -200,14 +206,14 @@ static const char *file_ext(const char *path, char *buf, size_t len)
  * the request, and the verified bytes copied to a private file that the adapter loads: what is
  * loaded is what was hashed, whatever happens to the original meanwhile. A cache hit trusts the
  * (path, sha256) pair without reading the file again. */
-static int geometry_get(struct worker *w, const char *path, const char *sha, void **handle,
-                        char *err, size_t errlen)
+static int geometry_get(struct worker *w, const char *path, const char *sha,
+                        struct worker_geometry **out, char *err, size_t errlen)
 {
     for (size_t i = 0; i < w->ncache; i++) {
         struct worker_geometry *g = &w->cache[i];
         if (!strcmp(g->path, path) && (!sha || !strcmp(g->sha256, sha))) {
             g->last_used = ++w->clock;
-            *handle = g->handle;
+            *out = g;
             return 0;
         }
     }
@@ -273,12 +279,67 @@ static int geometry_get(struct worker *w, const char *path, const char *sha, voi
     memcpy(g->sha256, hex, sizeof hex);
     g->handle = h;
     g->last_used = ++w->clock;
+    if (zygote_start(g) != 0) {
+        snprintf(err, errlen, "worker cannot fork: %s", strerror(errno));
+        adapter_ops.unload(h);
+        free(g->path);
+        free(g->copy);
+        unlink(copy);
+        return -1;
+    }
     w->ncache++;
-    *handle = h;
+    *out = g;
     return 0;
 }
 
-/* ---- the evaluation child ---- */
+/* ---- evaluation processes ----
+ *
+ * Why a process per geometry ("zygote") between the worker and the evaluation child: Gmsh's
+ * results for some algorithms (9, and any that iterates over pointer-ordered containers) depend
+ * on the addresses malloc hands out. A child forked straight from the worker inherits a heap
+ * that every earlier request has changed, so the same request could mesh differently. The
+ * zygote is forked right after the geometry is loaded and then never allocates: it reads a
+ * request into a static buffer, forks, relays the answer through static buffers. Every
+ * evaluation child of one geometry therefore starts from the very same memory image, and the
+ * same request gives the same mesh for as long as the geometry stays loaded.
+ */
+
+struct zygote_report {
+    int32_t wait_status;
+    int32_t truncated;
+    int64_t maxrss_kb;
+    uint32_t len;
+};
+
+static int read_full(int fd, void *buf, size_t len)
+{
+    char *p = buf;
+    while (len) {
+        ssize_t k = read(fd, p, len);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            return -1;
+        p += k;
+        len -= (size_t)k;
+    }
+    return 0;
+}
+
+static int write_full(int fd, const void *buf, size_t len)
+{
+    const char *p = buf;
+    while (len) {
+        ssize_t k = write(fd, p, len);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            return -1;
+        p += k;
+        len -= (size_t)k;
+    }
+    return 0;
+}
 
 static const char *signal_name(int sig)
 {
@@ -297,10 +358,15 @@ static const char *signal_name(int sig)
     }
 }
 
-/* Virtual size and resident size of this process, in bytes (/proc/self/statm). */
-static void memory_now(uint64_t *vm, uint64_t *rss)
+/* Virtual size and resident size of process `pid` (0: this one), in bytes. */
+static void memory_of(pid_t pid, uint64_t *vm, uint64_t *rss)
 {
-    FILE *f = fopen("/proc/self/statm", "r");
+    char path[64];
+    if (pid)
+        snprintf(path, sizeof path, "/proc/%d/statm", (int)pid);
+    else
+        snprintf(path, sizeof path, "/proc/self/statm");
+    FILE *f = fopen(path, "r");
     unsigned long pages = 0, resident = 0;
     if (f) {
         if (fscanf(f, "%lu %lu", &pages, &resident) != 2)
@@ -311,45 +377,44 @@ static void memory_now(uint64_t *vm, uint64_t *rss)
     *rss = (uint64_t)resident * (uint64_t)sysconf(_SC_PAGESIZE);
 }
 
-static void write_all(int fd, const char *s, size_t len)
-{
-    while (len) {
-        ssize_t k = write(fd, s, len);
-        if (k < 0 && errno == EINTR)
-            continue;
-        if (k <= 0)
-            return;
-        s += k;
-        len -= (size_t)k;
-    }
-}
-
-struct evaluation {
-    void *handle;
-    json_t *params;    /* resolved */
-    struct metric_settings settings;
-    const char *output; /* mesh path or NULL */
-    int binary;
-};
-
-/* Runs in the child: mesh, measure, score, write; the answer's body goes to `fd`. Never
- * returns. */
-static void evaluation_child(struct worker *w, const struct evaluation *ev, int fd)
+/* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
+ * file; the answer goes to `fd`. Never returns. */
+static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
 {
     char err[1024] = "";
     struct mesh m;
     struct metric_stats st;
     struct metric_score sc;
+    struct metric_settings settings;
     json_t *a = NULL;
+    json_error_t je;
 
+    json_t *req = json_loadb(blob, len, 0, &je);
+    json_t *params = json_object_get(req, "params");
+    const char *output = json_string_value(json_object_get(req, "output"));
+    int binary = json_is_true(json_object_get(req, "binary"));
+    json_int_t limit = json_integer_value(json_object_get(req, "memory_limit"));
+    if (limit > 0) {
+        /* The limit counts what the evaluation adds to the loaded geometry's process. */
+        uint64_t vm, rss;
+        memory_of(0, &vm, &rss);
+        struct rlimit rl = {vm + (uint64_t)limit, vm + (uint64_t)limit};
+        setrlimit(RLIMIT_AS, &rl);
+    }
+    metric_settings_default(&settings);
+    if (!req || metric_settings_from_json(json_object_get(req, "metric"), &settings, err,
+                                          sizeof err) != 0) {
+        a = failed(NULL, "internal: bad evaluation blob");
+        goto send;
+    }
     mesh_init(&m);
     double t0 = now_ms();
-    if (adapter_ops.mesh(ev->handle, ev->params, &m, err, sizeof err) != 0) {
+    if (adapter_ops.mesh(handle, params, &m, err, sizeof err) != 0) {
         a = failed(NULL, err[0] ? err : "the mesher failed without a message");
         goto send;
     }
     double t1 = now_ms();
-    int rc = metric_measure(&m, ev->settings.max_edge, &st);
+    int rc = metric_measure(&m, settings.max_edge, &st);
     if (rc == MESH_EINVAL) {
         a = failed(NULL, "the mesh has no surface elements");
         goto send;
@@ -357,112 +422,216 @@ static void evaluation_child(struct worker *w, const struct evaluation *ev, int 
         a = failed(NULL, "out of memory while scoring the mesh");
         goto send;
     }
-    metric_score(&st, &ev->settings, &sc);
+    metric_score(&st, &settings, &sc);
     double t2 = now_ms();
-    if (ev->output && msh_write_file(ev->output, &m, ev->binary, err, sizeof err) != 0) {
+    if (output && msh_write_file(output, &m, binary, err, sizeof err) != 0) {
         char reason[1200];
         snprintf(reason, sizeof reason, "cannot write the mesh: %s", err);
         a = failed(NULL, reason);
         goto send;
     }
-    a = json_pack("{s:s, s:o, s:o, s:o, s:f, s:f}", "status", "ok", "stats",
+    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f}", "status", "ok", "stats",
                   metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
-                  "params", json_deep_copy(ev->params), "mesh_ms", t1 - t0, "score_ms", t2 - t1);
-    if (a && ev->output)
-        json_object_set_new(a, "mesh_file", json_string(ev->output));
+                  "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1);
+    if (a && output)
+        json_object_set_new(a, "mesh_file", json_string(output));
 send:
-    (void)w;
     if (a) {
         char *s = json_dumps(a, JSON_COMPACT | JSON_REAL_PRECISION(17));
         if (s)
-            write_all(fd, s, strlen(s));
+            write_full(fd, s, strlen(s));
     }
     _exit(a ? 0 : 3);
 }
 
-/* Forks the evaluation and waits for its answer within the timeout. Returns the answer (new
- * reference) or a failed answer with the reason the child did not give one. */
-static json_t *evaluation_run(struct worker *w, const struct evaluation *ev, unsigned timeout_ms,
-                              uint64_t memory_limit)
+#define ZYGOTE_MAX_REQUEST (WORKER_DEFAULT_MAX_LINE * 2)
+static char zygote_request[ZYGOTE_MAX_REQUEST];
+static char zygote_answer[WORKER_MAX_ANSWER];
+
+/* The zygote's loop: static buffers only (see above). Never returns. */
+static void zygote_main(void *handle, int cmd, int status)
 {
-    int pfd[2];
-    char reason[512];
-    if (pipe2(pfd, O_CLOEXEC) != 0) {
-        snprintf(reason, sizeof reason, "worker cannot create a pipe: %s", strerror(errno));
-        return failed(NULL, reason);
+    for (;;) {
+        uint32_t len;
+        if (read_full(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
+            read_full(cmd, zygote_request, len))
+            _exit(0);
+        int p[2];
+        if (pipe2(p, O_CLOEXEC) != 0)
+            _exit(4);
+        pid_t pid = fork();
+        if (pid == 0) {
+            prctl(PR_SET_PDEATHSIG, SIGKILL);
+            close(p[0]);
+            close(cmd);
+            close(status);
+            evaluation_child(handle, zygote_request, len, p[1]);
+        }
+        close(p[1]);
+        int32_t spid = (int32_t)pid;
+        if (write_full(status, &spid, sizeof spid))
+            _exit(0);
+        struct zygote_report rep = {0, 0, 0, 0};
+        size_t n = 0;
+        for (;;) {
+            char *dst = n < sizeof zygote_answer ? zygote_answer + n : zygote_answer;
+            size_t room = n < sizeof zygote_answer ? sizeof zygote_answer - n
+                                                    : sizeof zygote_answer;
+            ssize_t k = read(p[0], dst, room);
+            if (k < 0 && errno == EINTR)
+                continue;
+            if (k <= 0)
+                break;
+            if (n < sizeof zygote_answer)
+                n += (size_t)k;
+            else
+                rep.truncated = 1;
+        }
+        close(p[0]);
+        int st = 0;
+        struct rusage ru;
+        memset(&ru, 0, sizeof ru);
+        if (pid > 0)
+            while (wait4(pid, &st, 0, &ru) < 0 && errno == EINTR)
+                ;
+        rep.wait_status = pid > 0 ? st : -1;
+        rep.maxrss_kb = ru.ru_maxrss;
+        rep.len = (uint32_t)n;
+        if (write_full(status, &rep, sizeof rep) || write_full(status, zygote_answer, n))
+            _exit(0);
+    }
+}
+
+/* Starts the zygote of a freshly loaded geometry. Returns 0 or -1 with errno. */
+static int zygote_start(struct worker_geometry *g)
+{
+    int cmd[2], st[2];
+    if (pipe2(cmd, O_CLOEXEC) != 0)
+        return -1;
+    if (pipe2(st, O_CLOEXEC) != 0) {
+        close(cmd[0]);
+        close(cmd[1]);
+        return -1;
     }
     fflush(NULL);
-    uint64_t base_vm, base_rss;
-    memory_now(&base_vm, &base_rss);
     pid_t pid = fork();
     if (pid < 0) {
-        snprintf(reason, sizeof reason, "worker cannot fork: %s", strerror(errno));
-        close(pfd[0]);
-        close(pfd[1]);
-        return failed(NULL, reason);
+        close(cmd[0]);
+        close(cmd[1]);
+        close(st[0]);
+        close(st[1]);
+        return -1;
     }
     if (pid == 0) {
-        close(pfd[0]);
         prctl(PR_SET_PDEATHSIG, SIGKILL);
         signal(SIGPIPE, SIG_DFL);
-        if (memory_limit) {
-            /* The limit counts what the evaluation adds to the loaded worker. */
-            struct rlimit rl = {base_vm + memory_limit, base_vm + memory_limit};
-            setrlimit(RLIMIT_AS, &rl);
-        }
-        evaluation_child(w, ev, pfd[1]);
+        close(cmd[1]);
+        close(st[0]);
+        zygote_main(g->handle, cmd[0], st[1]);
     }
-    close(pfd[1]);
+    close(cmd[0]);
+    close(st[1]);
+    g->zygote = pid;
+    g->cmd_fd = cmd[1];
+    g->status_fd = st[0];
+    return 0;
+}
 
-    char *buf = malloc(WORKER_MAX_ANSWER + 1);
-    size_t len = 0;
-    int timed_out = 0, too_long = 0;
-    double deadline = now_ms() + timeout_ms;
-    while (buf) {
-        int left = timeout_ms ? (int)(deadline - now_ms()) : -1;
-        if (timeout_ms && left <= 0) {
-            timed_out = 1;
-            break;
+static void zygote_stop(struct worker_geometry *g)
+{
+    if (g->zygote <= 0)
+        return;
+    close(g->cmd_fd);
+    close(g->status_fd);
+    kill(g->zygote, SIGKILL);
+    while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
+        ;
+    g->zygote = 0;
+}
+
+/* Reads exactly len bytes from fd before the deadline (ms on the monotonic clock; 0 = none).
+ * Returns 0, -1 on EOF/error, -2 on timeout. */
+static int read_until(int fd, void *buf, size_t len, double deadline)
+{
+    char *p = buf;
+    while (len) {
+        int left = -1;
+        if (deadline > 0) {
+            double d = deadline - now_ms();
+            if (d <= 0)
+                return -2;
+            left = (int)ceil(d);
         }
-        struct pollfd p = {pfd[0], POLLIN, 0};
-        int r = poll(&p, 1, left);
+        struct pollfd pf = {fd, POLLIN, 0};
+        int r = poll(&pf, 1, left);
         if (r < 0 && errno == EINTR)
             continue;
-        if (r == 0) {
-            timed_out = 1;
-            break;
-        }
-        if (len == WORKER_MAX_ANSWER) {
-            too_long = 1;
-            break;
-        }
-        ssize_t k = read(pfd[0], buf + len, WORKER_MAX_ANSWER - len);
+        if (r < 0)
+            return -1;
+        if (r == 0)
+            return -2;
+        ssize_t k = read(fd, p, len);
         if (k < 0 && errno == EINTR)
             continue;
         if (k <= 0)
-            break;
-        len += (size_t)k;
+            return -1;
+        p += k;
+        len -= (size_t)k;
     }
-    close(pfd[0]);
-    if (timed_out || too_long || !buf)
-        kill(pid, SIGKILL);
-    int status = 0;
-    struct rusage ru;
-    while (wait4(pid, &status, 0, &ru) < 0 && errno == EINTR)
-        ;
-    json_t *answer = NULL;
-    if (!buf)
+    return 0;
+}
+
+/* Sends one evaluation to the geometry's zygote and waits for the answer within the timeout.
+ * Returns the answer (new reference): the child's own, or a failed one saying why there is
+ * none. Sets *zygote_lost when the geometry's process died and must be started again. */
+static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned timeout_ms,
+                              uint64_t memory_limit, int *zygote_lost)
+{
+    char reason[512];
+    *zygote_lost = 0;
+    char *blob = json_dumps(blob_json, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (!blob)
         return failed(NULL, "worker out of memory");
-    buf[len] = '\0';
+    uint32_t len = (uint32_t)strlen(blob);
+    uint64_t base_vm, base_rss;
+    memory_of(g->zygote, &base_vm, &base_rss);
+    int bad = len > ZYGOTE_MAX_REQUEST || write_full(g->cmd_fd, &len, sizeof len) ||
+              write_full(g->cmd_fd, blob, len);
+    free(blob);
+    int32_t pid = 0;
+    if (bad || read_full(g->status_fd, &pid, sizeof pid)) {
+        *zygote_lost = 1;
+        return failed(NULL, "the geometry's process died; it will be loaded again");
+    }
+    if (pid < 0)
+        return failed(NULL, "worker cannot fork the evaluation");
+
+    struct zygote_report rep;
+    double deadline = timeout_ms ? now_ms() + timeout_ms : 0;
+    int rc = read_until(g->status_fd, &rep, sizeof rep, deadline);
+    int timed_out = rc == -2;
+    if (timed_out) {
+        kill(pid, SIGKILL);
+        rc = read_full(g->status_fd, &rep, sizeof rep);
+    }
+    char *buf = rc == 0 ? malloc((size_t)rep.len + 1) : NULL;
+    if (rc != 0 || !buf || read_full(g->status_fd, buf, rep.len)) {
+        free(buf);
+        *zygote_lost = 1;
+        return failed(NULL, "the geometry's process died; it will be loaded again");
+    }
+    buf[rep.len] = '\0';
 
     /* Peak resident memory is the one trace a limit leaves when the mesher dies of it (an
      * allocation that fails inside a C++ library usually ends in abort() or a crash). */
-    uint64_t peak = (uint64_t)ru.ru_maxrss * 1024;
+    uint64_t peak = (uint64_t)rep.maxrss_kb * 1024;
     int near_limit = memory_limit && peak > base_rss && peak - base_rss >= memory_limit / 2;
+    int status = rep.wait_status;
+    json_t *answer = NULL;
     if (timed_out) {
         snprintf(reason, sizeof reason, "timeout after %g s", timeout_ms / 1000.0);
         answer = failed(NULL, reason);
-    } else if (too_long) {
+    } else if (rep.truncated) {
         answer = failed(NULL, "the evaluation's answer is too long");
     } else if (WIFSIGNALED(status)) {
         const char *name = signal_name(WTERMSIG(status));
@@ -477,22 +646,22 @@ static json_t *evaluation_run(struct worker *w, const struct evaluation *ev, uns
         else
             snprintf(reason, sizeof reason, "mesher crashed: %s", name);
         answer = failed(NULL, reason);
-    } else if (len == 0) {
-        snprintf(reason, sizeof reason, "mesher exited with status %d without an answer",
-                 WEXITSTATUS(status));
+    } else if (rep.len == 0) {
         if (near_limit)
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
                      "exited with status %d", memory_limit >> 20, WEXITSTATUS(status));
+        else
+            snprintf(reason, sizeof reason, "mesher exited with status %d without an answer",
+                     WEXITSTATUS(status));
         answer = failed(NULL, reason);
     } else {
         json_error_t je;
-        answer = json_loadb(buf, len, 0, &je);
-        if (!answer)
+        answer = json_loadb(buf, rep.len, 0, &je);
+        if (!answer) {
             answer = failed(NULL, "the evaluation child answered garbage");
-        else if (near_limit && json_object_get(answer, "reason")) {
+        } else if (near_limit && json_object_get(answer, "reason")) {
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): %s",
-                     memory_limit >> 20,
-                     json_string_value(json_object_get(answer, "reason")));
+                     memory_limit >> 20, json_string_value(json_object_get(answer, "reason")));
             json_object_set_new(answer, "reason", json_string(reason));
         }
     }
@@ -539,14 +708,12 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
         return failed(id, "geometry.sha256: expected 64 lowercase hex digits");
 
     /* Metric settings first: a relative size resolves against metric.size. */
-    struct evaluation ev = {0};
-    metric_settings_default(&ev.settings);
+    struct metric_settings settings;
+    metric_settings_default(&settings);
     json_t *jm = json_object_get(req, "metric");
-    json_t *metric = jm ? json_deep_copy(jm) : NULL;
-    if (jm && !json_is_object(jm)) {
-        json_decref(metric);
+    if (jm && !json_is_object(jm))
         return failed(id, "metric: expected an object");
-    }
+    json_t *metric = jm ? json_deep_copy(jm) : json_object();
     double size = json_number_value(json_object_get(metric, "size"));
     json_t *rel = json_object_get(json_object_get(metric, "max_edge"), "relative");
     if (rel) {
@@ -557,51 +724,69 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
         }
         json_object_set_new(metric, "max_edge", json_real(json_number_value(rel) * size));
     }
-    if (metric && metric_settings_from_json(metric, &ev.settings, err, sizeof err) != 0) {
-        json_decref(metric);
-        return failed(id, err);
-    }
+    int mrc = metric_settings_from_json(metric, &settings, err, sizeof err);
     json_decref(metric);
+    if (mrc != 0)
+        return failed(id, err);
 
-    if (space_resolve(&w->space, json_object_get(req, "params"), ev.settings.size, &ev.params,
-                      err, sizeof err) != 0)
+    json_t *params = NULL;
+    if (space_resolve(&w->space, json_object_get(req, "params"), settings.size, &params, err,
+                      sizeof err) != 0)
         return failed(id, err);
 
     unsigned timeout_ms = w->timeout_ms;
     uint64_t memory_limit = w->memory_limit;
     json_t *jt = json_object_get(req, "timeout_ms"), *jl = json_object_get(req, "memory_limit");
+    json_t *out = json_object_get(req, "output");
+    const char *output = json_string_value(json_object_get(out, "path"));
+    json_t *bin = json_object_get(out, "binary");
+    const char *bad = NULL;
     if (jt && (!json_is_integer(jt) || json_integer_value(jt) < 1 ||
-               json_integer_value(jt) > 24 * 3600 * 1000)) {
-        json_decref(ev.params);
-        return failed(id, "timeout_ms: expected an integer 1..86400000");
-    }
-    if (jl && (!json_is_integer(jl) || json_integer_value(jl) < 0)) {
-        json_decref(ev.params);
-        return failed(id, "memory_limit: expected a number of bytes >= 0");
+               json_integer_value(jt) > 24 * 3600 * 1000))
+        bad = "timeout_ms: expected an integer 1..86400000";
+    else if (jl && (!json_is_integer(jl) || json_integer_value(jl) < 0))
+        bad = "memory_limit: expected a number of bytes >= 0";
+    else if (out && (!json_is_object(out) || !output || !*output ||
+                     (bin && !json_is_boolean(bin))))
+        bad = "output: expected {\"path\": ..., \"binary\": false}";
+    if (bad) {
+        json_decref(params);
+        return failed(id, bad);
     }
     if (jt)
         timeout_ms = (unsigned)json_integer_value(jt);
     if (jl)
         memory_limit = (uint64_t)json_integer_value(jl);
 
-    json_t *out = json_object_get(req, "output");
-    if (out) {
-        ev.output = json_string_value(json_object_get(out, "path"));
-        json_t *bin = json_object_get(out, "binary");
-        if (!json_is_object(out) || !ev.output || !*ev.output || (bin && !json_is_boolean(bin))) {
-            json_decref(ev.params);
-            return failed(id, "output: expected {\"path\": ..., \"binary\": false}");
-        }
-        ev.binary = json_is_true(bin);
-    }
+    /* What the evaluation child needs, as one blob the zygote passes on untouched. */
+    json_t *blob = json_pack("{s:O, s:o, s:I, s:b}", "params", params, "metric",
+                             metric_settings_to_json(&settings), "memory_limit",
+                             (json_int_t)memory_limit, "binary", json_is_true(bin));
+    if (blob && output)
+        json_object_set_new(blob, "output", json_string(output));
+    json_decref(params);
+    if (!blob)
+        return failed(id, "worker out of memory");
 
-    json_t *answer;
-    if (geometry_get(w, path, sha, &ev.handle, err, sizeof err) != 0) {
-        answer = failed(NULL, err);
-    } else {
-        answer = evaluation_run(w, &ev, timeout_ms, memory_limit);
+    json_t *answer = NULL;
+    struct worker_geometry *g = NULL;
+    for (int attempt = 0; attempt < 2 && !answer; attempt++) {
+        if (geometry_get(w, path, sha, &g, err, sizeof err) != 0) {
+            answer = failed(NULL, err);
+            break;
+        }
+        int lost = 0;
+        answer = evaluation_run(g, blob, timeout_ms, memory_limit, &lost);
+        if (lost) {
+            /* The geometry's process is gone (killed from outside): load it again, once. */
+            geometry_drop(w, (size_t)(g - w->cache));
+            if (attempt == 0) {
+                json_decref(answer);
+                answer = NULL;
+            }
+        }
     }
-    json_decref(ev.params);
+    json_decref(blob);
     if (answer && id)
         json_object_set(answer, "id", (json_t *)id);
     return answer;

@@ -1,46 +1,40 @@
-// Airfoil-to-platform fillet cross-section (after the paper's Fig. 2): a narrow blade region
-// standing on a platform, joined by two fillet arcs. A hard area to quad-mesh well: the element
-// count across the blade tends to collapse from three to one. Units: mm; nominal size 0.25.
-// Pure built-in-kernel modelling: no commands with effects outside the model.
-r = 0.8;    // fillet radius
-w = 0.5;    // half blade width
-h = 4.0;    // blade top
-t = 0.8;    // platform thickness
-L = 3.0;    // platform half width
-lc = 0.5;   // characteristic length at the points
+// An airfoil-root-to-platform section: the platform (bottom), the airfoil wall rising from it
+// through a concave fillet, and a cooling hole in the root. A realistic 2D area that is hard
+// to quad-mesh well: a tight fillet next to long straight edges, a curved wall, and a small
+// hole. Meshes in about 20 ms with Gmsh's defaults. Also the bundled demo geometry.
+lc = 0.1;    // nominal element size (the job's S)
+lh = 0.05;   // finer around the cooling hole
 
-Point(1) = {-L, 0, 0, lc};
-Point(2) = { L, 0, 0, lc};
-Point(3) = { L, t, 0, lc};
-Point(4) = { w + r, t, 0, lc};
-Point(5) = { w + r, t + r, 0, lc};   // right fillet centre
-Point(6) = { w, t + r, 0, lc};
-Point(7) = { w, h, 0, lc};
-Point(8) = {-w, h, 0, lc};
-Point(9) = {-w, t + r, 0, lc};
-Point(10) = {-w - r, t + r, 0, lc};  // left fillet centre
-Point(11) = {-w - r, t, 0, lc};
-Point(12) = {-L, t, 0, lc};
+Point(1) = {0.0, 0.0, 0, lc};
+Point(2) = {3.0, 0.0, 0, lc};
+Point(3) = {3.0, 0.4, 0, lc};
+Point(4) = {1.2, 0.4, 0, lc};   // platform meets the fillet
+Point(5) = {1.2, 0.7, 0};       // fillet centre (radius 0.3)
+Point(6) = {0.9, 0.7, 0, lc};   // fillet meets the airfoil wall
+Point(7) = {0.82, 1.3, 0, lc};
+Point(8) = {0.72, 2.0, 0, lc};
+Point(9) = {0.0, 2.0, 0, lc};
 
 Line(1) = {1, 2};
 Line(2) = {2, 3};
 Line(3) = {3, 4};
 Circle(4) = {4, 5, 6};
-Line(5) = {6, 7};
-Line(6) = {7, 8};
-Line(7) = {8, 9};
-Circle(8) = {9, 10, 11};
-Line(9) = {11, 12};
-Line(10) = {12, 1};
+Spline(5) = {6, 7, 8};
+Line(6) = {8, 9};
+Line(7) = {9, 1};
 
-Curve Loop(1) = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
-Plane Surface(1) = {1};
+Point(10) = {0.40, 0.80, 0};     // cooling hole centre
+Point(11) = {0.52, 0.80, 0, lh};
+Point(12) = {0.28, 0.80, 0, lh};
+Circle(8) = {11, 10, 12};
+Circle(9) = {12, 10, 11};
 
-Physical Curve("platform_bottom") = {1};
-Physical Curve("blade_left") = {7};
-Physical Curve("blade_right") = {5};
-Physical Curve("blade_tip") = {6};
-Physical Curve("fillets") = {4, 8};
-Physical Surface("fillet_area") = {1};
+Curve Loop(1) = {1, 2, 3, 4, 5, 6, 7};
+Curve Loop(2) = {8, 9};
+Plane Surface(1) = {1, 2};
 
-Mesh.RecombineAll = 1;
+Physical Surface("section", 1) = {1};
+Physical Curve("platform", 2) = {3};
+Physical Curve("fillet", 3) = {4};
+Physical Curve("wall", 4) = {5};
+Physical Curve("hole", 5) = {8, 9};

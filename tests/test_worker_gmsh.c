@@ -1,0 +1,392 @@
+/* test_worker_gmsh.c: the real meshtune-worker-gmsh driven through its pipes (adapters/worker.c,
+ * adapters/gmsh.c): describe, known statistics, determinism, crash, timeout, memory limit, bad
+ * files, the .geo refusals and the relative-size and validation rules of PROTOCOL.md. */
+#include <criterion/criterion.h>
+#include <gmshc.h>
+#include <math.h>
+#include <sys/stat.h>
+
+#include "../mesh/msh.h"
+#include "../mesh/sha256.h"
+#include "worker_client.h"
+
+static struct worker_client wc;
+
+static void start_gmsh_worker(void)
+{
+    char bin[512];
+    char *argv[] = {(char *)worker_client_bin("meshtune-worker-gmsh", bin, sizeof bin), NULL};
+    cr_assert_eq(worker_client_start(&wc, argv), 0);
+}
+
+static void stop_gmsh_worker(void)
+{
+    int status = worker_client_stop(&wc);
+    cr_expect(WIFEXITED(status) && WEXITSTATUS(status) == 0, "worker exit status %d", status);
+}
+
+TestSuite(worker_gmsh, .init = start_gmsh_worker, .fini = stop_gmsh_worker, .timeout = 120);
+
+static json_t *mesh_request(const char *path, const char *params_json, double size)
+{
+    json_error_t je;
+    json_t *params = json_loads(params_json ? params_json : "{}", 0, &je);
+    cr_assert(params, "bad test params: %s", je.text);
+    json_t *req = json_pack("{s:s, s:i, s:{s:s}, s:o}", "op", "mesh", "id", 1, "geometry", "path",
+                            path, "params", params);
+    if (size > 0)
+        json_object_set_new(req, "metric", json_pack("{s:f}", "size", size));
+    return req;
+}
+
+static json_t *mesh_call(const char *path, const char *params_json, double size)
+{
+    json_t *req = mesh_request(path, params_json, size);
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    return a;
+}
+
+static double stat_num(json_t *a, const char *key)
+{
+    return json_number_value(json_object_get(json_object_get(a, "stats"), key));
+}
+
+Test(worker_gmsh, describe_lists_gmsh_defaults)
+{
+    json_t *req = json_pack("{s:s, s:s}", "op", "describe", "id", "d1");
+    json_t *a = worker_client_call(&wc, req);
+    cr_assert_str_eq(answer_status(a), "ok");
+    cr_expect_str_eq(json_string_value(json_object_get(a, "adapter")), "gmsh");
+    cr_expect_str_eq(json_string_value(json_object_get(a, "version")), "4.8.4");
+    cr_expect_str_eq(json_string_value(json_object_get(a, "id")), "d1");
+
+    /* Every default must be the library's own, read here straight from libgmsh. */
+    int ierr;
+    gmshInitialize(0, NULL, 0, &ierr);
+    json_t *params = json_object_get(a, "parameters");
+    cr_assert(json_array_size(params) >= 11);
+    size_t i;
+    json_t *p;
+    json_array_foreach(params, i, p) {
+        const char *name = json_string_value(json_object_get(p, "name"));
+        json_t *def = json_object_get(p, "default");
+        double mine = json_is_boolean(def) ? json_is_true(def) : json_number_value(def);
+        double lib = NAN;
+        gmshOptionGetNumber(name, &lib, &ierr);
+        cr_expect_eq(ierr, 0, "%s is not a Gmsh option", name);
+        cr_expect_eq(mine, lib, "%s: default %g, Gmsh says %g", name, mine, lib);
+    }
+    gmshFinalize(&ierr);
+
+    /* Algorithm 8 is accepted but stays out of the search space. */
+    json_array_foreach(params, i, p) {
+        if (strcmp(json_string_value(json_object_get(p, "name")), "Mesh.Algorithm"))
+            continue;
+        json_t *vals = json_object_get(p, "values"), *v;
+        size_t k;
+        json_array_foreach(vals, k, v) cr_expect_neq(json_integer_value(v), 8);
+        cr_expect_eq(json_integer_value(json_array_get(json_object_get(p, "also_accepted"), 0)),
+                     8);
+    }
+    json_decref(a);
+    json_decref(req);
+}
+
+Test(worker_gmsh, structured_square_has_known_stats)
+{
+    json_t *a = mesh_call("tests/data/square_quad.geo", NULL, 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_eq(stat_num(a, "nodes"), 121);
+    cr_expect_eq(stat_num(a, "quads"), 100);
+    cr_expect_eq(stat_num(a, "triangles"), 0);
+    cr_expect_eq(stat_num(a, "inverted"), 0);
+    cr_expect_eq(stat_num(a, "interior4"), 81);
+    cr_expect_eq(stat_num(a, "boundary2"), 36);
+    cr_expect_float_eq(stat_num(a, "area"), 1.0, 1e-9);
+    cr_expect_float_eq(stat_num(a, "aspect_ratio_mean"), 1.0, 1e-6);
+    cr_expect_float_eq(stat_num(a, "corner_angle_excess_mean"), 0.0, 1e-6);
+    json_t *score = json_object_get(a, "score");
+    cr_expect_float_eq(json_number_value(json_object_get(score, "element_quality")), 0, 1e-6);
+    cr_expect_float_eq(json_number_value(json_object_get(score, "pattern")), 1 - 117.0 / 121,
+                       1e-12);
+    cr_expect_float_eq(json_number_value(json_object_get(score, "element_count")), 1.0, 1e-9);
+    cr_expect(json_number_value(json_object_get(a, "mesh_ms")) > 0);
+    cr_expect(json_is_number(json_object_get(a, "score_ms")));
+    json_decref(a);
+}
+
+static char *stats_text(json_t *a)
+{
+    return json_dumps(json_object_get(a, "stats"), JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
+}
+
+static void expect_same_twice(const char *path, const char *params)
+{
+    json_t *a = mesh_call(path, params, 0.1), *b = mesh_call(path, params, 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_assert_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    char *sa = stats_text(a), *sb = stats_text(b);
+    cr_expect_str_eq(sa, sb, "%s %s gave two meshes", path, params);
+    free(sa);
+    free(sb);
+    json_decref(a);
+    json_decref(b);
+}
+
+Test(worker_gmsh, same_request_same_mesh)
+{
+    expect_same_twice("data/fillet.geo", NULL);
+    expect_same_twice("data/fillet.geo", "{\"Mesh.RecombineAll\": true}");
+    /* Algorithm 9 differs between runs inside one process; the fork per evaluation makes it
+     * repeatable. */
+    expect_same_twice("data/fillet.geo", "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": true}");
+}
+
+/* A request must not depend on the one before: a recombined mesh in between changes nothing. */
+Test(worker_gmsh, requests_do_not_leak_into_each_other)
+{
+    json_t *a = mesh_call("data/fillet.geo", NULL, 0.1);
+    json_decref(mesh_call("data/fillet.geo", "{\"Mesh.RecombineAll\": true, "
+                                             "\"Mesh.MeshSizeFactor\": 0.5}", 0.1));
+    json_decref(mesh_call("tests/data/plate_hole_occ.geo", NULL, 0.1));
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    char *sa = stats_text(a), *sb = stats_text(b);
+    cr_expect_str_eq(sa, sb);
+    cr_expect_eq(stat_num(b, "quads"), 0);
+    free(sa);
+    free(sb);
+    json_decref(a);
+    json_decref(b);
+}
+
+Test(worker_gmsh, algorithm_8_crash_is_one_failed_evaluation)
+{
+    json_t *a = mesh_call("data/fillet.geo", "{\"Mesh.Algorithm\": 8}", 0.1);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect_str_eq(answer_reason(a), "mesher crashed: SIGSEGV");
+    json_decref(a);
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(b), "ok", "worker did not keep serving: %s", answer_reason(b));
+    json_decref(b);
+}
+
+/* MeshSizeMax 0.002 on the fillet means about a million triangles: seconds of work. */
+Test(worker_gmsh, timeout_kills_the_evaluation_not_the_worker)
+{
+    json_t *req = mesh_request("data/fillet.geo", "{\"Mesh.MeshSizeMax\": 0.002}", 0.1);
+    json_object_set_new(req, "timeout_ms", json_integer(300));
+    json_t *a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect_str_eq(answer_reason(a), "timeout after 0.3 s");
+    json_decref(a);
+    json_decref(req);
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    json_decref(b);
+}
+
+Test(worker_gmsh, memory_limit_fails_the_evaluation)
+{
+    json_t *req = mesh_request("data/fillet.geo", "{\"Mesh.MeshSizeMax\": 0.002}", 0.1);
+    json_object_set_new(req, "memory_limit", json_integer(64 << 20));
+    json_object_set_new(req, "timeout_ms", json_integer(60000));
+    json_t *a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "memory limit exceeded (64 MiB)") != NULL, "reason: %s",
+              answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    json_decref(b);
+}
+
+Test(worker_gmsh, bad_geometry_files_have_clear_errors)
+{
+    json_t *a = mesh_call("tests/data/garbage.step", NULL, 0);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "tests/data/garbage.step") != NULL, "%s",
+              answer_reason(a));
+    json_decref(a);
+
+    a = mesh_call("tests/data/no-such-file.brep", NULL, 0);
+    cr_expect(strstr(answer_reason(a), "No such file") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+
+    a = mesh_call("tests/data/square.in2d", NULL, 0);
+    cr_expect(strstr(answer_reason(a), "unsupported geometry format") != NULL, "%s",
+              answer_reason(a));
+    json_decref(a);
+
+    json_t *req = json_pack("{s:s, s:{s:s, s:s}}", "op", "mesh", "geometry", "path",
+                            "tests/data/square_quad.geo", "sha256",
+                            "0000000000000000000000000000000000000000000000000000000000000000");
+    a = worker_client_call(&wc, req);
+    cr_expect(strstr(answer_reason(a), "sha256 is") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+}
+
+Test(worker_gmsh, sha256_of_the_content_is_accepted)
+{
+    FILE *f = fopen("tests/data/square_quad.geo", "rb");
+    cr_assert(f);
+    char buf[8192];
+    size_t n = fread(buf, 1, sizeof buf, f);
+    fclose(f);
+    char hex[65];
+    sha256_hex(buf, n, hex);
+    json_t *req = json_pack("{s:s, s:{s:s, s:s}}", "op", "mesh", "geometry", "path",
+                            "tests/data/square_quad.geo", "sha256", hex);
+    json_t *a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+}
+
+Test(worker_gmsh, systemcall_geo_is_refused_and_runs_nothing)
+{
+    /* The script touches MARKER relative to the process's folder: run the worker there. */
+    char dir[] = "/tmp/meshtune-test-XXXXXX";
+    cr_assert(mkdtemp(dir));
+    char geo[600], marker[600], cwd[4096];
+    snprintf(geo, sizeof geo, "%s/evil.geo", dir);
+    snprintf(marker, sizeof marker, "%s/MARKER", dir);
+    cr_assert(getcwd(cwd, sizeof cwd));
+    FILE *in = fopen("tests/data/systemcall.geo", "rb"), *out = fopen(geo, "wb");
+    cr_assert(in && out);
+    int c;
+    while ((c = fgetc(in)) != EOF)
+        fputc(c, out);
+    fclose(in);
+    fclose(out);
+
+    char bin[4096 + 64];
+    snprintf(bin, sizeof bin, "%s/%s/meshtune-worker-gmsh", cwd,
+             getenv("BUILD") && *getenv("BUILD") ? getenv("BUILD") : "build");
+    struct worker_client w2;
+    char *argv[] = {bin, NULL};
+    cr_assert_eq(chdir(dir), 0);
+    cr_assert_eq(worker_client_start(&w2, argv), 0);
+    cr_assert_eq(chdir(cwd), 0);
+    json_t *req = json_pack("{s:s, s:{s:s}}", "op", "mesh", "geometry", "path", geo);
+    json_t *a = worker_client_call(&w2, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "line 3: SystemCall runs a shell command") != NULL, "%s",
+              answer_reason(a));
+    worker_client_stop(&w2);
+    struct stat st;
+    cr_expect_neq(stat(marker, &st), 0, "the SystemCall ran: %s exists", marker);
+    unlink(geo);
+    unlink(marker);
+    rmdir(dir);
+    json_decref(a);
+    json_decref(req);
+}
+
+Test(worker_gmsh, boolean_delete_and_brep_mesh)
+{
+    const double area = 4 - M_PI * 0.25;
+    json_t *a = mesh_call("tests/data/plate_hole_occ.geo", "{\"Mesh.MeshSizeMax\": 0.1}", 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_float_eq(stat_num(a, "area"), area, 0.01);
+    json_decref(a);
+    a = mesh_call("tests/data/plate_hole.brep", "{\"Mesh.MeshSizeMax\": 0.1}", 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_float_eq(stat_num(a, "area"), area, 0.01);
+    json_decref(a);
+}
+
+Test(worker_gmsh, relative_sizes_resolve_against_metric_size)
+{
+    json_t *a = mesh_call("data/fillet.geo", "{\"Mesh.MeshSizeMax\": {\"relative\": 1.5}}", 0.2);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    double v = json_number_value(json_object_get(json_object_get(a, "params"),
+                                                 "Mesh.MeshSizeMax"));
+    cr_expect_float_eq(v, 0.3, 1e-12);
+    json_decref(a);
+    a = mesh_call("data/fillet.geo", "{\"Mesh.MeshSizeMax\": {\"relative\": 1.5}}", 0);
+    cr_expect(strstr(answer_reason(a), "Mesh.MeshSizeMax: a relative size needs metric.size"),
+              "%s", answer_reason(a));
+    json_decref(a);
+}
+
+struct bad_param {
+    const char *params;
+    const char *reason;
+};
+
+static const struct bad_param bad_params[] = {
+    {"{\"Mesh.Nope\": 1}", "parameter Mesh.Nope: unknown to this adapter"},
+    {"{\"Mesh.Algorithm\": 4}", "parameter Mesh.Algorithm: 4 is not one of its values"},
+    {"{\"Mesh.Smoothing\": 2.5}", "parameter Mesh.Smoothing: expected an integer"},
+    {"{\"Mesh.Smoothing\": 99}", "parameter Mesh.Smoothing: 99 is out of range"},
+    {"{\"Mesh.RecombineAll\": \"yes\"}", "parameter Mesh.RecombineAll: expected true or false"},
+    {"{\"Mesh.MeshSizeFactor\": \"big\"}", "parameter Mesh.MeshSizeFactor: expected a number"},
+    {"{\"Mesh.Smoothing\": {\"relative\": 2}}", "parameter Mesh.Smoothing: not a length"},
+};
+
+Test(worker_gmsh, invalid_parameters_name_the_parameter)
+{
+    for (size_t i = 0; i < sizeof bad_params / sizeof bad_params[0]; i++) {
+        json_t *a = mesh_call("data/fillet.geo", bad_params[i].params, 0.1);
+        cr_expect_str_eq(answer_status(a), "failed");
+        cr_expect(strstr(answer_reason(a), bad_params[i].reason) != NULL, "%s: %s",
+                  bad_params[i].params, answer_reason(a));
+        json_decref(a);
+    }
+}
+
+Test(worker_gmsh, writes_the_mesh_when_asked)
+{
+    char path[] = "/tmp/meshtune-test-mesh-XXXXXX.msh";
+    int fd = mkstemps(path, 4);
+    cr_assert(fd >= 0);
+    close(fd);
+    json_t *req = mesh_request("tests/data/square_quad.geo", NULL, 0.1);
+    json_object_set_new(req, "output", json_pack("{s:s}", "path", path));
+    json_t *a = worker_client_call(&wc, req);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    struct mesh m;
+    char err[512];
+    mesh_init(&m);
+    cr_assert_eq(msh_read_file(path, &m, err, sizeof err), 0, "%s", err);
+    cr_expect_eq(m.nelems, 100);
+    cr_expect_eq(m.nnodes, 121);
+    cr_expect_neq(mesh_find_entity(&m, 2, 1), NULL);
+    cr_expect_eq(m.nphysicals >= 1, 1);
+    mesh_free(&m);
+    unlink(path);
+    json_decref(a);
+    json_decref(req);
+}
+
+Test(worker_gmsh, malformed_lines_get_an_answer_and_the_worker_goes_on)
+{
+    worker_client_send_raw(&wc, "{not json");
+    json_t *a = worker_client_read(&wc);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "bad request") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+    worker_client_send_raw(&wc, "{\"op\": \"fly\", \"id\": 5}");
+    a = worker_client_read(&wc);
+    cr_expect(strstr(answer_reason(a), "unknown op") != NULL);
+    cr_expect_eq(json_integer_value(json_object_get(a, "id")), 5);
+    json_decref(a);
+
+    size_t big = 2u << 20;
+    char *line = malloc(big + 1);
+    memset(line, ' ', big);
+    line[big] = '\0';
+    worker_client_send_raw(&wc, line);
+    free(line);
+    a = worker_client_read(&wc);
+    cr_expect(strstr(answer_reason(a), "line longer than") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+
+    a = mesh_call("tests/data/square_quad.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(a), "ok");
+    json_decref(a);
+}
