@@ -1,0 +1,25 @@
+// test_msh: two surfaces of recombined quads (structured 6 x 4 and 3 x 4), sharing a curve.
+Point(1) = {0, 0, 0};
+Point(2) = {3, 0, 0};
+Point(3) = {3, 2, 0};
+Point(4) = {0, 2, 0};
+Point(5) = {4.5, 0, 0};
+Point(6) = {4.5, 2, 0};
+Line(1) = {1, 2};
+Line(2) = {2, 3};
+Line(3) = {3, 4};
+Line(4) = {4, 1};
+Line(5) = {2, 5};
+Line(6) = {5, 6};
+Line(7) = {6, 3};
+Curve Loop(1) = {1, 2, 3, 4};
+Plane Surface(1) = {1};
+Curve Loop(2) = {5, 6, 7, -2};
+Plane Surface(2) = {2};
+Transfinite Curve{1, 3} = 7;
+Transfinite Curve{2, 4, 6} = 5;
+Transfinite Curve{5, 7} = 4;
+Transfinite Surface{1, 2};
+Recombine Surface{1, 2};
+Physical Surface("left", 10) = {1};
+Physical Surface("right", 11) = {2};
