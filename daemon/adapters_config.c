@@ -1,0 +1,348 @@
+/* adapters_config.c: the adapter registry file (format in adapters/PROTOCOL.md). */
+#include "adapters_config.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static void entry_free(struct adapter_entry *e)
+{
+    free(e->name);
+    free(e->executable);
+    for (size_t i = 0; i < e->nargs; i++)
+        free(e->args[i]);
+    free(e->args);
+    for (size_t i = 0; i < e->nlauncher; i++)
+        free(e->launcher[i]);
+    free(e->launcher);
+    json_decref(e->space);
+    memset(e, 0, sizeof *e);
+}
+
+void adapters_config_free(struct adapters_config *cfg)
+{
+    for (size_t i = 0; i < cfg->n; i++)
+        entry_free(&cfg->entries[i]);
+    free(cfg->entries);
+    cfg->entries = NULL;
+    cfg->n = 0;
+}
+
+const struct adapter_entry *adapters_config_find(const struct adapters_config *cfg,
+                                                 const char *name)
+{
+    for (size_t i = 0; i < cfg->n; i++)
+        if (!strcmp(cfg->entries[i].name, name))
+            return &cfg->entries[i];
+    return NULL;
+}
+
+int adapters_config_self_dir(char *buf, size_t len)
+{
+    char path[PATH_MAX];
+    ssize_t n = readlink("/proc/self/exe", path, sizeof path - 1);
+    if (n < 0)
+        return -errno;
+    path[n] = '\0';
+    char *slash = strrchr(path, '/');
+    if (!slash)
+        return -EINVAL;
+    *slash = '\0';
+    if ((size_t)snprintf(buf, len, "%s", path[0] ? path : "/") >= len)
+        return -ENAMETOOLONG;
+    return 0;
+}
+
+static char *join(const char *dir, const char *name)
+{
+    size_t n = strlen(dir) + strlen(name) + 2;
+    char *s = malloc(n);
+    if (s)
+        snprintf(s, n, "%s/%s", dir, name);
+    return s;
+}
+
+static struct adapter_entry *append(struct adapters_config *cfg)
+{
+    struct adapter_entry *e = realloc(cfg->entries, (cfg->n + 1) * sizeof *e);
+    if (!e)
+        return NULL;
+    cfg->entries = e;
+    memset(&e[cfg->n], 0, sizeof *e);
+    return &e[cfg->n++];
+}
+
+static int add_builtin(struct adapters_config *cfg, const char *name, const char *dir)
+{
+    struct adapter_entry *e = append(cfg);
+    if (!e)
+        return -ENOMEM;
+    char bin[64];
+    snprintf(bin, sizeof bin, "meshtune-worker-%s", name);
+    e->name = strdup(name);
+    e->executable = join(dir, bin);
+    e->instances = ADAPTERS_CONFIG_DEFAULT_INSTANCES;
+    e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
+    e->builtin = 1;
+    return e->name && e->executable ? 0 : -ENOMEM;
+}
+
+/* Reads an array of strings into *out / *n. */
+static int string_array(json_t *a, char ***out, size_t *n, const char *who, const char *field,
+                        char *err, size_t errlen)
+{
+    *out = NULL;
+    *n = 0;
+    if (!a)
+        return 0;
+    if (!json_is_array(a)) {
+        snprintf(err, errlen, "adapter \"%s\": \"%s\" must be an array of strings", who, field);
+        return -EINVAL;
+    }
+    *out = calloc(json_array_size(a) + 1, sizeof **out);
+    if (!*out)
+        return -ENOMEM;
+    size_t i;
+    json_t *v;
+    json_array_foreach(a, i, v) {
+        if (!json_is_string(v)) {
+            snprintf(err, errlen, "adapter \"%s\": \"%s\"[%zu] must be a string", who, field, i);
+            return -EINVAL;
+        }
+        if (!((*out)[i] = strdup(json_string_value(v))))
+            return -ENOMEM;
+        (*n)++;
+    }
+    return 0;
+}
+
+static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
+                       const char *worker_dir, char *err, size_t errlen)
+{
+    static const char *const known[] = {"name", "executable", "args", "launcher", "instances",
+                                        "timeout_ms", "memory_limit", "space"};
+    const char *name = json_string_value(json_object_get(j, "name"));
+    if (!json_is_object(j) || !name || !*name) {
+        snprintf(err, errlen, "every adapter needs a non-empty \"name\"");
+        return -EINVAL;
+    }
+    const char *key;
+    json_t *v;
+    json_object_foreach(j, key, v) {
+        int ok = 0;
+        for (size_t i = 0; i < sizeof known / sizeof known[0]; i++)
+            ok |= !strcmp(key, known[i]);
+        if (!ok) {
+            snprintf(err, errlen, "adapter \"%s\": unknown field \"%s\"", name, key);
+            return -EINVAL;
+        }
+    }
+    if (!(e->name = strdup(name)))
+        return -ENOMEM;
+    const char *exe = json_string_value(json_object_get(j, "executable"));
+    if (!exe || !*exe) {
+        snprintf(err, errlen, "adapter \"%s\": \"executable\" must be a non-empty string", name);
+        return -EINVAL;
+    }
+    /* "dir/prog" is relative to the config file; a bare name is a meshtune worker next to the
+     * daemon if one is there, else looked up in PATH when started. */
+    if (exe[0] == '/')
+        e->executable = strdup(exe);
+    else if (strchr(exe, '/'))
+        e->executable = join(base_dir ? base_dir : ".", exe);
+    else {
+        char *beside = join(worker_dir, exe);
+        if (beside && access(beside, X_OK) == 0)
+            e->executable = beside;
+        else {
+            free(beside);
+            e->executable = strdup(exe);
+        }
+    }
+    if (!e->executable)
+        return -ENOMEM;
+    int rc = string_array(json_object_get(j, "args"), &e->args, &e->nargs, name, "args", err,
+                          errlen);
+    if (!rc)
+        rc = string_array(json_object_get(j, "launcher"), &e->launcher, &e->nlauncher, name,
+                          "launcher", err, errlen);
+    if (rc)
+        return rc;
+    json_t *inst = json_object_get(j, "instances"), *to = json_object_get(j, "timeout_ms");
+    json_t *mem = json_object_get(j, "memory_limit"), *space = json_object_get(j, "space");
+    e->instances = ADAPTERS_CONFIG_DEFAULT_INSTANCES;
+    e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
+    if (inst && (!json_is_integer(inst) || json_integer_value(inst) < 1 ||
+                 json_integer_value(inst) > 64)) {
+        snprintf(err, errlen, "adapter \"%s\": \"instances\" must be an integer 1..64", name);
+        return -EINVAL;
+    }
+    if (to && (!json_is_integer(to) || json_integer_value(to) < 1 ||
+               json_integer_value(to) > 24 * 3600 * 1000)) {
+        snprintf(err, errlen, "adapter \"%s\": \"timeout_ms\" must be an integer "
+                 "1..86400000", name);
+        return -EINVAL;
+    }
+    if (mem && (!json_is_integer(mem) || json_integer_value(mem) < 0)) {
+        snprintf(err, errlen, "adapter \"%s\": \"memory_limit\" must be a number of bytes "
+                 ">= 0", name);
+        return -EINVAL;
+    }
+    if (space && !json_is_object(space)) {
+        snprintf(err, errlen, "adapter \"%s\": \"space\" must be an object of parameter "
+                 "overrides", name);
+        return -EINVAL;
+    }
+    if (inst)
+        e->instances = (unsigned)json_integer_value(inst);
+    if (to)
+        e->timeout_ms = (unsigned)json_integer_value(to);
+    if (mem)
+        e->memory_limit = (uint64_t)json_integer_value(mem);
+    if (space)
+        e->space = json_incref(space);
+    return 0;
+}
+
+int adapters_config_parse(struct adapters_config *cfg, json_t *root, const char *base_dir,
+                          const char *worker_dir, const char *origin, char *err, size_t errlen)
+{
+    char self[PATH_MAX];
+    char msg[768] = "";
+    int rc = 0;
+    cfg->entries = NULL;
+    cfg->n = 0;
+    if (!worker_dir) {
+        if (adapters_config_self_dir(self, sizeof self) != 0)
+            snprintf(self, sizeof self, ".");
+        worker_dir = self;
+    }
+    if ((rc = add_builtin(cfg, "gmsh", worker_dir)) || (rc = add_builtin(cfg, "netgen",
+                                                                          worker_dir)))
+        goto fail;
+    if (!root)
+        return 0;
+    json_t *list = json_object_get(root, "adapters");
+    if (!json_is_object(root) || !json_is_array(list) || json_object_size(root) != 1) {
+        snprintf(msg, sizeof msg, "expected {\"adapters\": [ ... ]}");
+        rc = -EINVAL;
+        goto fail;
+    }
+    size_t i;
+    json_t *j;
+    json_array_foreach(list, i, j) {
+        struct adapter_entry e;
+        memset(&e, 0, sizeof e);
+        rc = parse_entry(&e, j, base_dir, worker_dir, msg, sizeof msg);
+        if (rc) {
+            if (rc == -ENOMEM)
+                snprintf(msg, sizeof msg, "out of memory");
+            entry_free(&e);
+            goto fail;
+        }
+        struct adapter_entry *old = (struct adapter_entry *)adapters_config_find(cfg, e.name);
+        if (old && !old->builtin) {
+            snprintf(msg, sizeof msg, "adapter \"%s\" is defined twice", e.name);
+            entry_free(&e);
+            rc = -EINVAL;
+            goto fail;
+        }
+        if (old) {
+            entry_free(old);
+            *old = e;
+        } else {
+            struct adapter_entry *slot = append(cfg);
+            if (!slot) {
+                entry_free(&e);
+                rc = -ENOMEM;
+                snprintf(msg, sizeof msg, "out of memory");
+                goto fail;
+            }
+            *slot = e;
+        }
+    }
+    return 0;
+fail:
+    snprintf(err, errlen, "%s: %s", origin ? origin : "adapters config",
+             msg[0] ? msg : "out of memory");
+    adapters_config_free(cfg);
+    return rc;
+}
+
+int adapters_config_load(struct adapters_config *cfg, const char *path, const char *worker_dir,
+                         char *err, size_t errlen)
+{
+    if (!path)
+        return adapters_config_parse(cfg, NULL, NULL, worker_dir, NULL, err, errlen);
+    json_error_t je;
+    json_t *root = json_load_file(path, JSON_REJECT_DUPLICATES, &je);
+    cfg->entries = NULL;
+    cfg->n = 0;
+    if (!root) {
+        snprintf(err, errlen, "%s: line %d: %s", path, je.line, je.text);
+        return -EINVAL;
+    }
+    char *dir = strdup(path);
+    if (!dir) {
+        json_decref(root);
+        snprintf(err, errlen, "out of memory");
+        return -ENOMEM;
+    }
+    char *slash = strrchr(dir, '/');
+    const char *base = ".";
+    if (slash) {
+        *slash = '\0';
+        base = dir[0] ? dir : "/";
+    }
+    int rc = adapters_config_parse(cfg, root, base, worker_dir, path, err, errlen);
+    free(dir);
+    json_decref(root);
+    return rc;
+}
+
+char **adapters_config_argv(const struct adapter_entry *e)
+{
+    size_t n = e->nlauncher + 1 + e->nargs + 6 + 1;
+    char **argv = calloc(n, sizeof *argv);
+    if (!argv)
+        return NULL;
+    size_t k = 0;
+    char num[32];
+    for (size_t i = 0; i < e->nlauncher; i++)
+        if (!(argv[k++] = strdup(e->launcher[i])))
+            goto nomem;
+    if (!(argv[k++] = strdup(e->executable)))
+        goto nomem;
+    for (size_t i = 0; i < e->nargs; i++)
+        if (!(argv[k++] = strdup(e->args[i])))
+            goto nomem;
+    snprintf(num, sizeof num, "%u", e->timeout_ms);
+    if (!(argv[k++] = strdup("--timeout-ms")) || !(argv[k++] = strdup(num)))
+        goto nomem;
+    if (e->memory_limit) {
+        snprintf(num, sizeof num, "%llu", (unsigned long long)e->memory_limit);
+        if (!(argv[k++] = strdup("--memory-limit")) || !(argv[k++] = strdup(num)))
+            goto nomem;
+    }
+    if (e->space) {
+        if (!(argv[k++] = strdup("--space")) ||
+            !(argv[k++] = json_dumps(e->space, JSON_COMPACT)))
+            goto nomem;
+    }
+    return argv;
+nomem:
+    adapters_config_argv_free(argv);
+    return NULL;
+}
+
+void adapters_config_argv_free(char **argv)
+{
+    if (!argv)
+        return;
+    for (size_t i = 0; argv[i]; i++)
+        free(argv[i]);
+    free(argv);
+}

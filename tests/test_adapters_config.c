@@ -1,0 +1,95 @@
+/* test_adapters_config.c: daemon/adapters_config.c — built-ins, the file format, errors. */
+#include <criterion/criterion.h>
+#include <string.h>
+
+#include "../daemon/adapters_config.h"
+
+static int parse(const char *text, struct adapters_config *cfg, char *err, size_t errlen)
+{
+    json_error_t je;
+    json_t *root = text ? json_loads(text, 0, &je) : NULL;
+    int rc = adapters_config_parse(cfg, root, "/etc/meshtune", "/opt/mt/bin", "test.json", err,
+                                   errlen);
+    json_decref(root);
+    return rc;
+}
+
+Test(adapters_config, builtins_without_a_file)
+{
+    struct adapters_config cfg;
+    char err[512];
+    cr_assert_eq(parse(NULL, &cfg, err, sizeof err), 0, "%s", err);
+    const struct adapter_entry *g = adapters_config_find(&cfg, "gmsh");
+    cr_assert(g);
+    cr_expect_str_eq(g->executable, "/opt/mt/bin/meshtune-worker-gmsh");
+    cr_expect(adapters_config_find(&cfg, "netgen") != NULL);
+    char **argv = adapters_config_argv(g);
+    cr_expect_str_eq(argv[0], "/opt/mt/bin/meshtune-worker-gmsh");
+    cr_expect_str_eq(argv[1], "--timeout-ms");
+    cr_expect_str_eq(argv[2], "30000");
+    cr_expect_null(argv[3]);
+    adapters_config_argv_free(argv);
+    adapters_config_free(&cfg);
+}
+
+Test(adapters_config, entries_and_argv)
+{
+    struct adapters_config cfg;
+    char err[512];
+    cr_assert_eq(parse("{\"adapters\": [{\"name\": \"gmsh\", \"executable\": \"/usr/bin/w\", "
+                       "\"instances\": 2, \"memory_limit\": 1000000, "
+                       "\"space\": {\"Mesh.Algorithm\": {\"values\": [5, 6]}}},"
+                       "{\"name\": \"ansys\", \"executable\": \"bin/meshtune-worker-exec\", "
+                       "\"args\": [\"--config\", \"ansys.json\"], \"launcher\": [\"ssh\", \"n3\"],"
+                       " \"timeout_ms\": 600000}]}", &cfg, err, sizeof err), 0, "%s", err);
+    const struct adapter_entry *g = adapters_config_find(&cfg, "gmsh");
+    cr_expect_eq(g->instances, 2);
+    cr_expect_eq(g->builtin, 0);
+    char **argv = adapters_config_argv(g);
+    const char *want[] = {"/usr/bin/w", "--timeout-ms", "30000", "--memory-limit", "1000000",
+                          "--space", "{\"Mesh.Algorithm\":{\"values\":[5,6]}}", NULL};
+    for (int i = 0; want[i]; i++)
+        cr_expect_str_eq(argv[i], want[i]);
+    adapters_config_argv_free(argv);
+    const struct adapter_entry *a = adapters_config_find(&cfg, "ansys");
+    cr_expect_str_eq(a->executable, "/etc/meshtune/bin/meshtune-worker-exec");
+    argv = adapters_config_argv(a);
+    cr_expect_str_eq(argv[0], "ssh");
+    cr_expect_str_eq(argv[1], "n3");
+    cr_expect_str_eq(argv[3], "--config");
+    cr_expect_str_eq(argv[6], "600000");
+    adapters_config_argv_free(argv);
+    cr_expect_eq(cfg.n, 3);
+    adapters_config_free(&cfg);
+}
+
+struct bad_config {
+    const char *text;
+    const char *message;
+};
+
+static const struct bad_config bad_configs[] = {
+    {"[]", "test.json: expected {\"adapters\""},
+    {"{\"adapters\": [{\"executable\": \"x\"}]}", "needs a non-empty \"name\""},
+    {"{\"adapters\": [{\"name\": \"a\"}]}", "adapter \"a\": \"executable\""},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"instances\": 0}]}",
+     "\"instances\" must be an integer 1..64"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"colour\": 1}]}",
+     "unknown field \"colour\""},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\"}, {\"name\": \"a\", "
+     "\"executable\": \"y\"}]}", "defined twice"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"args\": [1]}]}",
+     "\"args\"[0] must be a string"},
+};
+
+Test(adapters_config, errors_name_the_entry_and_field)
+{
+    for (size_t i = 0; i < sizeof bad_configs / sizeof bad_configs[0]; i++) {
+        struct adapters_config cfg;
+        char err[512] = "";
+        cr_expect_neq(parse(bad_configs[i].text, &cfg, err, sizeof err), 0);
+        cr_expect(strstr(err, bad_configs[i].message) != NULL, "%s: %s", bad_configs[i].text,
+                  err);
+        cr_expect_eq(cfg.n, 0);
+    }
+}
