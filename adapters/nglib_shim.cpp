@@ -40,6 +40,27 @@ extern std::ostream *testout;
 extern "C" void ngshim_splinegeometry2d_delete(void *self)
     __asm__("_ZN6netgen16SplineGeometry2dD0Ev");
 
+#if defined(__SANITIZE_ADDRESS__)
+// LeakSanitizer, in sanitizer builds only: netgen 6.2.1905's static initialisers register its
+// classes for archiving (ngcore::RegisterClassForArchive<...>, run by the dynamic loader before
+// main) and keep names from ngcore::Demangle(), which never frees the buffer __cxa_demangle
+// returns: 34 leaks, 992 bytes, at every start, all inside netgen. This built-in suppression
+// names that one netgen function, so a leak of ours (whose stack never passes through it) is
+// still reported. Extra suppressions still work through LSAN_OPTIONS=suppressions=FILE.
+extern "C" const char *__lsan_default_suppressions(void)
+{
+    return "leak:ngcore::Demangle\n";
+}
+// The match needs the whole allocation stack, and the default frame-pointer unwinder stops at
+// the first libstdc++ frame (built without frame pointers), above ngcore::Demangle. The slower
+// unwinder costs this worker under a second per sanitizer test. print_suppressions=0 keeps the
+// "Suppressions used" table off stderr at every exit. ASAN_OPTIONS can still override both.
+extern "C" const char *__asan_default_options(void)
+{
+    return "fast_unwind_on_malloc=0:print_suppressions=0";
+}
+#endif
+
 struct ngshim_geometry {
     nglib::Ng_Geometry_2D *ng;
 };
