@@ -19,6 +19,18 @@
 #include <criterion/criterion.h>
 #include <jansson.h>
 
+#if defined(__SANITIZE_ADDRESS__)
+/* Under `make check` criterion's runner itself (not a test, not the worker) reports one 48-byte
+ * calloc from inside libcriterion as leaked when this whole suite runs with --jobs 2; no subset
+ * of it does. The suppression names libcriterion only, so a leak in this file still shows. The
+ * worker process has its own suppression for netgen (adapters/nglib_shim.cpp). */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void)
+{
+    return "leak:libcriterion.so\n";
+}
+#endif
+
 struct worker {
     pid_t pid;
     FILE *to, *from;
@@ -39,10 +51,9 @@ static void worker_start(struct worker *w)
         prctl(PR_SET_PDEATHSIG, SIGKILL);
         dup2(in[0], 0);
         dup2(out[1], 1);
-        close(in[0]);
-        close(in[1]);
-        close(out[0]);
-        close(out[1]);
+        /* Only the pipes: not criterion's own descriptors to its runner. */
+        for (int fd = 3; fd < 1024; fd++)
+            close(fd);
         execl(bin, bin, "--timeout-ms", "60000", (char *)NULL);
         _exit(127);
     }
