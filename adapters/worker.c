@@ -451,7 +451,13 @@ static char zygote_answer[WORKER_MAX_ANSWER];
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
 {
+    /* A mesher the exec adapter started outlives an evaluation child killed at its timeout
+     * for a moment (PR_SET_PDEATHSIG then kills it); as subreaper the zygote inherits and
+     * reaps it, so no zombie is left to a PID 1 that might never reap. */
+    prctl(PR_SET_CHILD_SUBREAPER, 1);
     for (;;) {
+        while (waitpid(-1, NULL, WNOHANG) > 0)
+            ;
         uint32_t len;
         if (read_full(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
             read_full(cmd, zygote_request, len))
@@ -495,6 +501,8 @@ static void zygote_main(void *handle, int cmd, int status)
             while (wait4(pid, &st, 0, &ru) < 0 && errno == EINTR)
                 ;
         rep.wait_status = pid > 0 ? st : -1;
+        while (waitpid(-1, NULL, WNOHANG) > 0)
+            ;
         rep.maxrss_kb = ru.ru_maxrss;
         rep.len = (uint32_t)n;
         if (write_full(status, &rep, sizeof rep) || write_full(status, zygote_answer, n))

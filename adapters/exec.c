@@ -1,0 +1,299 @@
+/* exec.c: the exec adapter — drives any external mesher program described by a JSON config
+ * (argv template, parameter space, output file), then reads the mesh it wrote. No shell is ever
+ * involved: placeholders are substituted into argv elements. Format: adapters/examples/README.md.
+ */
+#define _GNU_SOURCE
+#include <dirent.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "../mesh/msh.h"
+#include "adapter.h"
+#include "geo_check.h"
+#include "space.h"
+
+#define EXEC_MAX_ARGS 256
+
+static struct {
+    char name[64];
+    char version[128];
+    char **argv;
+    size_t argc;
+    char output[256];  /* file name inside the scratch folder */
+    char **exts;       /* accepted geometry extensions, lowercase with the dot */
+    size_t nexts;
+    int geo_check;
+    struct space space;
+} exec_cfg;
+
+static char **strings_from(json_t *a, size_t *n)
+{
+    *n = json_array_size(a);
+    char **s = calloc(*n + 1, sizeof *s);
+    for (size_t i = 0; s && i < *n; i++) {
+        const char *v = json_string_value(json_array_get(a, i));
+        if (!v || !(s[i] = strdup(v)))
+            return NULL;
+    }
+    return s;
+}
+
+static int exec_init(int argc, char **argv, char *err, size_t errlen)
+{
+    const char *config = NULL;
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--config") && i + 1 < argc)
+            config = argv[++i];
+        else {
+            snprintf(err, errlen, "unknown argument %s (expected --config FILE)", argv[i]);
+            return -1;
+        }
+    }
+    if (!config) {
+        snprintf(err, errlen, "--config FILE is required");
+        return -1;
+    }
+    json_error_t je;
+    json_t *c = json_load_file(config, JSON_REJECT_DUPLICATES, &je);
+    if (!c) {
+        snprintf(err, errlen, "%s: line %d: %s", config, je.line, je.text);
+        return -1;
+    }
+    int rc = -1;
+    const char *name = json_string_value(json_object_get(c, "name"));
+    const char *version = json_string_value(json_object_get(c, "version"));
+    const char *output = json_string_value(json_object_get(c, "output"));
+    const char *format = json_string_value(json_object_get(c, "format"));
+    json_t *av = json_object_get(c, "argv"), *params = json_object_get(c, "parameters");
+    json_t *exts = json_object_get(c, "extensions");
+    if (!name || !json_is_array(av) || json_array_size(av) == 0 ||
+        json_array_size(av) > EXEC_MAX_ARGS || !output || !*output || strchr(output, '/') ||
+        !json_is_array(params) || !json_is_array(exts)) {
+        snprintf(err, errlen, "%s: needs \"name\", \"argv\" (1..%d strings), \"output\" (a "
+                 "file name), \"extensions\" and \"parameters\"", config, EXEC_MAX_ARGS);
+        goto out;
+    }
+    if (format && strcmp(format, "msh")) {
+        snprintf(err, errlen, "%s: \"format\" %s: only \"msh\" (2.2 or 4.1) is read", config,
+                 format);
+        goto out;
+    }
+    snprintf(exec_cfg.name, sizeof exec_cfg.name, "%s", name);
+    snprintf(exec_cfg.version, sizeof exec_cfg.version, "%s", version ? version : "unknown");
+    snprintf(exec_cfg.output, sizeof exec_cfg.output, "%s", output);
+    exec_cfg.geo_check = json_is_true(json_object_get(c, "geo_check"));
+    if (!(exec_cfg.argv = strings_from(av, &exec_cfg.argc)) ||
+        !(exec_cfg.exts = strings_from(exts, &exec_cfg.nexts))) {
+        snprintf(err, errlen, "%s: \"argv\" and \"extensions\" must hold strings", config);
+        goto out;
+    }
+    exec_cfg.space.params = calloc(json_array_size(params) + 1, sizeof *exec_cfg.space.params);
+    if (!exec_cfg.space.params)
+        goto out;
+    size_t i;
+    json_t *p;
+    json_array_foreach(params, i, p) {
+        char perr[512];
+        if (space_param_from_json(p, &exec_cfg.space.params[i], perr, sizeof perr) != 0) {
+            snprintf(err, errlen, "%s: %s", config, perr);
+            goto out;
+        }
+        exec_cfg.space.n++;
+    }
+    rc = 0;
+out:
+    json_decref(c);
+    return rc;
+}
+
+static void exec_version(char *buf, size_t len)
+{
+    snprintf(buf, len, "%s", exec_cfg.version);
+}
+
+static const struct adapter_param *exec_space(size_t *n)
+{
+    *n = exec_cfg.space.n;
+    return exec_cfg.space.params;
+}
+
+static int exec_load(const char *path, void **handle, char *err, size_t errlen)
+{
+    int ok = 0;
+    const char *dot = strrchr(path, '.');
+    for (size_t i = 0; dot && i < exec_cfg.nexts; i++)
+        ok |= !strcasecmp(dot, exec_cfg.exts[i]);
+    if (!ok) {
+        snprintf(err, errlen, "unsupported geometry format for %s", exec_cfg.name);
+        return -1;
+    }
+    if (exec_cfg.geo_check && !strcasecmp(dot, ".geo")) {
+        FILE *f = fopen(path, "rb");
+        char *buf = malloc(1 << 24);
+        size_t n = f && buf ? fread(buf, 1, 1 << 24, f) : 0;
+        if (f)
+            fclose(f);
+        int rc = buf ? geo_check(buf, n, err, errlen) : -1;
+        free(buf);
+        if (rc)
+            return -1;
+    }
+    *handle = strdup(path);
+    return *handle ? 0 : -1;
+}
+
+static void exec_unload(void *handle)
+{
+    free(handle);
+}
+
+/* Substitutes {geometry}, {out} and {NAME} inside one argv template element. */
+static char *substitute(const char *tmpl, const char *geometry, const char *out, json_t *params)
+{
+    size_t cap = strlen(tmpl) + 256, n = 0;
+    char *s = malloc(cap);
+    for (const char *p = tmpl; s && *p;) {
+        const char *val = NULL;
+        char num[64];
+        size_t skip = 1;
+        if (*p == '{') {
+            const char *close = strchr(p, '}');
+            if (close) {
+                char key[128];
+                size_t k = (size_t)(close - p - 1);
+                if (k < sizeof key) {
+                    memcpy(key, p + 1, k);
+                    key[k] = '\0';
+                    json_t *v = json_object_get(params, key);
+                    if (!strcmp(key, "geometry"))
+                        val = geometry;
+                    else if (!strcmp(key, "out"))
+                        val = out;
+                    else if (v) {
+                        snprintf(num, sizeof num, "%.17g", json_number_value(v));
+                        val = num;
+                    }
+                    if (val)
+                        skip = k + 2;
+                }
+            }
+        }
+        size_t add = val ? strlen(val) : 1;
+        if (n + add + 1 > cap) {
+            cap = 2 * (n + add + 1);
+            char *ns = realloc(s, cap);
+            if (!ns) {
+                free(s);
+                return NULL;
+            }
+            s = ns;
+        }
+        if (val)
+            memcpy(s + n, val, add);
+        else
+            s[n] = *p;
+        n += add;
+        p += skip;
+    }
+    if (s)
+        s[n] = '\0';
+    return s;
+}
+
+static void remove_tree(const char *dir)
+{
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    char path[4096];
+    while (d && (e = readdir(d))) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
+            continue;
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        if (unlink(path) != 0 && errno == EISDIR)
+            remove_tree(path);
+    }
+    if (d)
+        closedir(d);
+    rmdir(dir);
+}
+
+/* Runs in the evaluation child; the worker's timeout kills it, and the mesher with it
+ * (PR_SET_PDEATHSIG). */
+static int exec_mesh(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen)
+{
+    const char *tmp = getenv("TMPDIR");
+    char dir[512], outpath[800];
+    snprintf(dir, sizeof dir, "%s/meshtune-exec-XXXXXX", tmp && *tmp ? tmp : "/tmp");
+    if (!mkdtemp(dir)) {
+        snprintf(err, errlen, "cannot create a scratch folder: %s", strerror(errno));
+        return -1;
+    }
+    snprintf(outpath, sizeof outpath, "%s/%s", dir, exec_cfg.output);
+    char *argv[EXEC_MAX_ARGS + 1] = {0};
+    int rc = -1;
+    for (size_t i = 0; i < exec_cfg.argc; i++)
+        if (!(argv[i] = substitute(exec_cfg.argv[i], handle, outpath, params))) {
+            snprintf(err, errlen, "out of memory");
+            goto out;
+        }
+    pid_t pid = fork();
+    if (pid < 0) {
+        snprintf(err, errlen, "cannot fork the mesher: %s", strerror(errno));
+        goto out;
+    }
+    if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        int null = open("/dev/null", O_RDONLY);
+        if (null >= 0)
+            dup2(null, 0);
+        dup2(2, 1); /* the mesher's chatter goes to the worker's log */
+        if (chdir(dir) != 0)
+            _exit(126);
+        execvp(argv[0], argv);
+        fprintf(stderr, "exec adapter: cannot run %s: %s\n", argv[0], strerror(errno));
+        _exit(127);
+    }
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
+        ;
+    if (WIFSIGNALED(status)) {
+        snprintf(err, errlen, "mesher %s crashed: signal %d", argv[0], WTERMSIG(status));
+        goto out;
+    }
+    if (WEXITSTATUS(status) == 127) {
+        snprintf(err, errlen, "cannot run %s", argv[0]);
+        goto out;
+    }
+    if (WEXITSTATUS(status) != 0) {
+        snprintf(err, errlen, "mesher %s exited with status %d", argv[0], WEXITSTATUS(status));
+        goto out;
+    }
+    char merr[512];
+    if (msh_read_file(outpath, out, merr, sizeof merr) != 0) {
+        snprintf(err, errlen, "reading the mesher's output: %s", merr);
+        goto out;
+    }
+    rc = 0;
+out:
+    for (size_t i = 0; i < exec_cfg.argc; i++)
+        free(argv[i]);
+    remove_tree(dir);
+    return rc;
+}
+
+const struct adapter_ops adapter_ops = {
+    .name = "exec",
+    .version = exec_version,
+    .space = exec_space,
+    .load = exec_load,
+    .unload = exec_unload,
+    .mesh = exec_mesh,
+    .init = exec_init,
+};

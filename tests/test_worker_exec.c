@@ -1,0 +1,90 @@
+/* test_worker_exec.c: meshtune-worker-exec driving the real gmsh binary through
+ * adapters/examples/gmsh-exec.json (adapters/exec.c). */
+#include <criterion/criterion.h>
+
+#include "worker_client.h"
+
+static struct worker_client wc;
+
+static void start_exec_worker(void)
+{
+    setenv("ASAN_OPTIONS", "detect_leaks=0:handle_segv=0", 0); /* as in test_worker_gmsh.c */
+    char bin[512];
+    char *argv[] = {(char *)worker_client_bin("meshtune-worker-exec", bin, sizeof bin),
+                    "--config", "adapters/examples/gmsh-exec.json", NULL};
+    cr_assert_eq(worker_client_start(&wc, argv), 0);
+}
+
+static void stop_exec_worker(void)
+{
+    worker_client_stop(&wc);
+}
+
+TestSuite(worker_exec, .init = start_exec_worker, .fini = stop_exec_worker, .timeout = 120);
+
+static json_t *call(const char *text)
+{
+    json_error_t je;
+    json_t *req = json_loads(text, 0, &je);
+    cr_assert(req, "%s", je.text);
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer");
+    return a;
+}
+
+static double stat_num(json_t *a, const char *key)
+{
+    return json_number_value(json_object_get(json_object_get(a, "stats"), key));
+}
+
+Test(worker_exec, describe_comes_from_the_config)
+{
+    json_t *a = call("{\"op\": \"describe\"}");
+    cr_expect_str_eq(answer_status(a), "ok");
+    cr_expect_eq(json_array_size(json_object_get(a, "parameters")), 4);
+    json_decref(a);
+}
+
+Test(worker_exec, gmsh_binary_meshes_the_structured_square)
+{
+    json_t *a = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"tests/data/square_quad.geo\"},"
+                     " \"metric\": {\"size\": 0.1}}");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_eq(stat_num(a, "quads"), 100);
+    cr_expect_eq(stat_num(a, "interior4"), 81);
+    json_decref(a);
+}
+
+/* The binary and the library are the same Gmsh build: the same options give the same mesh. */
+Test(worker_exec, parameters_reach_the_binary)
+{
+    json_t *tri = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"data/fillet.geo\"}}");
+    json_t *quad = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"data/fillet.geo\"},"
+                        " \"params\": {\"Mesh.RecombineAll\": true}}");
+    cr_assert_str_eq(answer_status(tri), "ok", "%s", answer_reason(tri));
+    cr_assert_str_eq(answer_status(quad), "ok", "%s", answer_reason(quad));
+    cr_expect_eq(stat_num(tri, "quads"), 0);
+    cr_expect_gt(stat_num(quad, "quads"), 0);
+    json_decref(tri);
+    json_decref(quad);
+}
+
+Test(worker_exec, geo_check_applies_and_failures_are_clear)
+{
+    json_t *a = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"tests/data/systemcall.geo\"}}");
+    cr_expect(strstr(answer_reason(a), "line 3: SystemCall") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+    a = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"tests/data/garbage.step\"}}");
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "gmsh") != NULL, "%s", answer_reason(a));
+    json_decref(a);
+}
+
+Test(worker_exec, timeout)
+{
+    json_t *a = call("{\"op\": \"mesh\", \"geometry\": {\"path\": \"data/fillet.geo\"},"
+                     " \"params\": {\"Mesh.MeshSizeMax\": 0.002}, \"timeout_ms\": 300}");
+    cr_expect_str_eq(answer_reason(a), "timeout after 0.3 s");
+    json_decref(a);
+}
