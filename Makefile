@@ -59,12 +59,17 @@ DAEMON_OBJ := $(DAEMON_SRC:%.c=$(BUILD)/%.o)
 LIBDAEMON  := $(BUILD)/libdaemon.a
 DAEMON_BIN := $(if $(wildcard daemon/main.c),$(BUILD)/meshtuned)
 
+# ---- the client protocol: JSON-RPC framing, requests, job specs (no sockets, no libuv) ----
+PROTO_SRC := $(wildcard proto/*.c)
+PROTO_OBJ := $(PROTO_SRC:%.c=$(BUILD)/%.o)
+LIBPROTO  := $(BUILD)/libproto.a
+
 # ---- the client ----
 CLIENT_SRC := $(wildcard client/*.c)
 CLIENT_OBJ := $(CLIENT_SRC:%.c=$(BUILD)/%.o)
 CLIENT_BIN := $(BUILD)/meshtune
 
-LIBS_PROJECT = $(LIBDAEMON) $(LIBADAPTERS) $(LIBGA) $(LIBMESH)
+LIBS_PROJECT = $(LIBDAEMON) $(LIBPROTO) $(LIBADAPTERS) $(LIBGA) $(LIBMESH)
 LIBS_SYSTEM  = $(LIBS_UV) $(LIBS_SQLITE) $(LIBS_JSON) -lm
 
 TEST_SRC  := $(wildcard tests/test_*.c)
@@ -72,7 +77,7 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
-.PHONY: all test check bench install clean fuzz
+.PHONY: all test check bench install clean fuzz fuzz-rpc
 all: $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS)
 
 $(BUILD)/%.o: %.c
@@ -83,11 +88,21 @@ $(BUILD)/%.o: %.cpp
 	@mkdir -p $(dir $@)
 	$(CXX) $(CXXFLAGS_ALL) -MMD -MP -c $< -o $@
 
+# ---- the store's schema: sql/schema.sql becomes a C string literal for daemon/store.c, so the
+# schema has one source. Escapes \ and " and ? (no trigraphs); one "line\n" per line. ----
+$(BUILD)/gen/schema_sql.h: sql/schema.sql
+	@mkdir -p $(dir $@)
+	sed -e 's/\\/\\\\/g' -e 's/"/\\"/g' -e 's/?/\\?/g' -e 's/^/"/' -e 's/$$/\\n"/' $< >$@.tmp
+	mv $@.tmp $@
+$(BUILD)/daemon/store.o: $(BUILD)/gen/schema_sql.h
+$(BUILD)/daemon/store.o: CFLAGS_ALL += -I$(BUILD)/gen
+
 $(LIBMESH): $(MESH_OBJ)
 $(LIBGA): $(GA_OBJ)
 $(LIBDAEMON): $(DAEMON_OBJ)
 $(LIBADAPTERS): $(ADAPTERS_OBJ)
-$(LIBMESH) $(LIBGA) $(LIBDAEMON) $(LIBADAPTERS):
+$(LIBPROTO): $(PROTO_OBJ)
+$(LIBMESH) $(LIBGA) $(LIBDAEMON) $(LIBADAPTERS) $(LIBPROTO):
 	@mkdir -p $(dir $@)
 	rm -f $@
 	ar rcs $@ $^ $(if $^,,$(BUILD)/empty.o)
@@ -96,7 +111,7 @@ $(LIBMESH) $(LIBGA) $(LIBDAEMON) $(LIBADAPTERS):
 $(BUILD)/empty.o:
 	@mkdir -p $(dir $@)
 	echo 'typedef int meshtune_empty;' | $(CC) -x c -c - -o $@
-$(LIBGA) $(LIBDAEMON) $(LIBADAPTERS): | $(BUILD)/empty.o
+$(LIBGA) $(LIBDAEMON) $(LIBADAPTERS) $(LIBPROTO): | $(BUILD)/empty.o
 
 $(CLIENT_BIN): $(CLIENT_OBJ) $(LIBS_PROJECT)
 	$(CC) $(LDFLAGS_ALL) -o $@ $(CLIENT_OBJ) $(LIBS_PROJECT) $(LIBS_SYSTEM)
@@ -139,10 +154,26 @@ fuzz: $(FUZZ_BIN)
 	$(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 \
 	    -artifact_prefix=$(BUILD)/fuzz/ $(BUILD)/fuzz/work tests/fuzz/corpus
 
+# ---- fuzz-rpc: line framing + request decoding + job.submit validation (proto/). Crashes
+# found here are copied into tests/fuzz/corpus_rpc and replayed by tests/test_rpc.c. ----
+FUZZ_RPC_BIN := $(BUILD)/fuzz/fuzz_rpc
+FUZZ_RPC_SECONDS ?= 30
+$(FUZZ_RPC_BIN): tests/fuzz/fuzz_rpc.c $(PROTO_SRC) $(GA_SRC) $(MESH_SRC)
+	@mkdir -p $(dir $@)
+	$(CLANG) -std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE \
+	    -fsanitize=fuzzer,address,undefined $(shell pkg-config --cflags jansson) \
+	    -o $@ $^ $(LIBS_JSON) -lm
+fuzz-rpc: $(FUZZ_RPC_BIN)
+	@mkdir -p $(BUILD)/fuzz/work_rpc
+	$(FUZZ_RPC_BIN) -max_total_time=$(FUZZ_RPC_SECONDS) -max_len=8192 -timeout=10 \
+	    -artifact_prefix=$(BUILD)/fuzz/rpc- $(BUILD)/fuzz/work_rpc tests/fuzz/corpus_rpc
+# ---- end fuzz-rpc ----
+
 check:
 	$(MAKE) BUILD=build/san OPT="-O1 -g" \
 	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test
 	$(MAKE) BUILD=build/san fuzz
+	$(MAKE) BUILD=build/san fuzz-rpc
 
 bench: all $(BENCH_BIN)
 	BUILD=$(BUILD) scripts/run-bench

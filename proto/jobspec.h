@@ -1,0 +1,93 @@
+/* jobspec.h: validates `job.submit` params (proto/PROTOCOL.md) and turns them into the
+ * normalized job spec the daemon stores and runs: every default filled in, the GA preset
+ * expanded, variables resolved against the adapter's parameter space, geometry decoded or its
+ * path resolved inside the operator's allowed directories.
+ *
+ * Pure validation: it reads files only to resolve and stat a geometry path, never opens a
+ * socket or the database, and knows adapters only through the description JSON it is given.
+ */
+#ifndef PROTO_JOBSPEC_H
+#define PROTO_JOBSPEC_H
+
+#include <stddef.h>
+
+#include <jansson.h>
+
+#include "../ga/ga.h"
+#include "rpc.h"
+
+#define JOBSPEC_MAX_VARIABLES 32
+#define JOBSPEC_DEFAULT_MAX_GEOMETRY (8u << 20)
+#define JOBSPEC_MAX_SEED 9007199254740992LL /* 2^53: exact in every JSON implementation */
+
+/* What the operator allows. */
+struct jobspec_limits {
+    size_t max_geometry;              /* decoded geometry bytes; 0 = the default */
+    const char *const *geometry_dirs; /* directories a geometry path may lie in (borrowed); */
+    size_t ngeometry_dirs;            /*   none: every path is refused */
+};
+
+/* A validated job. */
+struct jobspec {
+    json_t *spec;            /* owned: the normalized spec (below) */
+    unsigned char *geometry; /* owned: decoded inline geometry bytes; NULL for a path */
+    size_t geometry_len;     /* bytes of the inline geometry, or the file's size for a path */
+    char *geometry_path;     /* owned: the realpath of a path geometry; NULL for inline */
+};
+
+/* The normalized spec (every field always present):
+ *   {"project": "default", "adapter": "gmsh", "mesher_version": "4.8.4" | null,
+ *    "geometry": {"format": "geo", "source": "content" | "content_base64" | "path",
+ *                 "path": "/real/path" (path only), "bytes": N},
+ *    "variables": [{"name", "type": "real"|"int", "min", "max", "bits", "default"} |
+ *                  {"name", "type": "categorical", "values": [...], "bits", "default"} |
+ *                  {"name", "type": "bool", "bits": 1, "default"}],
+ *    "fixed": {every other parameter of the space: its value (given, or the default)},
+ *    "ga": {"preset", "initial_population", "population", "max_generations", "crossover",
+ *           "mutation", "converge_n", "converge_tol", "max_iterations",
+ *           "selection": "roulette"|"tournament", "tournament_size", "stratified",
+ *           "clone_retries"},
+ *    "metric": {metric_settings_to_json form},
+ *    "seed": 0, "priority": 0}
+ * The daemon adds the geometry's hash itself. */
+
+/* Validates `params` (borrowed; NULL = absent) of job.submit. `adapters` (borrowed) is an
+ * object mapping each registered adapter's name to its description:
+ *   {"version": "4.8.4", "parameters": [worker describe form, adapters/space.h],
+ *    "formats"?: ["geo", ...], "recommended"?: [variables as job.submit takes them]}.
+ * Returns 0 with *out filled (release with jobspec_free), or -1 with *e set: -32602 naming
+ * the field, -32004 for an unknown adapter, -32002 for a geometry over the size limit,
+ * -32603 for a malformed adapter description or out of memory. *out is untouched on error. */
+int jobspec_validate(const json_t *params, const json_t *adapters,
+                     const struct jobspec_limits *limits, struct jobspec *out,
+                     struct rpc_error *e);
+void jobspec_free(struct jobspec *js);
+
+/* The geometry object alone (history.query, or a job.submit geometry), named `where`
+ * ("params.geometry") in messages. `adapter_formats` (borrowed, may be NULL) restricts the
+ * format. On success *norm is a new reference to the spec's "geometry" form and the bytes or
+ * path go into js->geometry / geometry_len / geometry_path (js->spec untouched). */
+int jobspec_geometry(const json_t *geometry, const char *where, const json_t *adapter_formats,
+                     const struct jobspec_limits *limits, json_t **norm, struct jobspec *js,
+                     struct rpc_error *e);
+
+/* The variables a job gets without "variables", in normalized form, for adapters.list.
+ * Returns a new reference, or NULL with *e set (-32603: the description is malformed). */
+json_t *jobspec_recommended(const json_t *adapter, struct rpc_error *e);
+
+/* ---- using a normalized spec (borrowed; as made by jobspec_validate) ---- */
+
+/* The GA's design space: fills vars[0..*n) (names borrowed from spec; valid while it is);
+ * cap >= JOBSPEC_MAX_VARIABLES always suffices. Returns 0 or -1 (malformed spec). */
+int jobspec_ga_space(const json_t *spec, struct ga_var *vars, size_t cap, size_t *n);
+/* The GA's settings. Returns 0 or -1. */
+int jobspec_ga_config(const json_t *spec, struct ga_config *cfg);
+/* Every parameter's value for GA decoded values (nvars doubles; categoricals as indices into
+ * the variable's "values"): "fixed" plus the variables. New reference, NULL on error. */
+json_t *jobspec_params(const json_t *spec, const double *values);
+/* The adapter's default design in GA decoded form, for ga_seed_design. Returns 0, or -1 when
+ * a default lies outside a narrowed variable (a categorical default not in "values"; a
+ * real/int default is then clamped into the range and 1 is returned). */
+int jobspec_default_values(const json_t *spec, double *values);
+
+#endif

@@ -1,0 +1,512 @@
+/* rpc.c: JSON-RPC 2.0 over lines (proto/PROTOCOL.md): framing, request decoding, line
+ * builders and parameter readers. Pure functions over bytes and jansson values; the daemon
+ * and the client own the sockets. */
+#include "rpc.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+const char *rpc_code_name(int code)
+{
+    switch (code) {
+    case RPC_PARSE_ERROR: return "parse error";
+    case RPC_INVALID_REQUEST: return "invalid request";
+    case RPC_METHOD_NOT_FOUND: return "method not found";
+    case RPC_INVALID_PARAMS: return "invalid params";
+    case RPC_INTERNAL_ERROR: return "internal error";
+    case RPC_UNAUTHORIZED: return "unauthorized";
+    case RPC_LIMIT_EXCEEDED: return "limit exceeded";
+    case RPC_JOB_NOT_FOUND: return "job not found";
+    case RPC_UNKNOWN_ADAPTER: return "unknown adapter";
+    case RPC_INVALID_GEOMETRY: return "invalid geometry";
+    case RPC_SHUTTING_DOWN: return "shutting down";
+    case RPC_JOB_STATE: return "job state";
+    }
+    return "unknown error";
+}
+
+int rpc_error_set(struct rpc_error *e, int code, const char *field, const char *fmt, ...)
+{
+    va_list ap;
+    if (!e)
+        return -1;
+    e->code = code;
+    snprintf(e->field, sizeof e->field, "%s", field ? field : "");
+    va_start(ap, fmt);
+    vsnprintf(e->message, sizeof e->message, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+void rpc_field_path(char *buf, size_t len, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, len, fmt, ap);
+    va_end(ap);
+}
+
+/* ---- line framing ---- */
+
+int rpc_framer_init(struct rpc_framer *f, size_t max_line)
+{
+    memset(f, 0, sizeof *f);
+    f->max_line = max_line ? max_line : 1;
+    return 0;
+}
+
+void rpc_framer_free(struct rpc_framer *f)
+{
+    free(f->buf);
+    memset(f, 0, sizeof *f);
+}
+
+/* The buffer grows on demand (doubling, capped at max_line + 1) so that an idle connection
+ * with a 16 MiB limit costs nothing. */
+static int framer_append(struct rpc_framer *f, const char *p, size_t n)
+{
+    size_t need = f->len + n + 1;
+    if (need > f->cap) {
+        size_t cap = f->cap ? f->cap : 256;
+        while (cap < need)
+            cap *= 2;
+        if (cap > f->max_line + 1)
+            cap = f->max_line + 1;
+        char *b = realloc(f->buf, cap);
+        if (!b)
+            return -1;
+        f->buf = b;
+        f->cap = cap;
+    }
+    memcpy(f->buf + f->len, p, n);
+    f->len += n;
+    f->buf[f->len] = '\0';
+    return 0;
+}
+
+int rpc_framer_next(struct rpc_framer *f, const char *data, size_t len, size_t *consumed,
+                    const char **line, size_t *linelen)
+{
+    size_t off = 0;
+
+    *line = NULL;
+    *linelen = 0;
+    for (;;) {
+        const char *nl;
+        size_t chunk;
+
+        if (off >= len) {
+            *consumed = len;
+            return RPC_FRAME_NEED_MORE;
+        }
+        nl = memchr(data + off, '\n', len - off);
+        if (f->discarding) {
+            if (!nl) {
+                *consumed = len;
+                return RPC_FRAME_NEED_MORE;
+            }
+            f->discarding = 0;
+            off = (size_t)(nl - data) + 1;
+            continue;
+        }
+        chunk = nl ? (size_t)(nl - (data + off)) : len - off;
+        if (chunk > f->max_line - f->len) {
+            /* Reported as soon as the limit is passed, not at the LF: the peer may never
+             * send one, and the answer should not wait for 16 MiB of garbage. */
+            f->len = 0;
+            if (nl) {
+                *consumed = (size_t)(nl - data) + 1;
+            } else {
+                f->discarding = 1;
+                *consumed = len;
+            }
+            return RPC_FRAME_TOO_LONG;
+        }
+        if (!nl) {
+            if (framer_append(f, data + off, chunk) < 0)
+                return -1;
+            *consumed = len;
+            return RPC_FRAME_NEED_MORE;
+        }
+        *consumed = (size_t)(nl - data) + 1;
+        if (f->len == 0) {
+            *line = data + off; /* the common case: the whole line arrived in one read */
+            *linelen = chunk;
+        } else {
+            if (framer_append(f, data + off, chunk) < 0)
+                return -1;
+            *line = f->buf;
+            *linelen = f->len;
+            f->len = 0;
+        }
+        if (*linelen && (*line)[*linelen - 1] == '\r')
+            (*linelen)--;
+        if (*linelen == 0) { /* blank lines (an interactive user's Enter) are not requests */
+            off = *consumed;
+            continue;
+        }
+        return RPC_FRAME_LINE;
+    }
+}
+
+/* ---- requests ---- */
+
+static int id_is_valid(const json_t *id)
+{
+    return json_is_string(id) || json_is_integer(id) || json_is_null(id);
+}
+
+int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
+                       struct rpc_error *e)
+{
+    json_error_t jerr;
+    const char *key;
+    json_t *v, *id;
+
+    memset(req, 0, sizeof *req);
+    req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &jerr);
+    if (!req->root)
+        return rpc_error_set(e, RPC_PARSE_ERROR, NULL, "parse error at line %d, column %d: %s",
+                             jerr.line, jerr.column, jerr.text);
+    if (json_is_array(req->root))
+        return rpc_error_set(e, RPC_INVALID_REQUEST, NULL,
+                             "request: batch requests (arrays) are not supported");
+    if (!json_is_object(req->root))
+        return rpc_error_set(e, RPC_INVALID_REQUEST, NULL, "request: expected a JSON object");
+
+    id = json_object_get(req->root, "id");
+    if (id) {
+        if (!id_is_valid(id))
+            return rpc_error_set(e, RPC_INVALID_REQUEST, "request.id",
+                                 "request.id: expected a string, an integer or null");
+        req->id = id;
+        req->has_id = 1;
+    }
+    v = json_object_get(req->root, "jsonrpc");
+    if (!v)
+        return rpc_error_set(e, RPC_INVALID_REQUEST, "request.jsonrpc",
+                             "request.jsonrpc: missing (expected \"2.0\")");
+    if (!json_is_string(v) || strcmp(json_string_value(v), "2.0") != 0)
+        return rpc_error_set(e, RPC_INVALID_REQUEST, "request.jsonrpc",
+                             "request.jsonrpc: expected \"2.0\"");
+    v = json_object_get(req->root, "method");
+    if (!v)
+        return rpc_error_set(e, RPC_INVALID_REQUEST, "request.method",
+                             "request.method: missing");
+    if (!json_is_string(v))
+        return rpc_error_set(e, RPC_INVALID_REQUEST, "request.method",
+                             "request.method: expected a string");
+    req->method = json_string_value(v);
+    v = json_object_get(req->root, "params");
+    if (v) {
+        if (!json_is_object(v) && !json_is_array(v))
+            return rpc_error_set(e, RPC_INVALID_REQUEST, "request.params",
+                                 "request.params: expected an object or an array");
+        req->params = v;
+    }
+    json_object_foreach(req->root, key, v) {
+        if (strcmp(key, "jsonrpc") && strcmp(key, "id") && strcmp(key, "method") &&
+            strcmp(key, "params")) {
+            char field[RPC_FIELD_MAX];
+            snprintf(field, sizeof field, "request.%.100s", key);
+            return rpc_error_set(e, RPC_INVALID_REQUEST, field,
+                                 "request.%.100s: unknown member (jsonrpc, id, method, params)",
+                                 key);
+        }
+    }
+    return 0;
+}
+
+void rpc_request_free(struct rpc_request *req)
+{
+    json_decref(req->root);
+    memset(req, 0, sizeof *req);
+}
+
+/* ---- building lines ---- */
+
+/* Steals msg. Compact JSON never contains a raw LF (strings escape it), so appending one is
+ * the whole framing. */
+static char *dump_line(json_t *msg, size_t *len)
+{
+    char *s, *line;
+    size_t n;
+
+    if (!msg)
+        return NULL;
+    s = json_dumps(msg, JSON_COMPACT);
+    json_decref(msg);
+    if (!s)
+        return NULL;
+    n = strlen(s);
+    line = realloc(s, n + 2);
+    if (!line) {
+        free(s);
+        return NULL;
+    }
+    line[n] = '\n';
+    line[n + 1] = '\0';
+    if (len)
+        *len = n + 1;
+    return line;
+}
+
+static json_t *envelope(const json_t *id, int with_id)
+{
+    json_t *m = json_object();
+    if (!m)
+        return NULL;
+    if (json_object_set_new(m, "jsonrpc", json_string("2.0")) < 0 ||
+        (with_id && json_object_set_new(m, "id", id ? json_deep_copy(id) : json_null()) < 0)) {
+        json_decref(m);
+        return NULL;
+    }
+    return m;
+}
+
+char *rpc_result_line(const json_t *id, json_t *result, size_t *len)
+{
+    json_t *m = envelope(id, 1);
+    if (!result)
+        result = json_object();
+    if (!m || !result || json_object_set_new(m, "result", result) < 0) {
+        if (!m)
+            json_decref(result);
+        json_decref(m);
+        return NULL;
+    }
+    return dump_line(m, len);
+}
+
+char *rpc_error_line(const json_t *id, int code, const char *message, json_t *data,
+                     size_t *len)
+{
+    json_t *m = envelope(id, 1);
+    json_t *err = json_pack("{s:i, s:s}", "code", code, "message", message ? message : "");
+    if (!m || !err || json_object_set_new(m, "error", err) < 0) {
+        json_decref(m);
+        if (!m)
+            json_decref(err);
+        json_decref(data);
+        return NULL;
+    }
+    if (data && json_object_set_new(err, "data", data) < 0) {
+        json_decref(m);
+        return NULL;
+    }
+    return dump_line(m, len);
+}
+
+char *rpc_error_line_from(const json_t *id, const struct rpc_error *e, size_t *len)
+{
+    json_t *data = e->field[0] ? json_pack("{s:s}", "field", e->field) : NULL;
+    return rpc_error_line(id, e->code, e->message, data, len);
+}
+
+static char *method_line(const json_t *id, int with_id, const char *method, json_t *params,
+                         size_t *len)
+{
+    json_t *m = envelope(id, with_id);
+    if (!params)
+        params = json_object();
+    if (!m || !params || json_object_set_new(m, "method", json_string(method)) < 0 ||
+        json_object_set_new(m, "params", params) < 0) {
+        if (!m)
+            json_decref(params);
+        json_decref(m);
+        return NULL;
+    }
+    return dump_line(m, len);
+}
+
+char *rpc_notification_line(const char *method, json_t *params, size_t *len)
+{
+    return method_line(NULL, 0, method, params, len);
+}
+
+char *rpc_request_line(const json_t *id, const char *method, json_t *params, size_t *len)
+{
+    return method_line(id, id != NULL, method, params, len);
+}
+
+/* ---- reading params ---- */
+
+int rpc_params_object(const json_t *params, const json_t **out, struct rpc_error *e)
+{
+    if (!params) {
+        *out = NULL; /* jansson's getters and iterators take NULL as an empty object */
+        return 0;
+    }
+    if (!json_is_object(params))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params",
+                             "params: expected an object (named parameters)");
+    *out = params;
+    return 0;
+}
+
+static void field_name(char *buf, size_t len, const char *where, const char *key)
+{
+    snprintf(buf, len, "%s.%s", where, key);
+}
+
+int rpc_check_fields(const json_t *obj, const char *where, const char *const *known,
+                     struct rpc_error *e)
+{
+    const char *key;
+    json_t *v;
+
+    json_object_foreach((json_t *)obj, key, v) {
+        size_t i;
+        for (i = 0; known[i] && strcmp(known[i], key) != 0; i++)
+            ;
+        if (!known[i]) {
+            char field[RPC_FIELD_MAX], list[256] = "";
+            size_t used = 0;
+            for (i = 0; known[i] && used < sizeof list; i++)
+                used += (size_t)snprintf(list + used, sizeof list - used, "%s%s",
+                                         i ? ", " : "", known[i]);
+            field_name(field, sizeof field, where, key);
+            return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: unknown field (%s)", field,
+                                 i ? list : "none expected");
+        }
+    }
+    return 0;
+}
+
+/* Shared lookup: 0 with *v set, RPC_ABSENT, or -1 for a missing required field. */
+static int lookup(const json_t *obj, const char *where, const char *key, int optional,
+                  json_t **v, char *field, size_t fieldlen, struct rpc_error *e)
+{
+    field_name(field, fieldlen, where, key);
+    *v = json_object_get(obj, key);
+    if (!*v || json_is_null(*v)) {
+        if (optional)
+            return RPC_ABSENT;
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: missing", field);
+    }
+    return 0;
+}
+
+int rpc_get_string(const json_t *obj, const char *where, const char *key, int optional,
+                   const char **out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_string(v))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a string", field);
+    if (json_string_length(v) == 0)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: must not be empty", field);
+    *out = json_string_value(v);
+    return 0;
+}
+
+int rpc_get_int(const json_t *obj, const char *where, const char *key, int optional,
+                json_int_t min, json_int_t max, json_int_t *out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    json_int_t x;
+    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_integer(v))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an integer", field);
+    x = json_integer_value(v);
+    if (x < min || x > max)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: expected an integer %" JSON_INTEGER_FORMAT
+                             "..%" JSON_INTEGER_FORMAT ", got %" JSON_INTEGER_FORMAT,
+                             field, min, max, x);
+    *out = x;
+    return 0;
+}
+
+int rpc_get_number(const json_t *obj, const char *where, const char *key, int optional,
+                   double min, double max, double *out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    double x;
+    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_number(v) || !isfinite(x = json_number_value(v)))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a number", field);
+    if (x < min || x > max)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: expected a number in [%g, %g], got %g", field, min, max, x);
+    *out = x;
+    return 0;
+}
+
+int rpc_get_bool(const json_t *obj, const char *where, const char *key, int optional,
+                 int *out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_boolean(v))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected true or false",
+                             field);
+    *out = json_is_true(v);
+    return 0;
+}
+
+int rpc_get_enum(const json_t *obj, const char *where, const char *key, int optional,
+                 const char *const *names, int *out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX], list[256] = "";
+    size_t used = 0;
+    const char *s;
+    int i, rc = rpc_get_string(obj, where, key, optional, &s, e);
+    if (rc)
+        return rc;
+    for (i = 0; names[i]; i++)
+        if (!strcmp(names[i], s)) {
+            *out = i;
+            return 0;
+        }
+    for (i = 0; names[i] && used < sizeof list; i++)
+        used += (size_t)snprintf(list + used, sizeof list - used, "%s%s", i ? ", " : "",
+                                 names[i]);
+    field_name(field, sizeof field, where, key);
+    return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: unknown %s '%.64s' (%s)", field,
+                         key, s, list);
+}
+
+int rpc_get_object(const json_t *obj, const char *where, const char *key, int optional,
+                   const json_t **out, struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_object(v))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an object", field);
+    *out = v;
+    return 0;
+}
+
+int rpc_get_job(const json_t *obj, const char *where, int optional, json_int_t *out,
+                struct rpc_error *e)
+{
+    char field[RPC_FIELD_MAX];
+    json_t *v;
+    int rc = lookup(obj, where, "job", optional, &v, field, sizeof field, e);
+    if (rc)
+        return rc;
+    if (!json_is_integer(v) || json_integer_value(v) < 1)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: expected a job id (an integer >= 1)", field);
+    *out = json_integer_value(v);
+    return 0;
+}
