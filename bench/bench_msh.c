@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -49,8 +50,10 @@ static int build_grid(struct mesh *m)
     return mesh_add_entity(m, 2, 1, NULL, 0);
 }
 
-/* What any reader must pay at least: open, allocate, read() the whole file, free. */
-static double plain_read(const char *path, size_t *bytes)
+/* What any reader must pay at least: open, allocate, read() the whole file, free. With `huge`
+ * the buffer is advised to use transparent huge pages, as msh_read_file does with its own: on
+ * Linux most of a plain read's time is page faults, so both baselines are shown. */
+static double plain_read(const char *path, int huge, size_t *bytes)
 {
     struct stat st;
     double t0 = now();
@@ -62,6 +65,16 @@ static double plain_read(const char *path, size_t *bytes)
         perror(path);
         exit(1);
     }
+#ifdef MADV_HUGEPAGE
+    if (huge) {
+        uintptr_t lo = ((uintptr_t)buf + 4095) & ~(uintptr_t)4095;
+        uintptr_t hi = ((uintptr_t)buf + (size_t)st.st_size) & ~(uintptr_t)4095;
+        if (hi > lo)
+            madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
+    }
+#else
+    (void)huge;
+#endif
     while (len < (size_t)st.st_size) {
         ssize_t got = read(fd, buf + len, (size_t)st.st_size - len);
         if (got <= 0)
@@ -76,7 +89,7 @@ static double plain_read(const char *path, size_t *bytes)
 
 static int bench_file(const char *label, const char *path, size_t nelems)
 {
-    double best_plain = 1e30, best_parse = 1e30, best_score = 1e30;
+    double best_plain = 1e30, best_huge = 1e30, best_parse = 1e30, best_score = 1e30;
     char err[512];
     size_t bytes = 0;
     int r;
@@ -84,9 +97,11 @@ static int bench_file(const char *label, const char *path, size_t nelems)
     for (r = 0; r < RUNS; r++) {
         struct mesh m;
         struct metric_stats st;
-        double t0, t1, t2, p = plain_read(path, &bytes);
+        double t0, t1, t2, p = plain_read(path, 0, &bytes), h = plain_read(path, 1, &bytes);
         if (p < best_plain)
             best_plain = p;
+        if (h < best_huge)
+            best_huge = h;
         t0 = now();
         if (msh_read_file(path, &m, err, sizeof(err)) != 0) {
             fprintf(stderr, "%s\n", err);
@@ -109,10 +124,14 @@ static int bench_file(const char *label, const char *path, size_t nelems)
             best_score = t2 - t1;
         mesh_free(&m);
     }
-    printf("%-12s %7.1f MB  plain read %7.1f ms  parse %7.1f ms  %6.2f M elements/s parsed  "
-           "parse/plain %5.2fx  score %6.1f ms  %6.2f M elements/s scored\n",
-           label, bytes / 1e6, 1e3 * best_plain, 1e3 * best_parse, nelems / best_parse / 1e6,
-           best_parse / best_plain, 1e3 * best_score, nelems / best_score / 1e6);
+    printf("%s (%.1f MB)\n"
+           "  plain read()         %8.1f ms   (into a huge-page buffer: %.1f ms)\n"
+           "  msh_read_file        %8.1f ms   %6.2f M elements/s parsed\n"
+           "  parse / plain read   %8.2fx     (vs the huge-page read: %.2fx; target <= 3x)\n"
+           "  metric_measure       %8.1f ms   %6.2f M elements/s scored\n",
+           label, bytes / 1e6, 1e3 * best_plain, 1e3 * best_huge, 1e3 * best_parse,
+           nelems / best_parse / 1e6, best_parse / best_plain, best_parse / best_huge,
+           1e3 * best_score, nelems / best_score / 1e6);
     return 0;
 }
 

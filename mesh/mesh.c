@@ -52,27 +52,46 @@ static int grow(void **p, size_t *cap, size_t need, size_t size)
     return 0;
 }
 
+/* Grows the node arrays to at least `need` nodes: tags first, then xyz to match, so that xyz
+ * always has room for 3 * cap_nodes doubles. */
+static int grow_nodes(struct mesh *m, size_t need)
+{
+    size_t cap = m->cap_nodes;
+    void *t = m->node_tags;
+    double *xyz;
+
+    if (need <= m->cap_nodes)
+        return 0;
+    if (grow(&t, &cap, need, sizeof(uint64_t)) < 0)
+        return MESH_ENOMEM;
+    m->node_tags = t;
+    if (cap > SIZE_MAX / (3 * sizeof(double)))
+        return MESH_ENOMEM;
+    xyz = realloc(m->xyz, cap * 3 * sizeof(double));
+    if (!xyz)
+        return MESH_ENOMEM;
+    m->xyz = xyz;
+    m->cap_nodes = cap;
+    return 0;
+}
+
+int mesh_reserve(struct mesh *m, size_t nodes, size_t elems)
+{
+    if (nodes > UINT32_MAX - m->nnodes || elems > SIZE_MAX / sizeof(*m->elems) - m->nelems)
+        return MESH_ENOMEM;
+    if (grow_nodes(m, m->nnodes + nodes) < 0)
+        return MESH_ENOMEM;
+    return grow((void **)&m->elems, &m->cap_elems, m->nelems + elems, sizeof(*m->elems));
+}
+
 int64_t mesh_add_node(struct mesh *m, uint64_t tag, double x, double y, double z)
 {
     double *xyz;
 
     if (m->nnodes >= UINT32_MAX)
         return MESH_ENOMEM; /* element node indices are 32-bit */
-    if (m->nnodes + 1 > m->cap_nodes) {
-        /* xyz always has room for 3 * cap_nodes doubles: grow the tags, then match xyz. */
-        size_t cap = m->cap_nodes;
-        void *t = m->node_tags;
-        if (grow(&t, &cap, m->nnodes + 1, sizeof(uint64_t)) < 0)
-            return MESH_ENOMEM;
-        m->node_tags = t;
-        if (cap > SIZE_MAX / (3 * sizeof(double)))
-            return MESH_ENOMEM;
-        xyz = realloc(m->xyz, cap * 3 * sizeof(double));
-        if (!xyz)
-            return MESH_ENOMEM;
-        m->xyz = xyz;
-        m->cap_nodes = cap;
-    }
+    if (m->nnodes + 1 > m->cap_nodes && grow_nodes(m, m->nnodes + 1) < 0)
+        return MESH_ENOMEM;
     xyz = m->xyz + 3 * m->nnodes;
     xyz[0] = x;
     xyz[1] = y;

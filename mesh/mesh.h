@@ -91,6 +91,11 @@ void mesh_free(struct mesh *m);
 /* Appends a node; returns its index (>= 0) or MESH_ENOMEM. */
 int64_t mesh_add_node(struct mesh *m, uint64_t tag, double x, double y, double z);
 
+/* Makes room for `nodes` more nodes and `elems` more surface elements, so that a reader that
+ * knows its counts appends without regrowing and copying. A hint only: appends past it still
+ * grow. Returns 0 or MESH_ENOMEM (the mesh is unchanged and still valid). */
+int mesh_reserve(struct mesh *m, size_t nodes, size_t elems);
+
 /* Appends a surface element of Gmsh type `gmsh_type` whose node indices are `nodes` (length
  * mesh_gmsh_type_nodes(gmsh_type)). Returns 0, MESH_EINVAL for a type that is not a surface
  * element or an index out of range, or MESH_ENOMEM. */

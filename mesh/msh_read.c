@@ -13,6 +13,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -124,6 +125,40 @@ static int end_section(struct reader *r, const char *end)
 }
 
 /* ---- nodes and elements, shared by both versions ---- */
+
+/* Page faults dominate reading a large mesh: on Linux, faulting 4 KiB pages costs more than the
+ * parse itself. Arrays of several MiB are therefore asked to use transparent huge pages, which
+ * Linux grants in its default "madvise" mode. Only a hint: without it, nothing changes. */
+#define HUGE_MIN ((size_t)4 << 20)
+
+static void advise_huge(void *p, size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+    uintptr_t lo = ((uintptr_t)p + 4095) & ~(uintptr_t)4095;
+    uintptr_t hi = ((uintptr_t)p + bytes) & ~(uintptr_t)4095;
+    if (bytes >= HUGE_MIN && hi > lo)
+        madvise((void *)lo, hi - lo, MADV_HUGEPAGE);
+#else
+    (void)p;
+    (void)bytes;
+#endif
+}
+
+/* Room for `nodes` nodes and `elems` surface elements, but never more than the rest of the file
+ * could hold at `node_bytes` / `elem_bytes` bytes each (0: none of that kind): the counts are
+ * the file's word. A hint: failure is ignored and appends grow as needed. */
+static void reserve(struct reader *r, uint64_t nodes, size_t node_bytes, uint64_t elems,
+                    size_t elem_bytes)
+{
+    size_t rem = r->s.len - r->s.pos;
+    uint64_t n = node_bytes ? rem / node_bytes : 0, e = elem_bytes ? rem / elem_bytes : 0;
+
+    if (mesh_reserve(r->m, (size_t)(nodes < n ? nodes : n), (size_t)(elems < e ? elems : e)))
+        return;
+    advise_huge(r->m->xyz, r->m->cap_nodes * 3 * sizeof(double));
+    advise_huge(r->m->node_tags, r->m->cap_nodes * sizeof(uint64_t));
+    advise_huge(r->m->elems, r->m->cap_elems * sizeof(*r->m->elems));
+}
 
 static int add_node(struct reader *r, uint64_t tag, size_t at)
 {
@@ -300,6 +335,7 @@ static int read_nodes22(struct reader *r)
             return msh_scan_error(&r->s, r->s.pos, "%llu nodes need %llu bytes but only %zu remain",
                                   (unsigned long long)count, (unsigned long long)count * 28,
                                   r->s.len - r->s.pos);
+        reserve(r, count, 28, 0, 0);
         for (i = 0; i < count; i++) {
             size_t at = r->s.pos;
             int32_t t;
@@ -316,6 +352,8 @@ static int read_nodes22(struct reader *r)
         }
         return end_section(r, "$EndNodes");
     }
+    /* A node line is at least "1 0 0 0\n": reserve no more than the bytes left could hold. */
+    reserve(r, count, 8, 0, 0);
     for (i = 0; i < count; i++) {
         if ((rc = msh_scan_u64(&r->s, &tag, "a node tag")) < 0)
             return rc;
@@ -371,9 +409,11 @@ static int note_entity22(struct reader *r, int dim, int32_t tag, int phys)
     return 0;
 }
 
-static uint64_t element_hash(int type, int32_t entity, const uint32_t *nodes, int nn)
+/* Seeded like the tag maps, so a file cannot be built to collide. */
+static uint64_t element_hash(uint64_t seed, int type, int32_t entity, const uint32_t *nodes,
+                             int nn)
 {
-    uint64_t h = msh_tagmap_mix(((uint64_t)(uint32_t)type << 32) | (uint32_t)entity);
+    uint64_t h = msh_tagmap_mix(seed ^ (((uint64_t)(uint32_t)type << 32) | (uint32_t)entity));
     int i;
 
     for (i = 0; i < nn; i++)
@@ -401,7 +441,7 @@ static int same_element(const struct mesh *m, size_t ref, int type, int32_t enti
  * Only elements with a physical tag can be copies, so only they are hashed. */
 static int dedupe22(struct reader *r, int type, int32_t entity, const uint32_t *nodes, int nn)
 {
-    uint64_t h = element_hash(type, entity, nodes, nn);
+    uint64_t h = element_hash(r->nodes.seed, type, entity, nodes, nn);
     size_t mask, i, ref;
 
     if (2 * (r->ndedupe + 1) > r->cap_dedupe) {
@@ -424,7 +464,7 @@ static int dedupe22(struct reader *r, int type, int32_t entity, const uint32_t *
                 tp = o->gmsh_type, en = o->entity, nd = r->m->other_nodes + o->first;
                 cnt = (int)o->nnodes;
             }
-            for (k = element_hash(tp, en, nd, cnt) & (ncap - 1); t[k]; k = (k + 1) & (ncap - 1))
+            for (k = element_hash(r->nodes.seed, tp, en, nd, cnt) & (ncap - 1); t[k]; k = (k + 1) & (ncap - 1))
                 ;
             t[k] = v;
         }
@@ -493,6 +533,8 @@ static int read_elements22_binary(struct reader *r, uint64_t count)
             return msh_scan_error(&r->s, r->s.pos,
                                   "%d elements of type %d need %zu bytes but only %zu remain", n,
                                   type, (size_t)n * per, r->s.len - r->s.pos);
+        if (is_surface_type(type))
+            reserve(r, 0, 0, (uint64_t)n, per);
         for (j = 0; j < (uint64_t)n; j++) {
             const char *p = r->s.buf + r->s.pos;
             int32_t tag = msh_load_i32(p), phys = 0, elementary = 0;
@@ -527,6 +569,7 @@ static int read_elements22(struct reader *r)
         return rc;
     if (r->s.binary)
         return read_elements22_binary(r, count);
+    reserve(r, 0, 0, count, 16); /* "1 2 0 1 2 3\n" is 12 bytes; lines and points are less */
     for (i = 0; i < count; i++) {
         if ((rc = msh_scan_u64(&r->s, &tag, "an element tag")) < 0 ||
             (rc = msh_scan_int(&r->s, &type, "an element type")) < 0)
@@ -654,6 +697,7 @@ static int read_nodes41(struct reader *r)
         if (param != 0 && param != 1)
             return msh_scan_error(&r->s, r->s.tok, "parametric flag %d is neither 0 nor 1", param);
         ncoord = 3 + (param ? (size_t)dim : 0);
+        reserve(r, n, r->s.binary ? (size_t)r->szt + 8 * ncoord : 8, 0, 0);
         if (r->s.binary) {
             size_t per = (size_t)r->szt + 8 * ncoord, rem = r->s.len - r->s.pos;
             const char *tags, *xyz;
@@ -730,6 +774,8 @@ static int read_elements41(struct reader *r)
             return msh_scan_error(&r->s, at,
                                   "element type %d has dimension %d but its block's entity has %d",
                                   type, mesh_gmsh_type_dim(type), dim);
+        if (is_surface_type(type))
+            reserve(r, 0, 0, n, r->s.binary ? (size_t)r->szt * (1 + (size_t)nn) : 2 * (1 + (size_t)nn));
         if (r->s.binary) {
             const int w = r->szt;
             size_t per = (size_t)w * (1 + (size_t)nn), rem = r->s.len - r->s.pos;
@@ -875,6 +921,8 @@ int msh_read_file(const char *path, struct mesh *out, char *err, size_t errlen)
     /* One allocation for a regular file; pipes and the like grow by doubling. */
     cap = S_ISREG(st.st_mode) && st.st_size > 0 ? (size_t)st.st_size + 1 : 65536;
     buf = malloc(cap);
+    if (buf)
+        advise_huge(buf, cap);
     if (!buf) {
         rc = MESH_ENOMEM;
         if (err && errlen)
