@@ -1,0 +1,56 @@
+/* config.h: meshtuned's own configuration — where it listens, where its state lives, which
+ * geometry directories a request may name, the token for non-loopback listeners, and limits.
+ * (Which mesher workers exist is adapters_config.h's business.)
+ */
+#ifndef DAEMON_CONFIG_H
+#define DAEMON_CONFIG_H
+
+#include <stddef.h>
+
+struct daemon_limits {
+    size_t max_line;           /* bytes per request line (= request size) */
+    size_t max_geometry;       /* decoded geometry bytes */
+    size_t max_connections;
+    size_t max_queued_jobs;    /* queued + running over all projects */
+    size_t max_jobs_per_project;
+    size_t max_watches;        /* job.watch subscriptions per connection */
+    size_t max_output;         /* unread output bytes per connection before it is closed */
+};
+
+struct daemon_config {
+    char **listen; /* "HOST:PORT" or "unix:PATH"; owned */
+    size_t nlisten;
+    char *state_dir;     /* geometries, meshes and (by default) the database */
+    char *database;      /* SQLite file */
+    char *adapters_file; /* adapter registry (NULL: built-ins only) */
+    char *worker_dir;    /* where meshtune-worker-* live (NULL: next to meshtuned) */
+    char **geometry_dirs; /* directories job.submit may name geometry paths under; owned */
+    size_t ngeometry_dirs;
+    char *token_file;
+    char *token; /* the token file's content, trailing newline removed */
+    char *port_file; /* written with the bound TCP port once listening (tests, scripts) */
+    struct daemon_limits limits;
+};
+
+/* Defaults: listen 127.0.0.1:7878, state dir /var/lib/meshtuned (or $STATE_DIRECTORY, which
+ * systemd sets), database STATE_DIR/meshtuned.db, limits as in proto/PROTOCOL.md. */
+void daemon_config_init(struct daemon_config *c);
+void daemon_config_free(struct daemon_config *c);
+
+/* Reads a JSON config file over the current values. Unknown fields, wrong types and bad
+ * values are refused with a message naming the file and the field. */
+int daemon_config_load(struct daemon_config *c, const char *path, char *err, size_t errlen);
+
+/* Applies command-line options (after the config file). Returns 0, 1 when --help was printed,
+ * or -1 with a message. */
+int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err, size_t errlen);
+
+/* Finishes the config: reads the token file, fills in the database path, refuses a
+ * non-loopback listener without a token. */
+int daemon_config_finish(struct daemon_config *c, char *err, size_t errlen);
+
+/* Whether a "HOST:PORT" listen address is loopback (127.0.0.0/8, ::1, localhost) or a Unix
+ * socket. */
+int daemon_config_is_local(const char *listen);
+
+#endif

@@ -1,0 +1,261 @@
+/* main.c: meshtuned — wires the config, the store, the worker pool, the scheduler and the
+ * listeners onto one libuv loop, and owns start-up and shutdown order.
+ *
+ * Start-up: open the store (migrations), start the workers, learn each adapter's space from its
+ * `describe` answer, resume unfinished jobs, then listen and tell systemd READY=1. Shutdown on
+ * SIGTERM/SIGINT: stop accepting, refuse new jobs, checkpoint every job, stop the workers, close
+ * the connections, exit 0. A second signal during shutdown exits at once (jobs resume from
+ * their last checkpoint, like after a crash).
+ */
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <uv.h>
+
+#include "adapters_config.h"
+#include "config.h"
+#include "methods.h"
+#include "pool.h"
+#include "scheduler.h"
+#include "server.h"
+#include "store.h"
+
+struct daemon {
+    uv_loop_t *loop;
+    struct daemon_config cfg;
+    struct adapters_config adapters;
+    struct store *store;
+    struct pool pool;
+    struct sched *sched;
+    struct server *server;
+    struct methods methods;
+    uv_signal_t sigterm, sigint;
+    size_t describing;  /* describe answers still awaited */
+    int describe_failed;
+    int stopping;
+    int exit_code;
+    int pool_closed, sched_closed, server_closed;
+};
+
+/* systemd's notify protocol: one datagram to $NOTIFY_SOCKET ("@" means the abstract
+ * namespace). A few lines instead of linking libsystemd. */
+static void sd_notify_send(const char *msg)
+{
+    const char *path = getenv("NOTIFY_SOCKET");
+    struct sockaddr_un sa;
+    size_t n;
+    int fd;
+
+    if (!path || !*path || (n = strlen(path)) >= sizeof(sa.sun_path))
+        return;
+    memset(&sa, 0, sizeof(sa));
+    sa.sun_family = AF_UNIX;
+    memcpy(sa.sun_path, path, n);
+    if (sa.sun_path[0] == '@')
+        sa.sun_path[0] = '\0';
+    fd = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    if (fd < 0)
+        return;
+    (void)sendto(fd, msg, strlen(msg), 0, (struct sockaddr *)&sa,
+                 (socklen_t)(offsetof(struct sockaddr_un, sun_path) + n));
+    close(fd);
+}
+
+static void maybe_exit(struct daemon *d)
+{
+    if (d->pool_closed && d->sched_closed && d->server_closed)
+        uv_stop(d->loop);
+}
+
+static void on_pool_closed(struct pool *p)
+{
+    struct daemon *d = (struct daemon *)((char *)p - offsetof(struct daemon, pool));
+    d->pool_closed = 1;
+    maybe_exit(d);
+}
+
+static struct daemon *the_daemon; /* for the scheduler's close callback, which has no data */
+
+static void on_sched_closed(struct sched *s)
+{
+    (void)s;
+    the_daemon->sched = NULL;
+    the_daemon->methods.sched = NULL;
+    the_daemon->sched_closed = 1;
+    maybe_exit(the_daemon);
+}
+
+static void on_server_closed(void *data)
+{
+    struct daemon *d = data;
+    d->server_closed = 1;
+    maybe_exit(d);
+}
+
+static void shutdown_begin(struct daemon *d)
+{
+    if (d->stopping)
+        return;
+    d->stopping = 1;
+    d->methods.shutting_down = 1;
+    sd_notify_send("STOPPING=1");
+    fprintf(stderr, "meshtuned: shutting down: checkpointing jobs, stopping workers\n");
+    if (d->server)
+        server_stop_listening(d->server);
+    /* The scheduler first: it checkpoints and stops dispatching, then the pool fails what is
+     * still queued and lets in-flight evaluations end; answers arriving now are committed. */
+    if (d->sched)
+        sched_close(d->sched, on_sched_closed);
+    else
+        d->sched_closed = 1;
+    pool_close(&d->pool, on_pool_closed);
+    if (d->server)
+        server_close(d->server, on_server_closed, d);
+    else
+        d->server_closed = 1;
+    uv_close((uv_handle_t *)&d->sigterm, NULL);
+    uv_close((uv_handle_t *)&d->sigint, NULL);
+}
+
+static void on_signal(uv_signal_t *h, int signum)
+{
+    struct daemon *d = h->data;
+    (void)signum;
+    shutdown_begin(d);
+}
+
+static int start_serving(struct daemon *d)
+{
+    char err[1024];
+    int rc;
+
+    if (sched_resume(d->sched, err, sizeof err) != 0)
+        fprintf(stderr, "meshtuned: resuming jobs: %s\n", err);
+    d->methods.cfg = &d->cfg;
+    d->methods.sched = d->sched;
+    d->methods.store = d->store;
+    d->methods.pool = &d->pool;
+    d->methods.loop = d->loop;
+    d->methods.started_ms = uv_now(d->loop);
+    rc = server_start(&d->server, d->loop, &d->cfg, &d->methods, err, sizeof err);
+    if (rc < 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return rc;
+    }
+    methods_attach(&d->methods, d->server);
+    if (d->cfg.port_file) {
+        /* Written aside and renamed, so a reader never sees a partial number. */
+        char tmp[4200];
+        FILE *f;
+        snprintf(tmp, sizeof tmp, "%s.tmp", d->cfg.port_file);
+        f = fopen(tmp, "w");
+        if (f) {
+            fprintf(f, "%d\n", server_port(d->server));
+            fclose(f);
+            rename(tmp, d->cfg.port_file);
+        }
+    }
+    fprintf(stderr, "meshtuned: listening on %s%s (port %d), database %s\n", d->cfg.listen[0],
+            d->cfg.nlisten > 1 ? " and more" : "", server_port(d->server), d->cfg.database);
+    sd_notify_send("READY=1\nSTATUS=serving");
+    return 0;
+}
+
+static void on_describe(const struct pool_result *r, void *data)
+{
+    struct daemon *d = the_daemon;
+    const struct adapter_entry *e = data;
+    char err[512];
+
+    if (r->status != POOL_OK) {
+        /* An adapter whose worker cannot describe itself is left out; the others serve. */
+        fprintf(stderr, "meshtuned: adapter %s unavailable: %s\n", e->name,
+                r->reason ? r->reason : "no answer");
+    } else if (sched_add_adapter(d->sched, e->name, r->response, e->instances, err,
+                                 sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: adapter %s: %s\n", e->name, err);
+    }
+    if (--d->describing == 0 && !d->stopping && start_serving(d) != 0) {
+        d->exit_code = 1;
+        shutdown_begin(d);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    struct daemon d;
+    char err[2048];
+    struct sched_options so;
+    size_t i;
+    int rc;
+
+    memset(&d, 0, sizeof(d));
+    the_daemon = &d;
+    daemon_config_init(&d.cfg);
+    rc = daemon_config_args(&d.cfg, argc, argv, err, sizeof err);
+    if (rc == 1)
+        return 0;
+    if (rc < 0 || daemon_config_finish(&d.cfg, err, sizeof err) < 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 2;
+    }
+    if (adapters_config_load(&d.adapters, d.cfg.adapters_file, d.cfg.worker_dir, err,
+                             sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 2;
+    }
+    if (store_open(d.cfg.database, &d.store, err, sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 2;
+    }
+    d.loop = uv_default_loop();
+    if ((rc = pool_init(&d.pool, d.loop, NULL)) < 0) {
+        fprintf(stderr, "meshtuned: pool: %s\n", uv_strerror(rc));
+        return 1;
+    }
+    memset(&so, 0, sizeof(so));
+    so.state_dir = d.cfg.state_dir;
+    so.max_queued = d.cfg.limits.max_queued_jobs;
+    so.max_per_project = d.cfg.limits.max_jobs_per_project;
+    if (sched_new(&d.sched, d.loop, &d.pool, d.store, &so, err, sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 1;
+    }
+    uv_signal_init(d.loop, &d.sigterm);
+    uv_signal_init(d.loop, &d.sigint);
+    d.sigterm.data = d.sigint.data = &d;
+    uv_signal_start(&d.sigterm, on_signal, SIGTERM);
+    uv_signal_start(&d.sigint, on_signal, SIGINT);
+
+    for (i = 0; i < d.adapters.n; i++) {
+        const struct adapter_entry *e = &d.adapters.entries[i];
+        if (pool_add(&d.pool, e, err, sizeof err) != 0) {
+            fprintf(stderr, "meshtuned: adapter %s: %s\n", e->name, err);
+            continue;
+        }
+        if (pool_submit(&d.pool, e->name, json_pack("{s:s}", "op", "describe"), on_describe,
+                        (void *)e) == 0)
+            d.describing++;
+    }
+    if (d.describing == 0 && start_serving(&d) != 0) {
+        d.exit_code = 1;
+        shutdown_begin(&d);
+    }
+    uv_run(d.loop, UV_RUN_DEFAULT);
+    /* Let every close callback run before the loop goes away. */
+    uv_run(d.loop, UV_RUN_NOWAIT);
+    if (d.server)
+        server_free(d.server);
+    store_close(d.store);
+    adapters_config_free(&d.adapters);
+    daemon_config_free(&d.cfg);
+    uv_loop_close(d.loop);
+    fprintf(stderr, "meshtuned: stopped\n");
+    return d.exit_code;
+}

@@ -1,0 +1,104 @@
+/* scheduler.h: runs optimization jobs — asks each job's GA for candidates, answers clones from
+ * the store, dispatches the rest to the pool fairly across jobs, tells the scores back and
+ * checkpoints the GA after every generation so a restarted daemon resumes exactly.
+ *
+ * It knows nothing of sockets or the wire protocol: the method handlers (daemon/methods.c) call
+ * it with normalized job specs (proto/jobspec.h) and subscribe to its events.
+ */
+#ifndef DAEMON_SCHEDULER_H
+#define DAEMON_SCHEDULER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include <jansson.h>
+#include <uv.h>
+
+#include "../adapters/space.h"
+#include "pool.h"
+#include "store.h"
+
+/* An adapter as the daemon learned it from its worker's `describe` answer. */
+struct sched_adapter {
+    char *name;
+    char *version;      /* mesher version: part of every clone key */
+    struct space space; /* the (operator-overridden) parameter space */
+    json_t *describe;   /* the whole describe answer (owned reference) */
+    unsigned workers;   /* instances: how many evaluations may be in flight at once */
+    unsigned inflight;
+};
+
+struct sched;
+struct sched_job; /* private */
+
+/* Events a watcher receives. `event` is a new object for each call, borrowed by the callback:
+ * - "job.progress": {job, seq, generation, params, status, reason?, score, clone, best_score,
+ *   meshes, clones, failures, max_iterations}
+ * - "job.done": {job, state, stop_reason, best_score, default_score, error?}
+ * After "job.done" the watch is over: the scheduler frees it and never calls again. */
+typedef void sched_event_cb(const char *method, json_t *event, void *data);
+struct sched_watch;
+
+typedef void sched_close_cb(struct sched *s);
+
+struct sched_options {
+    const char *state_dir; /* geometries/ and meshes/ live below it */
+    size_t max_queued;     /* jobs queued or running over all projects (0: 64) */
+    size_t max_per_project;/* jobs queued or running per project (0: 16) */
+    unsigned max_retries;  /* re-queues of an evaluation whose worker died under it (0: 2) */
+};
+
+/* Creates the scheduler. `pool` and `store` are borrowed and must outlive it. */
+int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct store *store,
+              const struct sched_options *opt, char *err, size_t errlen);
+
+/* Registers an adapter from its describe answer (borrowed) with `workers` instances. */
+int sched_add_adapter(struct sched *s, const char *name, json_t *describe, unsigned workers,
+                      char *err, size_t errlen);
+/* The adapter called `name`, or NULL (borrowed). */
+const struct sched_adapter *sched_find_adapter(const struct sched *s, const char *name);
+/* The describe answers of every adapter: [{"name", "version", "parameters", ...}] (new ref). */
+json_t *sched_adapters_json(const struct sched *s);
+
+/* Queues a job. `spec` is a normalized job spec (borrowed; copied): project, adapter,
+ * variables, fixed, ga, metric, seed, priority, geometry {format, sha256}; `geometry` and `len`
+ * are the geometry's bytes, stored by content hash. On success *id is the new job's id.
+ * Errors: SCHED_ELIMIT (too many jobs), SCHED_EADAPTER (unknown adapter), SCHED_EINVAL (a spec
+ * the GA refuses), SCHED_ESTORE; each with a message. */
+int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len, int64_t *id,
+                 char *err, size_t errlen);
+
+/* Re-loads the queued and running jobs the store holds (after a restart). Call once, after
+ * every adapter is added. Jobs whose adapter is missing are marked failed. */
+int sched_resume(struct sched *s, char *err, size_t errlen);
+
+/* Cancels a queued or running job: in-flight evaluations still land in the store (they are
+ * good history) but nothing new is dispatched for it. SCHED_ENOTFOUND if it is not active. */
+int sched_cancel(struct sched *s, int64_t id, char *err, size_t errlen);
+
+/* Live progress of an active job (new reference), or NULL if it is not active. */
+json_t *sched_job_progress(const struct sched *s, int64_t id);
+
+/* Subscribes to the events of an active job. Returns SCHED_ENOTFOUND if it is not active (the
+ * caller then reads the store). *w identifies the watch for sched_unwatch. */
+int sched_watch(struct sched *s, int64_t id, sched_event_cb *cb, void *data,
+                struct sched_watch **w);
+/* Ends a watch early (its connection closed). Never call it after the watch's "job.done". */
+void sched_unwatch(struct sched *s, struct sched_watch *w);
+
+/* Counters for server.info: {"queued", "running", "inflight"} (new reference). */
+json_t *sched_stats(const struct sched *s);
+
+/* Stops dispatching, checkpoints every active job and frees the scheduler once no evaluation
+ * is in flight any more (the pool must be closed by the caller, which fails what is queued).
+ * Jobs stay "running"/"queued" in the store: the next start resumes them. */
+void sched_close(struct sched *s, sched_close_cb *cb);
+
+#define SCHED_EINVAL (-1)
+#define SCHED_ELIMIT (-2)
+#define SCHED_EADAPTER (-3)
+#define SCHED_ENOTFOUND (-4)
+#define SCHED_ESTORE (-5)
+#define SCHED_ENOMEM (-6)
+
+#endif

@@ -1,0 +1,469 @@
+/* server.c: listeners and connections (server.h).
+ *
+ * Lifetime rules, libuv style: a connection is freed only in its close callback, never from
+ * inside one of its own callbacks; a request handler that wants the connection gone marks it
+ * (conn_close_after_write) and the server closes it once its output is flushed. Every buffer a
+ * peer can grow is bounded: the framer holds at most max_line bytes, and output that a peer
+ * does not read is capped at max_output, past which the connection is closed.
+ */
+#include "server.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "../proto/rpc.h"
+#include "config.h"
+#include "methods.h"
+
+struct listener {
+    union {
+        uv_tcp_t tcp;
+        uv_pipe_t pipe;
+        uv_handle_t handle;
+        uv_stream_t stream;
+    } h;
+    struct server *srv;
+    int needs_auth;
+    int is_tcp;
+};
+
+struct conn {
+    union {
+        uv_tcp_t tcp;
+        uv_pipe_t pipe;
+        uv_handle_t handle;
+        uv_stream_t stream;
+    } h;
+    struct server *srv;
+    struct rpc_framer framer;
+    int needs_auth, authed;
+    int closing;          /* uv_close called */
+    int close_after_write;
+    size_t unsent;        /* bytes handed to uv_write and not yet written */
+    void *user;
+    struct conn *prev, *next;
+};
+
+struct server {
+    uv_loop_t *loop;
+    const struct daemon_config *cfg;
+    struct methods *m;
+    struct listener *listeners;
+    size_t nlisteners;
+    size_t open_listeners;
+    struct conn *conns;
+    size_t nconns;
+    int port;
+    int closing;
+    void (*closed_cb)(void *data);
+    void *closed_data;
+    void (*conn_hook)(struct conn *c, void *data);
+    void *conn_hook_data;
+};
+
+struct write_req {
+    uv_write_t req;
+    char *buf;
+    size_t len;
+};
+
+static void maybe_closed(struct server *s)
+{
+    if (s->closing && s->open_listeners == 0 && s->nconns == 0 && s->closed_cb) {
+        void (*cb)(void *) = s->closed_cb;
+        s->closed_cb = NULL;
+        cb(s->closed_data);
+    }
+}
+
+/* ---- connections ---- */
+
+static void conn_on_close(uv_handle_t *h)
+{
+    struct conn *c = h->data;
+    struct server *s = c->srv;
+    if (c->prev)
+        c->prev->next = c->next;
+    else
+        s->conns = c->next;
+    if (c->next)
+        c->next->prev = c->prev;
+    s->nconns--;
+    rpc_framer_free(&c->framer);
+    free(c);
+    maybe_closed(s);
+}
+
+static void conn_close(struct conn *c)
+{
+    if (c->closing)
+        return;
+    c->closing = 1;
+    /* Methods drop their references (watches) now, while the connection still exists. */
+    if (c->srv->conn_hook)
+        c->srv->conn_hook(c, c->srv->conn_hook_data);
+    uv_close(&c->h.handle, conn_on_close);
+}
+
+static void on_write(uv_write_t *req, int status)
+{
+    struct write_req *w = (struct write_req *)req;
+    struct conn *c = req->data;
+    c->unsent -= w->len;
+    free(w->buf);
+    free(w);
+    if (status < 0 || (c->close_after_write && c->unsent == 0))
+        conn_close(c);
+}
+
+void conn_send(struct conn *c, char *line, size_t len)
+{
+    struct write_req *w;
+    uv_buf_t b;
+
+    if (!line)
+        return;
+    if (c->closing) {
+        free(line);
+        return;
+    }
+    if (c->unsent + len > c->srv->cfg->limits.max_output) {
+        /* A peer that stopped reading must not grow the daemon without bound. */
+        fprintf(stderr, "meshtuned: closing a connection that does not read its output "
+                        "(%zu bytes queued)\n", c->unsent);
+        free(line);
+        conn_close(c);
+        return;
+    }
+    w = malloc(sizeof(*w));
+    if (!w) {
+        free(line);
+        conn_close(c);
+        return;
+    }
+    w->buf = line;
+    w->len = len;
+    w->req.data = c;
+    b = uv_buf_init(line, (unsigned)len);
+    c->unsent += len;
+    if (uv_write(&w->req, &c->h.stream, &b, 1, on_write) < 0) {
+        c->unsent -= len;
+        free(line);
+        free(w);
+        conn_close(c);
+    }
+}
+
+int conn_authenticated(const struct conn *c)
+{
+    return c->authed;
+}
+
+int conn_needs_auth(const struct conn *c)
+{
+    return c->needs_auth;
+}
+
+void conn_set_authenticated(struct conn *c)
+{
+    c->authed = 1;
+}
+
+void conn_close_after_write(struct conn *c)
+{
+    c->close_after_write = 1;
+    if (c->unsent == 0)
+        conn_close(c);
+}
+
+void **conn_user(struct conn *c)
+{
+    return &c->user;
+}
+
+void server_set_conn_closed_hook(struct server *s, void (*hook)(struct conn *c, void *data),
+                                 void *data)
+{
+    s->conn_hook = hook;
+    s->conn_hook_data = data;
+}
+
+size_t server_connections(const struct server *s)
+{
+    return s->nconns;
+}
+
+static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
+{
+    (void)h;
+    (void)suggested;
+    /* One read at a time per connection; the framer copies what it keeps. */
+    buf->base = malloc(65536);
+    buf->len = buf->base ? 65536 : 0;
+}
+
+static void handle_line(struct conn *c, const char *line, size_t len)
+{
+    struct rpc_request req;
+    struct rpc_error e;
+    size_t outlen = 0;
+    char *out;
+
+    memset(&e, 0, sizeof(e));
+    if (rpc_request_decode(line, len, &req, &e) != 0) {
+        out = rpc_error_line_from(req.has_id ? req.id : NULL, &e, &outlen);
+        conn_send(c, out, outlen);
+        rpc_request_free(&req);
+        return;
+    }
+    out = methods_dispatch(c->srv->m, c, &req, &outlen);
+    if (out && req.has_id)
+        conn_send(c, out, outlen);
+    else
+        free(out); /* a notification gets no answer, not even an error */
+    rpc_request_free(&req);
+}
+
+static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf)
+{
+    struct conn *c = stream->data;
+    size_t off = 0;
+
+    if (nread < 0) {
+        free(buf->base);
+        conn_close(c);
+        return;
+    }
+    while (off < (size_t)nread && !c->closing && !c->close_after_write) {
+        const char *line;
+        size_t linelen, used;
+        int r = rpc_framer_next(&c->framer, buf->base + off, (size_t)nread - off, &used, &line,
+                                &linelen);
+        off += used;
+        if (r < 0) {
+            conn_close(c);
+            break;
+        }
+        if (r == RPC_FRAME_LINE) {
+            handle_line(c, line, linelen);
+        } else if (r == RPC_FRAME_TOO_LONG) {
+            char msg[128];
+            size_t n;
+            char *out;
+            snprintf(msg, sizeof msg, "request line exceeds %zu bytes",
+                     c->srv->cfg->limits.max_line);
+            out = rpc_error_line(NULL, RPC_LIMIT_EXCEEDED, msg,
+                                 json_pack("{s:s, s:I}", "limit", "max_line", "max",
+                                           (json_int_t)c->srv->cfg->limits.max_line),
+                                 &n);
+            conn_send(c, out, n);
+        } else if (used == 0) {
+            break;
+        }
+    }
+    free(buf->base);
+}
+
+static void on_connection(uv_stream_t *server, int status)
+{
+    struct listener *l = server->data;
+    struct server *s = l->srv;
+    struct conn *c;
+    int rc;
+
+    if (status < 0 || s->closing)
+        return;
+    c = calloc(1, sizeof(*c));
+    if (!c)
+        return;
+    c->srv = s;
+    c->needs_auth = l->needs_auth;
+    if (l->is_tcp)
+        rc = uv_tcp_init(s->loop, &c->h.tcp);
+    else
+        rc = uv_pipe_init(s->loop, &c->h.pipe, 0);
+    if (rc < 0) {
+        free(c);
+        return;
+    }
+    c->h.handle.data = c;
+    c->next = s->conns;
+    if (s->conns)
+        s->conns->prev = c;
+    s->conns = c;
+    s->nconns++;
+    if (rpc_framer_init(&c->framer, s->cfg->limits.max_line) < 0 ||
+        uv_accept(server, &c->h.stream) < 0) {
+        conn_close(c);
+        return;
+    }
+    if (s->nconns > s->cfg->limits.max_connections) {
+        size_t n;
+        char msg[96];
+        snprintf(msg, sizeof msg, "too many connections (limit %zu)",
+                 s->cfg->limits.max_connections);
+        conn_send(c, rpc_error_line(NULL, RPC_LIMIT_EXCEEDED, msg,
+                                    json_pack("{s:s, s:I}", "limit", "max_connections", "max",
+                                              (json_int_t)s->cfg->limits.max_connections),
+                                    &n),
+                  n);
+        conn_close_after_write(c);
+        return;
+    }
+    if (l->is_tcp)
+        uv_tcp_nodelay(&c->h.tcp, 1);
+    if (uv_read_start(&c->h.stream, on_alloc, on_read) < 0)
+        conn_close(c);
+}
+
+/* ---- listeners ---- */
+
+static int listen_tcp(struct server *s, struct listener *l, const char *addr, char *err,
+                      size_t errlen)
+{
+    char host[256];
+    const char *colon = strrchr(addr, ':');
+    struct sockaddr_storage ss;
+    int port, rc;
+    size_t hl;
+
+    if (!colon || colon == addr || !colon[1]) {
+        snprintf(err, errlen, "listen %s: expected HOST:PORT or unix:PATH", addr);
+        return UV_EINVAL;
+    }
+    hl = (size_t)(colon - addr);
+    if (hl >= sizeof host) {
+        snprintf(err, errlen, "listen %s: host too long", addr);
+        return UV_EINVAL;
+    }
+    memcpy(host, addr, hl);
+    host[hl] = '\0';
+    if (host[0] == '[' && hl > 2 && host[hl - 1] == ']') {
+        memmove(host, host + 1, hl - 2);
+        host[hl - 2] = '\0';
+    }
+    if (!strcmp(host, "localhost"))
+        strcpy(host, "127.0.0.1");
+    port = atoi(colon + 1);
+    if (port < 0 || port > 65535) {
+        snprintf(err, errlen, "listen %s: bad port", addr);
+        return UV_EINVAL;
+    }
+    if (uv_ip4_addr(host, port, (struct sockaddr_in *)&ss) != 0 &&
+        uv_ip6_addr(host, port, (struct sockaddr_in6 *)&ss) != 0) {
+        snprintf(err, errlen, "listen %s: '%s' is not an IP address", addr, host);
+        return UV_EINVAL;
+    }
+    if ((rc = uv_tcp_init(s->loop, &l->h.tcp)) < 0)
+        return rc;
+    l->h.handle.data = l;
+    l->is_tcp = 1;
+    s->open_listeners++;
+    if ((rc = uv_tcp_bind(&l->h.tcp, (struct sockaddr *)&ss, 0)) < 0 ||
+        (rc = uv_listen(&l->h.stream, 128, on_connection)) < 0) {
+        snprintf(err, errlen, "listen %s: %s", addr, uv_strerror(rc));
+        return rc;
+    }
+    if (!s->port) {
+        struct sockaddr_storage bound;
+        int len = sizeof bound;
+        if (uv_tcp_getsockname(&l->h.tcp, (struct sockaddr *)&bound, &len) == 0)
+            s->port = ntohs(bound.ss_family == AF_INET6
+                                ? ((struct sockaddr_in6 *)&bound)->sin6_port
+                                : ((struct sockaddr_in *)&bound)->sin_port);
+    }
+    return 0;
+}
+
+static int listen_unix(struct server *s, struct listener *l, const char *path, char *err,
+                       size_t errlen)
+{
+    int rc;
+    if ((rc = uv_pipe_init(s->loop, &l->h.pipe, 0)) < 0)
+        return rc;
+    l->h.handle.data = l;
+    s->open_listeners++;
+    /* A stale socket file from a killed daemon would make bind fail. */
+    unlink(path);
+    if ((rc = uv_pipe_bind(&l->h.pipe, path)) < 0 ||
+        (rc = uv_listen(&l->h.stream, 128, on_connection)) < 0) {
+        snprintf(err, errlen, "listen unix:%s: %s", path, uv_strerror(rc));
+        return rc;
+    }
+    return 0;
+}
+
+static void listener_on_close(uv_handle_t *h)
+{
+    struct listener *l = h->data;
+    l->srv->open_listeners--;
+    maybe_closed(l->srv);
+}
+
+int server_start(struct server **out, uv_loop_t *loop, const struct daemon_config *cfg,
+                 struct methods *m, char *err, size_t errlen)
+{
+    struct server *s = calloc(1, sizeof(*s));
+    size_t i;
+    int rc = 0;
+
+    if (!s)
+        return UV_ENOMEM;
+    s->loop = loop;
+    s->cfg = cfg;
+    s->m = m;
+    s->listeners = calloc(cfg->nlisten ? cfg->nlisten : 1, sizeof(*s->listeners));
+    if (!s->listeners) {
+        free(s);
+        return UV_ENOMEM;
+    }
+    *out = s;
+    for (i = 0; i < cfg->nlisten; i++) {
+        struct listener *l = &s->listeners[i];
+        const char *a = cfg->listen[i];
+        l->srv = s;
+        l->needs_auth = !daemon_config_is_local(a);
+        s->nlisteners = i + 1;
+        rc = !strncmp(a, "unix:", 5) ? listen_unix(s, l, a + 5, err, errlen)
+                                     : listen_tcp(s, l, a, err, errlen);
+        if (rc < 0)
+            return rc; /* the caller closes the server */
+    }
+    return 0;
+}
+
+int server_port(const struct server *s)
+{
+    return s->port;
+}
+
+void server_stop_listening(struct server *s)
+{
+    size_t i;
+    for (i = 0; i < s->nlisteners; i++)
+        if (!uv_is_closing(&s->listeners[i].h.handle) && s->listeners[i].h.handle.type)
+            uv_close(&s->listeners[i].h.handle, listener_on_close);
+}
+
+void server_close(struct server *s, void (*cb)(void *data), void *data)
+{
+    struct conn *c, *next;
+    s->closing = 1;
+    s->closed_cb = cb;
+    s->closed_data = data;
+    server_stop_listening(s);
+    for (c = s->conns; c; c = next) {
+        next = c->next;
+        conn_close(c);
+    }
+    maybe_closed(s);
+}
+
+void server_free(struct server *s)
+{
+    free(s->listeners);
+    free(s);
+}
