@@ -202,6 +202,7 @@ static json_t *variable_normalize(const struct space *s, const json_t *j, const 
     has_bits = rpc_get_int(j, where, "bits", RPC_OPTIONAL, 1, GA_BITS_MAX, &bits, e);
     if (has_bits < 0)
         return NULL;
+    has_bits = has_bits == 0; /* 0: read; RPC_ABSENT: not given */
     rpc_field_path(field, sizeof field, "%s.bits", where);
 
     if (p->type == P_REAL || p->type == P_INT) {
@@ -300,6 +301,7 @@ static json_t *variable_normalize(const struct space *s, const json_t *j, const 
             bits = bits_for(nv);
         else if (((uint64_t)1 << bits) < nv) {
             json_decref(values);
+            rpc_field_path(field, sizeof field, "%s.bits", where);
             rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: %" JSON_INTEGER_FORMAT " bits "
                           "cannot hold %zu values", field, bits, nv);
             return NULL;
@@ -313,7 +315,7 @@ static json_t *variable_normalize(const struct space *s, const json_t *j, const 
                           "max or values", where, p->name);
             return NULL;
         }
-        if (has_bits == 0 && bits != 1) {
+        if (has_bits && bits != 1) {
             rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: %s is a bool: 1 bit", field,
                           p->name);
             return NULL;

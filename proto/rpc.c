@@ -167,7 +167,7 @@ int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
     json_t *v, *id;
 
     memset(req, 0, sizeof *req);
-    req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES, &jerr);
+    req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
     if (!req->root)
         return rpc_error_set(e, RPC_PARSE_ERROR, NULL, "parse error at line %d, column %d: %s",
                              jerr.line, jerr.column, jerr.text);

@@ -1,0 +1,461 @@
+/* test_jobspec.c: proto/jobspec.c — job.submit params into the normalized spec: defaults,
+ * preset expansion and overrides, variables and fixed values against an adapter space, and
+ * every refusal with its code and the field it names, including geometry paths that try to
+ * leave the allowed directories through ".." or a symlink. */
+#include <criterion/criterion.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "../proto/jobspec.h"
+
+static const char adapters_json[] =
+    "{\"gmsh\": {\"version\": \"4.8.4\", \"formats\": [\"geo\", \"step\", \"msh\"],"
+    " \"parameters\": ["
+    "  {\"name\": \"Mesh.MeshSizeFactor\", \"type\": \"real\", \"min\": 0.05, \"max\": 20,"
+    "   \"default\": 1, \"relative\": true, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.MeshSizeMax\", \"type\": \"real\", \"min\": 0, \"max\": 1e22,"
+    "   \"default\": 1e22, \"relative\": true, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.Smoothing\", \"type\": \"int\", \"min\": 0, \"max\": 20,"
+    "   \"default\": 1, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.Algorithm\", \"type\": \"categorical\", \"values\": [1, 2, 5, 6],"
+    "   \"also_accepted\": [8], \"default\": 6, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.RecombineAll\", \"type\": \"bool\", \"default\": false,"
+    "   \"meaning\": \"\"}]},"
+    " \"netgen\": {\"version\": \"6.2\", \"formats\": [\"in2d\"], \"recommended\":"
+    "  [{\"name\": \"grading\", \"min\": 0.1, \"max\": 0.9}],"
+    " \"parameters\": ["
+    "  {\"name\": \"grading\", \"type\": \"real\", \"min\": 0.01, \"max\": 0.99,"
+    "   \"default\": 0.3, \"relative\": false, \"meaning\": \"\"},"
+    "  {\"name\": \"quad\", \"type\": \"bool\", \"default\": true, \"meaning\": \"\"}]}}";
+
+#define GEO "\"geometry\":{\"format\":\"geo\",\"content\":\"Point(1)={0,0,0};\"}"
+
+static json_t *adapters;
+static char tmpdir[256], allowed[512], outside[512];
+
+static void setup(void)
+{
+    char path[PATH_MAX + 32];
+    FILE *f;
+    adapters = json_loads(adapters_json, 0, NULL);
+    cr_assert_not_null(adapters);
+    snprintf(tmpdir, sizeof tmpdir, "/tmp/test_jobspec.XXXXXX");
+    cr_assert_not_null(mkdtemp(tmpdir));
+    snprintf(allowed, sizeof allowed, "%s/allowed", tmpdir);
+    snprintf(outside, sizeof outside, "%s/outside", tmpdir);
+    cr_assert_eq(mkdir(allowed, 0700), 0);
+    cr_assert_eq(mkdir(outside, 0700), 0);
+    snprintf(path, sizeof path, "%s/part.geo", allowed);
+    cr_assert_not_null(f = fopen(path, "w"));
+    fputs("Point(1) = {0, 0, 0};\n", f);
+    fclose(f);
+    snprintf(path, sizeof path, "%s/secret.geo", outside);
+    cr_assert_not_null(f = fopen(path, "w"));
+    fputs("Point(2) = {1, 0, 0};\n", f);
+    fclose(f);
+    snprintf(path, sizeof path, "%s/link.geo", allowed);
+    char target[PATH_MAX + 32];
+    snprintf(target, sizeof target, "%s/secret.geo", outside);
+    cr_assert_eq(symlink(target, path), 0);
+    snprintf(path, sizeof path, "%s/linkdir", allowed);
+    cr_assert_eq(symlink(outside, path), 0);
+    snprintf(path, sizeof path, "%s/empty.geo", allowed);
+    cr_assert_not_null(f = fopen(path, "w"));
+    fclose(f);
+    snprintf(path, sizeof path, "%s/sub", allowed);
+    cr_assert_eq(mkdir(path, 0700), 0);
+}
+
+static void teardown(void)
+{
+    char cmd[PATH_MAX + 16];
+    json_decref(adapters);
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+    if (system(cmd) != 0)
+        cr_log_warn("could not remove %s", tmpdir);
+}
+
+TestSuite(jobspec, .init = setup, .fini = teardown);
+
+/* Validates params given as JSON text with "@" replaced by the allowed dir and "%" by the
+ * outside dir. */
+static int validate(const char *text, struct jobspec *js, struct rpc_error *e, size_t max_geo)
+{
+    char buf[8192];
+    size_t o = 0;
+    const char *dirs[] = {allowed};
+    struct jobspec_limits lim = {max_geo, dirs, 1};
+    for (const char *p = text; *p && o < sizeof buf - PATH_MAX; p++) {
+        if (*p == '@' || *p == '%')
+            o += (size_t)snprintf(buf + o, sizeof buf - o, "%s", *p == '@' ? allowed : outside);
+        else
+            buf[o++] = *p;
+    }
+    buf[o] = '\0';
+    json_error_t jerr;
+    json_t *params = json_loads(buf, 0, &jerr);
+    cr_assert_not_null(params, "bad test JSON: %s: %s", buf, jerr.text);
+    memset(e, 0, sizeof *e);
+    int rc = jobspec_validate(params, adapters, &lim, js, e);
+    json_decref(params);
+    return rc;
+}
+
+static const struct {
+    const char *params;
+    int code;
+    const char *frag;
+} refusals[] = {
+    /* shape */
+    {"{}", RPC_INVALID_PARAMS, "params.geometry: missing"},
+    {"{" GEO ",\"colour\":1}", RPC_INVALID_PARAMS, "params.colour: unknown field"},
+    {"{" GEO ",\"seed\":\"7\"}", RPC_INVALID_PARAMS, "params.seed: expected an integer"},
+    {"{" GEO ",\"seed\":-1}", RPC_INVALID_PARAMS, "params.seed: expected an integer 0.."},
+    {"{" GEO ",\"priority\":101}", RPC_INVALID_PARAMS, "params.priority: expected an integer"},
+    {"{" GEO ",\"project\":\"a b\"}", RPC_INVALID_PARAMS, "params.project: expected 1..64"},
+    {"{" GEO ",\"adapter\":\"ansys\"}", RPC_UNKNOWN_ADAPTER,
+     "params.adapter: unknown adapter 'ansys' (gmsh, netgen)"},
+    /* ga */
+    {"{" GEO ",\"ga\":{\"preset\":\"quick\"}}", RPC_INVALID_PARAMS,
+     "params.ga.preset: unknown preset 'quick' (fast, medium, slow)"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"popsize\":3}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.popsize: unknown field"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"population\":0}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.population: expected an integer 1..10000, got 0"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"mutation\":1.5}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.mutation: expected a number in [0, 1]"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"selection\":\"rank\"}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.selection: unknown selection 'rank' (roulette, tournament)"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"stratified\":1}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.stratified: expected true or false"},
+    {"{" GEO ",\"ga\":[]}", RPC_INVALID_PARAMS, "params.ga: expected an object"},
+    /* metric */
+    {"{" GEO ",\"metric\":{\"size\":-1}}", RPC_INVALID_PARAMS, "params.metric.size"},
+    {"{" GEO ",\"metric\":{\"weights\":{\"beauty\":1}}}", RPC_INVALID_PARAMS,
+     "params.metric.weights.beauty: unknown field"},
+    /* variables */
+    {"{" GEO ",\"variables\":[]}", RPC_INVALID_PARAMS, "params.variables: expected an array of 1..32"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Foo\"}]}", RPC_INVALID_PARAMS,
+     "params.variables[0].name: unknown parameter 'Mesh.Foo' for adapter gmsh"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\"},{\"name\":\"Mesh.Smoothing\"}]}",
+     RPC_INVALID_PARAMS, "params.variables[1].name: 'Mesh.Smoothing' listed twice (also "
+     "params.variables[0])"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"min\":0.01}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].min: expected a number in [0.05, 20], got 0.01"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"max\":30}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].max: expected a number in [0.05, 20], got 30"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"min\":2,\"max\":2}]}",
+     RPC_INVALID_PARAMS, "params.variables[0]: min 2 must be below max 2"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"bits\":0}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].bits: expected an integer 1..30, got 0"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"bits\":31}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].bits: expected an integer 1..30, got 31"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\",\"min\":1.5}]}", RPC_INVALID_PARAMS,
+     "params.variables[0].min: expected an integer"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\",\"min\":1}]}", RPC_INVALID_PARAMS,
+     "params.variables[0].min: Mesh.Algorithm is categorical"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\",\"values\":[1,3]}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].values[1]: 3 is not a value of Mesh.Algorithm"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\",\"values\":[1,1]}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].values[1]: 1 listed twice"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\",\"values\":[1,2,5],\"bits\":1}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].bits: 1 bits cannot hold 3 values"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"values\":[1,2]}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].values: only for categorical parameters"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.RecombineAll\",\"bits\":2}]}",
+     RPC_INVALID_PARAMS, "params.variables[0].bits: Mesh.RecombineAll is a bool: 1 bit"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\",\"step\":1}]}", RPC_INVALID_PARAMS,
+     "params.variables[0].step: unknown field"},
+    /* fixed */
+    {"{" GEO ",\"fixed\":{\"Mesh.Foo\":1}}", RPC_INVALID_PARAMS,
+     "params.fixed.Mesh.Foo: unknown parameter for adapter gmsh"},
+    {"{" GEO ",\"fixed\":{\"Mesh.MeshSizeFactor\":0.5}}", RPC_INVALID_PARAMS,
+     "params.fixed.Mesh.MeshSizeFactor: also listed in params.variables[0]"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\"}],\"fixed\":{\"Mesh.Smoothing\":21}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.Smoothing: 21 is outside Mesh.Smoothing's range"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\"}],\"fixed\":{\"Mesh.Smoothing\":2.5}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.Smoothing: expected an integer"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\"}],\"fixed\":{\"Mesh.Algorithm\":3}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.Algorithm: 3 is not a value of Mesh.Algorithm"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\"}],\"fixed\":{\"Mesh.RecombineAll\":2}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.RecombineAll: expected true, false, 0 or 1"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Smoothing\"}],"
+     "\"fixed\":{\"Mesh.MeshSizeMax\":{\"relative\":2}}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.MeshSizeMax: a relative value needs params.metric.size"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\"}],"
+     "\"fixed\":{\"Mesh.Smoothing\":{\"relative\":2}}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.Smoothing: Mesh.Smoothing is not a length"},
+    {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Algorithm\"}],\"fixed\":{\"Mesh.Smoothing\":\"1\"}}",
+     RPC_INVALID_PARAMS, "params.fixed.Mesh.Smoothing: expected a number"},
+    /* geometry */
+    {"{\"geometry\":{\"format\":\"geo\"}}", RPC_INVALID_PARAMS,
+     "params.geometry: expected one of content, content_base64, path"},
+    {"{\"geometry\":{\"format\":\"geo\",\"content\":\"x\",\"path\":\"/a.geo\"}}",
+     RPC_INVALID_PARAMS, "params.geometry: content and path both given"},
+    {"{\"geometry\":{\"format\":\"dxf\",\"content\":\"x\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.format: unknown format 'dxf' (geo, step, stp, brep, iges, igs, in2d, msh)"},
+    {"{\"geometry\":{\"content\":\"x\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.format: missing (needed with inline content)"},
+    {"{\"geometry\":{\"format\":\"in2d\",\"content\":\"x\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.format: the adapter does not read in2d files"},
+    {"{\"geometry\":{\"format\":\"geo\",\"content\":\"\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.content: must not be empty"},
+    {"{\"geometry\":{\"format\":\"geo\",\"content\":\"0123456789012345678901234567890123\"}}",
+     RPC_LIMIT_EXCEEDED, "params.geometry.content: 34 bytes exceeds the 32-byte geometry limit"},
+    {"{\"geometry\":{\"format\":\"step\",\"content_base64\":\"abc\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.content_base64: invalid base64 (length 3"},
+    {"{\"geometry\":{\"format\":\"step\",\"content_base64\":\"ab!d\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.content_base64: invalid base64 at offset 2"},
+    {"{\"geometry\":{\"format\":\"step\",\"content_base64\":\"a=bc\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.content_base64: invalid base64 at offset 1"},
+    {"{\"geometry\":{\"format\":\"step\",\"content_base64\":"
+     "\"MDEyMzQ1Njc4OTAxMjM0NTY3ODkwMTIzNDU2Nzg5MDEy\"}}",
+     RPC_LIMIT_EXCEEDED, "geometry limit"},
+    {"{\"geometry\":{\"path\":\"relative/part.geo\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.path: expected an absolute path"},
+    {"{\"geometry\":{\"path\":\"%/secret.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"},
+    {"{\"geometry\":{\"path\":\"@/../outside/secret.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"},
+    {"{\"geometry\":{\"path\":\"@/sub/../../outside/secret.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"},
+    {"{\"geometry\":{\"path\":\"@/link.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"},
+    {"{\"geometry\":{\"path\":\"@/linkdir/secret.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"},
+    {"{\"geometry\":{\"path\":\"@/../outside/nothing.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"}, /* no existence oracle outside */
+    {"{\"geometry\":{\"path\":\"@/missing.geo\"}}", RPC_INVALID_PARAMS,
+     "params.geometry.path: cannot open"},
+    {"{\"geometry\":{\"path\":\"@/sub\"}}", RPC_INVALID_PARAMS, "is not a regular file"},
+    {"{\"geometry\":{\"path\":\"@/empty.geo\"}}", RPC_INVALID_PARAMS, "the geometry is empty"},
+    {"{\"geometry\":{\"path\":\"@x/part.geo\"}}", RPC_INVALID_PARAMS,
+     "is outside the allowed geometry directories"}, /* a sibling with the dir as prefix */
+};
+
+Test(jobspec, refusals_table)
+{
+    for (size_t i = 0; i < sizeof refusals / sizeof refusals[0]; i++) {
+        struct jobspec js = {0};
+        struct rpc_error e;
+        int rc = validate(refusals[i].params, &js, &e, 32);
+        cr_expect_eq(rc, -1, "case %zu accepted", i);
+        if (rc == 0) {
+            jobspec_free(&js);
+            continue;
+        }
+        cr_expect_eq(e.code, refusals[i].code, "case %zu: code %d: %s", i, e.code, e.message);
+        cr_expect(strstr(e.message, refusals[i].frag) != NULL, "case %zu: '%s'", i, e.message);
+        cr_expect_null(js.spec);
+    }
+}
+
+Test(jobspec, defaults_are_filled_in)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
+    json_t *s = js.spec;
+    cr_expect_str_eq(json_string_value(json_object_get(s, "project")), "default");
+    cr_expect_str_eq(json_string_value(json_object_get(s, "adapter")), "gmsh");
+    cr_expect_str_eq(json_string_value(json_object_get(s, "mesher_version")), "4.8.4");
+    cr_expect_eq(json_integer_value(json_object_get(s, "seed")), 0);
+    cr_expect_eq(json_integer_value(json_object_get(s, "priority")), 0);
+    /* recommended without a list: every bounded parameter (MeshSizeMax's 0..1e22 is not) */
+    json_t *vars = json_object_get(s, "variables");
+    cr_expect_eq(json_array_size(vars), 4);
+    cr_expect_str_eq(json_string_value(json_object_get(json_array_get(vars, 0), "name")),
+                     "Mesh.MeshSizeFactor");
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(vars, 0), "bits")), 8);
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(vars, 1), "bits")), 5,
+                 "Smoothing 0..20 needs 5 bits");
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(vars, 2), "bits")), 2,
+                 "4 algorithms need 2 bits");
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(vars, 3), "bits")), 1);
+    /* every other parameter is fixed at its default */
+    json_t *fixed = json_object_get(s, "fixed");
+    cr_expect_eq(json_object_size(fixed), 1);
+    cr_expect_float_eq(json_number_value(json_object_get(fixed, "Mesh.MeshSizeMax")), 1e22, 1);
+    /* the fast preset, spelled out */
+    json_t *ga = json_object_get(s, "ga");
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "preset")), "fast");
+    cr_expect_eq(json_integer_value(json_object_get(ga, "initial_population")), 20);
+    cr_expect_eq(json_integer_value(json_object_get(ga, "population")), 10);
+    cr_expect_eq(json_integer_value(json_object_get(ga, "max_iterations")), 50);
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "selection")), "roulette");
+    cr_expect(json_is_boolean(json_object_get(ga, "stratified")));
+    /* metric defaults */
+    json_t *m = json_object_get(s, "metric");
+    cr_expect(json_is_null(json_object_get(m, "size")));
+    cr_expect_float_eq(json_number_value(json_object_get(json_object_get(m, "weights"),
+                                                         "invalid")), 10, 0);
+    /* geometry: bytes kept for the daemon, described in the spec */
+    json_t *g = json_object_get(s, "geometry");
+    cr_expect_str_eq(json_string_value(json_object_get(g, "source")), "content");
+    cr_expect_eq(json_integer_value(json_object_get(g, "bytes")), 17);
+    cr_expect_eq(js.geometry_len, 17);
+    cr_expect(!memcmp(js.geometry, "Point(1)={0,0,0};", 17));
+    cr_expect_null(js.geometry_path);
+    jobspec_free(&js);
+}
+
+static const struct {
+    const char *preset;
+    long init, pop, iters;
+    double crossover, mutation;
+} presets[] = {
+    {"fast", 20, 10, 50, 1.0, 0.001},
+    {"medium", 40, 20, 90, 1.0, 0.001},
+    {"slow", 60, 30, 400, 0.8, 0.05},
+};
+
+Test(jobspec, presets_expand_to_table_1)
+{
+    for (size_t i = 0; i < sizeof presets / sizeof presets[0]; i++) {
+        char text[256];
+        struct jobspec js;
+        struct rpc_error e;
+        snprintf(text, sizeof text, "{" GEO ",\"ga\":{\"preset\":\"%s\"}}", presets[i].preset);
+        cr_assert_eq(validate(text, &js, &e, 0), 0, "%s", e.message);
+        json_t *ga = json_object_get(js.spec, "ga");
+        cr_expect_str_eq(json_string_value(json_object_get(ga, "preset")), presets[i].preset);
+        cr_expect_eq(json_integer_value(json_object_get(ga, "initial_population")),
+                     presets[i].init);
+        cr_expect_eq(json_integer_value(json_object_get(ga, "population")), presets[i].pop);
+        cr_expect_eq(json_integer_value(json_object_get(ga, "max_iterations")),
+                     presets[i].iters);
+        cr_expect_float_eq(json_number_value(json_object_get(ga, "crossover")),
+                           presets[i].crossover, 1e-12);
+        cr_expect_float_eq(json_number_value(json_object_get(ga, "mutation")),
+                           presets[i].mutation, 1e-12);
+        jobspec_free(&js);
+    }
+}
+
+Test(jobspec, overrides_variables_fixed_and_ga_round_trip)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    cr_assert_eq(validate("{\"project\":\"wing-2\",\"seed\":12,\"priority\":-3," GEO ","
+                          "\"variables\":[{\"name\":\"Mesh.MeshSizeFactor\",\"min\":0.2,"
+                          "\"max\":2,\"bits\":6},{\"name\":\"Mesh.Algorithm\",\"values\":[1,6,8]},"
+                          "{\"name\":\"Mesh.RecombineAll\"}],"
+                          "\"fixed\":{\"Mesh.Smoothing\":5,\"Mesh.MeshSizeMax\":{\"relative\":3}},"
+                          "\"ga\":{\"preset\":\"medium\",\"overrides\":{\"population\":7,"
+                          "\"selection\":\"tournament\",\"tournament_size\":3,"
+                          "\"max_iterations\":0,\"stratified\":false}},"
+                          "\"metric\":{\"size\":0.5}}",
+                          &js, &e, 0),
+              0, "%s", e.message);
+    json_t *s = js.spec;
+    cr_expect_str_eq(json_string_value(json_object_get(s, "project")), "wing-2");
+    cr_expect_eq(json_integer_value(json_object_get(s, "seed")), 12);
+    cr_expect_eq(json_integer_value(json_object_get(s, "priority")), -3);
+    json_t *fixed = json_object_get(s, "fixed");
+    cr_expect_eq(json_integer_value(json_object_get(fixed, "Mesh.Smoothing")), 5);
+    cr_expect_float_eq(json_number_value(json_object_get(fixed, "Mesh.MeshSizeMax")), 1.5,
+                       1e-12, "relative 3 x size 0.5");
+    cr_expect_eq(json_object_size(fixed), 2);
+
+    struct ga_var vars[JOBSPEC_MAX_VARIABLES];
+    struct ga_config cfg;
+    size_t n;
+    cr_assert_eq(jobspec_ga_space(s, vars, JOBSPEC_MAX_VARIABLES, &n), 0);
+    cr_expect_eq(n, 3);
+    cr_expect_eq(vars[0].type, GA_REAL);
+    cr_expect_float_eq(vars[0].min, 0.2, 0);
+    cr_expect_eq(vars[0].bits, 6);
+    cr_expect_eq(vars[1].type, GA_CATEGORICAL);
+    cr_expect_eq(vars[1].nvalues, 3);
+    cr_expect_eq(vars[2].type, GA_BOOL);
+    cr_assert_eq(jobspec_ga_config(s, &cfg), 0);
+    cr_expect_eq(cfg.initial_population, 40);
+    cr_expect_eq(cfg.population, 7);
+    cr_expect_eq(cfg.selection, GA_TOURNAMENT);
+    cr_expect_eq(cfg.tournament_size, 3);
+    cr_expect_eq(cfg.max_iterations, 0);
+    cr_expect_eq(cfg.stratified, 0);
+    struct ga_space space = {vars, n};
+    char err[256];
+    struct ga *ga = ga_new(&space, &cfg, 12, err, sizeof err);
+    cr_expect_not_null(ga, "%s", err);
+    ga_free(ga);
+
+    double values[3];
+    cr_expect_eq(jobspec_default_values(s, values), 0);
+    cr_expect_float_eq(values[0], 1, 0);
+    cr_expect_float_eq(values[1], 1, 0, "algorithm 6 is index 1 of [1, 6, 8]");
+    cr_expect_float_eq(values[2], 0, 0);
+    values[1] = 2;
+    json_t *p = jobspec_params(s, values);
+    cr_assert_not_null(p);
+    cr_expect_eq(json_object_size(p), 5, "every parameter of the space");
+    cr_expect_eq(json_integer_value(json_object_get(p, "Mesh.Algorithm")), 8);
+    cr_expect_eq(json_integer_value(json_object_get(p, "Mesh.Smoothing")), 5);
+    json_decref(p);
+    jobspec_free(&js);
+}
+
+Test(jobspec, adapter_recommended_list_and_path_geometry)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    cr_assert_eq(validate("{\"adapter\":\"netgen\",\"geometry\":{\"path\":\"@/sub/../part.geo\","
+                          "\"format\":\"in2d\"}}", &js, &e, 0),
+                 0, "%s", e.message);
+    json_t *vars = json_object_get(js.spec, "variables");
+    cr_expect_eq(json_array_size(vars), 1);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(vars, 0), "max")), 0.9,
+                       0);
+    cr_expect_eq(json_is_true(json_object_get(json_object_get(js.spec, "fixed"), "quad")), 0);
+    cr_expect_eq(json_integer_value(json_object_get(json_object_get(js.spec, "fixed"), "quad")),
+                 1);
+    char want[PATH_MAX + 16];
+    char real[PATH_MAX];
+    cr_assert_not_null(realpath(allowed, real));
+    snprintf(want, sizeof want, "%s/part.geo", real);
+    cr_expect_str_eq(js.geometry_path, want);
+    cr_expect_null(js.geometry);
+    cr_expect_eq(js.geometry_len, 22);
+    jobspec_free(&js);
+
+    /* format from the extension; base64 decoding */
+    cr_assert_eq(validate("{\"geometry\":{\"path\":\"@/part.geo\"}}", &js, &e, 0), 0, "%s",
+                 e.message);
+    cr_expect_str_eq(json_string_value(json_object_get(json_object_get(js.spec, "geometry"),
+                                                       "format")), "geo");
+    jobspec_free(&js);
+    cr_assert_eq(validate("{\"geometry\":{\"format\":\"step\",\"content_base64\":\"AAEC/w==\"}}",
+                          &js, &e, 0), 0, "%s", e.message);
+    cr_expect_eq(js.geometry_len, 4);
+    cr_expect(!memcmp(js.geometry, "\x00\x01\x02\xff", 4));
+    jobspec_free(&js);
+}
+
+Test(jobspec, no_allowed_dirs_refuses_every_path)
+{
+    struct jobspec_limits lim = {0, NULL, 0};
+    struct jobspec js;
+    struct rpc_error e;
+    json_t *p = json_pack("{s:{s:s}}", "geometry", "path", "/etc/hostname");
+    cr_expect_eq(jobspec_validate(p, adapters, &lim, &js, &e), -1);
+    cr_expect(strstr(e.message, "outside the allowed geometry directories"), "%s", e.message);
+    json_decref(p);
+}
+
+Test(jobspec, recommended_for_adapters_list)
+{
+    struct rpc_error e;
+    json_t *r = jobspec_recommended(json_object_get(adapters, "netgen"), &e);
+    cr_assert_not_null(r, "%s", e.message);
+    cr_expect_eq(json_array_size(r), 1);
+    json_decref(r);
+    json_t *bad = json_pack("{s:[]}", "parameters");
+    cr_expect_null(jobspec_recommended(bad, &e));
+    cr_expect_eq(e.code, RPC_INTERNAL_ERROR);
+    json_decref(bad);
+}
