@@ -62,10 +62,10 @@ int store_schema_version(void);
 
 /* Groups several writes into one transaction (BEGIN IMMEDIATE ... COMMIT): while one is open,
  * the calls below join it instead of committing on their own, so e.g. a generation's job_evals
- * and its checkpoint become durable together. Nests by counting; only the outermost commit
- * commits. After a failed call inside a group, roll the group back. Rollback of a nested group
- * rolls back the whole outermost transaction (later commits of the outer levels return
- * STORE_ECONFLICT). */
+ * and its checkpoint become durable together. Groups nest (inner levels are savepoints), and
+ * each call below is itself a savepoint inside an open group: a call that fails undoes only its
+ * own writes, and the group may go on or be rolled back. Every begin needs one commit or one
+ * rollback; only the outermost commit makes the writes durable. */
 int store_tx_begin(struct store *s, char *err, size_t errlen);
 int store_tx_commit(struct store *s, char *err, size_t errlen);
 int store_tx_rollback(struct store *s);

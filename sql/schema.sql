@@ -2,7 +2,7 @@
 --
 -- One source of truth: the Makefile embeds this file in daemon/store.c, which runs it on a fresh
 -- database. An existing database at an older version is brought here by the ordered deltas in
--- store.c's migrations[] instead; whoever changes this file appends the matching delta there.
+-- store.c's upgrades[] instead; whoever changes this file appends the matching delta there.
 -- Only DDL belongs here: connection settings (WAL, synchronous, foreign keys) are store.c's.
 --
 -- Times are UTC ISO 8601 text with milliseconds ("2025-01-31T12:00:00.123Z"). JSON columns hold
