@@ -1009,19 +1009,23 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
         return fail(err, errlen, STORE_EINVAL, "evaluation: ok without statistics");
     if (!ok && (!e->reason || !*e->reason))
         return fail(err, errlen, STORE_EINVAL, "evaluation: failed without a reason");
-    /* The key is recomputed from the fields rather than trusted: a row whose key does not
-     * describe its contents would hand the wrong mesh to every later job. */
-    rc = clone_key(e->geometry_hash, e->adapter, e->mesher_version, e->params, key, err, errlen);
-    if (rc < 0)
-        return rc == CLONE_KEY_ENOMEM ? STORE_ENOMEM : STORE_EINVAL;
-    if (e->clone_key && strcmp(e->clone_key, key) != 0)
-        return fail(err, errlen, STORE_EINVAL,
-                    "evaluation: clone key %.12s does not match its geometry, adapter, version "
-                    "and parameters (%.12s)",
-                    e->clone_key, key);
+    /* A given key is used as given, not recomputed from the fields: the caller may key on more
+     * than the stored parameters (the scheduler adds the oversize edge limit, which changes
+     * the raw statistics but is not a mesher parameter). */
+    if (e->clone_key) {
+        if (!is_hex64(e->clone_key))
+            return fail(err, errlen, STORE_EINVAL,
+                        "evaluation: clone key: expected 64 lowercase hex digits");
+        memcpy(key, e->clone_key, sizeof(key));
+    } else {
+        rc = clone_key(e->geometry_hash, e->adapter, e->mesher_version, e->params, key, err,
+                       errlen);
+        if (rc < 0)
+            return rc == CLONE_KEY_ENOMEM ? STORE_ENOMEM : STORE_EINVAL;
+    }
     params = clone_key_params_canonical(e->params, err, errlen);
     if (!params)
-        return STORE_ENOMEM; /* the same text clone_key() just accepted */
+        return STORE_EINVAL; /* err says why: not numbers, or (rarely) out of memory */
     if (ok) {
         stats_json = metric_stats_to_json(e->stats);
         rc = stats_json ? dump_json(stats_json, JSON_SORT_KEYS, &stats, "evaluation stats", err,

@@ -107,7 +107,8 @@ int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval 
 
 /* An evaluation to store. Everything is borrowed. */
 struct store_eval_new {
-    const char *clone_key;      /* NULL: computed here; otherwise checked against the fields */
+    const char *clone_key;      /* NULL: clone_key() of the fields below; otherwise used as
+                                   given (the caller may key on more than params) */
     const char *geometry_hash;  /* must be stored already */
     const char *adapter;
     const char *mesher_version;

@@ -380,6 +380,40 @@ Test(store, same_clone_key_twice_is_one_row_with_one_id)
     json_decref(b);
 }
 
+Test(store, a_given_clone_key_is_the_one_stored)
+{
+    /* The scheduler keys on the parameters plus the oversize edge limit but stores only the
+     * parameters: the key it gives is the key a later lookup uses. */
+    struct store *s = open_store();
+    json_t *params = params_of(0.1, 8), *keyed = json_deep_copy(params);
+    struct metric_stats st;
+    struct store_eval_new e = {0};
+    struct store_eval got;
+    char key[65], plain[65];
+    int64_t id;
+    put_geometry(s);
+    json_object_set_new(keyed, "@max_edge", json_real(0.15));
+    key_of(keyed, key);
+    key_of(params, plain);
+    sample_stats(&st, 0);
+    e.clone_key = key;
+    e.geometry_hash = geo_hash;
+    e.adapter = "gmsh";
+    e.mesher_version = "4.11.1";
+    e.params = params;
+    e.status = STORE_EVAL_OK;
+    e.stats = &st;
+    cr_assert_eq(store_eval_put(s, &e, &id, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_eval_lookup(s, key, &got, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(got.id, id);
+    cr_expect_null(json_object_get(got.params, "@max_edge"));
+    store_eval_clear(&got);
+    cr_expect_eq(store_eval_lookup(s, plain, &got, err, sizeof(err)), STORE_ENOTFOUND);
+    json_decref(params);
+    json_decref(keyed);
+    store_close(s);
+}
+
 Test(store, failed_evaluation_is_cached_with_its_reason)
 {
     struct store *s = open_store();
@@ -418,14 +452,18 @@ Test(store, eval_put_refusals)
     e.status = STORE_EVAL_FAILED; /* but no reason */
     cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_EINVAL);
     e.reason = "timeout after 30 s";
-    sha256_hex("x", 1, wrong);
-    e.clone_key = wrong; /* does not describe the fields */
+    e.clone_key = "not-a-key";
     cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_EINVAL);
-    cr_expect(strstr(err, "does not match") != NULL, "%s", err);
+    cr_expect(strstr(err, "clone key") != NULL, "%s", err);
     e.clone_key = NULL;
     e.params = bad;
     cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_EINVAL);
     cr_expect(strstr(err, "params.maxh") != NULL, "%s", err);
+    sha256_hex("x", 1, wrong);
+    e.clone_key = wrong; /* a given key does not excuse bad parameters */
+    cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_EINVAL);
+    cr_expect(strstr(err, "params.maxh") != NULL, "%s", err);
+    e.clone_key = NULL;
     e.params = params;
     e.geometry_hash = wrong; /* not stored */
     cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_ENOTFOUND, "%s", err);
