@@ -760,6 +760,12 @@ static void add_gmsh(unsigned instances, unsigned timeout_ms, uint64_t memory_li
         .timeout_ms = timeout_ms,
         .memory_limit = memory_limit,
     };
+    /* A worker built with AddressSanitizer would turn the mesher's SIGSEGV into "exit 1"
+     * (make check builds it so); let the signal be a signal, as in the shipped build. */
+    const char *asan = getenv("ASAN_OPTIONS");
+    char opts[1024];
+    snprintf(opts, sizeof opts, "%s%shandle_segv=0", asan ? asan : "", asan && *asan ? ":" : "");
+    setenv("ASAN_OPTIONS", opts, 1);
     char err[256] = "";
     cr_assert_eq(pool_add(&pool, &e, err, sizeof err), 0, "%s", err);
 }
