@@ -58,6 +58,7 @@ enum stmt_id {
     ST_JOB_CHECKPOINT,
     ST_JOB_EVAL_ADD,
     ST_JOB_EVAL_AT,
+    ST_JOB_EVAL_COUNT,
     ST_JOB_SET_BEST_MESH,
     ST_JOB_SET_DEFAULT,
     ST_JOB_EXISTS,
@@ -76,11 +77,7 @@ enum stmt_id {
 #define JOB_SELECT(ck)                                                                           \
     "SELECT j.id, j.project, j.state, j.priority, j.spec, j.geometry_hash, j.adapter, " ck ", "  \
     "j.generation, j.best_eval, j.best_score, j.default_eval, j.default_score, j.stop_reason, "  \
-    "j.error, j.created, j.updated, length(j.best_mesh), "                                       \
-    "(SELECT count(*) FROM job_evals je WHERE je.job_id = j.id), "                               \
-    "(SELECT count(*) FROM job_evals je WHERE je.job_id = j.id AND je.clone = 1), "              \
-    "(SELECT count(*) FROM job_evals je JOIN evaluations e ON e.id = je.eval_id "                \
-    " WHERE je.job_id = j.id AND e.status = 'failed') "                                          \
+    "j.error, j.created, j.updated, length(j.best_mesh), j.evaluations, j.clones, j.failures "  \
     "FROM jobs j "
 enum job_col {
     JC_ID, JC_PROJECT, JC_STATE, JC_PRIORITY, JC_SPEC, JC_GEOMETRY, JC_ADAPTER, JC_CHECKPOINT,
@@ -121,6 +118,9 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_JOB_EVAL_ADD] = "INSERT INTO job_evals(job_id, seq, generation, eval_id, clone, score)"
                         " VALUES (?1, ?2, ?3, ?4, ?5, ?6) ON CONFLICT(job_id, seq) DO NOTHING",
     [ST_JOB_EVAL_AT] = "SELECT eval_id FROM job_evals WHERE job_id = ?1 AND seq = ?2",
+    [ST_JOB_EVAL_COUNT] = "UPDATE jobs SET evaluations = evaluations + 1, clones = clones + ?2,"
+                          " failures = failures + (SELECT status = 'failed' FROM evaluations"
+                          " WHERE id = ?3) WHERE id = ?1",
     [ST_JOB_SET_BEST_MESH] = "UPDATE jobs SET best_mesh = ?2, updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_SET_DEFAULT] = "UPDATE jobs SET default_eval = ?2, default_score = ?3,"
                            " updated = " SQL_NOW " WHERE id = ?1",
@@ -1234,7 +1234,14 @@ int store_job_eval_add(struct store *s, int64_t job_id, int64_t seq, int generat
         rc = db_fail(s, rc, err, errlen, "add to job trajectory");
     else
         rc = 0;
-    if (rc == 0 && sqlite3_changes(s->db) == 0) {
+    if (rc == 0 && sqlite3_changes(s->db) == 1) {
+        /* A new row: the job's counts move with it, in the same transaction. */
+        st = s->st[ST_JOB_EVAL_COUNT];
+        sqlite3_bind_int64(st, 1, job_id);
+        sqlite3_bind_int(st, 2, clone ? 1 : 0);
+        sqlite3_bind_int64(st, 3, eval_id);
+        rc = exec_stmt(s, st, err, errlen, "count job trajectory");
+    } else if (rc == 0) {
         st = s->st[ST_JOB_EVAL_AT];
         sqlite3_bind_int64(st, 1, job_id);
         sqlite3_bind_int64(st, 2, seq);

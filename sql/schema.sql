@@ -64,6 +64,11 @@ CREATE TABLE jobs (
     best_mesh     BLOB,                         -- MSH 4.1 of best_eval, written at the end
     stop_reason   TEXT,                         -- why the GA stopped (done jobs)
     error         TEXT,                         -- why the job failed (failed jobs)
+    -- Counts of the job's trajectory rows, kept by the store in the transaction that adds a
+    -- row, so reading a job's progress costs one row however long the job has run.
+    evaluations   INTEGER NOT NULL DEFAULT 0,   -- job_evals rows
+    clones        INTEGER NOT NULL DEFAULT 0,   -- ... with clone = 1
+    failures      INTEGER NOT NULL DEFAULT 0,   -- ... whose evaluation failed
     created       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
     updated       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
 );
