@@ -5,4 +5,15 @@
 
 int cmd_score(int argc, char **argv);
 
+/* The daemon commands (client/client.h has their shared options and exit codes). */
+int cmd_submit(int argc, char **argv);
+int cmd_watch(int argc, char **argv);
+int cmd_status(int argc, char **argv);
+int cmd_list(int argc, char **argv);
+int cmd_cancel(int argc, char **argv);
+int cmd_result(int argc, char **argv);
+int cmd_history(int argc, char **argv);
+int cmd_adapters(int argc, char **argv);
+int cmd_server(int argc, char **argv);
+
 #endif

@@ -2,6 +2,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "client.h"
 #include "commands.h"
 
 static const struct {
@@ -10,6 +11,15 @@ static const struct {
     const char *what;
 } commands[] = {
     {"score", cmd_score, "score a mesh file with the paper's quality metric"},
+    {"submit", cmd_submit, "submit an optimization job for a geometry to the daemon"},
+    {"watch", cmd_watch, "follow a job's progress until it ends"},
+    {"status", cmd_status, "one job's state and progress, or the active jobs"},
+    {"list", cmd_list, "the daemon's jobs (--project, --state)"},
+    {"cancel", cmd_cancel, "cancel a queued or running job"},
+    {"result", cmd_result, "default vs best score, best parameters, --mesh writes the mesh"},
+    {"history", cmd_history, "evaluations of a geometry across all jobs"},
+    {"adapters", cmd_adapters, "the daemon's meshers and their parameter spaces"},
+    {"server", cmd_server, "the daemon's version, jobs and limits"},
 };
 
 static void usage(FILE *f)
@@ -18,6 +28,13 @@ static void usage(FILE *f)
     fprintf(f, "usage: meshtune COMMAND [ARGS...]   (meshtune COMMAND --help for more)\n\n");
     for (i = 0; i < sizeof(commands) / sizeof(commands[0]); i++)
         fprintf(f, "  %-10s %s\n", commands[i].name, commands[i].what);
+    fprintf(f, "\ndaemon commands take --connect HOST:PORT|unix:PATH (or $MESHTUNE_CONNECT; "
+               "default %s),\n--token-file FILE (or $MESHTUNE_TOKEN_FILE) and --json "
+               "(print the raw result object).\n\n"
+               "exit status: 0 ok, 1 usage error, 2 bad local file, 3 daemon unreachable,\n"
+               "             4 the daemon returned an error, 5 the job failed or was cancelled "
+               "(watch, result)\n",
+            RPC_CLIENT_DEFAULT_CONNECT);
 }
 
 int main(int argc, char **argv)

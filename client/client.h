@@ -1,0 +1,77 @@
+/* client.h: what the daemon-talking subcommands of `meshtune` share — exit codes, the
+ * connection options every command takes, argument parsers and output helpers
+ * (client/common.c). The commands themselves are in cmd_job.c, cmd_info.c and watch.c. */
+#ifndef CLIENT_CLIENT_H
+#define CLIENT_CLIENT_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include <jansson.h>
+
+#include "rpc_client.h"
+
+/* Exit statuses (documented in `meshtune --help`). */
+enum {
+    EXIT_OK = 0,
+    EXIT_USAGE = 1,       /* bad arguments */
+    EXIT_FILE = 2,        /* a local file could not be read or written */
+    EXIT_UNREACHABLE = 3, /* no daemon at the address, or the connection broke */
+    EXIT_DAEMON = 4,      /* the daemon answered an error */
+    EXIT_JOB = 5          /* the job failed or was cancelled (watch, result) */
+};
+
+/* Options every daemon command takes. */
+struct client_opts {
+    const char *connect;    /* --connect; NULL: $MESHTUNE_CONNECT or the default */
+    const char *token_file; /* --token-file; NULL: $MESHTUNE_TOKEN_FILE */
+    int json;               /* --json: print the raw result object */
+};
+
+/* If argv[*i] is one of the common options, consumes it (and its value) and returns 1; 0 if
+ * it is not; -1 with a message on stderr when its value is missing. */
+int client_common_opt(const char *cmd, int argc, char **argv, int *i, struct client_opts *o);
+/* Is arg the option `name`, alone or as name=VALUE? */
+int client_opt_is(const char *arg, const char *name);
+/* The value of option argv[*i] ("--size 2" or "--size=2"), advancing *i; NULL + message. */
+const char *client_opt_value(const char *cmd, int argc, char **argv, int *i);
+
+/* Connects (message on stderr on failure) and returns 0 or an exit status. */
+int client_connect(const char *cmd, const struct client_opts *o, struct rpc_client *c);
+/* One call and its exit status: prints the daemon's error or the transport failure. */
+int client_call(const char *cmd, struct rpc_client *c, const char *method, json_t *params,
+                json_t **result);
+/* Prints a result object as one JSON line on stdout (the --json output). */
+void client_print_json(const json_t *j);
+
+/* Parsers: each returns 0, or -1 with a message "meshtune CMD: ..." on stderr. */
+/* "NAME", "NAME=MIN:MAX", "NAME=MIN:MAX:BITS" or "NAME=V1,V2,..." (categorical values) into a
+ * variable object (new reference in *out). */
+int client_parse_var(const char *cmd, const char *arg, json_t **out);
+/* "NAME=VALUE" (a number, true or false) into fixed[NAME]. */
+int client_parse_set(const char *cmd, const char *arg, json_t *fixed);
+int client_parse_number(const char *cmd, const char *opt, const char *s, double *out);
+int client_parse_int(const char *cmd, const char *opt, const char *s, long long min,
+                     long long max, long long *out);
+int client_parse_job(const char *cmd, const char *s, long long *job);
+
+/* Reads a geometry file into the protocol's geometry object {format, content |
+ * content_base64} (text when it is UTF-8 without NULs, base64 otherwise). `format` NULL
+ * takes the file's extension. Returns a new reference, or NULL with a message on stderr. */
+json_t *client_geometry_from_file(const char *cmd, const char *path, const char *format);
+
+/* Text helpers. */
+const char *client_num(char *buf, size_t len, const json_t *v); /* "4.1203", "-" for null */
+/* The live progress line "gen 3/20  meshes 31/50  clones 4  failures 1  best 4.1203
+ * elapsed 12.4s  ETA 8s" from a progress-like object (job.get progress or job.progress
+ * params). */
+void client_format_progress(char *buf, size_t len, const json_t *p);
+
+/* The commands themselves are declared in commands.h. */
+#include "commands.h"
+
+/* watch.c: follows job `job` on an open connection until job.done; used by watch and
+ * submit --watch. Returns the exit status. */
+int client_watch(const char *cmd, struct rpc_client *c, long long job, int json);
+
+#endif

@@ -1,0 +1,224 @@
+/* cmd_info.c: the read-only commands of `meshtune` about the daemon and its history —
+ * server, adapters, history. */
+#include "client.h"
+
+#include <string.h>
+
+/* Common options only (plus --help); returns -1 on a usage error, 1 after --help. */
+static int simple_args(const char *cmd, int argc, char **argv, struct client_opts *o,
+                       const char *usage)
+{
+    for (int i = 1; i < argc; i++) {
+        int k;
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            printf("usage: %s\n", usage);
+            return 1;
+        }
+        if ((k = client_common_opt(cmd, argc, argv, &i, o)) < 0)
+            return -1;
+        if (!k) {
+            fprintf(stderr, "meshtune %s: unexpected '%s'\nusage: %s\n", cmd, argv[i], usage);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+int cmd_server(int argc, char **argv)
+{
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *r = NULL;
+    int rc = simple_args("server", argc, argv, &o, "meshtune server [--connect ADDR] [--json]");
+
+    if (rc)
+        return rc < 0 ? EXIT_USAGE : EXIT_OK;
+    if ((rc = client_connect("server", &o, &c)) != EXIT_OK)
+        return rc;
+    if ((rc = client_call("server", &c, "server.info", NULL, &r)) == EXIT_OK) {
+        if (o.json) {
+            client_print_json(r);
+        } else {
+            const json_t *jobs = json_object_get(r, "jobs"), *lim = json_object_get(r, "limits");
+            const char *key;
+            json_t *v;
+            size_t i;
+            char b[32];
+            printf("%s %s (protocol %s), up %s s%s\n",
+                   json_string_value(json_object_get(r, "name")) ?: "meshtuned",
+                   json_string_value(json_object_get(r, "version")) ?: "?",
+                   client_num(b, sizeof b, json_object_get(r, "protocol")),
+                   client_num(b + 16, 16, json_object_get(r, "uptime_s")),
+                   json_is_true(json_object_get(r, "shutting_down")) ? ", shutting down" : "");
+            printf("adapters:");
+            json_array_foreach(json_object_get(r, "adapters"), i, v)
+                printf(" %s", json_string_value(v));
+            printf("\njobs:");
+            json_object_foreach((json_t *)jobs, key, v)
+                printf(" %s %s", key, client_num(b, sizeof b, v));
+            printf("\nlimits:");
+            json_object_foreach((json_t *)lim, key, v)
+                printf(" %s=%s", key, client_num(b, sizeof b, v));
+            printf("\n");
+        }
+    }
+    json_decref(r);
+    rpc_client_close(&c);
+    return rc;
+}
+
+static void print_param(const json_t *p, const json_t *recommended)
+{
+    char lo[32], hi[32], d[32];
+    const char *type = json_string_value(json_object_get(p, "type"));
+    const char *name = json_string_value(json_object_get(p, "name"));
+    char range[160] = "";
+    size_t i;
+    json_t *v;
+    int rec = 0;
+
+    json_array_foreach(recommended, i, v)
+        rec |= name && !strcmp(json_string_value(json_object_get(v, "name")) ?: "", name);
+    if (type && !strcmp(type, "categorical")) {
+        size_t used = 0;
+        json_array_foreach(json_object_get(p, "values"), i, v)
+            used += (size_t)snprintf(range + used, used < sizeof range ? sizeof range - used : 0,
+                                     "%s%s", i ? "," : "{", client_num(lo, sizeof lo, v));
+        if (used < sizeof range - 1)
+            strcat(range, "}");
+    } else if (type && strcmp(type, "bool")) {
+        snprintf(range, sizeof range, "[%s, %s]", client_num(lo, sizeof lo, json_object_get(p, "min")),
+                 client_num(hi, sizeof hi, json_object_get(p, "max")));
+    }
+    printf("  %c %-34s %-11s %-24s default %s\n", rec ? '*' : ' ', name ? name : "?",
+           type ? type : "?", range, client_num(d, sizeof d, json_object_get(p, "default")));
+}
+
+int cmd_adapters(int argc, char **argv)
+{
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *r = NULL;
+    int rc = simple_args("adapters", argc, argv, &o,
+                         "meshtune adapters [--connect ADDR] [--json]\n"
+                         "  each adapter's parameters; * marks the default design variables");
+
+    if (rc)
+        return rc < 0 ? EXIT_USAGE : EXIT_OK;
+    if ((rc = client_connect("adapters", &o, &c)) != EXIT_OK)
+        return rc;
+    if ((rc = client_call("adapters", &c, "adapters.list", NULL, &r)) == EXIT_OK) {
+        if (o.json) {
+            client_print_json(r);
+        } else {
+            size_t i, k;
+            json_t *a, *p;
+            json_array_foreach(json_object_get(r, "adapters"), i, a) {
+                printf("%s%s %s\n", i ? "\n" : "", json_string_value(json_object_get(a, "name")),
+                       json_string_value(json_object_get(a, "version")) ?: "");
+                json_array_foreach(json_object_get(a, "parameters"), k, p)
+                    print_param(p, json_object_get(a, "recommended"));
+            }
+        }
+    }
+    json_decref(r);
+    rpc_client_close(&c);
+    return rc;
+}
+
+static int is_sha256(const char *s)
+{
+    if (strlen(s) != 64)
+        return 0;
+    for (int i = 0; i < 64; i++)
+        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f')))
+            return 0;
+    return 1;
+}
+
+int cmd_history(int argc, char **argv)
+{
+    static const char usage[] =
+        "meshtune history GEOMETRY|SHA256 [--adapter A] [--limit N] [--order score|time] "
+        "[--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *params = json_object(), *r = NULL;
+    const char *geometry = NULL;
+    int rc = EXIT_USAGE;
+
+    for (int i = 1; i < argc; i++) {
+        const char *v;
+        long long n;
+        int k;
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            printf("usage: %s\n  evaluations of a geometry across every job, scored under the "
+                   "default metric\n", usage);
+            rc = EXIT_OK;
+            goto out;
+        }
+        if ((k = client_common_opt("history", argc, argv, &i, &o)) < 0)
+            goto out;
+        if (k)
+            continue;
+        if (client_opt_is(argv[i], "--adapter") || client_opt_is(argv[i], "--order")) {
+            const char *key = argv[i][2] == 'a' ? "adapter" : "order";
+            if (!(v = client_opt_value("history", argc, argv, &i)))
+                goto out;
+            json_object_set_new(params, key, json_string(v));
+        } else if (client_opt_is(argv[i], "--limit")) {
+            if (!(v = client_opt_value("history", argc, argv, &i)) ||
+                client_parse_int("history", "--limit", v, 1, 10000, &n) < 0)
+                goto out;
+            json_object_set_new(params, "limit", json_integer(n));
+        } else if (argv[i][0] == '-' || geometry) {
+            fprintf(stderr, "meshtune history: unexpected '%s'\nusage: %s\n", argv[i], usage);
+            goto out;
+        } else {
+            geometry = argv[i];
+        }
+    }
+    if (!geometry) {
+        fprintf(stderr, "usage: %s\n", usage);
+        goto out;
+    }
+    if (is_sha256(geometry)) {
+        json_object_set_new(params, "geometry", json_string(geometry));
+    } else {
+        json_t *g = client_geometry_from_file("history", geometry, NULL);
+        if (!g) {
+            rc = EXIT_FILE;
+            goto out;
+        }
+        json_object_set_new(params, "geometry", g);
+    }
+    if ((rc = client_connect("history", &o, &c)) != EXIT_OK)
+        goto out;
+    if ((rc = client_call("history", &c, "history.query", json_incref(params), &r)) == EXIT_OK) {
+        if (o.json) {
+            client_print_json(r);
+        } else {
+            size_t i;
+            json_t *ev;
+            char s[32];
+            printf("geometry %s  adapter %s  %s evaluations\n",
+                   json_string_value(json_object_get(r, "geometry")) ?: "?",
+                   json_string_value(json_object_get(r, "adapter")) ?: "?",
+                   client_num(s, sizeof s, json_object_get(r, "count")));
+            json_array_foreach(json_object_get(r, "evaluations"), i, ev) {
+                char *p = json_dumps(json_object_get(ev, "params"), JSON_COMPACT);
+                printf("%10s  %-6s  %s", client_num(s, sizeof s, json_object_get(ev, "score")),
+                       json_string_value(json_object_get(ev, "status")) ?: "?", p ? p : "");
+                if (json_is_string(json_object_get(ev, "reason")))
+                    printf("  (%s)", json_string_value(json_object_get(ev, "reason")));
+                printf("\n");
+                free(p);
+            }
+        }
+    }
+    rpc_client_close(&c);
+out:
+    json_decref(params);
+    json_decref(r);
+    return rc;
+}

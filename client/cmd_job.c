@@ -1,0 +1,495 @@
+/* cmd_job.c: the job commands of `meshtune` — submit, status, list, cancel, result. Each
+ * builds one request from its arguments, prints the answer for people (or raw with --json),
+ * and returns the exit status of client/client.h. */
+#include "client.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define CONNECT_HELP                                                                           \
+    "  --connect HOST:PORT|unix:PATH   daemon address ($MESHTUNE_CONNECT, default "           \
+    RPC_CLIENT_DEFAULT_CONNECT ")\n"                                                           \
+    "  --token-file FILE               token for a non-loopback daemon ($MESHTUNE_TOKEN_FILE)\n" \
+    "  --json                          print the daemon's raw result object\n"
+
+static int wants_help(int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help"))
+            return 1;
+    return 0;
+}
+
+/* ---- submit ---- */
+
+static void submit_usage(FILE *f)
+{
+    fprintf(f,
+            "usage: meshtune submit GEOMETRY [--adapter gmsh] [--preset fast|medium|slow]\n"
+            "          [--var NAME=MIN:MAX[:BITS]]... [--set NAME=VALUE]... [--size S]\n"
+            "          [--max-edge L] [--project P] [--seed N] [--priority N] [--format F]\n"
+            "          [--watch] [--json]\n"
+            "  GEOMETRY      a geometry file (geo step stp brep iges igs in2d msh), sent inline\n"
+            "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
+            "                NAME=V1,V2,... a subset of a categorical's values\n"
+            "  --set         fix NAME to VALUE (a number, true or false)\n"
+            "  --size S      target element size (adds the element count term)\n"
+            "  --max-edge L  edge length limit (adds the oversize term)\n"
+            "  --watch       follow the job until it ends (exit 5 if it fails)\n" CONNECT_HELP);
+}
+
+int cmd_submit(int argc, char **argv)
+{
+    struct client_opts o = {0};
+    struct rpc_client c;
+    const char *geometry = NULL, *format = NULL, *v;
+    json_t *params = json_object(), *vars = json_array(), *fixed = json_object();
+    json_t *metric = json_object(), *ga = json_object(), *result = NULL;
+    int watch = 0, rc = EXIT_USAGE;
+
+    if (wants_help(argc, argv)) {
+        submit_usage(stdout);
+        rc = EXIT_OK;
+        goto out;
+    }
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        double x;
+        long long n;
+        int k = client_common_opt("submit", argc, argv, &i, &o);
+        if (k < 0)
+            goto out;
+        if (k)
+            continue;
+#define VALUE()                                                                                \
+    if (!(v = client_opt_value("submit", argc, argv, &i)))                                     \
+        goto out;
+        if (client_opt_is(a, "--adapter")) {
+            VALUE() json_object_set_new(params, "adapter", json_string(v));
+        } else if (client_opt_is(a, "--preset")) {
+            VALUE() json_object_set_new(ga, "preset", json_string(v));
+        } else if (client_opt_is(a, "--project")) {
+            VALUE() json_object_set_new(params, "project", json_string(v));
+        } else if (client_opt_is(a, "--format")) {
+            VALUE() format = v;
+        } else if (client_opt_is(a, "--var")) {
+            json_t *var;
+            VALUE() if (client_parse_var("submit", v, &var) < 0) goto out;
+            json_array_append_new(vars, var);
+        } else if (client_opt_is(a, "--set")) {
+            VALUE() if (client_parse_set("submit", v, fixed) < 0) goto out;
+        } else if (client_opt_is(a, "--size")) {
+            VALUE() if (client_parse_number("submit", "--size", v, &x) < 0) goto out;
+            json_object_set_new(metric, "size", json_real(x));
+        } else if (client_opt_is(a, "--max-edge")) {
+            VALUE() if (client_parse_number("submit", "--max-edge", v, &x) < 0) goto out;
+            json_object_set_new(metric, "max_edge", json_real(x));
+        } else if (client_opt_is(a, "--seed")) {
+            VALUE() if (client_parse_int("submit", "--seed", v, 0, (long long)1 << 53, &n) < 0)
+                goto out;
+            json_object_set_new(params, "seed", json_integer(n));
+        } else if (client_opt_is(a, "--priority")) {
+            VALUE() if (client_parse_int("submit", "--priority", v, -100, 100, &n) < 0) goto out;
+            json_object_set_new(params, "priority", json_integer(n));
+        } else if (!strcmp(a, "--watch")) {
+            watch = 1;
+        } else if (a[0] == '-' && a[1]) {
+            fprintf(stderr, "meshtune submit: unknown option '%s'\n", a);
+            submit_usage(stderr);
+            goto out;
+        } else if (!geometry) {
+            geometry = a;
+        } else {
+            fprintf(stderr, "meshtune submit: one GEOMETRY only ('%s' is a second)\n", a);
+            goto out;
+        }
+#undef VALUE
+    }
+    if (!geometry) {
+        submit_usage(stderr);
+        goto out;
+    }
+    json_t *g = client_geometry_from_file("submit", geometry, format);
+    if (!g) {
+        rc = EXIT_FILE;
+        goto out;
+    }
+    json_object_set_new(params, "geometry", g);
+    if (json_array_size(vars))
+        json_object_set(params, "variables", vars);
+    if (json_object_size(fixed))
+        json_object_set(params, "fixed", fixed);
+    if (json_object_size(metric))
+        json_object_set(params, "metric", metric);
+    if (json_object_size(ga))
+        json_object_set(params, "ga", ga);
+
+    if ((rc = client_connect("submit", &o, &c)) != EXIT_OK)
+        goto out;
+    rc = client_call("submit", &c, "job.submit", json_incref(params), &result);
+    if (rc == EXIT_OK) {
+        long long job = (long long)json_integer_value(json_object_get(result, "job"));
+        if (o.json)
+            client_print_json(result);
+        else
+            printf("job %lld %s\n", job, json_string_value(json_object_get(result, "state")));
+        fflush(stdout);
+        if (watch)
+            rc = client_watch("submit", &c, job, o.json);
+    }
+    rpc_client_close(&c);
+out:
+    json_decref(result);
+    json_decref(params);
+    json_decref(vars);
+    json_decref(fixed);
+    json_decref(metric);
+    json_decref(ga);
+    return rc;
+}
+
+/* ---- status, list, cancel ---- */
+
+/* Parses "[JOB] common-options"; *job 0 when absent and optional. */
+static int parse_job_args(const char *cmd, int argc, char **argv, int job_required,
+                          struct client_opts *o, long long *job, const char *usage)
+{
+    *job = 0;
+    for (int i = 1; i < argc; i++) {
+        int k = client_common_opt(cmd, argc, argv, &i, o);
+        if (k < 0)
+            return -1;
+        if (k)
+            continue;
+        if (argv[i][0] == '-' || *job) {
+            fprintf(stderr, "meshtune %s: unexpected '%s'\nusage: %s\n", cmd, argv[i], usage);
+            return -1;
+        }
+        if (client_parse_job(cmd, argv[i], job) < 0)
+            return -1;
+    }
+    if (job_required && !*job) {
+        fprintf(stderr, "usage: %s\n", usage);
+        return -1;
+    }
+    return 0;
+}
+
+static void print_job(const json_t *r)
+{
+    char line[512], b[32];
+    const json_t *p = json_object_get(r, "progress");
+    printf("job %" JSON_INTEGER_FORMAT "  %s  project %s  adapter %s  priority %"
+           JSON_INTEGER_FORMAT "\n",
+           json_integer_value(json_object_get(r, "job")),
+           json_string_value(json_object_get(r, "state")),
+           json_string_value(json_object_get(r, "project")),
+           json_string_value(json_object_get(r, "adapter")),
+           json_integer_value(json_object_get(r, "priority")));
+    client_format_progress(line, sizeof line, p);
+    printf("  %s\n", line);
+    printf("  default score %s", client_num(b, sizeof b, json_object_get(p, "default_score")));
+    if (json_is_string(json_object_get(r, "stop_reason")))
+        printf("  stopped: %s", json_string_value(json_object_get(r, "stop_reason")));
+    printf("\n");
+    if (json_is_string(json_object_get(r, "error")))
+        printf("  error: %s\n", json_string_value(json_object_get(r, "error")));
+}
+
+static void print_job_table(const json_t *jobs)
+{
+    size_t i;
+    json_t *j;
+    char b[32], m[32];
+    printf("%-6s %-10s %-16s %-8s %10s %7s  %s\n", "JOB", "STATE", "PROJECT", "ADAPTER", "BEST",
+           "MESHES", "CREATED");
+    json_array_foreach(jobs, i, j)
+        printf("%-6" JSON_INTEGER_FORMAT " %-10s %-16s %-8s %10s %7s  %s\n",
+               json_integer_value(json_object_get(j, "job")),
+               json_string_value(json_object_get(j, "state")),
+               json_string_value(json_object_get(j, "project")),
+               json_string_value(json_object_get(j, "adapter")),
+               client_num(b, sizeof b, json_object_get(j, "best_score")),
+               client_num(m, sizeof m, json_object_get(j, "meshes")),
+               json_string_value(json_object_get(j, "created_at")) ?: "-");
+}
+
+int cmd_status(int argc, char **argv)
+{
+    static const char usage[] = "meshtune status [JOB] [--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *r = NULL;
+    long long job;
+    int rc;
+
+    if (wants_help(argc, argv)) {
+        printf("usage: %s\n  without JOB: the daemon's queued and running jobs\n" CONNECT_HELP,
+               usage);
+        return EXIT_OK;
+    }
+    if (parse_job_args("status", argc, argv, 0, &o, &job, usage) < 0)
+        return EXIT_USAGE;
+    if ((rc = client_connect("status", &o, &c)) != EXIT_OK)
+        return rc;
+    if (job) {
+        rc = client_call("status", &c, "job.get", json_pack("{s:I}", "job", (json_int_t)job), &r);
+        if (rc == EXIT_OK)
+            o.json ? client_print_json(r) : print_job(r);
+    } else {
+        json_t *all = json_array();
+        static const char *const states[] = {"running", "queued"};
+        for (int s = 0; s < 2 && rc == EXIT_OK; s++) {
+            rc = client_call("status", &c, "job.list", json_pack("{s:s}", "state", states[s]),
+                             &r);
+            if (rc == EXIT_OK)
+                json_array_extend(all, json_object_get(r, "jobs"));
+            json_decref(r);
+            r = NULL;
+        }
+        if (rc == EXIT_OK) {
+            if (o.json) {
+                json_t *wrap = json_pack("{s:O}", "jobs", all);
+                client_print_json(wrap);
+                json_decref(wrap);
+            } else if (json_array_size(all) == 0) {
+                printf("no queued or running jobs\n");
+            } else {
+                print_job_table(all);
+            }
+        }
+        json_decref(all);
+    }
+    json_decref(r);
+    rpc_client_close(&c);
+    return rc;
+}
+
+int cmd_list(int argc, char **argv)
+{
+    static const char usage[] =
+        "meshtune list [--project P] [--state queued|running|done|failed|cancelled] "
+        "[--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *params = json_object(), *r = NULL;
+    int rc = EXIT_USAGE;
+
+    for (int i = 1; i < argc; i++) {
+        const char *v;
+        int k;
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            printf("usage: %s\n" CONNECT_HELP, usage);
+            rc = EXIT_OK;
+            goto out;
+        }
+        if ((k = client_common_opt("list", argc, argv, &i, &o)) < 0)
+            goto out;
+        if (k)
+            continue;
+        if (client_opt_is(argv[i], "--project") || client_opt_is(argv[i], "--state")) {
+            const char *key = argv[i][2] == 'p' ? "project" : "state";
+            if (!(v = client_opt_value("list", argc, argv, &i)))
+                goto out;
+            json_object_set_new(params, key, json_string(v));
+        } else {
+            fprintf(stderr, "meshtune list: unexpected '%s'\nusage: %s\n", argv[i], usage);
+            goto out;
+        }
+    }
+    if ((rc = client_connect("list", &o, &c)) != EXIT_OK)
+        goto out;
+    rc = client_call("list", &c, "job.list", json_incref(params), &r);
+    if (rc == EXIT_OK)
+        o.json ? client_print_json(r) : print_job_table(json_object_get(r, "jobs"));
+    rpc_client_close(&c);
+out:
+    json_decref(params);
+    json_decref(r);
+    return rc;
+}
+
+int cmd_cancel(int argc, char **argv)
+{
+    static const char usage[] = "meshtune cancel JOB [--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *r = NULL;
+    long long job;
+    int rc;
+
+    if (wants_help(argc, argv)) {
+        printf("usage: %s\n" CONNECT_HELP, usage);
+        return EXIT_OK;
+    }
+    if (parse_job_args("cancel", argc, argv, 1, &o, &job, usage) < 0)
+        return EXIT_USAGE;
+    if ((rc = client_connect("cancel", &o, &c)) != EXIT_OK)
+        return rc;
+    rc = client_call("cancel", &c, "job.cancel", json_pack("{s:I}", "job", (json_int_t)job), &r);
+    if (rc == EXIT_OK) {
+        if (o.json)
+            client_print_json(r);
+        else
+            printf("job %lld %s\n", job, json_string_value(json_object_get(r, "state")));
+    }
+    json_decref(r);
+    rpc_client_close(&c);
+    return rc;
+}
+
+/* ---- result ---- */
+
+/* The rows of the side-by-side breakdown: label, key, sub-key (NULL for a plain number). */
+static const struct {
+    const char *label, *key, *sub;
+} breakdown_rows[] = {
+    {"total score", "total", NULL},
+    {"  element quality", "element_quality", NULL},
+    {"  pattern", "pattern", NULL},
+    {"  element count", "element_count", NULL},
+    {"  triangle", "triangle", NULL},
+    {"  oversize", "oversize", NULL},
+    {"  invalid", "invalid", NULL},
+    {"elements", "elements", NULL},
+    {"  quads", "quads", NULL},
+    {"  triangles", "triangles", NULL},
+    {"  inverted", "inverted", NULL},
+    {"nodes", "nodes", NULL},
+    {"aspect ratio mean", "aspect_ratio", "mean"},
+    {"aspect ratio dev", "aspect_ratio", "dev"},
+    {"corner angle excess mean", "corner_angle_excess", "mean"},
+    {"corner angle excess dev", "corner_angle_excess", "dev"},
+    {"parallel deviation mean", "parallel_deviation", "mean"},
+    {"parallel deviation dev", "parallel_deviation", "dev"},
+};
+
+static const json_t *row_value(const json_t *breakdown, size_t i)
+{
+    const json_t *v = json_object_get(breakdown, breakdown_rows[i].key);
+    return breakdown_rows[i].sub ? json_object_get(v, breakdown_rows[i].sub) : v;
+}
+
+static void print_result(const json_t *r)
+{
+    const json_t *best = json_object_get(r, "best"), *def = json_object_get(r, "default");
+    const json_t *bb = json_object_get(best, "breakdown"), *db = json_object_get(def, "breakdown");
+    char a[32], b[32];
+    const char *key;
+    json_t *v;
+
+    printf("job %" JSON_INTEGER_FORMAT "  %s", json_integer_value(json_object_get(r, "job")),
+           json_string_value(json_object_get(r, "state")));
+    if (json_is_string(json_object_get(r, "stop_reason")))
+        printf(" (%s)", json_string_value(json_object_get(r, "stop_reason")));
+    printf("  generations %s", client_num(a, sizeof a, json_object_get(r, "generations")));
+    printf("  meshes %s", client_num(a, sizeof a, json_object_get(r, "meshes")));
+    printf("  clones %s", client_num(a, sizeof a, json_object_get(r, "clones")));
+    printf("  failures %s\n\n", client_num(a, sizeof a, json_object_get(r, "failures")));
+    printf("%-26s %12s %12s\n", "", "default", "best");
+    for (size_t i = 0; i < sizeof breakdown_rows / sizeof breakdown_rows[0]; i++)
+        printf("%-26s %12s %12s\n", breakdown_rows[i].label, client_num(a, sizeof a, row_value(db, i)),
+               client_num(b, sizeof b, row_value(bb, i)));
+    if (json_is_true(json_object_get(def, "failed")))
+        printf("(the default mesh failed: %s)\n",
+               json_string_value(json_object_get(def, "reason")) ?: "no reason given");
+    printf("\nbest parameters:\n");
+    json_object_foreach((json_t *)json_object_get(best, "params"), key, v) {
+        const json_t *dv = json_object_get(json_object_get(def, "params"), key);
+        int tuned = json_object_get(json_object_get(best, "variables"), key) != NULL;
+        printf("  %-34s %12s", key, client_num(a, sizeof a, v));
+        if (dv && !json_equal(dv, v))
+            printf("   (default %s)", client_num(b, sizeof b, dv));
+        printf("%s\n", tuned ? "" : "   fixed");
+    }
+}
+
+static int write_mesh(const char *path, const json_t *r)
+{
+    const json_t *content = json_object_get(json_object_get(r, "mesh"), "content");
+    FILE *f;
+    if (!json_is_string(content)) {
+        fprintf(stderr, "meshtune result: the daemon sent no mesh\n");
+        return EXIT_DAEMON;
+    }
+    if (!(f = fopen(path, "wb"))) {
+        fprintf(stderr, "meshtune result: %s: %s\n", path, strerror(errno));
+        return EXIT_FILE;
+    }
+    fwrite(json_string_value(content), 1, json_string_length(content), f);
+    if (fclose(f) != 0) {
+        fprintf(stderr, "meshtune result: %s: write failed\n", path);
+        return EXIT_FILE;
+    }
+    return EXIT_OK;
+}
+
+int cmd_result(int argc, char **argv)
+{
+    static const char usage[] = "meshtune result JOB [--mesh OUT.msh] [--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    json_t *r = NULL;
+    const char *mesh = NULL;
+    char **rest = calloc((size_t)argc + 1, sizeof *rest);
+    int n = 0, rc;
+    long long job;
+
+    if (wants_help(argc, argv)) {
+        printf("usage: %s\n  prints the default mesh's score next to the best one and the best "
+               "parameters;\n  --mesh writes the best mesh (MSH 4.1)\n  exit 5 if the job failed "
+               "or was cancelled\n" CONNECT_HELP, usage);
+        free(rest);
+        return EXIT_OK;
+    }
+    for (int i = 0; i < argc; i++) {
+        if (i > 0 && client_opt_is(argv[i], "--mesh")) {
+            if (!(mesh = client_opt_value("result", argc, argv, &i))) {
+                free(rest);
+                return EXIT_USAGE;
+            }
+        } else {
+            rest[n++] = argv[i];
+        }
+    }
+    rc = parse_job_args("result", n, rest, 1, &o, &job, usage);
+    free(rest);
+    if (rc < 0)
+        return EXIT_USAGE;
+    if ((rc = client_connect("result", &o, &c)) != EXIT_OK)
+        return rc;
+    json_t *params = json_pack("{s:I}", "job", (json_int_t)job);
+    if (mesh)
+        json_object_set_new(params, "mesh", json_string("msh"));
+    rc = client_call("result", &c, "job.result", params, &r);
+    if (rc == EXIT_OK) {
+        const char *state = json_string_value(json_object_get(r, "state"));
+        if (mesh)
+            rc = write_mesh(mesh, r);
+        if (o.json) {
+            json_object_del(r, "mesh"); /* written to the file, not the terminal */
+            client_print_json(r);
+        } else {
+            print_result(r);
+            if (mesh && rc == EXIT_OK)
+                printf("\nbest mesh written to %s\n", mesh);
+        }
+        if (rc == EXIT_OK && state && (!strcmp(state, "failed") || !strcmp(state, "cancelled")))
+            rc = EXIT_JOB;
+    } else if (rc == EXIT_DAEMON) {
+        /* no result yet: a failed or cancelled job is the job's failure, not the daemon's */
+        json_t *g = NULL;
+        struct rpc_error e;
+        if (rpc_client_call(&c, "job.get", json_pack("{s:I}", "job", (json_int_t)job), &g, &e) ==
+            0) {
+            const char *state = json_string_value(json_object_get(g, "state"));
+            if (state && (!strcmp(state, "failed") || !strcmp(state, "cancelled")))
+                rc = EXIT_JOB;
+        }
+        json_decref(g);
+    }
+    json_decref(r);
+    rpc_client_close(&c);
+    return rc;
+}

@@ -1,0 +1,361 @@
+/* common.c: the pieces every daemon command of `meshtune` shares (client/client.h): common
+ * options, connecting and calling with the right exit status, argument parsers, geometry
+ * files, number and progress formatting. No output policy lives here beyond messages. */
+#include "client.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+const char *client_opt_value(const char *cmd, int argc, char **argv, int *i)
+{
+    const char *eq = strchr(argv[*i], '=');
+    if (eq && argv[*i][0] == '-' && argv[*i][1] == '-')
+        return eq + 1;
+    if (*i + 1 >= argc) {
+        fprintf(stderr, "meshtune %s: %s needs a value\n", cmd, argv[*i]);
+        return NULL;
+    }
+    return argv[++*i];
+}
+
+int client_opt_is(const char *arg, const char *name)
+{
+    size_t n = strlen(name);
+    return !strncmp(arg, name, n) && (arg[n] == '\0' || arg[n] == '=');
+}
+
+int client_common_opt(const char *cmd, int argc, char **argv, int *i, struct client_opts *o)
+{
+    const char *a = argv[*i];
+    if (!strcmp(a, "--json")) {
+        o->json = 1;
+        return 1;
+    }
+    if (client_opt_is(a, "--connect")) {
+        return (o->connect = client_opt_value(cmd, argc, argv, i)) ? 1 : -1;
+    }
+    if (client_opt_is(a, "--token-file")) {
+        return (o->token_file = client_opt_value(cmd, argc, argv, i)) ? 1 : -1;
+    }
+    return 0;
+}
+
+int client_connect(const char *cmd, const struct client_opts *o, struct rpc_client *c)
+{
+    struct rpc_error e = {0};
+    int rc = rpc_client_connect(c, o->connect, o->token_file, &e);
+    if (rc == 0)
+        return EXIT_OK;
+    if (rc == RPC_CLIENT_EDAEMON) {
+        fprintf(stderr, "meshtune %s: %s (%d)\n", cmd, e.message, e.code);
+        return EXIT_DAEMON;
+    }
+    fprintf(stderr, "meshtune %s: %s\n", cmd, e.message);
+    return !strncmp(e.message, "token file", 10) ? EXIT_FILE : EXIT_UNREACHABLE;
+}
+
+int client_call(const char *cmd, struct rpc_client *c, const char *method, json_t *params,
+                json_t **result)
+{
+    struct rpc_error e = {0};
+    int rc = rpc_client_call(c, method, params, result, &e);
+    if (rc == 0)
+        return EXIT_OK;
+    if (rc == RPC_CLIENT_EDAEMON) {
+        fprintf(stderr, "meshtune %s: %s (%s, %d)\n", cmd, e.message, rpc_code_name(e.code),
+                e.code);
+        return EXIT_DAEMON;
+    }
+    fprintf(stderr, "meshtune %s: %s\n", cmd, e.message);
+    return EXIT_UNREACHABLE;
+}
+
+void client_print_json(const json_t *j)
+{
+    char *s = json_dumps(j, JSON_COMPACT | JSON_ENCODE_ANY);
+    if (s) {
+        puts(s);
+        free(s);
+    }
+}
+
+int client_parse_number(const char *cmd, const char *opt, const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtod(s, &end);
+    if (errno || end == s || *end || !isfinite(*out)) {
+        fprintf(stderr, "meshtune %s: %s: expected a number, got '%s'\n", cmd, opt, s);
+        return -1;
+    }
+    return 0;
+}
+
+int client_parse_int(const char *cmd, const char *opt, const char *s, long long min,
+                     long long max, long long *out)
+{
+    char *end;
+    errno = 0;
+    *out = strtoll(s, &end, 10);
+    if (errno || end == s || *end || *out < min || *out > max) {
+        fprintf(stderr, "meshtune %s: %s: expected an integer %lld..%lld, got '%s'\n", cmd, opt,
+                min, max, s);
+        return -1;
+    }
+    return 0;
+}
+
+int client_parse_job(const char *cmd, const char *s, long long *job)
+{
+    return client_parse_int(cmd, "JOB", s, 1, (long long)1 << 53, job);
+}
+
+static json_t *number_json(double x)
+{
+    if (x == floor(x) && fabs(x) < 9e15)
+        return json_integer((json_int_t)x);
+    return json_real(x);
+}
+
+int client_parse_var(const char *cmd, const char *arg, json_t **out)
+{
+    const char *eq = strchr(arg, '=');
+    char name[256], *copy, *tok, *save = NULL;
+    json_t *v;
+    size_t n = eq ? (size_t)(eq - arg) : strlen(arg);
+
+    if (n == 0 || n >= sizeof name) {
+        fprintf(stderr, "meshtune %s: --var: expected NAME[=MIN:MAX[:BITS]] or NAME=V1,V2,..., "
+                "got '%s'\n", cmd, arg);
+        return -1;
+    }
+    memcpy(name, arg, n);
+    name[n] = '\0';
+    v = json_pack("{s:s}", "name", name);
+    if (!eq) {
+        *out = v;
+        return 0;
+    }
+    copy = strdup(eq + 1);
+    if (strchr(copy, ':')) {
+        double x[3];
+        int k = 0;
+        for (tok = strtok_r(copy, ":", &save); tok; tok = strtok_r(NULL, ":", &save)) {
+            if (k == 3 || client_parse_number(cmd, "--var", tok, &x[k]) < 0)
+                goto bad;
+            k++;
+        }
+        if (k < 2)
+            goto bad;
+        json_object_set_new(v, "min", number_json(x[0]));
+        json_object_set_new(v, "max", number_json(x[1]));
+        if (k == 3) {
+            if (x[2] != floor(x[2]) || x[2] < 1 || x[2] > 30) {
+                fprintf(stderr, "meshtune %s: --var %s: BITS must be an integer 1..30\n", cmd,
+                        name);
+                goto fail;
+            }
+            json_object_set_new(v, "bits", json_integer((json_int_t)x[2]));
+        }
+    } else {
+        json_t *values = json_array();
+        for (tok = strtok_r(copy, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+            double x;
+            if (client_parse_number(cmd, "--var", tok, &x) < 0) {
+                json_decref(values);
+                goto bad;
+            }
+            json_array_append_new(values, number_json(x));
+        }
+        json_object_set_new(v, "values", values);
+    }
+    free(copy);
+    *out = v;
+    return 0;
+bad:
+    fprintf(stderr, "meshtune %s: --var: expected NAME=MIN:MAX[:BITS] or NAME=V1,V2,..., got "
+            "'%s'\n", cmd, arg);
+fail:
+    free(copy);
+    json_decref(v);
+    return -1;
+}
+
+int client_parse_set(const char *cmd, const char *arg, json_t *fixed)
+{
+    const char *eq = strchr(arg, '=');
+    char name[256];
+    double x;
+    json_t *v;
+
+    if (!eq || eq == arg || (size_t)(eq - arg) >= sizeof name || !eq[1]) {
+        fprintf(stderr, "meshtune %s: --set: expected NAME=VALUE, got '%s'\n", cmd, arg);
+        return -1;
+    }
+    snprintf(name, sizeof name, "%.*s", (int)(eq - arg), arg);
+    if (!strcmp(eq + 1, "true") || !strcmp(eq + 1, "false"))
+        v = json_boolean(eq[1] == 't');
+    else if (client_parse_number(cmd, "--set", eq + 1, &x) < 0)
+        return -1;
+    else
+        v = number_json(x);
+    json_object_set_new(fixed, name, v);
+    return 0;
+}
+
+/* Valid UTF-8 without NUL bytes travels as a JSON string; anything else as base64. */
+static int is_text(const unsigned char *p, size_t n)
+{
+    size_t i = 0;
+    while (i < n) {
+        unsigned char c = p[i];
+        int k;
+        if (c == 0)
+            return 0;
+        if (c < 0x80) {
+            i++;
+            continue;
+        }
+        k = (c >> 5) == 6 ? 1 : (c >> 4) == 14 ? 2 : (c >> 3) == 30 ? 3 : -1;
+        if (k < 0 || i + (size_t)k >= n)
+            return 0;
+        for (int j = 1; j <= k; j++)
+            if ((p[i + (size_t)j] >> 6) != 2)
+                return 0;
+        i += (size_t)k + 1;
+    }
+    return 1;
+}
+
+static char *base64(const unsigned char *p, size_t n)
+{
+    static const char t[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    char *out = malloc((n + 2) / 3 * 4 + 1), *o = out;
+    if (!out)
+        return NULL;
+    for (size_t i = 0; i < n; i += 3) {
+        unsigned v = (unsigned)p[i] << 16 | (i + 1 < n ? (unsigned)p[i + 1] << 8 : 0) |
+                     (i + 2 < n ? p[i + 2] : 0);
+        *o++ = t[v >> 18 & 63];
+        *o++ = t[v >> 12 & 63];
+        *o++ = i + 1 < n ? t[v >> 6 & 63] : '=';
+        *o++ = i + 2 < n ? t[v & 63] : '=';
+    }
+    *o = '\0';
+    return out;
+}
+
+json_t *client_geometry_from_file(const char *cmd, const char *path, const char *format)
+{
+    static const char *const formats[] = {"geo", "step", "stp", "brep", "iges", "igs", "in2d",
+                                          "msh", NULL};
+    FILE *f;
+    unsigned char *buf = NULL;
+    size_t n = 0, cap = 0;
+    json_t *g = NULL;
+
+    if (!format) {
+        const char *dot = strrchr(path, '.');
+        for (int i = 0; dot && formats[i]; i++)
+            if (!strcasecmp(dot + 1, formats[i]))
+                format = formats[i];
+        if (!format) {
+            fprintf(stderr, "meshtune %s: %s: unknown geometry extension (geo, step, stp, brep, "
+                    "iges, igs, in2d, msh); give --format\n", cmd, path);
+            return NULL;
+        }
+    }
+    if (!(f = fopen(path, "rb"))) {
+        fprintf(stderr, "meshtune %s: %s: %s\n", cmd, path, strerror(errno));
+        return NULL;
+    }
+    for (;;) {
+        if (n == cap) {
+            unsigned char *b = realloc(buf, cap = cap ? cap * 2 : 65536);
+            if (!b)
+                goto out;
+            buf = b;
+        }
+        size_t got = fread(buf + n, 1, cap - n, f);
+        n += got;
+        if (got == 0)
+            break;
+    }
+    if (ferror(f)) {
+        fprintf(stderr, "meshtune %s: %s: read error\n", cmd, path);
+        goto out;
+    }
+    if (is_text(buf, n)) /* jansson may still refuse it (overlong forms): then base64 */
+        g = json_pack("{s:s, s:s%}", "format", format, "content", (const char *)buf, n);
+    if (!g) {
+        char *b64 = base64(buf, n);
+        if (b64)
+            g = json_pack("{s:s, s:s}", "format", format, "content_base64", b64);
+        free(b64);
+    }
+    if (!g)
+        fprintf(stderr, "meshtune %s: %s: out of memory\n", cmd, path);
+out:
+    fclose(f);
+    free(buf);
+    return g;
+}
+
+const char *client_num(char *buf, size_t len, const json_t *v)
+{
+    if (json_is_integer(v))
+        snprintf(buf, len, "%" JSON_INTEGER_FORMAT, json_integer_value(v));
+    else if (json_is_number(v))
+        snprintf(buf, len, "%.4f", json_number_value(v));
+    else if (json_is_boolean(v))
+        snprintf(buf, len, "%s", json_is_true(v) ? "true" : "false");
+    else if (json_is_string(v))
+        snprintf(buf, len, "%s", json_string_value(v));
+    else
+        snprintf(buf, len, "-");
+    return buf;
+}
+
+static void duration(char *buf, size_t len, double s)
+{
+    if (!(s >= 0) || !isfinite(s))
+        snprintf(buf, len, "-");
+    else if (s < 60)
+        snprintf(buf, len, "%.1fs", s);
+    else if (s < 3600)
+        snprintf(buf, len, "%dm%02ds", (int)(s / 60), (int)fmod(s, 60));
+    else
+        snprintf(buf, len, "%dh%02dm", (int)(s / 3600), (int)fmod(s / 60, 60));
+}
+
+void client_format_progress(char *buf, size_t len, const json_t *p)
+{
+    char best[32], el[32], eta[32], gen[32], meshes[48];
+    json_int_t g = json_integer_value(json_object_get(p, "generation"));
+    json_int_t mg = json_integer_value(json_object_get(p, "max_generations"));
+    json_int_t m = json_integer_value(json_object_get(p, "meshes"));
+    json_int_t mi = json_integer_value(json_object_get(p, "max_iterations"));
+    double elapsed = json_number_value(json_object_get(p, "elapsed_s"));
+
+    if (mg > 0)
+        snprintf(gen, sizeof gen, "%" JSON_INTEGER_FORMAT "/%" JSON_INTEGER_FORMAT, g, mg);
+    else
+        snprintf(gen, sizeof gen, "%" JSON_INTEGER_FORMAT, g);
+    if (mi > 0)
+        snprintf(meshes, sizeof meshes, "%" JSON_INTEGER_FORMAT "/%" JSON_INTEGER_FORMAT, m, mi);
+    else
+        snprintf(meshes, sizeof meshes, "%" JSON_INTEGER_FORMAT, m);
+    duration(el, sizeof el, json_object_get(p, "elapsed_s") ? elapsed : NAN);
+    /* ETA from the mesh budget: the GA may stop earlier (convergence), never later */
+    duration(eta, sizeof eta, mi > 0 && m > 0 && m <= mi ? elapsed / (double)m * (double)(mi - m)
+                                                         : NAN);
+    snprintf(buf, len,
+             "gen %s  meshes %s  clones %" JSON_INTEGER_FORMAT "  failures %" JSON_INTEGER_FORMAT
+             "  best %s  elapsed %s  ETA %s",
+             gen, meshes, json_integer_value(json_object_get(p, "clones")),
+             json_integer_value(json_object_get(p, "failures")),
+             client_num(best, sizeof best, json_object_get(p, "best_score")), el, eta);
+}

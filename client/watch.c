@@ -1,0 +1,136 @@
+/* watch.c: `meshtune watch JOB` — follows a job's job.progress notifications until job.done.
+ * On a terminal one line is redrawn in place (\r); piped, every evaluation is a plain line
+ * so logs and scripts can read it. */
+#include "client.h"
+
+#include <string.h>
+#include <unistd.h>
+
+static int done_status(const char *state)
+{
+    return state && !strcmp(state, "done") ? EXIT_OK : EXIT_JOB;
+}
+
+static void print_done(const json_t *p, int tty)
+{
+    char b[32];
+    if (tty)
+        printf("\n");
+    printf("job %" JSON_INTEGER_FORMAT " %s", json_integer_value(json_object_get(p, "job")),
+           json_string_value(json_object_get(p, "state")) ?: "ended");
+    if (json_is_string(json_object_get(p, "stop_reason")))
+        printf(" (%s)", json_string_value(json_object_get(p, "stop_reason")));
+    printf("  best %s\n", client_num(b, sizeof b, json_object_get(p, "best_score")));
+}
+
+int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
+{
+    struct rpc_error e = {0};
+    json_t *r = NULL;
+    int tty = !json && isatty(STDOUT_FILENO);
+    int rc = client_call(cmd, c, "job.watch", json_pack("{s:I}", "job", (json_int_t)job), &r);
+    json_int_t max_generations = 0;
+    char line[512];
+
+    if (rc != EXIT_OK)
+        return rc;
+    if (json) {
+        client_print_json(r);
+    } else {
+        const json_t *p = json_object_get(r, "progress");
+        max_generations = json_integer_value(json_object_get(p, "max_generations"));
+        client_format_progress(line, sizeof line, p);
+        printf(tty ? "\rjob %lld  %s\033[K" : "job %lld  %s\n", job, line);
+    }
+    fflush(stdout);
+    json_decref(r);
+
+    for (;;) {
+        json_t *msg, *params;
+        const char *method;
+        if (rpc_client_next(c, &msg, &method, &params, &e) < 0) {
+            if (tty)
+                printf("\n");
+            fprintf(stderr, "meshtune %s: %s\n", cmd, e.message);
+            return EXIT_UNREACHABLE;
+        }
+        if (json_integer_value(json_object_get(params, "job")) != job) {
+            json_decref(msg);
+            continue;
+        }
+        if (!strcmp(method, "job.done")) {
+            rc = done_status(json_string_value(json_object_get(params, "state")));
+            if (json)
+                client_print_json(msg);
+            else
+                print_done(params, tty);
+            json_decref(msg);
+            fflush(stdout);
+            return rc;
+        }
+        if (!strcmp(method, "job.progress")) {
+            if (json) {
+                client_print_json(msg);
+            } else {
+                /* job.progress does not repeat max_generations: keep the watch answer's */
+                if (!json_object_get(params, "max_generations") && max_generations)
+                    json_object_set_new(params, "max_generations",
+                                        json_integer(max_generations));
+                client_format_progress(line, sizeof line, params);
+                if (tty) {
+                    printf("\rjob %lld  %s\033[K", job, line);
+                } else {
+                    char s[32];
+                    const char *status = json_string_value(json_object_get(params, "status"));
+                    const char *clone = json_string_value(json_object_get(params, "clone"));
+                    printf("job %lld  #%" JSON_INTEGER_FORMAT "  %s  score %s%s%s  %s\n", job,
+                           json_integer_value(json_object_get(params, "seq")),
+                           status ? status : "?",
+                           client_num(s, sizeof s, json_object_get(params, "score")),
+                           clone ? "  clone:" : "", clone ? clone : "", line);
+                }
+            }
+            fflush(stdout);
+        }
+        json_decref(msg);
+    }
+}
+
+int cmd_watch(int argc, char **argv)
+{
+    static const char usage[] = "meshtune watch JOB [--connect ADDR] [--json]";
+    struct client_opts o = {0};
+    struct rpc_client c;
+    long long job = 0;
+    int rc;
+
+    for (int i = 1; i < argc; i++) {
+        int k;
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help")) {
+            printf("usage: %s\n  follows the job until it ends: a live line on a terminal "
+                   "(generation,\n  meshes/max, clones, failures, best score, elapsed, ETA), "
+                   "one line per\n  evaluation when piped, JSON lines with --json\n"
+                   "  exit 0 when the job is done, 5 if it failed or was cancelled\n", usage);
+            return EXIT_OK;
+        }
+        if ((k = client_common_opt("watch", argc, argv, &i, &o)) < 0)
+            return EXIT_USAGE;
+        if (k)
+            continue;
+        if (argv[i][0] == '-' || job) {
+            fprintf(stderr, "meshtune watch: unexpected '%s'\nusage: %s\n", argv[i], usage);
+            return EXIT_USAGE;
+        }
+        if (client_parse_job("watch", argv[i], &job) < 0)
+            return EXIT_USAGE;
+    }
+    if (!job) {
+        fprintf(stderr, "usage: %s\n", usage);
+        return EXIT_USAGE;
+    }
+    if ((rc = client_connect("watch", &o, &c)) != EXIT_OK)
+        return rc;
+    rc = client_watch("watch", &c, job, o.json);
+    rpc_client_close(&c);
+    return rc;
+}
