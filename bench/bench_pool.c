@@ -1,0 +1,326 @@
+/* bench_pool.c: what an evaluation costs through the pool (daemon/pool.c driving the real
+ * meshtune-worker-gmsh) against the same meshing and scoring done in this process through the
+ * Gmsh C API with no pool, on two geometries; then the throughput of 2 workers against 1.
+ * Targets (issue 3): overhead <= 5% on a ~20 ms meshing; 2 workers >= 1.8x of 1 on 2 cores.
+ * Run from the repository root; $BUILD names the build folder (default "build").
+ */
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <gmshc.h>
+
+#include "../daemon/pool.h"
+#include "../mesh/mesh.h"
+#include "../mesh/metric.h"
+
+#define N_EVALS 40  /* timed evaluations per measurement */
+#define N_WARMUP 4  /* first requests load the geometry in each worker */
+#define N_ROUNDS 3  /* each figure is the best of this many rounds */
+#define TARGET_SIZE 0.1
+
+static const char *const geometries[] = {"data/fillet.geo", "tests/data/plate_hole_occ.geo"};
+
+static double now_ms(void)
+{
+    return (double)uv_hrtime() / 1e6;
+}
+
+/* ---- in-process: Gmsh C API, the worker's steps without its process or pipes ---- */
+
+static void gmsh_check(int ierr, const char *what)
+{
+    if (ierr) {
+        fprintf(stderr, "bench_pool: gmsh: %s failed\n", what);
+        exit(1);
+    }
+}
+
+static void gmsh_fixed_options(void)
+{
+    int ierr;
+    gmshOptionSetNumber("General.Terminal", 0, &ierr);
+    gmshOptionSetNumber("General.NumThreads", 1, &ierr);
+    gmshOptionSetNumber("Mesh.MaxNumThreads2D", 1, &ierr);
+}
+
+/* Loads `path` as the worker does: its own model, then every option back to Gmsh's default. */
+static void inproc_load(const char *path, int index)
+{
+    int ierr = 0;
+    char name[32];
+    snprintf(name, sizeof name, "bench-%d", index);
+    gmshModelAdd(name, &ierr);
+    gmsh_check(ierr, "gmshModelAdd");
+    gmshMerge(path, &ierr);
+    gmsh_check(ierr, path);
+    FILE *f = tmpfile();
+    fputs("Delete Options;\n", f);
+    fflush(f);
+    char reset[64];
+    snprintf(reset, sizeof reset, "/proc/self/fd/%d", fileno(f));
+    gmshMerge(reset, &ierr);
+    fclose(f);
+    gmsh_fixed_options();
+}
+
+/* Meshes the current model from scratch, converts the surface mesh and scores it. */
+static double inproc_eval(struct metric_workspace *ws, size_t *nelems)
+{
+    int ierr = 0;
+    gmshModelMeshClear(NULL, 0, &ierr);
+    gmshModelMeshGenerate(2, &ierr);
+    gmsh_check(ierr, "gmshModelMeshGenerate");
+
+    struct mesh m;
+    mesh_init(&m);
+    size_t *ntags = NULL, nn = 0, nc = 0, np = 0;
+    double *coord = NULL, *param = NULL;
+    gmshModelMeshGetNodes(&ntags, &nn, &coord, &nc, &param, &np, -1, -1, 0, 0, &ierr);
+    size_t maxtag = 0;
+    for (size_t i = 0; i < nn; i++)
+        maxtag = ntags[i] > maxtag ? ntags[i] : maxtag;
+    uint32_t *index = malloc((maxtag + 1) * sizeof *index);
+    for (size_t i = 0; i < nn; i++)
+        index[ntags[i]] =
+            (uint32_t)mesh_add_node(&m, ntags[i], coord[3 * i], coord[3 * i + 1], coord[3 * i + 2]);
+
+    int *dimtags = NULL;
+    size_t ndimtags = 0;
+    gmshModelGetEntities(&dimtags, &ndimtags, 2, &ierr);
+    for (size_t e = 0; e < ndimtags / 2; e++) {
+        int *types = NULL;
+        size_t ntypes = 0, **etags = NULL, *etags_n = NULL, etags_nn = 0;
+        size_t **enodes = NULL, *enodes_n = NULL, enodes_nn = 0;
+        gmshModelMeshGetElements(&types, &ntypes, &etags, &etags_n, &etags_nn, &enodes,
+                                 &enodes_n, &enodes_nn, 2, dimtags[2 * e + 1], &ierr);
+        for (size_t t = 0; t < ntypes; t++) {
+            int nper = mesh_gmsh_type_nodes(types[t]);
+            for (size_t k = 0; k < etags_n[t]; k++) {
+                uint32_t idx[9];
+                for (int j = 0; j < nper && j < 9; j++)
+                    idx[j] = index[enodes[t][k * (size_t)nper + (size_t)j]];
+                mesh_add_elem(&m, types[t], etags[t][k], dimtags[2 * e + 1], idx);
+            }
+        }
+        for (size_t t = 0; t < etags_nn; t++)
+            gmshFree(etags[t]);
+        for (size_t t = 0; t < enodes_nn; t++)
+            gmshFree(enodes[t]);
+        gmshFree(types);
+        gmshFree(etags);
+        gmshFree(etags_n);
+        gmshFree(enodes);
+        gmshFree(enodes_n);
+    }
+    gmshFree(dimtags);
+    gmshFree(ntags);
+    gmshFree(coord);
+    gmshFree(param);
+    free(index);
+
+    struct metric_stats st;
+    struct metric_settings s;
+    struct metric_score sc;
+    metric_settings_default(&s);
+    s.size = TARGET_SIZE;
+    if (metric_measure_ws(&m, 0, ws, &st) != 0) {
+        fprintf(stderr, "bench_pool: metric_measure failed\n");
+        exit(1);
+    }
+    metric_score(&st, &s, &sc);
+    *nelems = m.nelems;
+    mesh_free(&m);
+    return sc.total;
+}
+
+/* Mean milliseconds per in-process evaluation of geometry `g`. */
+static double inproc_measure(int g, size_t *nelems)
+{
+    struct metric_workspace ws = METRIC_WORKSPACE_INIT;
+    int ierr = 0;
+    char name[32];
+    snprintf(name, sizeof name, "bench-%d", g);
+    gmshModelSetCurrent(name, &ierr);
+    for (int i = 0; i < N_WARMUP; i++)
+        inproc_eval(&ws, nelems);
+    double t0 = now_ms();
+    for (int i = 0; i < N_EVALS; i++)
+        inproc_eval(&ws, nelems);
+    double ms = (now_ms() - t0) / N_EVALS;
+    metric_workspace_free(&ws);
+    return ms;
+}
+
+/* ---- through the pool ---- */
+
+struct batch {
+    int left;
+    int failed;
+    double worker_ms;  /* sum of the workers' own mesh_ms + score_ms */
+    json_int_t nelems;
+};
+
+static void on_done(const struct pool_result *r, void *data)
+{
+    struct batch *b = data;
+    b->left--;
+    if (r->status != POOL_OK) {
+        fprintf(stderr, "bench_pool: evaluation failed: %s\n", r->reason);
+        b->failed++;
+        return;
+    }
+    if (!json_object_get(r->response, "mesh_ms"))
+        return; /* a describe answer */
+    b->worker_ms += json_number_value(json_object_get(r->response, "mesh_ms")) +
+                    json_number_value(json_object_get(r->response, "score_ms"));
+    b->nelems =
+        json_integer_value(json_object_get(json_object_get(r->response, "stats"), "elements"));
+}
+
+/* geo NULL: "describe" requests, which the worker answers itself without forking or meshing.
+ * All n are queued at once, so every worker of the adapter stays busy. */
+static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, const char *geo,
+                      int n, struct batch *b)
+{
+    memset(b, 0, sizeof *b);
+    b->left = n;
+    for (int i = 0; i < n; i++) {
+        json_t *req = geo ? json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
+                                      "path", geo, "metric", "size", TARGET_SIZE, "params")
+                          : json_pack("{s:s}", "op", "describe");
+        if (pool_submit(pool, adapter, req, on_done, b) != 0) {
+            fprintf(stderr, "bench_pool: pool_submit failed\n");
+            exit(1);
+        }
+    }
+    while (b->left > 0)
+        uv_run(loop, UV_RUN_ONCE);
+    if (b->failed) {
+        fprintf(stderr, "bench_pool: %d evaluations failed\n", b->failed);
+        exit(1);
+    }
+}
+
+/* Wall milliseconds per evaluation through `adapter` (all its workers busy), and the workers'
+ * own mean meshing + scoring time. */
+static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapter,
+                           unsigned workers, const char *geo, double *worker_ms,
+                           json_int_t *nelems)
+{
+    struct batch b;
+    int n = N_EVALS * (int)workers;
+    double t0 = now_ms();
+    run_batch(loop, pool, adapter, geo, n, &b);
+    double ms = (now_ms() - t0) / n;
+    *worker_ms = b.worker_ms / n;
+    *nelems = b.nelems;
+    return ms;
+}
+
+static void add_adapter(struct pool *pool, const char *name, const char *worker,
+                        unsigned instances)
+{
+    struct adapter_entry e = {.name = (char *)name, .executable = (char *)worker,
+                              .instances = instances, .timeout_ms = 30000};
+    char err[256];
+    if (pool_add(pool, &e, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_pool: %s\n", err);
+        exit(1);
+    }
+}
+
+static void on_closed(struct pool *pool)
+{
+    (void)pool;
+}
+
+static double min2(double a, double b)
+{
+    return a < b ? a : b;
+}
+
+int main(void)
+{
+    const char *build = getenv("BUILD");
+    char rel[PATH_MAX], worker[PATH_MAX], geo[2][PATH_MAX];
+    snprintf(rel, sizeof rel, "%s/meshtune-worker-gmsh", build && *build ? build : "build");
+    if (!realpath(rel, worker)) {
+        fprintf(stderr, "bench_pool: %s: build the workers first (make)\n", rel);
+        return 1;
+    }
+    for (int g = 0; g < 2; g++)
+        if (!realpath(geometries[g], geo[g])) {
+            fprintf(stderr, "bench_pool: %s: run from the repository root\n", geometries[g]);
+            return 1;
+        }
+
+    int ierr = 0;
+    gmshInitialize(0, NULL, 0, &ierr);
+    gmsh_check(ierr, "gmshInitialize");
+    gmsh_fixed_options();
+    for (int g = 0; g < 2; g++)
+        inproc_load(geo[g], g);
+
+    /* One pool, two adapters over the same worker binary: "one" with 1 worker, "two" with 2.
+     * Idle workers cost nothing, so both stay up for the whole run. */
+    uv_loop_t loop;
+    struct pool pool;
+    uv_loop_init(&loop);
+    pool_init(&pool, &loop, NULL);
+    add_adapter(&pool, "one", worker, 1);
+    add_adapter(&pool, "two", worker, 2);
+    struct batch b;
+    for (int g = 0; g < 2; g++) { /* every worker loads both geometries before timing */
+        run_batch(&loop, &pool, "one", geo[g], N_WARMUP, &b);
+        run_batch(&loop, &pool, "two", geo[g], 2 * N_WARMUP, &b);
+    }
+
+    double load[3] = {0, 0, 0};
+    getloadavg(load, 3);
+    printf("load average before: %.2f on %u cores (other work on the machine skews every "
+           "number; each is the best of %d rounds)\n", load[0], uv_available_parallelism(),
+           N_ROUNDS);
+    double rt = 1e9;
+    for (int r = 0; r < N_ROUNDS; r++) {
+        double t0 = now_ms();
+        run_batch(&loop, &pool, "one", NULL, 10 * N_EVALS, &b);
+        rt = min2(rt, (now_ms() - t0) / (10 * N_EVALS));
+    }
+    printf("pool round trip of a describe request (JSON, pipes, loop; no fork, no mesh): "
+           "%.3f ms\n", rt);
+    printf("%d evaluations per measurement after %d warm-up ones; in-process = Gmsh C API "
+           "mesh + convert + score here, no pool\n", N_EVALS, N_WARMUP);
+    printf("%-30s %8s %10s %10s %10s %9s %9s %10s %9s\n", "geometry", "elements", "in-proc ms",
+           "pool-1 ms", "worker ms", "overhead", "pool part", "pool-2 ms", "speed-up");
+    for (int g = 0; g < 2; g++) {
+        size_t ne_in = 0;
+        json_int_t ne1 = 0, ne2 = 0;
+        double in = 1e9, p1 = 1e9, p2 = 1e9, w1 = 1e9, w2;
+        for (int r = 0; r < N_ROUNDS; r++) {
+            double w;
+            in = min2(in, inproc_measure(g, &ne_in));
+            double t = pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1);
+            if (t < p1) {
+                p1 = t;
+                w1 = w;
+            }
+            p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w2, &ne2));
+        }
+        printf("%-30s %8zu %10.2f %10.2f %10.2f %+8.1f%% %8.1f%% %10.2f %8.2fx\n", geometries[g],
+               ne_in, in, p1, w1, 100.0 * (p1 / in - 1.0), 100.0 * rt / in, p2, p1 / p2);
+        if ((json_int_t)ne_in != ne1)
+            printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
+                   (long long)ne1, ne_in);
+    }
+    printf("overhead = pool-1 / in-proc - 1 (target <= 5%%), of which \"pool part\" = the describe "
+           "round trip / in-proc;\nworker ms = the worker's own mesh_ms + score_ms (measured in "
+           "its forked evaluation child);\npool-1 - worker ms - round trip = the worker's fork "
+           "per evaluation; speed-up = throughput of 2 workers / 1 (target >= 1.8x)\n");
+    pool_close(&pool, on_closed);
+    uv_run(&loop, UV_RUN_DEFAULT);
+    uv_loop_close(&loop);
+    gmshFinalize(&ierr);
+    return 0;
+}
