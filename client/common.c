@@ -309,7 +309,7 @@ const char *client_num(char *buf, size_t len, const json_t *v)
     if (json_is_integer(v))
         snprintf(buf, len, "%" JSON_INTEGER_FORMAT, json_integer_value(v));
     else if (json_is_number(v))
-        snprintf(buf, len, "%.4f", json_number_value(v));
+        snprintf(buf, len, "%.6g", json_number_value(v));
     else if (json_is_boolean(v))
         snprintf(buf, len, "%s", json_is_true(v) ? "true" : "false");
     else if (json_is_string(v))

@@ -4,7 +4,15 @@
 #include "client.h"
 
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
+}
 
 static int done_status(const char *state)
 {
@@ -29,7 +37,8 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
     json_t *r = NULL;
     int tty = !json && isatty(STDOUT_FILENO);
     int rc = client_call(cmd, c, "job.watch", json_pack("{s:I}", "job", (json_int_t)job), &r);
-    json_int_t max_generations = 0;
+    json_int_t max_generations = 0, max_iterations = 0;
+    double start = now_s(), elapsed0 = 0;
     char line[512];
 
     if (rc != EXIT_OK)
@@ -39,6 +48,8 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
     } else {
         const json_t *p = json_object_get(r, "progress");
         max_generations = json_integer_value(json_object_get(p, "max_generations"));
+        max_iterations = json_integer_value(json_object_get(p, "max_iterations"));
+        elapsed0 = json_number_value(json_object_get(p, "elapsed_s"));
         client_format_progress(line, sizeof line, p);
         printf(tty ? "\rjob %lld  %s\033[K" : "job %lld  %s\n", job, line);
     }
@@ -72,10 +83,16 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
             if (json) {
                 client_print_json(msg);
             } else {
-                /* job.progress does not repeat max_generations: keep the watch answer's */
+                /* What a notification leaves out comes from the watch answer (limits) or
+                 * from our own clock (elapsed since that answer). */
                 if (!json_object_get(params, "max_generations") && max_generations)
                     json_object_set_new(params, "max_generations",
                                         json_integer(max_generations));
+                if (!json_object_get(params, "max_iterations") && max_iterations)
+                    json_object_set_new(params, "max_iterations", json_integer(max_iterations));
+                if (!json_object_get(params, "elapsed_s"))
+                    json_object_set_new(params, "elapsed_s",
+                                        json_real(elapsed0 + now_s() - start));
                 client_format_progress(line, sizeof line, params);
                 if (tty) {
                     printf("\rjob %lld  %s\033[K", job, line);
