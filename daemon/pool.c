@@ -255,6 +255,16 @@ static void on_worker_timer_closed(uv_handle_t *h)
 
 static void worker_timer(struct pool_worker *w, enum timer_action action, uint64_t ms);
 
+/* The pool's own remarks about a worker go where the worker's stderr goes. */
+static void pool_note(const struct pool_worker *w, const char *line)
+{
+    const struct pool *pool = w->ad->pool;
+    if (pool->opt.log)
+        pool->opt.log(w->name, line, pool->opt.log_data);
+    else
+        fprintf(stderr, "%s: %s\n", w->name, line);
+}
+
 /* Signals the worker's whole process group: a meshing child the worker forked must not outlive
  * it. The group id is the pid because workers start in their own session. */
 static void worker_signal(struct pool_worker *w, int sig)
@@ -420,6 +430,8 @@ static void worker_garbage(struct pool_worker *w, const char *fmt, ...)
     if (req) {
         w->failures++;
         request_finish(req, POOL_FAILED, NULL, reason);
+    } else {
+        pool_note(w, reason); /* nobody's request carries it: tell the operator */
     }
 }
 
@@ -617,7 +629,6 @@ static void on_out_read(uv_stream_t *s, ssize_t nread, const uv_buf_t *buf)
 
 static void worker_log(struct pool_worker *w, const char *line, size_t len)
 {
-    struct pool *pool = w->ad->pool;
     char tmp[POOL_ERRLINE + 1];
     if (len > POOL_ERRLINE)
         len = POOL_ERRLINE;
@@ -626,10 +637,7 @@ static void worker_log(struct pool_worker *w, const char *line, size_t len)
     if (len > 0 && tmp[len - 1] == '\r')
         tmp[--len] = '\0';
     copy_truncated(w->lastlog, sizeof w->lastlog, tmp);
-    if (pool->opt.log)
-        pool->opt.log(w->name, tmp, pool->opt.log_data);
-    else
-        fprintf(stderr, "%s: %s\n", w->name, tmp);
+    pool_note(w, tmp);
 }
 
 static void on_err_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
@@ -763,12 +771,7 @@ static void worker_start(struct pool_worker *w)
     if (r < 0) {
         snprintf(ad->start_error, sizeof ad->start_error, "cannot start worker: %s: %s",
                  ad->argv[0], uv_strerror(r));
-        char line[POOL_REASON + 8];
-        snprintf(line, sizeof line, "%s", ad->start_error);
-        if (pool->opt.log)
-            pool->opt.log(w->name, line, pool->opt.log_data);
-        else
-            fprintf(stderr, "%s: %s\n", w->name, line);
+        pool_note(w, ad->start_error);
         w->unproductive++;
         w->state = W_REAPING;
         worker_close_handles(w);

@@ -424,6 +424,37 @@ Test(pool, answer_written_just_before_exit_is_not_lost)
     close_pool();
 }
 
+/* Pipes deliver what they like: an answer cut into pieces is still one answer. */
+Test(pool, answer_in_pieces_is_reassembled)
+{
+    start_pool(NULL);
+    add_adapter("fake", fake_path, 1, 5000);
+    struct outcome o = {0};
+    ask("chunked", &o);
+    assert_ok(&o);
+    outcome_clear(&o);
+    close_pool();
+}
+
+/* A second answer to one request: the first completes it, the second is garbage from an idle
+ * worker, which is replaced; nobody's request fails for it. */
+Test(pool, unsolicited_line_replaces_the_worker_without_failing_anyone)
+{
+    start_pool(NULL);
+    add_adapter("fake", fake_path, 1, 5000);
+    struct outcome o = {0};
+    ask("twice", &o);
+    assert_ok(&o);
+    outcome_clear(&o);
+    run_for(300);
+    cr_assert_eq(info(0).restarts, 1);
+    cr_assert_eq(info(0).failures, 0);
+    ask("echo", &o);
+    assert_ok(&o);
+    outcome_clear(&o);
+    close_pool();
+}
+
 Test(pool, timeout_fails_the_request_and_the_next_one_succeeds)
 {
     struct pool_options opt = {.timeout_grace_ms = 200, .kill_grace_ms = 300};

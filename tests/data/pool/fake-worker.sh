@@ -24,6 +24,9 @@ while IFS= read -r line; do
     segv)      kill -SEGV $$ ;;
     abort)     kill -ABRT $$ ;;
     answer-then-exit) printf '{"id":%s,"status":"ok"}\n' "$id"; exit 0 ;;
+    chunked)   printf '{"id":'; sleep 0.1; printf '%s,"stat' "$id"; sleep 0.1; printf 'us":"ok"}\n' ;;
+    twice)     printf '{"id":%s,"status":"ok"}\n' "$id"; sleep 0.1
+               printf '{"id":%s,"status":"ok"}\n' "$id" ;;
     fork-orphan) sleep 1000 & printf '{"id":%s,"status":"ok","child":%s}\n' "$id" "$!" ;;
     *)         printf '{"id":%s,"status":"failed","reason":"unknown op"}\n' "$id" ;;
     esac
