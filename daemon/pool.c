@@ -1,91 +1,28 @@
-/* pool.c: worker processes per adapter, one request in flight per worker, and every way a worker
- * can fail turned into a failed evaluation. Not a scheduler: requests are served in submission
- * order per adapter, and what they mean is the worker's business (adapters/PROTOCOL.md).
- *
- * A worker's life: worker_start() spawns it (own session, so pid == process group id) and opens
- * four handles (process, stdin, stdout, stderr). It ends when exit status *and* EOF on stdout and
- * stderr have all been seen (or the drain timer gives up on EOF): worker_reap() fails whatever
- * was still in flight, closes the four handles, and when the last close callback has run
- * (worker_gone()) the worker is restarted, after a backoff if its lives keep ending without a
- * single answer. One per-worker timer serves each phase in turn (request timeout, kill
- * escalation, drain, restart), so `action` says what it is armed for.
+/* pool.c: N worker processes per adapter, requests served in submission order per adapter with
+ * one in flight per worker, and the callbacks that tell the caller what became of each. Not a
+ * scheduler, and not the life of a worker process (daemon/pool_worker.c): this file owns the
+ * adapters, their queues and the pool's shutdown.
  */
 #include "pool.h"
 
-#include <errno.h>
 #include <signal.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "pool_worker.h"
 
 #define POOL_DEFAULT_MAX_LINE (1u << 20)
 #define POOL_DEFAULT_KILL_GRACE_MS 2000
 #define POOL_DEFAULT_DRAIN_MS 1000
 #define POOL_DEFAULT_RESTART_BASE_MS 100
 #define POOL_DEFAULT_RESTART_MAX_MS 30000
-#define POOL_ERRLINE 1024 /* longest stderr piece forwarded at once */
-#define POOL_REASON 512
-
-struct pool_request {
-    struct pool_request *next;
-    char *line;          /* the encoded request with its '\n'; handed to the write once sent */
-    size_t len;
-    json_t *caller_id;   /* the caller's "id" (owned) or NULL */
-    uint64_t id;         /* the pool's id, the one the worker must echo */
-    pool_done_cb *cb;
-    void *data;
-    char reason[POOL_REASON]; /* for a failure delivered later from pool->deliver */
-    char worker[64];
-};
-
-/* Only `line` outlives the request: a write may still be pending when its request has failed. */
-struct pool_write {
-    uv_write_t req;
-    char *buf;
-};
-
-enum worker_state {
-    W_DOWN,     /* no process and its handles are closed; a restart may be pending */
-    W_IDLE,     /* running, nothing in flight */
-    W_BUSY,     /* running, one request in flight; timer: the request's timeout */
-    W_STOPPING, /* being stopped (timeout, garbage, shutdown); timer: the next escalation */
-    W_REAPING,  /* dead and drained, its four handles closing */
-};
-
-enum timer_action { T_NONE, T_TIMEOUT, T_TERM, T_KILL, T_DRAIN, T_RESTART };
-
-struct pool_worker {
-    struct pool_adapter *ad;
-    char name[64];
-    uv_process_t proc;
-    uv_pipe_t in, out, err;
-    unsigned proc_handles; /* of the four above, how many are open (or closing) */
-    uv_timer_t timer;
-    enum timer_action action;
-    enum worker_state state;
-    int pid;
-    int exited, out_eof, err_eof;
-    int64_t exit_status;
-    int term_signal;
-    int discard;        /* stdout is no longer trusted: read and drop until EOF */
-    int answered;       /* this life answered at least one request */
-    unsigned unproductive; /* consecutive lives that ended without an answer */
-    struct pool_request *inflight;
-    char doom[POOL_REASON]; /* set when the pool kills the worker with a request in flight */
-    char *line;         /* stdout bytes not yet cut into lines; up to max_line + 1 */
-    size_t line_len, line_cap;
-    char errline[POOL_ERRLINE + 1];
-    size_t errline_len;
-    char lastlog[200];  /* last stderr line, quoted in "exited with status" reasons */
-    uint64_t requests, failures, restarts, starts;
-};
 
 struct pool_adapter {
     struct pool *pool;
     char *name;
     char **argv;
-    unsigned timeout_ms;
+    struct pool_worker_config cfg; /* what its workers borrow */
     unsigned nworkers;
     struct pool_worker *workers;
     struct pool_request *queue_head, *queue_tail;
@@ -93,46 +30,7 @@ struct pool_adapter {
     char start_error[POOL_REASON]; /* why the last start failed; "" once a worker runs */
 };
 
-static void worker_start(struct pool_worker *w);
-static void worker_dispatch(struct pool_worker *w);
-static void on_handle_closed(uv_handle_t *h);
-
-/* ---- small helpers ---- */
-
-static const char *signal_name(int sig)
-{
-    switch (sig) {
-    case SIGSEGV: return "SIGSEGV";
-    case SIGABRT: return "SIGABRT";
-    case SIGKILL: return "SIGKILL";
-    case SIGBUS: return "SIGBUS";
-    case SIGFPE: return "SIGFPE";
-    case SIGILL: return "SIGILL";
-    case SIGTERM: return "SIGTERM";
-    case SIGINT: return "SIGINT";
-    case SIGHUP: return "SIGHUP";
-    case SIGQUIT: return "SIGQUIT";
-    case SIGPIPE: return "SIGPIPE";
-    case SIGTRAP: return "SIGTRAP";
-    case SIGSYS: return "SIGSYS";
-    case SIGXCPU: return "SIGXCPU";
-    case SIGXFSZ: return "SIGXFSZ";
-    case SIGALRM: return "SIGALRM";
-    case SIGUSR1: return "SIGUSR1";
-    case SIGUSR2: return "SIGUSR2";
-    default: return NULL;
-    }
-}
-
-/* snprintf("%s") without the truncation warning: here cutting is the point. */
-static void copy_truncated(char *dst, size_t size, const char *src)
-{
-    size_t n = strlen(src);
-    if (n >= size)
-        n = size - 1;
-    memcpy(dst, src, n);
-    dst[n] = '\0';
-}
+/* ---- requests ---- */
 
 static void request_free(struct pool_request *req)
 {
@@ -156,24 +54,15 @@ static void request_finish(struct pool_request *req, enum pool_status status, js
     request_free(req);
 }
 
-static void deliver_deferred(struct pool *pool);
-
-static void on_deliver(uv_timer_t *t)
+static void list_append(struct pool_request **head, struct pool_request **tail,
+                        struct pool_request *req)
 {
-    deliver_deferred(t->data);
-}
-
-static void defer_failure(struct pool *pool, struct pool_request *req, const char *reason)
-{
-    snprintf(req->reason, sizeof req->reason, "%s", reason);
     req->next = NULL;
-    if (pool->deferred_tail)
-        pool->deferred_tail->next = req;
+    if (*tail)
+        (*tail)->next = req;
     else
-        pool->deferred_head = req;
-    pool->deferred_tail = req;
-    if (!pool->closing)
-        uv_timer_start(&pool->deliver, on_deliver, 0, 0);
+        *head = req;
+    *tail = req;
 }
 
 /* Pops the head each time, so a callback that closes the pool (which drains this list itself)
@@ -187,6 +76,21 @@ static void deliver_deferred(struct pool *pool)
             pool->deferred_tail = NULL;
         request_finish(req, POOL_FAILED, NULL, req->reason);
     }
+}
+
+static void on_deliver(uv_timer_t *t)
+{
+    deliver_deferred(t->data);
+}
+
+/* A failure decided where the callback must not run yet (inside pool_submit): delivered from
+ * the loop. */
+static void defer_failure(struct pool *pool, struct pool_request *req, const char *reason)
+{
+    snprintf(req->reason, sizeof req->reason, "%s", reason);
+    list_append(&pool->deferred_head, &pool->deferred_tail, req);
+    if (!pool->closing)
+        uv_timer_start(&pool->deliver, on_deliver, 0, 0);
 }
 
 static struct pool_request *queue_pop(struct pool_adapter *ad)
@@ -205,7 +109,7 @@ static struct pool_request *queue_pop(struct pool_adapter *ad)
 static int adapter_has_live_worker(const struct pool_adapter *ad)
 {
     for (unsigned i = 0; i < ad->nworkers; i++)
-        if (ad->workers[i].state == W_IDLE || ad->workers[i].state == W_BUSY)
+        if (pool_worker_live(&ad->workers[i]))
             return 1;
     return 0;
 }
@@ -221,15 +125,42 @@ static void adapter_fail_queue_if_dead(struct pool_adapter *ad)
         defer_failure(ad->pool, req, ad->start_error);
 }
 
-static void pool_handle_closed(struct pool *pool)
+/* ---- what the workers tell us ---- */
+
+static void on_worker_finish(struct pool_worker *w, struct pool_request *req,
+                             enum pool_status status, json_t *response, const char *reason)
 {
-    if (--pool->open_handles > 0 || !pool->closing)
+    (void)w;
+    request_finish(req, status, response, reason);
+}
+
+/* Never calls user code: pool_worker_init() may call it from inside pool_add(). */
+static void on_worker_idle(struct pool_worker *w)
+{
+    struct pool_adapter *ad = w->data;
+    ad->start_error[0] = '\0';
+    if (ad->pool->closing)
         return;
+    struct pool_request *req = queue_pop(ad);
+    if (req)
+        pool_worker_send(w, req);
+}
+
+static void on_worker_down(struct pool_worker *w, const char *start_error)
+{
+    struct pool_adapter *ad = w->data;
+    if (start_error)
+        snprintf(ad->start_error, sizeof ad->start_error, "%s", start_error);
+    adapter_fail_queue_if_dead(ad);
+}
+
+static void pool_finish_close(struct pool *pool)
+{
     /* Every handle is closed: nothing can call back into the pool any more. */
     for (size_t i = 0; i < pool->nadapters; i++) {
         struct pool_adapter *ad = pool->adapters[i];
         for (unsigned k = 0; k < ad->nworkers; k++)
-            free(ad->workers[k].line);
+            pool_worker_free(&ad->workers[k]);
         free(ad->workers);
         adapters_config_argv_free(ad->argv);
         free(ad->name);
@@ -242,550 +173,30 @@ static void pool_handle_closed(struct pool *pool)
         pool->close_cb(pool);
 }
 
-static void on_pool_timer_closed(uv_handle_t *h)
+/* `open_handles` counts the deliver timer and each worker that has not reported `closed`. */
+static void pool_unref(struct pool *pool)
 {
-    pool_handle_closed(h->data);
+    if (--pool->open_handles == 0 && pool->closing)
+        pool_finish_close(pool);
 }
 
-static void on_worker_timer_closed(uv_handle_t *h)
+static void on_worker_closed(struct pool_worker *w)
 {
-    struct pool_worker *w = h->data;
-    pool_handle_closed(w->ad->pool);
+    struct pool_adapter *ad = w->data;
+    pool_unref(ad->pool);
 }
 
-static void worker_timer(struct pool_worker *w, enum timer_action action, uint64_t ms);
-
-/* The pool's own remarks about a worker go where the worker's stderr goes. */
-static void pool_note(const struct pool_worker *w, const char *line)
+static void on_deliver_closed(uv_handle_t *h)
 {
-    const struct pool *pool = w->ad->pool;
-    if (pool->opt.log)
-        pool->opt.log(w->name, line, pool->opt.log_data);
-    else
-        fprintf(stderr, "%s: %s\n", w->name, line);
+    pool_unref(h->data);
 }
 
-/* Signals the worker's whole process group: a meshing child the worker forked must not outlive
- * it. The group id is the pid because workers start in their own session. */
-static void worker_signal(struct pool_worker *w, int sig)
-{
-    if (w->pid <= 0 || w->exited)
-        return;
-    if (kill(-w->pid, sig) != 0)
-        uv_process_kill(&w->proc, sig);
-}
-
-/* ---- the end of a worker's life ---- */
-
-static void worker_close_handles(struct pool_worker *w)
-{
-    uv_handle_t *hs[] = {(uv_handle_t *)&w->proc, (uv_handle_t *)&w->in, (uv_handle_t *)&w->out,
-                         (uv_handle_t *)&w->err};
-    for (size_t i = 0; i < sizeof hs / sizeof hs[0]; i++)
-        if (!uv_is_closing(hs[i]))
-            uv_close(hs[i], on_handle_closed);
-}
-
-static void exit_reason(const struct pool_worker *w, char *buf, size_t len)
-{
-    const char *sig = signal_name(w->term_signal);
-    if (w->ad->pool->closing && !w->doom[0])
-        snprintf(buf, len, "pool closed before the worker answered");
-    else if (w->doom[0])
-        snprintf(buf, len, "%s", w->doom);
-    else if (w->term_signal && sig)
-        snprintf(buf, len, "mesher crashed: %s", sig);
-    else if (w->term_signal)
-        snprintf(buf, len, "mesher crashed: signal %d", w->term_signal);
-    else if (w->lastlog[0])
-        snprintf(buf, len, "worker exited with status %lld before answering (last log: %s)",
-                 (long long)w->exit_status, w->lastlog);
-    else
-        snprintf(buf, len, "worker exited with status %lld before answering",
-                 (long long)w->exit_status);
-}
-
-/* Dead and drained (or given up on): no more answers can come. */
-static void worker_reap(struct pool_worker *w)
-{
-    struct pool_adapter *ad = w->ad;
-    char reason[POOL_REASON];
-
-    uv_timer_stop(&w->timer);
-    w->action = T_NONE;
-    exit_reason(w, reason, sizeof reason);
-    if (!w->answered) {
-        w->unproductive++;
-        if (!w->inflight && !ad->pool->closing && !w->doom[0]) {
-            /* Died before it was given anything: a start failure, not a request's fault. */
-            const char *sig = signal_name(w->term_signal);
-            if (w->term_signal)
-                snprintf(ad->start_error, sizeof ad->start_error,
-                         "cannot start worker: %s died at startup of signal %d (%s)",
-                         ad->argv[0], w->term_signal, sig ? sig : "?");
-            else
-                snprintf(ad->start_error, sizeof ad->start_error,
-                         "cannot start worker: %s exited with status %lld at startup%s%s%s",
-                         ad->argv[0], (long long)w->exit_status,
-                         w->lastlog[0] ? " (last log: " : "", w->lastlog,
-                         w->lastlog[0] ? ")" : "");
-        }
-    } else {
-        w->unproductive = 0;
-    }
-    struct pool_request *req = w->inflight;
-    w->inflight = NULL;
-    w->state = W_REAPING;
-    worker_close_handles(w);
-    if (req) {
-        w->failures++;
-        request_finish(req, POOL_FAILED, NULL, reason);
-    }
-}
-
-static void worker_maybe_reap(struct pool_worker *w)
-{
-    if (w->state == W_REAPING || w->state == W_DOWN)
-        return;
-    if (w->exited && w->out_eof && w->err_eof)
-        worker_reap(w);
-}
-
-static uint64_t restart_delay(const struct pool_worker *w)
-{
-    const struct pool_options *o = &w->ad->pool->opt;
-    if (w->unproductive == 0)
-        return 0;
-    uint64_t d = o->restart_base_ms;
-    for (unsigned i = 1; i < w->unproductive && d < o->restart_max_ms; i++)
-        d *= 2;
-    return d < o->restart_max_ms ? d : o->restart_max_ms;
-}
-
-/* The last of the four handles is closed: the worker struct may be reused for a new process. */
-static void worker_gone(struct pool_worker *w)
-{
-    struct pool *pool = w->ad->pool;
-    w->state = W_DOWN;
-    w->pid = 0;
-    if (pool->closing) {
-        uv_close((uv_handle_t *)&w->timer, on_worker_timer_closed);
-        return;
-    }
-    adapter_fail_queue_if_dead(w->ad);
-    worker_timer(w, T_RESTART, restart_delay(w));
-}
-
-static void on_handle_closed(uv_handle_t *h)
-{
-    struct pool_worker *w = h->data;
-    struct pool *pool = w->ad->pool;
-    /* worker_gone() may close the timer, which keeps open_handles above zero until it is
-     * closed, so the pool cannot finish under our feet here. */
-    if (--w->proc_handles == 0)
-        worker_gone(w);
-    pool_handle_closed(pool);
-}
-
-static void on_worker_exit(uv_process_t *proc, int64_t exit_status, int term_signal)
-{
-    struct pool_worker *w = proc->data;
-    /* Anything left in the group (a meshing child) is an orphan now: take it down before the
-     * group id can be reused. */
-    if (w->pid > 0)
-        kill(-w->pid, SIGKILL);
-    w->exited = 1;
-    w->exit_status = exit_status;
-    w->term_signal = term_signal;
-    if (w->out_eof && w->err_eof)
-        worker_reap(w);
-    else
-        worker_timer(w, T_DRAIN, w->ad->pool->opt.drain_ms);
-}
-
-/* ---- garbage, timeouts, escalation ---- */
-
-/* The worker said something that is not an answer to its request: its state is unknown, so it
- * is killed at once and its request fails with what was wrong. */
-static void worker_garbage(struct pool_worker *w, const char *fmt, ...)
-{
-    char what[POOL_REASON - 32], reason[POOL_REASON];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(what, sizeof what, fmt, ap);
-    va_end(ap);
-    snprintf(reason, sizeof reason, "worker answered garbage: %s", what);
-
-    struct pool_request *req = w->inflight;
-    w->inflight = NULL;
-    w->discard = 1;
-    w->line_len = 0;
-    snprintf(w->doom, sizeof w->doom, "%s", reason);
-    if (w->action == T_TIMEOUT) { /* keep a drain or escalation timer running */
-        uv_timer_stop(&w->timer);
-        w->action = T_NONE;
-    }
-    w->state = W_STOPPING;
-    worker_signal(w, SIGKILL);
-    if (req) {
-        w->failures++;
-        request_finish(req, POOL_FAILED, NULL, reason);
-    } else {
-        pool_note(w, reason); /* nobody's request carries it: tell the operator */
-    }
-}
-
-static void on_timer(uv_timer_t *t)
-{
-    struct pool_worker *w = t->data;
-    struct pool *pool = w->ad->pool;
-    enum timer_action action = w->action;
-    w->action = T_NONE;
-
-    switch (action) {
-    case T_TIMEOUT: {
-        /* The worker enforces the timeout on its own meshing child; getting here means the
-         * worker itself stopped answering. Fail now rather than after the kill grace. */
-        char reason[POOL_REASON];
-        snprintf(reason, sizeof reason, "timeout after %g s", w->ad->timeout_ms / 1000.0);
-        struct pool_request *req = w->inflight;
-        w->inflight = NULL;
-        w->discard = 1;
-        snprintf(w->doom, sizeof w->doom, "%s", reason);
-        w->state = W_STOPPING;
-        worker_signal(w, SIGTERM);
-        worker_timer(w, T_KILL, pool->opt.kill_grace_ms);
-        if (req) {
-            w->failures++;
-            request_finish(req, POOL_FAILED, NULL, reason);
-        }
-        break;
-    }
-    case T_TERM:
-        worker_signal(w, SIGTERM);
-        worker_timer(w, T_KILL, pool->opt.kill_grace_ms);
-        break;
-    case T_KILL:
-        worker_signal(w, SIGKILL);
-        break;
-    case T_DRAIN:
-        /* Exited, but something (a grandchild that left the group) still holds a pipe. */
-        uv_read_stop((uv_stream_t *)&w->out);
-        uv_read_stop((uv_stream_t *)&w->err);
-        w->out_eof = w->err_eof = 1;
-        worker_maybe_reap(w);
-        break;
-    case T_RESTART:
-        if (!pool->closing)
-            worker_start(w);
-        break;
-    case T_NONE:
-        break;
-    }
-}
-
-static void worker_timer(struct pool_worker *w, enum timer_action action, uint64_t ms)
-{
-    w->action = action;
-    uv_timer_start(&w->timer, on_timer, ms, 0);
-}
-
-/* ---- answers ---- */
-
-static void worker_answer(struct pool_worker *w, const char *s, size_t len)
-{
-    if (w->discard)
-        return;
-    while (len > 0 && (s[len - 1] == '\r' || s[len - 1] == ' ' || s[len - 1] == '\t'))
-        len--;
-    if (len == 0)
-        return; /* blank lines carry nothing; tolerated */
-
-    json_error_t jerr;
-    json_t *resp = json_loadb(s, len, 0, &jerr);
-    if (!resp) {
-        worker_garbage(w, "invalid JSON (%s)", jerr.text);
-        return;
-    }
-    if (!json_is_object(resp)) {
-        json_decref(resp);
-        worker_garbage(w, "a line that is not a JSON object");
-        return;
-    }
-    struct pool_request *req = w->inflight;
-    if (!req) {
-        json_decref(resp);
-        worker_garbage(w, "a line while no request was in flight");
-        return;
-    }
-    json_t *id = json_object_get(resp, "id");
-    if (!json_is_integer(id) || (uint64_t)json_integer_value(id) != req->id) {
-        char *got = id ? json_dumps(id, JSON_ENCODE_ANY | JSON_COMPACT) : NULL;
-        json_decref(resp);
-        worker_garbage(w, "answer with id %s, expected %llu", got ? got : "(none)",
-                       (unsigned long long)req->id);
-        free(got);
-        return;
-    }
-    const char *status = json_string_value(json_object_get(resp, "status"));
-    enum pool_status st;
-    const char *reason = NULL;
-    if (status && strcmp(status, "ok") == 0) {
-        st = POOL_OK;
-    } else if (status && strcmp(status, "failed") == 0) {
-        st = POOL_FAILED;
-        reason = json_string_value(json_object_get(resp, "reason"));
-        if (!reason)
-            reason = "worker gave no reason";
-    } else {
-        json_decref(resp);
-        worker_garbage(w, "\"status\" is not \"ok\" or \"failed\"");
-        return;
-    }
-
-    w->inflight = NULL;
-    w->answered = 1;
-    w->unproductive = 0;
-    if (w->action == T_TIMEOUT) {
-        uv_timer_stop(&w->timer);
-        w->action = T_NONE;
-    }
-    if (w->state == W_BUSY)
-        w->state = W_IDLE;
-    if (st == POOL_FAILED)
-        w->failures++;
-    if (req->caller_id)
-        json_object_set(resp, "id", req->caller_id);
-    else
-        json_object_del(resp, "id");
-    /* `reason` points into resp, which lives until after the callback. */
-    request_finish(req, st, resp, reason);
-    json_decref(resp);
-    worker_dispatch(w);
-}
-
-/* Cuts the buffered stdout into lines. An answer's callback may submit to this very worker or
- * close the pool; the loop re-reads the worker's state after each line. */
-static void worker_cut_lines(struct pool_worker *w)
-{
-    size_t max_line = w->ad->pool->opt.max_line;
-    size_t start = 0;
-    for (;;) {
-        if (w->discard) {
-            w->line_len = 0;
-            return;
-        }
-        char *nl = memchr(w->line + start, '\n', w->line_len - start);
-        if (!nl)
-            break;
-        size_t n = (size_t)(nl - (w->line + start));
-        worker_answer(w, w->line + start, n);
-        start += n + 1;
-    }
-    memmove(w->line, w->line + start, w->line_len - start);
-    w->line_len -= start;
-    if (w->line_len > max_line)
-        worker_garbage(w, "line over %zu bytes", max_line);
-}
-
-static void on_out_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
-{
-    struct pool_worker *w = h->data;
-    size_t cap_max = w->ad->pool->opt.max_line + 1;
-    (void)suggested;
-    if (w->line_cap - w->line_len < 4096 && w->line_cap < cap_max) {
-        size_t cap = w->line_cap ? w->line_cap * 2 : 16384;
-        if (cap > cap_max)
-            cap = cap_max;
-        char *p = realloc(w->line, cap);
-        if (p) {
-            w->line = p;
-            w->line_cap = cap;
-        }
-    }
-    /* line_len <= max_line < line_cap after every read, so there is room for one byte; a
-     * failed realloc only means smaller reads. */
-    *buf = uv_buf_init(w->line + w->line_len, (unsigned)(w->line_cap - w->line_len));
-}
-
-static void on_out_read(uv_stream_t *s, ssize_t nread, const uv_buf_t *buf)
-{
-    struct pool_worker *w = s->data;
-    (void)buf;
-    if (nread > 0) {
-        w->line_len += (size_t)nread;
-        worker_cut_lines(w);
-    } else if (nread < 0) {
-        /* EOF or a read error: either way no more answers. A last line without '\n' is not an
-         * answer (the protocol is one object per line); the exit decides the reason. */
-        uv_read_stop(s);
-        w->out_eof = 1;
-        w->line_len = 0;
-        worker_maybe_reap(w);
-    }
-}
-
-/* ---- stderr: forwarded line by line with the worker's name ---- */
-
-static void worker_log(struct pool_worker *w, const char *line, size_t len)
-{
-    char tmp[POOL_ERRLINE + 1];
-    if (len > POOL_ERRLINE)
-        len = POOL_ERRLINE;
-    memcpy(tmp, line, len);
-    tmp[len] = '\0';
-    if (len > 0 && tmp[len - 1] == '\r')
-        tmp[--len] = '\0';
-    copy_truncated(w->lastlog, sizeof w->lastlog, tmp);
-    pool_note(w, tmp);
-}
-
-static void on_err_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
-{
-    struct pool_worker *w = h->data;
-    (void)suggested;
-    *buf = uv_buf_init(w->errline + w->errline_len, (unsigned)(POOL_ERRLINE - w->errline_len));
-}
-
-static void on_err_read(uv_stream_t *s, ssize_t nread, const uv_buf_t *buf)
-{
-    struct pool_worker *w = s->data;
-    (void)buf;
-    if (nread > 0) {
-        w->errline_len += (size_t)nread;
-        size_t start = 0;
-        char *nl;
-        while ((nl = memchr(w->errline + start, '\n', w->errline_len - start))) {
-            size_t n = (size_t)(nl - (w->errline + start));
-            worker_log(w, w->errline + start, n);
-            start += n + 1;
-        }
-        memmove(w->errline, w->errline + start, w->errline_len - start);
-        w->errline_len -= start;
-        if (w->errline_len == POOL_ERRLINE) { /* a long line: forward it in pieces */
-            worker_log(w, w->errline, w->errline_len);
-            w->errline_len = 0;
-        }
-    } else if (nread < 0) {
-        if (w->errline_len > 0)
-            worker_log(w, w->errline, w->errline_len);
-        w->errline_len = 0;
-        uv_read_stop(s);
-        w->err_eof = 1;
-        worker_maybe_reap(w);
-    }
-}
-
-/* ---- sending ---- */
-
-static void on_write(uv_write_t *wr, int status)
-{
-    struct pool_write *pw = (struct pool_write *)wr;
-    /* A failed write means the worker is dying or dead; its exit settles the request. */
-    (void)status;
-    free(pw->buf);
-    free(pw);
-}
-
-static void worker_send(struct pool_worker *w, struct pool_request *req)
-{
-    struct pool *pool = w->ad->pool;
-    snprintf(req->worker, sizeof req->worker, "%s", w->name);
-    w->inflight = req;
-    w->state = W_BUSY;
-    w->requests++;
-    worker_timer(w, T_TIMEOUT, (uint64_t)w->ad->timeout_ms + pool->opt.timeout_grace_ms);
-
-    struct pool_write *pw = malloc(sizeof *pw);
-    int r = UV_ENOMEM;
-    if (pw) {
-        pw->buf = req->line;
-        uv_buf_t b = uv_buf_init(pw->buf, (unsigned)req->len);
-        r = uv_write(&pw->req, (uv_stream_t *)&w->in, &b, 1, on_write);
-        if (r == 0) {
-            req->line = NULL; /* the write owns it now */
-            return;
-        }
-        free(pw);
-    }
-    /* Cannot talk to it: kill it, and its death fails the request (asynchronously, which
-     * matters when we were called from pool_submit). */
-    snprintf(w->doom, sizeof w->doom, "cannot write to worker: %s", uv_strerror(r));
-    w->discard = 1;
-    w->state = W_STOPPING;
-    worker_signal(w, SIGKILL);
-    worker_timer(w, T_KILL, pool->opt.kill_grace_ms);
-}
-
-static void worker_dispatch(struct pool_worker *w)
-{
-    if (w->state != W_IDLE || w->exited || w->ad->pool->closing)
-        return;
-    struct pool_request *req = queue_pop(w->ad);
-    if (req)
-        worker_send(w, req);
-}
-
-/* ---- starting ---- */
-
-static void worker_start(struct pool_worker *w)
-{
-    struct pool_adapter *ad = w->ad;
-    struct pool *pool = ad->pool;
-
-    w->exited = w->out_eof = w->err_eof = 0;
-    w->exit_status = 0;
-    w->term_signal = 0;
-    w->discard = 0;
-    w->answered = 0;
-    w->doom[0] = '\0';
-    w->line_len = 0;
-    w->errline_len = 0;
-    w->lastlog[0] = '\0';
-    w->inflight = NULL;
-
-    uv_pipe_init(pool->loop, &w->in, 0);
-    uv_pipe_init(pool->loop, &w->out, 0);
-    uv_pipe_init(pool->loop, &w->err, 0);
-    w->in.data = w->out.data = w->err.data = w->proc.data = w;
-
-    uv_stdio_container_t stdio[3] = {
-        {.flags = UV_CREATE_PIPE | UV_READABLE_PIPE, .data.stream = (uv_stream_t *)&w->in},
-        {.flags = UV_CREATE_PIPE | UV_WRITABLE_PIPE, .data.stream = (uv_stream_t *)&w->out},
-        {.flags = UV_CREATE_PIPE | UV_WRITABLE_PIPE, .data.stream = (uv_stream_t *)&w->err},
-    };
-    uv_process_options_t po = {
-        .exit_cb = on_worker_exit,
-        .file = ad->argv[0],
-        .args = ad->argv,
-        /* Own session: pid == group id, so one kill(-pid) reaches the worker's children, and a
-         * Ctrl-C meant for the daemon's terminal does not reach the workers behind its back. */
-        .flags = UV_PROCESS_DETACHED,
-        .stdio_count = 3,
-        .stdio = stdio,
-    };
-    int r = uv_spawn(pool->loop, &w->proc, &po);
-    /* Even a failed spawn leaves four initialised handles that must be closed. */
-    w->proc_handles = 4;
-    pool->open_handles += 4;
-    if (r < 0) {
-        snprintf(ad->start_error, sizeof ad->start_error, "cannot start worker: %s: %s",
-                 ad->argv[0], uv_strerror(r));
-        pool_note(w, ad->start_error);
-        w->unproductive++;
-        w->state = W_REAPING;
-        worker_close_handles(w);
-        return;
-    }
-    w->pid = w->proc.pid;
-    if (w->starts++ > 0)
-        w->restarts++;
-    ad->start_error[0] = '\0';
-    w->state = W_IDLE;
-    uv_read_start((uv_stream_t *)&w->out, on_out_alloc, on_out_read);
-    uv_read_start((uv_stream_t *)&w->err, on_err_alloc, on_err_read);
-    worker_dispatch(w);
-}
+static const struct pool_worker_owner pool_owner = {
+    .finish = on_worker_finish,
+    .idle = on_worker_idle,
+    .down = on_worker_down,
+    .closed = on_worker_closed,
+};
 
 /* ---- public ---- */
 
@@ -855,19 +266,23 @@ int pool_add(struct pool *pool, const struct adapter_entry *e, char *err, size_t
         return UV_ENOMEM;
     }
     ad->pool = pool;
-    ad->timeout_ms = e->timeout_ms ? e->timeout_ms : ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
     ad->nworkers = e->instances;
+    ad->cfg = (struct pool_worker_config){
+        .loop = pool->loop,
+        .opt = &pool->opt,
+        .argv = ad->argv,
+        .timeout_ms = e->timeout_ms ? e->timeout_ms : ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS,
+        .owner = &pool_owner,
+    };
     pool->adapters[pool->nadapters++] = ad;
 
     for (unsigned i = 0; i < ad->nworkers; i++) {
-        struct pool_worker *w = &ad->workers[i];
-        w->ad = ad;
-        snprintf(w->name, sizeof w->name, "%s#%u", ad->name, i);
-        uv_timer_init(pool->loop, &w->timer);
-        w->timer.data = w;
+        char name[64];
+        snprintf(name, sizeof name, "%s#%u", ad->name, i);
         pool->open_handles++;
-        w->state = W_DOWN;
-        worker_start(w);
+        pool_worker_init(&ad->workers[i], name, &ad->cfg, ad);
+        if (ad->workers[i].start_error[0])
+            snprintf(ad->start_error, sizeof ad->start_error, "%s", ad->workers[i].start_error);
     }
     return 0;
 }
@@ -902,12 +317,12 @@ int pool_submit(struct pool *pool, const char *adapter, json_t *request, pool_do
     req->cb = cb;
     req->data = data;
     req->caller_id = json_incref(json_object_get(request, "id"));
-    if (json_object_set_new(request, "id", id) != 0) {
-        id = NULL;
+    r = json_object_set_new(request, "id", id);
+    id = NULL; /* stolen, even on failure */
+    if (r != 0) {
         r = UV_ENOMEM;
         goto out;
     }
-    id = NULL;
     char *s = json_dumps(request, JSON_COMPACT);
     size_t n = s ? strlen(s) : 0;
     if (!s || !(req->line = realloc(s, n + 2))) {
@@ -924,19 +339,14 @@ int pool_submit(struct pool *pool, const char *adapter, json_t *request, pool_do
         req = NULL;
         goto out;
     }
-    for (unsigned i = 0; i < ad->nworkers; i++) {
-        struct pool_worker *w = &ad->workers[i];
-        if (w->state == W_IDLE && !w->exited && !ad->queue_head) {
-            worker_send(w, req);
+    for (unsigned i = 0; !ad->queue_head && i < ad->nworkers; i++) {
+        if (pool_worker_idle(&ad->workers[i])) {
+            pool_worker_send(&ad->workers[i], req);
             req = NULL;
             goto out;
         }
     }
-    if (ad->queue_tail)
-        ad->queue_tail->next = req;
-    else
-        ad->queue_head = req;
-    ad->queue_tail = req;
+    list_append(&ad->queue_head, &ad->queue_tail, req);
     ad->queued++;
     req = NULL;
 out:
@@ -959,44 +369,16 @@ void pool_close(struct pool *pool, pool_close_cb *cb)
         struct pool_request *req;
         while ((req = queue_pop(pool->adapters[i]))) {
             snprintf(req->reason, sizeof req->reason, "pool closed");
-            req->next = NULL;
-            if (pool->deferred_tail)
-                pool->deferred_tail->next = req;
-            else
-                pool->deferred_head = req;
-            pool->deferred_tail = req;
+            list_append(&pool->deferred_head, &pool->deferred_tail, req);
         }
     }
     uv_timer_stop(&pool->deliver);
     deliver_deferred(pool);
 
-    for (size_t i = 0; i < pool->nadapters; i++) {
-        struct pool_adapter *ad = pool->adapters[i];
-        for (unsigned k = 0; k < ad->nworkers; k++) {
-            struct pool_worker *w = &ad->workers[k];
-            switch (w->state) {
-            case W_DOWN:
-                uv_timer_stop(&w->timer);
-                uv_close((uv_handle_t *)&w->timer, on_worker_timer_closed);
-                break;
-            case W_IDLE:
-            case W_BUSY:
-                if (w->exited)
-                    break; /* already dead, waiting for its pipes to drain */
-                /* EOF on stdin asks the worker to finish its request and exit; signals follow
-                 * only if it does not. */
-                if (!uv_is_closing((uv_handle_t *)&w->in))
-                    uv_close((uv_handle_t *)&w->in, on_handle_closed);
-                w->state = W_STOPPING;
-                worker_timer(w, T_TERM, pool->opt.kill_grace_ms);
-                break;
-            case W_STOPPING: /* already being killed; its escalation continues */
-            case W_REAPING:  /* worker_gone() closes the timer */
-                break;
-            }
-        }
-    }
-    uv_close((uv_handle_t *)&pool->deliver, on_pool_timer_closed);
+    for (size_t i = 0; i < pool->nadapters; i++)
+        for (unsigned k = 0; k < pool->adapters[i]->nworkers; k++)
+            pool_worker_stop(&pool->adapters[i]->workers[k]);
+    uv_close((uv_handle_t *)&pool->deliver, on_deliver_closed);
 }
 
 size_t pool_worker_count(const struct pool *pool)
@@ -1007,33 +389,16 @@ size_t pool_worker_count(const struct pool *pool)
     return n;
 }
 
-static const struct pool_worker *pool_worker_at(const struct pool *pool, size_t i)
-{
-    for (size_t a = 0; a < pool->nadapters; a++) {
-        if (i < pool->adapters[a]->nworkers)
-            return &pool->adapters[a]->workers[i];
-        i -= pool->adapters[a]->nworkers;
-    }
-    return NULL;
-}
-
-static void worker_info(const struct pool_worker *w, struct pool_worker_info *out)
-{
-    snprintf(out->name, sizeof out->name, "%s", w->name);
-    out->pid = (w->state == W_DOWN || w->state == W_REAPING || w->exited) ? 0 : w->pid;
-    out->busy = w->inflight != NULL;
-    out->requests = w->requests;
-    out->failures = w->failures;
-    out->restarts = w->restarts;
-}
-
 int pool_worker_info(const struct pool *pool, size_t i, struct pool_worker_info *out)
 {
-    const struct pool_worker *w = pool_worker_at(pool, i);
-    if (!w)
-        return UV_EINVAL;
-    worker_info(w, out);
-    return 0;
+    for (size_t a = 0; a < pool->nadapters; a++) {
+        if (i < pool->adapters[a]->nworkers) {
+            pool_worker_info_get(&pool->adapters[a]->workers[i], out);
+            return 0;
+        }
+        i -= pool->adapters[a]->nworkers;
+    }
+    return UV_EINVAL;
 }
 
 json_t *pool_stats(const struct pool *pool)
@@ -1046,7 +411,7 @@ json_t *pool_stats(const struct pool *pool)
         json_t *workers = json_array();
         for (unsigned k = 0; workers && k < ad->nworkers; k++) {
             struct pool_worker_info in;
-            worker_info(&ad->workers[k], &in);
+            pool_worker_info_get(&ad->workers[k], &in);
             if (json_array_append_new(workers,
                                       json_pack("{s:s, s:i, s:b, s:I, s:I, s:I}", "name", in.name,
                                                 "pid", in.pid, "busy", in.busy, "requests",

@@ -69,7 +69,7 @@ struct pool {
     uint64_t next_id;
     int closing;
     pool_close_cb *close_cb;
-    size_t open_handles;     /* every uv handle the pool has not seen closed yet */
+    size_t open_handles;     /* the deliver timer + workers not yet closed (pool_close waits) */
     uv_timer_t deliver;      /* delivers failures decided outside a loop callback */
     struct pool_request *deferred_head, *deferred_tail;
 };
