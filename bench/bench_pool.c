@@ -9,6 +9,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <gmshc.h>
 
 #include "../daemon/pool.h"
@@ -241,6 +244,34 @@ static double min2(double a, double b)
     return a < b ? a : b;
 }
 
+/* What the machine gives two processes right now: the same CPU-bound loop in 1 child, then in 2
+ * at once. A speed-up of 2 workers can only be read against this ceiling. */
+static double spin_ms(int procs)
+{
+    double t0 = now_ms();
+    for (int p = 0; p < procs; p++) {
+        if (fork() == 0) {
+            volatile double x = 0;
+            for (long i = 0; i < 200000000L; i++)
+                x += (double)i * 1e-9;
+            _exit(x > 0 ? 0 : 1);
+        }
+    }
+    for (int p = 0; p < procs; p++)
+        wait(NULL);
+    return now_ms() - t0;
+}
+
+static double machine_ceiling(void)
+{
+    double one = 1e9, two = 1e9;
+    for (int r = 0; r < N_ROUNDS; r++) {
+        one = min2(one, spin_ms(1));
+        two = min2(two, spin_ms(2));
+    }
+    return 2.0 * one / two;
+}
+
 int main(void)
 {
     const char *build = getenv("BUILD");
@@ -282,6 +313,9 @@ int main(void)
     printf("load average before: %.2f on %u cores (other work on the machine skews every "
            "number; each is the best of %d rounds)\n", load[0], uv_available_parallelism(),
            N_ROUNDS);
+    double ceiling = machine_ceiling();
+    printf("machine ceiling now: a CPU-bound loop in 2 processes runs %.2fx the throughput of 1\n",
+           ceiling);
     double rt = 1e9;
     for (int r = 0; r < N_ROUNDS; r++) {
         double t0 = now_ms();
@@ -314,6 +348,7 @@ int main(void)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
     }
+    printf("2-worker speed-up is bounded by the machine ceiling above (%.2fx)\n", ceiling);
     printf("overhead = pool-1 / in-proc - 1 (target <= 5%%), of which \"pool part\" = the describe "
            "round trip / in-proc;\nworker ms = the worker's own mesh_ms + score_ms (measured in "
            "its forked evaluation child);\npool-1 - worker ms - round trip = the worker's fork "
