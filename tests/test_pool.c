@@ -601,6 +601,33 @@ Test(pool, garbage_fails_the_request_and_the_worker_is_replaced)
     assert_no_children();
 }
 
+/* The launcher prefix (for running workers elsewhere: ssh, srun, a container) comes first. */
+Test(pool, launcher_prefix_runs_the_worker)
+{
+    start_pool(NULL);
+    char *launcher[] = {"/usr/bin/env", "FAKE_LAUNCHED=via-env"};
+    struct adapter_entry e = {
+        .name = "fake",
+        .executable = fake_path,
+        .launcher = launcher,
+        .nlauncher = 2,
+        .instances = 1,
+        .timeout_ms = 5000,
+    };
+    char err[256] = "";
+    cr_assert_eq(pool_add(&pool, &e, err, sizeof err), 0, "%s", err);
+    struct outcome o = {0};
+    ask("launched", &o);
+    assert_ok(&o);
+    cr_assert_str_eq(json_string_value(json_object_get(o.response, "launched")), "via-env");
+    outcome_clear(&o);
+    ask("segv", &o); /* env exec'd the worker: its signal is still the worker's own */
+    cr_assert_str_eq(o.reason, "mesher crashed: SIGSEGV");
+    outcome_clear(&o);
+    close_pool();
+    assert_no_children();
+}
+
 /* ---- workers that cannot start ---- */
 
 static int start_errors;
@@ -890,6 +917,37 @@ Test(pool, gmsh_requests_on_two_workers_all_complete)
     }
     cr_assert_gt(info(0).requests, 0);
     cr_assert_gt(info(1).requests, 0);
+    close_pool();
+    assert_no_children();
+}
+
+/* kill -9 of the real worker in the middle of a 2 s meshing: the request fails, the worker's
+ * geometry process and meshing child (its process group) go with it, and a new worker serves. */
+Test(pool, gmsh_worker_killed_mid_mesh_takes_its_children_along)
+{
+    start_pool(NULL);
+    add_gmsh(1, 30000, 0);
+    struct outcome warm = {0}, big = {0}, next = {0};
+    mesh_fillet(0, &warm); /* loaded, so the big one is meshing when the kill comes */
+    assert_ok(&warm);
+    struct killer k = {.pid = info(0).pid};
+    json_t *req = fillet_request(0);
+    json_object_set_new(json_object_get(req, "params"), "Mesh.MeshSizeFactor", json_real(0.1));
+    cr_assert_eq(pool_submit(&pool, "gmsh", req, on_done, &big), 0);
+    uv_timer_t t;
+    uv_timer_init(&loop, &t);
+    t.data = &k;
+    uv_timer_start(&t, on_kill_timer, 300, 0);
+    run_until(&big.done);
+    cr_assert_str_eq(big.reason, "mesher crashed: SIGKILL");
+    cr_assert(!group_alive(k.pid), "the worker's geometry process and meshing child are gone");
+    mesh_fillet(0, &next);
+    assert_ok(&next);
+    cr_assert_eq(elements_of(&next), elements_of(&warm));
+    cr_assert_eq(info(0).restarts, 1);
+    outcome_clear(&warm);
+    outcome_clear(&big);
+    outcome_clear(&next);
     close_pool();
     assert_no_children();
 }

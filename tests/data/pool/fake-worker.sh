@@ -27,6 +27,7 @@ while IFS= read -r line; do
     chunked)   printf '{"id":'; sleep 0.1; printf '%s,"stat' "$id"; sleep 0.1; printf 'us":"ok"}\n' ;;
     twice)     printf '{"id":%s,"status":"ok"}\n' "$id"; sleep 0.1
                printf '{"id":%s,"status":"ok"}\n' "$id" ;;
+    launched)  printf '{"id":%s,"status":"ok","launched":"%s"}\n' "$id" "${FAKE_LAUNCHED:-}" ;;
     fork-orphan) sleep 1000 & printf '{"id":%s,"status":"ok","child":%s}\n' "$id" "$!" ;;
     *)         printf '{"id":%s,"status":"failed","reason":"unknown op"}\n' "$id" ;;
     esac
