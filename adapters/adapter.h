@@ -60,6 +60,10 @@ struct adapter_ops {
      * exec adapter reads its --config here. Returns 0 or a negative code with a message; the
      * worker then exits with status 2. */
     int (*init)(int argc, char **argv, char *err, size_t errlen);
+    /* Optional (NULL if none): the design variables a job gets when it names none, as a JSON
+     * array in job.submit's variable form (proto/PROTOCOL.md), e.g. narrower ranges that are
+     * worth searching and sizes relative to the target size. Describe passes it on. */
+    const char *recommended;
 };
 
 extern const struct adapter_ops adapter_ops;

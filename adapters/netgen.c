@@ -356,4 +356,14 @@ const struct adapter_ops adapter_ops = {
     .unload = netgen_unload,
     .mesh = netgen_mesh,
     .init = netgen_start,
+    /* maxh plays the role of ESIZE (relative to the job's target size S); grading and the
+     * per-edge/per-curve densities that of SmartSize's growth and curvature controls. */
+    .recommended = "["
+                   "{\"name\": \"maxh\", \"relative\": true, \"min\": 0.67, \"max\": 1.5},"
+                   "{\"name\": \"grading\", \"min\": 0.1, \"max\": 1.0},"
+                   "{\"name\": \"elementsperedge\", \"min\": 0.5, \"max\": 5},"
+                   "{\"name\": \"elementspercurve\", \"min\": 0.5, \"max\": 5},"
+                   "{\"name\": \"quad_dominated\"},"
+                   "{\"name\": \"optsteps_2d\", \"min\": 0, \"max\": 10}"
+                   "]",
 };

@@ -158,7 +158,7 @@ int space_param_from_json(const json_t *j, struct adapter_param *p, char *err, s
     json_t *v;
     json_object_foreach((json_t *)j, key, v) {
         static const char *const known[] = {"name", "type", "min", "max", "values",
-                                            "default", "relative", "meaning"};
+                                            "also_accepted", "default", "relative", "meaning"};
         int ok = 0;
         for (size_t i = 0; i < sizeof known / sizeof known[0]; i++)
             ok |= !strcmp(key, known[i]);
@@ -190,6 +190,15 @@ int space_param_from_json(const json_t *j, struct adapter_param *p, char *err, s
         if (read_values(json_object_get(j, "values"), &vals, &p->nvalues, name, err, errlen))
             goto fail;
         p->values = vals;
+        /* What space_param_to_json writes must read back: the daemon learns spaces from the
+         * workers' describe answers. */
+        if (json_object_get(j, "also_accepted")) {
+            double *extra;
+            if (read_values(json_object_get(j, "also_accepted"), &extra, &p->nextra, name, err,
+                            errlen))
+                goto fail;
+            p->extra_values = extra;
+        }
         if (def && !json_is_number(def)) {
             snprintf(err, errlen, "parameter %s: \"default\" must be a number", name);
             goto fail;
@@ -367,10 +376,12 @@ static int resolve_one(const struct adapter_param *p, const json_t *v, double si
     } else if (p->type == PARAM_BOOL) {
         if (json_is_boolean(v))
             *x = json_is_true(v);
-        else if (json_is_integer(v) && (json_integer_value(v) == 0 || json_integer_value(v) == 1))
-            *x = (double)json_integer_value(v);
+        else if (json_is_number(v) && (json_number_value(v) == 0 || json_number_value(v) == 1))
+            /* 0.0 / 1.0 too: space_resolve's own output (and the daemon's canonical values)
+             * must resolve again to the same thing. */
+            *x = json_number_value(v);
         else {
-            snprintf(err, errlen, "parameter %s: expected true or false", p->name);
+            snprintf(err, errlen, "parameter %s: expected true or false (or 0/1)", p->name);
             return -1;
         }
         return 0;

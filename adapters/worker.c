@@ -686,11 +686,28 @@ static json_t *op_describe(struct worker *w)
     json_t *params = json_array();
     for (size_t i = 0; params && i < w->space.n; i++)
         json_array_append_new(params, space_param_to_json(&w->space.params[i]));
-    return json_pack("{s:s, s:s, s:s, s:i, s:o, s:{s:I, s:I, s:I}}", "status", "ok", "adapter",
-                     adapter_ops.name, "version", version, "protocol", WORKER_PROTOCOL_VERSION,
-                     "parameters", params, "limits", "timeout_ms", (json_int_t)w->timeout_ms,
-                     "memory_limit", (json_int_t)w->memory_limit, "max_line",
-                     (json_int_t)w->max_line);
+    json_t *d = json_pack("{s:s, s:s, s:s, s:i, s:o, s:{s:I, s:I, s:I}}", "status", "ok",
+                          "adapter", adapter_ops.name, "version", version, "protocol",
+                          WORKER_PROTOCOL_VERSION, "parameters", params, "limits", "timeout_ms",
+                          (json_int_t)w->timeout_ms, "memory_limit",
+                          (json_int_t)w->memory_limit, "max_line", (json_int_t)w->max_line);
+    if (d && adapter_ops.recommended) {
+        json_t *rec = json_loads(adapter_ops.recommended, 0, NULL);
+        if (json_is_array(rec)) {
+            /* Only variables of the (possibly operator-narrowed) space are recommended. */
+            size_t i;
+            for (i = 0; i < json_array_size(rec);) {
+                const char *n = json_string_value(json_object_get(json_array_get(rec, i), "name"));
+                if (n && space_find(&w->space, n))
+                    i++;
+                else
+                    json_array_remove(rec, i);
+            }
+            json_object_set(d, "recommended", rec);
+        }
+        json_decref(rec);
+    }
+    return d;
 }
 
 static int is_sha256_hex(const char *s)

@@ -172,7 +172,8 @@ static int set_new(json_t *o, const char *key, json_t *v)
 
 /* ---- variables ---- */
 
-static const char *const variable_fields[] = {"name", "min", "max", "bits", "values", NULL};
+static const char *const variable_fields[] = {"name", "min", "max", "bits", "values", "relative",
+                                              NULL};
 
 /* One variable spec `j` (named `where`, e.g. "params.variables[2]") → its normalized form. */
 static json_t *variable_normalize(const struct space *s, const json_t *j, const char *where,
@@ -205,7 +206,34 @@ static json_t *variable_normalize(const struct space *s, const json_t *j, const 
     has_bits = has_bits == 0; /* 0: read; RPC_ABSENT: not given */
     rpc_field_path(field, sizeof field, "%s.bits", where);
 
-    if (p->type == P_REAL || p->type == P_INT) {
+    if (json_is_true(json_object_get(j, "relative"))) {
+        /* A length tuned as a fraction of the job's target size S, like the paper's ESIZE
+         * (67-150% of a nominal size): min and max are fractions, the worker gets
+         * {"relative": r} and resolves r * S. */
+        double lo = 0, hi = 0;
+        rpc_field_path(field, sizeof field, "%s.relative", where);
+        if (p->type != P_REAL || !p->relative) {
+            rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: %s is not a length that can be "
+                          "given relative to metric.size", field, p->name);
+            return NULL;
+        }
+        if (rpc_get_number(j, where, "min", RPC_REQUIRED, 1e-6, 1e6, &lo, e) < 0 ||
+            rpc_get_number(j, where, "max", RPC_REQUIRED, 1e-6, 1e6, &hi, e) < 0)
+            return NULL;
+        if (!(lo < hi)) {
+            rpc_error_set(e, RPC_INVALID_PARAMS, where, "%s: min %g must be below max %g",
+                          where, lo, hi);
+            return NULL;
+        }
+        out = json_pack("{s:s, s:s, s:o, s:o, s:I, s:o, s:b}", "name", p->name, "type", "real",
+                        "min", number_json(lo), "max", number_json(hi), "bits",
+                        has_bits ? bits : (json_int_t)GA_BITS_DEFAULT, "default",
+                        number_json(p->def), "relative", 1);
+    } else if (json_object_get(j, "relative") && !json_is_false(json_object_get(j, "relative"))) {
+        rpc_field_path(field, sizeof field, "%s.relative", where);
+        rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected true or false", field);
+        return NULL;
+    } else if (p->type == P_REAL || p->type == P_INT) {
         double lo = p->min, hi = p->max;
         int rc;
         if (json_object_get(j, "values") && !json_is_null(json_object_get(j, "values"))) {
@@ -982,6 +1010,25 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
         vars = recommended(&space, desc, e);
     if (!vars)
         goto out;
+    {
+        size_t i;
+        json_t *v;
+        json_array_foreach(vars, i, v) {
+            if (!json_is_true(json_object_get(v, "relative")) || ms.size > 0)
+                continue;
+            if (list && !json_is_null(list)) {
+                char field[RPC_FIELD_MAX];
+                rpc_field_path(field, sizeof field, "params.variables[%zu].relative", i);
+                rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: a relative variable needs "
+                              "params.metric.size", field);
+                goto out;
+            }
+            /* The adapter's recommended set tunes sizes relative to S; without S those
+             * variables are left at the mesher's defaults. */
+            json_array_remove(vars, i);
+            i--;
+        }
+    }
     list = json_object_get(params, "fixed");
     if (!(fixed = fixed_normalize(&space, json_is_null(list) ? NULL : list, vars, ms.size, e)))
         goto out;
@@ -1111,6 +1158,8 @@ json_t *jobspec_params(const json_t *spec, const double *values)
             x = json_integer((json_int_t)round(values[i]));
         } else if (type && !strcmp(type, "bool")) {
             x = json_integer(values[i] != 0);
+        } else if (json_is_true(json_object_get(v, "relative"))) {
+            x = json_pack("{s:f}", "relative", values[i]);
         } else {
             x = json_real(values[i]);
         }
@@ -1147,6 +1196,10 @@ int jobspec_default_values(const json_t *spec, double *values)
             double hi = json_number_value(json_object_get(v, "max"));
             if (type && !strcmp(type, "bool"))
                 lo = 0, hi = 1;
+            /* "default" is the mesher's absolute default; a relative variable starts from the
+             * nominal size (fraction 1) instead, clamped into its range. */
+            if (json_is_true(json_object_get(v, "relative")))
+                def = 1.0;
             if (def < lo || def > hi) {
                 def = def < lo ? lo : hi;
                 rc = 1;
