@@ -156,6 +156,34 @@ static double inproc_measure(int g, size_t *nelems)
     return ms;
 }
 
+/* Mean milliseconds per evaluation when each one runs in a child forked from this process right
+ * after loading, as the worker isolates its evaluations (PROTOCOL.md), but with no pool, no
+ * pipes and no JSON: the cost of that isolation model on its own. */
+static double fork_measure(int g)
+{
+    int ierr = 0;
+    char name[32];
+    snprintf(name, sizeof name, "bench-%d", g);
+    gmshModelSetCurrent(name, &ierr);
+    gmshModelMeshClear(NULL, 0, &ierr); /* the worker's geometry process holds no mesh */
+    double t0 = now_ms();
+    for (int i = 0; i < N_EVALS; i++) {
+        pid_t pid = fork();
+        if (pid == 0) {
+            struct metric_workspace ws = METRIC_WORKSPACE_INIT;
+            size_t n;
+            inproc_eval(&ws, &n);
+            _exit(0);
+        }
+        int st;
+        if (pid < 0 || waitpid(pid, &st, 0) != pid || !WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+            fprintf(stderr, "bench_pool: forked evaluation failed\n");
+            exit(1);
+        }
+    }
+    return (now_ms() - t0) / N_EVALS;
+}
+
 /* ---- through the pool ---- */
 
 struct batch {
@@ -326,15 +354,17 @@ int main(void)
            "%.3f ms\n", rt);
     printf("%d evaluations per measurement after %d warm-up ones; in-process = Gmsh C API "
            "mesh + convert + score here, no pool\n", N_EVALS, N_WARMUP);
-    printf("%-30s %8s %10s %10s %10s %9s %9s %10s %9s\n", "geometry", "elements", "in-proc ms",
-           "pool-1 ms", "worker ms", "overhead", "pool part", "pool-2 ms", "speed-up");
+    printf("%-30s %8s %10s %8s %10s %10s %9s %9s %9s %10s %9s\n", "geometry", "elements",
+           "in-proc ms", "fork ms", "pool-1 ms", "worker ms", "overhead", "vs fork", "pool part",
+           "pool-2 ms", "speed-up");
     for (int g = 0; g < 2; g++) {
         size_t ne_in = 0;
         json_int_t ne1 = 0, ne2 = 0;
-        double in = 1e9, p1 = 1e9, p2 = 1e9, w1 = 1e9, w2;
+        double in = 1e9, fk = 1e9, p1 = 1e9, p2 = 1e9, w1 = 1e9, w2;
         for (int r = 0; r < N_ROUNDS; r++) {
             double w;
             in = min2(in, inproc_measure(g, &ne_in));
+            fk = min2(fk, fork_measure(g));
             double t = pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1);
             if (t < p1) {
                 p1 = t;
@@ -342,13 +372,16 @@ int main(void)
             }
             p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w2, &ne2));
         }
-        printf("%-30s %8zu %10.2f %10.2f %10.2f %+8.1f%% %8.1f%% %10.2f %8.2fx\n", geometries[g],
-               ne_in, in, p1, w1, 100.0 * (p1 / in - 1.0), 100.0 * rt / in, p2, p1 / p2);
+        printf("%-30s %8zu %10.2f %8.2f %10.2f %10.2f %+8.1f%% %+8.1f%% %8.1f%% %10.2f %8.2fx\n",
+               geometries[g], ne_in, in, fk, p1, w1, 100.0 * (p1 / in - 1.0),
+               100.0 * (p1 / fk - 1.0), 100.0 * rt / in, p2, p1 / p2);
         if ((json_int_t)ne_in != ne1)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
     }
     printf("2-worker speed-up is bounded by the machine ceiling above (%.2fx)\n", ceiling);
+    printf("fork ms = each evaluation in a child forked here after loading (the worker's "
+           "isolation model, no pool); vs fork = pool-1 / fork ms - 1;\n");
     printf("overhead = pool-1 / in-proc - 1 (target <= 5%%), of which \"pool part\" = the describe "
            "round trip / in-proc;\nworker ms = the worker's own mesh_ms + score_ms (measured in "
            "its forked evaluation child);\npool-1 - worker ms - round trip = the worker's fork "
