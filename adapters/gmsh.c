@@ -419,11 +419,13 @@ const struct adapter_ops adapter_ops = {
     /* The roles of the paper's SmartSize controls (section 3): ESIZE as the largest element
      * size relative to the job's target size S (67-150%), FAC, ANGL as elements per 2*pi of
      * curvature; plus the choices Gmsh offers for quads. Ranges are the useful part of each
-     * option's domain: a size factor of 0.05 makes meshes 400 times larger, not better. */
+     * option's domain: a size factor of 0.05 makes meshes 400 times larger, not better. The
+     * paper's ANGL of 20-50 degrees per element is 7-18 elements per 2*pi (0 turns it off);
+     * above that Gmsh 4.8.4 can spend minutes on a spline. */
     .recommended = "["
                    "{\"name\": \"Mesh.MeshSizeMax\", \"relative\": true, \"min\": 0.67, \"max\": 1.5},"
                    "{\"name\": \"Mesh.MeshSizeFactor\", \"min\": 0.5, \"max\": 2.0},"
-                   "{\"name\": \"Mesh.MeshSizeFromCurvature\", \"min\": 0, \"max\": 40},"
+                   "{\"name\": \"Mesh.MeshSizeFromCurvature\", \"min\": 0, \"max\": 18},"
                    "{\"name\": \"Mesh.Algorithm\"},"
                    "{\"name\": \"Mesh.RecombineAll\"},"
                    "{\"name\": \"Mesh.RecombinationAlgorithm\"},"

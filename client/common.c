@@ -333,10 +333,13 @@ static void duration(char *buf, size_t len, double s)
 
 void client_format_progress(char *buf, size_t len, const json_t *p)
 {
-    char best[32], el[32], eta[32], gen[32], meshes[48];
+    char best[32], el[32], eta[32], gen[32], evals[48];
     json_int_t g = json_integer_value(json_object_get(p, "generation"));
     json_int_t mg = json_integer_value(json_object_get(p, "max_generations"));
-    json_int_t m = json_integer_value(json_object_get(p, "meshes"));
+    /* The budget counts evaluations, meshed now or found in the store (older daemons only
+     * sent "meshes"). */
+    const json_t *je = json_object_get(p, "evaluations");
+    json_int_t m = json_integer_value(je ? je : json_object_get(p, "meshes"));
     json_int_t mi = json_integer_value(json_object_get(p, "max_iterations"));
     double elapsed = json_number_value(json_object_get(p, "elapsed_s"));
 
@@ -345,17 +348,18 @@ void client_format_progress(char *buf, size_t len, const json_t *p)
     else
         snprintf(gen, sizeof gen, "%" JSON_INTEGER_FORMAT, g);
     if (mi > 0)
-        snprintf(meshes, sizeof meshes, "%" JSON_INTEGER_FORMAT "/%" JSON_INTEGER_FORMAT, m, mi);
+        snprintf(evals, sizeof evals, "%" JSON_INTEGER_FORMAT "/%" JSON_INTEGER_FORMAT, m, mi);
     else
-        snprintf(meshes, sizeof meshes, "%" JSON_INTEGER_FORMAT, m);
+        snprintf(evals, sizeof evals, "%" JSON_INTEGER_FORMAT, m);
     duration(el, sizeof el, json_object_get(p, "elapsed_s") ? elapsed : NAN);
-    /* ETA from the mesh budget: the GA may stop earlier (convergence), never later */
+    /* ETA from the evaluation budget: the GA may stop earlier (convergence), never later */
     duration(eta, sizeof eta, mi > 0 && m > 0 && m <= mi ? elapsed / (double)m * (double)(mi - m)
                                                          : NAN);
     snprintf(buf, len,
-             "gen %s  meshes %s  clones %" JSON_INTEGER_FORMAT "  failures %" JSON_INTEGER_FORMAT
-             "  best %s  elapsed %s  ETA %s",
-             gen, meshes, json_integer_value(json_object_get(p, "clones")),
+             "gen %s  evals %s  meshed %" JSON_INTEGER_FORMAT "  cached %" JSON_INTEGER_FORMAT
+             "  failures %" JSON_INTEGER_FORMAT "  best %s  elapsed %s  ETA %s",
+             gen, evals, json_integer_value(json_object_get(p, "meshes")),
+             json_integer_value(json_object_get(p, "cached")),
              json_integer_value(json_object_get(p, "failures")),
              client_num(best, sizeof best, json_object_get(p, "best_score")), el, eta);
 }

@@ -72,6 +72,8 @@ struct sched_job {
     unsigned slots_generation; /* the GA generation the slots belong to */
     size_t inflight;
     int64_t seq;          /* next job_evals sequence number */
+    int64_t notes;        /* job.progress notifications sent (their "seq") */
+    size_t meshed, cached; /* evaluations meshed by this run / found in the store */
     uint64_t last_pick;   /* round-robin clock value of its last dispatch */
 
     double best_score;
@@ -81,6 +83,12 @@ struct sched_job {
     int best_remeshed;    /* ... and was tried once: a failure there does not loop */
     int64_t default_eval;
     double default_score;
+    /* The reference evaluation: every variable at the mesher's own default (fixed values as
+     * the job gives them), i.e. the mesh the engineer gets without meshtune. It is measured
+     * first, and its meshing time sets the job's evaluation timeout. */
+    struct slot dflt;
+    int dflt_done;
+    unsigned timeout_ms; /* per evaluation; 0 until the reference is measured */
 
     /* Evaluations this job meshed itself (not found in the cache): on resume, finding one of
      * these again means "told before the crash, as a mesh", so it is told as a mesh again. */
@@ -114,9 +122,13 @@ struct sched {
 
 struct eval_ctx {
     struct sched_job *job;
-    size_t slot;       /* index in job->slots; (size_t)-1 for the final re-mesh of the best */
+    size_t slot;       /* index in job->slots, or one of the two special slots below */
     char *out_path;    /* where the worker writes the mesh */
 };
+
+/* Evaluations that are not GA candidates. */
+#define SLOT_BEST ((size_t)-1)    /* the final re-mesh of a best that came from the cache */
+#define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
 
 static void pump(struct sched *s);
 static void own_add(struct sched_job *j, int64_t eval_id);
@@ -189,6 +201,8 @@ int sched_add_adapter(struct sched *s, const char *name, json_t *describe, unsig
     a->version = xstrdup(version);
     a->describe = json_incref(describe);
     a->workers = workers ? workers : 1;
+    a->timeout_ms = (unsigned)json_integer_value(
+        json_object_get(json_object_get(describe, "limits"), "timeout_ms"));
     s->nadapters++;
     return 0;
 }
@@ -272,6 +286,7 @@ static void job_free(struct sched_job *j)
         json_decref(j->slots[i].params);
     }
     free(j->slots);
+    json_decref(j->dflt.params);
     json_decref(j->spec);
     if (j->best_mesh) {
         unlink(j->best_mesh);
@@ -370,10 +385,11 @@ static json_t *progress_json(const struct sched_job *j)
     struct ga_stats gs;
     const char *state = j->finished ? "done" : j->started ? "running" : "queued";
     ga_stats(j->ga, &gs);
-    return json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}", "job",
-                     (json_int_t)j->id, "state", state, "project", j->project, "generation",
-                     (int)gs.generation, "meshes", (json_int_t)gs.meshes, "cached",
-                     (json_int_t)gs.external, "clones", (json_int_t)gs.clones, "failures",
+    return json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
+                     "job", (json_int_t)j->id, "state", state, "project", j->project,
+                     "generation", (int)gs.generation, "evaluations", (json_int_t)gs.meshes,
+                     "meshes", (json_int_t)j->meshed, "cached", (json_int_t)j->cached,
+                     "clones", (json_int_t)gs.clones, "failures",
                      (json_int_t)gs.failures, "max_iterations",
                      json_integer_value(json_object_get(json_object_get(j->spec, "ga"),
                                                         "max_iterations")),
@@ -749,9 +765,31 @@ static int slots_load(struct sched_job *j)
 }
 
 /* The parameter values of slot i, resolved as the worker will resolve them, and its key. */
+/* The reference design: fixed values as given, every variable at the mesher's default. */
+static json_t *default_params(const json_t *spec)
+{
+    json_t *given = json_deep_copy(json_object_get(spec, "fixed")), *v;
+    size_t i;
+    if (!json_is_object(given)) {
+        json_decref(given);
+        return NULL;
+    }
+    json_array_foreach(json_object_get(spec, "variables"), i, v) {
+        json_t *d = json_object_get(v, "default");
+        const char *name = json_string_value(json_object_get(v, "name"));
+        if (name && d)
+            json_object_set_new(given, name, json_is_boolean(d) ? json_integer(json_is_true(d))
+                                                                : json_deep_copy(d));
+    }
+    return given;
+}
+
+/* Resolves `given` (stolen) into sl->params, as the worker will resolve it, and its key. A
+ * slot without GA values is the reference design. */
 static int slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t errlen)
 {
-    json_t *given = jobspec_params(j->spec, sl->values), *keyed;
+    json_t *given = sl->values ? jobspec_params(j->spec, sl->values) : default_params(j->spec);
+    json_t *keyed;
     int rc;
 
     if (!given) {
@@ -809,7 +847,7 @@ static void job_finish(struct sched_job *j);
  * `meshed` says whether this job produced the mesh (else it came from the cache). */
 static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
                       const struct metric_stats *stats, const char *reason, int meshed,
-                      int already_recorded, const char *mesh_file)
+                      int already_recorded, char *mesh_file)
 {
     struct slot *sl = &j->slots[i];
     struct metric_score sc;
@@ -827,11 +865,6 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     if (!already_recorded && eval_id >= 0)
         store_job_eval_add(j->s->store, j->id, j->seq++, (int)gen, eval_id, !meshed,
                            stats ? score : NAN, err, sizeof err);
-    if (sl->seeded && j->default_eval < 0 && eval_id >= 0) {
-        j->default_eval = eval_id;
-        j->default_score = score;
-        store_job_set_default_eval(j->s->store, j->id, eval_id, score, err, sizeof err);
-    }
     if (stats && score < j->best_score) {
         j->best_score = score;
         j->best_eval = eval_id;
@@ -841,26 +874,42 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
             free(j->best_mesh);
             j->best_mesh = NULL;
         }
-        if (mesh_file)
-            j->best_mesh = xstrdup(mesh_file);
+        j->best_mesh = mesh_file; /* owned now */
     } else if (mesh_file) {
         unlink(mesh_file);
+        free(mesh_file);
     }
 
-    ev = json_pack("{s:I, s:I, s:i, s:O, s:s, s:o, s:b, s:o}", "job", (json_int_t)j->id, "seq",
-                   (json_int_t)(j->seq - 1), "generation", (int)gen, "params", sl->params,
+    ev = json_pack("{s:I, s:I, s:i, s:O*, s:s, s:o, s:o, s:o}", "job", (json_int_t)j->id, "seq",
+                   (json_int_t)++j->notes, "generation", (int)gen, "params", sl->params,
                    "status", stats ? "ok" : "failed", "score",
-                   stats ? json_real(score) : json_null(), "clone", !meshed, "best_score",
+                   stats ? json_real(score) : json_null(), "clone",
+                   meshed ? json_null() : json_string("store"), "best_score",
                    isfinite(j->best_score) ? json_real(j->best_score) : json_null());
-    if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, !meshed, err, sizeof err) != 0)
+    /* Told as an evaluation whether it was meshed now or found in the store: max_iterations
+     * then counts evaluations, so a job's course never depends on what the store happens to
+     * hold (an identical resubmission takes the same path, meshing nothing) and the store
+     * only makes it cheaper. */
+    if (meshed)
+        j->meshed++;
+    else
+        j->cached++;
+    if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0)
         fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
     ga_stats(j->ga, &gs);
     if (ev) {
         if (reason)
             json_object_set_new(ev, "reason", json_string(reason));
-        json_object_set_new(ev, "meshes", json_integer((json_int_t)gs.meshes));
-        json_object_set_new(ev, "clones", json_integer((json_int_t)(gs.clones + gs.external)));
+        json_object_set_new(ev, "evaluations", json_integer((json_int_t)gs.meshes));
+        json_object_set_new(ev, "meshes", json_integer((json_int_t)j->meshed));
+        json_object_set_new(ev, "cached", json_integer((json_int_t)j->cached));
+        json_object_set_new(ev, "clones", json_integer((json_int_t)gs.clones));
         json_object_set_new(ev, "failures", json_integer((json_int_t)gs.failures));
+        json_object_set_new(ev, "max_iterations",
+                            json_deep_copy(json_object_get(json_object_get(j->spec, "ga"),
+                                                           "max_iterations")));
+        json_object_set_new(ev, "elapsed_s",
+                            json_real((double)(now_ms(j->s) - j->started_ms) / 1000.0));
         emit(j, "job.progress", ev);
     }
     /* The tell that completes a generation breeds the next: checkpoint at that boundary. */
@@ -868,6 +917,93 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
         slots_clear(j);
         checkpoint(j);
     }
+}
+
+/* The evaluation timeout of a job: generous against its reference mesh (a candidate 50 times
+ * slower than the defaults is not a mesh anyone wants) but never above the workers' own, and
+ * at least 2 s so that noise on a loaded machine does not fail good candidates. Without it a
+ * pathological parameter set (Gmsh 4.8.4 spends minutes on some curvature settings) costs the
+ * whole worker timeout every time the GA proposes something like it. */
+static void set_timeout(struct sched_job *j, double reference_ms)
+{
+    double t = 50.0 * reference_ms;
+    if (t < 2000)
+        t = 2000;
+    if (j->ad->timeout_ms && t > j->ad->timeout_ms)
+        t = j->ad->timeout_ms;
+    j->timeout_ms = (unsigned)t;
+}
+
+static void default_record(struct sched_job *j, int64_t eval_id,
+                           const struct metric_stats *stats, double mesh_ms, const char *reason,
+                           char *mesh_file)
+{
+    struct metric_score sc;
+    char err[256];
+    json_t *ev;
+    j->dflt_done = 1;
+    j->dflt.state = SLOT_DONE;
+    if (stats) {
+        metric_score(stats, &j->metric, &sc);
+        j->default_score = sc.total;
+    }
+    j->default_eval = eval_id;
+    if (eval_id > 0) {
+        store_job_set_default_eval(j->s->store, j->id, eval_id, j->default_score, err,
+                                   sizeof err);
+        /* In the trajectory as generation 0, so the result and the plots can show it. */
+        if (!seen_eval(j, eval_id))
+            store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
+                               stats ? j->default_score : NAN, err, sizeof err);
+    }
+    set_timeout(j, stats && isfinite(mesh_ms) ? mesh_ms : 0);
+    /* The result is never worse than the mesh without meshtune: the reference competes for
+     * best like any candidate (the GA's own seed is the nearest design inside the variables'
+     * ranges, which need not be the mesher's default). */
+    if (stats && j->default_score < j->best_score) {
+        j->best_score = j->default_score;
+        j->best_eval = eval_id;
+        if (j->best_mesh) {
+            unlink(j->best_mesh);
+            free(j->best_mesh);
+        }
+        j->best_mesh = mesh_file;
+        mesh_file = NULL;
+    }
+    if (mesh_file) {
+        unlink(mesh_file);
+        free(mesh_file);
+    }
+    ev = json_pack("{s:I, s:I, s:i, s:b, s:O*, s:s, s:o, s:o, s:o}", "job", (json_int_t)j->id,
+                   "seq", (json_int_t)++j->notes, "generation", 0, "default", 1, "params",
+                   j->dflt.params, "status", stats ? "ok" : "failed", "score",
+                   stats ? json_real(j->default_score) : json_null(), "clone",
+                   own_eval(j, eval_id) ? json_null() : json_string("store"), "best_score",
+                   isfinite(j->best_score) ? json_real(j->best_score) : json_null());
+    if (ev && reason)
+        json_object_set_new(ev, "reason", json_string(reason));
+    if (ev)
+        emit(j, "job.progress", ev);
+}
+
+/* Looks the reference design up; on a miss it waits for a worker like any candidate. */
+static void default_lookup(struct sched_job *j)
+{
+    struct store_eval e;
+    char err[512];
+    if (j->dflt_done || j->dflt.state != SLOT_LOOKUP)
+        return;
+    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
+        default_record(j, -1, NULL, NAN, err, NULL);
+        return;
+    }
+    if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0) {
+        default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
+                       e.reason, NULL);
+        store_eval_clear(&e);
+        return;
+    }
+    j->dflt.state = SLOT_WAITING;
 }
 
 /* Looks every new candidate of the current generation up in the store; tells the hits. */
@@ -926,6 +1062,7 @@ static void job_advance(struct sched_job *j)
             j->started = 1;
             store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err, sizeof err);
         }
+        default_lookup(j);
         job_lookups(j);
         if (!j->nslots)
             continue; /* a generation completed: load the next */
@@ -945,6 +1082,14 @@ static int job_has_waiting(const struct sched_job *j, size_t *slot)
     size_t i;
     if (j->finished || j->cancelled)
         return 0;
+    if (!j->dflt_done) {
+        /* The reference goes first: its time sets every other evaluation's timeout. */
+        if (j->dflt.state == SLOT_WAITING) {
+            *slot = SLOT_DEFAULT;
+            return 1;
+        }
+        return 0;
+    }
     for (i = 0; i < j->nslots; i++)
         if (j->slots[i].state == SLOT_WAITING) {
             *slot = i;
@@ -970,6 +1115,8 @@ static int dispatch(struct sched_job *j, size_t slot, json_t *params, char *out_
                     "max_edge", j->metric.max_edge > 0 ? json_real(j->metric.max_edge)
                                                        : json_null(),
                     "output", "path", out_path, "binary", 0);
+    if (req && j->timeout_ms)
+        json_object_set_new(req, "timeout_ms", json_integer(j->timeout_ms));
     if (!req || pool_submit(j->s->pool, j->ad->name, req, on_result, ctx) != 0) {
         free(ctx->out_path);
         free(ctx);
@@ -1023,12 +1170,18 @@ static void pump(struct sched *s)
         for (j = s->jobs; j; j = j->next)
             job_advance(j);
         while ((j = pick(s, &slot))) {
+            struct slot *sl = slot == SLOT_DEFAULT ? &j->dflt : &j->slots[slot];
             char name[32];
             j->last_pick = ++s->clock;
-            j->slots[slot].state = SLOT_INFLIGHT;
-            snprintf(name, sizeof name, "s%u-%zu", j->slots_generation, slot);
-            if (dispatch(j, slot, j->slots[slot].params, mesh_path(j, name)) != 0)
-                j->slots[slot].state = SLOT_WAITING;
+            sl->state = SLOT_INFLIGHT;
+            if (slot == SLOT_DEFAULT)
+                snprintf(name, sizeof name, "default");
+            else
+                snprintf(name, sizeof name, "s%u-%zu", j->slots_generation, slot);
+            if (dispatch(j, slot, sl->params, mesh_path(j, name)) != 0) {
+                sl->state = SLOT_WAITING;
+                break; /* out of memory or the pool refuses: try again on the next pump */
+            }
         }
     } while (s->repump);
     s->pumping = 0;
@@ -1064,7 +1217,7 @@ static void on_result(const struct pool_result *r, void *data)
     j->ad->inflight--;
     s->inflight--;
 
-    if (ctx->slot == (size_t)-1) {
+    if (ctx->slot == SLOT_BEST) {
         /* The final re-mesh of a best that came from the cache. */
         j->best_meshing = 0;
         if (r->status == POOL_OK) {
@@ -1072,68 +1225,61 @@ static void on_result(const struct pool_result *r, void *data)
             j->best_mesh = ctx->out_path;
             ctx->out_path = NULL;
         }
-    } else if (s->closing) {
-        /* Shutting down: what was committed stays committed; this answer is dropped and the
-         * candidate is asked for again after the restart. */
-        if (r->status == POOL_OK && r->response) {
-            struct metric_stats st;
-            if (metric_stats_from_json(json_object_get(r->response, "stats"), &st, err,
-                                       sizeof err) == 0) {
-                struct store_eval_new e = {0};
-                int64_t id;
-                e.clone_key = j->slots[ctx->slot].key;
-                e.geometry_hash = j->hash;
-                e.adapter = j->ad->name;
-                e.mesher_version = j->ad->version;
-                e.params = j->slots[ctx->slot].params;
-                e.status = STORE_EVAL_OK;
-                e.stats = &st;
-                e.first_job = j->id;
-                store_eval_put(s->store, &e, &id, err, sizeof err);
-            }
-        }
-    } else if (j->finished || ctx->slot >= j->nslots ||
-               j->slots[ctx->slot].state != SLOT_INFLIGHT) {
-        /* A cancelled job's answer: keep it as history only. */
-    } else if (transient(r) && j->slots[ctx->slot].retries < s->opt.max_retries) {
-        j->slots[ctx->slot].retries++;
-        j->slots[ctx->slot].state = SLOT_WAITING;
-        fprintf(stderr, "meshtuned: job %" PRId64 ": %s; evaluation re-queued\n", j->id,
-                r->reason ? r->reason : "worker failed");
     } else {
-        struct slot *sl = &j->slots[ctx->slot];
+        struct slot *sl = ctx->slot == SLOT_DEFAULT ? &j->dflt
+                          : ctx->slot < j->nslots   ? &j->slots[ctx->slot]
+                                                    : NULL;
         struct store_eval_new e = {0};
         struct metric_stats st;
         int64_t id = -1;
         const char *reason = r->reason;
-        int ok = r->status == POOL_OK;
+        int ok = r->status == POOL_OK, stale = !sl || sl->state != SLOT_INFLIGHT;
 
         if (ok && metric_stats_from_json(json_object_get(r->response, "stats"), &st, err,
                                          sizeof err) != 0) {
             ok = 0;
             reason = err;
         }
-        e.clone_key = sl->key;
-        e.geometry_hash = j->hash;
-        e.adapter = j->ad->name;
-        e.mesher_version = j->ad->version;
-        e.params = sl->params;
-        e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
-        e.reason = ok ? NULL : (reason ? reason : "failed");
-        e.stats = ok ? &st : NULL;
-        e.mesh_ms = json_number_value(json_object_get(r->response, "mesh_ms"));
-        e.score_ms = json_number_value(json_object_get(r->response, "score_ms"));
-        e.first_job = j->id;
-        if (!transient(r)) {
+        if (sl && !transient(r)) {
+            /* Committed the moment it arrives, also for a cancelled job or during shutdown:
+             * it is good history, and a restarted job finds it instead of meshing again. */
+            e.clone_key = sl->key;
+            e.geometry_hash = j->hash;
+            e.adapter = j->ad->name;
+            e.mesher_version = j->ad->version;
+            e.params = sl->params;
+            e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
+            e.reason = ok ? NULL : (reason ? reason : "failed");
+            e.stats = ok ? &st : NULL;
+            e.mesh_ms = json_number_value(json_object_get(r->response, "mesh_ms"));
+            e.score_ms = json_number_value(json_object_get(r->response, "score_ms"));
+            e.first_job = j->id;
             if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
                 fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",
                         j->id, err);
-            else
+            else if (!stale)
                 own_add(j, id);
         }
-        slot_tell(j, ctx->slot, id, ok ? &st : NULL, e.reason, 1, 0, ok ? ctx->out_path : NULL);
-        if (ok)
-            ctx->out_path = NULL; /* slot_tell kept or removed it */
+        if (s->closing || j->finished || stale) {
+            /* Shutting down or cancelled: nothing is told; a restart asks again and finds
+             * what was committed. */
+        } else if (transient(r) && sl->retries < s->opt.max_retries) {
+            sl->retries++;
+            sl->state = SLOT_WAITING;
+            fprintf(stderr, "meshtuned: job %" PRId64 ": %s; evaluation re-queued\n", j->id,
+                    r->reason ? r->reason : "worker failed");
+        } else if (ctx->slot == SLOT_DEFAULT) {
+            default_record(j, id, ok ? &st : NULL,
+                           json_number_value(json_object_get(r->response, "mesh_ms")),
+                           ok ? NULL : (reason ? reason : "failed"), ok ? ctx->out_path : NULL);
+            if (ok)
+                ctx->out_path = NULL; /* default_record kept or removed it */
+        } else {
+            slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : (reason ? reason : "failed"),
+                      1, 0, ok ? ctx->out_path : NULL);
+            if (ok)
+                ctx->out_path = NULL; /* slot_tell kept or removed it */
+        }
     }
     if (ctx->out_path) {
         unlink(ctx->out_path);
@@ -1196,7 +1342,7 @@ static int remesh_best(struct sched_job *j)
     free(x);
     if (rc != 0)
         return 0;
-    rc = dispatch(j, (size_t)-1, tmp.params, mesh_path(j, "best"));
+    rc = dispatch(j, SLOT_BEST, tmp.params, mesh_path(j, "best"));
     json_decref(tmp.params);
     if (rc != 0)
         return 0;

@@ -25,6 +25,7 @@ struct sched_adapter {
     struct space space; /* the (operator-overridden) parameter space */
     json_t *describe;   /* the whole describe answer (owned reference) */
     unsigned workers;   /* instances: how many evaluations may be in flight at once */
+    unsigned timeout_ms; /* the workers' own evaluation timeout (describe "limits") */
     unsigned inflight;
 };
 

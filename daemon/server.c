@@ -174,9 +174,9 @@ void conn_set_authenticated(struct conn *c)
 
 void conn_close_after_write(struct conn *c)
 {
+    /* Only marked here: the request being handled still has its answer to send. handle_line
+     * closes a marked connection with nothing queued; on_write closes it once flushed. */
     c->close_after_write = 1;
-    if (c->unsent == 0)
-        conn_close(c);
 }
 
 void **conn_user(struct conn *c)
@@ -225,6 +225,8 @@ static void handle_line(struct conn *c, const char *line, size_t len)
     else
         free(out); /* a notification gets no answer, not even an error */
     rpc_request_free(&req);
+    if (c->close_after_write && c->unsent == 0)
+        conn_close(c);
 }
 
 static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf)

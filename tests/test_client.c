@@ -62,18 +62,24 @@ Test(client, parse_set)
 Test(client, progress_line)
 {
     char line[256];
-    json_t *p = json_pack("{s:i, s:i, s:i, s:i, s:i, s:i, s:f, s:f}", "generation", 3,
-                          "max_generations", 20, "meshes", 25, "max_iterations", 50, "clones", 4,
-                          "failures", 1, "best_score", 4.12, "elapsed_s", 10.0);
+    json_t *p = json_pack("{s:i, s:i, s:i, s:i, s:i, s:i, s:i, s:i, s:f, s:f}", "generation", 3,
+                          "max_generations", 20, "evaluations", 25, "meshes", 21, "cached", 4,
+                          "max_iterations", 50, "clones", 4, "failures", 1, "best_score", 4.12,
+                          "elapsed_s", 10.0);
     client_format_progress(line, sizeof line, p);
-    cr_expect_str_eq(line, "gen 3/20  meshes 25/50  clones 4  failures 1  best 4.12  "
+    cr_expect_str_eq(line, "gen 3/20  evals 25/50  meshed 21  cached 4  failures 1  best 4.12  "
                            "elapsed 10.0s  ETA 10.0s");
     json_object_set_new(p, "best_score", json_null());
-    json_object_set_new(p, "meshes", json_integer(0));
+    json_object_set_new(p, "evaluations", json_integer(0));
     json_object_set_new(p, "elapsed_s", json_real(4000));
     client_format_progress(line, sizeof line, p);
-    cr_expect_str_eq(line, "gen 3/20  meshes 0/50  clones 4  failures 1  best -  "
+    cr_expect_str_eq(line, "gen 3/20  evals 0/50  meshed 21  cached 4  failures 1  best -  "
                            "elapsed 1h06m  ETA -");
+    /* An older daemon without "evaluations": the budget is read from "meshes". */
+    json_object_del(p, "evaluations");
+    client_format_progress(line, sizeof line, p);
+    cr_expect_str_eq(line, "gen 3/20  evals 21/50  meshed 21  cached 4  failures 1  best -  "
+                           "elapsed 1h06m  ETA 1h32m");
     json_decref(p);
 }
 

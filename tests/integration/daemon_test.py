@@ -1,0 +1,418 @@
+#!/usr/bin/env python3
+"""Integration tests of meshtuned as its clients see it: the real daemon on a free loopback port
+with a temporary state directory and SQLite file, real gmsh workers, the real `meshtune` client.
+
+Each case starts what it needs and cleans up after itself. Prints one line per case and a
+closing "daemon: N passed, M failed" line that scripts/run-tests adds to the totals.
+Usage: daemon_test.py [CASE...]   (BUILD selects the build directory, default "build")
+"""
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+
+BUILD = os.environ.get("BUILD", "build")
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+MESHTUNED = os.path.join(ROOT, BUILD, "meshtuned")
+MESHTUNE = os.path.join(ROOT, BUILD, "meshtune")
+FILLET = os.path.join(ROOT, "data", "fillet.geo")
+SQUARE = os.path.join(ROOT, "tests", "data", "square_quad.geo")
+ENV = dict(os.environ)
+# The workers are gmsh processes under ASan in `make check`: gmsh's own leaks at exit are not
+# ours, and the Algorithm=8 crash must stay a real SIGSEGV (see tests/test_worker_gmsh.c).
+ENV.setdefault("ASAN_OPTIONS", "detect_leaks=0:handle_segv=0")
+
+
+class Daemon:
+    """A meshtuned process on 127.0.0.1:<free port> with its own state directory."""
+
+    def __init__(self, state=None, extra=(), listen="127.0.0.1:0"):
+        self.state = state or tempfile.mkdtemp(prefix="meshtuned-test-")
+        self.extra = list(extra)
+        self.listen = listen
+        self.proc = None
+        self.port = None
+        self.log = os.path.join(self.state, "daemon.log")
+
+    def start(self, timeout=30):
+        port_file = os.path.join(self.state, "port")
+        if os.path.exists(port_file):
+            os.unlink(port_file)
+        args = [MESHTUNED, "--state-dir", self.state, "--listen", self.listen,
+                "--port-file", port_file] + self.extra
+        self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL,
+                                     stderr=open(self.log, "ab"), env=ENV)
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if self.proc.poll() is not None:
+                raise AssertionError("meshtuned exited with %s: %s" % (self.proc.returncode,
+                                                                     self.tail()))
+            if os.path.exists(port_file):
+                self.port = int(open(port_file).read())
+                return self
+            time.sleep(0.05)
+        raise AssertionError("meshtuned did not start: " + self.tail())
+
+    def tail(self):
+        try:
+            return open(self.log, errors="replace").read()[-3000:]
+        except OSError:
+            return ""
+
+    def stop(self, sig=signal.SIGTERM, timeout=30):
+        if self.proc and self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+                raise AssertionError("meshtuned did not stop on %s" % sig)
+        return self.proc.returncode
+
+    def client(self):
+        return Client(self.port)
+
+    def cli(self, *args, check=True, timeout=300):
+        env = dict(ENV, MESHTUNE_CONNECT="127.0.0.1:%d" % self.port)
+        r = subprocess.run([MESHTUNE] + list(args), capture_output=True, text=True, env=env,
+                           timeout=timeout)
+        if check and r.returncode != 0:
+            raise AssertionError("meshtune %s: exit %d: %s%s" % (" ".join(args), r.returncode,
+                                                              r.stdout, r.stderr))
+        return r
+
+    def cleanup(self):
+        try:
+            self.stop(signal.SIGKILL)
+        except Exception:
+            pass
+        shutil.rmtree(self.state, ignore_errors=True)
+
+
+class Client:
+    """A line-oriented JSON-RPC client that keeps notifications aside."""
+
+    def __init__(self, port):
+        self.sock = socket.create_connection(("127.0.0.1", port), timeout=120)
+        self.buf = b""
+        self.next_id = 0
+        self.notes = []
+
+    def send_raw(self, data):
+        self.sock.sendall(data)
+
+    def read(self):
+        while b"\n" not in self.buf:
+            chunk = self.sock.recv(65536)
+            if not chunk:
+                raise EOFError("connection closed")
+            self.buf += chunk
+        line, self.buf = self.buf.split(b"\n", 1)
+        return json.loads(line)
+
+    def call(self, method, params=None):
+        self.next_id += 1
+        req = {"jsonrpc": "2.0", "id": self.next_id, "method": method}
+        if params is not None:
+            req["params"] = params
+        self.send_raw((json.dumps(req) + "\n").encode())
+        while True:
+            m = self.read()
+            if "id" in m and m["id"] == self.next_id:
+                return m
+            self.notes.append(m)
+
+    def result(self, method, params=None):
+        r = self.call(method, params)
+        assert "result" in r, "%s: %s" % (method, r)
+        return r["result"]
+
+    def error(self, method, params=None):
+        r = self.call(method, params)
+        assert "error" in r, "%s should fail: %s" % (method, r)
+        return r["error"]
+
+    def wait_done(self, job, timeout=300):
+        """Watches `job` until job.done; returns (progress notifications, done params)."""
+        self.result("job.watch", {"job": job})
+        progress, deadline = [], time.time() + timeout
+        for m in self.notes:
+            if m.get("method") == "job.done" and m["params"]["job"] == job:
+                return progress, m["params"]
+        self.notes = []
+        while time.time() < deadline:
+            m = self.read()
+            if m.get("method") == "job.progress" and m["params"]["job"] == job:
+                progress.append(m["params"])
+            elif m.get("method") == "job.done" and m["params"]["job"] == job:
+                return progress, m["params"]
+        raise AssertionError("job %d did not finish" % job)
+
+    def close(self):
+        self.sock.close()
+
+
+def fillet_spec(**over):
+    spec = {"project": "test", "geometry": {"format": "geo", "content": open(FILLET).read()},
+            "metric": {"size": 0.1}, "ga": {"preset": "fast"}, "seed": 3}
+    spec.update(over)
+    return spec
+
+
+# ---- cases ----
+
+def case_full_job_and_identical_resubmission(d):
+    c = d.client()
+    job = c.result("job.submit", fillet_spec())["job"]
+    progress, done = c.wait_done(job)
+    assert done["state"] == "done", done
+    res = c.result("job.result", {"job": job, "mesh": "msh"})
+    assert res["meshes"] >= 10, res
+    assert res["best"]["score"] <= res["default"]["score"], \
+        "the best is never worse than the default mesh: %s" % res
+    assert res["mesh"]["content"].startswith("$MeshFormat"), res["mesh"]
+    assert progress and all("seq" in p for p in progress)
+    # The same job again meshes nothing: every candidate is a clone found in the store.
+    job2 = c.result("job.submit", fillet_spec())["job"]
+    _, done2 = c.wait_done(job2)
+    res2 = c.result("job.result", {"job": job2})
+    assert res2["meshes"] == 0, "identical resubmission meshed %d times" % res2["meshes"]
+    assert res2["cached"] > 0
+    assert res2["best"]["params"] == res["best"]["params"], (res2["best"], res["best"])
+    assert abs(res2["best"]["score"] - res["best"]["score"]) < 1e-12
+
+
+def case_other_project_and_weights_reuse_history(d):
+    c = d.client()
+    job = c.result("job.submit", fillet_spec())["job"]
+    c.wait_done(job)
+    spec = fillet_spec(project="other",
+                       metric={"size": 0.1, "weights": {"pattern": 5, "count": 0.5}})
+    job2 = c.result("job.submit", spec)["job"]
+    c.wait_done(job2)
+    r1 = c.result("job.result", {"job": job})
+    r2 = c.result("job.result", {"job": job2})
+    assert r2["cached"] > 0, "another project must reuse the history: %s" % r2
+    # A cached evaluation is re-scored under the job's own weights.
+    b = r2["default"]["breakdown"]
+    want = 5 * b["pattern"] + 2 * b["element_quality"] + 0.5 * b["element_count"] + \
+        b["triangle"] + 10 * b["invalid"]
+    assert abs(b["total"] - want) < 1e-9, (b, want)
+    assert abs(r2["default"]["score"] - r1["default"]["score"]) > 1e-6
+    h = c.result("history.query", {"geometry": {"format": "geo",
+                                                "content": open(FILLET).read()},
+                                   "metric": {"size": 0.1}, "limit": 5})
+    assert h["count"] == 5 and h["evaluations"][0]["score"] <= h["evaluations"][1]["score"], h
+
+
+def case_concurrent_jobs_and_cancel(d):
+    c = d.client()
+    a = c.result("job.submit", fillet_spec(seed=11, ga={"preset": "medium"}))["job"]
+    b = c.result("job.submit", fillet_spec(seed=12, project="p2"))["job"]
+    x = c.result("job.submit", fillet_spec(seed=13, ga={"preset": "slow"}))["job"]
+    r = c.result("job.cancel", {"job": x})
+    assert r["state"] == "cancelled"
+    _, da = c.wait_done(a)
+    _, db = c.wait_done(b)
+    assert da["state"] == "done" and db["state"] == "done", (da, db)
+    assert c.result("job.get", {"job": x})["state"] == "cancelled"
+    e = c.error("job.cancel", {"job": a})
+    assert e["code"] == -32007, e
+    listed = c.result("job.list", {"project": "p2"})["jobs"]
+    assert [j["job"] for j in listed] == [b], listed
+
+
+def run_to_end(d, spec):
+    c = d.client()
+    job = c.result("job.submit", spec)["job"]
+    c.wait_done(job)
+    return c.result("job.result", {"job": job})
+
+
+def case_kill9_resume_same_result(d):
+    # Reference: the job uninterrupted, on its own daemon and database.
+    ref_d = Daemon().start()
+    try:
+        ref = run_to_end(ref_d, fillet_spec(seed=21))
+    finally:
+        ref_d.cleanup()
+    c = d.client()
+    job = c.result("job.submit", fillet_spec(seed=21))["job"]
+    c.result("job.watch", {"job": job})
+    seen = 0
+    while seen < 25:  # well into the second generation
+        m = c.read()
+        if m.get("method") == "job.progress":
+            seen += 1
+    d.stop(signal.SIGKILL)
+    d.start()
+    c = d.client()
+    prog = c.result("job.get", {"job": job})
+    assert prog["state"] in ("running", "queued", "done"), prog
+    _, done = c.wait_done(job) if prog["state"] != "done" else (None, prog)
+    res = c.result("job.result", {"job": job})
+    assert res["best"]["params"] == ref["best"]["params"], (res["best"], ref["best"])
+    assert abs(res["best"]["score"] - ref["best"]["score"]) < 1e-12
+    assert res["meshes"] == ref["meshes"], \
+        "committed evaluations must not be meshed again: %d vs %d" % (res["meshes"],
+                                                                     ref["meshes"])
+    assert "resumed" in d.tail()
+
+
+def case_sigterm_checkpoints_and_exits_0(d):
+    c = d.client()
+    job = c.result("job.submit", fillet_spec(seed=31, ga={"preset": "medium"}))["job"]
+    c.result("job.watch", {"job": job})
+    while len([m for m in c.notes if m.get("method") == "job.progress"]) < 5:
+        c.notes.append(c.read())
+    rc = d.stop(signal.SIGTERM)
+    assert rc == 0, "SIGTERM must exit 0, got %s" % rc
+    d.start()
+    c = d.client()
+    _, done = c.wait_done(job)
+    assert done["state"] == "done", done
+
+
+def case_bad_requests_get_errors_while_a_job_runs(d):
+    # A small request-line limit, so that going over it is cheap to test.
+    cfg = os.path.join(d.state, "meshtuned.json")
+    with open(cfg, "w") as f:
+        json.dump({"limits": {"max_line": 1 << 20}}, f)
+    d.stop()
+    d.extra = ["--config", cfg]
+    d.start()
+    busy = d.client()
+    job = busy.result("job.submit", fillet_spec(seed=41, ga={"preset": "medium"}))["job"]
+    c = d.client()
+
+    def raw(line):
+        c.send_raw(line)
+        return c.read()
+
+    assert raw(b'{"jsonrpc": "2.0", "id": 1, "method": \n')["error"]["code"] == -32700
+    r = raw(b'{"jsonrpc":"2.0","id":2,"method":"job.get","params":{"job":1,"job":2}}\n')
+    assert r["error"]["code"] == -32700 and "duplicate" in r["error"]["message"], r
+    assert raw(b'[1,2]\n')["error"]["code"] == -32600
+    assert raw(b'{"jsonrpc":"1.0","id":3,"method":"server.info"}\n')["error"]["code"] == -32600
+    e = c.error("job.start")
+    assert e["code"] == -32601 and "job.start" in e["message"], e
+    e = c.error("job.get", {"job": "seven"})
+    assert e["code"] == -32602 and "params.job" in e["message"], e
+    e = c.error("job.get", {"job": 999999})
+    assert e["code"] == -32003, e
+    e = c.error("job.submit", fillet_spec(adapter="ansys"))
+    assert e["code"] == -32004 and "ansys" in e["message"], e
+    e = c.error("job.submit", fillet_spec(variables=[{"name": "Mesh.Beauty"}]))
+    assert e["code"] == -32602 and "Mesh.Beauty" in e["message"], e
+    e = c.error("job.submit", fillet_spec(variables=[{"name": "Mesh.MeshSizeFactor",
+                                                      "min": 0.1, "max": 99}]))
+    assert e["code"] == -32602 and "variables[0].max" in e["message"], e
+    marker = os.path.join(d.state, "pwned")
+    geo = 'SystemCall "touch %s";\nPoint(1) = {0,0,0};\n' % marker
+    e = c.error("job.submit", fillet_spec(geometry={"format": "geo", "content": geo}))
+    assert e["code"] == -32005 and "SystemCall" in e["message"], e
+    assert not os.path.exists(marker)
+    e = c.error("job.submit", fillet_spec(geometry={"path": "/etc/passwd", "format": "geo"}))
+    assert e["code"] == -32602 and "geometry" in e["message"], e
+    # A line over the limit gets -32002 and the connection stays usable.
+    big = b'{"jsonrpc":"2.0","id":9,"method":"server.info","params":{"x":"' + \
+        b"a" * (1100 * 1024) + b'"}}\n'
+    r = raw(big)
+    assert r["error"]["code"] == -32002, r
+    assert c.result("server.info")["name"] == "meshtuned"
+    # Meanwhile the other client's job kept running to its end.
+    _, done = busy.wait_done(job)
+    assert done["state"] == "done", done
+
+
+def case_token_auth_off_loopback(d):
+    token = os.path.join(d.state, "token")
+    with open(token, "w") as f:
+        f.write("s3cret-token-for-tests-0123456789\n")
+    d.stop()
+    # 0.0.0.0 is not a loopback address: a token is required (the test still connects over
+    # loopback).
+    bad = subprocess.run([MESHTUNED, "--state-dir", d.state, "--listen", "0.0.0.0:0"],
+                         capture_output=True, text=True, env=ENV, timeout=30)
+    assert bad.returncode != 0 and "token" in bad.stderr, bad.stderr
+    d.listen = "0.0.0.0:0"
+    d.extra = ["--token-file", token]
+    d.start()
+    c = d.client()
+    e = c.error("server.info")
+    assert e["code"] == -32001, e
+    assert c.result("auth", {"token": "s3cret-token-for-tests-0123456789"})["authenticated"]
+    assert c.result("server.info")["name"] == "meshtuned"
+    c2 = d.client()
+    e = c2.error("auth", {"token": "wrong"})
+    assert e["code"] == -32001, e
+    try:
+        c2.read()
+        raise AssertionError("a wrong token must close the connection")
+    except (EOFError, ConnectionError):
+        pass
+
+
+def case_cli_submit_watch_result(d):
+    r = d.cli("submit", FILLET, "--preset", "fast", "--size", "0.1", "--watch")
+    assert "done" in r.stdout or "best" in r.stdout, r.stdout
+    jobs = json.loads(d.cli("list", "--json").stdout)["jobs"]
+    job = str(jobs[0]["job"])
+    out = os.path.join(d.state, "best.msh")
+    d.cli("result", job, "--mesh", out)
+    score = subprocess.run([MESHTUNE, "score", out, "--size", "0.1", "--json"],
+                           capture_output=True, text=True)
+    assert score.returncode == 0, score.stderr
+    res = json.loads(d.cli("result", job, "--json").stdout)
+    # The mesh the user opens is the one the result scored.
+    assert abs(json.loads(score.stdout)["total"] - res["best"]["score"]) < 1e-6, \
+        (score.stdout, res["best"])
+    e = d.cli("status", "424242", check=False)
+    assert e.returncode == 4, (e.returncode, e.stderr)
+
+
+CASES = [
+    case_full_job_and_identical_resubmission,
+    case_other_project_and_weights_reuse_history,
+    case_concurrent_jobs_and_cancel,
+    case_kill9_resume_same_result,
+    case_sigterm_checkpoints_and_exits_0,
+    case_bad_requests_get_errors_while_a_job_runs,
+    case_token_auth_off_loopback,
+    case_cli_submit_watch_result,
+]
+
+
+def main():
+    names = sys.argv[1:]
+    passed = failed = 0
+    for case in CASES:
+        name = case.__name__[5:]
+        if names and name not in names:
+            continue
+        d = Daemon()
+        t0 = time.time()
+        try:
+            d.start()
+            case(d)
+            passed += 1
+            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
+        except Exception:
+            failed += 1
+            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
+                                                          d.tail()), flush=True)
+        finally:
+            d.cleanup()
+    print("daemon: %d passed, %d failed" % (passed, failed))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
