@@ -147,8 +147,8 @@ FUZZ_BIN := $(BUILD)/fuzz/fuzz_msh
 FUZZ_SECONDS ?= 60
 $(FUZZ_BIN): tests/fuzz/fuzz_msh.c $(MESH_SRC)
 	@mkdir -p $(dir $@)
-	$(CLANG) -std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -fsanitize=fuzzer,address,undefined \
-	    -o $@ $^ -lm
+	$(CLANG) -std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE \
+	    -fsanitize=fuzzer,address,undefined -o $@ $^ $(LIBS_JSON) -lm
 fuzz: $(FUZZ_BIN)
 	@mkdir -p $(BUILD)/fuzz/work
 	$(FUZZ_BIN) -max_total_time=$(FUZZ_SECONDS) -max_len=65536 -timeout=10 \
@@ -178,10 +178,21 @@ check:
 bench: all $(BENCH_BIN)
 	BUILD=$(BUILD) scripts/run-bench
 
+# Binaries and the bundled geometry under PREFIX; the systemd unit (its paths rewritten to
+# PREFIX) and a default config that is never overwritten once an operator has one.
+SYSCONFDIR     ?= /etc
+SYSTEMDUNITDIR ?= /lib/systemd/system
 install: all
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/meshtune
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/meshtune \
+	    $(DESTDIR)$(PREFIX)/share/doc/meshtune $(DESTDIR)$(SYSCONFDIR)/meshtune \
+	    $(DESTDIR)$(SYSTEMDUNITDIR)
 	install -m 755 $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS) $(DESTDIR)$(PREFIX)/bin/
 	cp -r data/. $(DESTDIR)$(PREFIX)/share/meshtune/
+	install -m 644 README.md proto/PROTOCOL.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/
+	sed -e 's|/usr/local|$(PREFIX)|g' -e 's|/etc/meshtune|$(SYSCONFDIR)/meshtune|g' \
+	    systemd/meshtuned.service > $(DESTDIR)$(SYSTEMDUNITDIR)/meshtuned.service
+	[ -e $(DESTDIR)$(SYSCONFDIR)/meshtune/meshtuned.json ] || \
+	    install -m 644 systemd/meshtuned.json $(DESTDIR)$(SYSCONFDIR)/meshtune/meshtuned.json
 
 clean:
 	rm -rf build
