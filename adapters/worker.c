@@ -19,6 +19,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <dirent.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -290,6 +291,139 @@ static int geometry_get(struct worker *w, const char *path, const char *sha,
     w->ncache++;
     *out = g;
     return 0;
+}
+
+/* ---- geometry shipped over the pipe (adapters/PROTOCOL.md, "Geometry without a shared file
+ * system") ----
+ *
+ * A remote worker (a Slurm step, an ssh host) cannot open the daemon's path, so the daemon sends
+ * the bytes once per worker process in geometry.content_base64. The worker verifies them
+ * against geometry.sha256 and keeps them as scratch/shipped-<sha256><ext> for the rest of its
+ * life, never evicted (the loaded-geometry LRU above is separate: an evicted geometry is loaded
+ * again from this copy). Any later request naming that sha256 uses the copy, whatever its path
+ * says, so the daemon sends the content only the first time. */
+
+/* Strict RFC 4648 base64 with padding, decoded from `s` into `dst` (room for n / 4 * 3 bytes).
+ * The daemon's encoder is in daemon/pool.c; the worker links nothing of the daemon, so the
+ * thirty lines live twice rather than growing a dependency. Returns the length or -1. */
+static ssize_t base64_decode(const char *s, size_t n, char *dst)
+{
+    static signed char val[256];
+    static int ready;
+    if (!ready) {
+        const char *abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        memset(val, -1, sizeof val);
+        for (int i = 0; i < 64; i++)
+            val[(unsigned char)abc[i]] = (signed char)i;
+        ready = 1;
+    }
+    if (n % 4)
+        return -1;
+    size_t out = 0;
+    for (size_t i = 0; i < n; i += 4) {
+        int pad = (s[i + 3] == '=') + (s[i + 2] == '=');
+        if (pad && i + 4 != n)
+            return -1;
+        if (pad == 1 && s[i + 2] == '=')
+            return -1;
+        int a = val[(unsigned char)s[i]], b = val[(unsigned char)s[i + 1]];
+        int c = pad >= 2 ? 0 : val[(unsigned char)s[i + 2]];
+        int d = pad >= 1 ? 0 : val[(unsigned char)s[i + 3]];
+        if (a < 0 || b < 0 || c < 0 || d < 0)
+            return -1;
+        uint32_t v = (uint32_t)a << 18 | (uint32_t)b << 12 | (uint32_t)c << 6 | (uint32_t)d;
+        dst[out++] = (char)(v >> 16);
+        if (pad < 2)
+            dst[out++] = (char)(v >> 8);
+        if (pad < 1)
+            dst[out++] = (char)v;
+    }
+    return (ssize_t)out;
+}
+
+/* scratch/shipped-<sha256><ext>; -1 if it does not fit (a scratch folder near PATH_MAX). */
+static int shipped_path(const struct worker *w, const char *sha, const char *path, char *buf,
+                        size_t len)
+{
+    char ext[16];
+    file_ext(path ? path : "", ext, sizeof ext);
+    int n = snprintf(buf, len, "%s/shipped-%s%s", w->scratch, sha, ext);
+    return n < 0 || (size_t)n >= len ? -1 : 0;
+}
+
+/* Stores shipped content unless this sha256 is already here. Writes to a temporary name and
+ * renames, so a copy that exists is always complete and verified. */
+static int geometry_receive(struct worker *w, const char *path, const char *sha, const char *b64,
+                            size_t b64len, char *dst, size_t dstlen, char *err, size_t errlen)
+{
+    if (shipped_path(w, sha, path, dst, dstlen) != 0) {
+        snprintf(err, errlen, "geometry content: the scratch folder's name is too long");
+        return -1;
+    }
+    if (access(dst, F_OK) == 0)
+        return 0;
+    if (b64len / 4 * 3 > WORKER_MAX_GEOMETRY_BYTES + 3) {
+        snprintf(err, errlen, "geometry content: larger than %u MiB",
+                 WORKER_MAX_GEOMETRY_BYTES >> 20);
+        return -1;
+    }
+    char *buf = malloc(b64len / 4 * 3 + 1);
+    if (!buf) {
+        snprintf(err, errlen, "geometry content: worker out of memory");
+        return -1;
+    }
+    ssize_t len = base64_decode(b64, b64len, buf);
+    if (len < 0) {
+        free(buf);
+        snprintf(err, errlen, "geometry content: invalid base64");
+        return -1;
+    }
+    char hex[65];
+    sha256_hex(buf, (size_t)len, hex);
+    if (strcmp(hex, sha) != 0) {
+        free(buf);
+        snprintf(err, errlen, "geometry content: sha256 is %s, the request says %s", hex, sha);
+        return -1;
+    }
+    char tmp[PATH_MAX + 8];
+    snprintf(tmp, sizeof tmp, "%s.part", dst);
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    size_t off = 0;
+    while (fd >= 0 && off < (size_t)len) {
+        ssize_t k = write(fd, buf + off, (size_t)len - off);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0)
+            break;
+        off += (size_t)k;
+    }
+    free(buf);
+    errno = 0;
+    if (fd < 0 || off < (size_t)len || close(fd) != 0 || rename(tmp, dst) != 0) {
+        snprintf(err, errlen, "geometry content: cannot store it in the worker's scratch "
+                 "folder: %s", strerror(errno ? errno : EIO));
+        unlink(tmp);
+        return -1;
+    }
+    return 0;
+}
+
+/* Removes the shipped copies when the worker ends (the scratch folder must be empty to go). */
+static void shipped_remove_all(struct worker *w)
+{
+    char pattern[PATH_MAX];
+    snprintf(pattern, sizeof pattern, "%s", w->scratch);
+    DIR *d = opendir(pattern);
+    if (!d)
+        return;
+    struct dirent *e;
+    while ((e = readdir(d)))
+        if (!strncmp(e->d_name, "shipped-", 8)) {
+            char p[PATH_MAX + 300];
+            snprintf(p, sizeof p, "%s/%s", w->scratch, e->d_name);
+            unlink(p);
+        }
+    closedir(d);
 }
 
 /* ---- evaluation processes ----
@@ -727,10 +861,34 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     const char *path = json_string_value(json_object_get(geo, "path"));
     json_t *jsha = json_object_get(geo, "sha256");
     const char *sha = json_string_value(jsha);
+    json_t *jcontent = json_object_get(geo, "content_base64");
     if (!json_is_object(geo) || !path || !*path)
         return failed(id, "geometry: expected {\"path\": ..., \"sha256\": ...}");
     if (jsha && (!sha || !is_sha256_hex(sha)))
         return failed(id, "geometry.sha256: expected 64 lowercase hex digits");
+    if (jcontent && (!json_is_string(jcontent) || !sha))
+        return failed(id, "geometry.content_base64: expected a base64 string, with "
+                      "geometry.sha256");
+    /* Shipped geometry: store it (first time) and mesh the local copy from now on. The
+     * request is rewritten to name the copy, so everything below reads as for a local file. */
+    char shipped[PATH_MAX];
+    int use_shipped = 0;
+    if (jcontent) {
+        if (geometry_receive(w, path, sha, json_string_value(jcontent),
+                             json_string_length(jcontent), shipped, sizeof shipped, err,
+                             sizeof err) != 0)
+            return failed(id, err);
+        use_shipped = 1;
+    } else if (sha) {
+        use_shipped = shipped_path(w, sha, path, shipped, sizeof shipped) == 0 &&
+                      access(shipped, F_OK) == 0;
+    }
+    if (use_shipped) {
+        if (json_object_set_new(geo, "path", json_string(shipped)) != 0)
+            return failed(id, "worker out of memory");
+        json_object_del(geo, "content_base64"); /* done with it: free the bytes now */
+        path = json_string_value(json_object_get(geo, "path"));
+    }
 
     /* Metric settings first: a relative size resolves against metric.size. */
     struct metric_settings settings;
@@ -888,8 +1046,10 @@ static void scratch_remove(struct worker *w)
 {
     while (w->ncache)
         geometry_drop(w, w->ncache - 1);
-    if (w->scratch[0])
+    if (w->scratch[0]) {
+        shipped_remove_all(w);
         rmdir(w->scratch);
+    }
 }
 
 int main(int argc, char **argv)
