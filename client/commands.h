@@ -16,4 +16,9 @@ int cmd_history(int argc, char **argv);
 int cmd_adapters(int argc, char **argv);
 int cmd_server(int argc, char **argv);
 
+/* Pictures (cmd_pictures.c): SVG of a mesh file or a job's meshes and trajectory. */
+int cmd_render(int argc, char **argv);
+int cmd_plot(int argc, char **argv);
+int cmd_compare(int argc, char **argv);
+
 #endif

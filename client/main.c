@@ -20,6 +20,10 @@ static const struct {
     {"history", cmd_history, "evaluations of a geometry across all jobs"},
     {"adapters", cmd_adapters, "the daemon's meshers and their parameter spaces"},
     {"server", cmd_server, "the daemon's version, jobs and limits"},
+    /* pictures (cmd_pictures.c) */
+    {"render", cmd_render, "SVG of a mesh file or a job's best mesh, shaded by element shape"},
+    {"plot", cmd_plot, "SVG of a job's scores against evaluations"},
+    {"compare", cmd_compare, "SVG of a job's default and best meshes side by side"},
 };
 
 static void usage(FILE *f)

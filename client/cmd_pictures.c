@@ -1,0 +1,460 @@
+/* cmd_pictures.c: `meshtune render`, `plot` and `compare` — SVG pictures of a mesh file or of a
+ * daemon job's meshes and trajectory. The drawing is mesh/svg.c and mesh/svg_plot.c; this file
+ * only gathers the data (a local MSH file, or job.result / job.trajectory) and writes files. */
+#include "commands.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include <jansson.h>
+
+#include "../mesh/mesh.h"
+#include "../mesh/metric.h"
+#include "../mesh/msh.h"
+#include "../mesh/svg.h"
+#include "../mesh/svg_plot.h"
+#include "client.h"
+
+#define PICTURE_CONNECT_HELP                                                                   \
+    "  --connect HOST:PORT|unix:PATH, --token-file FILE: the daemon (for JOB)\n"
+
+static int wants_help(int argc, char **argv)
+{
+    for (int i = 1; i < argc; i++)
+        if (!strcmp(argv[i], "-h") || !strcmp(argv[i], "--help"))
+            return 1;
+    return 0;
+}
+
+/* Writes through `draw` to `path` ("-" or NULL: stdout). Returns an exit status. */
+static int write_picture(const char *cmd, const char *path,
+                         int (*draw)(FILE *f, void *data, char *err, size_t errlen), void *data)
+{
+    char err[512] = "";
+    FILE *f = path && strcmp(path, "-") ? fopen(path, "w") : stdout;
+    int rc;
+    if (!f) {
+        fprintf(stderr, "meshtune %s: %s: %s\n", cmd, path, strerror(errno));
+        return EXIT_FILE;
+    }
+    rc = draw(f, data, err, sizeof err);
+    if (f != stdout && fclose(f) != 0 && rc == 0) {
+        rc = MESH_EIO;
+        snprintf(err, sizeof err, "%s", strerror(errno));
+    }
+    if (rc != 0) {
+        fprintf(stderr, "meshtune %s: %s%s%s\n", cmd, path && strcmp(path, "-") ? path : "",
+                path && strcmp(path, "-") ? ": " : "", err);
+        return rc == MESH_EINVAL ? EXIT_USAGE : EXIT_FILE;
+    }
+    if (f != stdout)
+        fprintf(stderr, "meshtune %s: wrote %s\n", cmd, path);
+    return EXIT_OK;
+}
+
+/* A mesh object of job.result ({format: "msh", content}) into *m. Exit status. */
+static int mesh_from_result(const char *cmd, const json_t *obj, const char *what, const json_t *r,
+                            const char *note_key, struct mesh *m)
+{
+    const char *content = json_string_value(json_object_get(obj, "content"));
+    char err[512];
+    if (!content) {
+        const char *note = json_string_value(json_object_get(r, note_key));
+        fprintf(stderr, "meshtune %s: the daemon has no %s mesh for this job%s%s\n", cmd, what,
+                note ? ": " : "", note ? note : "");
+        return EXIT_DAEMON;
+    }
+    if (msh_read_buffer(content, json_string_length(json_object_get(obj, "content")), what, m,
+                        err, sizeof err) != 0) {
+        fprintf(stderr, "meshtune %s: the daemon's %s mesh: %s\n", cmd, what, err);
+        return EXIT_DAEMON;
+    }
+    return EXIT_OK;
+}
+
+/* Is `s` a job id rather than a file? A name that exists as a file is always the file. */
+static int is_job_arg(const char *s)
+{
+    struct stat st;
+    if (stat(s, &st) == 0)
+        return 0;
+    return s[0] && strspn(s, "0123456789") == strlen(s);
+}
+
+static int connect_and_call(const char *cmd, const struct client_opts *o, const char *method,
+                            json_t *params, json_t **res)
+{
+    struct rpc_client c;
+    int rc = client_connect(cmd, o, &c);
+    if (rc != EXIT_OK) {
+        json_decref(params);
+        return rc;
+    }
+    rc = client_call(cmd, &c, method, params, res);
+    rpc_client_close(&c);
+    return rc;
+}
+
+static const char *fmt_num(char *buf, size_t len, const json_t *v)
+{
+    if (json_is_number(v))
+        snprintf(buf, len, "%.4g", json_number_value(v));
+    else
+        snprintf(buf, len, "-");
+    return buf;
+}
+
+/* Breakdown lines of a job.result score object (new strings in lines[], count returned). */
+#define COMPARE_LINES 10
+static size_t breakdown_lines(const json_t *summary, char lines[COMPARE_LINES][96])
+{
+    const json_t *b = json_object_get(summary, "breakdown");
+    static const char *const terms[] = {"element_quality", "pattern", "element_count",
+                                        "triangle", "oversize", "invalid"};
+    char v1[32], v2[32];
+    size_t n = 0, i;
+    snprintf(lines[n++], 96, "total score      %s   (lower is better)",
+             fmt_num(v1, sizeof v1, json_object_get(summary, "score")));
+    snprintf(lines[n++], 96, "elements %lld: %lld quads, %lld triangles, %lld inverted",
+             (long long)json_integer_value(json_object_get(b, "elements")),
+             (long long)json_integer_value(json_object_get(b, "quads")),
+             (long long)json_integer_value(json_object_get(b, "triangles")),
+             (long long)json_integer_value(json_object_get(b, "inverted")));
+    snprintf(lines[n++], 96, "aspect ratio     mean %s  dev %s",
+             fmt_num(v1, sizeof v1, json_object_get(json_object_get(b, "aspect_ratio"), "mean")),
+             fmt_num(v2, sizeof v2, json_object_get(json_object_get(b, "aspect_ratio"), "dev")));
+    snprintf(lines[n++], 96, "angle excess     mean %s  dev %s",
+             fmt_num(v1, sizeof v1,
+                     json_object_get(json_object_get(b, "corner_angle_excess"), "mean")),
+             fmt_num(v2, sizeof v2,
+                     json_object_get(json_object_get(b, "corner_angle_excess"), "dev")));
+    for (i = 0; i < sizeof(terms) / sizeof(terms[0]) && n < COMPARE_LINES; i++)
+        snprintf(lines[n++], 96, "term %-16s %s", terms[i],
+                 fmt_num(v1, sizeof v1, json_object_get(b, terms[i])));
+    return n;
+}
+
+/* ---- render ---- */
+
+struct render_data {
+    struct svg_panel panel;
+    const char *title;
+    enum svg_stat stat;
+};
+
+static int draw_render(FILE *f, void *data, char *err, size_t errlen)
+{
+    struct render_data *d = data;
+    return svg_write_meshes(f, d->title, &d->panel, 1, d->stat, err, errlen);
+}
+
+int cmd_render(int argc, char **argv)
+{
+    static const char usage[] =
+        "usage: meshtune render MESH.msh|JOB [--color aspect_ratio|corner_angle|"
+        "parallel_deviation|none]\n"
+        "                       [--out FILE.svg] [--size S] [--max-edge L]\n"
+        "  the mesh drawn to scale (3D meshes on their best-fit plane), elements shaded by the\n"
+        "  statistic (default aspect_ratio), triangles outlined, inverted elements hatched;\n"
+        "  the title carries the score. JOB: the job's best mesh, fetched from the daemon,\n"
+        "  with the job's own score. --size/--max-edge score a local file (as meshtune score).\n"
+        "  --out: default stdout\n" PICTURE_CONNECT_HELP;
+    struct client_opts o = {0};
+    struct render_data d = {{0}, NULL, SVG_STAT_ASPECT_RATIO};
+    struct metric_settings ms;
+    struct mesh m;
+    const char *arg = NULL, *out = NULL;
+    char title[512], err[512], lines[COMPARE_LINES][96];
+    const char *linep[COMPARE_LINES];
+    size_t nlines = 0;
+    json_t *r = NULL;
+    int rc;
+
+    if (wants_help(argc, argv)) {
+        printf("%s", usage);
+        return EXIT_OK;
+    }
+    metric_settings_default(&ms);
+    for (int i = 1; i < argc; i++) {
+        int k = client_common_opt("render", argc, argv, &i, &o);
+        const char *v;
+        if (k < 0)
+            return EXIT_USAGE;
+        if (k > 0)
+            continue;
+        if (client_opt_is(argv[i], "--color") || client_opt_is(argv[i], "--colour")) {
+            if (!(v = client_opt_value("render", argc, argv, &i)))
+                return EXIT_USAGE;
+            if (svg_stat_parse(v, &d.stat) != 0) {
+                fprintf(stderr, "meshtune render: --color: expected aspect_ratio, corner_angle, "
+                                "parallel_deviation or none, got '%s'\n", v);
+                return EXIT_USAGE;
+            }
+        } else if (client_opt_is(argv[i], "--out") || client_opt_is(argv[i], "-o")) {
+            if (!(out = client_opt_value("render", argc, argv, &i)))
+                return EXIT_USAGE;
+        } else if (client_opt_is(argv[i], "--size") || client_opt_is(argv[i], "--max-edge")) {
+            int size = client_opt_is(argv[i], "--size");
+            const char *opt = size ? "--size" : "--max-edge";
+            if (!(v = client_opt_value("render", argc, argv, &i)) ||
+                client_parse_number("render", opt, v, size ? &ms.size : &ms.max_edge) < 0)
+                return EXIT_USAGE;
+        } else if (argv[i][0] == '-' && argv[i][1]) {
+            fprintf(stderr, "meshtune render: unknown option '%s'\n%s", argv[i], usage);
+            return EXIT_USAGE;
+        } else if (!arg) {
+            arg = argv[i];
+        } else {
+            fprintf(stderr, "meshtune render: one mesh or job at a time\n%s", usage);
+            return EXIT_USAGE;
+        }
+    }
+    if (!arg) {
+        fprintf(stderr, "%s", usage);
+        return EXIT_USAGE;
+    }
+
+    mesh_init(&m);
+    if (is_job_arg(arg)) {
+        long long job;
+        char sc[32];
+        if (client_parse_job("render", arg, &job) < 0)
+            return EXIT_USAGE;
+        rc = connect_and_call("render", &o, "job.result",
+                              json_pack("{s:I, s:s}", "job", (json_int_t)job, "mesh", "msh"), &r);
+        if (rc != EXIT_OK)
+            return rc;
+        if ((rc = mesh_from_result("render", json_object_get(r, "mesh"), "best", r,
+                                   "mesh_note", &m)) != EXIT_OK)
+            goto out;
+        snprintf(title, sizeof title, "job %lld: best mesh   score %s", job,
+                 fmt_num(sc, sizeof sc,
+                         json_object_get(json_object_get(r, "best"), "score")));
+        nlines = breakdown_lines(json_object_get(r, "best"), lines);
+    } else {
+        struct metric_stats st;
+        struct metric_score sc;
+        const char *base = strrchr(arg, '/') ? strrchr(arg, '/') + 1 : arg;
+        if (msh_read_file(arg, &m, err, sizeof err) != 0) {
+            fprintf(stderr, "meshtune render: %s\n", err);
+            return EXIT_FILE;
+        }
+        if (metric_measure(&m, ms.max_edge, &st) != 0) {
+            fprintf(stderr, "meshtune render: %s: no surface elements to draw\n", arg);
+            rc = EXIT_FILE;
+            goto out;
+        }
+        metric_score(&st, &ms, &sc);
+        snprintf(title, sizeof title, "%s   score %.4g", base, sc.total);
+        snprintf(lines[nlines++], 96, "elements %zu: %zu quads, %zu triangles, %zu inverted",
+                 st.elements, st.quads, st.triangles, st.inverted);
+    }
+    for (size_t k = 0; k < nlines; k++)
+        linep[k] = lines[k];
+    d.title = title;
+    d.panel.mesh = &m;
+    d.panel.lines = linep;
+    d.panel.nlines = nlines;
+    rc = write_picture("render", out, draw_render, &d);
+out:
+    mesh_free(&m);
+    json_decref(r);
+    return rc;
+}
+
+/* ---- plot ---- */
+
+static int draw_plot(FILE *f, void *data, char *err, size_t errlen)
+{
+    return svg_plot_write(f, data, err, errlen);
+}
+
+int cmd_plot(int argc, char **argv)
+{
+    static const char usage[] =
+        "usage: meshtune plot JOB [--out FILE.svg]\n"
+        "  each evaluation's score and the best so far against evaluations, failures marked,\n"
+        "  the default mesh's score as a dashed reference line. --out: default stdout\n"
+        PICTURE_CONNECT_HELP;
+    struct client_opts o = {0};
+    struct svg_plot p = {0};
+    struct svg_plot_point *pts = NULL;
+    const char *out = NULL, *jobarg = NULL;
+    json_t *r = NULL, *ev, *evals;
+    char title[256], b[32], dflt[32];
+    long long job;
+    size_t i;
+    int rc;
+
+    if (wants_help(argc, argv)) {
+        printf("%s", usage);
+        return EXIT_OK;
+    }
+    for (int i2 = 1; i2 < argc; i2++) {
+        int k = client_common_opt("plot", argc, argv, &i2, &o);
+        if (k < 0)
+            return EXIT_USAGE;
+        if (k > 0)
+            continue;
+        if (client_opt_is(argv[i2], "--out") || client_opt_is(argv[i2], "-o")) {
+            if (!(out = client_opt_value("plot", argc, argv, &i2)))
+                return EXIT_USAGE;
+        } else if (!jobarg && argv[i2][0] != '-') {
+            jobarg = argv[i2];
+        } else {
+            fprintf(stderr, "meshtune plot: unexpected argument '%s'\n%s", argv[i2], usage);
+            return EXIT_USAGE;
+        }
+    }
+    if (!jobarg) {
+        fprintf(stderr, "%s", usage);
+        return EXIT_USAGE;
+    }
+    if (client_parse_job("plot", jobarg, &job) < 0)
+        return EXIT_USAGE;
+    rc = connect_and_call("plot", &o, "job.trajectory",
+                          json_pack("{s:I}", "job", (json_int_t)job), &r);
+    if (rc != EXIT_OK)
+        return rc;
+    evals = json_object_get(r, "evaluations");
+    pts = calloc(json_array_size(evals) + 1, sizeof(*pts));
+    if (!pts) {
+        rc = EXIT_FILE;
+        goto out;
+    }
+    json_array_foreach(evals, i, ev) {
+        const json_t *s = json_object_get(ev, "score");
+        pts[i].score = json_is_number(s) ? json_number_value(s) : NAN;
+        pts[i].cached = json_is_true(json_object_get(ev, "clone"));
+    }
+    p.points = pts;
+    p.npoints = json_array_size(evals);
+    p.default_score = json_is_number(json_object_get(r, "default_score"))
+                          ? json_number_value(json_object_get(r, "default_score"))
+                          : NAN;
+    snprintf(title, sizeof title, "job %lld (%s): best %s, default mesh %s", job,
+             json_string_value(json_object_get(r, "state")) ?: "?",
+             fmt_num(b, sizeof b, json_object_get(r, "best_score")),
+             fmt_num(dflt, sizeof dflt, json_object_get(r, "default_score")));
+    p.title = title;
+    if (p.npoints == 0) {
+        fprintf(stderr, "meshtune plot: job %lld has no evaluations yet\n", job);
+        rc = EXIT_JOB;
+        goto out;
+    }
+    rc = write_picture("plot", out, draw_plot, &p);
+out:
+    free(pts);
+    json_decref(r);
+    return rc;
+}
+
+/* ---- compare ---- */
+
+struct compare_data {
+    struct svg_panel panels[2];
+    const char *title;
+    enum svg_stat stat;
+};
+
+static int draw_compare(FILE *f, void *data, char *err, size_t errlen)
+{
+    struct compare_data *d = data;
+    return svg_write_meshes(f, d->title, d->panels, 2, d->stat, err, errlen);
+}
+
+int cmd_compare(int argc, char **argv)
+{
+    static const char usage[] =
+        "usage: meshtune compare JOB [--color aspect_ratio|corner_angle|parallel_deviation|"
+        "none]\n"
+        "                        [--out FILE.svg]\n"
+        "  the default mesh and the best mesh side by side, each with its score breakdown\n"
+        "  (terms before weights), in one SVG. --out: default stdout\n" PICTURE_CONNECT_HELP;
+    struct client_opts o = {0};
+    struct compare_data d;
+    struct mesh dm, bm;
+    const char *out = NULL, *jobarg = NULL, *v;
+    char title[256], dt[128], bt[128], dl[COMPARE_LINES][96], bl[COMPARE_LINES][96], s1[32],
+        s2[32];
+    const char *dlp[COMPARE_LINES], *blp[COMPARE_LINES];
+    json_t *r = NULL;
+    long long job;
+    size_t i, nd, nb;
+    int rc;
+
+    if (wants_help(argc, argv)) {
+        printf("%s", usage);
+        return EXIT_OK;
+    }
+    memset(&d, 0, sizeof d);
+    d.stat = SVG_STAT_ASPECT_RATIO;
+    for (int k2 = 1; k2 < argc; k2++) {
+        int k = client_common_opt("compare", argc, argv, &k2, &o);
+        if (k < 0)
+            return EXIT_USAGE;
+        if (k > 0)
+            continue;
+        if (client_opt_is(argv[k2], "--out") || client_opt_is(argv[k2], "-o")) {
+            if (!(out = client_opt_value("compare", argc, argv, &k2)))
+                return EXIT_USAGE;
+        } else if (client_opt_is(argv[k2], "--color") || client_opt_is(argv[k2], "--colour")) {
+            if (!(v = client_opt_value("compare", argc, argv, &k2)))
+                return EXIT_USAGE;
+            if (svg_stat_parse(v, &d.stat) != 0) {
+                fprintf(stderr, "meshtune compare: --color: expected aspect_ratio, "
+                                "corner_angle, parallel_deviation or none, got '%s'\n", v);
+                return EXIT_USAGE;
+            }
+        } else if (!jobarg && argv[k2][0] != '-') {
+            jobarg = argv[k2];
+        } else {
+            fprintf(stderr, "meshtune compare: unexpected argument '%s'\n%s", argv[k2], usage);
+            return EXIT_USAGE;
+        }
+    }
+    if (!jobarg) {
+        fprintf(stderr, "%s", usage);
+        return EXIT_USAGE;
+    }
+    if (client_parse_job("compare", jobarg, &job) < 0)
+        return EXIT_USAGE;
+    rc = connect_and_call("compare", &o, "job.result",
+                          json_pack("{s:I, s:s, s:s}", "job", (json_int_t)job, "mesh", "msh",
+                                    "default_mesh", "msh"),
+                          &r);
+    if (rc != EXIT_OK)
+        return rc;
+    mesh_init(&dm);
+    mesh_init(&bm);
+    if ((rc = mesh_from_result("compare", json_object_get(r, "default_mesh"), "default", r,
+                               "default_mesh_note", &dm)) != EXIT_OK ||
+        (rc = mesh_from_result("compare", json_object_get(r, "mesh"), "best", r, "mesh_note",
+                               &bm)) != EXIT_OK)
+        goto out;
+    nd = breakdown_lines(json_object_get(r, "default"), dl);
+    nb = breakdown_lines(json_object_get(r, "best"), bl);
+    for (i = 0; i < COMPARE_LINES; i++) {
+        dlp[i] = dl[i];
+        blp[i] = bl[i];
+    }
+    snprintf(dt, sizeof dt, "default parameters   score %s",
+             fmt_num(s1, sizeof s1, json_object_get(json_object_get(r, "default"), "score")));
+    snprintf(bt, sizeof bt, "best found   score %s",
+             fmt_num(s2, sizeof s2, json_object_get(json_object_get(r, "best"), "score")));
+    snprintf(title, sizeof title, "job %lld: default %s -> best %s (%lld meshes)", job, s1, s2,
+             (long long)json_integer_value(json_object_get(r, "meshes")));
+    d.title = title;
+    d.panels[0] = (struct svg_panel){&dm, dt, dlp, nd};
+    d.panels[1] = (struct svg_panel){&bm, bt, blp, nb};
+    rc = write_picture("compare", out, draw_compare, &d);
+out:
+    mesh_free(&dm);
+    mesh_free(&bm);
+    json_decref(r);
+    return rc;
+}

@@ -1,0 +1,59 @@
+/* svg.h: pictures of meshes as SVG — the mesh drawn to scale, elements shaded by one per-element
+ * statistic with a legend, triangles and inverted elements marked — and the shared text helpers
+ * of mesh/svg_plot.h. Pure drawing: no files are read here, nothing knows of the daemon.
+ */
+#ifndef MESH_SVG_H
+#define MESH_SVG_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "mesh.h"
+
+/* The per-element statistic elements are shaded by (mesh/metric.h metric_elem_shapes). */
+enum svg_stat {
+    SVG_STAT_NONE = 0,           /* one neutral fill, no colour ramp */
+    SVG_STAT_ASPECT_RATIO,       /* ideal 1 */
+    SVG_STAT_CORNER_ANGLE,       /* largest corner angle over 90 (quads) / 60 (triangles), deg */
+    SVG_STAT_PARALLEL_DEVIATION  /* quads only; triangles stay unshaded */
+};
+
+/* "aspect_ratio", "corner_angle", "parallel_deviation", "none" -> *out. 0 or MESH_EINVAL. */
+int svg_stat_parse(const char *name, enum svg_stat *out);
+/* The name svg_stat_parse reads (static string). */
+const char *svg_stat_name(enum svg_stat s);
+
+/* Projects the mesh onto its drawing plane: uv[2 * i], uv[2 * i + 1] for every node i (uv holds
+ * 2 * m->nnodes doubles, owned by the caller). A mesh whose surface nodes all lie in a plane
+ * z = const is drawn in xy as it is; any other is projected onto its best-fit (least-squares)
+ * plane through the surface nodes' centroid, the in-plane axes along its two principal
+ * directions, oriented so that most elements keep their node order counter-clockwise. Returns 0
+ * or MESH_EINVAL (no surface elements). */
+int svg_project(const struct mesh *m, double *uv);
+
+/* One mesh of a picture. Everything is borrowed for the call. */
+struct svg_panel {
+    const struct mesh *mesh;
+    const char *title;        /* above the drawing ("best  score 3.71"); NULL: none */
+    const char *const *lines; /* text under the legend (a score breakdown); may be NULL */
+    size_t nlines;
+};
+
+/* Writes one standalone SVG document to `f`: `title` (NULL: none) across the top, then the
+ * panels side by side, each mesh to its own scale with a scale bar, shaded by `stat`, with its
+ * legend (the colour ramp between the statistic's min and max over the valid elements, and the
+ * marks: triangles outlined in orange, inverted elements hatched red, each with its count).
+ *
+ * Structure the tests and other tools may rely on: one <polygon class="elem ..."> per surface
+ * element (classes "tri"/"quad", plus "inverted"); each panel a <g class="panel"
+ * data-elements="N">; the legend a <g class="legend" data-stat="NAME" data-min="V"
+ * data-max="V"> (no data-min/max when no element has a value). Returns 0, MESH_EINVAL (a panel
+ * without surface elements; err says which), MESH_ENOMEM, MESH_EIO (write failed). */
+int svg_write_meshes(FILE *f, const char *title, const struct svg_panel *panels, size_t npanels,
+                     enum svg_stat stat, char *err, size_t errlen);
+
+/* Writes `s` as XML character data / attribute text (& < > " ' escaped; bytes below 0x20 other
+ * than tab and newline dropped, since XML 1.0 cannot carry them). */
+void svg_text(FILE *f, const char *s);
+
+#endif

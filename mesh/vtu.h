@@ -1,0 +1,24 @@
+/* vtu.h: the surface mesh as a VTK XML UnstructuredGrid (.vtu, ASCII), for ParaView users.
+ * Write-only: meshtune reads meshes as MSH (msh.h). Nothing here knows of the daemon.
+ */
+#ifndef MESH_VTU_H
+#define MESH_VTU_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "mesh.h"
+
+/* Writes every node as a point and every surface element as a cell over its corner nodes (VTK
+ * cell type 5, triangle, or 9, quad; second-order elements are written by their corners), with
+ * cell data per element: aspect_ratio, corner_angle_excess (degrees over 90 / 60),
+ * parallel_deviation (degrees; -1 for triangles, where it does not apply — ASCII VTK readers do
+ * not all accept "nan"), inverted (0/1), shape (3/4) and entity (the element's surface tag).
+ * Non-surface elements are left out. Returns 0, MESH_EINVAL (no surface elements), MESH_ENOMEM,
+ * MESH_EIO (write failed), with a message in err. */
+int vtu_write(FILE *f, const struct mesh *m, char *err, size_t errlen);
+/* The same to memory: on success *buf is a new malloc'd, NUL-terminated buffer of *len bytes
+ * (the NUL not counted; the caller frees it). */
+int vtu_write_buffer(const struct mesh *m, char **buf, size_t *len, char *err, size_t errlen);
+
+#endif
