@@ -1,0 +1,730 @@
+/* bench_daemon.c: meshtuned as a client sees it (issue 5): a real daemon on a free loopback
+ * port with a temporary state directory, driven over its JSON-RPC line protocol.
+ *   1. a job's wall time (job.submit to job.done) against the sum of its meshing times
+ *      (evaluations.mesh_ms of the evaluations it meshed, the reference mesh included), read
+ *      from the SQLite file after the daemon stopped; target: overhead <= 5% of meshing time;
+ *   2. the identical job resubmitted (every candidate a store hit): wall time < 1% of the first;
+ *   3. job.get from 100 connections on one libuv loop, one request outstanding per connection,
+ *      while another job runs: target >= 10,000 requests/s with p99 < 10 ms.
+ * A timed-out attempt is stored with mesh_ms 0 though the mesher ran for the whole timeout, so
+ * (1) is also printed counting those attempts at their timeout; (1) and (3) also print the
+ * daemon process's own CPU time, which the other tenants of a shared machine do not inflate.
+ * Figures are ratios measured in the same run, since the machine is shared. Run from the
+ * repository root; $BUILD names the build folder (default "build"). Traffic is 127.0.0.1 only.
+ */
+#define _XOPEN_SOURCE 700 /* nftw */
+#include <errno.h>
+#include <ftw.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <jansson.h>
+#include <sqlite3.h>
+#include <uv.h>
+
+#define GEOMETRY "data/fillet.geo"
+#define SEED_MAIN 7
+#define SEED_LOAD 8      /* the job that runs while job.get is measured */
+#define NCONNS 100
+#define LOAD_SECONDS 5
+#define JOB_TIMEOUT_S 900
+
+#define TARGET_OVERHEAD 0.05
+#define TARGET_RESUBMIT 0.01
+#define TARGET_RPS 10000.0
+#define TARGET_P99_MS 10.0
+
+static double now_ms(void)
+{
+    return (double)uv_hrtime() / 1e6;
+}
+
+static void die(const char *fmt, ...) __attribute__((format(printf, 1, 2), noreturn));
+
+static char state_dir[64];
+static pid_t daemon_pid = -1;
+
+static int rm_entry(const char *path, const struct stat *sb, int flag, struct FTW *ftw)
+{
+    (void)sb;
+    (void)flag;
+    (void)ftw;
+    return remove(path);
+}
+
+static void cleanup(void)
+{
+    if (daemon_pid > 0) {
+        kill(daemon_pid, SIGKILL);
+        waitpid(daemon_pid, NULL, 0);
+        daemon_pid = -1;
+    }
+    if (state_dir[0])
+        nftw(state_dir, rm_entry, 16, FTW_DEPTH | FTW_PHYS);
+    state_dir[0] = 0;
+}
+
+static void die(const char *fmt, ...)
+{
+    va_list ap;
+    fputs("bench_daemon: ", stderr);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fputc('\n', stderr);
+    if (state_dir[0]) {
+        char cmd[128];
+        snprintf(cmd, sizeof cmd, "tail -n 20 %s/daemon.log >&2", state_dir);
+        if (system(cmd) != 0)
+            fputs("bench_daemon: (no daemon log)\n", stderr);
+    }
+    cleanup();
+    exit(1);
+}
+
+static char *read_file(const char *path, size_t *len)
+{
+    FILE *f = fopen(path, "rb");
+    char *buf;
+    long n;
+    if (!f)
+        die("%s: %s", path, strerror(errno));
+    fseek(f, 0, SEEK_END);
+    n = ftell(f);
+    rewind(f);
+    buf = malloc((size_t)n + 1);
+    if (!buf || fread(buf, 1, (size_t)n, f) != (size_t)n)
+        die("%s: read failed", path);
+    fclose(f);
+    buf[n] = 0;
+    if (len)
+        *len = (size_t)n;
+    return buf;
+}
+
+/* ---- the daemon process ---- */
+
+/* Starts $BUILD/meshtuned on 127.0.0.1:0 in the temporary state directory; returns its port. */
+static int daemon_start(const char *build)
+{
+    char bin[512], port_file[128], log[128];
+    double deadline;
+    snprintf(bin, sizeof bin, "%s/meshtuned", build);
+    snprintf(port_file, sizeof port_file, "%s/port", state_dir);
+    snprintf(log, sizeof log, "%s/daemon.log", state_dir);
+    daemon_pid = fork();
+    if (daemon_pid < 0)
+        die("fork: %s", strerror(errno));
+    if (daemon_pid == 0) {
+        FILE *err = freopen(log, "a", stderr);
+        if (!err || !freopen("/dev/null", "w", stdout))
+            _exit(127);
+        execl(bin, bin, "--state-dir", state_dir, "--listen", "127.0.0.1:0", "--port-file",
+              port_file, (char *)NULL);
+        fprintf(stderr, "exec %s: %s\n", bin, strerror(errno));
+        _exit(127);
+    }
+    deadline = now_ms() + 30000;
+    while (now_ms() < deadline) {
+        int status;
+        FILE *f;
+        if (waitpid(daemon_pid, &status, WNOHANG) == daemon_pid) {
+            daemon_pid = -1;
+            die("meshtuned exited during start-up (status %d)", status);
+        }
+        f = fopen(port_file, "r");
+        if (f) {
+            int port = 0;
+            int ok = fscanf(f, "%d", &port) == 1 && port > 0;
+            fclose(f);
+            if (ok)
+                return port;
+        }
+        usleep(20000);
+    }
+    die("meshtuned did not write its port file within 30 s");
+}
+
+/* SIGTERM, as an operator stops it; returns its exit status. */
+static int daemon_stop(void)
+{
+    int status = -1;
+    kill(daemon_pid, SIGTERM);
+    if (waitpid(daemon_pid, &status, 0) != daemon_pid)
+        status = -1;
+    daemon_pid = -1;
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/* ---- a blocking line client for the control connection ---- */
+
+struct client {
+    int fd;
+    char *buf;
+    size_t len, cap;
+    json_int_t next_id;
+};
+
+static void client_open(struct client *c, int port)
+{
+    struct sockaddr_in a = {.sin_family = AF_INET, .sin_port = htons((uint16_t)port)};
+    int one = 1;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    memset(c, 0, sizeof(*c));
+    c->fd = socket(AF_INET, SOCK_STREAM, 0);
+    if (c->fd < 0 || connect(c->fd, (struct sockaddr *)&a, sizeof a) < 0)
+        die("connect 127.0.0.1:%d: %s", port, strerror(errno));
+    setsockopt(c->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+}
+
+static void client_close(struct client *c)
+{
+    close(c->fd);
+    free(c->buf);
+}
+
+/* The next line from the daemon, parsed (new reference). */
+static json_t *client_read(struct client *c)
+{
+    for (;;) {
+        char *nl = c->len ? memchr(c->buf, '\n', c->len) : NULL;
+        ssize_t n;
+        if (nl) {
+            size_t linelen = (size_t)(nl - c->buf);
+            json_error_t je;
+            json_t *m = json_loadb(c->buf, linelen, 0, &je);
+            if (!m)
+                die("daemon sent bad JSON: %s", je.text);
+            memmove(c->buf, nl + 1, c->len - linelen - 1);
+            c->len -= linelen + 1;
+            return m;
+        }
+        if (c->cap - c->len < 65536) {
+            c->cap = c->cap ? c->cap * 2 : 1 << 17;
+            c->buf = realloc(c->buf, c->cap);
+            if (!c->buf)
+                die("out of memory");
+        }
+        n = read(c->fd, c->buf + c->len, c->cap - c->len);
+        if (n <= 0)
+            die("daemon closed the connection");
+        c->len += (size_t)n;
+    }
+}
+
+static void client_send(struct client *c, const char *method, json_t *params)
+{
+    json_t *req = json_pack("{s:s, s:I, s:s}", "jsonrpc", "2.0", "id", ++c->next_id, "method",
+                            method);
+    char *line;
+    size_t len, off = 0;
+    if (params)
+        json_object_set_new(req, "params", params);
+    line = json_dumps(req, JSON_COMPACT);
+    json_decref(req);
+    len = strlen(line);
+    line[len++] = '\n'; /* replaces the NUL; json_dumps's buffer holds len + 1 bytes */
+    while (off < len) {
+        ssize_t n = write(c->fd, line + off, len - off);
+        if (n <= 0)
+            die("write to daemon: %s", strerror(errno));
+        off += (size_t)n;
+    }
+    free(line);
+}
+
+/* Calls `method` (takes ownership of params) and returns its result (new reference);
+ * notifications that arrive meanwhile are dropped. */
+static json_t *client_call(struct client *c, const char *method, json_t *params)
+{
+    client_send(c, method, params);
+    for (;;) {
+        json_t *m = client_read(c), *id = json_object_get(m, "id"), *r;
+        if (!json_is_integer(id) || json_integer_value(id) != c->next_id) {
+            json_decref(m);
+            continue;
+        }
+        r = json_object_get(m, "result");
+        if (!r) {
+            char *s = json_dumps(json_object_get(m, "error"), JSON_COMPACT);
+            die("%s: %s", method, s ? s : "no result");
+        }
+        json_incref(r);
+        json_decref(m);
+        return r;
+    }
+}
+
+static json_int_t job_submit(struct client *c, const char *geo, int seed)
+{
+    json_t *spec = json_pack("{s:s, s:{s:s, s:s}, s:{s:f}, s:{s:s}, s:i}", "project", "bench",
+                             "geometry", "format", "geo", "content", geo, "metric", "size", 0.1,
+                             "ga", "preset", "fast", "seed", seed);
+    json_t *r = client_call(c, "job.submit", spec);
+    json_int_t id = json_integer_value(json_object_get(r, "job"));
+    json_decref(r);
+    return id;
+}
+
+/* Watches `job` and returns when its job.done arrives; the state it ended in is copied. */
+static void job_wait_done(struct client *c, json_int_t job, char *state, size_t statelen)
+{
+    double deadline = now_ms() + JOB_TIMEOUT_S * 1e3;
+    json_decref(client_call(c, "job.watch", json_pack("{s:I}", "job", job)));
+    while (now_ms() < deadline) {
+        json_t *m = client_read(c), *p = json_object_get(m, "params");
+        const char *method = json_string_value(json_object_get(m, "method"));
+        if (method && !strcmp(method, "job.done") &&
+            json_integer_value(json_object_get(p, "job")) == job) {
+            snprintf(state, statelen, "%s",
+                     json_string_value(json_object_get(p, "state")) ? json_string_value(json_object_get(p, "state")) : "?");
+            json_decref(m);
+            return;
+        }
+        json_decref(m);
+    }
+    die("job %lld did not finish within %d s", (long long)job, JOB_TIMEOUT_S);
+}
+
+/* CPU time (user + system) a process has used so far, from /proc/PID/stat; 0 if unreadable. */
+static double cpu_seconds(pid_t pid)
+{
+    char path[64], buf[1024], *p;
+    unsigned long long ut = 0, stime = 0;
+    FILE *f;
+    size_t n;
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
+    f = fopen(path, "r");
+    if (!f)
+        return 0;
+    n = fread(buf, 1, sizeof buf - 1, f);
+    fclose(f);
+    buf[n] = 0;
+    p = strrchr(buf, ')'); /* the command name may hold spaces */
+    if (!p || sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &ut,
+                     &stime) != 2)
+        return 0;
+    return (double)(ut + stime) / (double)sysconf(_SC_CLK_TCK);
+}
+
+
+struct job_run {
+    json_int_t id;
+    double wall_ms, daemon_cpu_s;
+    char state[32];
+    json_int_t meshes, cached, clones, failures, generations;
+    double best_score;
+};
+
+static void job_run(struct client *c, const char *geo, int seed, struct job_run *out)
+{
+    json_t *r;
+    double t0, cpu0;
+    memset(out, 0, sizeof(*out));
+    cpu0 = cpu_seconds(daemon_pid);
+    t0 = now_ms();
+    out->id = job_submit(c, geo, seed);
+    job_wait_done(c, out->id, out->state, sizeof out->state);
+    out->wall_ms = now_ms() - t0;
+    out->daemon_cpu_s = cpu_seconds(daemon_pid) - cpu0;
+    r = client_call(c, "job.result", json_pack("{s:I}", "job", out->id));
+    out->meshes = json_integer_value(json_object_get(r, "meshes"));
+    out->cached = json_integer_value(json_object_get(r, "cached"));
+    out->clones = json_integer_value(json_object_get(r, "clones"));
+    out->failures = json_integer_value(json_object_get(r, "failures"));
+    out->generations = json_integer_value(json_object_get(r, "generations"));
+    out->best_score = json_number_value(json_object_get(json_object_get(r, "best"), "score"));
+    json_decref(r);
+}
+
+/* ---- job.get load: NCONNS connections on one libuv loop, closed loop ---- */
+
+struct load_result {
+    double rps, p50_ms, p99_ms, max_ms;
+    size_t requests, errors;
+    double daemon_cpu_s, bench_cpu_s, window_s;
+};
+
+
+struct load;
+
+struct load_conn {
+    uv_tcp_t tcp;
+    uv_connect_t connect;
+    uv_write_t write;
+    struct load *ld;
+    char req[128];
+    size_t reqlen;
+    uint64_t sent_at;   /* uv_hrtime of the outstanding request; 0 when none */
+    char head[48];      /* the first bytes of the response being read */
+    size_t headlen;
+};
+
+struct load {
+    uv_loop_t *loop;
+    uv_timer_t timer;
+    struct load_conn conns[NCONNS];
+    int connected, closed;
+    int running, stopping;
+    uint64_t start, stop;
+    double daemon_cpu0, daemon_cpu1, bench_cpu0, bench_cpu1;
+    uint64_t *lat_ns;   /* completed requests' latencies */
+    size_t nlat, caplat;
+    size_t errors;      /* responses that were not a result */
+    size_t bytes;
+};
+
+static void load_send(struct load_conn *lc);
+
+static void load_on_close(uv_handle_t *h)
+{
+    struct load_conn *lc = h->data;
+    lc->ld->closed++;
+}
+
+static void load_on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
+{
+    static char slab[1 << 17]; /* one loop, reads are consumed before the next alloc */
+    (void)h;
+    (void)suggested;
+    buf->base = slab;
+    buf->len = sizeof slab;
+}
+
+static void load_on_read(uv_stream_t *s, ssize_t nread, const uv_buf_t *buf)
+{
+    struct load_conn *lc = s->data;
+    struct load *ld = lc->ld;
+    char *nl;
+    if (nread < 0) {
+        die("job.get connection closed by the daemon: %s", uv_strerror((int)nread));
+    }
+    if (nread == 0)
+        return;
+    ld->bytes += (size_t)nread;
+    if (lc->headlen < sizeof lc->head - 1) {
+        size_t take = sizeof lc->head - 1 - lc->headlen;
+        if (take > (size_t)nread)
+            take = (size_t)nread;
+        memcpy(lc->head + lc->headlen, buf->base, take);
+        lc->headlen += take;
+        lc->head[lc->headlen] = 0;
+    }
+    /* One request outstanding: the response's newline is the last byte the daemon sends. */
+    nl = memchr(buf->base, '\n', (size_t)nread);
+    if (!nl)
+        return;
+    if (nl != buf->base + nread - 1)
+        die("job.get: bytes after the response line (a notification on a plain connection?)");
+    {
+        uint64_t t = uv_hrtime();
+        if (!strstr(lc->head, "\"result\""))
+            ld->errors++;
+        if (ld->running && lc->sent_at >= ld->start) {
+            if (ld->nlat == ld->caplat) {
+                ld->caplat = ld->caplat ? ld->caplat * 2 : 1 << 16;
+                ld->lat_ns = realloc(ld->lat_ns, ld->caplat * sizeof(*ld->lat_ns));
+                if (!ld->lat_ns)
+                    die("out of memory");
+            }
+            ld->lat_ns[ld->nlat++] = t - lc->sent_at;
+        }
+    }
+    lc->sent_at = 0;
+    lc->headlen = 0;
+    if (ld->stopping) {
+        uv_close((uv_handle_t *)&lc->tcp, load_on_close);
+        return;
+    }
+    load_send(lc);
+}
+
+static void load_on_write(uv_write_t *w, int status)
+{
+    if (status < 0)
+        die("job.get write: %s", uv_strerror(status));
+    (void)w;
+}
+
+static void load_send(struct load_conn *lc)
+{
+    uv_buf_t b = uv_buf_init(lc->req, (unsigned)lc->reqlen);
+    lc->sent_at = uv_hrtime();
+    if (uv_write(&lc->write, (uv_stream_t *)&lc->tcp, &b, 1, load_on_write) < 0)
+        die("uv_write failed");
+}
+
+static void load_on_timer(uv_timer_t *t)
+{
+    struct load *ld = t->data;
+    int i;
+    if (!ld->running) { /* warm-up over: measure from now */
+        ld->running = 1;
+        ld->start = uv_hrtime();
+        ld->daemon_cpu0 = cpu_seconds(daemon_pid);
+        ld->bench_cpu0 = cpu_seconds(getpid());
+        uv_timer_start(&ld->timer, load_on_timer, LOAD_SECONDS * 1000, 0);
+        return;
+    }
+    ld->stop = uv_hrtime();
+    ld->daemon_cpu1 = cpu_seconds(daemon_pid);
+    ld->bench_cpu1 = cpu_seconds(getpid());
+    ld->running = 0;
+    ld->stopping = 1;
+    for (i = 0; i < NCONNS; i++)
+        if (!ld->conns[i].sent_at && !uv_is_closing((uv_handle_t *)&ld->conns[i].tcp))
+            uv_close((uv_handle_t *)&ld->conns[i].tcp, load_on_close);
+    uv_close((uv_handle_t *)&ld->timer, NULL);
+}
+
+static void load_on_connect(uv_connect_t *req, int status)
+{
+    struct load_conn *lc = req->data;
+    struct load *ld = lc->ld;
+    if (status < 0)
+        die("job.get connect: %s", uv_strerror(status));
+    uv_tcp_nodelay(&lc->tcp, 1);
+    if (uv_read_start((uv_stream_t *)&lc->tcp, load_on_alloc, load_on_read) < 0)
+        die("uv_read_start failed");
+    if (++ld->connected == NCONNS) {
+        int i;
+        /* All connected: every connection starts its loop; 0.5 s of warm-up first. */
+        for (i = 0; i < NCONNS; i++)
+            load_send(&ld->conns[i]);
+        uv_timer_start(&ld->timer, load_on_timer, 500, 0);
+    }
+}
+
+static int cmp_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+static void load_run(int port, json_int_t job, struct load_result *out)
+{
+    struct load *ld = calloc(1, sizeof(*ld));
+    struct sockaddr_in a;
+    int i;
+    if (!ld)
+        die("out of memory");
+    ld->loop = uv_default_loop();
+    uv_ip4_addr("127.0.0.1", port, &a);
+    uv_timer_init(ld->loop, &ld->timer);
+    ld->timer.data = ld;
+    for (i = 0; i < NCONNS; i++) {
+        struct load_conn *lc = &ld->conns[i];
+        lc->ld = ld;
+        lc->reqlen = (size_t)snprintf(lc->req, sizeof lc->req,
+                                      "{\"jsonrpc\":\"2.0\",\"id\":%d,\"method\":\"job.get\","
+                                      "\"params\":{\"job\":%lld}}\n",
+                                      i + 1, (long long)job);
+        uv_tcp_init(ld->loop, &lc->tcp);
+        lc->tcp.data = lc;
+        lc->connect.data = lc;
+        if (uv_tcp_connect(&lc->connect, &lc->tcp, (const struct sockaddr *)&a,
+                           load_on_connect) < 0)
+            die("uv_tcp_connect failed");
+    }
+    uv_run(ld->loop, UV_RUN_DEFAULT);
+    qsort(ld->lat_ns, ld->nlat, sizeof(*ld->lat_ns), cmp_u64);
+    out->requests = ld->nlat;
+    out->errors = ld->errors;
+    out->window_s = (double)(ld->stop - ld->start) / 1e9;
+    out->rps = (double)ld->nlat / out->window_s;
+    out->daemon_cpu_s = ld->daemon_cpu1 - ld->daemon_cpu0;
+    out->bench_cpu_s = ld->bench_cpu1 - ld->bench_cpu0;
+    out->p50_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat / 2] / 1e6 : 0;
+    out->p99_ms = ld->nlat ? (double)ld->lat_ns[(size_t)((double)ld->nlat * 0.99)] / 1e6 : 0;
+    out->max_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat - 1] / 1e6 : 0;
+    free(ld->lat_ns);
+    free(ld);
+}
+
+/* ---- the store, read after the daemon stopped ---- */
+
+struct meshing {
+    long long evals, null_ms, ok, timeouts, other_failures;
+    double mesh_ms, score_ms;
+    double timeout_ms; /* mesher time of the attempts the worker killed at the timeout */
+};
+
+/* The evaluations `job` meshed itself (first_job): count and summed worker-side times. */
+static void store_meshing(sqlite3 *db, json_int_t job, struct meshing *out)
+{
+    sqlite3_stmt *st;
+    const char *sql = "SELECT count(*), total(mesh_ms), total(score_ms), "
+                      "sum(mesh_ms IS NULL), sum(status = 'ok') "
+                      "FROM evaluations WHERE first_job = ?";
+    memset(out, 0, sizeof(*out));
+    if (sqlite3_prepare_v2(db, sql, -1, &st, NULL) != SQLITE_OK)
+        die("sqlite: %s", sqlite3_errmsg(db));
+    sqlite3_bind_int64(st, 1, job);
+    if (sqlite3_step(st) == SQLITE_ROW) {
+        out->evals = sqlite3_column_int64(st, 0);
+        out->mesh_ms = sqlite3_column_double(st, 1);
+        out->score_ms = sqlite3_column_double(st, 2);
+        out->null_ms = sqlite3_column_int64(st, 3);
+        out->ok = sqlite3_column_int64(st, 4);
+    }
+    sqlite3_finalize(st);
+    /* A timed-out attempt is stored with mesh_ms 0, but the mesher ran for the whole timeout
+     * (adapters/worker.c kills it then and answers "timeout after T s"). */
+    if (sqlite3_prepare_v2(db, "SELECT reason FROM evaluations WHERE first_job = ? AND "
+                               "status = 'failed'", -1, &st, NULL) != SQLITE_OK)
+        die("sqlite: %s", sqlite3_errmsg(db));
+    sqlite3_bind_int64(st, 1, job);
+    while (sqlite3_step(st) == SQLITE_ROW) {
+        const char *reason = (const char *)sqlite3_column_text(st, 0);
+        double t;
+        if (reason && sscanf(reason, "timeout after %lf s", &t) == 1) {
+            out->timeouts++;
+            out->timeout_ms += t * 1e3;
+        } else {
+            out->other_failures++;
+        }
+    }
+    sqlite3_finalize(st);
+}
+
+static const char *verdict(int ok)
+{
+    return ok ? "meets target" : "BELOW TARGET";
+}
+
+int main(void)
+{
+    const char *build = getenv("BUILD") && *getenv("BUILD") ? getenv("BUILD") : "build";
+    char *geo = read_file(GEOMETRY, NULL), dbpath[128], load_state[32];
+    struct client c;
+    struct job_run first, again;
+    struct load_result lr;
+    struct meshing mm, mm_again;
+    json_int_t load_job;
+    sqlite3 *db;
+    int port, rc;
+    json_t *r;
+
+    snprintf(state_dir, sizeof state_dir, "/tmp/bench-daemon-XXXXXX");
+    if (!mkdtemp(state_dir)) {
+        state_dir[0] = 0;
+        die("mkdtemp: %s", strerror(errno));
+    }
+    signal(SIGPIPE, SIG_IGN);
+    port = daemon_start(build);
+    client_open(&c, port);
+    r = client_call(&c, "server.info", NULL);
+    printf("bench_daemon: meshtuned %s on 127.0.0.1:%d, %lld worker(s), %s, fast preset, "
+           "S = 0.1, seed %d\n",
+           json_string_value(json_object_get(r, "version")), port,
+           (long long)json_integer_value(json_object_get(json_object_get(r, "workers"), "total")),
+           GEOMETRY, SEED_MAIN);
+    json_decref(r);
+
+    /* 1 and 2: the job, then the same job again. */
+    job_run(&c, geo, SEED_MAIN, &first);
+    job_run(&c, geo, SEED_MAIN, &again);
+    if (strcmp(first.state, "done") || strcmp(again.state, "done"))
+        die("jobs ended %s and %s, not done", first.state, again.state);
+
+    /* 3: job.get against a running job (another seed, so it meshes). */
+    load_job = job_submit(&c, geo, SEED_LOAD);
+    for (;;) {
+        r = client_call(&c, "job.get", json_pack("{s:I}", "job", load_job));
+        const char *state = json_string_value(json_object_get(r, "state"));
+        int running = state && !strcmp(state, "running");
+        json_decref(r);
+        if (running)
+            break;
+        usleep(10000);
+    }
+    load_run(port, load_job, &lr);
+    r = client_call(&c, "job.get", json_pack("{s:I}", "job", load_job));
+    snprintf(load_state, sizeof load_state, "%s",
+             json_is_string(json_object_get(r, "state"))
+                 ? json_string_value(json_object_get(r, "state"))
+                 : "?");
+    json_decref(r);
+    if (!strcmp(load_state, "running") || !strcmp(load_state, "queued"))
+        json_decref(client_call(&c, "job.cancel", json_pack("{s:I}", "job", load_job)));
+    client_close(&c);
+
+    rc = daemon_stop();
+    snprintf(dbpath, sizeof dbpath, "%s/meshtuned.db", state_dir);
+    if (sqlite3_open_v2(dbpath, &db, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK)
+        die("%s: %s", dbpath, sqlite3_errmsg(db));
+    store_meshing(db, first.id, &mm);
+    store_meshing(db, again.id, &mm_again);
+    sqlite3_close(db);
+
+    {
+        double overhead = (first.wall_ms - mm.mesh_ms) / mm.mesh_ms;
+        double resub = again.wall_ms / first.wall_ms;
+        double busy = mm.mesh_ms + mm.timeout_ms, rest = first.wall_ms - busy;
+        printf("job %lld: %lld meshes + %lld cached + %lld GA clones, %lld failures, "
+               "%lld generations, best %.4f\n",
+               (long long)first.id, (long long)first.meshes, (long long)first.cached,
+               (long long)first.clones, (long long)first.failures, (long long)first.generations,
+               first.best_score);
+        printf("  store: %lld evaluations meshed by it (reference mesh included, %lld ok, %lld "
+               "without mesh_ms); sum mesh_ms %.1f ms\n",
+               mm.evals, mm.ok, mm.null_ms, mm.mesh_ms);
+        printf("  wall time submit -> job.done %.1f ms\n", first.wall_ms);
+        printf("  daemon overhead (wall - sum mesh_ms) / sum mesh_ms = %.2f%%; target <= %.0f%%: "
+               "%.2fx of target, %s\n",
+               100 * overhead, 100 * TARGET_OVERHEAD, overhead / TARGET_OVERHEAD,
+               verdict(overhead <= TARGET_OVERHEAD));
+        printf("  of which: %lld timed-out attempts = %.1f ms of mesher time stored as mesh_ms 0; "
+               "%lld other failures; scoring (score_ms) %.1f ms\n",
+               mm.timeouts, mm.timeout_ms, mm.other_failures, mm.score_ms);
+        printf("  counting timed-out attempts as meshing: (wall - mesh - timeouts) / (mesh + "
+               "timeouts) = %.2f%% (%.1f ms, %.2f ms per evaluation; %.2f%% of the ok meshes' "
+               "time); %.2fx of target, %s\n",
+               100 * rest / busy, first.wall_ms - busy, (first.wall_ms - busy) / (double)mm.evals,
+               100 * rest / mm.mesh_ms, rest / busy / TARGET_OVERHEAD,
+               verdict(rest / busy <= TARGET_OVERHEAD));
+        printf("  daemon process CPU during the job %.1f ms (%.2f ms per evaluation); the rest of "
+               "the gap is outside the daemon process (worker, evaluation child, pipes, CPU "
+               "contention)\n",
+               1e3 * first.daemon_cpu_s, 1e3 * first.daemon_cpu_s / (double)mm.evals);
+        printf("job %lld (identical resubmission): %lld meshes, %lld cached, %lld clones, "
+               "best %.4f, %lld evaluations meshed by it in the store\n",
+               (long long)again.id, (long long)again.meshes, (long long)again.cached,
+               (long long)again.clones, again.best_score, mm_again.evals);
+        printf("  wall time %.2f ms = %.3f%% of the original; target < %.0f%%: %.2fx of target, "
+               "%s\n",
+               again.wall_ms, 100 * resub, 100 * TARGET_RESUBMIT, resub / TARGET_RESUBMIT,
+               verdict(resub < TARGET_RESUBMIT && again.meshes == 0));
+        printf("job.get x %d connections for %d s while job %lld ran (state after: %s): "
+               "%zu requests, %zu errors\n",
+               NCONNS, LOAD_SECONDS, (long long)load_job, load_state, lr.requests, lr.errors);
+        printf("  %.0f requests/s; target >= %.0f: %.2fx of target, %s\n", lr.rps, TARGET_RPS,
+               lr.rps / TARGET_RPS, verdict(lr.rps >= TARGET_RPS && lr.errors == 0));
+        printf("  CPU in the %.2f s window: daemon %.2f s (%.0f%% of a core, %.1f us per job.get, "
+               "so ~%.0f/s on a free core), this bench %.2f s, %ld cores\n",
+               lr.window_s, lr.daemon_cpu_s, 100 * lr.daemon_cpu_s / lr.window_s,
+               1e6 * lr.daemon_cpu_s / (double)lr.requests,
+               (double)lr.requests / lr.daemon_cpu_s, lr.bench_cpu_s,
+               sysconf(_SC_NPROCESSORS_ONLN));
+        printf("  latency p50 %.2f ms, p99 %.2f ms, max %.2f ms; p99 target < %.0f ms: %.2fx of "
+               "target, %s\n",
+               lr.p50_ms, lr.p99_ms, lr.max_ms, TARGET_P99_MS, lr.p99_ms / TARGET_P99_MS,
+               verdict(lr.p99_ms < TARGET_P99_MS));
+        printf("daemon stopped on SIGTERM with exit status %d%s\n", rc,
+               rc == 0 ? "" : " (expected 0)");
+    }
+    free(geo);
+    cleanup();
+    return 0;
+}
