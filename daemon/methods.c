@@ -13,6 +13,8 @@
 #include "../adapters/geo_check.h"
 #include "../mesh/metric.h"
 #include "../mesh/metric_json.h"
+#include "../mesh/msh.h"
+#include "../mesh/vtu.h"
 #include "../mesh/sha256.h"
 #include "../proto/jobspec.h"
 #include "config.h"
@@ -490,11 +492,56 @@ static json_t *eval_summary(const json_t *ev, const json_t *spec,
                      "evaluation", json_integer_value(json_object_get(ev, "eval_id")));
 }
 
+/* pictures: a stored mesh (MSH 4.1, borrowed) as job.result's mesh object in format `fmt`
+ * (0 msh, 1 vtu). New reference, or NULL with a message in err. */
+static json_t *mesh_object(int fmt, const char *msh, size_t len, char *err, size_t errlen)
+{
+    struct mesh mesh;
+    char *vtu;
+    size_t vlen;
+    json_t *o;
+    if (fmt == 0)
+        return json_pack("{s:s, s:s, s:s%}", "format", "msh", "version", "4.1", "content", msh,
+                         len);
+    if (msh_read_buffer(msh, len, "stored mesh", &mesh, err, errlen) != 0)
+        return NULL;
+    if (vtu_write_buffer(&mesh, &vtu, &vlen, err, errlen) != 0) {
+        mesh_free(&mesh);
+        return NULL;
+    }
+    mesh_free(&mesh);
+    o = json_pack("{s:s, s:s, s:s%}", "format", "vtu", "version", "VTK XML UnstructuredGrid 0.1",
+                  "content", vtu, vlen);
+    free(vtu);
+    return o;
+}
+
+/* pictures: sets res[key] to the mesh (or null plus res[key + "_note"] saying why). */
+static void result_mesh(struct methods *m, int64_t id, int fmt, int dflt, json_t *res)
+{
+    const char *key = dflt ? "default_mesh" : "mesh";
+    char *msh, err[512], note[32];
+    size_t len;
+    json_t *o = NULL;
+    int rc = dflt ? store_job_default_mesh(m->store, id, &msh, &len, err, sizeof err)
+                  : store_job_best_mesh(m->store, id, &msh, &len, err, sizeof err);
+    if (rc == 0) {
+        o = mesh_object(fmt, msh, len, err, sizeof err);
+        free(msh);
+    }
+    json_object_set_new(res, key, o ? o : json_null());
+    if (!o) {
+        snprintf(note, sizeof note, "%s_note", key);
+        json_object_set_new(res, note, json_string(err));
+    }
+}
+
 static int m_job_result(struct methods *m, struct conn *c, const json_t *p, json_t **res,
                         struct rpc_error *e)
 {
-    static const char *const known[] = {"job", "mesh", NULL};
-    static const char *const formats[] = {"msh", NULL};
+    static const char *const known[] = {"job", "mesh", "default_mesh", NULL};
+    static const char *const formats[] = {"msh", "vtu", NULL};
+    int dfmt = -1;
     struct metric_settings ms;
     json_t *job, *evals = NULL, *ev, *best = NULL, *dflt = NULL, *spec;
     int64_t id, best_eval, default_eval;
@@ -504,6 +551,7 @@ static int m_job_result(struct methods *m, struct conn *c, const json_t *p, json
     (void)c;
     if (rpc_check_fields(p, "params", known, e) < 0 ||
         rpc_get_enum(p, "params", "mesh", RPC_OPTIONAL, formats, &fmt, e) < 0 ||
+        rpc_get_enum(p, "params", "default_mesh", RPC_OPTIONAL, formats, &dfmt, e) < 0 ||
         load_job(m, p, &id, &job, e) < 0)
         return -1;
     spec = json_object_get(job, "spec");
@@ -542,22 +590,54 @@ static int m_job_result(struct methods *m, struct conn *c, const json_t *p, json
                      json_object_get(job, "generation"), "meshes", (json_int_t)meshed, "cached",
                      (json_int_t)cached, "failures", (json_int_t)failures, "best", best,
                      "default", dflt ? dflt : json_null());
-    if (fmt == 0) {
-        char *msh;
-        size_t len;
-        if (store_job_best_mesh(m->store, id, &msh, &len, err, sizeof err) == 0) {
-            json_object_set_new(*res, "mesh",
-                                json_pack("{s:s, s:s, s:s%}", "format", "msh", "version", "4.1",
-                                          "content", msh, len));
-            free(msh);
-        } else {
-            json_object_set_new(*res, "mesh", json_null());
-            json_object_set_new(*res, "mesh_note", json_string(err));
-        }
-    }
+    if (fmt >= 0)
+        result_mesh(m, id, fmt, 0, *res);
+    if (dfmt >= 0)
+        result_mesh(m, id, dfmt, 1, *res);
     json_decref(evals);
     json_decref(job);
     return 0;
+}
+
+/* pictures: the job's trajectory for `meshtune plot`, one row per evaluation in order. */
+static int m_job_trajectory(struct methods *m, struct conn *c, const json_t *p, json_t **res,
+                            struct rpc_error *e)
+{
+    static const char *const known[] = {"job", NULL};
+    json_t *job, *evals = NULL, *ev, *rows;
+    int64_t id;
+    char err[512];
+    size_t i;
+    (void)c;
+    if (rpc_check_fields(p, "params", known, e) < 0 || load_job(m, p, &id, &job, e) < 0)
+        return -1;
+    if (store_job_evals(m->store, id, &evals, err, sizeof err) != 0) {
+        json_decref(job);
+        return store_error(e, "reading the trajectory", err);
+    }
+    rows = json_array();
+    json_array_foreach(evals, i, ev) {
+        json_array_append_new(
+            rows, json_pack("{s:O, s:O, s:O, s:O, s:O, s:O, s:b}", "seq",
+                            json_object_get(ev, "seq"), "generation",
+                            json_object_get(ev, "generation"), "score",
+                            json_object_get(ev, "score"), "status", json_object_get(ev, "status"),
+                            "reason", json_object_get(ev, "reason"), "clone",
+                            json_object_get(ev, "clone"), "default",
+                            json_integer_value(json_object_get(ev, "eval_id")) ==
+                                json_integer_value(json_object_get(job, "default_eval"))));
+    }
+    {
+        json_t *summary = job_summary(m, id, job, 0);
+        *res = json_pack("{s:I, s:O, s:O, s:O, s:o}", "job", (json_int_t)id, "state",
+                         json_object_get(summary, "state"), "best_score",
+                         json_object_get(summary, "best_score"), "default_score",
+                         json_object_get(job, "default_score"), "evaluations", rows);
+        json_decref(summary);
+    }
+    json_decref(evals);
+    json_decref(job);
+    return *res ? 0 : rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
 }
 
 static void on_watch_event(const char *method, json_t *event, void *data)
@@ -759,6 +839,7 @@ static const struct {
     {"job.list", m_job_list},
     {"job.cancel", m_job_cancel},
     {"job.result", m_job_result},
+    {"job.trajectory", m_job_trajectory}, /* pictures */
     {"job.watch", m_job_watch},
     {"job.unwatch", m_job_unwatch},
     {"history.query", m_history_query},

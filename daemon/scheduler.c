@@ -934,6 +934,8 @@ static void set_timeout(struct sched_job *j, double reference_ms)
     j->timeout_ms = (unsigned)t;
 }
 
+static int read_file(const char *path, char **buf, size_t *len);
+
 static void default_record(struct sched_job *j, int64_t eval_id,
                            const struct metric_stats *stats, double mesh_ms, const char *reason,
                            char *mesh_file)
@@ -955,6 +957,16 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         if (!seen_eval(j, eval_id))
             store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
                                stats ? j->default_score : NAN, err, sizeof err);
+    }
+    /* pictures: keep the reference mesh for `meshtune compare` (best effort: a job without
+     * it still runs, and compare says the default mesh is missing). */
+    if (stats && mesh_file && eval_id > 0) {
+        char *buf;
+        size_t len;
+        if (read_file(mesh_file, &buf, &len) == 0) {
+            store_job_set_default_mesh(j->s->store, j->id, buf, len, err, sizeof err);
+            free(buf);
+        }
     }
     set_timeout(j, stats && isfinite(mesh_ms) ? mesh_ms : 0);
     /* The result is never worse than the mesh without meshtune: the reference competes for

@@ -29,9 +29,11 @@ static const char schema_sql[] =
  * ... which each take version i to i + 1. To change the schema: edit sql/schema.sql, append the
  * delta (ALTER TABLE ...) that takes the previous version there, bump SCHEMA_VERSION. Version 1 is
  * the first, so there is nothing to upgrade from yet. */
-#define SCHEMA_VERSION 1
+#define SCHEMA_VERSION 2
 static const char *const upgrades[SCHEMA_VERSION] = {
     NULL, /* [0] unused: version 0 is "fresh" and gets schema.sql */
+    /* [1] -> 2: the default mesh, for `meshtune compare` (pictures). */
+    "ALTER TABLE jobs ADD COLUMN default_mesh BLOB",
 };
 
 /* PRAGMA application_id: "MSHT", so a meshtune database is told from any other SQLite file. */
@@ -64,6 +66,8 @@ enum stmt_id {
     ST_JOB_EXISTS,
     ST_JOB_GET,
     ST_JOB_BEST_MESH,
+    ST_JOB_SET_DEFAULT_MESH, /* pictures */
+    ST_JOB_DEFAULT_MESH,
     ST_JOB_LIST,
     ST_JOB_EVALS,
     ST_HISTORY,
@@ -127,6 +131,14 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_JOB_EXISTS] = "SELECT 1 FROM jobs WHERE id = ?1",
     [ST_JOB_GET] = JOB_SELECT("j.checkpoint") "WHERE j.id = ?1",
     [ST_JOB_BEST_MESH] = "SELECT best_mesh FROM jobs WHERE id = ?1",
+    /* pictures: the job's own default mesh, else one another job meshed for the same
+     * evaluation (same clone key: the same mesh), so a job whose default came from the cache
+     * still has one. */
+    [ST_JOB_SET_DEFAULT_MESH] = "UPDATE jobs SET default_mesh = ?2, updated = " SQL_NOW
+                                " WHERE id = ?1",
+    [ST_JOB_DEFAULT_MESH] = "SELECT coalesce(j.default_mesh, (SELECT o.default_mesh FROM jobs o"
+                            " WHERE o.default_eval = j.default_eval AND o.default_mesh IS NOT"
+                            " NULL LIMIT 1)) FROM jobs j WHERE j.id = ?1",
     /* The newest ?3 matches, returned oldest first. */
     [ST_JOB_LIST] = "SELECT * FROM (" JOB_SELECT("NULL")
                     "WHERE (?1 IS NULL OR j.project = ?1) AND (?2 IS NULL OR j.state = ?2)"
@@ -1315,10 +1327,11 @@ int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t e
     return rc;
 }
 
-int store_job_best_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,
-                        size_t errlen)
+/* A job's mesh blob from statement `which` (best or default; `what` names it in messages). */
+static int job_mesh(struct store *s, int which, const char *what, int64_t id, char **msh,
+                    size_t *len, char *err, size_t errlen)
 {
-    sqlite3_stmt *st = s->st[ST_JOB_BEST_MESH];
+    sqlite3_stmt *st = s->st[which];
     int rc;
 
     *msh = NULL;
@@ -1328,14 +1341,44 @@ int store_job_best_mesh(struct store *s, int64_t id, char **msh, size_t *len, ch
     if (rc == SQLITE_DONE)
         rc = fail(err, errlen, STORE_ENOTFOUND, "job %lld: no such job", (long long)id);
     else if (rc != SQLITE_ROW)
-        rc = db_fail(s, rc, err, errlen, "read best mesh");
+        rc = db_fail(s, rc, err, errlen, which == ST_JOB_BEST_MESH ? "read best mesh"
+                                                                    : "read default mesh");
     else if (sqlite3_column_type(st, 0) == SQLITE_NULL)
-        rc = fail(err, errlen, STORE_ENOTFOUND, "job %lld: no best mesh yet", (long long)id);
+        rc = fail(err, errlen, STORE_ENOTFOUND, "job %lld: no %s mesh %s", (long long)id, what,
+                  which == ST_JOB_BEST_MESH ? "yet" : "stored");
     else if ((rc = col_copy(st, 0, msh, len)) < 0)
-        fail(err, errlen, rc, "job %lld: cannot read the best mesh (%s)", (long long)id,
+        fail(err, errlen, rc, "job %lld: cannot read the %s mesh (%s)", (long long)id, what,
              store_strerror(rc));
     finish(st);
     return rc;
+}
+
+int store_job_best_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,
+                        size_t errlen)
+{
+    return job_mesh(s, ST_JOB_BEST_MESH, "best", id, msh, len, err, errlen);
+}
+
+/* ---- pictures: the default mesh ---- */
+
+int store_job_set_default_mesh(struct store *s, int64_t id, const void *msh, size_t len,
+                               char *err, size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_JOB_SET_DEFAULT_MESH];
+    if (!msh || len == 0)
+        return fail(err, errlen, STORE_EINVAL, "job %lld: empty default mesh", (long long)id);
+    if (len > STORE_VALUE_MAX)
+        return fail(err, errlen, STORE_ETOOBIG, "job %lld: default mesh of %zu bytes, at most %u",
+                    (long long)id, len, STORE_VALUE_MAX);
+    sqlite3_bind_int64(st, 1, id);
+    sqlite3_bind_blob64(st, 2, msh, len, SQLITE_STATIC);
+    return update_job(s, st, id, "set default mesh", err, errlen);
+}
+
+int store_job_default_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,
+                           size_t errlen)
+{
+    return job_mesh(s, ST_JOB_DEFAULT_MESH, "default", id, msh, len, err, errlen);
 }
 
 int store_job_list(struct store *s, const char *project, const char *state, json_t **array,

@@ -166,6 +166,16 @@ int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t e
  * there is no such job or it has no best mesh yet (the message says which). */
 int store_job_best_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,
                         size_t errlen);
+/* pictures: the default mesh (MSH 4.1 of default_eval, `len` bytes, borrowed, copied), kept
+ * for `meshtune compare`. Set only by the job that meshed it; reading falls back to the default
+ * mesh another job stored for the same evaluation (the same clone key gives the same mesh), so
+ * a job whose default came from the cache still has one. STORE_ENOTFOUND when neither exists.
+ * *msh is a new buffer of *len bytes plus a NUL (not counted). */
+int store_job_set_default_mesh(struct store *s, int64_t id, const void *msh, size_t len,
+                               char *err, size_t errlen);
+int store_job_default_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,
+                           size_t errlen);
+
 /* Jobs as store_job_get describes them but without "checkpoint", oldest first; filtered by
  * project and/or state when not NULL. At most the STORE_LIST_MAX newest matches. *array is a new
  * reference. */

@@ -1,4 +1,4 @@
--- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 1).
+-- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 2).
 --
 -- One source of truth: the Makefile embeds this file in daemon/store.c, which runs it on a fresh
 -- database. An existing database at an older version is brought here by the ordered deltas in
@@ -62,6 +62,7 @@ CREATE TABLE jobs (
     default_eval  INTEGER REFERENCES evaluations(id), -- the adapter's default parameters
     default_score REAL,
     best_mesh     BLOB,                         -- MSH 4.1 of best_eval, written at the end
+    default_mesh  BLOB,                         -- MSH 4.1 of default_eval when this job meshed it
     stop_reason   TEXT,                         -- why the GA stopped (done jobs)
     error         TEXT,                         -- why the job failed (failed jobs)
     -- Counts of the job's trajectory rows, kept by the store in the transaction that adds a

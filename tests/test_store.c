@@ -636,6 +636,65 @@ Test(store, best_mesh_absent_and_job_refusals)
     store_close(s);
 }
 
+/* pictures: the default mesh for `meshtune compare`; a job whose default evaluation came from
+ * the cache reads the mesh the first job stored for that evaluation. */
+Test(store, default_mesh_is_kept_and_shared_by_the_same_default_evaluation)
+{
+    struct store *s = open_store();
+    json_t *params = params_of(0.1, 6);
+    char *msh = NULL;
+    size_t len = 0;
+    int64_t a, b, c, ev, ev2;
+    put_geometry(s);
+    a = new_job(s, "p", 0);
+    b = new_job(s, "p", 0);
+    c = new_job(s, "p", 0);
+    ev = put_eval(s, params, 1, a);
+    json_decref(params);
+    params = params_of(0.2, 6);
+    ev2 = put_eval(s, params, 1, c);
+    cr_expect_eq(store_job_default_mesh(s, a, &msh, &len, err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect(strstr(err, "no default mesh stored") != NULL, "%s", err);
+    cr_expect_eq(store_job_set_default_mesh(s, a, "", 0, err, sizeof(err)), STORE_EINVAL);
+    cr_assert_eq(store_job_set_default_eval(s, a, ev, 6.8, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_job_set_default_mesh(s, a, "MESH-A", 6, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_job_default_mesh(s, a, &msh, &len, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(len, 6);
+    cr_expect_str_eq(msh, "MESH-A");
+    free(msh);
+    /* b: same default evaluation, found in the cache, nothing meshed: a's mesh. */
+    cr_assert_eq(store_job_set_default_eval(s, b, ev, 6.8, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_job_default_mesh(s, b, &msh, &len, err, sizeof(err)), 0, "%s", err);
+    cr_expect_str_eq(msh, "MESH-A");
+    free(msh);
+    /* c: another default evaluation: not a's mesh. */
+    cr_assert_eq(store_job_set_default_eval(s, c, ev2, 7.1, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(store_job_default_mesh(s, c, &msh, &len, err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect_eq(store_job_default_mesh(s, 999, &msh, &len, err, sizeof(err)), STORE_ENOTFOUND);
+    json_decref(params);
+    store_close(s);
+}
+
+Test(store, a_version_1_file_is_upgraded_with_the_default_mesh_column)
+{
+    struct store *s = open_store();
+    int64_t id;
+    char *msh = NULL;
+    size_t len = 0;
+    put_geometry(s);
+    id = new_job(s, "p", 0);
+    store_close(s);
+    raw_exec("ALTER TABLE jobs DROP COLUMN default_mesh; PRAGMA user_version = 1;");
+    s = open_store();
+    cr_expect_eq(raw_int("PRAGMA user_version"), store_schema_version());
+    cr_expect_eq(raw_int("SELECT count(*) FROM pragma_table_info('jobs') WHERE name = "
+                         "'default_mesh'"), 1);
+    cr_assert_eq(store_job_set_default_mesh(s, id, "M", 1, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(store_job_default_mesh(s, id, &msh, &len, err, sizeof(err)), 0, "%s", err);
+    free(msh);
+    store_close(s);
+}
+
 static size_t ids_in(json_t *array, int64_t *ids, size_t max)
 {
     size_t i, n = json_array_size(array);
