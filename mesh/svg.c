@@ -225,7 +225,9 @@ struct panel_data {
     struct metric_shape *shapes;
     unsigned char *inverted;
     double *value; /* NAN: no value (unshaded) */
-    double vmin, vmax, umin, umax, wmin, wmax, scale;
+    double vmin, vmax;   /* this mesh's range of the statistic */
+    double rmin, rmax;   /* the colour ramp's: shared by every panel, so colours compare */
+    double umin, umax, wmin, wmax, scale;
     size_t tris, quads, ninverted, nvalued;
 };
 
@@ -298,6 +300,15 @@ static void panel_release(struct panel_data *d)
     free(d->value);
 }
 
+/* A legend number: %.4g, with a rounding residue next to the range's top shown as 0. */
+static const char *label(char buf[32], double v, double top)
+{
+    if (fabs(v) < 1e-9 * fmax(fabs(top), 1))
+        v = 0;
+    snprintf(buf, 32, "%.4g", v);
+    return buf;
+}
+
 /* A round length (1, 2 or 5 times a power of ten) near a fifth of `extent`. */
 static double nice_length(double extent)
 {
@@ -306,13 +317,13 @@ static double nice_length(double extent)
 }
 
 static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat, double x0,
-                        double y0)
+                        double y0, double box_h)
 {
     const struct mesh *m = d->p->mesh;
     double w = (d->umax - d->umin) * d->scale, h = (d->wmax - d->wmin) * d->scale;
     /* Centred in its drawing box. */
-    double ox = x0 + (PANEL_W - w) / 2, oy = y0 + PANEL_TITLE_H + (PANEL_H - h) / 2;
-    double ly = y0 + PANEL_TITLE_H + PANEL_H + 14, span = d->vmax - d->vmin, bar;
+    double ox = x0 + (PANEL_W - w) / 2, oy = y0 + PANEL_TITLE_H + (box_h - h) / 2;
+    double ly = y0 + PANEL_TITLE_H + box_h + 14, span = d->rmax - d->rmin, bar;
     size_t i, l;
     int k;
 
@@ -336,7 +347,7 @@ static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat,
             if ((size_t)(inv ? 2 : tri ? 1 : 0) != l)
                 continue;
             if (isfinite(d->value[i]))
-                ramp_colour(span > 0 ? (d->value[i] - d->vmin) / span : 0.5, fill);
+                ramp_colour(span > 0 ? (d->value[i] - d->rmin) / span : 0.5, fill);
             else
                 snprintf(fill, sizeof fill, "%s", COLOUR_PLAIN);
             fprintf(f, "<polygon class=\"elem %s%s\" points=\"", tri ? "tri" : "quad",
@@ -365,19 +376,25 @@ static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat,
     ly += 12;
     fprintf(f, "<g class=\"legend\" data-stat=\"%s\"", svg_stat_name(stat));
     if (stat != SVG_STAT_NONE && d->nvalued)
-        fprintf(f, " data-min=\"%.17g\" data-max=\"%.17g\"", d->vmin, d->vmax);
+        fprintf(f, " data-min=\"%.17g\" data-max=\"%.17g\" data-ramp-min=\"%.17g\" "
+                   "data-ramp-max=\"%.17g\"",
+                d->vmin, d->vmax, d->rmin, d->rmax);
     fputs(" font-size=\"12\">\n", f);
     if (stat != SVG_STAT_NONE && d->nvalued) {
+        char lo[32], hi[32];
         fprintf(f, "<text x=\"%.1f\" y=\"%.1f\">%s (%zu elements)</text>\n", x0, ly + 10,
                 stat_label(stat), d->nvalued);
         fprintf(f, "<rect x=\"%.1f\" y=\"%.1f\" width=\"240\" height=\"14\" fill=\"url(#ramp)\" "
                    "stroke=\"#000\" stroke-width=\"0.5\"/>\n",
                 x0, ly + 16);
-        fprintf(f, "<text class=\"legend-min\" x=\"%.1f\" y=\"%.1f\">%.4g</text>\n", x0,
-                ly + 44, d->vmin);
-        fprintf(f, "<text class=\"legend-max\" x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%.4g"
+        fprintf(f, "<text class=\"legend-min\" x=\"%.1f\" y=\"%.1f\">%s</text>\n", x0, ly + 44,
+                label(lo, d->rmin, d->rmax));
+        fprintf(f, "<text class=\"legend-max\" x=\"%.1f\" y=\"%.1f\" text-anchor=\"end\">%s"
                    "</text>\n",
-                x0 + 240, ly + 44, d->vmax);
+                x0 + 240, ly + 44, label(hi, d->rmax, d->rmax));
+        if (d->rmin != d->vmin || d->rmax != d->vmax)
+            fprintf(f, "<text x=\"%.1f\" y=\"%.1f\">this mesh: %s to %s</text>\n", x0, ly + 58,
+                    label(lo, d->vmin, d->rmax), label(hi, d->vmax, d->rmax));
     } else if (stat != SVG_STAT_NONE) {
         fprintf(f, "<text x=\"%.1f\" y=\"%.1f\">%s: no element has one</text>\n", x0, ly + 10,
                 stat_label(stat));
@@ -396,7 +413,7 @@ static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat,
     for (l = 0; l < d->p->nlines; l++) {
         fprintf(f, "<text class=\"breakdown\" x=\"%.1f\" y=\"%.1f\" font-size=\"12\" "
                    "font-family=\"monospace\" xml:space=\"preserve\">",
-                x0, y0 + PANEL_TITLE_H + PANEL_H + LEGEND_H + LINE_H * (double)l);
+                x0, y0 + PANEL_TITLE_H + box_h + LEGEND_H + LINE_H * (double)l);
         svg_text(f, d->p->lines[l]);
         fputs("</text>\n", f);
     }
@@ -407,7 +424,7 @@ int svg_write_meshes(FILE *f, const char *title, const struct svg_panel *panels,
                      enum svg_stat stat, char *err, size_t errlen)
 {
     struct panel_data *d = calloc(npanels ? npanels : 1, sizeof(*d));
-    double width, height, top = title ? MARGIN + TITLE_H : MARGIN;
+    double width, height, top = title ? MARGIN + TITLE_H : MARGIN, box_h = 0;
     size_t i, maxlines = 0;
     int rc = 0, k;
 
@@ -426,9 +443,24 @@ int svg_write_meshes(FILE *f, const char *title, const struct svg_panel *panels,
         }
         if (panels[i].nlines > maxlines)
             maxlines = panels[i].nlines;
+        /* The drawing box is as tall as the tallest mesh drawn, not a fixed square. */
+        box_h = fmax(box_h, (d[i].wmax - d[i].wmin) * d[i].scale);
+    }
+    box_h = fmax(box_h, 120);
+    {
+        double lo = INFINITY, hi = -INFINITY;
+        for (i = 0; i < npanels; i++)
+            if (d[i].nvalued) {
+                lo = fmin(lo, d[i].vmin);
+                hi = fmax(hi, d[i].vmax);
+            }
+        for (i = 0; i < npanels; i++) {
+            d[i].rmin = lo;
+            d[i].rmax = hi;
+        }
     }
     width = MARGIN + (double)npanels * (PANEL_W + MARGIN);
-    height = top + PANEL_TITLE_H + PANEL_H + LEGEND_H + LINE_H * (double)maxlines + MARGIN;
+    height = top + PANEL_TITLE_H + box_h + 8 + LEGEND_H + LINE_H * (double)maxlines + MARGIN;
     fprintf(f, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
                "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"%.0f\" "
                "height=\"%.0f\" viewBox=\"0 0 %.0f %.0f\" font-family=\"sans-serif\">\n",
@@ -452,7 +484,7 @@ int svg_write_meshes(FILE *f, const char *title, const struct svg_panel *panels,
         fputs("</text>\n", f);
     }
     for (i = 0; i < npanels; i++)
-        write_panel(f, &d[i], stat, MARGIN + (double)i * (PANEL_W + MARGIN), top);
+        write_panel(f, &d[i], stat, MARGIN + (double)i * (PANEL_W + MARGIN), top, box_h + 8);
     fputs("</svg>\n", f);
     if (fflush(f) != 0 || ferror(f)) {
         rc = MESH_EIO;

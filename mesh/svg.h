@@ -41,13 +41,16 @@ struct svg_panel {
 
 /* Writes one standalone SVG document to `f`: `title` (NULL: none) across the top, then the
  * panels side by side, each mesh to its own scale with a scale bar, shaded by `stat`, with its
- * legend (the colour ramp between the statistic's min and max over the valid elements, and the
+ * legend (the colour ramp between the statistic's min and max over the valid elements of all
+ * panels, and the
  * marks: triangles outlined in orange, inverted elements hatched red, each with its count).
  *
  * Structure the tests and other tools may rely on: one <polygon class="elem ..."> per surface
  * element (classes "tri"/"quad", plus "inverted"); each panel a <g class="panel"
  * data-elements="N">; the legend a <g class="legend" data-stat="NAME" data-min="V"
- * data-max="V"> (no data-min/max when no element has a value). Returns 0, MESH_EINVAL (a panel
+ * data-max="V" data-ramp-min="V" data-ramp-max="V"> (none of these when no element has a
+ * value): min/max are the panel's own, the ramp's are shared by all panels so that the same
+ * colour means the same value side by side. Returns 0, MESH_EINVAL (a panel
  * without surface elements; err says which), MESH_ENOMEM, MESH_EIO (write failed). */
 int svg_write_meshes(FILE *f, const char *title, const struct svg_panel *panels, size_t npanels,
                      enum svg_stat stat, char *err, size_t errlen);

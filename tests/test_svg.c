@@ -328,6 +328,35 @@ Test(svg, bundled_fillet_drawn_whole)
     mesh_free(&m);
 }
 
+/* Side by side, one colour means one value: the ramp spans both meshes' data. */
+Test(svg, panels_share_one_colour_ramp)
+{
+    struct mesh a, b;
+    struct svg_panel p[2] = {{0}, {0}};
+    char err[256], *svg;
+    const char *second;
+    double alo, ahi, blo, bhi;
+    build_mixed(&a, 1);
+    cr_assert_eq(msh_read_file("data/fillet-default.msh", &b, err, sizeof err), 0, "%s", err);
+    p[0].mesh = &a;
+    p[1].mesh = &b;
+    svg = render(p, 2, SVG_STAT_ASPECT_RATIO, NULL);
+    expect_valid_svg(svg);
+    data_range(&a, SVG_STAT_ASPECT_RATIO, &alo, &ahi);
+    data_range(&b, SVG_STAT_ASPECT_RATIO, &blo, &bhi);
+    second = strstr(strstr(svg, "data-ramp-min") + 1, "<g class=\"legend\"");
+    cr_assert_not_null(second);
+    cr_expect_float_eq(attr_number(svg, "data-max"), ahi, 1e-12);
+    cr_expect_float_eq(attr_number(second, "data-max"), bhi, 1e-12);
+    cr_expect_float_eq(attr_number(svg, "data-ramp-min"), fmin(alo, blo), 1e-12);
+    cr_expect_float_eq(attr_number(svg, "data-ramp-max"), fmax(ahi, bhi), 1e-12);
+    cr_expect_float_eq(attr_number(second, "data-ramp-min"), fmin(alo, blo), 1e-12);
+    cr_expect_float_eq(attr_number(second, "data-ramp-max"), fmax(ahi, bhi), 1e-12);
+    free(svg);
+    mesh_free(&a);
+    mesh_free(&b);
+}
+
 Test(svg, empty_mesh_is_an_error_not_a_picture)
 {
     struct mesh m;
