@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Integration test of the pictures: the real daemon (daemon_test.py's Daemon) runs a short
+fillet job, then job.result's VTU and default mesh, job.trajectory, and `meshtune render`,
+`plot` and `compare` are checked as a user gets them: well-formed SVG (xml.etree), one polygon
+per element of the mesh the daemon returned, legend range, trajectory length.
+Prints one line per case and "pictures: N passed, M failed" (scripts/run-tests adds it up).
+"""
+import os
+import re
+import sys
+import time
+import traceback
+import xml.etree.ElementTree as ET
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from daemon_test import ROOT, Daemon, fillet_spec  # noqa: E402
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def short_job(c, **over):
+    spec = fillet_spec(ga={"preset": "fast", "overrides": {"max_iterations": 12}}, **over)
+    job = c.result("job.submit", spec)["job"]
+    _, done = c.wait_done(job)
+    assert done["state"] == "done", done
+    return job
+
+
+def polygons(root):
+    return [p for p in root.iter(SVG + "polygon") if "elem" in p.get("class", "").split()]
+
+
+def case_vtu_default_mesh_and_trajectory(d):
+    c = d.client()
+    job = short_job(c)
+    res = c.result("job.result", {"job": job, "mesh": "vtu", "default_mesh": "msh"})
+    vtu = ET.fromstring(res["mesh"]["content"])
+    piece = vtu.find("UnstructuredGrid/Piece")
+    assert res["mesh"]["format"] == "vtu" and piece is not None, res["mesh"]["format"]
+    assert int(piece.get("NumberOfCells")) == res["best"]["breakdown"]["elements"], piece.attrib
+    types = [a for a in piece.iter("DataArray") if a.get("Name") == "types"][0].text.split()
+    assert set(types) <= {"5", "9"}, set(types)
+    assert res["default_mesh"]["content"].startswith("$MeshFormat"), res.get("default_mesh_note")
+    traj = c.result("job.trajectory", {"job": job})
+    evals = traj["evaluations"]
+    assert len(evals) == res["meshes"] + res["cached"], (len(evals), res["meshes"], res["cached"])
+    assert evals[0]["default"] and evals[0]["generation"] == 0, evals[0]
+    assert abs(evals[0]["score"] - res["default"]["score"]) < 1e-12
+    assert min(e["score"] for e in evals if e["score"] is not None) == res["best"]["score"]
+    assert sum(e["status"] == "failed" for e in evals) == res["failures"]
+    # An identical job finds its default in the cache: it still has the default mesh.
+    job2 = short_job(c)
+    res2 = c.result("job.result", {"job": job2, "default_mesh": "msh"})
+    assert res2["cached"] > 0 and res2["default_mesh"] is not None, res2.get("default_mesh_note")
+    assert res2["default_mesh"]["content"] == res["default_mesh"]["content"]
+    e = c.error("job.result", {"job": job, "mesh": "stl"})
+    assert e["code"] == -32602 and "vtu" in e["message"], e
+    assert c.error("job.trajectory", {"job": 4242})["code"] == -32003
+
+
+def case_cli_render_plot_compare(d):
+    c = d.client()
+    job = short_job(c)
+    res = c.result("job.result", {"job": job})
+    out = lambda name: os.path.join(d.state, name)  # noqa: E731
+    d.cli("render", str(job), "--out", out("best.svg"), "--color", "corner_angle")
+    root = ET.parse(out("best.svg")).getroot()
+    assert len(polygons(root)) == res["best"]["breakdown"]["elements"]
+    title = "".join(root.find(SVG + "text").itertext())
+    assert ("%.4g" % res["best"]["score"]) in title, title
+    legend = [g for g in root.iter(SVG + "g") if g.get("class") == "legend"][0]
+    assert legend.get("data-stat") == "corner_angle"
+    assert float(legend.get("data-min")) <= float(legend.get("data-max"))
+
+    d.cli("plot", str(job), "--out", out("plot.svg"))
+    root = ET.parse(out("plot.svg")).getroot()
+    plot = [g for g in root.iter(SVG + "g") if g.get("class") == "plot"][0]
+    assert int(plot.get("data-evaluations")) == res["meshes"] + res["cached"], plot.attrib
+    assert int(plot.get("data-failures")) == res["failures"]
+    assert abs(float(plot.get("data-best")) - res["best"]["score"]) < 1e-9
+    assert len([x for x in root.iter(SVG + "line") if x.get("class") == "default"]) == 1
+
+    d.cli("compare", str(job), "--out", out("compare.svg"))
+    root = ET.parse(out("compare.svg")).getroot()
+    panels = [g for g in root.iter(SVG + "g") if g.get("class") == "panel"]
+    assert len(panels) == 2
+    assert int(panels[0].get("data-elements")) == res["default"]["breakdown"]["elements"]
+    assert int(panels[1].get("data-elements")) == res["best"]["breakdown"]["elements"]
+    assert len(polygons(root)) == sum(int(p.get("data-elements")) for p in panels)
+
+    # A local file needs no daemon; a job that does not exist is the daemon's error (4).
+    r = d.cli("render", os.path.join(ROOT, "data", "fillet-default.msh"))
+    assert re.search(r"<polygon class=\"elem", r.stdout)
+    assert d.cli("render", "4242", check=False).returncode == 4
+
+
+CASES = [case_vtu_default_mesh_and_trajectory, case_cli_render_plot_compare]
+
+
+def main():
+    names = sys.argv[1:]
+    passed = failed = 0
+    for case in CASES:
+        name = case.__name__[5:]
+        if names and name not in names:
+            continue
+        d = Daemon()
+        t0 = time.time()
+        try:
+            d.start()
+            case(d)
+            passed += 1
+            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
+        except Exception:
+            failed += 1
+            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
+                                                          d.tail()), flush=True)
+        finally:
+            d.cleanup()
+    print("pictures: %d passed, %d failed" % (passed, failed))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
