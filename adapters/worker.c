@@ -341,6 +341,29 @@ static ssize_t base64_decode(const char *s, size_t n, char *dst)
     return (ssize_t)out;
 }
 
+/* The mesh of an `output.inline` request comes back in the answer as base64 (a remote
+ * worker's files are not the daemon's). Returns a new string or NULL. */
+static char *base64_encode(const unsigned char *p, size_t n)
+{
+    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    char *o = malloc((n + 2) / 3 * 4 + 1), *q = o;
+    if (!o)
+        return NULL;
+    for (size_t i = 0; i < n; i += 3) {
+        uint32_t v = (uint32_t)p[i] << 16;
+        if (i + 1 < n)
+            v |= (uint32_t)p[i + 1] << 8;
+        if (i + 2 < n)
+            v |= p[i + 2];
+        *q++ = abc[v >> 18 & 63];
+        *q++ = abc[v >> 12 & 63];
+        *q++ = i + 1 < n ? abc[v >> 6 & 63] : '=';
+        *q++ = i + 2 < n ? abc[v & 63] : '=';
+    }
+    *q = '\0';
+    return o;
+}
+
 /* scratch/shipped-<sha256><ext>; -1 if it does not fit (a scratch folder near PATH_MAX). */
 static int shipped_path(const struct worker *w, const char *sha, const char *path, char *buf,
                         size_t len)
@@ -945,8 +968,14 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     json_t *blob = json_pack("{s:O, s:o, s:I, s:b}", "params", params, "metric",
                              metric_settings_to_json(&settings), "memory_limit",
                              (json_int_t)memory_limit, "binary", json_is_true(bin));
+    /* output.inline: the mesh is written in the scratch folder and sent back in the answer
+     * ("mesh_base64"); the caller writes it where it asked (daemon/pool.c does). */
+    char inline_path[PATH_MAX];
+    int inline_mesh = output && json_is_true(json_object_get(out, "inline")) &&
+                      snprintf(inline_path, sizeof inline_path, "%s/out.msh", w->scratch) <
+                          (int)sizeof inline_path;
     if (blob && output)
-        json_object_set_new(blob, "output", json_string(output));
+        json_object_set_new(blob, "output", json_string(inline_mesh ? inline_path : output));
     json_decref(params);
     if (!blob)
         return failed(id, "worker out of memory");
@@ -970,6 +999,24 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
         }
     }
     json_decref(blob);
+    if (answer && inline_mesh) {
+        const char *st = json_string_value(json_object_get(answer, "status"));
+        if (st && !strcmp(st, "ok")) {
+            char *bytes = NULL, *b64 = NULL;
+            size_t n = 0;
+            if (read_whole(inline_path, &bytes, &n, err, sizeof err) != 0 ||
+                !(b64 = base64_encode((const unsigned char *)bytes, n))) {
+                json_decref(answer);
+                answer = failed(NULL, bytes ? "worker out of memory" : err);
+            } else {
+                json_object_set_new(answer, "mesh_base64", json_string_nocheck(b64));
+                json_object_set_new(answer, "mesh_file", json_string(output));
+            }
+            free(b64);
+            free(bytes);
+        }
+        unlink(inline_path);
+    }
     if (answer && id)
         json_object_set(answer, "id", (json_t *)id);
     return answer;

@@ -123,7 +123,8 @@ static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
                        const char *worker_dir, char *err, size_t errlen)
 {
     static const char *const known[] = {"name", "executable", "args", "launcher", "instances",
-                                        "timeout_ms", "memory_limit", "space"};
+                                        "timeout_ms", "memory_limit", "space",
+                                        "ship_geometry"};
     const char *name = json_string_value(json_object_get(j, "name"));
     if (!json_is_object(j) || !name || !*name) {
         snprintf(err, errlen, "every adapter needs a non-empty \"name\"");
@@ -191,6 +192,14 @@ static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
                  ">= 0", name);
         return -EINVAL;
     }
+    json_t *ship = json_object_get(j, "ship_geometry");
+    if (ship && !json_is_boolean(ship)) {
+        snprintf(err, errlen, "adapter \"%s\": \"ship_geometry\" must be true or false", name);
+        return -EINVAL;
+    }
+    /* A launcher usually means another machine, which does not see the daemon's files; a
+     * cluster with a shared file system can say "ship_geometry": false. */
+    e->ship_geometry = ship ? json_is_true(ship) : e->nlauncher > 0;
     if (space && !json_is_object(space)) {
         snprintf(err, errlen, "adapter \"%s\": \"space\" must be an object of parameter "
                  "overrides", name);
@@ -305,7 +314,7 @@ int adapters_config_load(struct adapters_config *cfg, const char *path, const ch
 
 char **adapters_config_argv(const struct adapter_entry *e)
 {
-    size_t n = e->nlauncher + 1 + e->nargs + 6 + 1;
+    size_t n = e->nlauncher + 1 + e->nargs + 8 + 1;
     char **argv = calloc(n, sizeof *argv);
     if (!argv)
         return NULL;
@@ -325,6 +334,12 @@ char **adapters_config_argv(const struct adapter_entry *e)
     if (e->memory_limit) {
         snprintf(num, sizeof num, "%llu", (unsigned long long)e->memory_limit);
         if (!(argv[k++] = strdup("--memory-limit")) || !(argv[k++] = strdup(num)))
+            goto nomem;
+    }
+    if (e->ship_geometry) {
+        /* The request line carries the geometry in base64 the first time. */
+        snprintf(num, sizeof num, "%u", ADAPTERS_CONFIG_SHIP_MAX_LINE);
+        if (!(argv[k++] = strdup("--max-line")) || !(argv[k++] = strdup(num)))
             goto nomem;
     }
     if (e->space) {

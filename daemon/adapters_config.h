@@ -21,6 +21,13 @@
  * load, a stopped process). */
 #define ADAPTERS_CONFIG_POOL_GRACE_MS 5000
 
+/* Adapters with ship_geometry send the geometry's bytes in the request (base64) the first time
+ * each worker process needs it: the largest geometry that can be shipped, and the request line
+ * length the pool then asks its workers to accept (--max-line): base64 is 4/3 of the bytes,
+ * plus room for the rest of the request. */
+#define ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY (32u << 20)
+#define ADAPTERS_CONFIG_SHIP_MAX_LINE (ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY / 3 * 4 + (1u << 20))
+
 /* One registered adapter. Every string and array is owned by the entry. */
 struct adapter_entry {
     char *name;       /* registry name, e.g. "gmsh"; unique in a config */
@@ -33,6 +40,8 @@ struct adapter_entry {
     unsigned timeout_ms;   /* per evaluation; enforced by the worker, backstopped by the pool */
     uint64_t memory_limit; /* bytes of address space per evaluation (RLIMIT_AS); 0 = none */
     json_t *space;         /* parameter space overrides (object) or NULL; owned reference */
+    int ship_geometry;     /* 1: send geometry content to the workers (they cannot read the
+                              daemon's files); "ship_geometry", default 1 when a launcher is set */
     int builtin;           /* 1 for the built-in gmsh / netgen entries */
 };
 
@@ -62,7 +71,8 @@ const struct adapter_entry *adapters_config_find(const struct adapters_config *c
                                                  const char *name);
 
 /* The full argv to start one worker of `e`: launcher prefix, executable, args, then the limit
- * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --space JSON). Returns a
+ * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --max-line BYTES when it
+ * ships geometry, --space JSON). Returns a
  * new NULL-terminated array (free with adapters_config_argv_free) or NULL when out of memory. */
 char **adapters_config_argv(const struct adapter_entry *e);
 void adapters_config_argv_free(char **argv);

@@ -5,10 +5,12 @@
  */
 #include "pool.h"
 
+#include <errno.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "pool_worker.h"
 
@@ -28,12 +30,16 @@ struct pool_adapter {
     struct pool_request *queue_head, *queue_tail;
     size_t queued;
     char start_error[POOL_REASON]; /* why the last start failed; "" once a worker runs */
+    int ship_geometry;             /* adapters_config's ship_geometry */
+    struct pool_options opt;       /* the pool's, with max_line raised when shipping */
 };
 
 /* ---- requests ---- */
 
 static void request_free(struct pool_request *req)
 {
+    json_decref(req->request);
+    free(req->output);
     free(req->line);
     json_decref(req->caller_id);
     free(req);
@@ -125,12 +131,244 @@ static void adapter_fail_queue_if_dead(struct pool_adapter *ad)
         defer_failure(ad->pool, req, ad->start_error);
 }
 
+/* ---- geometry shipping (adapters/PROTOCOL.md, "Geometry without a shared file system") ----
+ *
+ * For an adapter with ship_geometry, a `mesh` request whose geometry is {path, sha256} gets
+ * geometry.content_base64 added the first time it goes to a worker process that has not been
+ * sent that sha256 (the pool remembers per process, pool_worker_has_geometry; a restarted
+ * worker starts with nothing). The request is encoded when it is sent, not when submitted,
+ * because only then is the worker known. The file is read here, on the loop: it is bounded
+ * (ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY) and read once per worker process and geometry. This is
+ * the one place the pool looks inside a request; it needs only "geometry". */
+
+/* RFC 4648 base64 with padding (the worker's decoder is in adapters/worker.c). Returns a new
+ * NUL-terminated string, or NULL when out of memory. */
+static char *base64_encode(const unsigned char *p, size_t n, size_t *outlen)
+{
+    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    size_t len = (n + 2) / 3 * 4;
+    char *o = malloc(len + 1), *q = o;
+    if (!o)
+        return NULL;
+    for (size_t i = 0; i < n; i += 3) {
+        uint32_t v = (uint32_t)p[i] << 16;
+        if (i + 1 < n)
+            v |= (uint32_t)p[i + 1] << 8;
+        if (i + 2 < n)
+            v |= p[i + 2];
+        *q++ = abc[v >> 18 & 63];
+        *q++ = abc[v >> 12 & 63];
+        *q++ = i + 1 < n ? abc[v >> 6 & 63] : '=';
+        *q++ = i + 2 < n ? abc[v & 63] : '=';
+    }
+    *q = '\0';
+    *outlen = len;
+    return o;
+}
+
+/* The file's bytes as base64, bounded by ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY. */
+static char *geometry_base64(const char *path, size_t *outlen, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "rb");
+    unsigned char *buf = NULL;
+    char *b64 = NULL;
+    if (!f) {
+        snprintf(err, errlen, "cannot ship geometry %s to the worker: %s", path, strerror(errno));
+        return NULL;
+    }
+    size_t cap = ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY + 1, n = 0;
+    if (fseek(f, 0, SEEK_END) == 0) {
+        long size = ftell(f);
+        if (size >= 0 && (size_t)size < cap)
+            cap = (size_t)size + 1;
+        rewind(f);
+    }
+    if (!(buf = malloc(cap))) {
+        snprintf(err, errlen, "cannot ship geometry %s to the worker: out of memory", path);
+        goto out;
+    }
+    n = fread(buf, 1, cap, f);
+    if (ferror(f)) {
+        snprintf(err, errlen, "cannot ship geometry %s to the worker: %s", path, strerror(errno));
+        goto out;
+    }
+    if (n > ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY) {
+        snprintf(err, errlen, "cannot ship geometry %s to the worker: larger than %u MiB", path,
+                 ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY >> 20);
+        goto out;
+    }
+    if (n == cap) /* grew since ftell: keep what the bound allows and let the hash decide */
+        n = cap - 1;
+    if (!(b64 = base64_encode(buf, n, outlen)))
+        snprintf(err, errlen, "cannot ship geometry %s to the worker: out of memory", path);
+out:
+    free(buf);
+    fclose(f);
+    return b64;
+}
+
+static ssize_t base64_decode(const char *s, size_t n, unsigned char *dst)
+{
+    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    size_t out = 0;
+    if (n % 4)
+        return -1;
+    for (size_t i = 0; i < n; i += 4) {
+        uint32_t v = 0;
+        int pad = 0;
+        for (int k = 0; k < 4; k++) {
+            const char *c = s[i + k] ? strchr(abc, s[i + k]) : NULL;
+            if (s[i + k] == '=' && i + 4 == n && k >= 2) {
+                pad++;
+                v <<= 6;
+            } else if (c && !pad) {
+                v = v << 6 | (uint32_t)(c - abc);
+            } else {
+                return -1;
+            }
+        }
+        dst[out++] = (unsigned char)(v >> 16);
+        if (pad < 2)
+            dst[out++] = (unsigned char)(v >> 8);
+        if (pad < 1)
+            dst[out++] = (unsigned char)v;
+    }
+    return (ssize_t)out;
+}
+
+/* The mesh a shipping worker sent back inline ("mesh_base64") goes where the request asked
+ * ("output.path"), and leaves the answer, which then reads as a local worker's. A mesh that
+ * cannot be written fails the request with the reason, as the worker would. */
+static const char *response_write_mesh(struct pool_request *req, json_t *response, char *err,
+                                       size_t errlen)
+{
+    json_t *b64 = json_object_get(response, "mesh_base64");
+    if (!req->output || !b64)
+        return NULL;
+    size_t n = json_string_length(b64);
+    unsigned char *bytes = malloc(n / 4 * 3 + 1);
+    ssize_t len = bytes ? base64_decode(json_string_value(b64), n, bytes) : -1;
+    FILE *f = len >= 0 ? fopen(req->output, "wb") : NULL;
+    const char *bad = NULL;
+    if (!bytes)
+        bad = "out of memory";
+    else if (len < 0)
+        bad = "invalid base64 from the worker";
+    else if (!f || fwrite(bytes, 1, (size_t)len, f) != (size_t)len)
+        bad = strerror(errno);
+    if (f && fclose(f) != 0 && !bad)
+        bad = strerror(errno);
+    free(bytes);
+    json_object_del(response, "mesh_base64");
+    if (!bad)
+        return NULL;
+    snprintf(err, errlen, "cannot write the mesh: %s: %s", req->output, bad);
+    unlink(req->output);
+    return err;
+}
+
+/* Notes what a shipping adapter's request needs; called at submit. */
+static void request_note_geometry(struct pool_adapter *ad, struct pool_request *req,
+                                  json_t *request)
+{
+    const char *op = json_string_value(json_object_get(request, "op"));
+    json_t *geo = json_object_get(request, "geometry");
+    json_t *out = json_object_get(request, "output");
+    const char *output = json_string_value(json_object_get(out, "path"));
+    if (ad->ship_geometry && op && !strcmp(op, "mesh") && output &&
+        !json_object_get(out, "inline") && (req->output = strdup(output))) {
+        /* The worker's files are not ours: ask for the mesh in the answer. The line was
+         * encoded already, so it is encoded again with "inline". */
+        json_object_set_new(out, "inline", json_true());
+        char *s = json_dumps(request, JSON_COMPACT);
+        size_t len = s ? strlen(s) : 0;
+        char *line = s ? realloc(s, len + 2) : NULL;
+        if (line) {
+            line[len] = '\n';
+            line[len + 1] = '\0';
+            free(req->line);
+            req->line = line;
+            req->len = len + 1;
+        } else {
+            free(s);
+            free(req->output); /* out of memory: the worker writes the file itself */
+            req->output = NULL;
+        }
+    }
+    const char *sha = json_string_value(json_object_get(geo, "sha256"));
+    if (!ad->ship_geometry || !op || strcmp(op, "mesh") != 0 || !sha || strlen(sha) != 64 ||
+        !json_string_value(json_object_get(geo, "path")) ||
+        json_object_get(geo, "content_base64"))
+        return;
+    memcpy(req->ship_sha, sha, 65);
+    req->request = json_incref(request);
+}
+
+/* Re-encodes req's line with the geometry's content if worker `w` lacks it. Returns 0, or -1
+ * with a reason (the request cannot be sent to anyone). */
+static int request_for_worker(struct pool_worker *w, struct pool_request *req, char *err,
+                              size_t errlen)
+{
+    req->shipped = 0;
+    if (!req->request || pool_worker_has_geometry(w, req->ship_sha))
+        return 0;
+    json_t *geo = json_object_get(req->request, "geometry");
+    size_t n = 0;
+    char *b64 = geometry_base64(json_string_value(json_object_get(geo, "path")), &n, err, errlen);
+    if (!b64)
+        return -1;
+    int r = json_object_set_new(geo, "content_base64", json_stringn_nocheck(b64, n));
+    free(b64);
+    char *s = r == 0 ? json_dumps(req->request, JSON_COMPACT) : NULL;
+    json_object_del(geo, "content_base64"); /* the bytes live in the line only */
+    size_t len = s ? strlen(s) : 0;
+    char *line = s ? realloc(s, len + 2) : NULL;
+    if (!line) {
+        free(s);
+        snprintf(err, errlen, "cannot ship geometry to the worker: out of memory");
+        return -1;
+    }
+    line[len] = '\n';
+    line[len + 1] = '\0';
+    free(req->line);
+    req->line = line;
+    req->len = len + 1;
+    req->shipped = 1;
+    return 0;
+}
+
+/* Sends `req` to idle worker `w`, shipping its geometry if needed. On -1 the request has been
+ * failed (delivered later) and the worker is still idle. */
+static int adapter_send(struct pool_adapter *ad, struct pool_worker *w, struct pool_request *req)
+{
+    char err[POOL_REASON];
+    if (request_for_worker(w, req, err, sizeof err) != 0) {
+        defer_failure(ad->pool, req, err);
+        return -1;
+    }
+    pool_worker_send(w, req);
+    return 0;
+}
+
 /* ---- what the workers tell us ---- */
 
 static void on_worker_finish(struct pool_worker *w, struct pool_request *req,
                              enum pool_status status, json_t *response, const char *reason)
 {
-    (void)w;
+    /* The worker answered a request that carried the content: it has it now, unless its
+     * answer says the content itself was refused ("geometry content: ..."). */
+    if (req->shipped && response && !(reason && !strncmp(reason, "geometry content:", 17)))
+        pool_worker_add_geometry(w, req->ship_sha); /* out of memory: ships again next time */
+    char err[POOL_REASON];
+    const char *bad = status == POOL_OK ? response_write_mesh(req, response, err, sizeof err)
+                                        : NULL;
+    if (bad) {
+        /* Reported like the worker's own "cannot write the mesh": an answer with a reason. */
+        json_object_set_new(response, "status", json_string("failed"));
+        json_object_set_new(response, "reason", json_string(bad));
+        status = POOL_FAILED;
+        reason = bad;
+    }
     request_finish(req, status, response, reason);
 }
 
@@ -141,9 +379,9 @@ static void on_worker_idle(struct pool_worker *w)
     ad->start_error[0] = '\0';
     if (ad->pool->closing)
         return;
-    struct pool_request *req = queue_pop(ad);
-    if (req)
-        pool_worker_send(w, req);
+    struct pool_request *req;
+    while ((req = queue_pop(ad)) && adapter_send(ad, w, req) != 0)
+        ;
 }
 
 static void on_worker_down(struct pool_worker *w, const char *start_error)
@@ -267,9 +505,13 @@ int pool_add(struct pool *pool, const struct adapter_entry *e, char *err, size_t
     }
     ad->pool = pool;
     ad->nworkers = e->instances;
+    ad->ship_geometry = e->ship_geometry;
+    ad->opt = pool->opt;
+    if (ad->ship_geometry && ad->opt.max_line < ADAPTERS_CONFIG_SHIP_MAX_LINE)
+        ad->opt.max_line = ADAPTERS_CONFIG_SHIP_MAX_LINE; /* answers carry meshes inline */
     ad->cfg = (struct pool_worker_config){
         .loop = pool->loop,
-        .opt = &pool->opt,
+        .opt = &ad->opt,
         .argv = ad->argv,
         .timeout_ms = e->timeout_ms ? e->timeout_ms : ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS,
         .owner = &pool_owner,
@@ -333,6 +575,7 @@ int pool_submit(struct pool *pool, const char *adapter, json_t *request, pool_do
     req->line[n] = '\n';
     req->line[n + 1] = '\0';
     req->len = n + 1;
+    request_note_geometry(ad, req, request);
 
     if (ad->start_error[0] && !adapter_has_live_worker(ad)) {
         defer_failure(pool, req, ad->start_error);
@@ -341,7 +584,7 @@ int pool_submit(struct pool *pool, const char *adapter, json_t *request, pool_do
     }
     for (unsigned i = 0; !ad->queue_head && i < ad->nworkers; i++) {
         if (pool_worker_idle(&ad->workers[i])) {
-            pool_worker_send(&ad->workers[i], req);
+            adapter_send(ad, &ad->workers[i], req); /* a failure is delivered later */
             req = NULL;
             goto out;
         }

@@ -47,6 +47,56 @@ static const char *signal_name(int sig)
     }
 }
 
+/* ---- cluster launchers ----
+ *
+ * A worker started through srun is a Slurm job step; when Slurm ends it, the pool sees only
+ * srun's exit status (SIGTERM 143, SIGKILL 137, 1), which would read "worker exited with
+ * status 143". srun and slurmstepd say what happened on stderr, so those lines name the
+ * failure instead. None of these is the parameters' fault: the request fails with no worker
+ * answer, which the scheduler re-queues (daemon/scheduler.c, transient()). Ranks: a line that
+ * says why (preempted, node failure) beats one that says only that the step was cancelled,
+ * which beats srun's generic "task 0: Killed". Messages as Slurm 22.05 prints them. */
+static const struct cluster_pattern {
+    const char *needle, *needle2; /* both must occur (needle2 may be NULL) */
+    int rank;
+    const char *what;
+} cluster_patterns[] = {
+    {"DUE TO PREEMPTION", NULL, 5, "Slurm: job step preempted"},
+    {"PREEMPTED", NULL, 5, "Slurm: job step preempted"},
+    {"DUE TO NODE FAILURE", NULL, 5, "Slurm: node lost mid-evaluation"},
+    {"Node failure", NULL, 5, "Slurm: node lost mid-evaluation"},
+    {"NODE_FAIL", NULL, 5, "Slurm: node lost mid-evaluation"},
+    {"DUE TO TIME LIMIT", NULL, 5, "Slurm: job step reached its time limit"},
+    {"Partition in DOWN state", NULL, 4, "Slurm: partition down"},
+    {"Required partition not available", NULL, 4, "Slurm: partition down"},
+    {"invalid partition", NULL, 4, "Slurm: invalid partition"},
+    {"Invalid partition", NULL, 4, "Slurm: invalid partition"},
+    {"CANCELLED", "STEP", 3, "Slurm: job step cancelled"},
+    {"CANCELLED", "JOB", 3, "Slurm: job cancelled"},
+    {"has been revoked", NULL, 3, "Slurm: job allocation revoked"},
+    {"Unable to allocate resources", NULL, 2, "Slurm: cannot allocate resources"},
+    {"Job step aborted", NULL, 2, "Slurm: job step killed"},
+    {"task 0: Killed", NULL, 1, "Slurm: job step killed"},
+    {"task 0: Terminated", NULL, 1, "Slurm: job step killed"},
+    {"communication connection failure", NULL, 1, "Slurm: lost contact with the node"},
+};
+
+static void worker_cluster_note(struct pool_worker *w, const char *line)
+{
+    if (strncmp(line, "srun:", 5) != 0 && strncmp(line, "slurmstepd", 10) != 0)
+        return;
+    for (size_t i = 0; i < sizeof cluster_patterns / sizeof cluster_patterns[0]; i++) {
+        const struct cluster_pattern *p = &cluster_patterns[i];
+        if (!strstr(line, p->needle) || (p->needle2 && !strstr(line, p->needle2)))
+            continue;
+        if (p->rank > w->cluster_rank) {
+            w->cluster_rank = p->rank;
+            snprintf(w->cluster, sizeof w->cluster, "%s (%.300s)", p->what, line);
+        }
+        return;
+    }
+}
+
 /* snprintf("%s") without the truncation warning: here cutting is the point. */
 static void copy_truncated(char *dst, size_t size, const char *src)
 {
@@ -115,10 +165,14 @@ static void worker_close_handles(struct pool_worker *w)
 static void exit_reason(const struct pool_worker *w, char *buf, size_t len)
 {
     const char *sig = signal_name(w->term_signal);
-    if (w->doom[0])
+    if (w->doom[0] && w->cluster[0])
+        snprintf(buf, len, "%.100s; %s", w->doom, w->cluster);
+    else if (w->doom[0])
         snprintf(buf, len, "%s", w->doom);
     else if (w->stopping)
         snprintf(buf, len, "pool closed before the worker answered");
+    else if (w->cluster[0])
+        snprintf(buf, len, "%s", w->cluster);
     else if (w->term_signal && sig)
         snprintf(buf, len, "mesher crashed: %s", sig);
     else if (w->term_signal)
@@ -137,7 +191,9 @@ static char *start_error_of(struct pool_worker *w, char *buf, size_t len)
     if (w->answered || w->inflight || w->stopping || w->doom[0] || w->requests_this_life)
         return NULL;
     const char *sig = signal_name(w->term_signal);
-    if (w->term_signal)
+    if (w->cluster[0])
+        snprintf(buf, len, "cannot start worker: %s", w->cluster);
+    else if (w->term_signal)
         snprintf(buf, len, "cannot start worker: %s died at startup of signal %d (%s)",
                  w->cfg->argv[0], w->term_signal, sig ? sig : "?");
     else
@@ -446,6 +502,7 @@ static void worker_log(struct pool_worker *w, const char *line, size_t len)
     if (len > 0 && tmp[len - 1] == '\r')
         tmp[--len] = '\0';
     copy_truncated(w->lastlog, sizeof w->lastlog, tmp);
+    worker_cluster_note(w, tmp);
     worker_note(w, tmp);
 }
 
@@ -550,6 +607,9 @@ static void worker_start(struct pool_worker *w)
     w->line_len = 0;
     w->errline_len = 0;
     w->lastlog[0] = '\0';
+    w->cluster[0] = '\0';
+    w->cluster_rank = 0;
+    w->ngeometries = 0; /* a new process has been sent nothing */
     w->inflight = NULL;
 
     uv_pipe_init(loop, &w->in, 0);
@@ -576,8 +636,11 @@ static void worker_start(struct pool_worker *w)
     /* Even a failed spawn leaves four initialised handles that must be closed. */
     w->proc_handles = 4;
     if (r < 0) {
+        /* A bare name not in PATH is the common case with a launcher ("srun" not installed
+         * on the daemon's machine): say it the way a shell would. */
+        int not_found = r == UV_ENOENT && !strchr(w->cfg->argv[0], '/');
         snprintf(w->start_error, sizeof w->start_error, "cannot start worker: %s: %s",
-                 w->cfg->argv[0], uv_strerror(r));
+                 w->cfg->argv[0], not_found ? "not found" : uv_strerror(r));
         worker_note(w, w->start_error);
         w->unproductive++;
         w->state = W_REAPING;
@@ -645,8 +708,35 @@ void pool_worker_stop(struct pool_worker *w)
     }
 }
 
+int pool_worker_has_geometry(const struct pool_worker *w, const char *sha256)
+{
+    for (size_t i = 0; i < w->ngeometries; i++)
+        if (!strcmp(w->geometries[i], sha256))
+            return 1;
+    return 0;
+}
+
+int pool_worker_add_geometry(struct pool_worker *w, const char *sha256)
+{
+    if (pool_worker_has_geometry(w, sha256))
+        return 0;
+    if (w->ngeometries == w->geometries_cap) {
+        size_t cap = w->geometries_cap ? w->geometries_cap * 2 : 8;
+        char (*g)[65] = realloc(w->geometries, cap * sizeof *g);
+        if (!g)
+            return UV_ENOMEM;
+        w->geometries = g;
+        w->geometries_cap = cap;
+    }
+    copy_truncated(w->geometries[w->ngeometries++], 65, sha256);
+    return 0;
+}
+
 void pool_worker_free(struct pool_worker *w)
 {
+    free(w->geometries);
+    w->geometries = NULL;
+    w->ngeometries = w->geometries_cap = 0;
     free(w->line);
     w->line = NULL;
     w->line_cap = w->line_len = 0;

@@ -28,6 +28,13 @@ struct pool_request {
     pool_done_cb *cb;
     void *data;
     char reason[POOL_REASON]; /* for a failure the owner delivers later */
+    /* Geometry shipping (adapters with ship_geometry, pool.c): the request as submitted, kept so
+     * its line can be re-encoded with the geometry's content for a worker that lacks it, and
+     * that geometry's sha256. NULL / "" otherwise. */
+    json_t *request;
+    char ship_sha[65];
+    int shipped;         /* the line sent carries geometry.content_base64 */
+    char *output;        /* output.path of a request asked to return its mesh inline (owned) */
     char worker[64];     /* set by pool_worker_send() */
 };
 
@@ -101,6 +108,11 @@ struct pool_worker {
     char errline[POOL_ERRLINE + 1];
     size_t errline_len;
     char lastlog[200];  /* last stderr line, quoted in "exited with status" reasons */
+    char cluster[400];  /* what the launcher (srun) said happened to this life, e.g.
+                                  "Slurm: job step cancelled (...)"; "" if nothing */
+    int cluster_rank;   /* how telling `cluster` is; a more telling line replaces it */
+    char (*geometries)[65]; /* sha256s this life has been sent the content of (shipping) */
+    size_t ngeometries, geometries_cap;
     uint64_t requests, failures, restarts, starts;
 };
 
@@ -122,6 +134,11 @@ void pool_worker_send(struct pool_worker *w, struct pool_request *req);
  * SIGKILL to its group after kill_grace_ms each; no restart. `closed` follows once every
  * handle is closed (never synchronously). */
 void pool_worker_stop(struct pool_worker *w);
+
+/* Geometry shipping: whether this worker process has been sent the content of `sha256`, and
+ * recording that it has (forgotten when the process ends). add returns 0 or UV_ENOMEM. */
+int pool_worker_has_geometry(const struct pool_worker *w, const char *sha256);
+int pool_worker_add_geometry(struct pool_worker *w, const char *sha256);
 
 /* Releases the buffers; only after `closed`. */
 void pool_worker_free(struct pool_worker *w);
