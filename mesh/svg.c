@@ -324,8 +324,18 @@ static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat,
     /* Centred in its drawing box. */
     double ox = x0 + (PANEL_W - w) / 2, oy = y0 + PANEL_TITLE_H + (box_h - h) / 2;
     double ly = y0 + PANEL_TITLE_H + box_h + 14, span = d->rmax - d->rmin, bar;
+    double edge_px = 0, tri_w;
+    char tri_ws[16];
     size_t i, l;
     int k;
+
+    /* Triangle outlines as wide as the elements allow: visible on a coarse mesh, not a smear
+     * of orange on a fine one. */
+    for (i = 0; i < m->nelems; i++)
+        edge_px += d->shapes[i].longest_edge;
+    edge_px = edge_px / (double)m->nelems * d->scale;
+    tri_w = fmin(2.0, fmax(0.6, edge_px / 20));
+    snprintf(tri_ws, sizeof tri_ws, "%.2f", tri_w);
 
     fprintf(f, "<g class=\"panel\" data-elements=\"%zu\" data-triangles=\"%zu\" "
                "data-quads=\"%zu\" data-inverted=\"%zu\">\n",
@@ -361,7 +371,7 @@ static void write_panel(FILE *f, const struct panel_data *d, enum svg_stat stat,
                 fprintf(f, "\" fill=\"url(#hatch)\" stroke=\"#000\" stroke-width=\"1.2\"/>\n");
             else
                 fprintf(f, "\" fill=\"%s\" stroke=\"%s\" stroke-width=\"%s\"/>\n", fill,
-                        tri ? COLOUR_TRI : COLOUR_EDGE, tri ? "0.8" : "0.4");
+                        tri ? COLOUR_TRI : COLOUR_EDGE, tri ? tri_ws : "0.4");
         }
     fputs("</g>\n", f);
 
