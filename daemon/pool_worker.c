@@ -315,7 +315,12 @@ static void on_timer(uv_timer_t *t)
         /* The worker enforces the timeout on its own meshing child; getting here means the
          * worker itself stopped answering. Fail now rather than after the kill grace. */
         char reason[POOL_REASON];
-        snprintf(reason, sizeof reason, "timeout after %g s", w->cfg->timeout_ms / 1000.0);
+        /* Under srun the step may never have started (a partition down): say so if it said. */
+        if (w->cluster[0])
+            snprintf(reason, sizeof reason, "timeout after %g s; %s", w->cfg->timeout_ms / 1000.0,
+                     w->cluster);
+        else
+            snprintf(reason, sizeof reason, "timeout after %g s", w->cfg->timeout_ms / 1000.0);
         struct pool_request *req = w->inflight;
         w->inflight = NULL;
         w->discard = 1;

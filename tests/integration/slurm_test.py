@@ -197,7 +197,8 @@ def main():
                 print("FAIL %s\n%s" % (name, traceback.format_exc()), flush=True)
     finally:
         subprocess.run(["rm", "-rf", tmp])
-        subprocess.run([SLURM_LOCAL, "stop"], capture_output=True)
+        if "already running" not in r.stdout:  # leave a cluster we did not start
+            subprocess.run([SLURM_LOCAL, "stop"], capture_output=True)
     print("slurm: %d passed, %d failed" % (passed, failed))
     return 1 if failed else 0
 
