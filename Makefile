@@ -172,7 +172,7 @@ fuzz-rpc: $(FUZZ_RPC_BIN)
 check:
 	$(MAKE) BUILD=build/san OPT="-O1 -g" \
 	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test
-	$(MAKE) BUILD=build/san fuzz
+	$(MAKE) BUILD=build/san fuzz FUZZ_SECONDS=45
 	$(MAKE) BUILD=build/san fuzz-rpc
 
 bench: all $(BENCH_BIN)

@@ -421,12 +421,14 @@ const struct adapter_ops adapter_ops = {
      * curvature; plus the choices Gmsh offers for quads. Ranges are the useful part of each
      * option's domain: a size factor of 0.05 makes meshes 400 times larger, not better. The
      * paper's ANGL of 20-50 degrees per element is 7-18 elements per 2*pi (0 turns it off);
-     * above that Gmsh 4.8.4 can spend minutes on a spline. */
+     * from about 14 Gmsh 4.8.4 can spend minutes on a spline, so the range stops at 12.
+     * BAMG (7) stays in the space but not in the search: ten times slower than the others on
+     * our test areas and never the best. */
     .recommended = "["
                    "{\"name\": \"Mesh.MeshSizeMax\", \"relative\": true, \"min\": 0.67, \"max\": 1.5},"
                    "{\"name\": \"Mesh.MeshSizeFactor\", \"min\": 0.5, \"max\": 2.0},"
-                   "{\"name\": \"Mesh.MeshSizeFromCurvature\", \"min\": 0, \"max\": 18},"
-                   "{\"name\": \"Mesh.Algorithm\"},"
+                   "{\"name\": \"Mesh.MeshSizeFromCurvature\", \"min\": 0, \"max\": 12},"
+                   "{\"name\": \"Mesh.Algorithm\", \"values\": [1, 2, 5, 6, 9]},"
                    "{\"name\": \"Mesh.RecombineAll\"},"
                    "{\"name\": \"Mesh.RecombinationAlgorithm\"},"
                    "{\"name\": \"Mesh.Smoothing\", \"min\": 0, \"max\": 10}"

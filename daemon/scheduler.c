@@ -1263,8 +1263,14 @@ static void on_result(const struct pool_result *r, void *data)
             e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
             e.reason = ok ? NULL : (reason ? reason : "failed");
             e.stats = ok ? &st : NULL;
-            e.mesh_ms = json_number_value(json_object_get(r->response, "mesh_ms"));
-            e.score_ms = json_number_value(json_object_get(r->response, "score_ms"));
+            /* Unknown (NAN, stored as NULL) when the worker measured nothing, e.g. after a
+             * timeout: 0 would read as "free". */
+            e.mesh_ms = json_is_number(json_object_get(r->response, "mesh_ms"))
+                            ? json_number_value(json_object_get(r->response, "mesh_ms"))
+                            : NAN;
+            e.score_ms = json_is_number(json_object_get(r->response, "score_ms"))
+                             ? json_number_value(json_object_get(r->response, "score_ms"))
+                             : NAN;
             e.first_job = j->id;
             if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
                 fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",

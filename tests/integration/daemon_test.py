@@ -159,9 +159,15 @@ class Client:
         self.sock.close()
 
 
+# Small GA runs: the assertions do not depend on the size of the search, and the suite also runs
+# under AddressSanitizer in CI.
+SMALL = {"initial_population": 10, "population": 6, "max_iterations": 30}
+MEDIUM = {"initial_population": 12, "population": 8, "max_iterations": 45}
+
+
 def fillet_spec(**over):
     spec = {"project": "test", "geometry": {"format": "geo", "content": open(FILLET).read()},
-            "metric": {"size": 0.1}, "ga": {"preset": "fast"}, "seed": 3}
+            "metric": {"size": 0.1}, "ga": {"preset": "fast", "overrides": SMALL}, "seed": 3}
     spec.update(over)
     return spec
 
@@ -214,7 +220,8 @@ def case_other_project_and_weights_reuse_history(d):
 
 def case_concurrent_jobs_and_cancel(d):
     c = d.client()
-    a = c.result("job.submit", fillet_spec(seed=11, ga={"preset": "medium"}))["job"]
+    a = c.result("job.submit", fillet_spec(seed=11, ga={"preset": "medium",
+                                                        "overrides": MEDIUM}))["job"]
     b = c.result("job.submit", fillet_spec(seed=12, project="p2"))["job"]
     x = c.result("job.submit", fillet_spec(seed=13, ga={"preset": "slow"}))["job"]
     r = c.result("job.cancel", {"job": x})
@@ -247,7 +254,7 @@ def case_kill9_resume_same_result(d):
     job = c.result("job.submit", fillet_spec(seed=21))["job"]
     c.result("job.watch", {"job": job})
     seen = 0
-    while seen < 25:  # well into the second generation
+    while seen < 16:  # into the second generation (10 + the reference + some of 6)
         m = c.read()
         if m.get("method") == "job.progress":
             seen += 1
@@ -268,7 +275,8 @@ def case_kill9_resume_same_result(d):
 
 def case_sigterm_checkpoints_and_exits_0(d):
     c = d.client()
-    job = c.result("job.submit", fillet_spec(seed=31, ga={"preset": "medium"}))["job"]
+    job = c.result("job.submit", fillet_spec(seed=31, ga={"preset": "medium",
+                                                          "overrides": MEDIUM}))["job"]
     c.result("job.watch", {"job": job})
     while len([m for m in c.notes if m.get("method") == "job.progress"]) < 5:
         c.notes.append(c.read())
@@ -289,7 +297,8 @@ def case_bad_requests_get_errors_while_a_job_runs(d):
     d.extra = ["--config", cfg]
     d.start()
     busy = d.client()
-    job = busy.result("job.submit", fillet_spec(seed=41, ga={"preset": "medium"}))["job"]
+    job = busy.result("job.submit", fillet_spec(seed=41, ga={"preset": "medium",
+                                                             "overrides": MEDIUM}))["job"]
     c = d.client()
 
     def raw(line):
