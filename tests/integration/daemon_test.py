@@ -193,6 +193,16 @@ def case_full_job_and_identical_resubmission(d):
     assert res2["cached"] > 0
     assert res2["best"]["params"] == res["best"]["params"], (res2["best"], res["best"])
     assert abs(res2["best"]["score"] - res["best"]["score"]) < 1e-12
+    # Watching a job that already ended: the answer, then job.done at once.
+    c.result("job.watch", {"job": job})
+    done_again = c.read()
+    assert done_again.get("method") == "job.done" and done_again["params"]["job"] == job, \
+        done_again
+    ads = {a["name"]: a for a in c.result("adapters.list")["adapters"]}
+    assert "gmsh" in ads and "netgen" in ads, ads.keys()
+    rec = {v["name"]: v for v in ads["gmsh"]["recommended"]}
+    assert rec["Mesh.MeshSizeMax"].get("relative") is True, rec
+    assert 8 not in rec["Mesh.Algorithm"]["values"], rec["Mesh.Algorithm"]
 
 
 def case_other_project_and_weights_reuse_history(d):
@@ -369,6 +379,28 @@ def case_token_auth_off_loopback(d):
         pass
 
 
+def case_unix_socket_and_systemd_notify(d):
+    d.stop()
+    notify = os.path.join(d.state, "notify.sock")
+    ns = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    ns.bind(notify)
+    ns.settimeout(30)
+    sock = os.path.join(d.state, "meshtuned.sock")
+    ENV["NOTIFY_SOCKET"] = notify
+    try:
+        d.extra = ["--listen", "unix:" + sock]
+        d.start()
+        assert ns.recv(4096).startswith(b"READY=1"), "no READY=1 on NOTIFY_SOCKET"
+        r = subprocess.run([MESHTUNE, "server", "--json", "--connect", "unix:" + sock],
+                           capture_output=True, text=True, env=ENV, timeout=30)
+        assert r.returncode == 0 and json.loads(r.stdout)["name"] == "meshtuned", r
+        assert d.stop() == 0
+        assert ns.recv(4096).startswith(b"STOPPING=1"), "no STOPPING=1 on NOTIFY_SOCKET"
+    finally:
+        del ENV["NOTIFY_SOCKET"]
+        ns.close()
+
+
 def case_cli_submit_watch_result(d):
     r = d.cli("submit", FILLET, "--preset", "fast", "--size", "0.1", "--watch")
     assert "done" in r.stdout or "best" in r.stdout, r.stdout
@@ -395,6 +427,7 @@ CASES = [
     case_sigterm_checkpoints_and_exits_0,
     case_bad_requests_get_errors_while_a_job_runs,
     case_token_auth_off_loopback,
+    case_unix_socket_and_systemd_notify,
     case_cli_submit_watch_result,
 ]
 
