@@ -340,7 +340,7 @@ static int load_job(struct methods *m, const json_t *p, int64_t *id, json_t **jo
     if (rpc_get_job(p, "params", RPC_REQUIRED, &jid, e) < 0)
         return -1;
     *id = jid;
-    rc = store_job_get(m->store, jid, job, err, sizeof err);
+    rc = store_job_summary(m->store, jid, job, err, sizeof err);
     if (rc == STORE_ENOTFOUND)
         return rpc_error_set(e, RPC_JOB_NOT_FOUND, "params.job", "params.job: no job %" PRId64,
                              *id);
@@ -688,7 +688,7 @@ static int m_job_watch(struct methods *m, struct conn *c, const json_t *p, json_
         /* Already ended: the answer, then job.done at once. */
         free(w);
         json_decref(job);
-        (void)store_job_get(m->store, id, &job, NULL, 0);
+        (void)store_job_summary(m->store, id, &job, NULL, 0);
         *res = json_pack("{s:o, s:o}", "response", *res, "done",
                          json_pack("{s:I, s:O, s:O, s:O, s:O}", "job", (json_int_t)id, "state",
                                    json_object_get(job, "state"), "stop_reason",

@@ -65,6 +65,7 @@ enum stmt_id {
     ST_JOB_SET_DEFAULT,
     ST_JOB_EXISTS,
     ST_JOB_GET,
+    ST_JOB_SUMMARY,
     ST_JOB_BEST_MESH,
     ST_JOB_SET_DEFAULT_MESH, /* pictures */
     ST_JOB_DEFAULT_MESH,
@@ -130,6 +131,9 @@ static const char *const stmt_sql[ST_COUNT] = {
                            " updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_EXISTS] = "SELECT 1 FROM jobs WHERE id = ?1",
     [ST_JOB_GET] = JOB_SELECT("j.checkpoint") "WHERE j.id = ?1",
+    /* The same without the GA checkpoint: most of what parsing a job row costs, and no client
+     * method needs it. */
+    [ST_JOB_SUMMARY] = JOB_SELECT("NULL") "WHERE j.id = ?1",
     [ST_JOB_BEST_MESH] = "SELECT best_mesh FROM jobs WHERE id = ?1",
     /* pictures: the job's own default mesh, else one another job meshed for the same
      * evaluation (same clone key: the same mesh), so a job whose default came from the cache
@@ -1305,9 +1309,10 @@ static json_t *build_job(struct store *s, struct row *r, sqlite3_stmt *st)
     return job_from_row(r, st, 0);
 }
 
-int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t errlen)
+static int job_get(struct store *s, int64_t id, int with_checkpoint, json_t **job, char *err,
+                   size_t errlen)
 {
-    sqlite3_stmt *st = s->st[ST_JOB_GET];
+    sqlite3_stmt *st = s->st[with_checkpoint ? ST_JOB_GET : ST_JOB_SUMMARY];
     char what[40];
     struct row r;
     int rc;
@@ -1318,13 +1323,23 @@ int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t e
     sqlite3_bind_int64(st, 1, id);
     rc = sqlite3_step(st);
     if (rc == SQLITE_ROW)
-        *job = job_from_row(&r, st, 1), rc = r.rc;
+        *job = job_from_row(&r, st, with_checkpoint), rc = r.rc;
     else if (rc == SQLITE_DONE)
         rc = fail(err, errlen, STORE_ENOTFOUND, "%s: no such job", what);
     else
         rc = db_fail(s, rc, err, errlen, what);
     finish(st);
     return rc;
+}
+
+int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t errlen)
+{
+    return job_get(s, id, 1, job, err, errlen);
+}
+
+int store_job_summary(struct store *s, int64_t id, json_t **job, char *err, size_t errlen)
+{
+    return job_get(s, id, 0, job, err, errlen);
 }
 
 /* A job's mesh blob from statement `which` (best or default; `what` names it in messages). */

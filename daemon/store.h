@@ -162,6 +162,9 @@ int store_job_set_default_eval(struct store *s, int64_t id, int64_t eval_id, dou
  * best_mesh_size (bytes, or null), and counts of its trajectory: evaluations (rows), meshed
  * (clone 0), clones (clone 1), failures (rows whose evaluation failed). */
 int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t errlen);
+/* store_job_get without "checkpoint" (null): what the client methods read, at a fraction of the
+ * cost (the GA state is most of a job row). */
+int store_job_summary(struct store *s, int64_t id, json_t **job, char *err, size_t errlen);
 /* The best mesh: *msh is a new buffer of *len bytes plus a NUL (not counted). STORE_ENOTFOUND if
  * there is no such job or it has no best mesh yet (the message says which). */
 int store_job_best_mesh(struct store *s, int64_t id, char **msh, size_t *len, char *err,

@@ -593,6 +593,16 @@ Test(store, job_create_state_checkpoint_get)
     cr_expect_eq(json_integer_value(json_object_get(job, "best_mesh_size")), 20);
     json_decref(job);
 
+    /* The summary is the same row without the GA state. */
+    cr_assert_eq(store_job_summary(s, id, &job, err, sizeof(err)), 0, "%s", err);
+    cr_expect(json_is_null(json_object_get(job, "checkpoint")) ||
+                  !json_object_get(job, "checkpoint"),
+              "the summary leaves the checkpoint out");
+    cr_expect_eq(json_integer_value(json_object_get(job, "best_eval")), ev);
+    cr_expect_str_eq(json_string_value(json_object_get(job, "state")), "done");
+    json_decref(job);
+    cr_expect_eq(store_job_summary(s, id + 100, &job, err, sizeof(err)), STORE_ENOTFOUND);
+
     cr_assert_eq(store_job_best_mesh(s, id, &msh, &len, err, sizeof(err)), 0, "%s", err);
     cr_expect_eq(len, 20);
     cr_expect_str_eq(msh, "$MeshFormat\n4.1 0 8\n");
