@@ -31,6 +31,7 @@
 
 #include <jansson.h>
 
+#include "../mesh/base64.h"
 #include "../mesh/metric.h"
 #include "../mesh/metric_json.h"
 #include "../mesh/msh.h"
@@ -303,67 +304,6 @@ static int geometry_get(struct worker *w, const char *path, const char *sha,
  * again from this copy). Any later request naming that sha256 uses the copy, whatever its path
  * says, so the daemon sends the content only the first time. */
 
-/* Strict RFC 4648 base64 with padding, decoded from `s` into `dst` (room for n / 4 * 3 bytes).
- * The daemon's encoder is in daemon/pool.c; the worker links nothing of the daemon, so the
- * thirty lines live twice rather than growing a dependency. Returns the length or -1. */
-static ssize_t base64_decode(const char *s, size_t n, char *dst)
-{
-    static signed char val[256];
-    static int ready;
-    if (!ready) {
-        const char *abc = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-        memset(val, -1, sizeof val);
-        for (int i = 0; i < 64; i++)
-            val[(unsigned char)abc[i]] = (signed char)i;
-        ready = 1;
-    }
-    if (n % 4)
-        return -1;
-    size_t out = 0;
-    for (size_t i = 0; i < n; i += 4) {
-        int pad = (s[i + 3] == '=') + (s[i + 2] == '=');
-        if (pad && i + 4 != n)
-            return -1;
-        if (pad == 1 && s[i + 2] == '=')
-            return -1;
-        int a = val[(unsigned char)s[i]], b = val[(unsigned char)s[i + 1]];
-        int c = pad >= 2 ? 0 : val[(unsigned char)s[i + 2]];
-        int d = pad >= 1 ? 0 : val[(unsigned char)s[i + 3]];
-        if (a < 0 || b < 0 || c < 0 || d < 0)
-            return -1;
-        uint32_t v = (uint32_t)a << 18 | (uint32_t)b << 12 | (uint32_t)c << 6 | (uint32_t)d;
-        dst[out++] = (char)(v >> 16);
-        if (pad < 2)
-            dst[out++] = (char)(v >> 8);
-        if (pad < 1)
-            dst[out++] = (char)v;
-    }
-    return (ssize_t)out;
-}
-
-/* The mesh of an `output.inline` request comes back in the answer as base64 (a remote
- * worker's files are not the daemon's). Returns a new string or NULL. */
-static char *base64_encode(const unsigned char *p, size_t n)
-{
-    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    char *o = malloc((n + 2) / 3 * 4 + 1), *q = o;
-    if (!o)
-        return NULL;
-    for (size_t i = 0; i < n; i += 3) {
-        uint32_t v = (uint32_t)p[i] << 16;
-        if (i + 1 < n)
-            v |= (uint32_t)p[i + 1] << 8;
-        if (i + 2 < n)
-            v |= p[i + 2];
-        *q++ = abc[v >> 18 & 63];
-        *q++ = abc[v >> 12 & 63];
-        *q++ = i + 1 < n ? abc[v >> 6 & 63] : '=';
-        *q++ = i + 2 < n ? abc[v & 63] : '=';
-    }
-    *q = '\0';
-    return o;
-}
-
 /* scratch/shipped-<sha256><ext>; -1 if it does not fit (a scratch folder near PATH_MAX). */
 static int shipped_path(const struct worker *w, const char *sha, const char *path, char *buf,
                         size_t len)
@@ -395,7 +335,7 @@ static int geometry_receive(struct worker *w, const char *path, const char *sha,
         snprintf(err, errlen, "geometry content: worker out of memory");
         return -1;
     }
-    ssize_t len = base64_decode(b64, b64len, buf);
+    ssize_t len = base64_decode(b64, b64len, (unsigned char *)buf, NULL);
     if (len < 0) {
         free(buf);
         snprintf(err, errlen, "geometry content: invalid base64");
@@ -1005,7 +945,7 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
             char *bytes = NULL, *b64 = NULL;
             size_t n = 0;
             if (read_whole(inline_path, &bytes, &n, err, sizeof err) != 0 ||
-                !(b64 = base64_encode((const unsigned char *)bytes, n))) {
+                !(b64 = base64_encode(bytes, n, NULL))) {
                 json_decref(answer);
                 answer = failed(NULL, bytes ? "worker out of memory" : err);
             } else {

@@ -267,6 +267,19 @@ static int read_geometry_file(const char *path, size_t max, unsigned char **buf,
     return 0;
 }
 
+/* The geometry bytes of a validated job spec: decoded inline content (taken from js), or the
+ * file behind an allowed path, read within the geometry limit. *bytes is owned by the caller. */
+static int geometry_bytes(struct jobspec *js, size_t max, unsigned char **bytes, size_t *len,
+                          struct rpc_error *e)
+{
+    if (js->geometry_path)
+        return read_geometry_file(js->geometry_path, max, bytes, len, e);
+    *bytes = js->geometry;
+    *len = js->geometry_len;
+    js->geometry = NULL;
+    return 0;
+}
+
 static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json_t **res,
                         struct rpc_error *e)
 {
@@ -289,15 +302,9 @@ static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json
     json_decref(ads);
     if (rc < 0)
         return -1;
-    if (js.geometry_path) {
-        if (read_geometry_file(js.geometry_path, lim.max_geometry, &bytes, &len, e) < 0) {
-            jobspec_free(&js);
-            return -1;
-        }
-    } else {
-        bytes = js.geometry;
-        len = js.geometry_len;
-        js.geometry = NULL;
+    if (geometry_bytes(&js, lim.max_geometry, &bytes, &len, e) < 0) {
+        jobspec_free(&js);
+        return -1;
     }
     format = json_string_value(json_object_get(json_object_get(js.spec, "geometry"), "format"));
     /* A .geo is a script: refuse one with effects outside the model before it is stored (the
@@ -768,15 +775,9 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
         if (jobspec_geometry(g, "params.geometry", NULL, &lim, &norm, &js, e) < 0)
             return -1;
         json_decref(norm);
-        if (js.geometry_path) {
-            if (read_geometry_file(js.geometry_path, lim.max_geometry, &bytes, &len, e) < 0) {
-                jobspec_free(&js);
-                return -1;
-            }
-        } else {
-            bytes = js.geometry;
-            len = js.geometry_len;
-            js.geometry = NULL;
+        if (geometry_bytes(&js, lim.max_geometry, &bytes, &len, e) < 0) {
+            jobspec_free(&js);
+            return -1;
         }
         sha256_hex(bytes, len, hash);
         free(bytes);

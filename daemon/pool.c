@@ -12,6 +12,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../mesh/base64.h"
 #include "pool_worker.h"
 
 #define POOL_DEFAULT_MAX_LINE (1u << 20)
@@ -141,31 +142,6 @@ static void adapter_fail_queue_if_dead(struct pool_adapter *ad)
  * (ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY) and read once per worker process and geometry. This is
  * the one place the pool looks inside a request; it needs only "geometry". */
 
-/* RFC 4648 base64 with padding (the worker's decoder is in adapters/worker.c). Returns a new
- * NUL-terminated string, or NULL when out of memory. */
-static char *base64_encode(const unsigned char *p, size_t n, size_t *outlen)
-{
-    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    size_t len = (n + 2) / 3 * 4;
-    char *o = malloc(len + 1), *q = o;
-    if (!o)
-        return NULL;
-    for (size_t i = 0; i < n; i += 3) {
-        uint32_t v = (uint32_t)p[i] << 16;
-        if (i + 1 < n)
-            v |= (uint32_t)p[i + 1] << 8;
-        if (i + 2 < n)
-            v |= p[i + 2];
-        *q++ = abc[v >> 18 & 63];
-        *q++ = abc[v >> 12 & 63];
-        *q++ = i + 1 < n ? abc[v >> 6 & 63] : '=';
-        *q++ = i + 2 < n ? abc[v & 63] : '=';
-    }
-    *q = '\0';
-    *outlen = len;
-    return o;
-}
-
 /* The file's bytes as base64, bounded by ADAPTERS_CONFIG_SHIP_MAX_GEOMETRY. */
 static char *geometry_base64(const char *path, size_t *outlen, char *err, size_t errlen)
 {
@@ -207,35 +183,6 @@ out:
     return b64;
 }
 
-static ssize_t base64_decode(const char *s, size_t n, unsigned char *dst)
-{
-    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    size_t out = 0;
-    if (n % 4)
-        return -1;
-    for (size_t i = 0; i < n; i += 4) {
-        uint32_t v = 0;
-        int pad = 0;
-        for (int k = 0; k < 4; k++) {
-            const char *c = s[i + k] ? strchr(abc, s[i + k]) : NULL;
-            if (s[i + k] == '=' && i + 4 == n && k >= 2) {
-                pad++;
-                v <<= 6;
-            } else if (c && !pad) {
-                v = v << 6 | (uint32_t)(c - abc);
-            } else {
-                return -1;
-            }
-        }
-        dst[out++] = (unsigned char)(v >> 16);
-        if (pad < 2)
-            dst[out++] = (unsigned char)(v >> 8);
-        if (pad < 1)
-            dst[out++] = (unsigned char)v;
-    }
-    return (ssize_t)out;
-}
-
 /* The mesh a shipping worker sent back inline ("mesh_base64") goes where the request asked
  * ("output.path"), and leaves the answer, which then reads as a local worker's. A mesh that
  * cannot be written fails the request with the reason, as the worker would. */
@@ -247,7 +194,7 @@ static const char *response_write_mesh(struct pool_request *req, json_t *respons
         return NULL;
     size_t n = json_string_length(b64);
     unsigned char *bytes = malloc(n / 4 * 3 + 1);
-    ssize_t len = bytes ? base64_decode(json_string_value(b64), n, bytes) : -1;
+    ssize_t len = bytes ? base64_decode(json_string_value(b64), n, bytes, NULL) : -1;
     FILE *f = len >= 0 ? fopen(req->output, "wb") : NULL;
     const char *bad = NULL;
     if (!bytes)

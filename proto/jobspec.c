@@ -12,6 +12,7 @@
 #include <strings.h>
 #include <sys/stat.h>
 
+#include "../mesh/base64.h"
 #include "../mesh/metric.h"
 #include "../mesh/metric_json.h"
 
@@ -648,49 +649,6 @@ static const char *const geometry_formats[] = {"geo", "step", "stp", "brep", "ig
 static const char *const geometry_fields[] = {"format", "content", "content_base64", "path",
                                               NULL};
 
-static int b64_value(unsigned char c)
-{
-    if (c >= 'A' && c <= 'Z') return c - 'A';
-    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
-    if (c >= '0' && c <= '9') return c - '0' + 52;
-    if (c == '+') return 62;
-    if (c == '/') return 63;
-    return -1;
-}
-
-/* Strict RFC 4648 base64 with padding. Returns the decoded length, or -1 with *bad set to
- * the offset of the first wrong character (len when the length is wrong). */
-static long b64_decode(const char *s, size_t len, unsigned char *out, size_t *bad)
-{
-    size_t o = 0;
-    if (len % 4) {
-        *bad = len;
-        return -1;
-    }
-    for (size_t i = 0; i < len; i += 4) {
-        int v[4];
-        int pad = 0;
-        for (int k = 0; k < 4; k++) {
-            unsigned char c = (unsigned char)s[i + k];
-            if (c == '=' && i + 4 == len && k >= 2) {
-                v[k] = 0;
-                pad++;
-                continue;
-            }
-            if (pad || (v[k] = b64_value(c)) < 0) {
-                *bad = i + k;
-                return -1;
-            }
-        }
-        out[o++] = (unsigned char)(v[0] << 2 | v[1] >> 4);
-        if (pad < 2)
-            out[o++] = (unsigned char)((v[1] & 15) << 4 | v[2] >> 2);
-        if (pad < 1)
-            out[o++] = (unsigned char)((v[2] & 3) << 6 | v[3]);
-    }
-    return (long)o;
-}
-
 /* Lexical clean-up of an absolute path ("//", ".", ".."), in place. Used before realpath so
  * that a path whose spelling leaves the allowed directories is refused without touching the
  * file system (no "exists or not" answers about files outside them). */
@@ -828,7 +786,7 @@ int jobspec_geometry(const json_t *g, const char *where, const json_t *adapter_f
                                  "the %zu-byte geometry limit", field, n / 4 * 3, max);
         if (!(bytes = malloc(n / 4 * 3 + 1)))
             return rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
-        if ((got = b64_decode(given, n, bytes, &bad)) < 0) {
+        if ((got = base64_decode(given, n, bytes, &bad)) < 0) {
             free(bytes);
             if (bad == n)
                 return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: invalid base64 (length "
