@@ -74,6 +74,7 @@ struct sched_job {
     int64_t seq;          /* next job_evals sequence number */
     int64_t notes;        /* job.progress notifications sent (their "seq") */
     size_t meshed, cached; /* evaluations meshed by this run / found in the store */
+    char last_failure[256]; /* why the latest failed evaluation failed: a failed job says it */
     uint64_t last_pick;   /* round-robin clock value of its last dispatch */
 
     double best_score;
@@ -860,6 +861,8 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     if (stats) {
         metric_score(stats, &j->metric, &sc);
         score = sc.total;
+    } else if (reason) {
+        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
     }
     sl->state = SLOT_DONE;
     if (!already_recorded && eval_id >= 0)
@@ -948,6 +951,8 @@ static void default_record(struct sched_job *j, int64_t eval_id,
     if (stats) {
         metric_score(stats, &j->metric, &sc);
         j->default_score = sc.total;
+    } else if (reason) {
+        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
     }
     j->default_eval = eval_id;
     if (eval_id > 0) {
@@ -1387,9 +1392,15 @@ static void job_finish(struct sched_job *j)
         }
     }
     checkpoint(j);
-    store_job_set_state(j->s->store, j->id, state, why,
-                        !strcmp(state, "failed") ? "every evaluation failed" : NULL, err,
-                        sizeof err);
+    {
+        /* A job where nothing could be meshed says why (a geometry the mesher cannot load
+         * fails every evaluation the same way). */
+        char why_failed[320];
+        snprintf(why_failed, sizeof why_failed, "every evaluation failed%s%s",
+                 j->last_failure[0] ? "; the last: " : "", j->last_failure);
+        store_job_set_state(j->s->store, j->id, state, why,
+                            !strcmp(state, "failed") ? why_failed : NULL, err, sizeof err);
+    }
     j->finished = 1;
     ev = json_pack("{s:I, s:s, s:s, s:o, s:o}", "job", (json_int_t)j->id, "state", state,
                    "stop_reason", why, "best_score",
