@@ -165,9 +165,25 @@ SMALL = {"initial_population": 10, "population": 6, "max_iterations": 30}
 MEDIUM = {"initial_population": 12, "population": 8, "max_iterations": 45}
 
 
+# The adapter's recommended variables without Gmsh's algorithm 9, whose mesh depends on heap
+# addresses: two worker processes (a restart, a second instance, a Slurm step) may mesh the same
+# parameters differently (README, "same parameters, same mesh"), and these tests compare whole
+# GA runs across processes exactly.
+VARIABLES = [
+    {"name": "Mesh.MeshSizeMax", "relative": True, "min": 0.67, "max": 1.5},
+    {"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2.0},
+    {"name": "Mesh.MeshSizeFromCurvature", "min": 0, "max": 12},
+    {"name": "Mesh.Algorithm", "values": [1, 2, 5, 6]},
+    {"name": "Mesh.RecombineAll"},
+    {"name": "Mesh.RecombinationAlgorithm"},
+    {"name": "Mesh.Smoothing", "min": 0, "max": 10},
+]
+
+
 def fillet_spec(**over):
     spec = {"project": "test", "geometry": {"format": "geo", "content": open(FILLET).read()},
-            "metric": {"size": 0.1}, "ga": {"preset": "fast", "overrides": SMALL}, "seed": 3}
+            "variables": VARIABLES, "metric": {"size": 0.1},
+            "ga": {"preset": "fast", "overrides": SMALL}, "seed": 3}
     spec.update(over)
     return spec
 
