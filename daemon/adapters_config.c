@@ -84,7 +84,10 @@ static int add_builtin(struct adapters_config *cfg, const char *name, const char
     snprintf(bin, sizeof bin, "meshtune-worker-%s", name);
     e->name = strdup(name);
     e->executable = join(dir, bin);
-    e->instances = ADAPTERS_CONFIG_DEFAULT_INSTANCES;
+    /* One worker per core: a generation's candidates mesh in parallel with no config at all.
+     * (Each worker holds one evaluation at a time; Gmsh runs single-threaded in it.) */
+    long cpus = sysconf(_SC_NPROCESSORS_ONLN);
+    e->instances = cpus < 1 ? 1 : cpus > 64 ? 64 : (unsigned)cpus;
     e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
     e->builtin = 1;
     return e->name && e->executable ? 0 : -ENOMEM;
