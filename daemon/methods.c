@@ -17,6 +17,7 @@
 #include "../mesh/vtu.h"
 #include "../mesh/sha256.h"
 #include "../proto/jobspec.h"
+#include "../proto/studyspec.h"
 #include "config.h"
 #include "pool.h"
 #include "scheduler.h"
@@ -286,7 +287,7 @@ static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json
     const char *const *dirs = (const char *const *)m->cfg->geometry_dirs;
     struct jobspec_limits lim = {m->cfg->limits.max_geometry, dirs, m->cfg->ngeometry_dirs};
     struct jobspec js;
-    json_t *ads;
+    json_t *ads, *jp, *study;
     unsigned char *bytes = NULL;
     size_t len = 0;
     int64_t id;
@@ -297,11 +298,21 @@ static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json
 
     if (m->shutting_down)
         return rpc_error_set(e, RPC_SHUTTING_DOWN, NULL, "the server is shutting down");
-    ads = adapters_for_jobspec(m);
-    rc = jobspec_validate(p, ads, &lim, &js, e);
-    json_decref(ads);
-    if (rc < 0)
+    /* A design-space study is a job whose variables are its two axes (proto/studyspec.h). */
+    if (studyspec_split(p, &jp, &study, e) < 0)
         return -1;
+    ads = adapters_for_jobspec(m);
+    rc = jobspec_validate(jp, ads, &lim, &js, e);
+    json_decref(ads);
+    json_decref(jp);
+    if (rc < 0) {
+        json_decref(study);
+        return -1;
+    }
+    if (study && studyspec_attach(js.spec, study, e) < 0) {
+        jobspec_free(&js);
+        return -1;
+    }
     if (geometry_bytes(&js, lim.max_geometry, &bytes, &len, e) < 0) {
         jobspec_free(&js);
         return -1;
@@ -597,6 +608,12 @@ static int m_job_result(struct methods *m, struct conn *c, const json_t *p, json
                      json_object_get(job, "generation"), "meshes", (json_int_t)meshed, "cached",
                      (json_int_t)cached, "failures", (json_int_t)failures, "best", best,
                      "default", dflt ? dflt : json_null());
+    if (json_object_get(spec, "study")) {
+        struct study_map *map = malloc(sizeof(*map));
+        if (map && studyspec_matrix(spec, evals, map) == 0)
+            json_object_set_new(*res, "study", study_map_to_json(map));
+        free(map);
+    }
     if (fmt >= 0)
         result_mesh(m, id, fmt, 0, *res);
     if (dfmt >= 0)

@@ -29,6 +29,7 @@
 #include "../mesh/msh.h"
 #include "../mesh/sha256.h"
 #include "../proto/jobspec.h"
+#include "../proto/studyspec.h"
 #include "clone_key.h"
 
 enum slot_state {
@@ -64,7 +65,11 @@ struct sched_job {
     char *geometry_path;
     struct sched_adapter *ad;
     struct metric_settings metric;
+    /* Where candidates come from: the GA, or for a design-space study (studyspec.h) a fixed
+     * grid loaded as one generation. Everything else (keys, store, pool, reference) is the
+     * same for both. */
     struct ga *ga;
+    struct study_run *study;
     size_t nvars;
 
     struct slot *slots;
@@ -104,6 +109,13 @@ struct sched_job {
     uint64_t started_ms;
     struct sched_watch *watchers;
     struct sched_job *next;
+};
+
+/* A study's progress: point i is told once; `recorded` marks the points whose trajectory row a
+ * previous run already wrote (a resumed study does not record them twice). */
+struct study_run {
+    size_t n, told, failures;
+    unsigned char *recorded;
 };
 
 struct sched {
@@ -294,6 +306,10 @@ static void job_free(struct sched_job *j)
         free(j->best_mesh);
     }
     ga_free(j->ga);
+    if (j->study) {
+        free(j->study->recorded);
+        free(j->study);
+    }
     free(j->own);
     free(j->seen);
     free(j->project);
@@ -381,12 +397,32 @@ void sched_unwatch(struct sched *s, struct sched_watch *w)
         }
 }
 
+/* The candidate source's counters: the GA's, or a study's (every point is one evaluation). */
+static void job_stats(const struct sched_job *j, struct ga_stats *gs)
+{
+    if (!j->study) {
+        ga_stats(j->ga, gs);
+        return;
+    }
+    memset(gs, 0, sizeof(*gs));
+    gs->generation = j->study->told < j->study->n ? 0 : 1;
+    gs->meshes = j->study->told;
+    gs->failures = j->study->failures;
+}
+
+/* Whether the candidate source has more to give. */
+static int job_running(const struct sched_job *j)
+{
+    return j->study ? j->study->told < j->study->n : ga_done(j->ga) == GA_RUNNING;
+}
+
 static json_t *progress_json(const struct sched_job *j)
 {
     struct ga_stats gs;
     const char *state = j->finished ? "done" : j->started ? "running" : "queued";
-    ga_stats(j->ga, &gs);
-    return json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
+    json_t *o;
+    job_stats(j, &gs);
+    o = json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
                      "job", (json_int_t)j->id, "state", state, "project", j->project,
                      "generation", (int)gs.generation, "evaluations", (json_int_t)gs.meshes,
                      "meshes", (json_int_t)j->meshed, "cached", (json_int_t)j->cached,
@@ -399,6 +435,9 @@ static json_t *progress_json(const struct sched_job *j)
                      isfinite(j->default_score) ? json_real(j->default_score) : json_null(),
                      "elapsed_s", (double)(now_ms(j->s) - j->started_ms) / 1000.0, "inflight",
                      (json_int_t)j->inflight);
+    if (o && j->study)
+        json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
+    return o;
 }
 
 json_t *sched_job_progress(const struct sched *s, int64_t id)
@@ -482,6 +521,7 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
     struct ga_space space;
     const char *hash = json_string_value(json_object_get(json_object_get(spec, "geometry"),
                                                          "sha256"));
+    size_t snx, sny;
     int rc = SCHED_ENOMEM;
 
     if (!j)
@@ -527,7 +567,21 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
     if ((rc = job_geometry_file(j, geometry, len, err, errlen)) < 0)
         goto fail;
 
-    if (state) {
+    if (studyspec_points(spec, &snx, &sny)) {
+        /* A study: the grid is its whole candidate list; a checkpoint holds nothing it needs
+         * (its committed points are found in the store). */
+        rc = SCHED_ENOMEM;
+        if (!(j->study = calloc(1, sizeof(*j->study))))
+            goto fail;
+        j->study->n = snx * sny;
+        if (!(j->study->recorded = calloc(j->study->n, 1)))
+            goto fail;
+        if (j->nvars != 2) {
+            snprintf(err, errlen, "study: a study spec has exactly two variables");
+            rc = SCHED_EINVAL;
+            goto fail;
+        }
+    } else if (state) {
         j->ga = ga_from_json(state, err, errlen);
         if (!j->ga) {
             rc = SCHED_EINVAL;
@@ -678,6 +732,11 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
                 j->seen[j->nseen++] = eid;
             if (!json_is_true(json_object_get(e, "clone")))
                 own_add(j, eid);
+            if (j->study) {
+                json_int_t g = json_integer_value(json_object_get(e, "generation"));
+                if (g >= 1 && (size_t)g <= j->study->n)
+                    j->study->recorded[g - 1] = 1;
+            }
             if (j->default_eval >= 0 && eid == j->default_eval &&
                 json_is_number(json_object_get(e, "score")))
                 j->default_score = json_number_value(json_object_get(e, "score"));
@@ -709,10 +768,13 @@ int sched_cancel(struct sched *s, int64_t id, char *err, size_t errlen)
 
 static void checkpoint(struct sched_job *j)
 {
-    json_t *state = ga_to_json(j->ga);
+    /* A study's "checkpoint" only records how far it got (and its best): resuming needs
+     * nothing but the spec and the store. */
+    json_t *state = j->study ? json_pack("{s:I}", "study_points_told", (json_int_t)j->study->told)
+                             : ga_to_json(j->ga);
     struct ga_stats gs;
     char err[256];
-    ga_stats(j->ga, &gs);
+    job_stats(j, &gs);
     if (!state ||
         store_job_checkpoint(j->s->store, j->id, (int)gs.generation, state,
                              j->best_eval < 0 ? 0 : j->best_eval,
@@ -735,6 +797,27 @@ static void slots_clear(struct sched_job *j)
     j->nslots = 0;
 }
 
+/* A study's whole grid as one generation of slots (once: after that there is nothing more). */
+static int study_slots_load(struct sched_job *j)
+{
+    size_t i, n = j->study->n;
+    j->slots_generation = 1;
+    if (j->study->told >= n)
+        return 0;
+    if (!(j->slots = calloc(n, sizeof(*j->slots))))
+        return SCHED_ENOMEM;
+    j->nslots = n;
+    for (i = 0; i < n; i++) {
+        struct slot *sl = &j->slots[i];
+        if (!(sl->values = malloc(2 * sizeof(double))))
+            return SCHED_ENOMEM;
+        if (studyspec_point(j->spec, i, sl->values) != 0)
+            return SCHED_EINVAL;
+        sl->state = SLOT_LOOKUP;
+    }
+    return 0;
+}
+
 /* Copies the GA's current generation into slots. Returns 0, or a negative code. */
 static int slots_load(struct sched_job *j)
 {
@@ -743,6 +826,8 @@ static int slots_load(struct sched_job *j)
     size_t n, i;
 
     slots_clear(j);
+    if (j->study)
+        return study_slots_load(j);
     if (ga_ask(j->ga, &c, &n) != 0)
         return SCHED_EINVAL;
     ga_stats(j->ga, &gs);
@@ -855,8 +940,12 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     struct ga_stats gs;
     double score = NAN;
     char err[256];
-    unsigned gen = j->slots_generation;
+    /* A study's point i is its trajectory row of "generation" i + 1 (studyspec_matrix). */
+    unsigned gen = j->study ? (unsigned)i + 1 : j->slots_generation;
     json_t *ev;
+
+    if (j->study && j->study->recorded[i])
+        already_recorded = 1;
 
     if (stats) {
         metric_score(stats, &j->metric, &sc);
@@ -897,9 +986,14 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
         j->meshed++;
     else
         j->cached++;
-    if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0)
+    if (j->study) {
+        j->study->told++;
+        j->study->failures += !stats;
+        j->study->recorded[i] = 1;
+    } else if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
-    ga_stats(j->ga, &gs);
+    }
+    job_stats(j, &gs);
     if (ev) {
         if (reason)
             json_object_set_new(ev, "reason", json_string(reason));
@@ -916,7 +1010,7 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
         emit(j, "job.progress", ev);
     }
     /* The tell that completes a generation breeds the next: checkpoint at that boundary. */
-    if (gs.generation != gen || ga_done(j->ga) != GA_RUNNING) {
+    if (j->study ? !job_running(j) : (gs.generation != gen || !job_running(j))) {
         slots_clear(j);
         checkpoint(j);
     }
@@ -1061,7 +1155,7 @@ static void job_advance(struct sched_job *j)
     size_t guard = 0;
     while (!j->finished && guard++ < 100000) {
         size_t i, open = 0;
-        if (j->cancelled || ga_done(j->ga) != GA_RUNNING) {
+        if (j->cancelled || !job_running(j)) {
             if (j->inflight == 0 && !j->best_meshing)
                 job_finish(j);
             return;
@@ -1352,8 +1446,8 @@ static int remesh_best(struct sched_job *j)
     struct slot tmp = {0};
     char err[256];
     int rc;
-    if (j->best_mesh || j->best_eval < 0 || j->cancelled || j->best_remeshed)
-        return 0;
+    if (j->best_mesh || j->best_eval < 0 || j->cancelled || j->best_remeshed || j->study)
+        return 0; /* a study's result is its matrix, not a mesh */
     j->best_remeshed = 1;
     x = malloc(j->nvars * sizeof(double));
     if (!x || ga_best(j->ga, x, NULL) != 0) {
@@ -1375,9 +1469,10 @@ static int remesh_best(struct sched_job *j)
 
 static void job_finish(struct sched_job *j)
 {
-    enum ga_stop stop = ga_done(j->ga);
     const char *state = j->cancelled ? "cancelled" : j->best_eval >= 0 ? "done" : "failed";
-    const char *why = j->cancelled ? "cancelled" : ga_stop_name(stop);
+    const char *why = j->cancelled ? "cancelled"
+                      : j->study   ? "grid_complete"
+                                   : ga_stop_name(ga_done(j->ga));
     char err[256];
     json_t *ev;
 

@@ -1,0 +1,191 @@
+/* studyspec.c: job.submit's "study" (studyspec.h). The grid is deterministic: point i always
+ * has the same values, which is what lets a restarted daemon find its committed points. */
+#include "studyspec.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+static const char *const axis_fields[] = {"name", "min", "max", "steps", NULL};
+
+static int axis_check(const json_t *a, const char *which, json_t **norm, struct rpc_error *e)
+{
+    const char *name = json_string_value(json_object_get(a, "name"));
+    const json_t *mn = json_object_get(a, "min"), *mx = json_object_get(a, "max");
+    const json_t *st = json_object_get(a, "steps");
+    const char *k;
+    json_t *v;
+    char field[32];
+
+    snprintf(field, sizeof field, "params.study.%s", which);
+    if (!json_is_object(a))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: expected {\"name\", \"min\", \"max\", \"steps\"}", field);
+    json_object_foreach((json_t *)a, k, v) {
+        size_t i;
+        for (i = 0; axis_fields[i] && strcmp(axis_fields[i], k); i++)
+            ;
+        if (!axis_fields[i])
+            return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: unknown field '%s'", field,
+                                 k);
+    }
+    if (!name || !*name)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s.name: expected a parameter name",
+                             field);
+    if (!json_is_number(mn) || !json_is_number(mx) ||
+        !(json_number_value(mn) < json_number_value(mx)))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: expected numbers min < max", field);
+    if (!json_is_integer(st) || json_integer_value(st) < 2 ||
+        json_integer_value(st) > STUDY_MAX_STEPS)
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s.steps: expected an integer 2..%d",
+                             field, STUDY_MAX_STEPS);
+    *norm = json_pack("{s:s, s:f, s:f, s:I}", "name", name, "min", json_number_value(mn), "max",
+                      json_number_value(mx), "steps", json_integer_value(st));
+    return 0;
+}
+
+int studyspec_split(const json_t *params, json_t **job_params, json_t **study,
+                    struct rpc_error *e)
+{
+    const json_t *s = json_object_get(params, "study");
+    json_t *x = NULL, *y = NULL, *copy;
+    const char *k;
+    json_t *v;
+
+    *study = NULL;
+    if (!s) {
+        *job_params = json_incref((json_t *)params);
+        return 0;
+    }
+    if (!json_is_object(s))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.study",
+                             "params.study: expected {\"x\": {...}, \"y\": {...}}");
+    json_object_foreach((json_t *)s, k, v)
+        if (strcmp(k, "x") && strcmp(k, "y"))
+            return rpc_error_set(e, RPC_INVALID_PARAMS, "params.study",
+                                 "params.study: unknown field '%s'", k);
+    if (json_object_get(params, "variables"))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.variables",
+                             "params.variables: a study's variables are its two axes; give "
+                             "others in \"fixed\"");
+    if (axis_check(json_object_get(s, "x"), "x", &x, e) < 0)
+        return -1;
+    if (axis_check(json_object_get(s, "y"), "y", &y, e) < 0) {
+        json_decref(x);
+        return -1;
+    }
+    if (!strcmp(json_string_value(json_object_get(x, "name")),
+                json_string_value(json_object_get(y, "name")))) {
+        json_decref(x);
+        json_decref(y);
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.study.y",
+                             "params.study.y: the same parameter as x");
+    }
+    if (json_integer_value(json_object_get(x, "steps")) *
+            json_integer_value(json_object_get(y, "steps")) >
+        STUDYSPEC_MAX_POINTS) {
+        json_decref(x);
+        json_decref(y);
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.study",
+                             "params.study: more than %d grid points", STUDYSPEC_MAX_POINTS);
+    }
+    copy = json_deep_copy(params);
+    json_object_del(copy, "study");
+    json_object_set_new(copy, "variables",
+                        json_pack("[{s:O, s:O, s:O}, {s:O, s:O, s:O}]", "name",
+                                  json_object_get(x, "name"), "min", json_object_get(x, "min"),
+                                  "max", json_object_get(x, "max"), "name",
+                                  json_object_get(y, "name"), "min", json_object_get(y, "min"),
+                                  "max", json_object_get(y, "max")));
+    *job_params = copy;
+    *study = json_pack("{s:o, s:o}", "x", x, "y", y);
+    return 0;
+}
+
+int studyspec_attach(json_t *spec, json_t *study, struct rpc_error *e)
+{
+    const json_t *vars = json_object_get(spec, "variables"), *v;
+    size_t i;
+    json_array_foreach(vars, i, v) {
+        const char *type = json_string_value(json_object_get(v, "type"));
+        if (!type || (strcmp(type, "real") && strcmp(type, "int"))) {
+            json_decref(study);
+            return rpc_error_set(e, RPC_INVALID_PARAMS, "params.study",
+                                 "params.study: %s is a %s parameter; a study sweeps real or "
+                                 "int parameters",
+                                 json_string_value(json_object_get(v, "name")),
+                                 type ? type : "?");
+        }
+    }
+    json_object_set_new(spec, "study", study);
+    return 0;
+}
+
+size_t studyspec_points(const json_t *spec, size_t *nx, size_t *ny)
+{
+    const json_t *s = json_object_get(spec, "study");
+    json_int_t a = json_integer_value(json_object_get(json_object_get(s, "x"), "steps"));
+    json_int_t b = json_integer_value(json_object_get(json_object_get(s, "y"), "steps"));
+    if (!s || a < 2 || b < 2 || a > STUDY_MAX_STEPS || b > STUDY_MAX_STEPS) {
+        *nx = *ny = 0;
+        return 0;
+    }
+    *nx = (size_t)a;
+    *ny = (size_t)b;
+    return *nx * *ny;
+}
+
+/* Value k of an axis: evenly spaced, both ends included; an int variable's values rounded as
+ * the worker gets them (jobspec_params rounds), so the map's labels are what was meshed. */
+static double axis_value(const json_t *spec, int which, size_t k)
+{
+    const json_t *a = json_object_get(json_object_get(spec, "study"), which ? "y" : "x");
+    const json_t *var = json_array_get(json_object_get(spec, "variables"), (size_t)which);
+    double lo = json_number_value(json_object_get(a, "min"));
+    double hi = json_number_value(json_object_get(a, "max"));
+    double n = (double)json_integer_value(json_object_get(a, "steps"));
+    double v = lo + (hi - lo) * (double)k / (n - 1);
+    if (!strcmp(json_string_value(json_object_get(var, "type")) ?: "", "int"))
+        v = round(v);
+    return v;
+}
+
+int studyspec_point(const json_t *spec, size_t i, double values[2])
+{
+    size_t nx, ny;
+    if (i >= studyspec_points(spec, &nx, &ny))
+        return -1;
+    values[0] = axis_value(spec, 0, i % nx);
+    values[1] = axis_value(spec, 1, i / nx);
+    return 0;
+}
+
+int studyspec_matrix(const json_t *spec, const json_t *evals, struct study_map *m)
+{
+    const json_t *s = json_object_get(spec, "study"), *ev;
+    size_t nx, ny, n = studyspec_points(spec, &nx, &ny), i;
+
+    memset(m, 0, sizeof(*m));
+    if (!n)
+        return -1;
+    snprintf(m->x_name, sizeof m->x_name, "%s",
+             json_string_value(json_object_get(json_object_get(s, "x"), "name")));
+    snprintf(m->y_name, sizeof m->y_name, "%s",
+             json_string_value(json_object_get(json_object_get(s, "y"), "name")));
+    m->nx = nx;
+    m->ny = ny;
+    for (i = 0; i < nx; i++)
+        m->x[i] = axis_value(spec, 0, i);
+    for (i = 0; i < ny; i++)
+        m->y[i] = axis_value(spec, 1, i);
+    for (i = 0; i < n; i++)
+        m->score[i] = NAN;
+    json_array_foreach(evals, i, ev) {
+        json_int_t g = json_integer_value(json_object_get(ev, "generation"));
+        const json_t *sc = json_object_get(ev, "score");
+        if (g >= 1 && (size_t)g <= n && json_is_number(sc))
+            m->score[g - 1] = json_number_value(sc);
+    }
+    return 0;
+}
