@@ -707,4 +707,12 @@ void metric_score(const struct metric_stats *st, const struct metric_settings *s
                  weighted(s->weights.triangle, out->triangle) +
                  weighted(s->weights.oversize, out->oversize) +
                  weighted(s->weights.invalid, out->invalid);
+    /* Regional statistics pair with the settings' regions by position; the daemon's clone key
+     * holds the region definitions, so stored statistics match the settings they are scored
+     * under. A region the statistics lack scores NAN and adds nothing. */
+    out->nregions = s->nregions;
+    for (size_t i = 0; i < s->nregions && i < REGIONS_MAX; i++) {
+        out->regions[i] = i < st->nregions ? region_value(&s->regions[i], &st->regions[i]) : NAN;
+        out->total += weighted(s->regions[i].weight, out->regions[i]);
+    }
 }

@@ -11,6 +11,7 @@
 #include <stddef.h>
 
 #include "mesh.h"
+#include "regions.h"
 
 /* Shape of one element, from its corner nodes (ANSYS shape-test definitions). */
 struct metric_shape {
@@ -47,6 +48,10 @@ struct metric_stats {
     double max_edge;       /* the edge-length limit the oversize count used; 0 = none */
     size_t oversize;       /* elements with an edge longer than max_edge */
     double longest_edge;
+    /* Regional metrics (regions.h), in the order of metric_settings.regions; filled by
+     * regions_measure, not by metric_measure (which leaves nregions 0). */
+    size_t nregions;
+    struct region_stats regions[REGIONS_MAX];
 };
 
 /* Weights and "typical" values: how raw statistics become a score. */
@@ -63,6 +68,8 @@ struct metric_settings {
     double max_edge; /* oversize limit L; <= 0: no oversize term */
     struct metric_weights weights;
     struct metric_typical typical;
+    size_t nregions; /* problem-specific metrics over named regions, each with its weight */
+    struct region_def regions[REGIONS_MAX];
 };
 
 /* The weighted breakdown. A term that does not apply is NAN and adds nothing to the total. */
@@ -73,6 +80,9 @@ struct metric_score {
     double triangle;        /* 0 or 1 */
     double oversize;        /* share of oversize elements; NAN without a limit */
     double invalid;         /* 0, or 1 + share of inverted elements */
+    size_t nregions;        /* as in the settings */
+    double regions[REGIONS_MAX]; /* unweighted region_value of each; NAN when the statistics
+                                  * lack it (measured without that region) */
     double total;
 };
 

@@ -29,6 +29,101 @@ static const struct {
 #undef R
 };
 
+/* ---- regional statistics: one object per region, the fields of its kind ---- */
+
+static const struct {
+    const char *name;
+    enum field_kind kind;
+    size_t offset;
+    enum region_kind of;
+} region_stats_fields[] = {
+#define C(k, f) {#f, F_COUNT, offsetof(struct region_stats, f), k}
+#define R(k, f) {#f, F_REAL, offsetof(struct region_stats, f), k}
+    C(REGION_THICKNESS, edges), C(REGION_THICKNESS, mismatched), R(REGION_THICKNESS, length),
+    R(REGION_THICKNESS, mismatched_length), C(REGION_PATTERN, nodes),
+    C(REGION_PATTERN, interior4), C(REGION_PATTERN, boundary2), C(REGION_FILLET_PATTERN, e1),
+    C(REGION_FILLET_PATTERN, e2), C(REGION_FILLET_PATTERN, e3),
+    C(REGION_FILLET_PATTERN, blade_elements), R(REGION_FILLET_PATTERN, e1_area),
+    R(REGION_FILLET_PATTERN, blade_area),
+#undef C
+#undef R
+};
+#define NREGION_STATS_FIELDS (sizeof region_stats_fields / sizeof region_stats_fields[0])
+
+static int region_kind_parse(const char *s)
+{
+    for (int k = REGION_THICKNESS; k <= REGION_FILLET_PATTERN; k++)
+        if (s && !strcmp(s, region_kind_name((enum region_kind)k)))
+            return k;
+    return -1;
+}
+
+static json_t *region_stats_to_json(const struct region_stats *rs, size_t n)
+{
+    json_t *a = json_array();
+    for (size_t i = 0; a && i < n; i++) {
+        json_t *o = json_pack("{s:s}", "kind", region_kind_name(rs[i].kind));
+        for (size_t f = 0; o && f < NREGION_STATS_FIELDS; f++) {
+            if (region_stats_fields[f].of != rs[i].kind)
+                continue;
+            const char *p = (const char *)&rs[i] + region_stats_fields[f].offset;
+            json_object_set_new(o, region_stats_fields[f].name,
+                                region_stats_fields[f].kind == F_COUNT
+                                    ? json_integer((json_int_t) * (const size_t *)p)
+                                    : num_or_null(*(const double *)p));
+        }
+        if (!o || json_array_append_new(a, o) < 0) {
+            json_decref(a);
+            return NULL;
+        }
+    }
+    return a;
+}
+
+static int region_stats_from_json(const json_t *a, struct metric_stats *st, char *err,
+                                  size_t errlen)
+{
+    if (!json_is_array(a) || json_array_size(a) > REGIONS_MAX) {
+        snprintf(err, errlen, "stats.regions: expected an array of at most %d objects",
+                 REGIONS_MAX);
+        return MESH_EINVAL;
+    }
+    for (size_t i = 0; i < json_array_size(a); i++) {
+        json_t *o = json_array_get(a, i);
+        struct region_stats *rs = &st->regions[i];
+        int kind = region_kind_parse(json_string_value(json_object_get(o, "kind")));
+        if (kind < 0) {
+            snprintf(err, errlen, "stats.regions[%zu].kind: expected thickness, pattern or "
+                                  "fillet_pattern", i);
+            return MESH_EINVAL;
+        }
+        memset(rs, 0, sizeof *rs);
+        rs->kind = (enum region_kind)kind;
+        for (size_t f = 0; f < NREGION_STATS_FIELDS; f++) {
+            if (region_stats_fields[f].of != rs->kind)
+                continue;
+            json_t *v = json_object_get(o, region_stats_fields[f].name);
+            char *p = (char *)rs + region_stats_fields[f].offset;
+            if (region_stats_fields[f].kind == F_COUNT) {
+                if (!json_is_integer(v) || json_integer_value(v) < 0) {
+                    snprintf(err, errlen, "stats.regions[%zu].%s: expected a non-negative "
+                                          "integer", i, region_stats_fields[f].name);
+                    return MESH_EINVAL;
+                }
+                *(size_t *)p = (size_t)json_integer_value(v);
+            } else if (json_is_number(v)) {
+                *(double *)p = json_number_value(v);
+            } else {
+                snprintf(err, errlen, "stats.regions[%zu].%s: expected a number", i,
+                         region_stats_fields[f].name);
+                return MESH_EINVAL;
+            }
+        }
+        st->nregions = i + 1;
+    }
+    return 0;
+}
+
 json_t *metric_stats_to_json(const struct metric_stats *st)
 {
     json_t *o = json_object();
@@ -42,6 +137,13 @@ json_t *metric_stats_to_json(const struct metric_stats *st)
                         ? json_integer((json_int_t) * (const size_t *)p)
                         : num_or_null(*(const double *)p);
         if (json_object_set_new(o, stats_fields[i].name, v) < 0) {
+            json_decref(o);
+            return NULL;
+        }
+    }
+    if (st->nregions) {
+        json_t *r = region_stats_to_json(st->regions, st->nregions);
+        if (!r || json_object_set_new(o, "regions", r) < 0) {
             json_decref(o);
             return NULL;
         }
@@ -77,7 +179,9 @@ int metric_stats_from_json(const json_t *j, struct metric_stats *st, char *err, 
             return MESH_EINVAL;
         }
     }
-    return 0;
+    /* Statistics stored before regional metrics existed have no "regions": none measured. */
+    json_t *r = json_object_get(j, "regions");
+    return r ? region_stats_from_json(r, st, err, errlen) : 0;
 }
 
 struct named_double {
@@ -141,6 +245,186 @@ static int read_group(const json_t *j, const char *group, const struct named_dou
     return 0;
 }
 
+/* ---- regional metric settings: "regions": [{"kind": ..., "weight": ..., ...}] ---- */
+
+/* A physical name: a non-empty string that fits REGION_NAME_MAX. */
+static int read_name(const json_t *v, const char *field, char *dst, char *err, size_t errlen)
+{
+    const char *s = json_string_value(v);
+    if (!s || !s[0] || strlen(s) >= REGION_NAME_MAX) {
+        snprintf(err, errlen, "%s: expected a physical group name (1 to %d characters)", field,
+                 REGION_NAME_MAX - 1);
+        return MESH_EINVAL;
+    }
+    memcpy(dst, s, strlen(s) + 1);
+    return 0;
+}
+
+/* Which fields each kind takes ("kind" and "weight" are everyone's). */
+static int region_field_allowed(enum region_kind kind, const char *key)
+{
+    switch (kind) {
+    case REGION_THICKNESS:
+        return !strcmp(key, "between") || !strcmp(key, "layers");
+    case REGION_PATTERN:
+        return !strcmp(key, "region");
+    case REGION_FILLET_PATTERN:
+        return !strcmp(key, "region") || !strcmp(key, "blade") || !strcmp(key, "blade_start") ||
+               !strcmp(key, "lateral");
+    }
+    return 0;
+}
+
+static int region_def_from_json(const json_t *o, size_t idx, struct region_def *d, char *err,
+                                size_t errlen)
+{
+    char field[96];
+    const char *key;
+    json_t *v;
+    int rc;
+
+    memset(d, 0, sizeof *d);
+    d->weight = 1;
+    if (!json_is_object(o)) {
+        snprintf(err, errlen, "metric.regions[%zu]: expected an object", idx);
+        return MESH_EINVAL;
+    }
+    int kind = region_kind_parse(json_string_value(json_object_get(o, "kind")));
+    if (kind < 0) {
+        snprintf(err, errlen, "metric.regions[%zu].kind: expected \"thickness\", \"pattern\" or "
+                              "\"fillet_pattern\"", idx);
+        return MESH_EINVAL;
+    }
+    d->kind = (enum region_kind)kind;
+    json_object_foreach((json_t *)o, key, v) {
+        snprintf(field, sizeof field, "metric.regions[%zu].%s", idx, key);
+        if (!strcmp(key, "kind")) {
+            continue;
+        } else if (!strcmp(key, "weight")) {
+            if (!json_is_number(v) || !isfinite(d->weight = json_number_value(v)) ||
+                d->weight < 0) {
+                snprintf(err, errlen, "%s: expected a non-negative number", field);
+                return MESH_EINVAL;
+            }
+        } else if (!region_field_allowed(d->kind, key)) {
+            snprintf(err, errlen, "%s: not a field of a %s region", field,
+                     region_kind_name(d->kind));
+            return MESH_EINVAL;
+        } else if (!strcmp(key, "between")) {
+            if (!json_is_array(v) || json_array_size(v) != 2) {
+                snprintf(err, errlen, "%s: expected two physical curve names", field);
+                return MESH_EINVAL;
+            }
+            for (size_t k = 0; k < 2; k++) {
+                snprintf(field, sizeof field, "metric.regions[%zu].between[%zu]", idx, k);
+                if ((rc = read_name(json_array_get(v, k), field, d->between[k], err, errlen)))
+                    return rc;
+            }
+            if (!strcmp(d->between[0], d->between[1])) {
+                snprintf(err, errlen, "metric.regions[%zu].between: the two curves must differ",
+                         idx);
+                return MESH_EINVAL;
+            }
+        } else if (!strcmp(key, "layers")) {
+            if (!json_is_integer(v) || json_integer_value(v) < 1 ||
+                json_integer_value(v) > 1000) {
+                snprintf(err, errlen, "%s: expected an integer from 1 to 1000", field);
+                return MESH_EINVAL;
+            }
+            d->layers = (int)json_integer_value(v);
+        } else if (!strcmp(key, "region")) {
+            if ((rc = read_name(v, field, d->region, err, errlen)))
+                return rc;
+        } else if (!strcmp(key, "blade")) {
+            if ((rc = read_name(v, field, d->blade, err, errlen)))
+                return rc;
+        } else if (!strcmp(key, "blade_start")) {
+            if ((rc = read_name(v, field, d->blade_start, err, errlen)))
+                return rc;
+        } else if (!strcmp(key, "lateral")) {
+            if (!json_is_array(v) || json_array_size(v) < 1 ||
+                json_array_size(v) > REGION_LATERAL_MAX) {
+                snprintf(err, errlen, "%s: expected 1 to %d physical curve names", field,
+                         REGION_LATERAL_MAX);
+                return MESH_EINVAL;
+            }
+            for (size_t k = 0; k < json_array_size(v); k++) {
+                snprintf(field, sizeof field, "metric.regions[%zu].lateral[%zu]", idx, k);
+                if ((rc = read_name(json_array_get(v, k), field, d->lateral[k], err, errlen)))
+                    return rc;
+            }
+            d->nlateral = json_array_size(v);
+        }
+    }
+    /* Required fields, named in the message. */
+    const char *missing = NULL;
+    if (d->kind == REGION_THICKNESS)
+        missing = !d->between[0][0] ? "between" : !d->layers ? "layers" : NULL;
+    else if (d->kind == REGION_PATTERN)
+        missing = !d->region[0] ? "region" : NULL;
+    else
+        missing = !d->blade[0]         ? "blade"
+                  : !d->blade_start[0] ? "blade_start"
+                  : !d->nlateral       ? "lateral"
+                                       : NULL;
+    if (missing) {
+        snprintf(err, errlen, "metric.regions[%zu].%s: required for a %s region", idx, missing,
+                 region_kind_name(d->kind));
+        return MESH_EINVAL;
+    }
+    return 0;
+}
+
+static int regions_from_json(const json_t *a, struct metric_settings *s, char *err,
+                             size_t errlen)
+{
+    struct region_def defs[REGIONS_MAX];
+    int rc;
+
+    if (!json_is_array(a) || json_array_size(a) > REGIONS_MAX) {
+        snprintf(err, errlen, "metric.regions: expected an array of at most %d objects",
+                 REGIONS_MAX);
+        return MESH_EINVAL;
+    }
+    for (size_t i = 0; i < json_array_size(a); i++)
+        if ((rc = region_def_from_json(json_array_get(a, i), i, &defs[i], err, errlen)) < 0)
+            return rc;
+    /* All or nothing: a refused list leaves the settings as they were. */
+    s->nregions = json_array_size(a);
+    memcpy(s->regions, defs, s->nregions * sizeof defs[0]);
+    return 0;
+}
+
+json_t *metric_regions_to_json(const struct metric_settings *s)
+{
+    json_t *a = json_array();
+    for (size_t i = 0; a && i < s->nregions; i++) {
+        const struct region_def *d = &s->regions[i];
+        json_t *o = json_pack("{s:s, s:f}", "kind", region_kind_name(d->kind), "weight",
+                              d->weight);
+        if (o && d->kind == REGION_THICKNESS) {
+            json_object_set_new(o, "between", json_pack("[s, s]", d->between[0], d->between[1]));
+            json_object_set_new(o, "layers", json_integer(d->layers));
+        } else if (o && d->kind == REGION_PATTERN) {
+            json_object_set_new(o, "region", json_string(d->region));
+        } else if (o) {
+            if (d->region[0])
+                json_object_set_new(o, "region", json_string(d->region));
+            json_object_set_new(o, "blade", json_string(d->blade));
+            json_object_set_new(o, "blade_start", json_string(d->blade_start));
+            json_t *l = json_array();
+            for (size_t k = 0; l && k < d->nlateral; k++)
+                json_array_append_new(l, json_string(d->lateral[k]));
+            json_object_set_new(o, "lateral", l);
+        }
+        if (!o || json_array_append_new(a, o) < 0) {
+            json_decref(a);
+            return NULL;
+        }
+    }
+    return a;
+}
+
 int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *err,
                               size_t errlen)
 {
@@ -173,9 +457,12 @@ int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *
             if ((rc = read_group(v, "metric.typical", typical_fields, &s->typical, 1, err,
                                  errlen)) < 0)
                 return rc;
+        } else if (!strcmp(key, "regions")) {
+            if ((rc = regions_from_json(v, s, err, errlen)) < 0)
+                return rc;
         } else {
             snprintf(err, errlen, "metric.%s: unknown field (expected size, max_edge, weights, "
-                                  "typical)", key);
+                                  "typical, regions)", key);
             return MESH_EINVAL;
         }
     }
@@ -195,16 +482,22 @@ static json_t *group_to_json(const struct named_double *fields, const void *base
 
 json_t *metric_settings_to_json(const struct metric_settings *s)
 {
-    return json_pack("{s:o, s:o, s:o, s:o}", "size",
+    json_t *o = json_pack("{s:o, s:o, s:o, s:o}", "size",
                      s->size > 0 ? json_real(s->size) : json_null(), "max_edge",
                      s->max_edge > 0 ? json_real(s->max_edge) : json_null(), "weights",
                      group_to_json(weight_fields, &s->weights), "typical",
                      group_to_json(typical_fields, &s->typical));
+    /* Only when there are regions, so settings without them keep their old JSON form. */
+    if (o && s->nregions && json_object_set_new(o, "regions", metric_regions_to_json(s)) < 0) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
 }
 
 json_t *metric_report_to_json(const struct metric_stats *st, const struct metric_score *sc)
 {
-    return json_pack(
+    json_t *o = json_pack(
         "{s:I, s:I, s:I, s:I, s:I, s:o, s:{s:o, s:o}, s:{s:o, s:o}, s:{s:o, s:o}, s:o, s:o, "
         "s:o, s:o, s:o, s:o, s:o, s:{s:I, s:I, s:I}, s:o}",
         "nodes", (json_int_t)st->nodes, "elements", (json_int_t)st->elements, "quads",
@@ -220,4 +513,26 @@ json_t *metric_report_to_json(const struct metric_stats *st, const struct metric
         num_or_null(sc->total), "pattern_counts", "interior4", (json_int_t)st->interior4,
         "boundary2", (json_int_t)st->boundary2, "nodes", (json_int_t)st->nodes, "longest_edge",
         num_or_null(st->longest_edge));
+    /* Each regional metric's unweighted value (the total has them weighted), with its raw
+     * counts when the statistics hold them. */
+    if (o && sc->nregions) {
+        json_t *a = json_array();
+        json_t *raw = st->nregions ? region_stats_to_json(st->regions, st->nregions) : NULL;
+        for (size_t i = 0; a && i < sc->nregions; i++) {
+            json_t *r = raw && i < json_array_size(raw) ? json_deep_copy(json_array_get(raw, i))
+                                                        : json_object();
+            if (r)
+                json_object_set_new(r, "value", num_or_null(sc->regions[i]));
+            if (!r || json_array_append_new(a, r) < 0) {
+                json_decref(a);
+                a = NULL;
+            }
+        }
+        json_decref(raw);
+        if (!a || json_object_set_new(o, "regions", a) < 0) {
+            json_decref(o);
+            return NULL;
+        }
+    }
+    return o;
 }

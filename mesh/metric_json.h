@@ -12,7 +12,8 @@
 
 #include "metric.h"
 
-/* Raw statistics as an object of numbers (means/deviations null where they do not apply).
+/* Raw statistics as an object of numbers (means/deviations null where they do not apply), and
+ * "regions": [{"kind", the raw counts of that kind}] when regional metrics were measured.
  * Returns a new reference, NULL on allocation failure. */
 json_t *metric_stats_to_json(const struct metric_stats *st);
 
@@ -20,18 +21,24 @@ json_t *metric_stats_to_json(const struct metric_stats *st);
  * field that is missing or not a number. */
 int metric_stats_from_json(const json_t *j, struct metric_stats *st, char *err, size_t errlen);
 
-/* Updates *s from an object {"size", "max_edge", "weights": {...}, "typical": {...}}; fields
- * left out keep their value. Unknown fields, non-numbers, negative weights and typical values
- * equal to the perfect value are refused with a message naming the field. */
+/* Updates *s from an object {"size", "max_edge", "weights": {...}, "typical": {...},
+ * "regions": [...]}; fields left out keep their value ("regions" replaces the whole list).
+ * Unknown fields, non-numbers, negative weights, typical values equal to the perfect value and
+ * malformed regions (regions.h; a field another kind takes, a missing required field, a name
+ * longer than REGION_NAME_MAX - 1) are refused with a message naming the field. */
 int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *err,
                               size_t errlen);
-/* New reference. */
+/* New reference. "regions" only when there are any. */
 json_t *metric_settings_to_json(const struct metric_settings *s);
+/* Just the regional metric definitions, in the "regions" spelling (an array, empty if none):
+ * what the daemon adds to a clone key and sends to a worker. New reference, NULL on ENOMEM. */
+json_t *metric_regions_to_json(const struct metric_settings *s);
 
 /* The user-facing breakdown: nodes, elements, quads, triangles, inverted, area,
  * aspect_ratio{mean,dev}, corner_angle_excess{mean,dev}, parallel_deviation{mean,dev},
  * element_quality, pattern, element_count, triangle, oversize, invalid, total (terms that do not
- * apply are null). New reference. */
+ * apply are null), and "regions": [{kind, raw counts, "value"}] when the settings have regional
+ * metrics. New reference. */
 json_t *metric_report_to_json(const struct metric_stats *st, const struct metric_score *sc);
 
 #endif

@@ -59,6 +59,34 @@ static const struct {
     {"{\"typical\": {\"aspect_ratio_mean\": 1}}", "metric.typical.aspect_ratio_mean"},
     {"{\"typical\": {\"corner_angle_dev\": 0}}", "metric.typical.corner_angle_dev"},
     {"[1]", "metric: expected an object"},
+    {"{\"regions\": {}}", "metric.regions: expected an array"},
+    {"{\"regions\": [{\"kind\": \"beauty\"}]}", "metric.regions[0].kind"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"layers\": 3}]}",
+     "metric.regions[0].between: required"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\", \"b\"]}]}",
+     "metric.regions[0].layers: required"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\"], \"layers\": 3}]}",
+     "metric.regions[0].between: expected two"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\", \"a\"], "
+     "\"layers\": 3}]}", "metric.regions[0].between: the two curves must differ"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\", 7], "
+     "\"layers\": 3}]}", "metric.regions[0].between[1]: expected a physical group name"},
+    {"{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\", \"b\"], "
+     "\"layers\": 0}]}", "metric.regions[0].layers: expected an integer"},
+    {"{\"regions\": [{\"kind\": \"pattern\", \"region\": \"r\", \"weight\": -1}]}",
+     "metric.regions[0].weight: expected a non-negative number"},
+    {"{\"regions\": [{\"kind\": \"pattern\", \"region\": \"r\"}, "
+     "{\"kind\": \"pattern\", \"layers\": 2}]}",
+     "metric.regions[1].layers: not a field of a pattern region"},
+    {"{\"regions\": [{\"kind\": \"pattern\"}]}", "metric.regions[0].region: required"},
+    {"{\"regions\": [{\"kind\": \"fillet_pattern\", \"blade\": \"b\", "
+     "\"blade_start\": \"t\"}]}", "metric.regions[0].lateral: required"},
+    {"{\"regions\": [{\"kind\": \"fillet_pattern\", \"blade\": \"b\", "
+     "\"blade_start\": \"t\", \"lateral\": []}]}", "metric.regions[0].lateral: expected 1"},
+    {"{\"regions\": [{\"kind\": \"pattern\", \"region\": "
+     "\"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\"}]}",
+     "metric.regions[0].region: expected a physical group name (1 to 63"},
+    {"{\"regions\": [1, 2, 3, 4, 5, 6, 7, 8, 9]}", "metric.regions: expected an array of at most"},
 };
 
 Test(metric_json, bad_settings_name_the_field)
@@ -125,4 +153,108 @@ Test(metric_json, report_has_the_documented_keys)
     cr_expect(json_is_null(json_object_get(r, "element_count")), "no size: null");
     cr_expect(json_is_number(json_object_get(json_object_get(r, "aspect_ratio"), "mean")));
     json_decref(r);
+}
+
+static const char *regions_json =
+    "{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"blade_left\", \"blade_right\"], "
+    "\"layers\": 3, \"weight\": 2}, {\"kind\": \"pattern\", \"region\": \"fillet_area\"}, "
+    "{\"kind\": \"fillet_pattern\", \"blade\": \"blade\", \"blade_start\": \"blade_top\", "
+    "\"lateral\": [\"side_left\", \"side_right\"], \"weight\": 0.5}]}";
+
+Test(metric_json, region_settings_round_trip)
+{
+    struct metric_settings s, back;
+    char err[256] = "";
+    json_t *j = json_loads(regions_json, 0, NULL), *out;
+    cr_assert_not_null(j);
+    metric_settings_default(&s);
+    cr_assert_eq(metric_settings_from_json(j, &s, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(s.nregions, 3);
+    cr_expect_eq(s.regions[0].kind, REGION_THICKNESS);
+    cr_expect_str_eq(s.regions[0].between[1], "blade_right");
+    cr_expect_eq(s.regions[0].layers, 3);
+    cr_expect_float_eq(s.regions[0].weight, 2, 0);
+    cr_expect_float_eq(s.regions[1].weight, 1, 0, "weight defaults to 1");
+    cr_expect_str_eq(s.regions[1].region, "fillet_area");
+    cr_expect_eq(s.regions[2].nlateral, 2);
+    cr_expect_str_eq(s.regions[2].lateral[1], "side_right");
+    cr_expect_str_eq(s.regions[2].region, "", "no region: the whole mesh");
+    out = metric_settings_to_json(&s);
+    metric_settings_default(&back);
+    cr_assert_eq(metric_settings_from_json(out, &back, err, sizeof(err)), 0, "%s", err);
+    cr_expect(memcmp(&s, &back, sizeof(s)) == 0, "regions survive a JSON round trip");
+    /* A refused list leaves the regions as they were. */
+    json_t *bad = json_loads("{\"regions\": [{\"kind\": \"pattern\", \"region\": \"x\"}, 3]}",
+                             0, NULL);
+    cr_expect_lt(metric_settings_from_json(bad, &back, err, sizeof(err)), 0);
+    cr_expect_eq(back.nregions, 3);
+    json_decref(bad);
+    /* Settings without regions keep their old JSON form. */
+    metric_settings_default(&back);
+    json_t *plain = metric_settings_to_json(&back);
+    cr_expect_null(json_object_get(plain, "regions"));
+    json_decref(plain);
+    json_decref(out);
+    json_decref(j);
+}
+
+Test(metric_json, region_stats_round_trip_and_rescore)
+{
+    struct metric_settings s;
+    struct metric_stats a, b;
+    struct metric_score sa, sb;
+    char err[256] = "";
+    json_t *j = json_loads(regions_json, 0, NULL);
+    metric_settings_default(&s);
+    cr_assert_eq(metric_settings_from_json(j, &s, err, sizeof(err)), 0, "%s", err);
+    memset(&a, 0, sizeof(a));
+    a.nodes = 40;
+    a.elements = 30;
+    a.quads = 30;
+    a.area = 3;
+    a.nregions = 3;
+    a.regions[0] = (struct region_stats){.kind = REGION_THICKNESS, .edges = 10, .mismatched = 6,
+                                         .length = 10, .mismatched_length = 6};
+    a.regions[1] = (struct region_stats){.kind = REGION_PATTERN, .nodes = 9, .interior4 = 1,
+                                         .boundary2 = 4};
+    a.regions[2] = (struct region_stats){.kind = REGION_FILLET_PATTERN, .e1 = 3, .e2 = 26,
+                                         .e3 = 14, .blade_elements = 18, .e1_area = 3,
+                                         .blade_area = 12};
+    json_t *js = metric_stats_to_json(&a);
+    cr_assert_not_null(js);
+    json_t *r = json_object_get(js, "regions");
+    cr_assert(json_is_array(r) && json_array_size(r) == 3);
+    cr_expect_str_eq(json_string_value(json_object_get(json_array_get(r, 0), "kind")),
+                     "thickness");
+    cr_expect_null(json_object_get(json_array_get(r, 0), "e1"), "only its kind's fields");
+    cr_assert_eq(metric_stats_from_json(js, &b, err, sizeof(err)), 0, "%s", err);
+    cr_expect(memcmp(&a.regions, &b.regions, sizeof(a.regions)) == 0);
+    cr_expect_eq(b.nregions, 3);
+    metric_score(&a, &s, &sa);
+    metric_score(&b, &s, &sb);
+    cr_expect_float_eq(sb.total, sa.total, 1e-12, "a stored evaluation re-scores the same");
+    cr_expect_float_eq(sb.regions[0], 0.6, 1e-12);
+    cr_expect_float_eq(sb.regions[1], 4.0 / 9.0, 1e-12);
+    cr_expect_float_eq(sb.regions[2], 1.0 - 14.0 / 26.0 + 2.0, 1e-12);
+    /* The report carries each region's raw counts and value. */
+    json_t *rep = metric_report_to_json(&b, &sb);
+    json_t *rr = json_object_get(rep, "regions");
+    cr_assert(json_is_array(rr) && json_array_size(rr) == 3);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(rr, 0), "value")), 0.6,
+                       1e-12);
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(rr, 2), "e3")), 14);
+    /* Statistics stored before regions existed still read, with none. */
+    json_object_del(js, "regions");
+    cr_assert_eq(metric_stats_from_json(js, &b, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(b.nregions, 0);
+    /* A bad regional count is named. */
+    json_t *bad = metric_stats_to_json(&a);
+    json_object_set_new(json_array_get(json_object_get(bad, "regions"), 1), "interior4",
+                        json_string("x"));
+    cr_expect_lt(metric_stats_from_json(bad, &b, err, sizeof(err)), 0);
+    cr_expect(strstr(err, "stats.regions[1].interior4"), "%s", err);
+    json_decref(bad);
+    json_decref(rep);
+    json_decref(js);
+    json_decref(j);
 }
