@@ -21,4 +21,7 @@ int cmd_render(int argc, char **argv);
 int cmd_plot(int argc, char **argv);
 int cmd_compare(int argc, char **argv);
 
+/* design-space studies: cmd_study.c */
+int cmd_study(int argc, char **argv);
+
 #endif

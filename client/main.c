@@ -24,6 +24,8 @@ static const struct {
     {"render", cmd_render, "SVG of a mesh file or a job's best mesh, shaded by element shape"},
     {"plot", cmd_plot, "SVG of a job's scores against evaluations"},
     {"compare", cmd_compare, "SVG of a job's default and best meshes side by side"},
+    /* design-space studies (cmd_study.c) */
+    {"study", cmd_study, "grey-level maps of the score over pairs of parameters"},
 };
 
 static void usage(FILE *f)

@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Integration test of design-space studies (the paper's section 3): the real daemon
+(daemon_test.py's Daemon) with real gmsh workers sweeps two parameters of data/fillet.geo over a
+grid, through the same pool and store as optimization jobs. Checks the matrix job.result returns,
+that an identical study meshes nothing (every point from the store), that a study killed midway
+resumes from the store, and that `meshtune study --pairs` of 3 parameters draws 3 maps on one
+SVG page. Prints one line per case and "study: N passed, M failed" (scripts/run-tests adds it up).
+"""
+import os
+import signal
+import sys
+import tempfile
+import time
+import traceback
+import xml.etree.ElementTree as ET
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from daemon_test import FILLET, Daemon  # noqa: E402
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def study_spec(steps=4, **over):
+    spec = {"project": "study", "geometry": {"format": "geo", "content": open(FILLET).read()},
+            "metric": {"size": 0.1},
+            "fixed": {"Mesh.Algorithm": 6},
+            "study": {"x": {"name": "Mesh.MeshSizeFactor", "min": 0.6, "max": 1.8, "steps": steps},
+                      "y": {"name": "Mesh.Smoothing", "min": 0, "max": 9, "steps": steps}}}
+    spec.update(over)
+    return spec
+
+
+def run_study(c, spec):
+    job = c.result("job.submit", spec)["job"]
+    _, done = c.wait_done(job)
+    assert done["state"] == "done", done
+    assert done["stop_reason"] == "grid_complete", done
+    return job, c.result("job.result", {"job": job})
+
+
+def case_4x4_matrix_then_all_from_store(d):
+    c = d.client()
+    job, res = run_study(c, study_spec())
+    st = res["study"]
+    assert st["x"]["name"] == "Mesh.MeshSizeFactor" and st["y"]["name"] == "Mesh.Smoothing", st
+    assert st["x"]["values"] == [0.6, 1.0, 1.4, 1.8] or \
+        all(abs(a - b) < 1e-9 for a, b in zip(st["x"]["values"], [0.6, 1.0, 1.4, 1.8])), st
+    assert st["y"]["values"] == [0, 3, 6, 9], st["y"]
+    scores = [s for row in st["scores"] for s in row]
+    assert len(st["scores"]) == 4 and all(len(r) == 4 for r in st["scores"]), st
+    assert len(scores) == 16 and all(isinstance(s, float) for s in scores), scores
+    assert st["failures"] == 0, st
+    assert abs(st["min"] - min(scores)) < 1e-9 and abs(st["max"] - max(scores)) < 1e-9, st
+    assert st["dominates"] in ("x", "y", "interaction", "flat"), st
+    if st["dominates"] == "x":
+        assert st["dominant_parameter"] == "Mesh.MeshSizeFactor", st
+    # The mesh size factor changes the element count; smoothing barely does.
+    assert st["effects"]["var_x"] > st["effects"]["var_y"], st["effects"]
+    assert res["meshes"] >= 16, res
+    # The same study again: the same matrix, nothing meshed.
+    job2, res2 = run_study(c, study_spec())
+    assert job2 != job
+    assert res2["meshes"] == 0, res2
+    assert res2["study"]["scores"] == st["scores"], (res2["study"], st)
+
+
+def case_killed_study_resumes_from_store(d):
+    c = d.client()
+    job = c.result("job.submit", study_spec(steps=6))["job"]
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        g = c.result("job.get", {"job": job})
+        if g["progress"].get("meshes", 0) >= 3:
+            break
+        time.sleep(0.02)
+    d.stop(signal.SIGKILL)
+    assert g["state"] == "running", g  # killed midway: what follows is a resume
+    d.start()
+    c = d.client()
+    _, done = c.wait_done(job)
+    assert done["state"] == "done", done
+    res = c.result("job.result", {"job": job})
+    scores = [s for row in res["study"]["scores"] for s in row]
+    assert len(scores) == 36 and all(isinstance(s, float) for s in scores), res["study"]
+    assert "resumed" in d.tail(), d.tail()
+    traj = c.result("job.trajectory", {"job": job})["evaluations"]
+    gens = [e["generation"] for e in traj if e["generation"] >= 1]
+    assert sorted(gens) == list(range(1, 37)), gens  # every point recorded once
+    # One row per point plus the reference: nothing committed before the kill counted twice.
+    assert res["meshes"] + res["cached"] == 37, res
+
+
+def case_cli_pairs_three_maps(d):
+    out = os.path.join(tempfile.mkdtemp(prefix="study-svg-"), "pairs.svg")
+    r = d.cli("study", FILLET, "--size", "0.1", "--set", "Mesh.Algorithm=6",
+              "--pairs", "Mesh.MeshSizeFactor=0.6:1.8,Mesh.Smoothing=0:9,"
+              "Mesh.MeshSizeFromCurvature=0:9", "--steps", "3", "--out", out, timeout=120)
+    root = ET.parse(out).getroot()
+    maps = [g for g in root.iter(SVG + "g") if "map" in g.get("class", "").split()]
+    assert len(maps) == 3, (len(maps), r.stdout)
+    for g in maps:
+        cells = [x for x in g.iter(SVG + "rect") if "cell" in x.get("class", "").split()]
+        assert len(cells) == 9, len(cells)
+        text = " ".join("".join(t.itertext()) for t in g.iter(SVG + "text"))
+        assert "min = " in text and "max = " in text, text
+        assert "dominates" in text or "interaction" in text or "flat" in text, text
+    assert r.stdout.count("dominates") + r.stdout.count("interaction") + \
+        r.stdout.count("flat") >= 3, r.stdout
+    # The single-pair form.
+    out1 = out.replace("pairs", "one")
+    d.cli("study", FILLET, "--size", "0.1", "--x", "Mesh.MeshSizeFactor=0.6:1.8:3",
+          "--y", "Mesh.Smoothing=0:9:3", "--out", out1, timeout=120)
+    maps = [g for g in ET.parse(out1).getroot().iter(SVG + "g")
+            if "map" in g.get("class", "").split()]
+    assert len(maps) == 1, len(maps)
+
+
+def case_bad_study_requests(d):
+    c = d.client()
+    e = c.error("job.submit", study_spec(study={"x": {"name": "Mesh.MeshSizeFactor", "min": 1,
+                                                      "max": 1, "steps": 3},
+                                                "y": {"name": "Mesh.Smoothing", "min": 0,
+                                                      "max": 3, "steps": 3}}))
+    assert e["code"] == -32602 and "min < max" in e["message"], e
+    e = c.error("job.submit", study_spec(study={"x": {"name": "Mesh.Smoothing", "min": 0,
+                                                      "max": 3, "steps": 3},
+                                                "y": {"name": "Mesh.Smoothing", "min": 0,
+                                                      "max": 3, "steps": 3}}))
+    assert e["code"] == -32602, e
+    e = c.error("job.submit", study_spec(study={"x": {"name": "Mesh.NoSuchThing", "min": 0,
+                                                      "max": 3, "steps": 3},
+                                                "y": {"name": "Mesh.Smoothing", "min": 0,
+                                                      "max": 3, "steps": 3}}))
+    assert e["code"] == -32602, e
+    e = c.error("job.submit", study_spec(variables=[{"name": "Mesh.Smoothing"}]))
+    assert e["code"] == -32602 and "axes" in e["message"], e
+
+
+CASES = [case_4x4_matrix_then_all_from_store, case_killed_study_resumes_from_store,
+         case_cli_pairs_three_maps, case_bad_study_requests]
+
+
+def main():
+    names = sys.argv[1:]
+    passed = failed = 0
+    for case in CASES:
+        name = case.__name__[5:]
+        if names and name not in names:
+            continue
+        d = Daemon()
+        t0 = time.time()
+        try:
+            d.start()
+            case(d)
+            passed += 1
+            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
+        except Exception:
+            failed += 1
+            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
+                                                          d.tail()), flush=True)
+        finally:
+            d.cleanup()
+    print("study: %d passed, %d failed" % (passed, failed))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
