@@ -34,6 +34,7 @@
 #include "../mesh/base64.h"
 #include "../mesh/metric.h"
 #include "../mesh/metric_json.h"
+#include "../mesh/regions.h"
 #include "../mesh/msh.h"
 #include "../mesh/sha256.h"
 #include "adapter.h"
@@ -518,6 +519,18 @@ static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
     } else if (rc != 0) {
         a = failed(NULL, "out of memory while scoring the mesh");
         goto send;
+    }
+    /* Regional metrics (mesh/regions.h) need the mesh's physical groups, which the adapter
+     * converted with it; a region naming a group the geometry lacks fails the evaluation with
+     * a message naming the field. */
+    if (settings.nregions) {
+        rc = regions_measure(&m, settings.regions, settings.nregions, st.regions, err,
+                             sizeof err);
+        if (rc != 0) {
+            a = failed(NULL, err);
+            goto send;
+        }
+        st.nregions = settings.nregions;
     }
     metric_score(&st, &settings, &sc);
     double t2 = now_ms();

@@ -394,3 +394,70 @@ Test(worker_gmsh, malformed_lines_get_an_answer_and_the_worker_goes_on)
     cr_expect_str_eq(answer_status(a), "ok");
     json_decref(a);
 }
+
+/* Regional metrics end to end: Gmsh's physical curves and surface reach the metric through
+ * adapters/gmsh.c (line elements with their curve entity), and the stats carry the raw counts. */
+static json_t *regions_call(const char *regions_json)
+{
+    json_error_t je;
+    json_t *req = mesh_request("tests/data/strip_regions.geo", NULL, 0);
+    json_t *metric = json_loads(regions_json, 0, &je);
+    cr_assert(metric, "bad test metric: %s", je.text);
+    json_object_set_new(req, "metric", metric);
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    return a;
+}
+
+Test(worker_gmsh, regions_from_physical_groups)
+{
+    json_t *a = regions_call(
+        "{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"blade_left\", \"blade_right\"],"
+        " \"layers\": 3, \"weight\": 2}, {\"kind\": \"thickness\", \"between\": [\"blade_left\","
+        " \"blade_right\"], \"layers\": 2}, {\"kind\": \"pattern\", \"region\": \"strip\"},"
+        " {\"kind\": \"fillet_pattern\", \"blade\": \"strip\", \"blade_start\": \"end_a\","
+        " \"lateral\": [\"end_b\"]}]}");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_t *r = json_object_get(json_object_get(a, "stats"), "regions");
+    cr_assert_eq(json_array_size(r), 4, "stats.regions: %zu", json_array_size(r));
+    /* 20 edges on each long side, all three layers across. */
+    json_t *t = json_array_get(r, 0);
+    cr_expect_eq(json_integer_value(json_object_get(t, "edges")), 40);
+    cr_expect_eq(json_integer_value(json_object_get(t, "mismatched")), 0);
+    cr_expect_float_eq(json_number_value(json_object_get(t, "length")), 8.0, 1e-9);
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(r, 1), "mismatched")), 40);
+    /* eq. (5) over the strip: 84 nodes, 38 interior with four, 42 boundary with two. */
+    json_t *p = json_array_get(r, 2);
+    cr_expect_eq(json_integer_value(json_object_get(p, "nodes")), 84);
+    cr_expect_eq(json_integer_value(json_object_get(p, "interior4")), 38);
+    cr_expect_eq(json_integer_value(json_object_get(p, "boundary2")), 42);
+    /* The strip as a blade whose rows start at one short end: they cross it all (E1 = 60). */
+    json_t *f = json_array_get(r, 3);
+    cr_expect_eq(json_integer_value(json_object_get(f, "e1")), 60);
+    cr_expect_eq(json_integer_value(json_object_get(f, "e2")), 0);
+    json_t *sr = json_object_get(json_object_get(a, "score"), "regions");
+    cr_assert_eq(json_array_size(sr), 4);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(sr, 0), "value")), 0,
+                       1e-12);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(sr, 1), "value")), 1,
+                       1e-12);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(sr, 2), "value")),
+                       1 - 80.0 / 84, 1e-12);
+    cr_expect_float_eq(json_number_value(json_object_get(json_array_get(sr, 3), "value")), 0,
+                       1e-12);
+    json_decref(a);
+
+    /* A name the geometry does not have fails the evaluation, naming the field. */
+    a = regions_call("{\"regions\": [{\"kind\": \"pattern\", \"region\": \"fillet_area\"}]}");
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "regions[0].region") &&
+                  strstr(answer_reason(a), "fillet_area"),
+              "%s", answer_reason(a));
+    json_decref(a);
+    /* A malformed region is refused before meshing. */
+    a = regions_call("{\"regions\": [{\"kind\": \"thickness\", \"between\": [\"a\", \"b\"]}]}");
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "metric.regions[0].layers"), "%s", answer_reason(a));
+    json_decref(a);
+}
