@@ -891,6 +891,12 @@ static int slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t 
     keyed = json_deep_copy(sl->params);
     if (j->metric.max_edge > 0)
         json_object_set_new(keyed, "@max_edge", json_real(j->metric.max_edge));
+    /* Likewise the regional raw statistics (mesh/regions.h) depend on the region definitions
+     * (which curves, which target layer count); the key takes numbers, so a fingerprint of
+     * them. A job without regions keeps its old key. */
+    if (j->metric.nregions)
+        json_object_set_new(keyed, "@regions",
+                            json_integer(metric_regions_fingerprint(&j->metric)));
     rc = clone_key(j->hash, j->ad->name, j->ad->version, keyed, sl->key, err, errlen);
     json_decref(keyed);
     return rc == 0 ? 0 : SCHED_EINVAL;
@@ -1228,6 +1234,10 @@ static int dispatch(struct sched_job *j, size_t slot, json_t *params, char *out_
                     "output", "path", out_path, "binary", 0);
     if (req && j->timeout_ms)
         json_object_set_new(req, "timeout_ms", json_integer(j->timeout_ms));
+    /* The worker measures the regional metrics with the mesh, so it needs their definitions. */
+    if (req && j->metric.nregions)
+        json_object_set_new(json_object_get(req, "metric"), "regions",
+                            metric_regions_to_json(&j->metric));
     if (!req || pool_submit(j->s->pool, j->ad->name, req, on_result, ctx) != 0) {
         free(ctx->out_path);
         free(ctx);

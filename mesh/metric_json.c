@@ -4,7 +4,10 @@
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include "sha256.h"
 
 /* A number, or null for NAN (JSON has no NaN). */
 static json_t *num_or_null(double v)
@@ -423,6 +426,28 @@ json_t *metric_regions_to_json(const struct metric_settings *s)
         }
     }
     return a;
+}
+
+json_int_t metric_regions_fingerprint(const struct metric_settings *s)
+{
+    json_t *a = s->nregions ? metric_regions_to_json(s) : NULL;
+    char *text = a ? json_dumps(a, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17))
+                   : NULL;
+    uint8_t d[32];
+    struct sha256 h;
+    json_int_t v = 0;
+
+    json_decref(a);
+    if (!text)
+        return s->nregions ? -1 : 0;
+    sha256_init(&h);
+    sha256_update(&h, text, strlen(text));
+    sha256_final(&h, d);
+    free(text);
+    /* 52 bits: an integer a double holds exactly, so it survives any JSON number path. */
+    for (int i = 0; i < 7; i++)
+        v = v << 8 | d[i];
+    return (v >> 4) + 1;
 }
 
 int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *err,

@@ -33,6 +33,10 @@ json_t *metric_settings_to_json(const struct metric_settings *s);
 /* Just the regional metric definitions, in the "regions" spelling (an array, empty if none):
  * what the daemon adds to a clone key and sends to a worker. New reference, NULL on ENOMEM. */
 json_t *metric_regions_to_json(const struct metric_settings *s);
+/* A number naming the region definitions, for keys that take numbers only (the daemon's clone
+ * key): 0 without regions, else 1 + 52 bits of the SHA-256 of their canonical JSON text (equal
+ * definitions, equal number); -1 on ENOMEM. */
+json_int_t metric_regions_fingerprint(const struct metric_settings *s);
 
 /* The user-facing breakdown: nodes, elements, quads, triangles, inverted, area,
  * aspect_ratio{mean,dev}, corner_angle_excess{mean,dev}, parallel_deviation{mean,dev},

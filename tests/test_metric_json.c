@@ -258,3 +258,21 @@ Test(metric_json, region_stats_round_trip_and_rescore)
     json_decref(js);
     json_decref(j);
 }
+
+Test(metric_json, regions_fingerprint_names_the_definitions)
+{
+    struct metric_settings s, t;
+    char err[256] = "";
+    json_t *j = json_loads(regions_json, 0, NULL);
+    metric_settings_default(&s);
+    cr_expect_eq(metric_regions_fingerprint(&s), 0, "no regions: 0");
+    cr_assert_eq(metric_settings_from_json(j, &s, err, sizeof(err)), 0, "%s", err);
+    t = s;
+    json_int_t f = metric_regions_fingerprint(&s);
+    cr_expect_gt(f, 0);
+    cr_expect_lt(f, (json_int_t)1 << 53, "exact in a double");
+    cr_expect_eq(metric_regions_fingerprint(&t), f);
+    t.regions[0].layers = 2;
+    cr_expect_neq(metric_regions_fingerprint(&t), f, "another target layer count");
+    json_decref(j);
+}
