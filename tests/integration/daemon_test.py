@@ -446,6 +446,41 @@ def case_cli_submit_watch_result(d):
     assert e.returncode == 4, (e.returncode, e.stderr)
 
 
+def case_regional_metrics_scored_and_keyed(d):
+    """Regional metrics (metric.regions) through the daemon: the worker measures them from the
+    geometry's physical groups, the breakdown carries them, an identical job is all clones, and
+    other region definitions are other clone keys."""
+    strip = os.path.join(ROOT, "tests", "data", "strip_regions.geo")
+
+    def spec(layers):
+        return {"project": "regions",
+                "geometry": {"format": "geo", "content": open(strip).read()},
+                "variables": VARIABLES[:3],
+                "metric": {"size": 0.1, "regions": [
+                    {"kind": "thickness", "between": ["blade_left", "blade_right"],
+                     "layers": layers, "weight": 2},
+                    {"kind": "pattern", "region": "strip"}]},
+                "ga": {"preset": "fast", "overrides": SMALL}, "seed": 5}
+
+    c = d.client()
+    res = run_to_end(d, spec(3))
+    b = res["default"]["breakdown"]
+    assert [r["value"] for r in b["regions"]] == [0, 1 - 80 / 84], b["regions"]
+    assert b["regions"][0]["edges"] == 40, b["regions"]
+    again = run_to_end(d, spec(3))
+    assert again["meshes"] == 0 and again["cached"] > 0, again
+    other = run_to_end(d, spec(2))
+    assert other["meshes"] > 0, "other region definitions must not be clones: %s" % other
+    b2 = other["default"]["breakdown"]
+    assert b2["regions"][0]["value"] == 1, b2["regions"]
+    assert abs(b2["total"] - b["total"] - 2) < 1e-9, (b2["total"], b["total"])
+    # A malformed region is refused at submission, naming the field.
+    bad = spec(3)
+    bad["metric"]["regions"][0].pop("layers")
+    e = c.error("job.submit", bad)
+    assert "metric.regions[0].layers" in e["message"], e
+
+
 CASES = [
     case_full_job_and_identical_resubmission,
     case_other_project_and_weights_reuse_history,
@@ -456,6 +491,7 @@ CASES = [
     case_token_auth_off_loopback,
     case_unix_socket_and_systemd_notify,
     case_cli_submit_watch_result,
+    case_regional_metrics_scored_and_keyed,
 ]
 
 
