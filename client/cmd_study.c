@@ -285,7 +285,9 @@ int cmd_study(int argc, char **argv)
         char err[256] = "", title[600];
         FILE *f = strcmp(out, "-") ? fopen(out, "w") : stdout;
         int drc;
-        snprintf(title, sizeof title, "Design-space study of %s (white = best score)", geometry);
+        const char *base_name = strrchr(geometry, '/') ? strrchr(geometry, '/') + 1 : geometry;
+        snprintf(title, sizeof title, "Design-space study of %s (white = best score)",
+                 base_name);
         if (!f) {
             fprintf(stderr, "meshtune study: %s: %s\n", out, strerror(errno));
             rc = EXIT_FILE;

@@ -11,8 +11,8 @@
 #define MAP_PX 180.0   /* side of one map */
 #define CELL_PAD 14.0  /* between a map and its cell's edge */
 #define TEXT_H 34.0    /* two text lines under each map */
-#define HEAD_W 170.0   /* row headers on the left */
-#define HEAD_H 40.0    /* column headers on top */
+#define HEAD_W 215.0   /* row headers on the left */
+#define HEAD_H 44.0    /* column headers on top: name, range */
 #define MAX_NAMES 64
 
 static void put_escaped(FILE *f, const char *s)
@@ -147,15 +147,17 @@ int svg_study_write(FILE *f, const struct study_map *maps, size_t n, const char 
     /* Headers name the parameter and the range it was swept over, as the paper's matrix. */
     for (i = 0; i < ncols; i++) {
         range_text(buf, sizeof buf, colmap[i]->x, colmap[i]->nx);
-        fprintf(f, "<text class=\"header\" x=\"%.2f\" y=\"%.2f\" font-size=\"12\" "
+        fprintf(f, "<text class=\"header\" x=\"%.2f\" y=\"%.2f\" font-size=\"11\" "
                    "font-weight=\"bold\">",
-                HEAD_W + (double)i * cw + CELL_PAD, top - 10);
+                HEAD_W + (double)i * cw + CELL_PAD, top - 20);
         put_escaped(f, cols[i]);
-        fprintf(f, " %s</text>\n", buf);
+        fprintf(f, "</text>\n<text class=\"header\" x=\"%.2f\" y=\"%.2f\" font-size=\"11\">%s"
+                   "</text>\n",
+                HEAD_W + (double)i * cw + CELL_PAD, top - 6, buf);
     }
     for (i = 0; i < nrows; i++) {
         range_text(buf, sizeof buf, rowmap[i]->y, rowmap[i]->ny);
-        fprintf(f, "<text class=\"header\" x=\"6\" y=\"%.2f\" font-size=\"12\" "
+        fprintf(f, "<text class=\"header\" x=\"6\" y=\"%.2f\" font-size=\"11\" "
                    "font-weight=\"bold\">",
                 top + (double)i * chh + CELL_PAD + MAP_PX / 2);
         put_escaped(f, rows[i]);

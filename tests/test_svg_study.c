@@ -75,7 +75,7 @@ Test(svg_study, three_parameter_matrix)
     cr_expect_eq(count(svg, "<g class=\"map\""), 3);
     cr_expect_eq(count(svg, "class=\"cell\""), 4 * 3 * 3 - 1);
     cr_expect_eq(count(svg, "class=\"cell failed\""), 1);
-    cr_expect_eq(count(svg, "class=\"header\""), 2 /* columns */ + 2 * 2 /* rows: name, range */);
+    cr_expect_eq(count(svg, "class=\"header\""), 2 * 2 + 2 * 2 /* columns and rows: name, range */);
     cr_expect(strstr(svg, "title &lt;&amp;&gt;") != NULL);
     for (size_t k = 0; k < 3; k++) {
         char *g = map_group(svg, k);
