@@ -495,10 +495,11 @@ CASES = [
 ]
 
 
-def main():
-    names = sys.argv[1:]
+def run_cases(suite, cases, names=()):
+    """Runs each case on a fresh daemon; prints a line per case and the closing
+    "SUITE: N passed, M failed" line scripts/run-tests reads. Returns the exit status."""
     passed = failed = 0
-    for case in CASES:
+    for case in cases:
         name = case.__name__[5:]
         if names and name not in names:
             continue
@@ -515,8 +516,12 @@ def main():
                                                           d.tail()), flush=True)
         finally:
             d.cleanup()
-    print("daemon: %d passed, %d failed" % (passed, failed))
+    print("%s: %d passed, %d failed" % (suite, passed, failed))
     return 1 if failed else 0
+
+
+def main():
+    return run_cases("daemon", CASES, sys.argv[1:])
 
 
 if __name__ == "__main__":

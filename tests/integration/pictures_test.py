@@ -8,12 +8,10 @@ Prints one line per case and "pictures: N passed, M failed" (scripts/run-tests a
 import os
 import re
 import sys
-import time
-import traceback
 import xml.etree.ElementTree as ET
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import ROOT, Daemon, fillet_spec  # noqa: E402
+from daemon_test import ROOT, Daemon, fillet_spec, run_cases  # noqa: E402
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -98,27 +96,7 @@ CASES = [case_vtu_default_mesh_and_trajectory, case_cli_render_plot_compare]
 
 
 def main():
-    names = sys.argv[1:]
-    passed = failed = 0
-    for case in CASES:
-        name = case.__name__[5:]
-        if names and name not in names:
-            continue
-        d = Daemon()
-        t0 = time.time()
-        try:
-            d.start()
-            case(d)
-            passed += 1
-            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
-        except Exception:
-            failed += 1
-            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
-                                                          d.tail()), flush=True)
-        finally:
-            d.cleanup()
-    print("pictures: %d passed, %d failed" % (passed, failed))
-    return 1 if failed else 0
+    return run_cases("pictures", CASES, sys.argv[1:])
 
 
 if __name__ == "__main__":

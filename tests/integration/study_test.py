@@ -11,11 +11,10 @@ import signal
 import sys
 import tempfile
 import time
-import traceback
 import xml.etree.ElementTree as ET
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import FILLET, Daemon  # noqa: E402
+from daemon_test import FILLET, Daemon, run_cases  # noqa: E402
 
 SVG = "{http://www.w3.org/2000/svg}"
 
@@ -141,27 +140,7 @@ CASES = [case_4x4_matrix_then_all_from_store, case_killed_study_resumes_from_sto
 
 
 def main():
-    names = sys.argv[1:]
-    passed = failed = 0
-    for case in CASES:
-        name = case.__name__[5:]
-        if names and name not in names:
-            continue
-        d = Daemon()
-        t0 = time.time()
-        try:
-            d.start()
-            case(d)
-            passed += 1
-            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
-        except Exception:
-            failed += 1
-            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
-                                                          d.tail()), flush=True)
-        finally:
-            d.cleanup()
-    print("study: %d passed, %d failed" % (passed, failed))
-    return 1 if failed else 0
+    return run_cases("study", CASES, sys.argv[1:])
 
 
 if __name__ == "__main__":
