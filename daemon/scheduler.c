@@ -31,124 +31,11 @@
 #include "../proto/jobspec.h"
 #include "../proto/studyspec.h"
 #include "clone_key.h"
-
-enum slot_state {
-    SLOT_LOOKUP,   /* not yet looked up in the store */
-    SLOT_WAITING,  /* not in the store: waits for a worker */
-    SLOT_INFLIGHT, /* sent to the pool */
-    SLOT_DONE,     /* told (or a GA clone that needs no tell) */
-};
-
-struct slot {
-    double *values; /* the GA's decoded values, copied: the GA reuses its array */
-    enum slot_state state;
-    unsigned retries;
-    int seeded;
-    json_t *params; /* resolved parameter values (what the worker gets), owned */
-    char key[65];
-};
-
-struct sched_watch {
-    struct sched_job *job;
-    sched_event_cb *cb;
-    void *data;
-    struct sched_watch *next;
-};
-
-struct sched_job {
-    struct sched *s;
-    int64_t id;
-    char *project;
-    int priority;
-    json_t *spec;
-    char hash[65];
-    char *geometry_path;
-    struct sched_adapter *ad;
-    struct metric_settings metric;
-    /* Where candidates come from: the GA, or for a design-space study (studyspec.h) a fixed
-     * grid loaded as one generation. Everything else (keys, store, pool, reference) is the
-     * same for both. */
-    struct ga *ga;
-    struct study_run *study;
-    size_t nvars;
-
-    struct slot *slots;
-    size_t nslots;
-    unsigned slots_generation; /* the GA generation the slots belong to */
-    size_t inflight;
-    int64_t seq;          /* next job_evals sequence number */
-    int64_t notes;        /* job.progress notifications sent (their "seq") */
-    size_t meshed, cached; /* evaluations meshed by this run / found in the store */
-    char last_failure[256]; /* why the latest failed evaluation failed: a failed job says it */
-    uint64_t last_pick;   /* round-robin clock value of its last dispatch */
-
-    double best_score;
-    int64_t best_eval;
-    char *best_mesh;      /* mesh file of best_eval if this run meshed it, else NULL */
-    int best_meshing;     /* the final re-mesh of a cached best is in flight */
-    int best_remeshed;    /* ... and was tried once: a failure there does not loop */
-    int64_t default_eval;
-    double default_score;
-    /* The reference evaluation: every variable at the mesher's own default (fixed values as
-     * the job gives them), i.e. the mesh the engineer gets without meshtune. It is measured
-     * first, and its meshing time sets the job's evaluation timeout. */
-    struct slot dflt;
-    int dflt_done;
-    unsigned timeout_ms; /* per evaluation; 0 until the reference is measured */
-
-    /* Evaluations this job meshed itself (not found in the cache): on resume, finding one of
-     * these again means "told before the crash, as a mesh", so it is told as a mesh again. */
-    int64_t *own;
-    size_t nown, capown;
-    /* Every evaluation in its trajectory before a restart: replayed tells are not recorded
-     * twice. */
-    int64_t *seen;
-    size_t nseen;
-
-    int started, cancelled, finished;
-    uint64_t started_ms;
-    struct sched_watch *watchers;
-    struct sched_job *next;
-};
-
-/* A study's progress: point i is told once; `recorded` marks the points whose trajectory row a
- * previous run already wrote (a resumed study does not record them twice). */
-struct study_run {
-    size_t n, told, failures;
-    unsigned char *recorded;
-};
-
-struct sched {
-    uv_loop_t *loop;
-    struct pool *pool;
-    struct store *store;
-    struct sched_options opt;
-    char *state_dir;
-    struct sched_adapter *adapters;
-    size_t nadapters;
-    struct sched_job *jobs;
-    uint64_t clock;
-    int pumping, repump, closing;
-    size_t inflight;
-    sched_close_cb *close_cb;
-};
-
-struct eval_ctx {
-    struct sched_job *job;
-    size_t slot;       /* index in job->slots, or one of the two special slots below */
-    char *out_path;    /* where the worker writes the mesh */
-};
-
-/* Evaluations that are not GA candidates. */
-#define SLOT_BEST ((size_t)-1)    /* the final re-mesh of a best that came from the cache */
-#define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
-
-static void pump(struct sched *s);
-static void own_add(struct sched_job *j, int64_t eval_id);
+#include "sched_int.h"
 
 /* ---- small helpers ---- */
 
-static char *xstrdup(const char *p)
+char *sched_strdup(const char *p)
 {
     return p ? strdup(p) : NULL;
 }
@@ -171,7 +58,7 @@ static int mkdir_p(const char *path)
     return 0;
 }
 
-static uint64_t now_ms(const struct sched *s)
+uint64_t sched_now_ms(const struct sched *s)
 {
     return uv_now(s->loop);
 }
@@ -210,8 +97,8 @@ int sched_add_adapter(struct sched *s, const char *name, json_t *describe, unsig
         }
         a->space.n = i + 1;
     }
-    a->name = xstrdup(name);
-    a->version = xstrdup(version);
+    a->name = sched_strdup(name);
+    a->version = sched_strdup(version);
     a->describe = json_incref(describe);
     a->workers = workers ? workers : 1;
     a->timeout_ms = (unsigned)json_integer_value(
@@ -265,7 +152,7 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
         s->opt.max_per_project = 16;
     if (!s->opt.max_retries)
         s->opt.max_retries = 2;
-    s->state_dir = xstrdup(opt->state_dir);
+    s->state_dir = sched_strdup(opt->state_dir);
     s->opt.state_dir = s->state_dir;
     snprintf(dir, sizeof dir, "%s/geometries", s->state_dir);
     if ((rc = mkdir_p(dir)) == 0) {
@@ -282,7 +169,7 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
     return 0;
 }
 
-static void watch_free_all(struct sched_job *j)
+void sched_watch_free_all(struct sched_job *j)
 {
     while (j->watchers) {
         struct sched_watch *w = j->watchers;
@@ -291,7 +178,7 @@ static void watch_free_all(struct sched_job *j)
     }
 }
 
-static void job_free(struct sched_job *j)
+void sched_job_free(struct sched_job *j)
 {
     size_t i;
     for (i = 0; i < j->nslots; i++) {
@@ -314,17 +201,17 @@ static void job_free(struct sched_job *j)
     free(j->seen);
     free(j->project);
     free(j->geometry_path);
-    watch_free_all(j);
+    sched_watch_free_all(j);
     free(j);
 }
 
-static void sched_free(struct sched *s)
+void sched_free(struct sched *s)
 {
     size_t i;
     while (s->jobs) {
         struct sched_job *j = s->jobs;
         s->jobs = j->next;
-        job_free(j);
+        sched_job_free(j);
     }
     for (i = 0; i < s->nadapters; i++) {
         free(s->adapters[i].name);
@@ -337,7 +224,6 @@ static void sched_free(struct sched *s)
     free(s);
 }
 
-static void checkpoint(struct sched_job *j);
 
 void sched_close(struct sched *s, sched_close_cb *cb)
 {
@@ -346,7 +232,7 @@ void sched_close(struct sched *s, sched_close_cb *cb)
     s->close_cb = cb;
     for (j = s->jobs; j; j = j->next)
         if (!j->finished && j->ga)
-            checkpoint(j);
+            sched_checkpoint(j);
     if (s->inflight == 0) {
         sched_close_cb *c = s->close_cb;
         sched_free(s);
@@ -357,7 +243,7 @@ void sched_close(struct sched *s, sched_close_cb *cb)
 
 /* ---- events ---- */
 
-static void emit(struct sched_job *j, const char *method, json_t *event)
+void sched_emit(struct sched_job *j, const char *method, json_t *event)
 {
     struct sched_watch *w;
     for (w = j->watchers; w; w = w->next)
@@ -398,7 +284,7 @@ void sched_unwatch(struct sched *s, struct sched_watch *w)
 }
 
 /* The candidate source's counters: the GA's, or a study's (every point is one evaluation). */
-static void job_stats(const struct sched_job *j, struct ga_stats *gs)
+void sched_job_stats(const struct sched_job *j, struct ga_stats *gs)
 {
     if (!j->study) {
         ga_stats(j->ga, gs);
@@ -411,7 +297,7 @@ static void job_stats(const struct sched_job *j, struct ga_stats *gs)
 }
 
 /* Whether the candidate source has more to give. */
-static int job_running(const struct sched_job *j)
+int sched_job_running(const struct sched_job *j)
 {
     return j->study ? j->study->told < j->study->n : ga_done(j->ga) == GA_RUNNING;
 }
@@ -421,7 +307,7 @@ static json_t *progress_json(const struct sched_job *j)
     struct ga_stats gs;
     const char *state = j->finished ? "done" : j->started ? "running" : "queued";
     json_t *o;
-    job_stats(j, &gs);
+    sched_job_stats(j, &gs);
     o = json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
                      "job", (json_int_t)j->id, "state", state, "project", j->project,
                      "generation", (int)gs.generation, "evaluations", (json_int_t)gs.meshes,
@@ -433,7 +319,7 @@ static json_t *progress_json(const struct sched_job *j)
                      "best_score", isfinite(j->best_score) ? json_real(j->best_score) : json_null(),
                      "default_score",
                      isfinite(j->default_score) ? json_real(j->default_score) : json_null(),
-                     "elapsed_s", (double)(now_ms(j->s) - j->started_ms) / 1000.0, "inflight",
+                     "elapsed_s", (double)(sched_now_ms(j->s) - j->started_ms) / 1000.0, "inflight",
                      (json_int_t)j->inflight);
     if (o && j->study)
         json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
@@ -490,7 +376,7 @@ static int job_geometry_file(struct sched_job *j, const void *data, size_t len, 
 
     snprintf(path, sizeof path, "%s/geometries/%s.%s", j->s->state_dir, j->hash,
              geometry_ext(fmt));
-    j->geometry_path = xstrdup(path);
+    j->geometry_path = sched_strdup(path);
     if (stat(path, &st) == 0 && (size_t)st.st_size == len)
         return 0;
     if (!data) {
@@ -529,14 +415,14 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
     j->s = s;
     j->id = id;
     j->spec = json_incref(spec);
-    j->project = xstrdup(json_string_value(json_object_get(spec, "project")));
+    j->project = sched_strdup(json_string_value(json_object_get(spec, "project")));
     if (!j->project)
-        j->project = xstrdup("default");
+        j->project = sched_strdup("default");
     j->priority = (int)json_integer_value(json_object_get(spec, "priority"));
     j->best_score = INFINITY;
     j->default_score = NAN;
     j->best_eval = j->default_eval = -1;
-    j->started_ms = now_ms(s);
+    j->started_ms = sched_now_ms(s);
     j->ad = (struct sched_adapter *)sched_find_adapter(
         s, json_string_value(json_object_get(spec, "adapter")));
     if (!j->ad) {
@@ -609,7 +495,7 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
     *out = j;
     return 0;
 fail:
-    job_free(j);
+    sched_job_free(j);
     return rc;
 }
 
@@ -677,13 +563,13 @@ int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len
     if (store_job_create(s->store, j->project, j->priority, stored, hash, j->ad->name, &j->id,
                          err, errlen) != 0) {
         json_decref(stored);
-        job_free(j);
+        sched_job_free(j);
         return SCHED_ESTORE;
     }
     json_decref(stored);
     *id = j->id;
     job_link(s, j);
-    pump(s);
+    sched_pump(s);
     return 0;
 }
 
@@ -731,7 +617,7 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
             if (j->seen)
                 j->seen[j->nseen++] = eid;
             if (!json_is_true(json_object_get(e, "clone")))
-                own_add(j, eid);
+                sched_own_add(j, eid);
             if (j->study) {
                 json_int_t g = json_integer_value(json_object_get(e, "generation"));
                 if (g >= 1 && (size_t)g <= j->study->n)
@@ -747,7 +633,7 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
     }
     json_decref(jobs);
     (void)err;
-    pump(s);
+    sched_pump(s);
     return 0;
 }
 
@@ -757,761 +643,10 @@ int sched_cancel(struct sched *s, int64_t id, char *err, size_t errlen)
     for (j = s->jobs; j; j = j->next)
         if (j->id == id && !j->finished) {
             j->cancelled = 1;
-            pump(s);
+            sched_pump(s);
             return 0;
         }
     snprintf(err, errlen, "job %" PRId64 " is not queued or running", id);
     return SCHED_ENOTFOUND;
 }
 
-/* ---- generations ---- */
-
-static void checkpoint(struct sched_job *j)
-{
-    /* A study's "checkpoint" only records how far it got (and its best): resuming needs
-     * nothing but the spec and the store. */
-    json_t *state = j->study ? json_pack("{s:I}", "study_points_told", (json_int_t)j->study->told)
-                             : ga_to_json(j->ga);
-    struct ga_stats gs;
-    char err[256];
-    job_stats(j, &gs);
-    if (!state ||
-        store_job_checkpoint(j->s->store, j->id, (int)gs.generation, state,
-                             j->best_eval < 0 ? 0 : j->best_eval,
-                             isfinite(j->best_score) ? j->best_score : NAN, err,
-                             sizeof err) != 0)
-        fprintf(stderr, "meshtuned: job %" PRId64 ": checkpoint failed: %s\n", j->id,
-                state ? err : "out of memory");
-    json_decref(state);
-}
-
-static void slots_clear(struct sched_job *j)
-{
-    size_t i;
-    for (i = 0; i < j->nslots; i++) {
-        free(j->slots[i].values);
-        json_decref(j->slots[i].params);
-    }
-    free(j->slots);
-    j->slots = NULL;
-    j->nslots = 0;
-}
-
-/* A study's whole grid as one generation of slots (once: after that there is nothing more). */
-static int study_slots_load(struct sched_job *j)
-{
-    size_t i, n = j->study->n;
-    j->slots_generation = 1;
-    if (j->study->told >= n)
-        return 0;
-    if (!(j->slots = calloc(n, sizeof(*j->slots))))
-        return SCHED_ENOMEM;
-    j->nslots = n;
-    for (i = 0; i < n; i++) {
-        struct slot *sl = &j->slots[i];
-        if (!(sl->values = malloc(2 * sizeof(double))))
-            return SCHED_ENOMEM;
-        if (studyspec_point(j->spec, i, sl->values) != 0)
-            return SCHED_EINVAL;
-        sl->state = SLOT_LOOKUP;
-    }
-    return 0;
-}
-
-/* Copies the GA's current generation into slots. Returns 0, or a negative code. */
-static int slots_load(struct sched_job *j)
-{
-    const struct ga_candidate *c;
-    struct ga_stats gs;
-    size_t n, i;
-
-    slots_clear(j);
-    if (j->study)
-        return study_slots_load(j);
-    if (ga_ask(j->ga, &c, &n) != 0)
-        return SCHED_EINVAL;
-    ga_stats(j->ga, &gs);
-    j->slots_generation = gs.generation;
-    if (n == 0)
-        return 0;
-    j->slots = calloc(n, sizeof(*j->slots));
-    if (!j->slots)
-        return SCHED_ENOMEM;
-    j->nslots = n;
-    for (i = 0; i < n; i++) {
-        struct slot *sl = &j->slots[i];
-        sl->values = malloc(j->nvars * sizeof(double));
-        if (!sl->values)
-            return SCHED_ENOMEM;
-        memcpy(sl->values, c[i].values, j->nvars * sizeof(double));
-        sl->seeded = c[i].seeded;
-        sl->state = c[i].clone != GA_CLONE_NONE || c[i].told ? SLOT_DONE : SLOT_LOOKUP;
-    }
-    return 0;
-}
-
-/* The parameter values of slot i, resolved as the worker will resolve them, and its key. */
-/* The reference design: fixed values as given, every variable at the mesher's default. */
-static json_t *default_params(const json_t *spec)
-{
-    json_t *given = json_deep_copy(json_object_get(spec, "fixed")), *v;
-    size_t i;
-    if (!json_is_object(given)) {
-        json_decref(given);
-        return NULL;
-    }
-    json_array_foreach(json_object_get(spec, "variables"), i, v) {
-        json_t *d = json_object_get(v, "default");
-        const char *name = json_string_value(json_object_get(v, "name"));
-        if (name && d)
-            json_object_set_new(given, name, json_is_boolean(d) ? json_integer(json_is_true(d))
-                                                                : json_deep_copy(d));
-    }
-    return given;
-}
-
-/* Resolves `given` (stolen) into sl->params, as the worker will resolve it, and its key. A
- * slot without GA values is the reference design. */
-static int slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t errlen)
-{
-    json_t *given = sl->values ? jobspec_params(j->spec, sl->values) : default_params(j->spec);
-    json_t *keyed;
-    int rc;
-
-    if (!given) {
-        snprintf(err, errlen, "the candidate's parameters could not be built");
-        return SCHED_EINVAL;
-    }
-    rc = space_resolve(&j->ad->space, given, j->metric.size, &sl->params, err, errlen);
-    json_decref(given);
-    if (rc != 0)
-        return SCHED_EINVAL;
-    /* The oversize count depends on the edge limit, so it is part of what the stored raw
-     * statistics mean: evaluations measured at another limit are not clones. */
-    keyed = json_deep_copy(sl->params);
-    if (j->metric.max_edge > 0)
-        json_object_set_new(keyed, "@max_edge", json_real(j->metric.max_edge));
-    /* Likewise the regional raw statistics (mesh/regions.h) depend on the region definitions
-     * (which curves, which target layer count); the key takes numbers, so a fingerprint of
-     * them. A job without regions keeps its old key. */
-    if (j->metric.nregions)
-        json_object_set_new(keyed, "@regions",
-                            json_integer(metric_regions_fingerprint(&j->metric)));
-    rc = clone_key(j->hash, j->ad->name, j->ad->version, keyed, sl->key, err, errlen);
-    json_decref(keyed);
-    return rc == 0 ? 0 : SCHED_EINVAL;
-}
-
-static int own_eval(const struct sched_job *j, int64_t eval_id)
-{
-    size_t i;
-    for (i = 0; i < j->nown; i++)
-        if (j->own[i] == eval_id)
-            return 1;
-    return 0;
-}
-
-static int seen_eval(const struct sched_job *j, int64_t eval_id)
-{
-    size_t i;
-    for (i = 0; i < j->nseen; i++)
-        if (j->seen[i] == eval_id)
-            return 1;
-    return 0;
-}
-
-static void own_add(struct sched_job *j, int64_t eval_id)
-{
-    if (j->nown == j->capown) {
-        size_t nc = j->capown ? 2 * j->capown : 32;
-        int64_t *no = realloc(j->own, nc * sizeof(*no));
-        if (!no)
-            return;
-        j->own = no;
-        j->capown = nc;
-    }
-    j->own[j->nown++] = eval_id;
-}
-
-static void job_finish(struct sched_job *j);
-
-/* Tells slot i's result to the GA and records it. `stats` NULL means a failure with `reason`.
- * `meshed` says whether this job produced the mesh (else it came from the cache). */
-static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
-                      const struct metric_stats *stats, const char *reason, int meshed,
-                      int already_recorded, char *mesh_file)
-{
-    struct slot *sl = &j->slots[i];
-    struct metric_score sc;
-    struct ga_stats gs;
-    double score = NAN;
-    char err[256];
-    /* A study's point i is its trajectory row of "generation" i + 1 (studyspec_matrix). */
-    unsigned gen = j->study ? (unsigned)i + 1 : j->slots_generation;
-    json_t *ev;
-
-    if (j->study && j->study->recorded[i])
-        already_recorded = 1;
-
-    if (stats) {
-        metric_score(stats, &j->metric, &sc);
-        score = sc.total;
-    } else if (reason) {
-        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
-    }
-    sl->state = SLOT_DONE;
-    if (!already_recorded && eval_id >= 0)
-        store_job_eval_add(j->s->store, j->id, j->seq++, (int)gen, eval_id, !meshed,
-                           stats ? score : NAN, err, sizeof err);
-    if (stats && score < j->best_score) {
-        j->best_score = score;
-        j->best_eval = eval_id;
-        /* Keep the best mesh this run produced; a cached best is meshed again at the end. */
-        if (j->best_mesh) {
-            unlink(j->best_mesh);
-            free(j->best_mesh);
-            j->best_mesh = NULL;
-        }
-        j->best_mesh = mesh_file; /* owned now */
-    } else if (mesh_file) {
-        unlink(mesh_file);
-        free(mesh_file);
-    }
-
-    ev = json_pack("{s:I, s:I, s:i, s:O*, s:s, s:o, s:o, s:o}", "job", (json_int_t)j->id, "seq",
-                   (json_int_t)++j->notes, "generation", (int)gen, "params", sl->params,
-                   "status", stats ? "ok" : "failed", "score",
-                   stats ? json_real(score) : json_null(), "clone",
-                   meshed ? json_null() : json_string("store"), "best_score",
-                   isfinite(j->best_score) ? json_real(j->best_score) : json_null());
-    /* Told as an evaluation whether it was meshed now or found in the store: max_iterations
-     * then counts evaluations, so a job's course never depends on what the store happens to
-     * hold (an identical resubmission takes the same path, meshing nothing) and the store
-     * only makes it cheaper. */
-    if (meshed)
-        j->meshed++;
-    else
-        j->cached++;
-    if (j->study) {
-        j->study->told++;
-        j->study->failures += !stats;
-        j->study->recorded[i] = 1;
-    } else if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0) {
-        fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
-    }
-    job_stats(j, &gs);
-    if (ev) {
-        if (reason)
-            json_object_set_new(ev, "reason", json_string(reason));
-        json_object_set_new(ev, "evaluations", json_integer((json_int_t)gs.meshes));
-        json_object_set_new(ev, "meshes", json_integer((json_int_t)j->meshed));
-        json_object_set_new(ev, "cached", json_integer((json_int_t)j->cached));
-        json_object_set_new(ev, "clones", json_integer((json_int_t)gs.clones));
-        json_object_set_new(ev, "failures", json_integer((json_int_t)gs.failures));
-        json_object_set_new(ev, "max_iterations",
-                            json_deep_copy(json_object_get(json_object_get(j->spec, "ga"),
-                                                           "max_iterations")));
-        json_object_set_new(ev, "elapsed_s",
-                            json_real((double)(now_ms(j->s) - j->started_ms) / 1000.0));
-        emit(j, "job.progress", ev);
-    }
-    /* The tell that completes a generation breeds the next: checkpoint at that boundary. */
-    if (j->study ? !job_running(j) : (gs.generation != gen || !job_running(j))) {
-        slots_clear(j);
-        checkpoint(j);
-    }
-}
-
-/* The evaluation timeout of a job: generous against its reference mesh (a candidate 50 times
- * slower than the defaults is not a mesh anyone wants) but never above the workers' own, and
- * at least 2 s so that noise on a loaded machine does not fail good candidates. Without it a
- * pathological parameter set (Gmsh 4.8.4 spends minutes on some curvature settings) costs the
- * whole worker timeout every time the GA proposes something like it. */
-static void set_timeout(struct sched_job *j, double reference_ms)
-{
-    double t = 50.0 * reference_ms;
-    if (t < 2000)
-        t = 2000;
-    if (j->ad->timeout_ms && t > j->ad->timeout_ms)
-        t = j->ad->timeout_ms;
-    j->timeout_ms = (unsigned)t;
-}
-
-static int read_file(const char *path, char **buf, size_t *len);
-
-static void default_record(struct sched_job *j, int64_t eval_id,
-                           const struct metric_stats *stats, double mesh_ms, const char *reason,
-                           char *mesh_file)
-{
-    struct metric_score sc;
-    char err[256];
-    json_t *ev;
-    j->dflt_done = 1;
-    j->dflt.state = SLOT_DONE;
-    if (stats) {
-        metric_score(stats, &j->metric, &sc);
-        j->default_score = sc.total;
-    } else if (reason) {
-        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
-    }
-    j->default_eval = eval_id;
-    if (eval_id > 0) {
-        store_job_set_default_eval(j->s->store, j->id, eval_id, j->default_score, err,
-                                   sizeof err);
-        /* In the trajectory as generation 0, so the result and the plots can show it. */
-        if (!seen_eval(j, eval_id))
-            store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
-                               stats ? j->default_score : NAN, err, sizeof err);
-    }
-    /* pictures: keep the reference mesh for `meshtune compare` (best effort: a job without
-     * it still runs, and compare says the default mesh is missing). */
-    if (stats && mesh_file && eval_id > 0) {
-        char *buf;
-        size_t len;
-        if (read_file(mesh_file, &buf, &len) == 0) {
-            store_job_set_default_mesh(j->s->store, j->id, buf, len, err, sizeof err);
-            free(buf);
-        }
-    }
-    set_timeout(j, stats && isfinite(mesh_ms) ? mesh_ms : 0);
-    /* The result is never worse than the mesh without meshtune: the reference competes for
-     * best like any candidate (the GA's own seed is the nearest design inside the variables'
-     * ranges, which need not be the mesher's default). */
-    if (stats && j->default_score < j->best_score) {
-        j->best_score = j->default_score;
-        j->best_eval = eval_id;
-        if (j->best_mesh) {
-            unlink(j->best_mesh);
-            free(j->best_mesh);
-        }
-        j->best_mesh = mesh_file;
-        mesh_file = NULL;
-    }
-    if (mesh_file) {
-        unlink(mesh_file);
-        free(mesh_file);
-    }
-    ev = json_pack("{s:I, s:I, s:i, s:b, s:O*, s:s, s:o, s:o, s:o}", "job", (json_int_t)j->id,
-                   "seq", (json_int_t)++j->notes, "generation", 0, "default", 1, "params",
-                   j->dflt.params, "status", stats ? "ok" : "failed", "score",
-                   stats ? json_real(j->default_score) : json_null(), "clone",
-                   own_eval(j, eval_id) ? json_null() : json_string("store"), "best_score",
-                   isfinite(j->best_score) ? json_real(j->best_score) : json_null());
-    if (ev && reason)
-        json_object_set_new(ev, "reason", json_string(reason));
-    if (ev)
-        emit(j, "job.progress", ev);
-}
-
-/* Looks the reference design up; on a miss it waits for a worker like any candidate. */
-static void default_lookup(struct sched_job *j)
-{
-    struct store_eval e;
-    char err[512];
-    if (j->dflt_done || j->dflt.state != SLOT_LOOKUP)
-        return;
-    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
-        default_record(j, -1, NULL, NAN, err, NULL);
-        return;
-    }
-    if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0) {
-        default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
-                       e.reason, NULL);
-        store_eval_clear(&e);
-        return;
-    }
-    j->dflt.state = SLOT_WAITING;
-}
-
-/* Looks every new candidate of the current generation up in the store; tells the hits. */
-static void job_lookups(struct sched_job *j)
-{
-    size_t i;
-    for (i = 0; i < j->nslots; i++) {
-        struct slot *sl = &j->slots[i];
-        struct store_eval e;
-        char err[512];
-        int rc;
-        if (sl->state != SLOT_LOOKUP)
-            continue;
-        if (slot_resolve(j, sl, err, sizeof err) != 0) {
-            /* A value the space refuses cannot be meshed: a failure, not a crash. */
-            slot_tell(j, i, -1, NULL, err, 1, 1, NULL);
-            return; /* slots may have been reloaded */
-        }
-        rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
-        if (rc == 0) {
-            int mine = own_eval(j, e.id);
-            int seen = seen_eval(j, e.id);
-            if (e.status == STORE_EVAL_OK)
-                slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL);
-            else
-                slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL);
-            store_eval_clear(&e);
-            return; /* the tell may have completed the generation */
-        }
-        sl->state = SLOT_WAITING;
-    }
-}
-
-/* Brings a job forward as far as it goes without a worker: loads generations, answers clones,
- * finishes it. Loops because a generation of cache hits completes at once. */
-static void job_advance(struct sched_job *j)
-{
-    size_t guard = 0;
-    while (!j->finished && guard++ < 100000) {
-        size_t i, open = 0;
-        if (j->cancelled || !job_running(j)) {
-            if (j->inflight == 0 && !j->best_meshing)
-                job_finish(j);
-            return;
-        }
-        if (!j->nslots) {
-            if (slots_load(j) != 0) {
-                j->cancelled = 1;
-                continue;
-            }
-            if (!j->nslots)
-                continue; /* GA done */
-        }
-        if (!j->started) {
-            char err[256];
-            j->started = 1;
-            store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err, sizeof err);
-        }
-        default_lookup(j);
-        job_lookups(j);
-        if (!j->nslots)
-            continue; /* a generation completed: load the next */
-        for (i = 0; i < j->nslots; i++)
-            open += j->slots[i].state == SLOT_LOOKUP;
-        if (!open)
-            return; /* waiting for workers */
-    }
-}
-
-/* ---- dispatch ---- */
-
-static void on_result(const struct pool_result *r, void *data);
-
-static int job_has_waiting(const struct sched_job *j, size_t *slot)
-{
-    size_t i;
-    if (j->finished || j->cancelled)
-        return 0;
-    if (!j->dflt_done) {
-        /* The reference goes first: its time sets every other evaluation's timeout. */
-        if (j->dflt.state == SLOT_WAITING) {
-            *slot = SLOT_DEFAULT;
-            return 1;
-        }
-        return 0;
-    }
-    for (i = 0; i < j->nslots; i++)
-        if (j->slots[i].state == SLOT_WAITING) {
-            *slot = i;
-            return 1;
-        }
-    return 0;
-}
-
-static int dispatch(struct sched_job *j, size_t slot, json_t *params, char *out_path)
-{
-    struct eval_ctx *ctx = calloc(1, sizeof(*ctx));
-    json_t *req;
-    if (!ctx) {
-        free(out_path);
-        return SCHED_ENOMEM;
-    }
-    ctx->job = j;
-    ctx->slot = slot;
-    ctx->out_path = out_path;
-    req = json_pack("{s:s, s:{s:s, s:s}, s:O, s:{s:o, s:o}, s:{s:s, s:b}}", "op", "mesh",
-                    "geometry", "path", j->geometry_path, "sha256", j->hash, "params", params,
-                    "metric", "size", j->metric.size > 0 ? json_real(j->metric.size) : json_null(),
-                    "max_edge", j->metric.max_edge > 0 ? json_real(j->metric.max_edge)
-                                                       : json_null(),
-                    "output", "path", out_path, "binary", 0);
-    if (req && j->timeout_ms)
-        json_object_set_new(req, "timeout_ms", json_integer(j->timeout_ms));
-    /* The worker measures the regional metrics with the mesh, so it needs their definitions. */
-    if (req && j->metric.nregions)
-        json_object_set_new(json_object_get(req, "metric"), "regions",
-                            metric_regions_to_json(&j->metric));
-    if (!req || pool_submit(j->s->pool, j->ad->name, req, on_result, ctx) != 0) {
-        free(ctx->out_path);
-        free(ctx);
-        return SCHED_ENOMEM;
-    }
-    j->inflight++;
-    j->ad->inflight++;
-    j->s->inflight++;
-    return 0;
-}
-
-static char *mesh_path(const struct sched_job *j, const char *what)
-{
-    char buf[4096];
-    snprintf(buf, sizeof buf, "%s/meshes/job%" PRId64 "-%s.msh", j->s->state_dir, j->id, what);
-    return xstrdup(buf);
-}
-
-/* Round robin among the jobs of the highest priority that have a candidate waiting and a free
- * worker of their adapter: the one dispatched least recently goes next. */
-static struct sched_job *pick(struct sched *s, size_t *slot)
-{
-    struct sched_job *j, *best = NULL;
-    size_t sl, best_slot = 0;
-    for (j = s->jobs; j; j = j->next) {
-        if (j->ad->inflight >= j->ad->workers || !job_has_waiting(j, &sl))
-            continue;
-        if (!best || j->priority > best->priority ||
-            (j->priority == best->priority && j->last_pick < best->last_pick)) {
-            best = j;
-            best_slot = sl;
-        }
-    }
-    *slot = best_slot;
-    return best;
-}
-
-static void pump(struct sched *s)
-{
-    struct sched_job *j, **pp;
-    if (s->pumping) {
-        s->repump = 1;
-        return;
-    }
-    s->pumping = 1;
-    do {
-        size_t slot;
-        s->repump = 0;
-        if (s->closing)
-            break;
-        for (j = s->jobs; j; j = j->next)
-            job_advance(j);
-        while ((j = pick(s, &slot))) {
-            struct slot *sl = slot == SLOT_DEFAULT ? &j->dflt : &j->slots[slot];
-            char name[32];
-            j->last_pick = ++s->clock;
-            sl->state = SLOT_INFLIGHT;
-            if (slot == SLOT_DEFAULT)
-                snprintf(name, sizeof name, "default");
-            else
-                snprintf(name, sizeof name, "s%u-%zu", j->slots_generation, slot);
-            if (dispatch(j, slot, sl->params, mesh_path(j, name)) != 0) {
-                sl->state = SLOT_WAITING;
-                break; /* out of memory or the pool refuses: try again on the next pump */
-            }
-        }
-    } while (s->repump);
-    s->pumping = 0;
-    /* Finished jobs leave once nothing of theirs is in flight. */
-    for (pp = &s->jobs; *pp;) {
-        j = *pp;
-        if (j->finished && j->inflight == 0) {
-            *pp = j->next;
-            job_free(j);
-        } else {
-            pp = &j->next;
-        }
-    }
-}
-
-static int transient(const struct pool_result *r)
-{
-    /* The worker process died or misbehaved under the request (killed from outside, a pool
-     * restart, garbage): nothing says these parameters are at fault, so they are retried and
-     * never cached. A failure the worker itself reports (the mesher's error, a crash of its
-     * evaluation child, the worker's timeout) belongs to the parameters and is cached. */
-    return r->status == POOL_FAILED && r->response == NULL;
-}
-
-static void on_result(const struct pool_result *r, void *data)
-{
-    struct eval_ctx *ctx = data;
-    struct sched_job *j = ctx->job;
-    struct sched *s = j->s;
-    char err[512];
-
-    j->inflight--;
-    j->ad->inflight--;
-    s->inflight--;
-
-    if (ctx->slot == SLOT_BEST) {
-        /* The final re-mesh of a best that came from the cache. */
-        j->best_meshing = 0;
-        if (r->status == POOL_OK) {
-            free(j->best_mesh);
-            j->best_mesh = ctx->out_path;
-            ctx->out_path = NULL;
-        }
-    } else {
-        struct slot *sl = ctx->slot == SLOT_DEFAULT ? &j->dflt
-                          : ctx->slot < j->nslots   ? &j->slots[ctx->slot]
-                                                    : NULL;
-        struct store_eval_new e = {0};
-        struct metric_stats st;
-        int64_t id = -1;
-        const char *reason = r->reason;
-        int ok = r->status == POOL_OK, stale = !sl || sl->state != SLOT_INFLIGHT;
-
-        if (ok && metric_stats_from_json(json_object_get(r->response, "stats"), &st, err,
-                                         sizeof err) != 0) {
-            ok = 0;
-            reason = err;
-        }
-        if (sl && !transient(r)) {
-            /* Committed the moment it arrives, also for a cancelled job or during shutdown:
-             * it is good history, and a restarted job finds it instead of meshing again. */
-            e.clone_key = sl->key;
-            e.geometry_hash = j->hash;
-            e.adapter = j->ad->name;
-            e.mesher_version = j->ad->version;
-            e.params = sl->params;
-            e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
-            e.reason = ok ? NULL : (reason ? reason : "failed");
-            e.stats = ok ? &st : NULL;
-            /* Unknown (NAN, stored as NULL) when the worker measured nothing, e.g. after a
-             * timeout: 0 would read as "free". */
-            e.mesh_ms = json_is_number(json_object_get(r->response, "mesh_ms"))
-                            ? json_number_value(json_object_get(r->response, "mesh_ms"))
-                            : NAN;
-            e.score_ms = json_is_number(json_object_get(r->response, "score_ms"))
-                             ? json_number_value(json_object_get(r->response, "score_ms"))
-                             : NAN;
-            e.first_job = j->id;
-            if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
-                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",
-                        j->id, err);
-            else if (!stale)
-                own_add(j, id);
-        }
-        if (s->closing || j->finished || stale) {
-            /* Shutting down or cancelled: nothing is told; a restart asks again and finds
-             * what was committed. */
-        } else if (transient(r) && sl->retries < s->opt.max_retries) {
-            sl->retries++;
-            sl->state = SLOT_WAITING;
-            fprintf(stderr, "meshtuned: job %" PRId64 ": %s; evaluation re-queued\n", j->id,
-                    r->reason ? r->reason : "worker failed");
-        } else if (ctx->slot == SLOT_DEFAULT) {
-            default_record(j, id, ok ? &st : NULL,
-                           json_number_value(json_object_get(r->response, "mesh_ms")),
-                           ok ? NULL : (reason ? reason : "failed"), ok ? ctx->out_path : NULL);
-            if (ok)
-                ctx->out_path = NULL; /* default_record kept or removed it */
-        } else {
-            slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : (reason ? reason : "failed"),
-                      1, 0, ok ? ctx->out_path : NULL);
-            if (ok)
-                ctx->out_path = NULL; /* slot_tell kept or removed it */
-        }
-    }
-    if (ctx->out_path) {
-        unlink(ctx->out_path);
-        free(ctx->out_path);
-    }
-    free(ctx);
-    if (s->closing) {
-        if (s->inflight == 0) {
-            sched_close_cb *c = s->close_cb;
-            sched_free(s);
-            if (c)
-                c(NULL);
-        }
-        return;
-    }
-    pump(s);
-}
-
-/* ---- the end of a job ---- */
-
-static int read_file(const char *path, char **buf, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    long n;
-    if (!f)
-        return -1;
-    if (fseek(f, 0, SEEK_END) != 0 || (n = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
-        fclose(f);
-        return -1;
-    }
-    *buf = malloc((size_t)n + 1);
-    if (!*buf || fread(*buf, 1, (size_t)n, f) != (size_t)n) {
-        free(*buf);
-        fclose(f);
-        return -1;
-    }
-    fclose(f);
-    *len = (size_t)n;
-    return 0;
-}
-
-/* Meshes the best parameters again when the best came from the cache, so the job's result
- * always carries a mesh. Returns 1 if a re-mesh was dispatched. */
-static int remesh_best(struct sched_job *j)
-{
-    double *x;
-    struct slot tmp = {0};
-    char err[256];
-    int rc;
-    if (j->best_mesh || j->best_eval < 0 || j->cancelled || j->best_remeshed || j->study)
-        return 0; /* a study's result is its matrix, not a mesh */
-    j->best_remeshed = 1;
-    x = malloc(j->nvars * sizeof(double));
-    if (!x || ga_best(j->ga, x, NULL) != 0) {
-        free(x);
-        return 0;
-    }
-    tmp.values = x;
-    rc = slot_resolve(j, &tmp, err, sizeof err);
-    free(x);
-    if (rc != 0)
-        return 0;
-    rc = dispatch(j, SLOT_BEST, tmp.params, mesh_path(j, "best"));
-    json_decref(tmp.params);
-    if (rc != 0)
-        return 0;
-    j->best_meshing = 1;
-    return 1;
-}
-
-static void job_finish(struct sched_job *j)
-{
-    const char *state = j->cancelled ? "cancelled" : j->best_eval >= 0 ? "done" : "failed";
-    const char *why = j->cancelled ? "cancelled"
-                      : j->study   ? "grid_complete"
-                                   : ga_stop_name(ga_done(j->ga));
-    char err[256];
-    json_t *ev;
-
-    if (!j->cancelled && remesh_best(j))
-        return; /* finished when the mesh arrives */
-    if (j->best_mesh) {
-        char *buf;
-        size_t len;
-        if (read_file(j->best_mesh, &buf, &len) == 0) {
-            store_job_set_best_mesh(j->s->store, j->id, buf, len, err, sizeof err);
-            free(buf);
-        }
-    }
-    checkpoint(j);
-    {
-        /* A job where nothing could be meshed says why (a geometry the mesher cannot load
-         * fails every evaluation the same way). */
-        char why_failed[320];
-        snprintf(why_failed, sizeof why_failed, "every evaluation failed%s%s",
-                 j->last_failure[0] ? "; the last: " : "", j->last_failure);
-        store_job_set_state(j->s->store, j->id, state, why,
-                            !strcmp(state, "failed") ? why_failed : NULL, err, sizeof err);
-    }
-    j->finished = 1;
-    ev = json_pack("{s:I, s:s, s:s, s:o, s:o}", "job", (json_int_t)j->id, "state", state,
-                   "stop_reason", why, "best_score",
-                   isfinite(j->best_score) ? json_real(j->best_score) : json_null(),
-                   "default_score",
-                   isfinite(j->default_score) ? json_real(j->default_score) : json_null());
-    emit(j, "job.done", ev);
-    watch_free_all(j);
-}

@@ -1,0 +1,140 @@
+/* sched_int.h: the scheduler's private layout, shared by its two files only: scheduler.c (the
+ * adapters, jobs' lifecycle, events, submit/resume/cancel) and sched_eval.c (generations, the
+ * clone cache, dispatch to the pool, results, the end of a job). Nothing else includes it; the
+ * public face is scheduler.h. (The ga/ga_int.h pattern.)
+ */
+#ifndef DAEMON_SCHED_INT_H
+#define DAEMON_SCHED_INT_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "../ga/ga.h"
+#include "../mesh/metric.h"
+#include "scheduler.h"
+
+enum slot_state {
+    SLOT_LOOKUP,   /* not yet looked up in the store */
+    SLOT_WAITING,  /* not in the store: waits for a worker */
+    SLOT_INFLIGHT, /* sent to the pool */
+    SLOT_DONE,     /* told (or a GA clone that needs no tell) */
+};
+
+struct slot {
+    double *values; /* the GA's decoded values, copied: the GA reuses its array */
+    enum slot_state state;
+    unsigned retries;
+    int seeded;
+    json_t *params; /* resolved parameter values (what the worker gets), owned */
+    char key[65];
+};
+
+struct sched_watch {
+    struct sched_job *job;
+    sched_event_cb *cb;
+    void *data;
+    struct sched_watch *next;
+};
+
+struct sched_job {
+    struct sched *s;
+    int64_t id;
+    char *project;
+    int priority;
+    json_t *spec;
+    char hash[65];
+    char *geometry_path;
+    struct sched_adapter *ad;
+    struct metric_settings metric;
+    /* Where candidates come from: the GA, or for a design-space study (studyspec.h) a fixed
+     * grid loaded as one generation. Everything else (keys, store, pool, reference) is the
+     * same for both. */
+    struct ga *ga;
+    struct study_run *study;
+    size_t nvars;
+
+    struct slot *slots;
+    size_t nslots;
+    unsigned slots_generation; /* the GA generation the slots belong to */
+    size_t inflight;
+    int64_t seq;          /* next job_evals sequence number */
+    int64_t notes;        /* job.progress notifications sent (their "seq") */
+    size_t meshed, cached; /* evaluations meshed by this run / found in the store */
+    char last_failure[256]; /* why the latest failed evaluation failed: a failed job says it */
+    uint64_t last_pick;   /* round-robin clock value of its last dispatch */
+
+    double best_score;
+    int64_t best_eval;
+    char *best_mesh;      /* mesh file of best_eval if this run meshed it, else NULL */
+    int best_meshing;     /* the final re-mesh of a cached best is in flight */
+    int best_remeshed;    /* ... and was tried once: a failure there does not loop */
+    int64_t default_eval;
+    double default_score;
+    /* The reference evaluation: every variable at the mesher's own default (fixed values as
+     * the job gives them), i.e. the mesh the engineer gets without meshtune. It is measured
+     * first, and its meshing time sets the job's evaluation timeout. */
+    struct slot dflt;
+    int dflt_done;
+    unsigned timeout_ms; /* per evaluation; 0 until the reference is measured */
+
+    /* Evaluations this job meshed itself (not found in the cache): on resume, finding one of
+     * these again means "told before the crash, as a mesh", so it is told as a mesh again. */
+    int64_t *own;
+    size_t nown, capown;
+    /* Every evaluation in its trajectory before a restart: replayed tells are not recorded
+     * twice. */
+    int64_t *seen;
+    size_t nseen;
+
+    int started, cancelled, finished;
+    uint64_t started_ms;
+    struct sched_watch *watchers;
+    struct sched_job *next;
+};
+
+/* A study's progress: point i is told once; `recorded` marks the points whose trajectory row a
+ * previous run already wrote (a resumed study does not record them twice). */
+struct study_run {
+    size_t n, told, failures;
+    unsigned char *recorded;
+};
+
+struct sched {
+    uv_loop_t *loop;
+    struct pool *pool;
+    struct store *store;
+    struct sched_options opt;
+    char *state_dir;
+    struct sched_adapter *adapters;
+    size_t nadapters;
+    struct sched_job *jobs;
+    uint64_t clock;
+    int pumping, repump, closing;
+    size_t inflight;
+    sched_close_cb *close_cb;
+};
+
+struct eval_ctx {
+    struct sched_job *job;
+    size_t slot;       /* index in job->slots, or one of the two special slots below */
+    char *out_path;    /* where the worker writes the mesh */
+};
+
+/* Evaluations that are not GA candidates. */
+#define SLOT_BEST ((size_t)-1)    /* the final re-mesh of a best that came from the cache */
+#define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
+
+/* Shared between the two files. */
+void sched_checkpoint(struct sched_job *j);
+void sched_emit(struct sched_job *j, const char *method, json_t *event);
+void sched_job_free(struct sched_job *j);
+int sched_job_running(const struct sched_job *j);
+void sched_job_stats(const struct sched_job *j, struct ga_stats *gs);
+uint64_t sched_now_ms(const struct sched *s);
+void sched_own_add(struct sched_job *j, int64_t eval_id);
+void sched_pump(struct sched *s);
+void sched_free(struct sched *s);
+void sched_watch_free_all(struct sched_job *j);
+char *sched_strdup(const char *p);
+
+#endif
