@@ -56,29 +56,19 @@ static inline double vangle(const double *a, const double *b)
 
 /* The ANSYS rectangle construction for one pair of lines: a rectangle whose length is `axis`
  * and whose width is the extent of `other` perpendicular to it. Returns long/short side. */
-static double rectangle_ratio(const double *axis, const double *other)
+static double rectangle_ratio2(const double *axis, const double *other)
 {
-    double c[3], len = vlen(axis), width;
+    /* The same ratio squared, without a square root: length^2 = |axis|^2 and width^2 =
+     * |other x axis|^2 / |axis|^2. Callers take one sqrt of the worst. */
+    double c[3], len2 = vdot(axis, axis), width2;
 
-    if (len == 0.0)
+    if (len2 == 0.0)
         return INFINITY;
     vcross(c, other, axis);
-    width = vlen(c) / len;
-    if (width == 0.0)
+    width2 = vdot(c, c) / len2;
+    if (width2 == 0.0)
         return INFINITY;
-    return len > width ? len / width : width / len;
-}
-
-static double longest_of(const double *e, int n)
-{
-    double m = 0.0;
-    int i;
-    for (i = 0; i < n; i++) {
-        double l = vlen(e + 3 * i);
-        if (l > m)
-            m = l;
-    }
-    return m;
+    return len2 > width2 ? len2 / width2 : width2 / len2;
 }
 
 /* A relative tolerance for "zero area": below this share of the squared longest edge an element
@@ -101,14 +91,17 @@ int metric_quad_shape(const double *p0, const double *p1, const double *p2, cons
     /* Aspect ratio: lines through midpoints of opposite edges, a rectangle on each. */
     vsub(l1, m[2], m[0]);
     vsub(l2, m[3], m[1]);
-    ar1 = rectangle_ratio(l1, l2);
-    ar2 = rectangle_ratio(l2, l1);
-    s->aspect_ratio = ar1 > ar2 ? ar1 : ar2;
+    ar1 = rectangle_ratio2(l1, l2);
+    ar2 = rectangle_ratio2(l2, l1);
+    s->aspect_ratio = sqrt(ar1 > ar2 ? ar1 : ar2);
 
     /* Area vector from the diagonals: exactly the shoelace area for a planar quad. */
     vsub(d1, p2, p0);
     vsub(d2, p3, p1);
     vcross(n, d1, d2);
+    s->area_vector[0] = 0.5 * n[0];
+    s->area_vector[1] = 0.5 * n[1];
+    s->area_vector[2] = 0.5 * n[2];
     s->area = 0.5 * vlen(n);
     if (normal && vdot(normal, normal) > 0.0)
         memcpy(n, normal, sizeof(n));
@@ -119,10 +112,15 @@ int metric_quad_shape(const double *p0, const double *p1, const double *p2, cons
      * round (reflex) reads above 180. Corners are ranked by a pseudo-angle (monotone in the
      * angle, no trigonometry) and only the largest is converted: atan2 was most of the cost. */
     {
-        double len[4], key_best = -1.0, nl = vlen(n);
+        double len[4], key_best = -1.0, nl = normal ? vlen(n) : 2.0 * s->area;
         int best = 0;
         for (i = 0; i < 4; i++)
             len[i] = vlen(e[i]);
+        big = len[0];
+        for (i = 1; i < 4; i++)
+            if (len[i] > big)
+                big = len[i];
+        s->longest_edge = big;
         for (i = 0; i < 4; i++) {
             const double *a = e[i], *bp = e[(i + 3) % 4]; /* to the next; from the previous */
             double c[3], cosn, key, ll = len[i] * len[(i + 3) % 4];
@@ -154,7 +152,6 @@ int metric_quad_shape(const double *p0, const double *p1, const double *p2, cons
         }
     }
 
-    s->longest_edge = longest_of(&e[0][0], 4);
     big = s->longest_edge * s->longest_edge;
 
     /* Folded over itself (a "bowtie"): neither diagonal splits it into two triangles turning
@@ -185,6 +182,10 @@ int metric_tri_shape(const double *p0, const double *p1, const double *p2,
         vsub(e[i], p[(i + 1) % 3], p[i]);
     vcross(n, e[0], e[2]);
     s->area = 0.5 * vlen(n);
+    /* e0 x e2 turns the other way round from the node order: the area vector is its opposite */
+    s->area_vector[0] = -0.5 * n[0];
+    s->area_vector[1] = -0.5 * n[1];
+    s->area_vector[2] = -0.5 * n[2];
 
     /* Aspect ratio: from each corner, the median and the midline parallel to the opposite
      * edge; a rectangle on each; the worst ratio over the corners, divided by sqrt(3) so the
@@ -197,14 +198,14 @@ int metric_tri_shape(const double *p0, const double *p1, const double *p2,
         vmid(mcb, c, b);
         vsub(med, mab, c);
         vsub(mid, mcb, mca);
-        r = rectangle_ratio(med, mid);
+        r = rectangle_ratio2(med, mid);
         if (r > worst)
             worst = r;
-        r = rectangle_ratio(mid, med);
+        r = rectangle_ratio2(mid, med);
         if (r > worst)
             worst = r;
     }
-    s->aspect_ratio = worst / sqrt(3.0);
+    s->aspect_ratio = sqrt(worst / 3.0);
 
     /* Rank corners by normalised cosine; one atan2 for the widest. */
     {
@@ -212,6 +213,8 @@ int metric_tri_shape(const double *p0, const double *p1, const double *p2,
         int best = 0;
         for (i = 0; i < 3; i++)
             len[i] = vlen(e[i]);
+        s->longest_edge = len[0] > len[1] ? (len[0] > len[2] ? len[0] : len[2])
+                                          : (len[1] > len[2] ? len[1] : len[2]);
         for (i = 0; i < 3; i++) {
             /* corner i: edges e[i] (to the next) and -e[i-1] (to the previous) */
             const double *bp = e[(i + 2) % 3];
@@ -229,7 +232,6 @@ int metric_tri_shape(const double *p0, const double *p1, const double *p2,
         }
     }
     s->parallel_deviation = NAN;
-    s->longest_edge = longest_of(&e[0][0], 3);
     s->degenerate = !(s->area > DEGENERATE_AREA * s->longest_edge * s->longest_edge) ||
                     !isfinite(s->aspect_ratio);
     return s->degenerate;
@@ -483,7 +485,7 @@ static int measure_work_build(const struct mesh *m, double max_edge, struct metr
             w->longest_edge = sh.longest_edge;
         if (max_edge > 0 && sh.longest_edge > max_edge)
             w->oversize++;
-        elem_area_vector(m, e, n);
+        memcpy(n, sh.area_vector, sizeof(n));
         k = entity_index(&es, &nes, &capes, e->entity, &last);
         if (k < 0)
             goto out;

@@ -19,6 +19,7 @@ struct metric_shape {
     double max_angle;          /* degrees; above 180 for a reflex quad corner */
     double parallel_deviation; /* degrees, quads only; NAN for triangles */
     double area;               /* unsigned area */
+    double area_vector[3];     /* normal times area, turning with the node order */
     double longest_edge;
     int degenerate;            /* zero area, or a quad that folds over itself */
 };
