@@ -216,7 +216,7 @@ static void ramp_colour(double t, char out[8])
 #define MARGIN 20.0
 #define TITLE_H 34.0
 #define PANEL_TITLE_H 24.0
-#define LEGEND_H 92.0
+#define LEGEND_H 108.0 /* ramp, its labels, "this mesh" range, then the breakdown */
 #define LINE_H 15.0
 
 struct panel_data {
