@@ -22,7 +22,7 @@ static void score_usage(FILE *f)
             "                      [--weights pattern=3,quality=2,count=1,triangle=1,"
             "oversize=1,invalid=10]\n"
             "                      [--typical aspect_ratio_mean=1.5,aspect_ratio_dev=0.25,...]\n"
-            "                      [--json]\n"
+            "                      [--metric SETTINGS.json] [--json]\n"
             "  --size S      target element size: adds the element count term N / (A / S^2)\n"
             "  --max-edge L  edge length limit: adds the share of elements with a longer edge\n"
             "  --weights     weights of the terms (pattern quality count triangle oversize "
@@ -30,6 +30,10 @@ static void score_usage(FILE *f)
             "  --typical     typical values of eq. (2): aspect_ratio_mean aspect_ratio_dev\n"
             "                corner_angle_mean corner_angle_dev parallel_deviation_mean\n"
             "                parallel_deviation_dev\n"
+            "  --metric F    metric settings as job.submit takes them (proto/PROTOCOL.md), e.g.\n"
+            "                {\"size\": 0.1, \"regions\": [{\"kind\": \"thickness\", \"between\":\n"
+            "                [\"blade_left\", \"blade_right\"], \"layers\": 3, \"weight\": 2}]};\n"
+            "                the other options override its fields\n"
             "exit status: 0 scored, 1 bad arguments, 2 bad or unreadable mesh file\n");
 }
 
@@ -125,6 +129,11 @@ static void print_table(const char *path, const struct metric_stats *st,
     print_term("oversize", sc->oversize, set->weights.oversize,
                "no --max-edge given: left out of the total");
     print_term("invalid", sc->invalid, set->weights.invalid, "");
+    for (size_t r = 0; r < sc->nregions; r++) {
+        char name[48];
+        snprintf(name, sizeof name, "%s #%zu", region_kind_name(set->regions[r].kind), r + 1);
+        print_term(name, sc->regions[r], set->regions[r].weight, "");
+    }
     printf("  %-18s %12.6g   (lower is better)\n", "total", sc->total);
 }
 
@@ -134,7 +143,7 @@ int cmd_score(int argc, char **argv)
     struct metric_stats st;
     struct metric_score sc;
     struct mesh m;
-    const char *path = NULL;
+    const char *path = NULL, *metric_file = NULL;
     json_t *opts = json_object();
     int json_out = 0, i, rc = 1;
     char err[512];
@@ -154,6 +163,8 @@ int cmd_score(int argc, char **argv)
             if (parse_positive(a, argv[++i], &v) < 0)
                 goto out;
             json_object_set_new(opts, a[2] == 's' ? "size" : "max_edge", json_real(v));
+        } else if (!strcmp(a, "--metric") && has_value) {
+            metric_file = argv[++i];
         } else if ((!strcmp(a, "--weights") || !strcmp(a, "--typical")) && has_value) {
             json_t *pairs = parse_pairs(a, argv[++i]);
             if (!pairs)
@@ -175,6 +186,22 @@ int cmd_score(int argc, char **argv)
         score_usage(stderr);
         goto out;
     }
+    if (metric_file) {
+        /* The file first, the command line's options over it. */
+        json_error_t je;
+        json_t *f = json_load_file(metric_file, JSON_REJECT_DUPLICATES, &je);
+        if (!f) {
+            fprintf(stderr, "meshtune score: %s:%d:%d: %s\n", metric_file, je.line, je.column,
+                    je.text);
+            goto out;
+        }
+        if (metric_settings_from_json(f, &set, err, sizeof(err)) < 0) {
+            fprintf(stderr, "meshtune score: %s: %s\n", metric_file, err);
+            json_decref(f);
+            goto out;
+        }
+        json_decref(f);
+    }
     if (metric_settings_from_json(opts, &set, err, sizeof(err)) < 0) {
         /* Field names are spelled as in the protocol; say which option they came from. */
         fprintf(stderr, "meshtune score: %s\n", strncmp(err, "metric.", 7) ? err : err + 7);
@@ -192,6 +219,16 @@ int cmd_score(int argc, char **argv)
         mesh_free(&m);
         rc = 2;
         goto out;
+    }
+    /* Regional metrics name the mesh's physical groups: a name the file lacks is its fault. */
+    if (set.nregions) {
+        if (regions_measure(&m, set.regions, set.nregions, st.regions, err, sizeof(err)) != 0) {
+            fprintf(stderr, "meshtune score: %s: %s\n", path, err);
+            mesh_free(&m);
+            rc = 2;
+            goto out;
+        }
+        st.nregions = set.nregions;
     }
     mesh_free(&m);
     metric_score(&st, &set, &sc);

@@ -66,4 +66,26 @@ grep -q 'cut.msh' "$tmp/err" || fail "truncated file: message does not name the 
 [ "$rc" -eq 1 ] || fail "negative weight: exit $rc, expected 1"
 grep -q 'weights.pattern' "$tmp/err" || fail "negative weight: message does not name it: $(cat "$tmp/err")"
 "$MT" score 2>/dev/null; [ $? -eq 1 ] || fail "no arguments should exit 1"
+# Regional metrics from a settings file: a 3-layer strip between two physical curves.
+gmsh -2 tests/data/strip_regions.geo -o "$tmp/strip.msh" -v 0 >/dev/null 2>&1 || fail "gmsh: strip"
+for k in 3 2; do
+    printf '{"size": 0.1, "regions": [{"kind": "thickness", "between": ["blade_left", "blade_right"], "layers": %d, "weight": 2}]}\n' "$k" >"$tmp/m$k.json"
+    "$MT" score "$tmp/strip.msh" --metric "$tmp/m$k.json" --json >"$tmp/r$k.json" ||
+        fail "score --metric (layers $k) failed"
+done
+python3 - "$tmp/r3.json" "$tmp/r2.json" <<'PY' || fail "regional thickness term is wrong"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert a["regions"][0]["value"] == 0, a["regions"]       # 3 layers everywhere, as asked
+assert b["regions"][0]["value"] == 1, b["regions"]       # never the 2 asked for
+assert abs(b["total"] - a["total"] - 2.0) < 1e-9, (a["total"], b["total"])  # weight 2
+PY
+printf '{"regions": [{"kind": "pattern", "region": "no_such_surface", "weight": 1}]}\n' >"$tmp/bad.json"
+"$MT" score "$tmp/strip.msh" --metric "$tmp/bad.json" 2>"$tmp/err" >/dev/null; rc=$?
+[ "$rc" -eq 2 ] || fail "unknown region: exit $rc, expected 2"
+grep -q 'no_such_surface' "$tmp/err" || fail "unknown region not named: $(cat "$tmp/err")"
+printf '{"regions": [{"kind": "thickness"}]}\n' >"$tmp/bad2.json"
+"$MT" score "$tmp/strip.msh" --metric "$tmp/bad2.json" 2>"$tmp/err" >/dev/null; rc=$?
+[ "$rc" -eq 1 ] || fail "bad region settings: exit $rc, expected 1"
+grep -q 'regions\[0\]' "$tmp/err" || fail "bad region settings not named: $(cat "$tmp/err")"
 echo "score_cli: ok"
