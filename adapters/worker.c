@@ -820,16 +820,6 @@ static json_t *op_describe(struct worker *w)
     return d;
 }
 
-static int is_sha256_hex(const char *s)
-{
-    if (strlen(s) != 64)
-        return 0;
-    for (int i = 0; i < 64; i++)
-        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f')))
-            return 0;
-    return 1;
-}
-
 static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
 {
     char err[1536];
@@ -840,7 +830,7 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     json_t *jcontent = json_object_get(geo, "content_base64");
     if (!json_is_object(geo) || !path || !*path)
         return failed(id, "geometry: expected {\"path\": ..., \"sha256\": ...}");
-    if (jsha && (!sha || !is_sha256_hex(sha)))
+    if (jsha && (!sha || !sha256_is_hex(sha)))
         return failed(id, "geometry.sha256: expected 64 lowercase hex digits");
     if (jcontent && (!json_is_string(jcontent) || !sha))
         return failed(id, "geometry.content_base64: expected a base64 string, with "

@@ -1,5 +1,6 @@
 /* cmd_info.c: the read-only commands of `meshtune` about the daemon and its history —
  * server, adapters, history. */
+#include "../mesh/sha256.h"
 #include "client.h"
 
 #include <string.h>
@@ -126,16 +127,6 @@ int cmd_adapters(int argc, char **argv)
     return rc;
 }
 
-static int is_sha256(const char *s)
-{
-    if (strlen(s) != 64)
-        return 0;
-    for (int i = 0; i < 64; i++)
-        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f')))
-            return 0;
-    return 1;
-}
-
 int cmd_history(int argc, char **argv)
 {
     static const char usage[] =
@@ -182,7 +173,7 @@ int cmd_history(int argc, char **argv)
         fprintf(stderr, "usage: %s\n", usage);
         goto out;
     }
-    if (is_sha256(geometry)) {
+    if (sha256_is_hex(geometry)) {
         json_object_set_new(params, "geometry", json_string(geometry));
     } else {
         json_t *g = client_geometry_from_file("history", geometry, NULL);

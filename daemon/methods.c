@@ -779,8 +779,7 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
     metric_settings_default(&ms);
     if (metric && metric_settings_from_json(metric, &ms, err, sizeof err) != 0)
         return rpc_error_set(e, RPC_INVALID_PARAMS, NULL, "params.%s", err);
-    if (json_is_string(g) && strlen(json_string_value(g)) == 64 &&
-        strspn(json_string_value(g), "0123456789abcdef") == 64) {
+    if (sha256_is_hex(json_string_value(g))) {
         memcpy(hash, json_string_value(g), 65);
     } else if (json_is_object(g)) {
         const char *const *dirs = (const char *const *)m->cfg->geometry_dirs;

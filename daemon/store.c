@@ -229,17 +229,6 @@ static void finish(sqlite3_stmt *st)
     sqlite3_clear_bindings(st);
 }
 
-static int is_hex64(const char *h)
-{
-    size_t i;
-    if (!h)
-        return 0;
-    for (i = 0; i < 64; i++)
-        if (!((h[i] >= '0' && h[i] <= '9') || (h[i] >= 'a' && h[i] <= 'f')))
-            return 0;
-    return h[64] == '\0';
-}
-
 /* Length of the valid UTF-8 sequence at p (at most n bytes available), 0 if it is not one. */
 static size_t utf8_seq(const unsigned char *p, size_t n)
 {
@@ -844,7 +833,7 @@ int store_geometry_put(struct store *s, const char *hash, const char *format, co
     char actual[65];
     int rc;
 
-    if (!is_hex64(hash))
+    if (!sha256_is_hex(hash))
         return fail(err, errlen, STORE_EINVAL, "geometry hash: expected 64 lowercase hex digits");
     if ((rc = check_name(format, "geometry format", err, errlen)) < 0)
         return rc;
@@ -897,7 +886,7 @@ int store_geometry_get(struct store *s, const char *hash, char **content, size_t
 
     *content = NULL;
     *len = 0;
-    if (!is_hex64(hash))
+    if (!sha256_is_hex(hash))
         return fail(err, errlen, STORE_EINVAL, "geometry hash: expected 64 lowercase hex digits");
     sqlite3_bind_text(st, 1, hash, -1, SQLITE_STATIC);
     rc = sqlite3_step(st);
@@ -960,7 +949,7 @@ int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval 
     int rc;
 
     memset(out, 0, sizeof(*out));
-    if (!is_hex64(clone_key))
+    if (!sha256_is_hex(clone_key))
         return fail(err, errlen, STORE_EINVAL, "clone key: expected 64 lowercase hex digits");
     sqlite3_bind_text(st, 1, clone_key, -1, SQLITE_STATIC);
     rc = sqlite3_step(st);
@@ -1013,7 +1002,7 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
     int rc, ok;
 
     *id = 0;
-    if (!is_hex64(e->geometry_hash))
+    if (!sha256_is_hex(e->geometry_hash))
         return fail(err, errlen, STORE_EINVAL, "evaluation: geometry hash: expected 64 hex digits");
     if ((rc = check_name(e->adapter, "evaluation adapter", err, errlen)) < 0 ||
         (rc = check_name(e->mesher_version, "evaluation mesher version", err, errlen)) < 0)
@@ -1029,7 +1018,7 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
      * than the stored parameters (the scheduler adds the oversize edge limit, which changes
      * the raw statistics but is not a mesher parameter). */
     if (e->clone_key) {
-        if (!is_hex64(e->clone_key))
+        if (!sha256_is_hex(e->clone_key))
             return fail(err, errlen, STORE_EINVAL,
                         "evaluation: clone key: expected 64 lowercase hex digits");
         memcpy(key, e->clone_key, sizeof(key));
@@ -1118,7 +1107,7 @@ int store_job_create(struct store *s, const char *project, int priority, const j
     if ((rc = check_name(project, "project", err, errlen)) < 0 ||
         (rc = check_name(adapter, "adapter", err, errlen)) < 0)
         return rc;
-    if (!is_hex64(geometry_hash))
+    if (!sha256_is_hex(geometry_hash))
         return fail(err, errlen, STORE_EINVAL, "job: geometry hash: expected 64 hex digits");
     if (!json_is_object(spec))
         return fail(err, errlen, STORE_EINVAL, "job spec: expected an object");
@@ -1495,7 +1484,7 @@ int store_history_query(struct store *s, const char *geometry_hash, const char *
     int rc;
 
     *array = NULL;
-    if (!is_hex64(geometry_hash))
+    if (!sha256_is_hex(geometry_hash))
         return fail(err, errlen, STORE_EINVAL, "history: geometry hash: expected 64 hex digits");
     if (adapter && (rc = check_name(adapter, "history adapter", err, errlen)) < 0)
         return rc;

@@ -106,6 +106,17 @@ void sha256_digest_hex(const uint8_t digest[32], char hex[65])
     hex[64] = '\0';
 }
 
+int sha256_is_hex(const char *s)
+{
+    int i;
+    if (!s)
+        return 0;
+    for (i = 0; i < 64; i++)
+        if (!((s[i] >= '0' && s[i] <= '9') || (s[i] >= 'a' && s[i] <= 'f')))
+            return 0;
+    return s[64] == '\0';
+}
+
 void sha256_hex(const void *data, size_t len, char hex[65])
 {
     struct sha256 s;

@@ -23,5 +23,7 @@ void sha256_final(struct sha256 *s, uint8_t digest[32]);
 /* The digest of `len` bytes as 64 lowercase hex digits plus NUL. */
 void sha256_hex(const void *data, size_t len, char hex[65]);
 void sha256_digest_hex(const uint8_t digest[32], char hex[65]);
+/* Whether `s` (may be NULL) is exactly 64 lowercase hex digits: the spelling of a digest. */
+int sha256_is_hex(const char *s);
 
 #endif

@@ -40,3 +40,18 @@ Test(sha256, million_a_in_pieces)
     sha256_digest_hex(d, hex);
     cr_expect_str_eq(hex, "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
+
+Test(sha256, is_hex_accepts_only_64_lowercase_hex_digits)
+{
+    char hex[65];
+    sha256_hex("abc", 3, hex);
+    cr_expect(sha256_is_hex(hex));
+    cr_expect(!sha256_is_hex(NULL));
+    cr_expect(!sha256_is_hex(""));
+    hex[10] = 'A'; /* uppercase is another spelling: refused */
+    cr_expect(!sha256_is_hex(hex));
+    hex[10] = 'a';
+    hex[63] = '\0'; /* 63 digits */
+    cr_expect(!sha256_is_hex(hex));
+    cr_expect(!sha256_is_hex("ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad0"));
+}
