@@ -134,6 +134,12 @@ $(BUILD)/tests/%: tests/%.c $(LIBS_PROJECT)
 	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) -lcriterion $(LIBS_GMSH) \
 	    $(LIBS_SYSTEM)
 
+# bench_pool meshes in-process through the gmsh adapter itself, the worker's own code path.
+$(BUILD)/bench/bench_pool: bench/bench_pool.c $(BUILD)/adapters/gmsh.o $(LIBS_PROJECT)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(BUILD)/adapters/gmsh.o $(LIBS_PROJECT) \
+	    $(LIBS_GMSH) $(LIBS_SYSTEM)
+
 $(BUILD)/bench/%: bench/%.c $(LIBS_PROJECT)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) $(LIBS_GMSH) $(LIBS_SYSTEM)

@@ -14,6 +14,8 @@
 
 #include <gmshc.h>
 
+#include "../adapters/adapter.h"
+#include "../adapters/space.h"
 #include "../daemon/pool.h"
 #include "../mesh/mesh.h"
 #include "../mesh/metric.h"
@@ -30,102 +32,63 @@ static double now_ms(void)
     return (double)uv_hrtime() / 1e6;
 }
 
-/* ---- in-process: Gmsh C API, the worker's steps without its process or pipes ---- */
+/* ---- in-process: the gmsh adapter itself (adapters/gmsh.c), as the worker calls it, without
+ * its process, its fork per evaluation or its pipes ---- */
 
-static void gmsh_check(int ierr, const char *what)
+static void *handles[sizeof geometries / sizeof geometries[0]];
+static struct space space;
+static json_t *params; /* every parameter at its default, resolved as the worker resolves it */
+
+static void inproc_init(void)
 {
-    if (ierr) {
-        fprintf(stderr, "bench_pool: gmsh: %s failed\n", what);
+    const struct adapter_param *p;
+    size_t n;
+    char err[512];
+    if (adapter_ops.init(1, (char *[]){"bench_pool", NULL}, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_pool: gmsh adapter: %s\n", err);
+        exit(1);
+    }
+    p = adapter_ops.space(&n);
+    if (space_copy(&space, p, n) != 0 ||
+        space_resolve(&space, NULL, TARGET_SIZE, &params, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_pool: gmsh space: %s\n", err);
         exit(1);
     }
 }
 
-static void gmsh_fixed_options(void)
-{
-    int ierr;
-    gmshOptionSetNumber("General.Terminal", 0, &ierr);
-    gmshOptionSetNumber("General.NumThreads", 1, &ierr);
-    gmshOptionSetNumber("Mesh.MaxNumThreads2D", 1, &ierr);
-}
-
-/* Loads `path` as the worker does: its own model, then every option back to Gmsh's default. */
 static void inproc_load(const char *path, int index)
 {
-    int ierr = 0;
-    char name[32];
-    snprintf(name, sizeof name, "bench-%d", index);
-    gmshModelAdd(name, &ierr);
-    gmsh_check(ierr, "gmshModelAdd");
-    gmshMerge(path, &ierr);
-    gmsh_check(ierr, path);
-    FILE *f = tmpfile();
-    fputs("Delete Options;\n", f);
-    fflush(f);
-    char reset[64];
-    snprintf(reset, sizeof reset, "/proc/self/fd/%d", fileno(f));
-    gmshMerge(reset, &ierr);
-    fclose(f);
-    gmsh_fixed_options();
+    char err[512];
+    if (adapter_ops.load(path, &handles[index], err, sizeof err) != 0) {
+        fprintf(stderr, "bench_pool: %s: %s\n", path, err);
+        exit(1);
+    }
 }
 
-/* Meshes the current model from scratch, converts the surface mesh and scores it. */
-static double inproc_eval(struct metric_workspace *ws, size_t *nelems)
+/* The mesh a previous evaluation left in geometry g's model goes first: a worker's evaluation
+ * child always starts from an unmeshed model. */
+static void inproc_clear(int g)
 {
     int ierr = 0;
+    gmshModelSetCurrent(handles[g], &ierr);
     gmshModelMeshClear(NULL, 0, &ierr);
-    gmshModelMeshGenerate(2, &ierr);
-    gmsh_check(ierr, "gmshModelMeshGenerate");
+}
 
+/* Meshes geometry g through the adapter, then measures and scores it. */
+static double inproc_eval(int g, struct metric_workspace *ws, size_t *nelems)
+{
     struct mesh m;
-    mesh_init(&m);
-    size_t *ntags = NULL, nn = 0, nc = 0, np = 0;
-    double *coord = NULL, *param = NULL;
-    gmshModelMeshGetNodes(&ntags, &nn, &coord, &nc, &param, &np, -1, -1, 0, 0, &ierr);
-    size_t maxtag = 0;
-    for (size_t i = 0; i < nn; i++)
-        maxtag = ntags[i] > maxtag ? ntags[i] : maxtag;
-    uint32_t *index = malloc((maxtag + 1) * sizeof *index);
-    for (size_t i = 0; i < nn; i++)
-        index[ntags[i]] =
-            (uint32_t)mesh_add_node(&m, ntags[i], coord[3 * i], coord[3 * i + 1], coord[3 * i + 2]);
-
-    int *dimtags = NULL;
-    size_t ndimtags = 0;
-    gmshModelGetEntities(&dimtags, &ndimtags, 2, &ierr);
-    for (size_t e = 0; e < ndimtags / 2; e++) {
-        int *types = NULL;
-        size_t ntypes = 0, **etags = NULL, *etags_n = NULL, etags_nn = 0;
-        size_t **enodes = NULL, *enodes_n = NULL, enodes_nn = 0;
-        gmshModelMeshGetElements(&types, &ntypes, &etags, &etags_n, &etags_nn, &enodes,
-                                 &enodes_n, &enodes_nn, 2, dimtags[2 * e + 1], &ierr);
-        for (size_t t = 0; t < ntypes; t++) {
-            int nper = mesh_gmsh_type_nodes(types[t]);
-            for (size_t k = 0; k < etags_n[t]; k++) {
-                uint32_t idx[9];
-                for (int j = 0; j < nper && j < 9; j++)
-                    idx[j] = index[enodes[t][k * (size_t)nper + (size_t)j]];
-                mesh_add_elem(&m, types[t], etags[t][k], dimtags[2 * e + 1], idx);
-            }
-        }
-        for (size_t t = 0; t < etags_nn; t++)
-            gmshFree(etags[t]);
-        for (size_t t = 0; t < enodes_nn; t++)
-            gmshFree(enodes[t]);
-        gmshFree(types);
-        gmshFree(etags);
-        gmshFree(etags_n);
-        gmshFree(enodes);
-        gmshFree(enodes_n);
-    }
-    gmshFree(dimtags);
-    gmshFree(ntags);
-    gmshFree(coord);
-    gmshFree(param);
-    free(index);
-
     struct metric_stats st;
     struct metric_settings s;
     struct metric_score sc;
+    char err[512];
+
+    inproc_clear(g);
+    mesh_init(&m);
+    if (adapter_ops.mesh(handles[g], params, &m, err, sizeof err) != 0) {
+        fprintf(stderr, "bench_pool: mesh: %s\n", err);
+        exit(1);
+    }
     metric_settings_default(&s);
     s.size = TARGET_SIZE;
     if (metric_measure_ws(&m, 0, ws, &st) != 0) {
@@ -142,15 +105,11 @@ static double inproc_eval(struct metric_workspace *ws, size_t *nelems)
 static double inproc_measure(int g, size_t *nelems)
 {
     struct metric_workspace ws = METRIC_WORKSPACE_INIT;
-    int ierr = 0;
-    char name[32];
-    snprintf(name, sizeof name, "bench-%d", g);
-    gmshModelSetCurrent(name, &ierr);
     for (int i = 0; i < N_WARMUP; i++)
-        inproc_eval(&ws, nelems);
+        inproc_eval(g, &ws, nelems);
     double t0 = now_ms();
     for (int i = 0; i < N_EVALS; i++)
-        inproc_eval(&ws, nelems);
+        inproc_eval(g, &ws, nelems);
     double ms = (now_ms() - t0) / N_EVALS;
     metric_workspace_free(&ws);
     return ms;
@@ -161,18 +120,14 @@ static double inproc_measure(int g, size_t *nelems)
  * pipes and no JSON: the cost of that isolation model on its own. */
 static double fork_measure(int g)
 {
-    int ierr = 0;
-    char name[32];
-    snprintf(name, sizeof name, "bench-%d", g);
-    gmshModelSetCurrent(name, &ierr);
-    gmshModelMeshClear(NULL, 0, &ierr); /* the worker's geometry process holds no mesh */
+    inproc_clear(g); /* the worker's geometry process holds no mesh */
     double t0 = now_ms();
     for (int i = 0; i < N_EVALS; i++) {
         pid_t pid = fork();
         if (pid == 0) {
             struct metric_workspace ws = METRIC_WORKSPACE_INIT;
             size_t n;
-            inproc_eval(&ws, &n);
+            inproc_eval(g, &ws, &n);
             _exit(0);
         }
         int st;
@@ -315,10 +270,7 @@ int main(void)
             return 1;
         }
 
-    int ierr = 0;
-    gmshInitialize(0, NULL, 0, &ierr);
-    gmsh_check(ierr, "gmshInitialize");
-    gmsh_fixed_options();
+    inproc_init();
     for (int g = 0; g < 2; g++)
         inproc_load(geo[g], g);
 
@@ -389,6 +341,9 @@ int main(void)
     pool_close(&pool, on_closed);
     uv_run(&loop, UV_RUN_DEFAULT);
     uv_loop_close(&loop);
-    gmshFinalize(&ierr);
+    for (int g = 0; g < 2; g++)
+        adapter_ops.unload(handles[g]);
+    json_decref(params);
+    space_free(&space);
     return 0;
 }
