@@ -11,26 +11,8 @@
 #include <unistd.h>
 
 #include "../proto/jobspec.h"
+#include "support/adapters_fixture.h"
 
-static const char adapters_json[] =
-    "{\"gmsh\": {\"version\": \"4.8.4\", \"formats\": [\"geo\", \"step\", \"msh\"],"
-    " \"parameters\": ["
-    "  {\"name\": \"Mesh.MeshSizeFactor\", \"type\": \"real\", \"min\": 0.05, \"max\": 20,"
-    "   \"default\": 1, \"relative\": true, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.MeshSizeMax\", \"type\": \"real\", \"min\": 0, \"max\": 1e22,"
-    "   \"default\": 1e22, \"relative\": true, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.Smoothing\", \"type\": \"int\", \"min\": 0, \"max\": 20,"
-    "   \"default\": 1, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.Algorithm\", \"type\": \"categorical\", \"values\": [1, 2, 5, 6],"
-    "   \"also_accepted\": [8], \"default\": 6, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.RecombineAll\", \"type\": \"bool\", \"default\": false,"
-    "   \"meaning\": \"\"}]},"
-    " \"netgen\": {\"version\": \"6.2\", \"formats\": [\"in2d\"], \"recommended\":"
-    "  [{\"name\": \"grading\", \"min\": 0.1, \"max\": 0.9}],"
-    " \"parameters\": ["
-    "  {\"name\": \"grading\", \"type\": \"real\", \"min\": 0.01, \"max\": 0.99,"
-    "   \"default\": 0.3, \"relative\": false, \"meaning\": \"\"},"
-    "  {\"name\": \"quad\", \"type\": \"bool\", \"default\": true, \"meaning\": \"\"}]}}";
 
 #define GEO "\"geometry\":{\"format\":\"geo\",\"content\":\"Point(1)={0,0,0};\"}"
 
@@ -41,7 +23,7 @@ static void setup(void)
 {
     char path[PATH_MAX + 32];
     FILE *f;
-    adapters = json_loads(adapters_json, 0, NULL);
+    adapters = json_loads(test_adapters_json, 0, NULL);
     cr_assert_not_null(adapters);
     snprintf(tmpdir, sizeof tmpdir, "/tmp/test_jobspec.XXXXXX");
     cr_assert_not_null(mkdtemp(tmpdir));

@@ -13,6 +13,7 @@
 #include "../mesh/msh.h"
 #include "../mesh/svg.h"
 #include "../mesh/svg_plot.h"
+#include "support/xmllint.h"
 
 /* ---- helpers ---- */
 
@@ -84,32 +85,12 @@ static const char *xml_check(const char *s)
     return depth ? "unclosed element" : roots == 1 ? NULL : "no root element";
 }
 
-/* xmllint --noout on the text, when xmllint is installed (scripts/deps installs it). */
-static void expect_xmllint(const char *text)
-{
-    char path[] = "/tmp/test_svg_XXXXXX", cmd[128];
-    int fd;
-    FILE *f;
-    if (system("command -v xmllint >/dev/null 2>&1") != 0) {
-        cr_log_warn("xmllint not installed (scripts/deps): checked with the built-in checker only");
-        return;
-    }
-    fd = mkstemp(path);
-    cr_assert(fd >= 0);
-    f = fdopen(fd, "w");
-    fputs(text, f);
-    fclose(f);
-    snprintf(cmd, sizeof cmd, "xmllint --noout %s", path);
-    cr_expect_eq(system(cmd), 0, "xmllint refused the SVG (%s)", path);
-    unlink(path);
-}
-
 static void expect_valid_svg(const char *text)
 {
     const char *why = xml_check(text);
     cr_expect_null(why, "not well-formed XML: %s", why ? why : "");
     cr_expect(strstr(text, "<svg xmlns=\"http://www.w3.org/2000/svg\"") != NULL);
-    expect_xmllint(text);
+    expect_xmllint(text, "SVG");
 }
 
 static size_t count(const char *text, const char *needle)

@@ -9,6 +9,7 @@
 
 #include "../mesh/mesh.h"
 #include "../mesh/svg_study.h"
+#include "support/xmllint.h"
 
 static void fill(struct study_map *m, const char *x, const char *y, size_t nx, size_t ny,
                  double xweight)
@@ -111,13 +112,7 @@ Test(svg_study, three_parameter_matrix)
         cr_expect_gt(y[1], y[0]);
         cr_expect_gt(x[2], x[0]);
     }
-    if (system("command -v xmllint >/dev/null 2>&1") == 0) {
-        FILE *f = fopen("/tmp/test_svg_study.svg", "w");
-        fputs(svg, f);
-        fclose(f);
-        cr_expect_eq(system("xmllint --noout /tmp/test_svg_study.svg"), 0);
-        remove("/tmp/test_svg_study.svg");
-    }
+    expect_xmllint(svg, "study SVG");
     free(svg);
 }
 

@@ -10,6 +10,7 @@
 #include "../mesh/mesh.h"
 #include "../mesh/msh.h"
 #include "../mesh/vtu.h"
+#include "support/xmllint.h"
 
 /* The numbers of DataArray `name` (at most max). */
 static size_t data_array(const char *vtu, const char *name, double *out, size_t max)
@@ -46,25 +47,6 @@ static char *write_vtu(const struct mesh *m)
     return buf;
 }
 
-static void expect_xmllint(const char *text)
-{
-    char path[] = "/tmp/test_vtu_XXXXXX", cmd[128];
-    int fd;
-    FILE *f;
-    if (system("command -v xmllint >/dev/null 2>&1") != 0) {
-        cr_log_warn("xmllint not installed (scripts/deps): XML not checked");
-        return;
-    }
-    fd = mkstemp(path);
-    cr_assert(fd >= 0);
-    f = fdopen(fd, "w");
-    fputs(text, f);
-    fclose(f);
-    snprintf(cmd, sizeof cmd, "xmllint --noout %s", path);
-    cr_expect_eq(system(cmd), 0, "xmllint refused the VTU (%s)", path);
-    unlink(path);
-}
-
 Test(vtu, two_quads_a_triangle_and_a_bowtie)
 {
     struct mesh m;
@@ -82,7 +64,7 @@ Test(vtu, two_quads_a_triangle_and_a_bowtie)
     mesh_add_elem(&m, MESH_GMSH_TRI3, 3, 8, t);
     mesh_add_elem(&m, MESH_GMSH_QUAD4, 4, 7, bow);
     vtu = write_vtu(&m);
-    expect_xmllint(vtu);
+    expect_xmllint(vtu, "VTU");
     cr_expect(strstr(vtu, "<VTKFile type=\"UnstructuredGrid\"") != NULL);
     cr_expect(strstr(vtu, "NumberOfPoints=\"9\" NumberOfCells=\"4\"") != NULL);
 
@@ -130,7 +112,7 @@ Test(vtu, bundled_fillet_and_its_cell_count)
     static double v[4096];
     cr_assert_eq(msh_read_file("data/fillet-default.msh", &m, err, sizeof err), 0, "%s", err);
     vtu = write_vtu(&m);
-    expect_xmllint(vtu);
+    expect_xmllint(vtu, "VTU");
     snprintf(want, sizeof want, "NumberOfPoints=\"%zu\" NumberOfCells=\"%zu\"", m.nnodes,
              m.nelems);
     cr_expect(strstr(vtu, want) != NULL, "%s", want);

@@ -14,26 +14,8 @@
 #include "../../ga/ga.h"
 #include "../../proto/jobspec.h"
 #include "../../proto/rpc.h"
+#include "../support/adapters_fixture.h"
 
-static const char fuzz_adapters[] =
-    "{\"gmsh\": {\"version\": \"4.8.4\", \"formats\": [\"geo\", \"step\", \"msh\"],"
-    " \"parameters\": ["
-    "  {\"name\": \"Mesh.MeshSizeFactor\", \"type\": \"real\", \"min\": 0.05, \"max\": 20,"
-    "   \"default\": 1, \"relative\": true, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.MeshSizeMax\", \"type\": \"real\", \"min\": 0, \"max\": 1e22,"
-    "   \"default\": 1e22, \"relative\": true, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.Smoothing\", \"type\": \"int\", \"min\": 0, \"max\": 20,"
-    "   \"default\": 1, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.Algorithm\", \"type\": \"categorical\", \"values\": [1, 2, 5, 6],"
-    "   \"also_accepted\": [8], \"default\": 6, \"meaning\": \"\"},"
-    "  {\"name\": \"Mesh.RecombineAll\", \"type\": \"bool\", \"default\": false,"
-    "   \"meaning\": \"\"}]},"
-    " \"netgen\": {\"version\": \"6.2\", \"formats\": [\"in2d\"], \"recommended\":"
-    "  [{\"name\": \"grading\", \"min\": 0.1, \"max\": 0.9}],"
-    " \"parameters\": ["
-    "  {\"name\": \"grading\", \"type\": \"real\", \"min\": 0.01, \"max\": 0.99,"
-    "   \"default\": 0.3, \"relative\": false, \"meaning\": \"\"},"
-    "  {\"name\": \"quad\", \"type\": \"bool\", \"default\": true, \"meaning\": \"\"}]}}";
 
 static json_t *adapters;
 
@@ -111,7 +93,7 @@ int fuzz_rpc_one(const uint8_t *data, size_t size)
     struct rpc_framer f;
     size_t chunk, off = 0;
 
-    if (!adapters && !(adapters = json_loads(fuzz_adapters, 0, NULL)))
+    if (!adapters && !(adapters = json_loads(test_adapters_json, 0, NULL)))
         abort();
     if (size < 1)
         return 0;

@@ -1,0 +1,28 @@
+/* adapters_fixture.h: a small adapter description in the form jobspec_validate takes
+ * (proto/jobspec.h): a gmsh-like space with every parameter type, relative lengths and an
+ * "also_accepted" categorical value, and a netgen-like one with its own recommended set. Shared
+ * by tests/test_jobspec.c and tests/fuzz/fuzz_rpc.c so the fuzzer explores what the tests pin. */
+#ifndef TESTS_SUPPORT_ADAPTERS_FIXTURE_H
+#define TESTS_SUPPORT_ADAPTERS_FIXTURE_H
+
+static const char test_adapters_json[] =
+    "{\"gmsh\": {\"version\": \"4.8.4\", \"formats\": [\"geo\", \"step\", \"msh\"],"
+    " \"parameters\": ["
+    "  {\"name\": \"Mesh.MeshSizeFactor\", \"type\": \"real\", \"min\": 0.05, \"max\": 20,"
+    "   \"default\": 1, \"relative\": true, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.MeshSizeMax\", \"type\": \"real\", \"min\": 0, \"max\": 1e22,"
+    "   \"default\": 1e22, \"relative\": true, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.Smoothing\", \"type\": \"int\", \"min\": 0, \"max\": 20,"
+    "   \"default\": 1, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.Algorithm\", \"type\": \"categorical\", \"values\": [1, 2, 5, 6],"
+    "   \"also_accepted\": [8], \"default\": 6, \"meaning\": \"\"},"
+    "  {\"name\": \"Mesh.RecombineAll\", \"type\": \"bool\", \"default\": false,"
+    "   \"meaning\": \"\"}]},"
+    " \"netgen\": {\"version\": \"6.2\", \"formats\": [\"in2d\"], \"recommended\":"
+    "  [{\"name\": \"grading\", \"min\": 0.1, \"max\": 0.9}],"
+    " \"parameters\": ["
+    "  {\"name\": \"grading\", \"type\": \"real\", \"min\": 0.01, \"max\": 0.99,"
+    "   \"default\": 0.3, \"relative\": false, \"meaning\": \"\"},"
+    "  {\"name\": \"quad\", \"type\": \"bool\", \"default\": true, \"meaning\": \"\"}]}}";
+
+#endif
