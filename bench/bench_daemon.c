@@ -1,8 +1,12 @@
-/* bench_daemon.c: meshtuned as a client sees it (issue 5): a real daemon on a free loopback
- * port with a temporary state directory, driven over its JSON-RPC line protocol.
- *   1. a job's wall time (job.submit to job.done) against the sum of its meshing times
- *      (evaluations.mesh_ms of the evaluations it meshed, the reference mesh included), read
- *      from the SQLite file after the daemon stopped; target: overhead <= 5% of meshing time;
+/* bench_daemon.c: meshtuned as a client sees it: a real daemon on a free loopback port with a
+ * temporary state directory and an explicit number of Gmsh workers (`--workers N`, default 1),
+ * driven over its JSON-RPC line protocol.
+ *   1. a job's wall time (job.submit to job.done) against the mesher's own time: the sum of
+ *      its meshing times (evaluations.mesh_ms of the evaluations it meshed, the reference mesh
+ *      included, read from the SQLite file after the daemon stopped) divided by the number of
+ *      workers, which is the least wall time N workers could take. overhead = wall / (sum / N)
+ *      - 1, so idle workers (a generation narrower than the pool, the reference mesh that
+ *      runs alone) count as overhead; target <= 5 %;
  *   2. the identical job resubmitted (every candidate a store hit): wall time < 1% of the first;
  *   3. job.get from 100 connections on one libuv loop, one request outstanding per connection,
  *      while another job runs: target >= 10,000 requests/s with p99 < 10 ms.
@@ -32,6 +36,8 @@
 #include <jansson.h>
 #include <sqlite3.h>
 #include <uv.h>
+
+#include "bench_result.h"
 
 #define GEOMETRY "data/fillet.geo"
 #define SEED_MAIN 7
@@ -116,13 +122,23 @@ static char *read_file(const char *path, size_t *len)
 /* ---- the daemon process ---- */
 
 /* Starts $BUILD/meshtuned on 127.0.0.1:0 in the temporary state directory; returns its port. */
-static int daemon_start(const char *build)
+/* Starts meshtuned with a registry that gives the gmsh adapter exactly `workers` instances. */
+static int daemon_start(const char *build, unsigned workers)
 {
-    char bin[512], port_file[128], log[128];
+    char bin[512], port_file[128], log[128], registry[128], worker[512];
     double deadline;
     snprintf(bin, sizeof bin, "%s/meshtuned", build);
     snprintf(port_file, sizeof port_file, "%s/port", state_dir);
     snprintf(log, sizeof log, "%s/daemon.log", state_dir);
+    snprintf(registry, sizeof registry, "%s/adapters.json", state_dir);
+    if (!realpath(build, worker))
+        die("%s: %s", build, strerror(errno));
+    strncat(worker, "/meshtune-worker-gmsh", sizeof worker - strlen(worker) - 1);
+    json_t *reg = json_pack("{s:[{s:s, s:s, s:i}]}", "adapters", "name", "gmsh", "executable",
+                            worker, "instances", (int)workers);
+    if (!reg || json_dump_file(reg, registry, 0) != 0)
+        die("cannot write %s", registry);
+    json_decref(reg);
     daemon_pid = fork();
     if (daemon_pid < 0)
         die("fork: %s", strerror(errno));
@@ -131,7 +147,7 @@ static int daemon_start(const char *build)
         if (!err || !freopen("/dev/null", "w", stdout))
             _exit(127);
         execl(bin, bin, "--state-dir", state_dir, "--listen", "127.0.0.1:0", "--port-file",
-              port_file, (char *)NULL);
+              port_file, "--adapters", registry, (char *)NULL);
         fprintf(stderr, "exec %s: %s\n", bin, strerror(errno));
         _exit(127);
     }
@@ -603,8 +619,26 @@ static const char *verdict(int ok)
     return ok ? "meets target" : "BELOW TARGET";
 }
 
-int main(void)
+static void usage_exit(void)
 {
+    fprintf(stderr, "usage: bench_daemon [--workers N]   (N = 1..64 Gmsh workers, default 1)\n");
+    exit(2);
+}
+
+int main(int argc, char **argv)
+{
+    unsigned workers = 1;
+    for (int i = 1; i < argc; i++) {
+        char *end;
+        if (!strcmp(argv[i], "--workers") && i + 1 < argc) {
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || v < 1 || v > 64)
+                usage_exit();
+            workers = (unsigned)v;
+        } else {
+            usage_exit();
+        }
+    }
     const char *build = getenv("BUILD") && *getenv("BUILD") ? getenv("BUILD") : "build";
     char *geo = read_file(GEOMETRY, NULL), dbpath[128], load_state[32];
     struct client c;
@@ -622,7 +656,7 @@ int main(void)
         die("mkdtemp: %s", strerror(errno));
     }
     signal(SIGPIPE, SIG_IGN);
-    port = daemon_start(build);
+    port = daemon_start(build, workers);
     client_open(&c, port);
     r = client_call(&c, "server.info", NULL);
     printf("bench_daemon: meshtuned %s on 127.0.0.1:%d, %lld worker(s), %s, fast preset, "
@@ -669,9 +703,12 @@ int main(void)
     sqlite3_close(db);
 
     {
-        double overhead = (first.wall_ms - mm.mesh_ms) / mm.mesh_ms;
+        /* The least wall time `workers` workers could take is the mesher's time divided among
+         * them; anything above it (idle workers included) is overhead. */
+        double floor_ms = mm.mesh_ms / workers;
+        double overhead = first.wall_ms / floor_ms - 1;
         double resub = again.wall_ms / first.wall_ms;
-        double busy = mm.mesh_ms + mm.timeout_ms, rest = first.wall_ms - busy;
+        double busy = (mm.mesh_ms + mm.timeout_ms) / workers, rest = first.wall_ms - busy;
         printf("job %lld: %lld meshes + %lld cached + %lld GA clones, %lld failures, "
                "%lld generations, best %.4f\n",
                (long long)first.id, (long long)first.meshes, (long long)first.cached,
@@ -681,18 +718,18 @@ int main(void)
                "without mesh_ms); sum mesh_ms %.1f ms\n",
                mm.evals, mm.ok, mm.null_ms, mm.mesh_ms);
         printf("  wall time submit -> job.done %.1f ms\n", first.wall_ms);
-        printf("  daemon overhead (wall - sum mesh_ms) / sum mesh_ms = %.2f%%; target <= %.0f%%: "
+        printf("  overhead wall / (sum mesh_ms / %u workers) - 1 = %.2f%%; target <= %.0f%%: "
                "%.2fx of target, %s\n",
-               100 * overhead, 100 * TARGET_OVERHEAD, overhead / TARGET_OVERHEAD,
+               workers, 100 * overhead, 100 * TARGET_OVERHEAD, overhead / TARGET_OVERHEAD,
                verdict(overhead <= TARGET_OVERHEAD));
         printf("  of which: %lld timed-out attempts = %.1f ms of mesher time stored as mesh_ms 0; "
                "%lld other failures; scoring (score_ms) %.1f ms\n",
                mm.timeouts, mm.timeout_ms, mm.other_failures, mm.score_ms);
-        printf("  counting timed-out attempts as meshing: (wall - mesh - timeouts) / (mesh + "
-               "timeouts) = %.2f%% (%.1f ms, %.2f ms per evaluation; %.2f%% of the ok meshes' "
+        printf("  counting timed-out attempts as meshing: (wall - (mesh + timeouts) / N) / ((mesh + "
+               "timeouts) / N) = %.2f%% (%.1f ms, %.2f ms per evaluation; %.2f%% of the ok meshes' "
                "time); %.2fx of target, %s\n",
                100 * rest / busy, first.wall_ms - busy, (first.wall_ms - busy) / (double)mm.evals,
-               100 * rest / mm.mesh_ms, rest / busy / TARGET_OVERHEAD,
+               100 * rest / floor_ms, rest / busy / TARGET_OVERHEAD,
                verdict(rest / busy <= TARGET_OVERHEAD));
         printf("  daemon process CPU during the job %.1f ms (%.2f ms per evaluation); the rest of "
                "the gap is outside the daemon process (worker, evaluation child, pipes, CPU "
@@ -723,6 +760,18 @@ int main(void)
                verdict(lr.p99_ms < TARGET_P99_MS));
         printf("daemon stopped on SIGTERM with exit status %d%s\n", rc,
                rc == 0 ? "" : " (expected 0)");
+        char name[96];
+        snprintf(name, sizeof name, "daemon overhead over the mesher, %u worker(s)", workers);
+        bench_result(name, "<= 5 %", overhead <= TARGET_OVERHEAD ? BENCH_MET : BENCH_MISSED,
+                     "%.1f %%", 100 * overhead);
+        bench_result("identical resubmission / original", "< 1 %",
+                     resub < TARGET_RESUBMIT && again.meshes == 0 ? BENCH_MET : BENCH_MISSED,
+                     "%.2f %%", 100 * resub);
+        bench_result("job.get rate, 100 connections, job running", ">= 10000/s",
+                     lr.rps >= TARGET_RPS && lr.errors == 0 ? BENCH_MET : BENCH_MISSED, "%.0f/s",
+                     lr.rps);
+        bench_result("job.get p99, 100 connections, job running", "< 10 ms",
+                     lr.p99_ms < TARGET_P99_MS ? BENCH_MET : BENCH_MISSED, "%.2f ms", lr.p99_ms);
     }
     free(geo);
     cleanup();

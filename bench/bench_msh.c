@@ -3,7 +3,12 @@
  * Writes the mesh with our own writer as binary and ASCII MSH 4.1 into a temporary directory,
  * then times, best of a few runs each: a plain read() of the file into a fresh buffer,
  * msh_read_file(), and metric_measure() on the mesh read. Prints elements/s and the parse to
- * plain-read ratio; the issue's target is binary parse <= 3x a plain read.
+ * plain-read ratio.
+ *
+ * The baseline is the read into a huge-page buffer: msh_read_file advises its own buffer the
+ * same way, so the two pay the same page faults and the ratio is the parser's own cost. The
+ * targets: binary parse <= 3x that read; scoring >= 10 M elements/s on one core (warm: the
+ * mesh was just parsed, so its arrays are in cache as far as they fit).
  */
 #include <fcntl.h>
 #include <stdio.h>
@@ -16,9 +21,12 @@
 
 #include "../mesh/metric.h"
 #include "../mesh/msh.h"
+#include "bench_result.h"
 
 #define GRID 1000
 #define RUNS 5
+#define TARGET_PARSE_RATIO 3.0
+#define TARGET_SCORE_RATE 10e6
 
 static double now(void)
 {
@@ -87,7 +95,7 @@ static double plain_read(const char *path, int huge, size_t *bytes)
     return now() - t0;
 }
 
-static int bench_file(const char *label, const char *path, size_t nelems)
+static int bench_file(const char *label, const char *path, size_t nelems, int binary)
 {
     double best_plain = 1e30, best_huge = 1e30, best_parse = 1e30, best_score = 1e30;
     char err[512];
@@ -127,11 +135,25 @@ static int bench_file(const char *label, const char *path, size_t nelems)
     printf("%s (%.1f MB)\n"
            "  plain read()         %8.1f ms   (into a huge-page buffer: %.1f ms)\n"
            "  msh_read_file        %8.1f ms   %6.2f M elements/s parsed\n"
-           "  parse / plain read   %8.2fx     (vs the huge-page read: %.2fx; target <= 3x)\n"
+           "  parse / plain read   %8.2fx     (vs the huge-page read, the baseline: %.2fx)\n"
            "  metric_measure       %8.1f ms   %6.2f M elements/s scored\n",
            label, bytes / 1e6, 1e3 * best_plain, 1e3 * best_huge, 1e3 * best_parse,
            nelems / best_parse / 1e6, best_parse / best_plain, best_parse / best_huge,
            1e3 * best_score, nelems / best_score / 1e6);
+    double ratio = best_parse / best_huge, rate = nelems / best_score;
+    if (binary) {
+        printf("  verdict: binary parse %.2fx the huge-page read, target <= %.0fx: %s\n", ratio,
+               TARGET_PARSE_RATIO, ratio <= TARGET_PARSE_RATIO ? "met" : "missed");
+        bench_result("msh binary parse / huge-page read", "<= 3x",
+                     ratio <= TARGET_PARSE_RATIO ? BENCH_MET : BENCH_MISSED, "%.2fx", ratio);
+        printf("  verdict: scoring %.2f M elements/s, target >= %.0f M/s: %s\n", rate / 1e6,
+               TARGET_SCORE_RATE / 1e6, rate >= TARGET_SCORE_RATE ? "met" : "missed");
+        bench_result("metric_measure, warm", ">= 10 M elements/s",
+                     rate >= TARGET_SCORE_RATE ? BENCH_MET : BENCH_MISSED, "%.2f M elements/s",
+                     rate / 1e6);
+    } else {
+        bench_result("msh ascii parse / huge-page read", NULL, BENCH_INFO, "%.2fx", ratio);
+    }
     return 0;
 }
 
@@ -158,7 +180,8 @@ int main(void)
     }
     printf("bench_msh: %d x %d quads (%zu elements, %zu nodes), best of %d\n", GRID, GRID,
            m.nelems, m.nnodes, RUNS);
-    if (bench_file("binary 4.1", bin, m.nelems) < 0 || bench_file("ascii 4.1", ascii, m.nelems) < 0)
+    if (bench_file("binary 4.1", bin, m.nelems, 1) < 0 ||
+        bench_file("ascii 4.1", ascii, m.nelems, 0) < 0)
         goto out;
     rc = 0;
 out:
