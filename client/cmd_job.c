@@ -6,6 +6,7 @@
 #include <errno.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #define CONNECT_HELP                                                                           \
     "  --connect HOST:PORT|unix:PATH   daemon address ($MESHTUNE_CONNECT, default "           \
@@ -405,12 +406,35 @@ static void print_result(const json_t *r)
     }
 }
 
-static int write_mesh(const char *path, const json_t *r)
+/* The mesh format a file name asks for: "msh" or "vtu" by its extension (any case), or NULL
+ * after a message naming the option and the extension. */
+static const char *mesh_format_of(const char *opt, const char *path)
 {
-    const json_t *content = json_object_get(json_object_get(r, "mesh"), "content");
+    const char *slash = strrchr(path, '/'), *dot = strrchr(path, '.');
+    if (dot && (!slash || dot > slash)) {
+        if (!strcasecmp(dot, ".msh"))
+            return "msh";
+        if (!strcasecmp(dot, ".vtu"))
+            return "vtu";
+    }
+    fprintf(stderr, "meshtune result: %s %s: the file name must end in .msh (MSH 4.1) or .vtu "
+            "(VTK XML, for ParaView)\n", opt, path);
+    return NULL;
+}
+
+/* Writes r[field].content to path. A mesh the daemon does not have is reported with the
+ * daemon's note (field + "_note"). */
+static int write_mesh(const char *path, const json_t *r, const char *field)
+{
+    const json_t *content = json_object_get(json_object_get(r, field), "content");
+    char note_key[64];
     FILE *f;
     if (!json_is_string(content)) {
-        fprintf(stderr, "meshtune result: the daemon sent no mesh\n");
+        snprintf(note_key, sizeof note_key, "%s_note", field);
+        const char *note = json_string_value(json_object_get(r, note_key));
+        fprintf(stderr, "meshtune result: the daemon sent no %s%s%s\n",
+                strcmp(field, "mesh") ? "default mesh" : "mesh", note ? ": " : "",
+                note ? note : "");
         return EXIT_DAEMON;
     }
     if (!(f = fopen(path, "wb"))) {
@@ -427,25 +451,34 @@ static int write_mesh(const char *path, const json_t *r)
 
 int cmd_result(int argc, char **argv)
 {
-    static const char usage[] = "meshtune result JOB [--mesh OUT.msh] [--connect ADDR] [--json]";
+    static const char usage[] = "meshtune result JOB [--mesh OUT.msh|OUT.vtu] "
+                                "[--default-mesh OUT.msh|OUT.vtu] [--connect ADDR] [--json]";
     struct client_opts o = {0};
     struct rpc_client c;
     json_t *r = NULL;
-    const char *mesh = NULL;
+    const char *mesh = NULL, *dmesh = NULL, *mesh_fmt = NULL, *dmesh_fmt = NULL;
     char **rest = calloc((size_t)argc + 1, sizeof *rest);
     int n = 0, rc;
     long long job;
 
     if (wants_help(argc, argv)) {
         printf("usage: %s\n  prints the default mesh's score next to the best one and the best "
-               "parameters;\n  --mesh writes the best mesh (MSH 4.1)\n  exit 5 if the job failed "
+               "parameters;\n  --mesh writes the best mesh, --default-mesh the mesher-default one, as MSH 4.1 "
+               "(.msh)\n  or VTK XML (.vtu) by the file's extension\n  exit 5 if the job failed "
                "or was cancelled\n" CONNECT_HELP, usage);
         free(rest);
         return EXIT_OK;
     }
     for (int i = 0; i < argc; i++) {
         if (i > 0 && client_opt_is(argv[i], "--mesh")) {
-            if (!(mesh = client_opt_value("result", argc, argv, &i))) {
+            if (!(mesh = client_opt_value("result", argc, argv, &i)) ||
+                !(mesh_fmt = mesh_format_of("--mesh", mesh))) {
+                free(rest);
+                return EXIT_USAGE;
+            }
+        } else if (i > 0 && client_opt_is(argv[i], "--default-mesh")) {
+            if (!(dmesh = client_opt_value("result", argc, argv, &i)) ||
+                !(dmesh_fmt = mesh_format_of("--default-mesh", dmesh))) {
                 free(rest);
                 return EXIT_USAGE;
             }
@@ -461,20 +494,31 @@ int cmd_result(int argc, char **argv)
         return rc;
     json_t *params = json_pack("{s:I}", "job", (json_int_t)job);
     if (mesh)
-        json_object_set_new(params, "mesh", json_string("msh"));
+        json_object_set_new(params, "mesh", json_string(mesh_fmt));
+    if (dmesh)
+        json_object_set_new(params, "default_mesh", json_string(dmesh_fmt));
     rc = client_call("result", &c, "job.result", params, &r);
     if (rc == EXIT_OK) {
         const char *state = json_string_value(json_object_get(r, "state"));
+        int drc = EXIT_OK;
         if (mesh)
-            rc = write_mesh(mesh, r);
+            rc = write_mesh(mesh, r, "mesh");
+        if (dmesh)
+            drc = write_mesh(dmesh, r, "default_mesh");
         if (o.json) {
-            json_object_del(r, "mesh"); /* written to the file, not the terminal */
+            json_object_del(r, "mesh"); /* written to the files, not the terminal */
+            json_object_del(r, "default_mesh");
             client_print_json(r);
         } else {
             print_result(r);
             if (mesh && rc == EXIT_OK)
                 printf("\nbest mesh written to %s\n", mesh);
+            if (dmesh && drc == EXIT_OK)
+                printf("%sdefault mesh written to %s\n", mesh && rc == EXIT_OK ? "" : "\n",
+                       dmesh);
         }
+        if (rc == EXIT_OK)
+            rc = drc;
         if (rc == EXIT_OK && state && (!strcmp(state, "failed") || !strcmp(state, "cancelled")))
             rc = EXIT_JOB;
     } else if (rc == EXIT_DAEMON) {

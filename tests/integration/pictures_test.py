@@ -92,7 +92,30 @@ def case_cli_render_plot_compare(d):
     assert d.cli("render", "4242", check=False).returncode == 4
 
 
-CASES = [case_vtu_default_mesh_and_trajectory, case_cli_render_plot_compare]
+def case_cli_result_writes_the_format_its_extension_names(d):
+    c = d.client()
+    job = str(short_job(c))
+    best_vtu = os.path.join(d.state, "best.VTU")
+    dflt_msh = os.path.join(d.state, "default.msh")
+    r = d.cli("result", job, "--mesh", best_vtu, "--default-mesh", dflt_msh)
+    assert "best mesh written to " + best_vtu in r.stdout, r.stdout
+    assert "default mesh written to " + dflt_msh in r.stdout, r.stdout
+    res = c.result("job.result", {"job": int(job), "mesh": "vtu", "default_mesh": "msh"})
+    with open(best_vtu) as f:
+        vtu = f.read()
+    assert vtu == res["mesh"]["content"] and ET.fromstring(vtu).tag == "VTKFile", vtu[:80]
+    with open(dflt_msh) as f:
+        assert f.read() == res["default_mesh"]["content"]
+    # An extension that names no format is refused before anything is asked or written.
+    bad = os.path.join(d.state, "best.stl")
+    e = d.cli("result", job, "--mesh", bad, check=False)
+    assert e.returncode == 1 and "--mesh" in e.stderr and ".vtu" in e.stderr, (e.returncode,
+                                                                             e.stderr)
+    assert not os.path.exists(bad)
+
+
+CASES = [case_vtu_default_mesh_and_trajectory, case_cli_render_plot_compare,
+         case_cli_result_writes_the_format_its_extension_names]
 
 
 def main():
