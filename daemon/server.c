@@ -5,6 +5,13 @@
  * (conn_close_after_write) and the server closes it once its output is flushed. Every buffer a
  * peer can grow is bounded: the framer holds at most max_line bytes, and output that a peer
  * does not read is capped at max_output, past which the connection is closed.
+ *
+ * A connection the server ends on its own account (over max_connections, shutting down) gets
+ * its last line delivered: closing a socket whose peer has sent data we never read makes the
+ * kernel answer with a reset, and a reset can destroy the line in the peer's buffer before it
+ * is read. So such a connection "lingers": its output is flushed, its write side shut down
+ * (FIN), and what the peer still sends is read and discarded until it closes, for at most
+ * LINGER_MS, then it is closed.
  */
 #include "server.h"
 
@@ -17,6 +24,8 @@
 #include "../proto/rpc.h"
 #include "config.h"
 #include "methods.h"
+
+#define LINGER_MS 2000
 
 struct listener {
     union {
@@ -42,6 +51,9 @@ struct conn {
     int needs_auth, authed;
     int closing;          /* uv_close called */
     int close_after_write;
+    int lingering;        /* shut down after its last line; reads are discarded */
+    uint64_t linger_until;  /* uv_now deadline of a lingering connection */
+    uv_shutdown_t shutdown_req;
     size_t unsent;        /* bytes handed to uv_write and not yet written */
     void *user;
     struct conn *prev, *next;
@@ -58,6 +70,8 @@ struct server {
     size_t nconns;
     int port;
     int closing;
+    uv_timer_t linger_timer; /* closes lingering connections past their deadline */
+    int linger_timer_open;
     void (*closed_cb)(void *data);
     void *closed_data;
     void (*conn_hook)(struct conn *c, void *data);
@@ -70,8 +84,24 @@ struct write_req {
     size_t len;
 };
 
+static void linger_timer_closed(uv_handle_t *h)
+{
+    struct server *s = h->data;
+    s->linger_timer_open = 0;
+    if (s->closing && s->open_listeners == 0 && s->nconns == 0 && s->closed_cb) {
+        void (*cb)(void *) = s->closed_cb;
+        s->closed_cb = NULL;
+        cb(s->closed_data);
+    }
+}
+
 static void maybe_closed(struct server *s)
 {
+    if (s->closing && s->open_listeners == 0 && s->nconns == 0 && s->linger_timer_open) {
+        if (!uv_is_closing((uv_handle_t *)&s->linger_timer))
+            uv_close((uv_handle_t *)&s->linger_timer, linger_timer_closed);
+        return;
+    }
     if (s->closing && s->open_listeners == 0 && s->nconns == 0 && s->closed_cb) {
         void (*cb)(void *) = s->closed_cb;
         s->closed_cb = NULL;
@@ -108,6 +138,8 @@ static void conn_close(struct conn *c)
     uv_close(&c->h.handle, conn_on_close);
 }
 
+static void conn_linger(struct conn *c);
+
 static void on_write(uv_write_t *req, int status)
 {
     struct write_req *w = (struct write_req *)req;
@@ -115,8 +147,10 @@ static void on_write(uv_write_t *req, int status)
     c->unsent -= w->len;
     free(w->buf);
     free(w);
-    if (status < 0 || (c->close_after_write && c->unsent == 0))
+    if (status < 0)
         conn_close(c);
+    else if (c->close_after_write && c->unsent == 0)
+        conn_linger(c);
 }
 
 void conn_send(struct conn *c, char *line, size_t len)
@@ -126,7 +160,7 @@ void conn_send(struct conn *c, char *line, size_t len)
 
     if (!line)
         return;
-    if (c->closing) {
+    if (c->closing || c->lingering) {
         free(line);
         return;
     }
@@ -196,6 +230,53 @@ size_t server_connections(const struct server *s)
     return s->nconns;
 }
 
+static void on_linger_timer(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    uint64_t now = uv_now(s->loop), next = 0;
+    struct conn *c, *nc;
+    for (c = s->conns; c; c = nc) {
+        nc = c->next;
+        if (!c->lingering || c->closing)
+            continue;
+        if (now >= c->linger_until)
+            conn_close(c);
+        else if (!next || c->linger_until < next)
+            next = c->linger_until;
+    }
+    if (next)
+        uv_timer_start(&s->linger_timer, on_linger_timer, next - now, 0);
+}
+
+static void on_shutdown(uv_shutdown_t *req, int status)
+{
+    struct conn *c = req->data;
+    if (status < 0)
+        conn_close(c); /* the peer is gone already */
+}
+
+static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf);
+static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf);
+
+/* Its output is flushed: end the connection without a reset (see the top). */
+static void conn_linger(struct conn *c)
+{
+    struct server *s = c->srv;
+    if (c->closing || c->lingering)
+        return;
+    c->lingering = 1;
+    c->linger_until = uv_now(s->loop) + LINGER_MS;
+    c->shutdown_req.data = c;
+    if (!uv_is_readable(&c->h.stream) ||
+        (uv_read_start(&c->h.stream, on_alloc, on_read) < 0 && !uv_is_active(&c->h.handle)) ||
+        uv_shutdown(&c->shutdown_req, &c->h.stream, on_shutdown) < 0 || !s->linger_timer_open) {
+        conn_close(c);
+        return;
+    }
+    if (!uv_is_active((uv_handle_t *)&s->linger_timer))
+        uv_timer_start(&s->linger_timer, on_linger_timer, LINGER_MS, 0);
+}
+
 static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
 {
     (void)h;
@@ -226,7 +307,7 @@ static void handle_line(struct conn *c, const char *line, size_t len)
         free(out); /* a notification gets no answer, not even an error */
     rpc_request_free(&req);
     if (c->close_after_write && c->unsent == 0)
-        conn_close(c);
+        conn_linger(c);
 }
 
 static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf)
@@ -234,9 +315,11 @@ static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf)
     struct conn *c = stream->data;
     size_t off = 0;
 
-    if (nread < 0) {
+    if (nread < 0 || c->lingering) {
+        /* A lingering connection's input is read only to be discarded (see the top). */
         free(buf->base);
-        conn_close(c);
+        if (nread < 0)
+            conn_close(c);
         return;
     }
     while (off < (size_t)nread && !c->closing && !c->close_after_write) {
@@ -307,11 +390,13 @@ static void on_connection(uv_stream_t *server, int status)
         char msg[96];
         snprintf(msg, sizeof msg, "too many connections (limit %zu)",
                  s->cfg->limits.max_connections);
-        conn_send(c, rpc_error_line(NULL, RPC_LIMIT_EXCEEDED, msg,
+        /* The line first, then its length: both as conn_send's arguments would read n in an
+         * unspecified order (gcc reads it first, and sent nothing). */
+        char *line = rpc_error_line(NULL, RPC_LIMIT_EXCEEDED, msg,
                                     json_pack("{s:s, s:I}", "limit", "max_connections", "max",
                                               (json_int_t)s->cfg->limits.max_connections),
-                                    &n),
-                  n);
+                                    &n);
+        conn_send(c, line, n);
         conn_close_after_write(c);
         return;
     }
@@ -417,6 +502,10 @@ int server_start(struct server **out, uv_loop_t *loop, const struct daemon_confi
     s->loop = loop;
     s->cfg = cfg;
     s->m = m;
+    if (uv_timer_init(loop, &s->linger_timer) == 0) {
+        s->linger_timer.data = s;
+        s->linger_timer_open = 1; /* without it, connections close at once, as before */
+    }
     s->listeners = calloc(cfg->nlisten ? cfg->nlisten : 1, sizeof(*s->listeners));
     if (!s->listeners) {
         free(s);
@@ -457,9 +546,21 @@ void server_close(struct server *s, void (*cb)(void *data), void *data)
     s->closed_cb = cb;
     s->closed_data = data;
     server_stop_listening(s);
+    /* Every client learns why its connection ends: one -32006 line (id null), delivered
+     * before the connection closes (lingering, at most LINGER_MS). */
     for (c = s->conns; c; c = next) {
+        size_t n = 0;
         next = c->next;
-        conn_close(c);
+        if (c->closing || c->lingering)
+            continue;
+        char *line = rpc_error_line(NULL, RPC_SHUTTING_DOWN, "the server is shutting down",
+                                    NULL, &n);
+        conn_send(c, line, n);
+        if (c->closing)
+            continue;
+        conn_close_after_write(c);
+        if (c->unsent == 0)
+            conn_linger(c);
     }
     maybe_closed(s);
 }

@@ -30,8 +30,9 @@ int server_port(const struct server *s);
 
 /* Stops accepting; open connections stay until server_close. */
 void server_stop_listening(struct server *s);
-/* Closes every connection and listener; `cb` runs when every handle is closed, after which
- * server_free releases the memory. */
+/* Closes every listener and connection: each open connection first gets one -32006 "shutting
+ * down" error line (id null), delivered before it closes (at most 2 s later). `cb` runs when
+ * every handle is closed, after which server_free releases the memory. */
 void server_close(struct server *s, void (*cb)(void *data), void *data);
 void server_free(struct server *s);
 

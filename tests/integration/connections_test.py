@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""How meshtuned ends a connection on its own account, as a client sees it: the connection over
+max_connections and every connection at shutdown get one error line (-32002, -32006) that the
+client can read, even when it had already sent a request the daemon never read — not a reset.
+Prints one line per case and "connections: N passed, M failed" (scripts/run-tests adds it up).
+"""
+import json
+import os
+import signal
+import socket
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from daemon_test import Daemon, run_cases  # noqa: E402
+
+
+def read_line(sock, timeout=10):
+    sock.settimeout(timeout)
+    buf = b""
+    while not buf.endswith(b"\n"):
+        chunk = sock.recv(65536)
+        if not chunk:
+            break
+        buf += chunk
+    return buf
+
+
+def eof_follows(sock, timeout=10):
+    sock.settimeout(timeout)
+    return sock.recv(4096) == b""
+
+
+def connect(d):
+    return socket.create_connection(("127.0.0.1", d.port), timeout=10)
+
+
+def limited_daemon(limit):
+    d = Daemon()
+    conf = os.path.join(d.state, "meshtuned.json")
+    with open(conf, "w") as f:
+        json.dump({"limits": {"max_connections": limit}}, f)
+    d.extra = ["--config", conf]
+    return d
+
+
+def case_connection_over_the_limit_reads_its_error(d):
+    d.cleanup()
+    d2 = limited_daemon(2)
+    try:
+        d2.start()
+        keep = [connect(d2), connect(d2)]
+        for s in keep:  # make sure both are accepted before the third arrives
+            s.sendall(b'{"jsonrpc":"2.0","id":1,"method":"server.info"}\n')
+            assert b'"result"' in read_line(s)
+        over = connect(d2)
+        # The request arrives before the daemon decides, and is never read by it.
+        over.sendall(b'{"jsonrpc":"2.0","id":7,"method":"server.info"}\n' * 50)
+        line = read_line(over)
+        err = json.loads(line)
+        assert err["error"]["code"] == -32002 and err["id"] is None, err
+        assert err["error"]["data"]["limit"] == "max_connections", err
+        assert eof_follows(over), "the connection over the limit must be closed"
+        over.close()
+        # The two within the limit are served as before.
+        keep[0].sendall(b'{"jsonrpc":"2.0","id":2,"method":"server.info"}\n')
+        assert b'"result"' in read_line(keep[0])
+        for s in keep:
+            s.close()
+    finally:
+        d2.cleanup()
+
+
+def case_shutdown_tells_every_connection(d):
+    idle, busy = connect(d), connect(d)
+    idle.sendall(b'{"jsonrpc":"2.0","id":1,"method":"server.info"}\n')
+    assert b'"result"' in read_line(idle)
+    busy.sendall(b'{"jsonrpc":"2.0","id":1,"method":"server.info"}\n')
+    assert b'"result"' in read_line(busy)
+    d.proc.send_signal(signal.SIGTERM)
+    time.sleep(0.05)
+    # A client that keeps sending while the daemon stops still reads why it was dropped.
+    try:
+        busy.sendall(b'{"jsonrpc":"2.0","id":2,"method":"job.list"}\n' * 20)
+    except OSError:
+        pass
+    for s in (idle, busy):
+        got = []
+        for _ in range(30):
+            line = read_line(s)
+            if not line:
+                break
+            got.append(json.loads(line))
+            if got[-1].get("error", {}).get("code") == -32006:
+                break
+        assert any(m.get("error", {}).get("code") == -32006 and m.get("id") is None
+                   for m in got), got
+        s.close()
+    rc = d.proc.wait(30)  # the SIGTERM above; a second one would not be an operator's stop
+    assert rc == 0, "meshtuned exited with %s" % rc
+
+
+CASES = [case_connection_over_the_limit_reads_its_error, case_shutdown_tells_every_connection]
+
+
+def main():
+    return run_cases("connections", CASES, sys.argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
