@@ -434,10 +434,18 @@ static int listen_tcp(struct server *s, struct listener *l, const char *addr, ch
     }
     if (!strcmp(host, "localhost"))
         strcpy(host, "127.0.0.1");
-    port = atoi(colon + 1);
-    if (port < 0 || port > 65535) {
-        snprintf(err, errlen, "listen %s: bad port", addr);
-        return UV_EINVAL;
+    {
+        char *end;
+        long v;
+        errno = 0;
+        v = strtol(colon + 1, &end, 10);
+        if (errno || *end || end == colon + 1 || v < 0 || v > 65535 || colon[1] == '+' ||
+            colon[1] == '-' || colon[1] == ' ') {
+            snprintf(err, errlen, "listen %s: the port must be a number 0..65535 (0: any free "
+                     "port), not '%s'", addr, colon + 1);
+            return UV_EINVAL;
+        }
+        port = (int)v;
     }
     if (uv_ip4_addr(host, port, (struct sockaddr_in *)&ss) != 0 &&
         uv_ip6_addr(host, port, (struct sockaddr_in6 *)&ss) != 0) {

@@ -100,7 +100,20 @@ def case_shutdown_tells_every_connection(d):
     assert rc == 0, "meshtuned exited with %s" % rc
 
 
-CASES = [case_connection_over_the_limit_reads_its_error, case_shutdown_tells_every_connection]
+def case_a_bad_listen_port_is_refused(d):
+    import subprocess
+    from daemon_test import ENV, MESHTUNED
+    d.cleanup()  # its own state directory is locked by the running daemon
+    os.makedirs(d.state, exist_ok=True)
+    for bad in ("127.0.0.1:abc", "127.0.0.1:99999", "127.0.0.1:80x", "127.0.0.1:-1"):
+        r = subprocess.run([MESHTUNED, "--state-dir", d.state, "--listen", bad],
+                           capture_output=True, text=True, env=ENV, timeout=60)
+        assert r.returncode == 1 and ("listen %s: the port must be a number" % bad) in r.stderr, \
+            (bad, r.returncode, r.stderr)
+
+
+CASES = [case_connection_over_the_limit_reads_its_error, case_shutdown_tells_every_connection,
+         case_a_bad_listen_port_is_refused]
 
 
 def main():
