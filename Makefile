@@ -194,7 +194,14 @@ install: all
 	    $(DESTDIR)$(SYSTEMDUNITDIR)
 	install -m 755 $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS) $(DESTDIR)$(PREFIX)/bin/
 	cp -r data/. $(DESTDIR)$(PREFIX)/share/meshtune/
-	install -m 644 README.md proto/PROTOCOL.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/
+	install -d $(DESTDIR)$(PREFIX)/share/doc/meshtune/proto \
+	    $(DESTDIR)$(PREFIX)/share/doc/meshtune/adapters $(DESTDIR)$(PREFIX)/share/doc/meshtune/ga
+	install -m 644 README.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/
+	install -m 644 proto/PROTOCOL.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/proto/
+	install -m 644 adapters/PROTOCOL.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/adapters/
+	install -m 644 ga/README.md $(DESTDIR)$(PREFIX)/share/doc/meshtune/ga/
+	cp -r docs $(DESTDIR)$(PREFIX)/share/doc/meshtune/
+	cp -r adapters/examples $(DESTDIR)$(PREFIX)/share/meshtune/
 	sed -e 's|/usr/local|$(PREFIX)|g' -e 's|/etc/meshtune|$(SYSCONFDIR)/meshtune|g' \
 	    systemd/meshtuned.service > $(DESTDIR)$(SYSTEMDUNITDIR)/meshtuned.service
 	[ -e $(DESTDIR)$(SYSCONFDIR)/meshtune/meshtuned.json ] || \
