@@ -120,7 +120,7 @@ static int bench_file(const char *label, const char *path, size_t nelems, int bi
             fprintf(stderr, "%s: read %zu elements, expected %zu\n", path, m.nelems, nelems);
             return -1;
         }
-        /* Scoring: the lead's metric on the mesh just read. */
+        /* Scoring: the metric on the mesh just read. */
         if (metric_measure(&m, 0, &st) != 0) {
             fprintf(stderr, "%s: metric_measure failed\n", path);
             return -1;

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """bench/bench_slurm.py: the price of the Slurm launcher. Runs the same optimization (data/fillet.geo,
-the "medium" GA preset, seed 7) through a real meshtuned twice on this machine: once with 2 local
+the "medium" GA preset, seed 7) through a real meshtuned twice on the local host: once with 2 local
 gmsh workers, once with 2 workers started as `srun` job steps on the single-node cluster of
 scripts/slurm-local (geometry shipped over the pipe, meshes returned inline, as on a real
 multi-node cluster). Prints meshes per second for each and the ratio slurm/local.

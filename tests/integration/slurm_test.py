@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Integration tests of meshtuned with its gmsh workers running as Slurm job steps, on the
-single-node cluster scripts/slurm-local starts on this machine (root only).
+single-node cluster scripts/slurm-local starts on the local host (root only).
 
 - a full job whose workers are all `srun` steps gives the same result as the local pool;
 - a worker step cancelled with `scancel` mid-job is recovered: the evaluation is re-queued and
