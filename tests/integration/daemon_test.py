@@ -495,10 +495,16 @@ CASES = [
 ]
 
 
+class Skip(Exception):
+    """Raised by a case that cannot run here (a missing kernel feature, no root): it is counted
+    and printed as skipped, with the reason, never as passed."""
+
+
 def run_cases(suite, cases, names=()):
     """Runs each case on a fresh daemon; prints a line per case and the closing
-    "SUITE: N passed, M failed" line scripts/run-tests reads. Returns the exit status."""
-    passed = failed = 0
+    "SUITE: N passed, M failed, K skipped" line scripts/run-tests reads. Returns the exit
+    status."""
+    passed = failed = skipped = 0
     for case in cases:
         name = case.__name__[5:]
         if names and name not in names:
@@ -510,13 +516,16 @@ def run_cases(suite, cases, names=()):
             case(d)
             passed += 1
             print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
+        except Skip as why:
+            skipped += 1
+            print("skip %-50s %s" % (name, why), flush=True)
         except Exception:
             failed += 1
             print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
                                                           d.tail()), flush=True)
         finally:
             d.cleanup()
-    print("%s: %d passed, %d failed" % (suite, passed, failed))
+    print("%s: %d passed, %d failed, %d skipped" % (suite, passed, failed, skipped))
     return 1 if failed else 0
 
 

@@ -8,8 +8,9 @@ single-node cluster scripts/slurm-local starts on the local host (root only).
 - the geometry reaches workers that cannot see the daemon's files (the state directory is
   hidden from them by a private tmpfs mount): it is shipped over the pipe.
 
-Skips (and counts as passed) only when Slurm cannot run here: not root, or slurm-local fails to
-install/start. Closes with "slurm: N passed, M failed" for scripts/run-tests.
+Skips (counted as skipped, never as passed) only when Slurm cannot run: not root, or
+slurm-local cannot start it. Closes with "slurm: N passed, M failed, K skipped" for
+scripts/run-tests.
 Usage: slurm_test.py [CASE...]   (BUILD selects the build directory, default "build")
 """
 import json
@@ -169,13 +170,13 @@ CASES = [case_srun_workers_same_result_as_local, case_scancel_mid_job_is_recover
 def main():
     if os.geteuid() != 0:
         print("skip: Slurm test needs root (scripts/slurm-local starts slurmctld/slurmd)")
-        print("slurm: 1 passed, 0 failed")
+        print("slurm: 0 passed, 0 failed, %d skipped" % len(CASES))
         return 0
     r = subprocess.run([SLURM_LOCAL, "start"], capture_output=True, text=True)
     if r.returncode != 0:
         print("skip: scripts/slurm-local start failed, Slurm cannot run here:\n" + r.stdout +
               r.stderr)
-        print("slurm: 1 passed, 0 failed")
+        print("slurm: 0 passed, 0 failed, %d skipped" % len(CASES))
         return 0
     conf = [l.split("=", 1)[1] for l in r.stdout.splitlines() if l.startswith("export SLURM_CONF=")]
     dt.ENV["SLURM_CONF"] = conf[0]
@@ -199,7 +200,7 @@ def main():
         subprocess.run(["rm", "-rf", tmp])
         if "already running" not in r.stdout:  # leave a cluster we did not start
             subprocess.run([SLURM_LOCAL, "stop"], capture_output=True)
-    print("slurm: %d passed, %d failed" % (passed, failed))
+    print("slurm: %d passed, %d failed, 0 skipped" % (passed, failed))
     return 1 if failed else 0
 
 

@@ -15,11 +15,10 @@ static inline void expect_xmllint(const char *text, const char *what)
     char path[] = "/tmp/meshtune_xml_XXXXXX", cmd[128];
     int fd;
     FILE *f;
-    if (system("command -v xmllint >/dev/null 2>&1") != 0) {
-        cr_log_warn("xmllint not installed (scripts/deps): %s not checked by an XML parser",
-                    what);
-        return;
-    }
+    /* A missing xmllint fails the test: passing a document nothing parsed would be a lie. */
+    cr_assert_eq(system("command -v xmllint >/dev/null 2>&1"), 0,
+                 "xmllint is not installed (scripts/deps installs libxml2-utils): the %s cannot "
+                 "be checked by an XML parser", what);
     fd = mkstemp(path);
     cr_assert(fd >= 0);
     f = fdopen(fd, "w");
