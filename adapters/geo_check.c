@@ -4,11 +4,29 @@
  * trigger and splitting a word across a comment does not hide one (Gmsh's lexer would not join
  * the pieces either). Gmsh has no string-to-code evaluation, so a command name must appear as
  * an identifier token; the few constructs that build names from strings are refused.
+ *
+ * Every token is checked whatever the control flow, so the check holds as long as Gmsh reads
+ * the same tokens. Gmsh 4.8 departs from its own lexer in a few places: it skips false If
+ * branches, empty For loops and Macro bodies by scanning raw characters, and For, Call and
+ * Return jump to saved file positions. The first pass maps where a token may start; the
+ * second emulates each of those scans and jumps and refuses the script when Gmsh would land
+ * anywhere else (inside a string, a comment or a name), where it would read text as code that
+ * this check read as data.
  */
 #include "geo_check.h"
 
+#include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+/* Gmsh's parsestring() copies into char[1024]: a longer string ends there and the rest of it
+ * is lexed as code. */
+#define GEO_STRING_MAX 1023
+/* Gmsh reads a file one line per read() of at most 8192 bytes; For, Macro and Call save the
+ * position after the last read, which is the start of a line only for shorter lines. */
+#define GEO_LINE_MAX 8000
 
 enum geo_tok { TOK_END, TOK_IDENT, TOK_STRING, TOK_NUMBER, TOK_PUNCT };
 
@@ -20,8 +38,9 @@ struct geo_token {
 };
 
 struct geo_lexer {
-    const char *p, *end;
+    const char *text, *p, *end;
     int line;
+    uint8_t *inside; /* first pass only: bit i set when offset i is inside a token or comment */
     char *err;
     size_t errlen;
 };
@@ -31,13 +50,69 @@ static int is_ident_start(int c)
     return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_';
 }
 
-static int is_ident_char(int c)
+static int is_digit(int c)
 {
-    return is_ident_start(c) || (c >= '0' && c <= '9');
+    return c >= '0' && c <= '9';
 }
 
-/* Next token, skipping blanks and comments. Returns 0, or GEO_CHECK_REFUSED for a comment or
- * string that never ends (Gmsh would report it and keep going with whatever it parsed). */
+static int is_ident_char(int c)
+{
+    return is_ident_start(c) || is_digit(c);
+}
+
+/* The message every refusal ends with: what the user can do instead. */
+static int refuse_line(char *err, size_t errlen, int line, const char *fmt, ...)
+{
+    char what[384];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(what, sizeof what, fmt, ap);
+    va_end(ap);
+    snprintf(err, errlen, "line %d: %s; not allowed in a .geo (submit STEP, BREP or IGES data "
+             "instead)", line, what);
+    return GEO_CHECK_REFUSED;
+}
+
+/* Marks offsets start+1 .. end-1 as inside: Gmsh resuming there would read a different token
+ * than this check did. The ends themselves are places a token may start. */
+static void mark_inside(struct geo_lexer *lx, const char *start, const char *end)
+{
+    if (!lx->inside)
+        return;
+    for (const char *q = start + 1; q < end; q++) {
+        size_t i = (size_t)(q - lx->text);
+        lx->inside[i / 8] |= (uint8_t)(1u << (i % 8));
+    }
+}
+
+/* Gmsh's number rules: digits, digits "." digits?, "." digits, each with an optional exponent
+ * that counts only when complete ("2E" is the number 2 and the name E...). Returns the end. */
+static const char *lex_number(const char *p, const char *end)
+{
+    const char *q = p;
+    while (q < end && is_digit((unsigned char)*q))
+        q++;
+    if (q < end && *q == '.' && (q > p || (q + 1 < end && is_digit((unsigned char)q[1])))) {
+        q++;
+        while (q < end && is_digit((unsigned char)*q))
+            q++;
+    }
+    if (q < end && (*q == 'e' || *q == 'E')) {
+        const char *x = q + 1;
+        if (x < end && (*x == '-' || *x == '+'))
+            x++;
+        if (x < end && is_digit((unsigned char)*x)) {
+            while (x < end && is_digit((unsigned char)*x))
+                x++;
+            q = x;
+        }
+    }
+    return q;
+}
+
+/* Next token, skipping blanks and comments. Returns 0, or GEO_CHECK_REFUSED for input Gmsh
+ * would lex differently: a comment or string that never ends, a string over Gmsh's limit, a
+ * NUL byte (Gmsh's lexer takes it for the end of the file inside strings and comments). */
 static int geo_next(struct geo_lexer *lx, struct geo_token *t)
 {
     for (;;) {
@@ -48,23 +123,32 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
             lx->p++;
         }
         if (lx->end - lx->p >= 2 && lx->p[0] == '/' && lx->p[1] == '/') {
-            while (lx->p < lx->end && *lx->p != '\n')
+            const char *start = lx->p;
+            while (lx->p < lx->end && *lx->p != '\n') {
+                if (*lx->p == '\0')
+                    return refuse_line(lx->err, lx->errlen, lx->line, "NUL byte: Gmsh ends "
+                                       "the comment there and reads the rest as code");
                 lx->p++;
+            }
+            mark_inside(lx, start, lx->p);
             continue;
         }
         if (lx->end - lx->p >= 2 && lx->p[0] == '/' && lx->p[1] == '*') {
+            const char *start = lx->p;
             int line = lx->line;
             lx->p += 2;
             while (lx->p < lx->end && !(lx->end - lx->p >= 2 && lx->p[0] == '*' && lx->p[1] == '/')) {
+                if (*lx->p == '\0')
+                    return refuse_line(lx->err, lx->errlen, lx->line, "NUL byte: Gmsh ends "
+                                       "the comment there and reads the rest as code");
                 if (*lx->p == '\n')
                     lx->line++;
                 lx->p++;
             }
-            if (lx->p >= lx->end) {
-                snprintf(lx->err, lx->errlen, "line %d: comment never ends", line);
-                return GEO_CHECK_REFUSED;
-            }
+            if (lx->p >= lx->end)
+                return refuse_line(lx->err, lx->errlen, line, "comment never ends");
             lx->p += 2;
+            mark_inside(lx, start, lx->p);
             continue;
         }
         break;
@@ -79,31 +163,35 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
     int c = (unsigned char)*lx->p;
     if (c == '"' || c == '\'') {
         /* As Gmsh's parsestring(): no escapes, the same quote ends it, newlines allowed. */
+        size_t n = 0;
         lx->p++;
         while (lx->p < lx->end && *lx->p != c) {
+            if (*lx->p == '\0')
+                return refuse_line(lx->err, lx->errlen, lx->line, "NUL byte: Gmsh ends the "
+                                   "string there and reads the rest as code");
+            if (++n > GEO_STRING_MAX)
+                return refuse_line(lx->err, lx->errlen, t->line, "string longer than %d "
+                                   "characters: Gmsh would run the rest as code",
+                                   GEO_STRING_MAX);
             if (*lx->p == '\n')
                 lx->line++;
             lx->p++;
         }
-        if (lx->p >= lx->end) {
-            snprintf(lx->err, lx->errlen, "line %d: string never ends", t->line);
-            return GEO_CHECK_REFUSED;
-        }
+        if (lx->p >= lx->end)
+            return refuse_line(lx->err, lx->errlen, t->line, "string never ends");
         lx->p++;
         t->kind = TOK_STRING;
     } else if (is_ident_start(c)) {
         while (lx->p < lx->end && is_ident_char((unsigned char)*lx->p))
             lx->p++;
         t->kind = TOK_IDENT;
-    } else if ((c >= '0' && c <= '9') || (c == '.' && lx->end - lx->p >= 2 && lx->p[1] >= '0' &&
-                                          lx->p[1] <= '9')) {
-        /* Digits, dots and exponents; "1e5" and "2.5E-3". An identifier cannot start here. */
-        while (lx->p < lx->end &&
-               ((*lx->p >= '0' && *lx->p <= '9') || *lx->p == '.' || *lx->p == 'e' ||
-                *lx->p == 'E' ||
-                ((*lx->p == '-' || *lx->p == '+') && (lx->p[-1] == 'e' || lx->p[-1] == 'E'))))
-            lx->p++;
+    } else if (is_digit(c) || (c == '.' && lx->end - lx->p >= 2 &&
+                               is_digit((unsigned char)lx->p[1]))) {
+        lx->p = lex_number(lx->p, lx->end);
         t->kind = TOK_NUMBER;
+    } else if (c == '\0') {
+        return refuse_line(lx->err, lx->errlen, lx->line, "NUL byte (a .geo is text; Gmsh "
+                           "takes it for the end of the file inside strings and comments)");
     } else {
         /* ">>" matters (Printf redirection); other two-character operators are irrelevant. */
         if (c == '>' && lx->end - lx->p >= 2 && lx->p[1] == '>')
@@ -113,8 +201,223 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
         t->kind = TOK_PUNCT;
     }
     t->len = (size_t)(lx->p - t->start);
+    mark_inside(lx, t->start, lx->p);
     return 0;
 }
+
+/* ---- Gmsh's raw scans (Parser/Gmsh.l: skip(), skipTest()) ----
+ *
+ * They read characters one by one with yyinput() and push some back with unput(); pushing
+ * back what was just read is moving a cursor back, so a cursor over the text is an exact
+ * model. Their quirks are the point: a keyword counts after any non-letter (digits included:
+ * "x1EndIf" ends a skip), a window that does not match drops its second character unseen
+ * ("E" then slash-star then "EndIf" loses the '/' and finds EndIf inside the comment), skipTest() does not know
+ * strings at all, and a window that runs into the end of the file ends the scan. */
+
+struct geo_raw {
+    const char *text;
+    size_t len, pos;
+    int eof;        /* sticky, as feof(yyin) */
+    size_t *budget; /* characters all scans may still read: bounds nested blocks */
+    int exhausted;  /* the budget ran out: the scan's end is unknown */
+};
+
+static int raw_get(struct geo_raw *r)
+{
+    if (*r->budget == 0)
+        r->exhausted = 1;
+    if (r->exhausted || r->pos >= r->len) {
+        r->eof = 1;
+        return 0;
+    }
+    (*r->budget)--;
+    return (unsigned char)r->text[r->pos++];
+}
+
+/* unput() of the character just read; a no-op after the end, where nothing more runs. */
+static void raw_unget(struct geo_raw *r)
+{
+    if (!r->eof && r->pos > 0)
+        r->pos--;
+}
+
+/* Gmsh's skipcomments(), after the opening slash-star. */
+static void raw_comment(struct geo_raw *r)
+{
+    for (;;) {
+        int c;
+        while ((c = raw_get(r)) != '*')
+            if (c == 0)
+                return;
+        if ((c = raw_get(r)) == '/')
+            return;
+        raw_unget(r);
+    }
+}
+
+/* Gmsh's skipline(): up to and including the newline. */
+static void raw_line(struct geo_raw *r)
+{
+    int c;
+    while ((c = raw_get(r)) != '\n' && c != 0) {
+    }
+}
+
+/* Gmsh's parsestring() after the opening quote: it also stops after GEO_STRING_MAX
+ * characters, leaving the rest to the scan. */
+static void raw_string(struct geo_raw *r, int quote)
+{
+    int c, n = 0;
+    while ((c = raw_get(r)) != quote) {
+        if (c == 0 || n >= GEO_STRING_MAX)
+            break;
+        n++;
+    }
+}
+
+static int raw_alpha(int c)
+{
+    return is_ident_start(c);
+}
+
+/* Window comparison as Gmsh's strncmp() on chars[]: a window cut short by a newline holds a
+ * NUL after its last character, so it matches only words that fit in it. */
+static int raw_win_is(const char *chars, size_t l, const char *word)
+{
+    size_t n = strlen(word);
+    return l >= n && memcmp(chars, word, n) == 0;
+}
+
+#define RAW_EOF ((size_t)-1)
+
+/* Gmsh's skip(skip, until): the end of a true If branch (skip("If", "EndIf")), an empty For
+ * loop (skip("For", "EndFor")) and a Macro body (skip(NULL, "Return")). Returns the offset
+ * where Gmsh's lexer resumes, or RAW_EOF when the scan reaches the end of the file. */
+static size_t raw_skip(struct geo_raw *r, const char *skip, const char *until)
+{
+    size_t l_skip = skip ? strlen(skip) : 0, l_until = strlen(until);
+    size_t l_max = l_skip > l_until ? l_skip : l_until;
+    char chars[8];
+    int nb_skip = 0, c_previous = 0;
+    for (;;) {
+        for (;;) {
+            int c = raw_get(r);
+            if (r->eof)
+                return RAW_EOF;
+            chars[0] = (char)c;
+            if (c == '/') {
+                int n = raw_get(r);
+                if (n == '*')
+                    raw_comment(r);
+                else if (n == '/')
+                    raw_line(r);
+                else
+                    raw_unget(r);
+            }
+            if (c == '"' || c == '\'')
+                raw_string(r, c);
+            if (!c_previous || !raw_alpha(c_previous)) {
+                if (c == until[0] || (skip && c == skip[0]))
+                    break;
+            }
+            c_previous = c;
+        }
+        size_t l = l_max;
+        for (size_t i = 1; i < l; i++) {
+            chars[i] = (char)raw_get(r);
+            if (r->eof)
+                return RAW_EOF;
+        }
+        int c_next = raw_get(r);
+        raw_unget(r);
+        if (r->eof)
+            return RAW_EOF;
+        int next_until = l_until < l ? chars[l_until] : c_next;
+        int next_skip = l_skip < l ? chars[l_skip] : c_next;
+        if (raw_win_is(chars, l, until) && !raw_alpha(next_until)) {
+            if (!nb_skip)
+                return r->pos;
+            nb_skip--;
+        } else if (skip && raw_win_is(chars, l, skip) && !raw_alpha(next_skip)) {
+            nb_skip++;
+        } else if (l >= 2) {
+            r->pos -= l - 2; /* unput chars[l-1] .. chars[2]: chars[1] is lost */
+        }
+    }
+}
+
+/* Gmsh's skipTest("If", "EndIf", "ElseIf", 4, ...): a false If or ElseIf branch, up to the
+ * next ElseIf (Gmsh resumes on it), Else (resumes after it) or EndIf of the same level. It
+ * handles comments but not strings. Same return as raw_skip(). */
+static size_t raw_skip_test(struct geo_raw *r)
+{
+    char chars[8];
+    int nb_skip = 0, c_previous = 0;
+    const size_t l_max = 6; /* strlen("ElseIf") */
+    for (;;) {
+        for (;;) {
+            int c = raw_get(r);
+            if (r->eof)
+                return RAW_EOF;
+            chars[0] = (char)c;
+            if (c == '/') {
+                int n = raw_get(r);
+                if (n == '*')
+                    raw_comment(r);
+                else if (n == '/')
+                    raw_line(r);
+                else
+                    raw_unget(r);
+            }
+            if (!c_previous || !raw_alpha(c_previous)) {
+                if (c == 'E' || c == 'I')
+                    break;
+            }
+            c_previous = c;
+        }
+        size_t l = l_max;
+        int eol = 0;
+        for (size_t i = 1; i < l; i++) {
+            chars[i] = (char)raw_get(r);
+            if (r->eof)
+                return RAW_EOF;
+            if (chars[i] == '\n') {
+                raw_unget(r);
+                chars[i] = 0;
+                l = i;
+                eol = 1;
+                break;
+            }
+        }
+        int c_next = 0;
+        if (!eol) {
+            c_next = raw_get(r);
+            raw_unget(r);
+            if (r->eof)
+                return RAW_EOF;
+        }
+        int next_elseif = eol ? 0 : (6 < l ? chars[6] : c_next);
+        int next_endif = eol ? 0 : (5 < l ? chars[5] : c_next);
+        int next_if = eol ? 0 : (2 < l ? chars[2] : c_next);
+        int after_else = 4 < l ? chars[4] : 0;
+        if (!nb_skip && raw_win_is(chars, l, "ElseIf") && !raw_alpha(next_elseif))
+            return r->pos - l;
+        if (!nb_skip && raw_win_is(chars, l, "Else") && !raw_alpha(after_else))
+            return r->pos - (l - 4);
+        if (raw_win_is(chars, l, "EndIf") && !raw_alpha(next_endif)) {
+            r->pos -= l - 5;
+            if (!nb_skip)
+                return r->pos;
+            nb_skip--;
+        } else if (raw_win_is(chars, l, "If") && !raw_alpha(next_if)) {
+            nb_skip++;
+        } else if (l >= 2) {
+            r->pos -= l - 2;
+        }
+    }
+}
+
+/* ---- the token-level checks ---- */
 
 static int tok_is(const struct geo_token *t, const char *s)
 {
@@ -138,6 +441,8 @@ static const struct geo_refusal geo_refused[] = {
     {"System", "runs a shell command"},
     {"OnelabRun", "starts an external program"},
     {"OnelabAction", "drives external ONELAB clients"},
+    {"SetNumber", "writes ONELAB parameters shared with other programs"},
+    {"SetString", "writes ONELAB parameters shared with other programs"},
     {"SendToServer", "sends data to an external server"},
     {"Include", "reads another file"},
     {"Merge", "reads another file"},
@@ -169,9 +474,6 @@ static const struct geo_refusal geo_refused[] = {
     {"Remesh", "runs a meshing step outside the adapter's limits"},
     {"RelocateMesh", "runs a meshing step outside the adapter's limits"},
     {"CreateTopology", "runs a meshing step outside the adapter's limits"},
-    {"Homology", "runs a mesh computation outside the adapter's limits"},
-    {"Cohomology", "runs a mesh computation outside the adapter's limits"},
-    {"Betti", "runs a mesh computation outside the adapter's limits"},
 };
 
 /* Words that may be followed by a string without being a command of the
@@ -189,8 +491,12 @@ static const char *const geo_string_funcs[] = {
     "Today", "GmshExecutableName", "FixRelativePath", "DefineString",
 };
 
-/* The only General.* options a model may set: none of them touches files or processes. */
-static const char *const geo_general_ok[] = {"ExpertMode", "Terminal", "Verbosity", "Tolerance"};
+/* The only General.* options a model may set: none of them touches files or processes (the
+ * view angles only move the camera of a GUI that a worker does not have). */
+static const char *const geo_general_ok[] = {
+    "ExpertMode", "Terminal", "Verbosity", "Tolerance",
+    "Trackball", "RotationX", "RotationY", "RotationZ",
+};
 
 /* Option categories whose settings can name programs, files or servers. */
 static const char *const geo_category_refused[] = {"General", "Solver", "PostProcessing"};
@@ -231,9 +537,15 @@ enum brace_kind { BRACE_OTHER, BRACE_BOOL_OBJECT, BRACE_BOOL_TOOL };
 #define GEO_WINDOW 8
 
 struct geo_state {
+    const char *text;
+    size_t len;
+    const uint8_t *inside; /* from the first pass */
+    size_t raw_budget;
     struct geo_lexer lx;
     struct geo_token w[GEO_WINDOW]; /* w[0] is the current token */
     int eof_seen;
+    char *err;
+    size_t errlen;
 };
 
 static int geo_shift(struct geo_state *s)
@@ -253,18 +565,184 @@ static int geo_shift(struct geo_state *s)
 
 static int refuse(char *err, size_t errlen, const struct geo_token *t, const char *why)
 {
-    snprintf(err, errlen, "line %d: %.*s %s; not allowed in a .geo (submit STEP, BREP or IGES "
-             "data instead)", t->line, (int)(t->len > 64 ? 64 : t->len), t->start, why);
-    return GEO_CHECK_REFUSED;
+    return refuse_line(err, errlen, t->line, "%.*s %s", (int)(t->len > 64 ? 64 : t->len),
+                       t->start, why);
 }
 
-int geo_check(const char *text, size_t len, char *err, size_t errlen)
+static size_t tok_end(const struct geo_state *s, const struct geo_token *t)
 {
-    struct geo_state s;
-    memset(&s, 0, sizeof s);
-    s.lx = (struct geo_lexer){text, text + len, 1, err, errlen};
+    return (size_t)(t->start - s->text) + t->len;
+}
+
+/* Offset i is a place where Gmsh's lexer, starting afresh, reads the same tokens as this
+ * check: not inside a string, a comment, a name or a number. */
+static int geo_at_boundary(const struct geo_state *s, size_t i)
+{
+    return i >= s->len || !(s->inside[i / 8] & (1u << (i % 8)));
+}
+
+static int geo_line_of(const struct geo_state *s, size_t off)
+{
+    int line = 1;
+    for (size_t i = 0; i < off && i < s->len; i++)
+        line += s->text[i] == '\n';
+    return line;
+}
+
+/* Offset just after the bracket that closes the one at token `open`, or 0 when it never
+ * closes (Gmsh reports the syntax error; nothing is skipped). */
+static size_t geo_after_close(const struct geo_state *s, const struct geo_token *open)
+{
+    char o = open->start[0], c = o == '(' ? ')' : '}';
+    char scratch[8];
+    struct geo_lexer lx = {s->text, open->start + 1, s->text + s->len, open->line, NULL,
+                           scratch, sizeof scratch};
+    int depth = 1;
+    struct geo_token t;
+    while (geo_next(&lx, &t) == 0 && t.kind != TOK_END) {
+        if (tok_punct(&t, o))
+            depth++;
+        else if (tok_punct(&t, c) && --depth == 0)
+            return (size_t)(t.start - s->text) + 1;
+    }
+    return 0;
+}
+
+/* Where Gmsh resumes after a raw scan must be a token boundary here. */
+static int geo_check_resume(struct geo_state *s, const struct geo_token *t,
+                            const struct geo_raw *r, size_t resume, const char *what)
+{
+    if (r->exhausted)
+        return refuse(s->err, s->errlen, t, "blocks nest too deeply for this check to follow "
+                      "Gmsh's scans");
+    if (resume == RAW_EOF || geo_at_boundary(s, resume))
+        return 0;
+    return refuse_line(s->err, s->errlen, t->line, "%.*s: %s, and here it would stop at line "
+                       "%d inside a string, comment or name and run the rest as code",
+                       (int)t->len, t->start, what, geo_line_of(s, resume));
+}
+
+static int geo_check_skip_test(struct geo_state *s, const struct geo_token *t, size_t from)
+{
+    struct geo_raw r = {s->text, s->len, from, 0, &s->raw_budget, 0};
+    size_t resume = raw_skip_test(&r);
+    return geo_check_resume(s, t, &r, resume, "Gmsh skips a false branch by scanning "
+                            "characters for EndIf, ElseIf or Else (strings not excepted)");
+}
+
+static int geo_check_skip(struct geo_state *s, const struct geo_token *t, size_t from,
+                          const char *skip, const char *until, const char *what)
+{
+    struct geo_raw r = {s->text, s->len, from, 0, &s->raw_budget, 0};
+    size_t resume = raw_skip(&r, skip, until);
+    return geo_check_resume(s, t, &r, resume, what);
+}
+
+/* For, Macro and Call save the file position after the line Gmsh has read; EndFor, Call and
+ * Return jump to a saved one after finishing the line they are on. Both ends of every jump
+ * are the line end after `off`, so it must lie outside strings and comments; a line too long
+ * for one read would put the position elsewhere. */
+static int geo_check_jump(struct geo_state *s, const struct geo_token *t, size_t off)
+{
+    size_t start = off, end = off;
+    while (start > 0 && s->text[start - 1] != '\n' && s->text[start - 1] != '\r')
+        start--;
+    while (end < s->len && s->text[end] != '\n' && s->text[end] != '\r')
+        end++;
+    if (end - start > GEO_LINE_MAX)
+        return refuse(s->err, s->errlen, t, "on a line longer than 8000 characters: Gmsh "
+                      "reads such a line in pieces and would jump into the middle of it");
+    if (end < s->len && !geo_at_boundary(s, end + 1))
+        return refuse(s->err, s->errlen, t, "is followed by a string or comment that runs "
+                      "past the end of its line: Gmsh loops and macros jump to line starts "
+                      "and would read the rest as code");
+    return 0;
+}
+
+/* The raw scans and jumps that start at token t (w[0]), if any. */
+static int geo_check_control(struct geo_state *s)
+{
+    const struct geo_token *t = &s->w[0], *n1 = &s->w[1];
+    if (t->kind != TOK_IDENT)
+        return 0;
+    if ((tok_is(t, "If") || tok_is(t, "ElseIf")) && tok_punct(n1, '(')) {
+        size_t from = geo_after_close(s, n1);
+        if (!from)
+            return 0;
+        if (geo_check_skip_test(s, t, from) != 0)
+            return GEO_CHECK_REFUSED;
+        if (tok_is(t, "ElseIf"))
+            return geo_check_skip(s, t, from, "If", "EndIf", "after a true branch Gmsh skips "
+                                  "to EndIf by scanning characters");
+        return 0;
+    }
+    if (tok_is(t, "Else"))
+        return geo_check_skip(s, t, tok_end(s, t), "If", "EndIf", "after a true branch Gmsh "
+                              "skips to EndIf by scanning characters");
+    if (tok_is(t, "For")) {
+        size_t from = 0;
+        if (tok_punct(n1, '('))
+            from = geo_after_close(s, n1);
+        else if (n1->kind == TOK_IDENT && tok_is(&s->w[2], "In") && tok_punct(&s->w[3], '{'))
+            from = geo_after_close(s, &s->w[3]);
+        if (!from)
+            return 0;
+        if (geo_check_jump(s, t, from) != 0)
+            return GEO_CHECK_REFUSED;
+        return geo_check_skip(s, t, from, "For", "EndFor", "Gmsh skips an empty loop by "
+                              "scanning characters for EndFor");
+    }
+    if (tok_is(t, "Macro") || tok_is(t, "Function")) {
+        /* `Macro name` or `Macro "name"`; a computed name ends where the grammar decides,
+         * which this check does not follow. */
+        if (n1->kind != TOK_IDENT && n1->kind != TOK_STRING)
+            return refuse(s->err, s->errlen, t, "takes a plain name or string here (a "
+                          "computed name is not followed by this check)");
+        if (n1->kind == TOK_IDENT && (tok_punct(&s->w[2], '(') || tok_punct(&s->w[2], '[')))
+            return refuse(s->err, s->errlen, t, "takes a plain name or string here (a "
+                          "computed name is not followed by this check)");
+        size_t from = tok_end(s, n1);
+        if (geo_check_jump(s, t, from) != 0)
+            return GEO_CHECK_REFUSED;
+        return geo_check_skip(s, t, from, NULL, "Return", "Gmsh skips a macro body by "
+                              "scanning characters for Return");
+    }
+    if (tok_is(t, "Call")) {
+        /* The position saved is after the line holding the statement's ';'. */
+        char scratch[8];
+        struct geo_lexer lx = {s->text, t->start + t->len, s->text + s->len, t->line, NULL,
+                               scratch, sizeof scratch};
+        struct geo_token x;
+        while (geo_next(&lx, &x) == 0 && x.kind != TOK_END) {
+            if (tok_punct(&x, ';'))
+                return geo_check_jump(s, t, (size_t)(x.start - s->text) + 1);
+        }
+        return 0;
+    }
+    if (tok_is(t, "Return") || tok_is(t, "EndFor"))
+        return geo_check_jump(s, t, tok_end(s, t));
+    return 0;
+}
+
+/* First pass: the whole text through the lexer, filling the inside map; lexical refusals
+ * (NUL bytes, long or open strings, open comments) come from here. */
+static int geo_map(struct geo_state *s, uint8_t *inside)
+{
+    struct geo_lexer lx = {s->text, s->text, s->text + s->len, 1, inside, s->err, s->errlen};
+    struct geo_token t;
+    do {
+        if (geo_next(&lx, &t) != 0)
+            return GEO_CHECK_REFUSED;
+    } while (t.kind != TOK_END);
+    return 0;
+}
+
+static int geo_check_tokens(struct geo_state *s)
+{
+    char *err = s->err;
+    size_t errlen = s->errlen;
     for (int i = 0; i < GEO_WINDOW; i++) {
-        if (geo_shift(&s) != 0)
+        if (geo_shift(s) != 0)
             return GEO_CHECK_REFUSED;
     }
 
@@ -274,13 +752,17 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
     int parens = 0;
     int printf_parens = -1; /* paren depth outside the innermost open Printf( ... ) */
     int printf_closed = 0;  /* the previous token closed a Printf argument list */
+    int boolean_pending = 0; /* a boolean operation's name is read, its first '{' is not */
     struct geo_token prev = {TOK_END, "", 0, 1};
     enum brace_kind last_closed = BRACE_OTHER;
 
     struct geo_token printf_tok = prev;
 
-    while (s.w[0].kind != TOK_END) {
-        const struct geo_token *t = &s.w[0], *n1 = &s.w[1], *n2 = &s.w[2];
+    while (s->w[0].kind != TOK_END) {
+        const struct geo_token *t = &s->w[0], *n1 = &s->w[1], *n2 = &s->w[2];
+
+        if (geo_check_control(s) != 0)
+            return GEO_CHECK_REFUSED;
 
         if (printf_closed) {
             printf_closed = 0;
@@ -293,6 +775,9 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
             for (size_t i = 0; i < GEO_LEN(geo_refused); i++)
                 if (tok_is(t, geo_refused[i].word))
                     return refuse(err, errlen, t, geo_refused[i].why);
+
+            if (tok_in(t, geo_booleans, GEO_LEN(geo_booleans)))
+                boolean_pending = 1;
 
             if (tok_is(t, "Delete")) {
                 /* `Delete { Point{1}; }` and `Recursive Delete {...}` only remove entities of
@@ -315,20 +800,20 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
                 /* An assignment to an option of the category: General.X = ..., General.A.B
                  * += ..., Solver.Executable0 = ... Reading an option is harmless. */
                 int k = 1;
-                if (tok_punct(&s.w[k], '[')) {
-                    while (k < GEO_WINDOW - 1 && !tok_punct(&s.w[k], ']'))
+                if (tok_punct(&s->w[k], '[')) {
+                    while (k < GEO_WINDOW - 1 && !tok_punct(&s->w[k], ']'))
                         k++;
                     k++;
                 }
                 int assigns = 0;
                 const struct geo_token *name = NULL;
-                while (k + 2 < GEO_WINDOW && tok_punct(&s.w[k], '.') &&
-                       s.w[k + 1].kind == TOK_IDENT) {
+                while (k + 2 < GEO_WINDOW && tok_punct(&s->w[k], '.') &&
+                       s->w[k + 1].kind == TOK_IDENT) {
                     if (!name)
-                        name = &s.w[k + 1];
+                        name = &s->w[k + 1];
                     k += 2;
                 }
-                if (k + 1 < GEO_WINDOW && tok_is_assign(&s.w[k], &s.w[k + 1]))
+                if (k + 1 < GEO_WINDOW && tok_is_assign(&s->w[k], &s->w[k + 1]))
                     assigns = 1;
                 else if (k + 1 >= GEO_WINDOW)
                     assigns = 1; /* too long to see the end: refuse rather than guess */
@@ -357,21 +842,28 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
         } else if (t->kind == TOK_PUNCT && t->len == 1) {
             switch (t->start[0]) {
             case '{': {
+                /* The first '{' after a boolean's name opens its objects, whatever came
+                 * between: `BooleanDifference(3) = { ... }` as well as `BooleanUnion{ ... }`;
+                 * the '{' right after the objects' '}' opens its tools. */
                 enum brace_kind k = BRACE_OTHER;
-                if (prev.kind == TOK_IDENT && tok_in(&prev, geo_booleans, GEO_LEN(geo_booleans)))
+                if (boolean_pending && parens == 0) {
                     k = BRACE_BOOL_OBJECT;
-                else if (tok_punct(&prev, '}') && last_closed == BRACE_BOOL_OBJECT)
+                    boolean_pending = 0;
+                } else if (tok_punct(&prev, '}') && last_closed == BRACE_BOOL_OBJECT) {
                     k = BRACE_BOOL_TOOL;
-                if (depth >= GEO_MAX_DEPTH) {
-                    snprintf(err, errlen, "line %d: braces nested deeper than %d", t->line,
-                             GEO_MAX_DEPTH);
-                    return GEO_CHECK_REFUSED;
                 }
+                if (depth >= GEO_MAX_DEPTH)
+                    return refuse_line(err, errlen, t->line, "braces nested deeper than %d",
+                                       GEO_MAX_DEPTH);
                 stack[depth++] = k;
                 break;
             }
             case '}':
                 last_closed = depth > 0 ? stack[--depth] : BRACE_OTHER;
+                break;
+            case ';':
+                if (depth == 0)
+                    boolean_pending = 0;
                 break;
             case '[':
                 brackets++;
@@ -395,9 +887,34 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
                 break;
             }
         }
-        prev = s.w[0];
-        if (geo_shift(&s) != 0)
+        prev = s->w[0];
+        if (geo_shift(s) != 0)
             return GEO_CHECK_REFUSED;
     }
     return 0;
+}
+
+int geo_check(const char *text, size_t len, char *err, size_t errlen)
+{
+    uint8_t *inside = calloc(len / 8 + 1, 1);
+    if (!inside) {
+        snprintf(err, errlen, "out of memory checking the .geo");
+        return GEO_CHECK_REFUSED;
+    }
+    struct geo_state s;
+    memset(&s, 0, sizeof s);
+    s.text = text;
+    s.len = len;
+    s.inside = inside;
+    s.err = err;
+    s.errlen = errlen;
+    /* Every block's scan reads at most the rest of the file; 64 passes over it cover ordinary
+     * nesting and keep a file of a million nested Ifs from taking hours. */
+    s.raw_budget = len < SIZE_MAX / 64 ? 64 * len + 65536 : SIZE_MAX;
+    s.lx = (struct geo_lexer){text, text, text + len, 1, NULL, err, errlen};
+    int rc = geo_map(&s, inside);
+    if (rc == 0)
+        rc = geo_check_tokens(&s);
+    free(inside);
+    return rc;
 }
