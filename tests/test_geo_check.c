@@ -1,5 +1,6 @@
 /* test_geo_check.c: adapters/geo_check.c on scripts that must pass and scripts that must not. */
 #include <criterion/criterion.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "../adapters/geo_check.h"
@@ -33,6 +34,24 @@ static const struct geo_case geo_cases[] = {
     {"identifier prefix", "SystemCallCount = 3; Included = 1; MergeLevel = 2;\n", NULL},
     {"background mesh", "Background Mesh View[0];\n", NULL},
     {"macro", "Macro Hole\n  Circle(10) = {1,2,3};\nReturn\nCall Hole;\n", NULL},
+    {"boolean delete with tag (tutorial t16)",
+     "Box(1) = {0,0,0, 1,1,1};\nBox(2) = {0,0,0, 0.5,0.5,0.5};\n"
+     "BooleanDifference(3) = { Volume{1}; Delete; }{ Volume{2}; Delete; };\n", NULL},
+    {"boolean delete with tag and call",
+     "BooleanUnion(100) = { Volume{1}; Delete; }{ Volume{reg()}; Delete; };\n", NULL},
+    {"if branches", "If (a == 1)\n  x = \"one\";\nElseIf (a == 2)\n  x = 'two';\nElse\n"
+     "  x = \"many\";\nEndIf\n", NULL},
+    {"nested ifs", "If (0)\n  If (1) x = 1; Else y = 2; EndIf\nElseIf (1)\n  z = 3;\nEndIf\n",
+     NULL},
+    {"endif in a comment of a false branch", "If (0)\n  x = 1; // EndIf\n  y = 2;\n"
+     "  /* EndIf */ z = 3;\nEndIf\n", NULL},
+    {"endif-like names", "If (0)\n  EndIfX = 1; ElseIfY = 2; Elsewhere = 3;\nEndIf\n", NULL},
+    {"return in a string of a macro", "Macro m\n  s = \"Return\";\nReturn\nCall m;\n", NULL},
+    {"loops", "For i In {1:3}\n  Point(i) = {i, 0, 0};\nEndFor\nFor (1:0)\n  x = 'EndFor';\n"
+     "EndFor\n", NULL},
+    {"multi-line comment before a loop", "/* a\n b */ For (1:2)\n  x = 1; /* c\n d */\n"
+     "EndFor\n", NULL},
+    {"homology", "Homology {{1}, {}};\nCohomology(1) {{1}, {}};\n", NULL},
 
     /* effects outside the model */
     {"systemcall", "Point(1) = {0,0,0};\nSystemCall \"touch /tmp/x\";\n", "line 2: SystemCall"},
@@ -69,6 +88,64 @@ static const struct geo_case geo_cases[] = {
     {"unterminated comment", "/* abc", "comment never ends"},
     {"split by comment", "System/* */Call \"x\";", "System runs"},
     {"single quotes", "SystemCall 'touch x';", "SystemCall"},
+    {"setnumber", "SetNumber(\"Solver/x\", 1);", "SetNumber writes ONELAB"},
+    {"printf to a built name", "Printf(\"x\") > Sprintf(\"f%g\", 1);", "Printf output"},
+
+    /* Gmsh's raw scans. Every case with a SystemCall ran it in Gmsh 4.8.4 (checked with a
+     * Printf in its place); the others are refused as unfollowable, not as exploits. */
+    {"endif in a string of a false branch",
+     "If (0)\n  x = \"EndIf SystemCall 'touch p'; //\";\nEndIf\n",
+     "line 1: If: Gmsh skips a false branch by scanning characters for EndIf"},
+    {"endif in a comment after a lost character",
+     "If (0)\n  x = 1; E/* EndIf; SystemCall 'touch p'; */\nEndIf\n",
+     "would stop at line 2 inside a string, comment or name"},
+    {"endif after a digit inside a name (Gmsh resumes inside it)",
+     "If (0)\n  x1EndIf2 = 1;\nEndIf\n",
+     "line 1: If: Gmsh skips"},
+    {"endif in a string of a false elseif",
+     "If (0)\n  x = 1;\nElseIf (0)\n  y = \"EndIf SystemCall 'touch p'; //\";\nEndIf\n",
+     "line 3: ElseIf: Gmsh skips a false branch"},
+    {"else in a string of a false branch",
+     "If (0)\n  y = \"Else SystemCall 'touch p'; //\";\nEndIf\n", "line 1: If: Gmsh skips"},
+    {"endif in a string after a nested if",
+     "If (0)\n  If (1) EndIf\n  x = \"EndIf SystemCall 'touch p'; //\";\nEndIf\n",
+     "line 1: If: Gmsh skips"},
+    {"endif behind a lost quote after a true branch",
+     "If (1)\n  x = 1;\nElse\n  x = E\"EndIf; SystemCall 'touch p'; //\";\nEndIf\n",
+     "line 3: Else: after a true branch Gmsh skips to EndIf"},
+    {"endif behind a lost quote after a true elseif",
+     "If (0)\nElseIf (1)\n  x = 1;\nElseIf (1)\n  x = E\"EndIf; SystemCall 'p'; //\";\n"
+     "EndIf\n", "ElseIf: after a true branch Gmsh skips to EndIf"},
+    {"return behind a lost quote in a macro",
+     "Macro m\n  x = R\"Return; SystemCall 'touch p'; //\";\nReturn\n",
+     "line 1: Macro: Gmsh skips a macro body by scanning characters for Return"},
+    {"return in a comment of a macro after a lost character",
+     "Function f\n  R/* Return; SystemCall 'touch p'; */\nReturn\n", "line 1: Function: Gmsh"},
+    {"endfor behind a lost quote in an empty loop",
+     "For (1:0)\n  x = F\"EndFor; SystemCall 'touch p'; //\";\nEndFor\n",
+     "line 1: For: Gmsh skips an empty loop"},
+    {"macro with a computed name", "Macro StrCat(\"a\", \"b\")\nReturn\n",
+     "line 1: Macro takes a plain name or string"},
+
+    /* Gmsh's jumps: loops and macros restart at the line after their header, after the rest
+     * of the line that jumps (the string there runs on into the jump's target) */
+    {"string past the line of a loop header",
+     "For i In {1:2} x = \"\nSystemCall 'touch p'; //\";\nEndFor\n",
+     "line 1: For is followed by a string or comment that runs past the end of its line"},
+    {"string past the line of a macro header",
+     "Macro m x = \"\nSystemCall 'touch p'; //\";\nReturn\nCall m;\n", "line 1: Macro is "
+     "followed by a string"},
+    {"string past the line of a call",
+     "Macro m\nx = 1;\nReturn\nCall m; x = \"\n; SystemCall 'touch p'; //\";\n",
+     "line 4: Call is followed by a string"},
+    {"string past the line of a return",
+     "Macro m\nx = 1;\nReturn x = \"\n\";\nCall m;\ny = \"; SystemCall 'touch p'; //\";\n",
+     "line 3: Return is followed"},
+    {"string past the line of an endfor",
+     "For (1:2)\nx = 1;\nEndFor x = \"\n; SystemCall 'touch p'; //\";\n", "line 3: EndFor is"},
+    {"carriage return inside a comment of a loop header",
+     "For (1:2) // c\rSystemCall 'touch p';\nEndFor\n", "line 1: For is followed"},
+
 };
 
 Test(geo_check, table)
@@ -94,10 +171,67 @@ Test(geo_check, every_message_points_to_data_formats)
     cr_expect(strstr(err, "STEP") != NULL, "%s", err);
 }
 
-/* A NUL byte or non-ASCII byte is just a punctuation token; the scan must not stop early. */
-Test(geo_check, binary_bytes_do_not_hide_commands)
+/* Gmsh's lexer takes a NUL byte for the end of the file inside a string or a comment and
+ * reads what follows as code; a non-ASCII byte is just a punctuation token. */
+static void expect_refused(const char *text, size_t len, const char *what)
 {
-    const char text[] = "x = 1;\0\xff\xfe SystemCall \"y\";";
-    char err[512];
-    cr_expect_eq(geo_check(text, sizeof text - 1, err, sizeof err), GEO_CHECK_REFUSED);
+    char err[512] = "";
+    cr_expect_eq(geo_check(text, len, err, sizeof err), GEO_CHECK_REFUSED, "accepted: %s", what);
+    cr_expect(strstr(err, what) != NULL, "message '%s' lacks '%s'", err, what);
+}
+
+Test(geo_check, nul_bytes_are_refused)
+{
+    const char in_string[] = "x = \"a\0; SystemCall 'touch p'; //\";\n";
+    const char in_comment[] = "// a\0 SystemCall 'touch p';\n";
+    const char in_block[] = "/* a\0 */ SystemCall 'touch p'; /* */\n";
+    const char in_code[] = "x = 1;\0\xff\xfe y = 2;";
+    expect_refused(in_string, sizeof in_string - 1, "line 1: NUL byte: Gmsh ends the string");
+    expect_refused(in_comment, sizeof in_comment - 1, "line 1: NUL byte: Gmsh ends the comment");
+    expect_refused(in_block, sizeof in_block - 1, "NUL byte: Gmsh ends the comment");
+    expect_refused(in_code, sizeof in_code - 1, "line 1: NUL byte");
+}
+
+Test(geo_check, high_bytes_do_not_hide_commands)
+{
+    const char text[] = "x = 1;\xff\xfe SystemCall \"y\";";
+    expect_refused(text, sizeof text - 1, "SystemCall");
+}
+
+/* Gmsh copies a string into char[1024]: 1023 characters pass, one more ends the string there
+ * and Gmsh lexes the rest as code (`"aaaa…a; SystemCall 'x'; //"`). */
+Test(geo_check, string_length_limit)
+{
+    static char text[2048];
+    char err[512] = "";
+    for (size_t n = 1023; n <= 1024; n++) {
+        memset(text, 0, sizeof text);
+        strcpy(text, "x = \"");
+        memset(text + 5, 'a', n - 20);
+        strcat(text, "; SystemCall 'p'; //\";\n");
+        size_t content = strlen(text) - 5 - 3;
+        cr_assert_eq(content, n);
+        int rc = geo_check(text, strlen(text), err, sizeof err);
+        if (n == 1023) {
+            cr_expect_eq(rc, 0, "1023 characters refused: %s", err);
+        } else {
+            cr_expect_eq(rc, GEO_CHECK_REFUSED, "1024 characters accepted");
+            cr_expect(strstr(err, "line 1: string longer than 1023 characters: Gmsh would run "
+                                  "the rest as code") != NULL, "%s", err);
+        }
+    }
+}
+
+/* A script of many nested false Ifs makes every If scan to the end of the file: the check
+ * bounds that work and says so rather than taking quadratic time. */
+Test(geo_check, deep_nesting_is_bounded)
+{
+    size_t n = 20000, len = n * 7;
+    char *text = malloc(len + 1);
+    cr_assert(text);
+    for (size_t i = 0; i < n; i++)
+        memcpy(text + 7 * i, "If (0)\n", 7);
+    text[len] = 0;
+    expect_refused(text, len, "blocks nest too deeply");
+    free(text);
 }
