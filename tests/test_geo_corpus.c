@@ -74,9 +74,12 @@ static void corpus_find(struct corpus *c)
         c->paths[c->n++] = strdup(line);
     }
     pclose(p);
-    if (c->n == 0)
-        cr_skip_test("skipped: gmsh-doc is not installed (scripts/deps installs it), so there "
-                     "is no .geo corpus to check");
+    if (c->n == 0) {
+        /* cr_skip_test() alone is silent at criterion's default verbosity. */
+        cr_log_warn("skipped: gmsh-doc is not installed (scripts/deps installs it), so there "
+                    "is no .geo corpus to check");
+        cr_skip_test("skipped: gmsh-doc is not installed");
+    }
 }
 
 static void corpus_free(struct corpus *c)
