@@ -14,6 +14,7 @@
  * this check read as data.
  */
 #include "geo_check.h"
+#include "geo_skip.h"
 
 #include <stdarg.h>
 #include <stdint.h>
@@ -21,9 +22,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Gmsh's parsestring() copies into char[1024]: a longer string ends there and the rest of it
- * is lexed as code. */
-#define GEO_STRING_MAX 1023
 /* Gmsh reads a file one line per read() of at most 8192 bytes; For, Macro and Call save the
  * position after the last read, which is the start of a line only for shorter lines. */
 #define GEO_LINE_MAX 8000
@@ -169,10 +167,10 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
             if (*lx->p == '\0')
                 return refuse_line(lx->err, lx->errlen, lx->line, "NUL byte: Gmsh ends the "
                                    "string there and reads the rest as code");
-            if (++n > GEO_STRING_MAX)
+            if (++n > GEO_SKIP_STRING_MAX)
                 return refuse_line(lx->err, lx->errlen, t->line, "string longer than %d "
                                    "characters: Gmsh would run the rest as code",
-                                   GEO_STRING_MAX);
+                                   GEO_SKIP_STRING_MAX);
             if (*lx->p == '\n')
                 lx->line++;
             lx->p++;
@@ -203,218 +201,6 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
     t->len = (size_t)(lx->p - t->start);
     mark_inside(lx, t->start, lx->p);
     return 0;
-}
-
-/* ---- Gmsh's raw scans (Parser/Gmsh.l: skip(), skipTest()) ----
- *
- * They read characters one by one with yyinput() and push some back with unput(); pushing
- * back what was just read is moving a cursor back, so a cursor over the text is an exact
- * model. Their quirks are the point: a keyword counts after any non-letter (digits included:
- * "x1EndIf" ends a skip), a window that does not match drops its second character unseen
- * ("E" then slash-star then "EndIf" loses the '/' and finds EndIf inside the comment), skipTest() does not know
- * strings at all, and a window that runs into the end of the file ends the scan. */
-
-struct geo_raw {
-    const char *text;
-    size_t len, pos;
-    int eof;        /* sticky, as feof(yyin) */
-    size_t *budget; /* characters all scans may still read: bounds nested blocks */
-    int exhausted;  /* the budget ran out: the scan's end is unknown */
-};
-
-static int raw_get(struct geo_raw *r)
-{
-    if (*r->budget == 0)
-        r->exhausted = 1;
-    if (r->exhausted || r->pos >= r->len) {
-        r->eof = 1;
-        return 0;
-    }
-    (*r->budget)--;
-    return (unsigned char)r->text[r->pos++];
-}
-
-/* unput() of the character just read; a no-op after the end, where nothing more runs. */
-static void raw_unget(struct geo_raw *r)
-{
-    if (!r->eof && r->pos > 0)
-        r->pos--;
-}
-
-/* Gmsh's skipcomments(), after the opening slash-star. */
-static void raw_comment(struct geo_raw *r)
-{
-    for (;;) {
-        int c;
-        while ((c = raw_get(r)) != '*')
-            if (c == 0)
-                return;
-        if ((c = raw_get(r)) == '/')
-            return;
-        raw_unget(r);
-    }
-}
-
-/* Gmsh's skipline(): up to and including the newline. */
-static void raw_line(struct geo_raw *r)
-{
-    int c;
-    while ((c = raw_get(r)) != '\n' && c != 0) {
-    }
-}
-
-/* Gmsh's parsestring() after the opening quote: it also stops after GEO_STRING_MAX
- * characters, leaving the rest to the scan. */
-static void raw_string(struct geo_raw *r, int quote)
-{
-    int c, n = 0;
-    while ((c = raw_get(r)) != quote) {
-        if (c == 0 || n >= GEO_STRING_MAX)
-            break;
-        n++;
-    }
-}
-
-static int raw_alpha(int c)
-{
-    return is_ident_start(c);
-}
-
-/* Window comparison as Gmsh's strncmp() on chars[]: a window cut short by a newline holds a
- * NUL after its last character, so it matches only words that fit in it. */
-static int raw_win_is(const char *chars, size_t l, const char *word)
-{
-    size_t n = strlen(word);
-    return l >= n && memcmp(chars, word, n) == 0;
-}
-
-#define RAW_EOF ((size_t)-1)
-
-/* Gmsh's skip(skip, until): the end of a true If branch (skip("If", "EndIf")), an empty For
- * loop (skip("For", "EndFor")) and a Macro body (skip(NULL, "Return")). Returns the offset
- * where Gmsh's lexer resumes, or RAW_EOF when the scan reaches the end of the file. */
-static size_t raw_skip(struct geo_raw *r, const char *skip, const char *until)
-{
-    size_t l_skip = skip ? strlen(skip) : 0, l_until = strlen(until);
-    size_t l_max = l_skip > l_until ? l_skip : l_until;
-    char chars[8];
-    int nb_skip = 0, c_previous = 0;
-    for (;;) {
-        for (;;) {
-            int c = raw_get(r);
-            if (r->eof)
-                return RAW_EOF;
-            chars[0] = (char)c;
-            if (c == '/') {
-                int n = raw_get(r);
-                if (n == '*')
-                    raw_comment(r);
-                else if (n == '/')
-                    raw_line(r);
-                else
-                    raw_unget(r);
-            }
-            if (c == '"' || c == '\'')
-                raw_string(r, c);
-            if (!c_previous || !raw_alpha(c_previous)) {
-                if (c == until[0] || (skip && c == skip[0]))
-                    break;
-            }
-            c_previous = c;
-        }
-        size_t l = l_max;
-        for (size_t i = 1; i < l; i++) {
-            chars[i] = (char)raw_get(r);
-            if (r->eof)
-                return RAW_EOF;
-        }
-        int c_next = raw_get(r);
-        raw_unget(r);
-        if (r->eof)
-            return RAW_EOF;
-        int next_until = l_until < l ? chars[l_until] : c_next;
-        int next_skip = l_skip < l ? chars[l_skip] : c_next;
-        if (raw_win_is(chars, l, until) && !raw_alpha(next_until)) {
-            if (!nb_skip)
-                return r->pos;
-            nb_skip--;
-        } else if (skip && raw_win_is(chars, l, skip) && !raw_alpha(next_skip)) {
-            nb_skip++;
-        } else if (l >= 2) {
-            r->pos -= l - 2; /* unput chars[l-1] .. chars[2]: chars[1] is lost */
-        }
-    }
-}
-
-/* Gmsh's skipTest("If", "EndIf", "ElseIf", 4, ...): a false If or ElseIf branch, up to the
- * next ElseIf (Gmsh resumes on it), Else (resumes after it) or EndIf of the same level. It
- * handles comments but not strings. Same return as raw_skip(). */
-static size_t raw_skip_test(struct geo_raw *r)
-{
-    char chars[8];
-    int nb_skip = 0, c_previous = 0;
-    const size_t l_max = 6; /* strlen("ElseIf") */
-    for (;;) {
-        for (;;) {
-            int c = raw_get(r);
-            if (r->eof)
-                return RAW_EOF;
-            chars[0] = (char)c;
-            if (c == '/') {
-                int n = raw_get(r);
-                if (n == '*')
-                    raw_comment(r);
-                else if (n == '/')
-                    raw_line(r);
-                else
-                    raw_unget(r);
-            }
-            if (!c_previous || !raw_alpha(c_previous)) {
-                if (c == 'E' || c == 'I')
-                    break;
-            }
-            c_previous = c;
-        }
-        size_t l = l_max;
-        int eol = 0;
-        for (size_t i = 1; i < l; i++) {
-            chars[i] = (char)raw_get(r);
-            if (r->eof)
-                return RAW_EOF;
-            if (chars[i] == '\n') {
-                raw_unget(r);
-                chars[i] = 0;
-                l = i;
-                eol = 1;
-                break;
-            }
-        }
-        int c_next = 0;
-        if (!eol) {
-            c_next = raw_get(r);
-            raw_unget(r);
-            if (r->eof)
-                return RAW_EOF;
-        }
-        int next_elseif = eol ? 0 : (6 < l ? chars[6] : c_next);
-        int next_endif = eol ? 0 : (5 < l ? chars[5] : c_next);
-        int next_if = eol ? 0 : (2 < l ? chars[2] : c_next);
-        int after_else = 4 < l ? chars[4] : 0;
-        if (!nb_skip && raw_win_is(chars, l, "ElseIf") && !raw_alpha(next_elseif))
-            return r->pos - l;
-        if (!nb_skip && raw_win_is(chars, l, "Else") && !raw_alpha(after_else))
-            return r->pos - (l - 4);
-        if (raw_win_is(chars, l, "EndIf") && !raw_alpha(next_endif)) {
-            r->pos -= l - 5;
-            if (!nb_skip)
-                return r->pos;
-            nb_skip--;
-        } else if (raw_win_is(chars, l, "If") && !raw_alpha(next_if)) {
-            nb_skip++;
-        } else if (l >= 2) {
-            r->pos -= l - 2;
-        }
-    }
 }
 
 /* ---- the token-level checks ---- */
@@ -610,12 +396,12 @@ static size_t geo_after_close(const struct geo_state *s, const struct geo_token 
 
 /* Where Gmsh resumes after a raw scan must be a token boundary here. */
 static int geo_check_resume(struct geo_state *s, const struct geo_token *t,
-                            const struct geo_raw *r, size_t resume, const char *what)
+                            const struct geo_skip *r, size_t resume, const char *what)
 {
     if (r->exhausted)
         return refuse(s->err, s->errlen, t, "blocks nest too deeply for this check to follow "
                       "Gmsh's scans");
-    if (resume == RAW_EOF || geo_at_boundary(s, resume))
+    if (resume == GEO_SKIP_EOF || geo_at_boundary(s, resume))
         return 0;
     return refuse_line(s->err, s->errlen, t->line, "%.*s: %s, and here it would stop at line "
                        "%d inside a string, comment or name and run the rest as code",
@@ -624,8 +410,8 @@ static int geo_check_resume(struct geo_state *s, const struct geo_token *t,
 
 static int geo_check_skip_test(struct geo_state *s, const struct geo_token *t, size_t from)
 {
-    struct geo_raw r = {s->text, s->len, from, 0, &s->raw_budget, 0};
-    size_t resume = raw_skip_test(&r);
+    struct geo_skip r = {s->text, s->len, from, 0, &s->raw_budget, 0};
+    size_t resume = geo_skip_test(&r);
     return geo_check_resume(s, t, &r, resume, "Gmsh skips a false branch by scanning "
                             "characters for EndIf, ElseIf or Else (strings not excepted)");
 }
@@ -633,8 +419,8 @@ static int geo_check_skip_test(struct geo_state *s, const struct geo_token *t, s
 static int geo_check_skip(struct geo_state *s, const struct geo_token *t, size_t from,
                           const char *skip, const char *until, const char *what)
 {
-    struct geo_raw r = {s->text, s->len, from, 0, &s->raw_budget, 0};
-    size_t resume = raw_skip(&r, skip, until);
+    struct geo_skip r = {s->text, s->len, from, 0, &s->raw_budget, 0};
+    size_t resume = geo_skip_until(&r, skip, until);
     return geo_check_resume(s, t, &r, resume, what);
 }
 
