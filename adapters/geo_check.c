@@ -25,6 +25,30 @@
 /* Gmsh reads a file one line per read() of at most 8192 bytes; For, Macro and Call save the
  * position after the last read, which is the start of a line only for shorter lines. */
 #define GEO_LINE_MAX 8000
+/* A read is shorter than that when the lexer holds a long run of text it consumed itself (a
+ * block comment, a skipped block): such a run ending on the line of a For, Macro or Call
+ * could also put the saved position in the middle of the line. */
+#define GEO_LONG_RUN 4096
+
+/* Offsets where a long run (GEO_LONG_RUN) ends. */
+struct geo_runs {
+    size_t *end;
+    size_t n, cap;
+};
+
+static int runs_add(struct geo_runs *r, size_t end)
+{
+    if (r->n == r->cap) {
+        size_t cap = r->cap ? 2 * r->cap : 16;
+        size_t *e = realloc(r->end, cap * sizeof *e);
+        if (!e)
+            return -1;
+        r->end = e;
+        r->cap = cap;
+    }
+    r->end[r->n++] = end;
+    return 0;
+}
 
 enum geo_tok { TOK_END, TOK_IDENT, TOK_STRING, TOK_NUMBER, TOK_PUNCT };
 
@@ -39,6 +63,7 @@ struct geo_lexer {
     const char *text, *p, *end;
     int line;
     uint8_t *inside; /* first pass only: bit i set when offset i is inside a token or comment */
+    struct geo_runs *runs; /* first pass only: where long block comments end */
     char *err;
     size_t errlen;
 };
@@ -147,6 +172,11 @@ static int geo_next(struct geo_lexer *lx, struct geo_token *t)
                 return refuse_line(lx->err, lx->errlen, line, "comment never ends");
             lx->p += 2;
             mark_inside(lx, start, lx->p);
+            if (lx->runs && lx->p - start > GEO_LONG_RUN &&
+                runs_add(lx->runs, (size_t)(lx->p - lx->text)) != 0) {
+                snprintf(lx->err, lx->errlen, "out of memory checking the .geo");
+                return GEO_CHECK_REFUSED;
+            }
             continue;
         }
         break;
@@ -326,6 +356,7 @@ struct geo_state {
     const char *text;
     size_t len;
     const uint8_t *inside; /* from the first pass */
+    struct geo_runs runs;  /* long comments (first pass) and long skips (second pass) */
     size_t raw_budget;
     struct geo_lexer lx;
     struct geo_token w[GEO_WINDOW]; /* w[0] is the current token */
@@ -381,7 +412,7 @@ static size_t geo_after_close(const struct geo_state *s, const struct geo_token 
 {
     char o = open->start[0], c = o == '(' ? ')' : '}';
     char scratch[8];
-    struct geo_lexer lx = {s->text, open->start + 1, s->text + s->len, open->line, NULL,
+    struct geo_lexer lx = {s->text, open->start + 1, s->text + s->len, open->line, NULL, NULL,
                            scratch, sizeof scratch};
     int depth = 1;
     struct geo_token t;
@@ -395,13 +426,19 @@ static size_t geo_after_close(const struct geo_state *s, const struct geo_token 
 }
 
 /* Where Gmsh resumes after a raw scan must be a token boundary here. */
-static int geo_check_resume(struct geo_state *s, const struct geo_token *t,
+static int geo_check_resume(struct geo_state *s, const struct geo_token *t, size_t from,
                             const struct geo_skip *r, size_t resume, const char *what)
 {
     if (r->exhausted)
         return refuse(s->err, s->errlen, t, "blocks nest too deeply for this check to follow "
                       "Gmsh's scans");
-    if (resume == GEO_SKIP_EOF || geo_at_boundary(s, resume))
+    if (resume == GEO_SKIP_EOF)
+        return 0;
+    if (resume - from > GEO_LONG_RUN && runs_add(&s->runs, resume) != 0) {
+        snprintf(s->err, s->errlen, "out of memory checking the .geo");
+        return GEO_CHECK_REFUSED;
+    }
+    if (geo_at_boundary(s, resume))
         return 0;
     return refuse_line(s->err, s->errlen, t->line, "%.*s: %s, and here it would stop at line "
                        "%d inside a string, comment or name and run the rest as code",
@@ -412,7 +449,7 @@ static int geo_check_skip_test(struct geo_state *s, const struct geo_token *t, s
 {
     struct geo_skip r = {s->text, s->len, from, 0, &s->raw_budget, 0};
     size_t resume = geo_skip_test(&r);
-    return geo_check_resume(s, t, &r, resume, "Gmsh skips a false branch by scanning "
+    return geo_check_resume(s, t, from, &r, resume, "Gmsh skips a false branch by scanning "
                             "characters for EndIf, ElseIf or Else (strings not excepted)");
 }
 
@@ -421,7 +458,7 @@ static int geo_check_skip(struct geo_state *s, const struct geo_token *t, size_t
 {
     struct geo_skip r = {s->text, s->len, from, 0, &s->raw_budget, 0};
     size_t resume = geo_skip_until(&r, skip, until);
-    return geo_check_resume(s, t, &r, resume, what);
+    return geo_check_resume(s, t, from, &r, resume, what);
 }
 
 /* For, Macro and Call save the file position after the line Gmsh has read; EndFor, Call and
@@ -438,6 +475,11 @@ static int geo_check_jump(struct geo_state *s, const struct geo_token *t, size_t
     if (end - start > GEO_LINE_MAX)
         return refuse(s->err, s->errlen, t, "on a line longer than 8000 characters: Gmsh "
                       "reads such a line in pieces and would jump into the middle of it");
+    for (size_t i = 0; i < s->runs.n; i++)
+        if (s->runs.end[i] >= start && s->runs.end[i] <= off)
+            return refuse(s->err, s->errlen, t, "on the line where a comment or skipped block "
+                          "of over 4096 characters ends: Gmsh may read that line in pieces "
+                          "and would jump into the middle of it");
     if (end < s->len && !geo_at_boundary(s, end + 1))
         return refuse(s->err, s->errlen, t, "is followed by a string or comment that runs "
                       "past the end of its line: Gmsh loops and macros jump to line starts "
@@ -497,7 +539,7 @@ static int geo_check_control(struct geo_state *s)
         /* The position saved is after the line holding the statement's ';'. */
         char scratch[8];
         struct geo_lexer lx = {s->text, t->start + t->len, s->text + s->len, t->line, NULL,
-                               scratch, sizeof scratch};
+                               NULL, scratch, sizeof scratch};
         struct geo_token x;
         while (geo_next(&lx, &x) == 0 && x.kind != TOK_END) {
             if (tok_punct(&x, ';'))
@@ -514,7 +556,8 @@ static int geo_check_control(struct geo_state *s)
  * (NUL bytes, long or open strings, open comments) come from here. */
 static int geo_map(struct geo_state *s, uint8_t *inside)
 {
-    struct geo_lexer lx = {s->text, s->text, s->text + s->len, 1, inside, s->err, s->errlen};
+    struct geo_lexer lx = {s->text, s->text, s->text + s->len, 1, inside, &s->runs, s->err,
+                           s->errlen};
     struct geo_token t;
     do {
         if (geo_next(&lx, &t) != 0)
@@ -697,10 +740,11 @@ int geo_check(const char *text, size_t len, char *err, size_t errlen)
     /* Every block's scan reads at most the rest of the file; 64 passes over it cover ordinary
      * nesting and keep a file of a million nested Ifs from taking hours. */
     s.raw_budget = len < SIZE_MAX / 64 ? 64 * len + 65536 : SIZE_MAX;
-    s.lx = (struct geo_lexer){text, text, text + len, 1, NULL, err, errlen};
+    s.lx = (struct geo_lexer){text, text, text + len, 1, NULL, NULL, err, errlen};
     int rc = geo_map(&s, inside);
     if (rc == 0)
         rc = geo_check_tokens(&s);
+    free(s.runs.end);
     free(inside);
     return rc;
 }

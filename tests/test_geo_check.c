@@ -1,5 +1,6 @@
 /* test_geo_check.c: adapters/geo_check.c on scripts that must pass and scripts that must not. */
 #include <criterion/criterion.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -234,4 +235,32 @@ Test(geo_check, deep_nesting_is_bounded)
     text[len] = 0;
     expect_refused(text, len, "blocks nest too deeply");
     free(text);
+}
+
+/* Gmsh's lexer reads a line at a time, but a shorter piece when it holds a long run of text
+ * it consumed itself; For then saves a position in the middle of the line, inside the string
+ * here, and EndFor jumps there. Both shapes ran the Printf in Gmsh 4.8.4 (16000 characters). */
+Test(geo_check, long_run_before_a_loop_header)
+{
+    static const char *const opens[] = {"/*", "If (0)"};
+    static const char *const closes[] = {"*/", "EndIf"};
+    for (int k = 0; k < 2; k++) {
+        size_t cap = 20000, n = 0;
+        char *text = malloc(cap);
+        cr_assert(text);
+        n += (size_t)sprintf(text + n, "%s\n", opens[k]);
+        for (int i = 0; i < 160; i++) {
+            memset(text + n, 'a', 99);
+            n += 99;
+            text[n++] = '\n';
+        }
+        n += (size_t)sprintf(text + n, "%s For (1:2) x = \"", closes[k]);
+        for (int i = 0; i < 30; i++)
+            n += (size_t)sprintf(text + n, " ; SystemCall 'p'; ");
+        n += (size_t)sprintf(text + n, "\";\ny = 1;\nEndFor\n");
+        cr_assert_lt(n, cap);
+        expect_refused(text, n, "line 162: For on the line where a comment or skipped block of "
+                                "over 4096 characters ends");
+        free(text);
+    }
 }
