@@ -357,6 +357,8 @@ struct geo_state {
     size_t len;
     const uint8_t *inside; /* from the first pass */
     struct geo_runs runs;  /* long comments (first pass) and long skips (second pass) */
+    size_t line_start, line_end; /* the line geo_check_jump() measured last */
+    int line_valid;
     size_t raw_budget;
     struct geo_lexer lx;
     struct geo_token w[GEO_WINDOW]; /* w[0] is the current token */
@@ -406,9 +408,21 @@ static int geo_line_of(const struct geo_state *s, size_t off)
     return line;
 }
 
+/* Takes n characters of look-ahead from the budget the raw scans share, so that a script of
+ * unclosed `If (` or `Call` without ';' cannot make the check quadratic either. */
+static int geo_charge(struct geo_state *s, size_t n)
+{
+    if (n > s->raw_budget) {
+        s->raw_budget = 0;
+        return -1;
+    }
+    s->raw_budget -= n;
+    return 0;
+}
+
 /* Offset just after the bracket that closes the one at token `open`, or 0 when it never
- * closes (Gmsh reports the syntax error; nothing is skipped). */
-static size_t geo_after_close(const struct geo_state *s, const struct geo_token *open)
+ * closes (Gmsh reports the syntax error; nothing is skipped) or the budget ran out. */
+static size_t geo_after_close(struct geo_state *s, const struct geo_token *open)
 {
     char o = open->start[0], c = o == '(' ? ')' : '}';
     char scratch[8];
@@ -416,13 +430,16 @@ static size_t geo_after_close(const struct geo_state *s, const struct geo_token 
                            scratch, sizeof scratch};
     int depth = 1;
     struct geo_token t;
+    size_t after = 0;
     while (geo_next(&lx, &t) == 0 && t.kind != TOK_END) {
-        if (tok_punct(&t, o))
+        if (tok_punct(&t, o)) {
             depth++;
-        else if (tok_punct(&t, c) && --depth == 0)
-            return (size_t)(t.start - s->text) + 1;
+        } else if (tok_punct(&t, c) && --depth == 0) {
+            after = (size_t)(t.start - s->text) + 1;
+            break;
+        }
     }
-    return 0;
+    return geo_charge(s, (size_t)(lx.p - open->start)) == 0 ? after : 0;
 }
 
 /* Where Gmsh resumes after a raw scan must be a token boundary here. */
@@ -468,10 +485,20 @@ static int geo_check_skip(struct geo_state *s, const struct geo_token *t, size_t
 static int geo_check_jump(struct geo_state *s, const struct geo_token *t, size_t off)
 {
     size_t start = off, end = off;
-    while (start > 0 && s->text[start - 1] != '\n' && s->text[start - 1] != '\r')
-        start--;
-    while (end < s->len && s->text[end] != '\n' && s->text[end] != '\r')
-        end++;
+    if (s->line_valid && off >= s->line_start && off <= s->line_end) {
+        start = s->line_start; /* the line of the previous jump: many on one line stay linear */
+        end = s->line_end;
+    } else {
+        while (start > 0 && s->text[start - 1] != '\n' && s->text[start - 1] != '\r' &&
+               off - start <= GEO_LINE_MAX)
+            start--;
+        while (end < s->len && s->text[end] != '\n' && s->text[end] != '\r' &&
+               end - start <= GEO_LINE_MAX)
+            end++;
+        s->line_start = start;
+        s->line_end = end;
+        s->line_valid = 1;
+    }
     if (end - start > GEO_LINE_MAX)
         return refuse(s->err, s->errlen, t, "on a line longer than 8000 characters: Gmsh "
                       "reads such a line in pieces and would jump into the middle of it");
@@ -487,6 +514,15 @@ static int geo_check_jump(struct geo_state *s, const struct geo_token *t, size_t
     return 0;
 }
 
+/* After a look-ahead found nothing: refuses when that was for want of budget. */
+static int geo_check_budget(struct geo_state *s, const struct geo_token *t)
+{
+    if (s->raw_budget > 0)
+        return 0;
+    return refuse(s->err, s->errlen, t, "blocks nest too deeply for this check to follow "
+                  "Gmsh's scans");
+}
+
 /* The raw scans and jumps that start at token t (w[0]), if any. */
 static int geo_check_control(struct geo_state *s)
 {
@@ -496,7 +532,7 @@ static int geo_check_control(struct geo_state *s)
     if ((tok_is(t, "If") || tok_is(t, "ElseIf")) && tok_punct(n1, '(')) {
         size_t from = geo_after_close(s, n1);
         if (!from)
-            return 0;
+            return geo_check_budget(s, t);
         if (geo_check_skip_test(s, t, from) != 0)
             return GEO_CHECK_REFUSED;
         if (tok_is(t, "ElseIf"))
@@ -514,7 +550,7 @@ static int geo_check_control(struct geo_state *s)
         else if (n1->kind == TOK_IDENT && tok_is(&s->w[2], "In") && tok_punct(&s->w[3], '{'))
             from = geo_after_close(s, &s->w[3]);
         if (!from)
-            return 0;
+            return geo_check_budget(s, t);
         if (geo_check_jump(s, t, from) != 0)
             return GEO_CHECK_REFUSED;
         return geo_check_skip(s, t, from, "For", "EndFor", "Gmsh skips an empty loop by "
@@ -541,11 +577,16 @@ static int geo_check_control(struct geo_state *s)
         struct geo_lexer lx = {s->text, t->start + t->len, s->text + s->len, t->line, NULL,
                                NULL, scratch, sizeof scratch};
         struct geo_token x;
+        size_t semicolon = 0;
         while (geo_next(&lx, &x) == 0 && x.kind != TOK_END) {
-            if (tok_punct(&x, ';'))
-                return geo_check_jump(s, t, (size_t)(x.start - s->text) + 1);
+            if (tok_punct(&x, ';')) {
+                semicolon = (size_t)(x.start - s->text) + 1;
+                break;
+            }
         }
-        return 0;
+        if (geo_charge(s, (size_t)(lx.p - t->start)) != 0)
+            return geo_check_budget(s, t);
+        return semicolon ? geo_check_jump(s, t, semicolon) : 0;
     }
     if (tok_is(t, "Return") || tok_is(t, "EndFor"))
         return geo_check_jump(s, t, tok_end(s, t));

@@ -237,6 +237,22 @@ Test(geo_check, deep_nesting_is_bounded)
     free(text);
 }
 
+/* The look-aheads for a condition's ')' and a Call's ';' share that bound. */
+Test(geo_check, unclosed_lookaheads_are_bounded)
+{
+    static const char *const units[] = {"If (\n", "Call \n"};
+    for (int k = 0; k < 2; k++) {
+        size_t n = 50000, u = strlen(units[k]), len = n * u;
+        char *text = malloc(len + 1);
+        cr_assert(text);
+        for (size_t i = 0; i < n; i++)
+            memcpy(text + u * i, units[k], u);
+        text[len] = 0;
+        expect_refused(text, len, "blocks nest too deeply");
+        free(text);
+    }
+}
+
 /* Gmsh's lexer reads a line at a time, but a shorter piece when it holds a long run of text
  * it consumed itself; For then saves a position in the middle of the line, inside the string
  * here, and EndFor jumps there. Both shapes ran the Printf in Gmsh 4.8.4 (16000 characters). */
