@@ -1,6 +1,7 @@
 /* mesh.c: growth and bookkeeping of the in-memory mesh (see mesh.h). No I/O here. */
 #include "mesh.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -162,6 +163,7 @@ int mesh_add_other(struct mesh *m, int gmsh_type, int dim, uint64_t tag, int32_t
     o->tag = tag;
     o->first = m->nother_nodes;
     o->nnodes = nnodes;
+    o->span = NAN;
     if (nnodes)
         memcpy(m->other_nodes + m->nother_nodes, nodes, nnodes * sizeof(uint32_t));
     m->nother_nodes += nnodes;

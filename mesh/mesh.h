@@ -43,6 +43,11 @@ struct mesh_other {
     uint64_t tag;
     size_t first; /* index of its first node index in mesh->other_nodes */
     size_t nnodes;
+    /* A line element on a geometry curve: the angle in degrees the curve's tangent turns
+     * through between the element's two end nodes, as the mesher's own geometry gives it
+     * (an adapter with the CAD curve fills it in). NAN when unknown (every mesh read from a
+     * file): the metric then estimates it from the mesh (metric_curves.h). */
+    double span;
 };
 
 /* A geometric entity of the model and the physical groups it belongs to. */

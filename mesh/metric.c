@@ -242,12 +242,31 @@ void metric_settings_default(struct metric_settings *s)
     memset(s, 0, sizeof(*s));
     s->size = 0.0;
     s->max_edge = 0.0;
-    s->weights = (struct metric_weights){
-        .pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1, .invalid = 10};
+    s->max_span_deg = 22.5;
+    metric_weights_preset("default", &s->weights);
     s->typical = (struct metric_typical){
         .aspect_ratio_mean = 1.5, .aspect_ratio_dev = 0.25,
         .corner_angle_mean = 25, .corner_angle_dev = 10,
         .parallel_deviation_mean = 25, .parallel_deviation_dev = 10};
+}
+
+int metric_weights_preset(const char *name, struct metric_weights *w)
+{
+    static const struct {
+        const char *name;
+        struct metric_weights w;
+    } presets[] = {
+        {"default", {.pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1,
+                     .invalid = 10, .resolution = 0}},
+        {"paper", {.pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1,
+                   .invalid = 10, .resolution = 0}},
+    };
+    for (size_t i = 0; i < sizeof presets / sizeof presets[0]; i++)
+        if (name && !strcmp(name, presets[i].name)) {
+            *w = presets[i].w;
+            return 0;
+        }
+    return MESH_EINVAL;
 }
 
 /* ---- per-mesh measurement ---- */
@@ -666,7 +685,8 @@ int metric_measure_ws(const struct mesh *m, double max_edge, struct metric_works
              &st->shape_elements);
     mean_dev(&w, m, 2, &st->parallel_deviation_mean, &st->parallel_deviation_dev,
              &st->shape_quads);
-    return 0;
+    st->version = METRIC_STATS_VERSION;
+    return metric_curves_measure(m, &st->curves);
 }
 
 /* Paper eq. (2): (value - perfect) / (typical - perfect). A statistic that does not apply
@@ -703,7 +723,12 @@ void metric_score(const struct metric_stats *st, const struct metric_settings *s
     out->triangle = st->triangles ? 1.0 : 0.0;
     out->oversize = s->max_edge > 0 && n > 0 ? (double)st->oversize / n : NAN;
     out->invalid = st->inverted ? 1.0 + (double)st->inverted / n : 0.0;
+    /* Feature resolution: the share of edges on curved curves spanning more than the limit
+     * (ANSYS SmartSize's ANGL as a score rather than a rule). */
+    out->curve_over = metric_curves_over(&st->curves, s->max_span_deg);
+    out->resolution = st->curves.edges ? (double)out->curve_over / (double)st->curves.edges : NAN;
     out->total = weighted(s->weights.quality, out->element_quality) +
+                 weighted(s->weights.resolution, out->resolution) +
                  weighted(s->weights.pattern, out->pattern) +
                  weighted(s->weights.count, out->element_count) +
                  weighted(s->weights.triangle, out->triangle) +

@@ -11,7 +11,13 @@
 #include <stddef.h>
 
 #include "mesh.h"
+#include "metric_curves.h"
 #include "regions.h"
+
+/* The version of struct metric_stats's JSON form (metric_json.h). 1: without the feature
+ * resolution counts; 2: with them. Statistics of an older version lack terms that the
+ * current metric scores, so the daemon re-meshes rather than re-scores them. */
+#define METRIC_STATS_VERSION 2
 
 /* Shape of one element, from its corner nodes (ANSYS shape-test definitions). */
 struct metric_shape {
@@ -49,6 +55,9 @@ struct metric_stats {
     double max_edge;       /* the edge-length limit the oversize count used; 0 = none */
     size_t oversize;       /* elements with an edge longer than max_edge */
     double longest_edge;
+    /* Feature resolution (metric_curves.h): how finely the mesh follows curved geometry. */
+    struct metric_curve_stats curves;
+    unsigned version; /* METRIC_STATS_VERSION when measured; as read when from JSON */
     /* Regional metrics (regions.h), in the order of metric_settings.regions; filled by
      * regions_measure, not by metric_measure (which leaves nregions 0). */
     size_t nregions;
@@ -57,7 +66,7 @@ struct metric_stats {
 
 /* Weights and "typical" values: how raw statistics become a score. */
 struct metric_weights {
-    double pattern, quality, count, triangle, oversize, invalid;
+    double pattern, quality, count, triangle, oversize, invalid, resolution;
 };
 struct metric_typical {
     double aspect_ratio_mean, aspect_ratio_dev;
@@ -67,6 +76,7 @@ struct metric_typical {
 struct metric_settings {
     double size;     /* target element size S; <= 0: no element count term */
     double max_edge; /* oversize limit L; <= 0: no oversize term */
+    double max_span_deg; /* feature resolution limit: a multiple of 0.5 in [0.5, 179.5] */
     struct metric_weights weights;
     struct metric_typical typical;
     size_t nregions; /* problem-specific metrics over named regions, each with its weight */
@@ -81,6 +91,9 @@ struct metric_score {
     double triangle;        /* 0 or 1 */
     double oversize;        /* share of oversize elements; NAN without a limit */
     double invalid;         /* 0, or 1 + share of inverted elements */
+    double resolution;      /* share of edges on curved curves spanning more than
+                             * max_span_deg; NAN without such edges (or older statistics) */
+    size_t curve_over;      /* those edges spanning more than max_span_deg */
     size_t nregions;        /* as in the settings */
     double regions[REGIONS_MAX]; /* unweighted region_value of each; NAN when the statistics
                                   * lack it (measured without that region) */
@@ -90,6 +103,11 @@ struct metric_score {
 /* Defaults: weights pattern 3, quality 2, count 1, triangle 1, oversize 1, invalid 10; typical
  * values 1.5/0.25, 25/10, 25/10; no size, no max edge. */
 void metric_settings_default(struct metric_settings *s);
+
+/* A named weight set: "default" (what metric_settings_default sets) or "paper" (the weights
+ * the metric had before the feature resolution term: no resolution term). Returns 0, or
+ * MESH_EINVAL for another name (*w unchanged). */
+int metric_weights_preset(const char *name, struct metric_weights *w);
 
 /* Measures `m` (oversize against `max_edge`, <= 0 for none). Returns 0, MESH_EINVAL if the mesh
  * has no surface elements, MESH_ENOMEM. */

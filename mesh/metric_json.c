@@ -127,6 +127,85 @@ static int region_stats_from_json(const json_t *a, struct metric_stats *st, char
     return 0;
 }
 
+/* "curves": {"curves", "edges", "exact", "span_max", "spans": [[upper bound of the bin in
+ * degrees, edges in it], ...]} with the empty bins left out. */
+static json_t *curve_stats_to_json(const struct metric_curve_stats *cs)
+{
+    json_t *spans = json_array();
+    for (int k = 0; spans && k < METRIC_SPAN_BINS; k++) {
+        if (!cs->hist[k])
+            continue;
+        json_t *pair = json_pack("[f, I]", 0.5 * (k + 1), (json_int_t)cs->hist[k]);
+        if (!pair || json_array_append_new(spans, pair) < 0) {
+            json_decref(spans);
+            return NULL;
+        }
+    }
+    if (!spans)
+        return NULL;
+    return json_pack("{s:I, s:I, s:I, s:f, s:o}", "curves", (json_int_t)cs->curves, "edges",
+                     (json_int_t)cs->edges, "exact", (json_int_t)cs->exact, "span_max",
+                     cs->span_max, "spans", spans);
+}
+
+static int count_field(const json_t *o, const char *name, size_t *out, char *err, size_t errlen)
+{
+    json_t *v = json_object_get(o, name);
+    if (!json_is_integer(v) || json_integer_value(v) < 0) {
+        snprintf(err, errlen, "stats.curves.%s: expected a non-negative integer", name);
+        return MESH_EINVAL;
+    }
+    *out = (size_t)json_integer_value(v);
+    return 0;
+}
+
+static int curve_stats_from_json(const json_t *o, struct metric_curve_stats *cs, char *err,
+                                 size_t errlen)
+{
+    json_t *spans, *v;
+    size_t i, sum = 0;
+
+    if (!json_is_object(o)) {
+        snprintf(err, errlen, "stats.curves: expected an object (statistics of version %d "
+                              "have one)", METRIC_STATS_VERSION);
+        return MESH_EINVAL;
+    }
+    if (count_field(o, "curves", &cs->curves, err, errlen) < 0 ||
+        count_field(o, "edges", &cs->edges, err, errlen) < 0 ||
+        count_field(o, "exact", &cs->exact, err, errlen) < 0)
+        return MESH_EINVAL;
+    v = json_object_get(o, "span_max");
+    if (!json_is_number(v) || !(json_number_value(v) >= 0)) {
+        snprintf(err, errlen, "stats.curves.span_max: expected a non-negative number");
+        return MESH_EINVAL;
+    }
+    cs->span_max = json_number_value(v);
+    spans = json_object_get(o, "spans");
+    if (!json_is_array(spans)) {
+        snprintf(err, errlen, "stats.curves.spans: expected an array of [degrees, count]");
+        return MESH_EINVAL;
+    }
+    json_array_foreach(spans, i, v) {
+        json_t *ub = json_array_get(v, 0), *c = json_array_get(v, 1);
+        double d2 = 2.0 * json_number_value(ub); /* the bin's upper bound in half degrees */
+        if (json_array_size(v) != 2 || !json_is_number(ub) || !(d2 >= 1) ||
+            d2 > METRIC_SPAN_BINS || floor(d2) != d2 || !json_is_integer(c) ||
+            json_integer_value(c) < 1 || json_integer_value(c) > UINT32_MAX) {
+            snprintf(err, errlen, "stats.curves.spans[%zu]: expected [a multiple of 0.5 from "
+                                  "0.5 to 180, a positive count]", i);
+            return MESH_EINVAL;
+        }
+        cs->hist[(int)d2 - 1] += (uint32_t)json_integer_value(c);
+        sum += (size_t)json_integer_value(c);
+    }
+    if (sum != cs->edges || cs->exact > cs->edges) {
+        snprintf(err, errlen, "stats.curves: the spans count %zu edges, \"edges\" says %zu (%zu "
+                              "exact)", sum, cs->edges, cs->exact);
+        return MESH_EINVAL;
+    }
+    return 0;
+}
+
 json_t *metric_stats_to_json(const struct metric_stats *st)
 {
     json_t *o = json_object();
@@ -134,6 +213,11 @@ json_t *metric_stats_to_json(const struct metric_stats *st)
 
     if (!o)
         return NULL;
+    if (json_object_set_new(o, "version", json_integer(METRIC_STATS_VERSION)) < 0 ||
+        json_object_set_new(o, "curves", curve_stats_to_json(&st->curves)) < 0) {
+        json_decref(o);
+        return NULL;
+    }
     for (i = 0; i < sizeof(stats_fields) / sizeof(stats_fields[0]); i++) {
         const char *p = (const char *)st + stats_fields[i].offset;
         json_t *v = stats_fields[i].kind == F_COUNT
@@ -182,6 +266,18 @@ int metric_stats_from_json(const json_t *j, struct metric_stats *st, char *err, 
             return MESH_EINVAL;
         }
     }
+    /* Rows without "version" are version 1 (before feature resolution): valid, only without
+     * the curve counts, which read as none measured. */
+    json_t *ver = json_object_get(j, "version");
+    if (ver && (!json_is_integer(ver) || json_integer_value(ver) < 1 ||
+                json_integer_value(ver) > 1000000)) {
+        snprintf(err, errlen, "stats.version: expected a positive integer");
+        return MESH_EINVAL;
+    }
+    st->version = ver ? (unsigned)json_integer_value(ver) : 1;
+    if (st->version >= 2 && curve_stats_from_json(json_object_get(j, "curves"), &st->curves, err,
+                                                  errlen) < 0)
+        return MESH_EINVAL;
     /* Statistics stored before regional metrics existed have no "regions": none measured. */
     json_t *r = json_object_get(j, "regions");
     return r ? region_stats_from_json(r, st, err, errlen) : 0;
@@ -200,6 +296,7 @@ static const struct named_double weight_fields[] = {
     {"triangle", offsetof(struct metric_weights, triangle), 0},
     {"oversize", offsetof(struct metric_weights, oversize), 0},
     {"invalid", offsetof(struct metric_weights, invalid), 0},
+    {"resolution", offsetof(struct metric_weights, resolution), 0},
     {NULL, 0, 0},
 };
 
@@ -455,6 +552,7 @@ int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *
 {
     const char *key;
     json_t *v;
+    double relative = 0;
     int rc;
 
     if (!json_is_object(j)) {
@@ -462,7 +560,17 @@ int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *
         return MESH_EINVAL;
     }
     json_object_foreach((json_t *)j, key, v) {
-        if (!strcmp(key, "size") || !strcmp(key, "max_edge")) {
+        if (!strcmp(key, "max_edge") && json_is_object(v)) {
+            /* {"relative": r}: r times the size, resolved below once "size" is known */
+            json_t *r = json_object_get(v, "relative");
+            if (json_object_size(v) != 1 || !json_is_number(r) ||
+                !isfinite(json_number_value(r)) || !(json_number_value(r) > 0)) {
+                snprintf(err, errlen, "metric.max_edge: expected a positive number, null or "
+                                      "{\"relative\": r} with a positive number r");
+                return MESH_EINVAL;
+            }
+            relative = json_number_value(r);
+        } else if (!strcmp(key, "size") || !strcmp(key, "max_edge")) {
             double x;
             if (json_is_null(v)) {
                 x = 0;
@@ -470,10 +578,26 @@ int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *
                 snprintf(err, errlen, "metric.%s: expected a positive number or null", key);
                 return MESH_EINVAL;
             }
-            if (!strcmp(key, "size"))
+            if (!strcmp(key, "size")) {
                 s->size = x;
-            else
+            } else {
                 s->max_edge = x;
+                relative = 0;
+            }
+        } else if (!strcmp(key, "max_span_deg")) {
+            if (!json_is_number(v) || !metric_span_limit_ok(json_number_value(v))) {
+                snprintf(err, errlen, "metric.max_span_deg: expected a multiple of 0.5 from 0.5 "
+                                      "to 179.5 (degrees)");
+                return MESH_EINVAL;
+            }
+            s->max_span_deg = json_number_value(v);
+        } else if (!strcmp(key, "weights") && json_is_string(v)) {
+            if (metric_weights_preset(json_string_value(v), &s->weights) < 0) {
+                snprintf(err, errlen, "metric.weights: unknown weight set '%.40s' (expected "
+                                      "\"default\", \"paper\" or an object)",
+                         json_string_value(v));
+                return MESH_EINVAL;
+            }
         } else if (!strcmp(key, "weights")) {
             if ((rc = read_group(v, "metric.weights", weight_fields, &s->weights, 0, err,
                                  errlen)) < 0)
@@ -486,10 +610,17 @@ int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *
             if ((rc = regions_from_json(v, s, err, errlen)) < 0)
                 return rc;
         } else {
-            snprintf(err, errlen, "metric.%s: unknown field (expected size, max_edge, weights, "
-                                  "typical, regions)", key);
+            snprintf(err, errlen, "metric.%s: unknown field (expected size, max_edge, "
+                                  "max_span_deg, weights, typical, regions)", key);
             return MESH_EINVAL;
         }
+    }
+    if (relative > 0) {
+        if (!(s->size > 0)) {
+            snprintf(err, errlen, "metric.max_edge: {\"relative\": r} needs metric.size");
+            return MESH_EINVAL;
+        }
+        s->max_edge = relative * s->size;
     }
     return 0;
 }
@@ -507,9 +638,10 @@ static json_t *group_to_json(const struct named_double *fields, const void *base
 
 json_t *metric_settings_to_json(const struct metric_settings *s)
 {
-    json_t *o = json_pack("{s:o, s:o, s:o, s:o}", "size",
+    json_t *o = json_pack("{s:o, s:o, s:f, s:o, s:o}", "size",
                      s->size > 0 ? json_real(s->size) : json_null(), "max_edge",
-                     s->max_edge > 0 ? json_real(s->max_edge) : json_null(), "weights",
+                     s->max_edge > 0 ? json_real(s->max_edge) : json_null(), "max_span_deg",
+                     s->max_span_deg, "weights",
                      group_to_json(weight_fields, &s->weights), "typical",
                      group_to_json(typical_fields, &s->typical));
     /* Only when there are regions, so settings without them keep their old JSON form. */
@@ -538,6 +670,18 @@ json_t *metric_report_to_json(const struct metric_stats *st, const struct metric
         num_or_null(sc->total), "pattern_counts", "interior4", (json_int_t)st->interior4,
         "boundary2", (json_int_t)st->boundary2, "nodes", (json_int_t)st->nodes, "longest_edge",
         num_or_null(st->longest_edge));
+    /* Feature resolution: the term and the counts behind it. */
+    if (o && (json_object_set_new(o, "resolution", num_or_null(sc->resolution)) < 0 ||
+              json_object_set_new(o, "curves",
+                                  json_pack("{s:I, s:I, s:I, s:I, s:f}", "curves",
+                                            (json_int_t)st->curves.curves, "edges",
+                                            (json_int_t)st->curves.edges, "over",
+                                            (json_int_t)sc->curve_over, "exact",
+                                            (json_int_t)st->curves.exact, "span_max",
+                                            st->curves.span_max)) < 0)) {
+        json_decref(o);
+        return NULL;
+    }
     /* Each regional metric's unweighted value (the total has them weighted), with its raw
      * counts when the statistics hold them. */
     if (o && sc->nregions) {
