@@ -4,6 +4,7 @@
  * Each loaded geometry is its own Gmsh model (named "meshtune-N"), so a worker can keep several
  * and mesh any of them; the evaluation child makes one current and meshes it.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -260,6 +261,95 @@ struct node_map {
     size_t ntags;
 };
 
+#define SPAN_SAMPLES 4 /* sub-intervals per edge: turns past 180 degrees add up, not cancel */
+
+/* Exact spans of the line elements others[first..] of curve `tag` (mesh.h: mesh_other.span):
+ * the angle the CAD curve's tangent turns through between an element's end nodes, summed over
+ * SPAN_SAMPLES sub-intervals of their parametric coordinates. Elements whose nodes have no
+ * parametric coordinate keep NAN (the metric estimates them). Best effort: a Gmsh error here
+ * leaves the estimate, it does not fail the evaluation. */
+static void curve_spans(struct mesh *out, int tag, size_t first, const struct node_map *map)
+{
+    size_t *tags = NULL, nt = 0, nc = 0, np = 0, nmin = 0, nmax = 0, nd = 0, nu = 0;
+    double *coord = NULL, *param = NULL, *umin = NULL, *umax = NULL, *d = NULL, *u = NULL;
+    double *u_of = NULL, period = 0;
+    int ierr = 0, *bnd = NULL, dt[2] = {1, tag};
+    size_t nbnd = 0;
+
+    if (first >= out->nothers)
+        return;
+    gmshModelMeshGetNodes(&tags, &nt, &coord, &nc, &param, &np, 1, tag, 1, 1, &ierr);
+    if (ierr || np != nt)
+        goto out;
+    /* parametric coordinate by node index; NAN for nodes not on the curve */
+    if (!(u_of = malloc(out->nnodes * sizeof *u_of)))
+        goto out;
+    for (size_t i = 0; i < out->nnodes; i++)
+        u_of[i] = NAN;
+    for (size_t i = 0; i < nt; i++)
+        if (tags[i] < map->ntags && map->index[tags[i]] != UINT32_MAX)
+            u_of[map->index[tags[i]]] = param[i];
+    /* A closed curve (no end points, or both ends the same point) has its seam node at one
+     * end of the range: an edge across the seam runs the short way round. */
+    gmshModelGetParametrizationBounds(1, tag, &umin, &nmin, &umax, &nmax, &ierr);
+    if (ierr || nmin != 1 || nmax != 1)
+        goto out;
+    gmshModelGetBoundary(dt, 2, &bnd, &nbnd, 0, 0, 0, &ierr);
+    if (!ierr && (nbnd == 0 || (nbnd == 4 && bnd[1] == bnd[3])))
+        period = umax[0] - umin[0];
+    if (!(u = malloc((out->nothers - first) * (SPAN_SAMPLES + 1) * sizeof *u)))
+        goto out;
+    for (size_t k = first; k < out->nothers; k++) {
+        const struct mesh_other *o = &out->others[k];
+        double ua = u_of[out->other_nodes[o->first]], ub = u_of[out->other_nodes[o->first + 1]];
+        if (o->dim != 1 || !isfinite(ua) || !isfinite(ub))
+            continue;
+        if (period > 0 && fabs(ub - ua) > 0.5 * period)
+            ub < ua ? (ub += period) : (ua += period);
+        for (int j = 0; j <= SPAN_SAMPLES; j++) {
+            double x = ua + (ub - ua) * j / SPAN_SAMPLES;
+            u[nu++] = period > 0 && x > umax[0] ? x - period : x;
+        }
+    }
+    if (nu == 0)
+        goto out;
+    gmshModelGetDerivative(1, tag, u, nu, &d, &nd, &ierr);
+    if (ierr || nd != 3 * nu)
+        goto out;
+    nu = 0;
+    for (size_t k = first; k < out->nothers; k++) {
+        struct mesh_other *o = &out->others[k];
+        double ua = u_of[out->other_nodes[o->first]], ub = u_of[out->other_nodes[o->first + 1]];
+        double span = 0;
+        int ok = 1;
+        if (o->dim != 1 || !isfinite(ua) || !isfinite(ub))
+            continue;
+        for (int j = 0; j < SPAN_SAMPLES; j++, nu++) {
+            const double *a = d + 3 * nu, *b = d + 3 * (nu + 1);
+            double c[3] = {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                           a[0] * b[1] - a[1] * b[0]};
+            double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+            double cl = sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+            if (cl == 0 && dot <= 0) /* a vanishing tangent: nothing to measure */
+                ok = 0;
+            span += atan2(cl, dot) * (180.0 / 3.14159265358979323846);
+        }
+        nu++; /* the edge's last sample */
+        if (ok)
+            o->span = span;
+    }
+out:
+    gmshFree(tags);
+    gmshFree(coord);
+    gmshFree(param);
+    gmshFree(umin);
+    gmshFree(umax);
+    gmshFree(bnd);
+    gmshFree(d);
+    free(u_of);
+    free(u);
+}
+
 static int gmsh_convert(struct mesh *out, char *err, size_t errlen)
 {
     int ierr = 0, rc = -1;
@@ -306,6 +396,7 @@ static int gmsh_convert(struct mesh *out, char *err, size_t errlen)
             goto nomem;
 
         int *types = NULL;
+        size_t first_other = out->nothers;
         size_t ntypes = 0, **etags = NULL, *etags_n = NULL, etags_nn = 0;
         size_t **enodes = NULL, *enodes_n = NULL, enodes_nn = 0;
         gmshModelMeshGetElements(&types, &ntypes, &etags, &etags_n, &etags_nn, &enodes,
@@ -353,6 +444,8 @@ static int gmsh_convert(struct mesh *out, char *err, size_t errlen)
             snprintf(err, errlen, "cannot convert the elements of entity (%d, %d)", dim, tag);
             goto out;
         }
+        if (dim == 1)
+            curve_spans(out, tag, first_other, &map);
     }
 
     int *groups = NULL;

@@ -461,3 +461,30 @@ Test(worker_gmsh, regions_from_physical_groups)
     cr_expect(strstr(answer_reason(a), "metric.regions[0].layers"), "%s", answer_reason(a));
     json_decref(a);
 }
+
+/* Feature resolution from the CAD curves (adapters/gmsh.c fills in each line element's span):
+ * a quarter fillet forced to one edge spans 90 degrees, which the mesh alone cannot show; the
+ * OpenCASCADE hole is one closed curve whose seam edge runs the short way round. */
+Test(worker_gmsh, exact_curve_spans)
+{
+    json_t *a = mesh_call("tests/data/fillet_one_edge.geo", NULL, 0.2);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_t *c = json_object_get(json_object_get(a, "stats"), "curves");
+    cr_expect_eq(json_integer_value(json_object_get(c, "curves")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(c, "edges")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(c, "exact")), 1);
+    cr_expect_float_eq(json_number_value(json_object_get(c, "span_max")), 90.0, 1e-6);
+    json_decref(a);
+
+    a = mesh_call("tests/data/plate_hole_occ.geo", NULL, 0.2);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    c = json_object_get(json_object_get(a, "stats"), "curves");
+    json_int_t n = json_integer_value(json_object_get(c, "edges"));
+    cr_expect_eq(json_integer_value(json_object_get(c, "curves")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(c, "exact")), n);
+    cr_expect(n >= 6, "%lld edges round the hole", (long long)n);
+    /* equal edges round the circle: each spans 360/n, the seam edge too */
+    cr_expect_float_eq(json_number_value(json_object_get(c, "span_max")), 360.0 / (double)n,
+                       1e-3);
+    json_decref(a);
+}
