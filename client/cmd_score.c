@@ -18,15 +18,19 @@
 static void score_usage(FILE *f)
 {
     fprintf(f,
-            "usage: meshtune score MESH.msh [--size S] [--max-edge L]\n"
-            "                      [--weights pattern=3,quality=2,count=1,triangle=1,"
-            "oversize=1,invalid=10]\n"
+            "usage: meshtune score MESH.msh [--size S] [--max-edge L | --no-max-edge]\n"
+            "                      [--max-span-deg D]\n"
+            "                      [--weights default|paper|pattern=3,quality=2,...]\n"
             "                      [--typical aspect_ratio_mean=1.5,aspect_ratio_dev=0.25,...]\n"
             "                      [--metric SETTINGS.json] [--json]\n"
             "  --size S      target element size: adds the element count term N / (A / S^2)\n"
             "  --max-edge L  edge length limit: adds the share of elements with a longer edge\n"
-            "  --weights     weights of the terms (pattern quality count triangle oversize "
-            "invalid)\n"
+            "                (default with --size: 1.5 S)\n"
+            "  --no-max-edge no edge length limit, also with --size\n"
+            "  --max-span-deg D  feature resolution: the angle a mesh edge on a curved curve\n"
+            "                may span (default 22.5, a multiple of 0.5)\n"
+            "  --weights     a weight set (default, paper) or weights of the terms (pattern\n"
+            "                quality count triangle oversize invalid resolution)\n"
             "  --typical     typical values of eq. (2): aspect_ratio_mean aspect_ratio_dev\n"
             "                corner_angle_mean corner_angle_dev parallel_deviation_mean\n"
             "                parallel_deviation_dev\n"
@@ -120,6 +124,10 @@ static void print_table(const char *path, const struct metric_stats *st,
     printf("\n  pattern: I=%zu interior nodes with 4 elements, E=%zu boundary nodes with 2, "
            "N=%zu\n",
            st->interior4, st->boundary2, st->nodes);
+    printf("\n  curved curves: %zu with %zu mesh edges (%zu spans exact, the rest estimated), "
+           "%zu over %g deg, widest %.4g deg\n",
+           st->curves.curves, st->curves.edges, st->curves.exact, sc->curve_over,
+           set->max_span_deg, st->curves.span_max);
     printf("\n  %-18s %12s %8s %12s\n", "term", "value", "weight", "weighted");
     print_term("pattern", sc->pattern, set->weights.pattern, "");
     print_term("element quality", sc->element_quality, set->weights.quality, "");
@@ -127,8 +135,10 @@ static void print_table(const char *path, const struct metric_stats *st,
                "no --size given: left out of the total");
     print_term("triangle", sc->triangle, set->weights.triangle, "");
     print_term("oversize", sc->oversize, set->weights.oversize,
-               "no --max-edge given: left out of the total");
+               "no edge limit (--max-edge, or --size without --no-max-edge)");
     print_term("invalid", sc->invalid, set->weights.invalid, "");
+    print_term("resolution", sc->resolution, set->weights.resolution,
+               st->curves.edges ? "" : "no mesh edges on curved curves");
     for (size_t r = 0; r < sc->nregions; r++) {
         char name[48];
         snprintf(name, sizeof name, "%s #%zu", region_kind_name(set->regions[r].kind), r + 1);
@@ -145,7 +155,7 @@ int cmd_score(int argc, char **argv)
     struct mesh m;
     const char *path = NULL, *metric_file = NULL;
     json_t *opts = json_object();
-    int json_out = 0, i, rc = 1;
+    int json_out = 0, no_max_edge = 0, max_edge_number = 0, i, rc = 1;
     char err[512];
 
     metric_settings_default(&set);
@@ -163,8 +173,19 @@ int cmd_score(int argc, char **argv)
             if (parse_positive(a, argv[++i], &v) < 0)
                 goto out;
             json_object_set_new(opts, a[2] == 's' ? "size" : "max_edge", json_real(v));
+            max_edge_number |= a[2] == 'm';
+        } else if (!strcmp(a, "--no-max-edge")) {
+            no_max_edge = 1;
+            json_object_set_new(opts, "max_edge", json_null());
+        } else if (!strcmp(a, "--max-span-deg") && has_value) {
+            double v;
+            if (parse_positive(a, argv[++i], &v) < 0)
+                goto out;
+            json_object_set_new(opts, "max_span_deg", json_real(v));
         } else if (!strcmp(a, "--metric") && has_value) {
             metric_file = argv[++i];
+        } else if (!strcmp(a, "--weights") && has_value && !strchr(argv[i + 1], '=')) {
+            json_object_set_new(opts, "weights", json_string(argv[++i])); /* a named set */
         } else if ((!strcmp(a, "--weights") || !strcmp(a, "--typical")) && has_value) {
             json_t *pairs = parse_pairs(a, argv[++i]);
             if (!pairs)
@@ -186,6 +207,11 @@ int cmd_score(int argc, char **argv)
         score_usage(stderr);
         goto out;
     }
+    if (no_max_edge && max_edge_number) {
+        fprintf(stderr, "meshtune score: --max-edge and --no-max-edge exclude each other\n");
+        goto out;
+    }
+    int max_edge_given = json_object_get(opts, "max_edge") != NULL;
     if (metric_file) {
         /* The file first, the command line's options over it. */
         json_error_t je;
@@ -200,6 +226,7 @@ int cmd_score(int argc, char **argv)
             json_decref(f);
             goto out;
         }
+        max_edge_given |= json_object_get(f, "max_edge") != NULL;
         json_decref(f);
     }
     if (metric_settings_from_json(opts, &set, err, sizeof(err)) < 0) {
@@ -207,6 +234,9 @@ int cmd_score(int argc, char **argv)
         fprintf(stderr, "meshtune score: %s\n", strncmp(err, "metric.", 7) ? err : err + 7);
         goto out;
     }
+    /* As a job does (proto/PROTOCOL.md): a size without a limit gets 1.5 S. */
+    if (set.size > 0 && !max_edge_given)
+        set.max_edge = METRIC_MAX_EDGE_RELATIVE * set.size;
 
     mesh_init(&m);
     if (msh_read_file(path, &m, err, sizeof(err)) < 0) {

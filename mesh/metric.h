@@ -19,6 +19,10 @@
  * current metric scores, so the daemon re-meshes rather than re-scores them. */
 #define METRIC_STATS_VERSION 2
 
+/* The oversize limit a job (and `meshtune score --size S`) gets when it gives a size S and no
+ * max_edge: 1.5 S, the top of the paper's ESIZE range (67-150 % of S). */
+#define METRIC_MAX_EDGE_RELATIVE 1.5
+
 /* Shape of one element, from its corner nodes (ANSYS shape-test definitions). */
 struct metric_shape {
     double aspect_ratio;       /* ideal 1 */

@@ -958,6 +958,11 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
         rpc_error_set(e, RPC_INVALID_PARAMS, field, "params.%s", msg);
         goto out;
     }
+    /* The paper's oversize penalty (section 5.2.2) by default: without a limit, eq. (3)
+     * rewards coarsening without bound. A job with a size and no max_edge gets 1.5 S, written
+     * out in the resolved spec; "max_edge": null turns it off. */
+    if (ms.size > 0 && !(list && json_is_object(list) && json_object_get(list, "max_edge")))
+        ms.max_edge = METRIC_MAX_EDGE_RELATIVE * ms.size;
     if (!(metric = metric_settings_to_json(&ms)))
         goto oom;
 

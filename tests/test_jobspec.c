@@ -12,6 +12,7 @@
 
 #include "../proto/jobspec.h"
 #include "support/adapters_fixture.h"
+#include "../mesh/metric_json.h"
 
 
 #define GEO "\"geometry\":{\"format\":\"geo\",\"content\":\"Point(1)={0,0,0};\"}"
@@ -119,6 +120,16 @@ static const struct {
     {"{" GEO ",\"metric\":{\"size\":-1}}", RPC_INVALID_PARAMS, "params.metric.size"},
     {"{" GEO ",\"metric\":{\"weights\":{\"beauty\":1}}}", RPC_INVALID_PARAMS,
      "params.metric.weights.beauty: unknown field"},
+    {"{" GEO ",\"metric\":{\"max_edge\":{\"relative\":1.5}}}", RPC_INVALID_PARAMS,
+     "params.metric.max_edge: {\"relative\": r} needs metric.size"},
+    {"{" GEO ",\"metric\":{\"size\":0.2,\"max_edge\":{\"relative\":-1}}}",
+     RPC_INVALID_PARAMS, "params.metric.max_edge: expected a positive number, null or"},
+    {"{" GEO ",\"metric\":{\"size\":0.2,\"max_edge\":{\"factor\":2}}}", RPC_INVALID_PARAMS,
+     "params.metric.max_edge"},
+    {"{" GEO ",\"metric\":{\"max_span_deg\":22.4}}", RPC_INVALID_PARAMS,
+     "params.metric.max_span_deg: expected a multiple of 0.5"},
+    {"{" GEO ",\"metric\":{\"weights\":\"fancy\"}}", RPC_INVALID_PARAMS,
+     "params.metric.weights: unknown weight set 'fancy'"},
     /* variables */
     {"{" GEO ",\"variables\":[]}", RPC_INVALID_PARAMS, "params.variables: expected an array of 1..32"},
     {"{" GEO ",\"variables\":[{\"name\":\"Mesh.Foo\"}]}", RPC_INVALID_PARAMS,
@@ -283,6 +294,47 @@ Test(jobspec, defaults_are_filled_in)
     cr_expect(!memcmp(js.geometry, "Point(1)={0,0,0};", 17));
     cr_expect_null(js.geometry_path);
     jobspec_free(&js);
+}
+
+/* The oversize limit: 1.5 S when a size is given without max_edge, resolved in the spec;
+ * {"relative": r} is r S; null turns it off; a number stays. */
+Test(jobspec, max_edge_defaults_and_resolution)
+{
+    static const struct {
+        const char *metric;
+        double max_edge; /* 0: null in the spec */
+    } cases[] = {
+        {"{\"size\":0.2}", 0.3},
+        {"{\"max_edge\":{\"relative\":2},\"size\":0.2}", 0.4},
+        {"{\"size\":0.2,\"max_edge\":null}", 0},
+        {"{\"size\":0.2,\"max_edge\":0.25}", 0.25},
+        {"{\"max_edge\":0.25}", 0.25},
+        {"{}", 0},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char text[512];
+        struct jobspec js;
+        struct rpc_error e;
+        snprintf(text, sizeof text, "{" GEO ",\"metric\":%s}", cases[i].metric);
+        cr_assert_eq(validate(text, &js, &e, 0), 0, "%s: %s", cases[i].metric, e.message);
+        json_t *me = json_object_get(json_object_get(js.spec, "metric"), "max_edge");
+        if (cases[i].max_edge > 0)
+            cr_expect_float_eq(json_number_value(me), cases[i].max_edge, 1e-12, "%s",
+                               cases[i].metric);
+        else
+            cr_expect(json_is_null(me), "%s", cases[i].metric);
+        /* the resolved spec validates to itself: resuming a job keeps its limit */
+        json_t *again = json_pack("{s:O}", "metric", json_object_get(js.spec, "metric"));
+        struct metric_settings ms;
+        char err[256];
+        metric_settings_default(&ms);
+        cr_expect_eq(metric_settings_from_json(json_object_get(again, "metric"), &ms, err,
+                                               sizeof err), 0, "%s", err);
+        cr_expect_float_eq(ms.max_edge, cases[i].max_edge, 1e-12, "%s", cases[i].metric);
+        cr_expect_float_eq(ms.max_span_deg, 22.5, 0);
+        json_decref(again);
+        jobspec_free(&js);
+    }
 }
 
 static const struct {

@@ -51,6 +51,28 @@ assert close(a, b), (a, b)
 PY
 done
 
+# --size alone limits edges to 1.5 S, as a job does; --no-max-edge turns it off; the hole (one
+# closed curve) is the only curved curve, its spans estimated from the file.
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --json >"$tmp/def.json" || fail "--size alone"
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --max-edge 0.18 --json >"$tmp/l18.json" ||
+    fail "--max-edge 0.18"
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --no-max-edge --json >"$tmp/off.json" ||
+    fail "--no-max-edge"
+python3 - "$tmp/def.json" "$tmp/l18.json" "$tmp/off.json" <<'PY' || fail "edge limit default or curves wrong"
+import json, sys
+d, l, o = (json.load(open(p)) for p in sys.argv[1:4])
+assert d["oversize"] == l["oversize"] and d["total"] == l["total"], (d, l)
+assert o["oversize"] is None, o
+c = d["curves"]
+assert c["curves"] == 1 and c["exact"] == 0 and c["edges"] >= 6, c
+assert abs(c["span_max"] - 360.0 / c["edges"]) < 0.5 * 360.0 / c["edges"], c
+assert d["resolution"] == c["over"] / c["edges"], d
+PY
+"$MT" score "$tmp/plate-msh41.msh" --size 0.1 --max-edge 0.2 --no-max-edge 2>"$tmp/err" >/dev/null
+[ $? -eq 1 ] || fail "--max-edge with --no-max-edge should exit 1"
+"$MT" score "$tmp/plate-msh41.msh" --max-span-deg 22.4 2>"$tmp/err" >/dev/null
+[ $? -eq 1 ] && grep -q 'max_span_deg' "$tmp/err" || fail "bad --max-span-deg: $(cat "$tmp/err")"
+
 # The table form without --size says the element count term is left out.
 out=$("$MT" score "$tmp/plate-msh41.msh") || fail "table output failed"
 grep -q 'left out of the total' <<<"$out" || fail "table does not say the count term is left out"
