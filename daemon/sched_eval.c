@@ -363,6 +363,13 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         sched_emit(j, "job.progress", ev);
 }
 
+/* A stored evaluation whose statistics are of an older version lacks terms the metric now
+ * scores: a miss, re-meshed, and the new row replaces it (store.c). */
+static int stats_outdated(struct store_eval *e)
+{
+    return e->status == STORE_EVAL_OK && e->stats.version < METRIC_STATS_VERSION;
+}
+
 /* Looks the reference design up; on a miss it waits for a worker like any candidate. */
 static void default_lookup(struct sched_job *j)
 {
@@ -374,12 +381,14 @@ static void default_lookup(struct sched_job *j)
         default_record(j, -1, NULL, NAN, err, NULL);
         return;
     }
-    if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0) {
+    if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0 &&
+        !stats_outdated(&e)) {
         default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
                        e.reason, NULL);
         store_eval_clear(&e);
         return;
     }
+    store_eval_clear(&e);
     j->dflt.state = SLOT_WAITING;
 }
 
@@ -400,6 +409,10 @@ static void job_lookups(struct sched_job *j)
             return; /* slots may have been reloaded */
         }
         rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
+        if (rc == 0 && stats_outdated(&e)) {
+            store_eval_clear(&e);
+            rc = STORE_ENOTFOUND;
+        }
         if (rc == 0) {
             int mine = own_eval(j, e.id);
             int seen = seen_eval(j, e.id);

@@ -110,7 +110,14 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_EVAL_PUT] = "INSERT INTO evaluations(clone_key, geometry_hash, adapter, mesher_version,"
                     " params, status, reason, stats, mesh_ms, score_ms, first_job)"
                     " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)"
-                    " ON CONFLICT(clone_key) DO NOTHING",
+                    /* ...except that a re-measured row replaces one whose statistics are of an
+                     * older version (mesh/metric.h, METRIC_STATS_VERSION; none = 1): the
+                     * scheduler re-meshed it because it lacks terms the metric now scores. */
+                    " ON CONFLICT(clone_key) DO UPDATE SET stats = excluded.stats,"
+                    " mesh_ms = excluded.mesh_ms, score_ms = excluded.score_ms"
+                    " WHERE evaluations.status = 'ok' AND excluded.status = 'ok'"
+                    " AND coalesce(json_extract(evaluations.stats, '$.version'), 1)"
+                    " < coalesce(json_extract(excluded.stats, '$.version'), 1)",
     [ST_EVAL_ID] = "SELECT id FROM evaluations WHERE clone_key = ?1",
     [ST_EVAL_LOOKUP] = "SELECT id, status, reason, params, stats, mesh_ms, score_ms, first_job"
                        " FROM evaluations WHERE clone_key = ?1",
