@@ -37,6 +37,109 @@ Test(metric_json, stats_round_trip_keeps_nulls)
     json_decref(j);
 }
 
+/* Version 2 statistics carry the feature resolution counts; the histogram comes back bin by
+ * bin (upper bounds in degrees, empty bins left out). */
+Test(metric_json, stats_curves_round_trip)
+{
+    struct metric_stats a, b;
+    char err[256];
+    memset(&a, 0, sizeof(a));
+    a.version = METRIC_STATS_VERSION;
+    a.curves.curves = 2;
+    a.curves.edges = 5;
+    a.curves.exact = 4;
+    a.curves.span_max = 90;
+    a.curves.hist[metric_span_bin(22.5)] = 3;
+    a.curves.hist[metric_span_bin(45)] = 1;
+    a.curves.hist[metric_span_bin(90)] = 1;
+    json_t *j = metric_stats_to_json(&a);
+    cr_assert_not_null(j);
+    cr_expect_eq(json_integer_value(json_object_get(j, "version")), METRIC_STATS_VERSION);
+    json_t *spans = json_object_get(json_object_get(j, "curves"), "spans");
+    cr_expect_eq(json_array_size(spans), 3);
+    cr_expect_float_eq(json_number_value(json_array_get(json_array_get(spans, 0), 0)), 22.5, 0);
+    cr_expect_eq(json_integer_value(json_array_get(json_array_get(spans, 0), 1)), 3);
+    cr_assert_eq(metric_stats_from_json(j, &b, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(b.version, METRIC_STATS_VERSION);
+    cr_expect(!memcmp(&a.curves, &b.curves, sizeof a.curves));
+    cr_expect_eq(metric_curves_over(&b.curves, 22.5), 2);
+    cr_expect_eq(metric_curves_over(&b.curves, 45), 1);
+
+    /* counts that disagree with the histogram are a corrupt row, named */
+    json_object_set_new(json_object_get(j, "curves"), "edges", json_integer(6));
+    cr_expect_lt(metric_stats_from_json(j, &b, err, sizeof(err)), 0);
+    cr_expect(strstr(err, "stats.curves") != NULL, "%s", err);
+    json_object_set_new(json_object_get(j, "curves"), "edges", json_integer(5));
+    json_array_set_new(spans, 0, json_pack("[f, i]", 22.3, 3));
+    cr_expect_lt(metric_stats_from_json(j, &b, err, sizeof(err)), 0);
+    cr_expect(strstr(err, "stats.curves.spans[0]") != NULL, "%s", err);
+    /* version 2 without the counts is not an old row: refused */
+    json_object_del(j, "curves");
+    cr_expect_lt(metric_stats_from_json(j, &b, err, sizeof(err)), 0);
+    cr_expect(strstr(err, "stats.curves") != NULL, "%s", err);
+    json_decref(j);
+}
+
+/* A row stored before the feature resolution term: no "version", no "curves". It reads as
+ * version 1 with nothing measured (the daemon re-meshes it), never as corrupt. */
+Test(metric_json, stats_version_1_rows_are_accepted)
+{
+    struct metric_stats a, b;
+    struct metric_settings set;
+    struct metric_score sc;
+    char err[256];
+    memset(&a, 0, sizeof(a));
+    a.nodes = 4;
+    a.elements = 1;
+    a.quads = 1;
+    a.area = 1;
+    json_t *j = metric_stats_to_json(&a);
+    json_object_del(j, "version");
+    json_object_del(j, "curves");
+    cr_assert_eq(metric_stats_from_json(j, &b, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(b.version, 1);
+    cr_expect_eq(b.curves.edges, 0);
+    metric_settings_default(&set);
+    metric_score(&b, &set, &sc);
+    cr_expect(isnan(sc.resolution), "no counts: the term does not apply");
+    json_object_set_new(j, "version", json_string("2"));
+    cr_expect_lt(metric_stats_from_json(j, &b, err, sizeof(err)), 0);
+    cr_expect(strstr(err, "stats.version") != NULL, "%s", err);
+    json_decref(j);
+}
+
+/* Settings: the resolution limit and weight, named weight sets, a relative edge limit. */
+Test(metric_json, settings_resolution_and_weight_sets)
+{
+    struct metric_settings s;
+    char err[256];
+    json_error_t je;
+    metric_settings_default(&s);
+    cr_expect_float_eq(s.max_span_deg, 22.5, 0);
+    json_t *j = json_loads("{\"max_edge\": {\"relative\": 1.5}, \"size\": 0.2, "
+                           "\"max_span_deg\": 30, \"weights\": \"paper\"}", 0, &je);
+    cr_assert_eq(metric_settings_from_json(j, &s, err, sizeof err), 0, "%s", err);
+    cr_expect_float_eq(s.max_edge, 0.3, 1e-12, "relative resolves after size, in any order");
+    cr_expect_float_eq(s.max_span_deg, 30, 0);
+    cr_expect_float_eq(s.weights.resolution, 0, 0);
+    cr_expect_float_eq(s.weights.pattern, 3, 0);
+    cr_expect_float_eq(s.weights.invalid, 10, 0);
+    json_decref(j);
+    json_t *o = metric_settings_to_json(&s);
+    cr_expect_float_eq(json_number_value(json_object_get(o, "max_span_deg")), 30, 0);
+    cr_expect_float_eq(json_number_value(json_object_get(json_object_get(o, "weights"),
+                                                         "resolution")), 0, 0);
+    struct metric_settings t;
+    metric_settings_default(&t);
+    cr_assert_eq(metric_settings_from_json(o, &t, err, sizeof err), 0, "%s", err);
+    cr_expect(!memcmp(&s.weights, &t.weights, sizeof s.weights));
+    cr_expect_float_eq(t.max_edge, 0.3, 1e-12);
+    json_decref(o);
+    struct metric_weights w;
+    cr_expect_eq(metric_weights_preset("default", &w), 0);
+    cr_expect_lt(metric_weights_preset("nope", &w), 0);
+}
+
 Test(metric_json, stats_missing_field_is_named)
 {
     struct metric_stats st;
@@ -59,6 +162,15 @@ static const struct {
     {"{\"typical\": {\"aspect_ratio_mean\": 1}}", "metric.typical.aspect_ratio_mean"},
     {"{\"typical\": {\"corner_angle_dev\": 0}}", "metric.typical.corner_angle_dev"},
     {"[1]", "metric: expected an object"},
+    {"{\"max_span_deg\": 0}", "metric.max_span_deg: expected a multiple of 0.5"},
+    {"{\"max_span_deg\": 22.25}", "metric.max_span_deg: expected a multiple of 0.5"},
+    {"{\"max_span_deg\": 180}", "metric.max_span_deg"},
+    {"{\"max_span_deg\": \"wide\"}", "metric.max_span_deg"},
+    {"{\"weights\": \"fancy\"}", "metric.weights: unknown weight set 'fancy'"},
+    {"{\"weights\": {\"resolution\": -1}}", "metric.weights.resolution: must not be negative"},
+    {"{\"max_edge\": {\"relative\": 1.5}}", "metric.max_edge: {\"relative\": r} needs metric.size"},
+    {"{\"size\": 1, \"max_edge\": {\"relative\": 0}}", "metric.max_edge: expected a positive"},
+    {"{\"size\": 1, \"max_edge\": {\"relative\": 1, \"x\": 2}}", "metric.max_edge"},
     {"{\"regions\": {}}", "metric.regions: expected an array"},
     {"{\"regions\": [{\"kind\": \"beauty\"}]}", "metric.regions[0].kind"},
     {"{\"regions\": [{\"kind\": \"thickness\", \"layers\": 3}]}",

@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../mesh/metric_curves.h"
 #include "../mesh/msh.h"
 
 /* ---- helpers ---- */
@@ -847,4 +848,85 @@ Test(msh, fuzz_corpus_replay)
     }
     closedir(d);
     cr_assert(files >= 8);
+}
+
+/* Node classification for the feature resolution term (mesh/metric_curves.h): the line
+ * elements of each curve, by elementary tag in MSH 2.2 (repeated once per physical group) and
+ * by 1D entity block in MSH 4.1. A square (4 sides, curves 1-4) with a hole of 8 edges
+ * (curve 5): the same counts from both, the hole's edges spanning 45 degrees each. */
+Test(msh, curves_from_line_elements_22_and_41)
+{
+    static const char head22[] = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n12\n";
+    static const char head41[] =
+        "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 5 1 0\n"
+        "1 0 0 0 1 1 0 0 0\n2 0 0 0 1 1 0 0 0\n3 0 0 0 1 1 0 0 0\n4 0 0 0 1 1 0 0 0\n"
+        "5 0 0 0 1 1 0 0 0\n1 0 0 0 1 1 0 1 10 0\n$EndEntities\n$Nodes\n1 12 1 12\n2 1 0 12\n";
+    char buf[8192], coords[2048];
+    size_t o = 0, c;
+    /* nodes 1-4: the square's corners; 5-12: the hole */
+    for (int i = 0; i < 12; i++) {
+        double x, y;
+        if (i < 4) {
+            x = (i == 1 || i == 2) ? 4 : 0;
+            y = i >= 2 ? 4 : 0;
+        } else {
+            double t = 2 * 3.14159265358979323846 * (i - 4) / 8;
+            x = 2 + cos(t);
+            y = 2 + sin(t);
+        }
+        c = (size_t)snprintf(coords + o, sizeof coords - o, "%.17g %.17g 0\n", x, y);
+        o += c;
+    }
+    struct metric_curve_stats cs22, cs41;
+    struct mesh m;
+    char err[256];
+    /* MSH 2.2: "tag type ntags physical elementary nodes..."; the hole's lines twice */
+    o = (size_t)snprintf(buf, sizeof buf, "%s", head22);
+    {
+        const char *p = coords;
+        for (int i = 1; i <= 12; i++) {
+            const char *nl = strchr(p, '\n');
+            o += (size_t)snprintf(buf + o, sizeof buf - o, "%d %.*s\n", i, (int)(nl - p), p);
+            p = nl + 1;
+        }
+    }
+    o += (size_t)snprintf(buf + o, sizeof buf - o, "$EndNodes\n$Elements\n%d\n", 4 + 16 + 1);
+    int tag = 1;
+    for (int s = 0; s < 4; s++)
+        o += (size_t)snprintf(buf + o, sizeof buf - o, "%d 1 2 0 %d %d %d\n", tag++, s + 1,
+                              s + 1, (s + 1) % 4 + 1);
+    for (int copy = 0; copy < 2; copy++)
+        for (int k = 0; k < 8; k++)
+            o += (size_t)snprintf(buf + o, sizeof buf - o, "%d 1 2 %d 5 %d %d\n", tag++,
+                                  7 + copy, 5 + k, 5 + (k + 1) % 8);
+    o += (size_t)snprintf(buf + o, sizeof buf - o, "%d 3 2 0 1 1 2 3 4\n$EndElements\n", tag);
+    mesh_init(&m);
+    cr_assert_eq(read_bytes(buf, o, &m, err), 0, "%s", err);
+    cr_assert_eq(metric_curves_measure(&m, &cs22), 0);
+    mesh_free(&m);
+
+    /* MSH 4.1: one node block on the surface, one element block per curve */
+    o = (size_t)snprintf(buf, sizeof buf, "%s", head41);
+    for (int i = 1; i <= 12; i++)
+        o += (size_t)snprintf(buf + o, sizeof buf - o, "%d\n", i);
+    o += (size_t)snprintf(buf + o, sizeof buf - o, "%s$EndNodes\n$Elements\n6 13 1 13\n", coords);
+    tag = 1;
+    for (int s = 0; s < 4; s++)
+        o += (size_t)snprintf(buf + o, sizeof buf - o, "1 %d 1 1\n%d %d %d\n", s + 1, tag++,
+                              s + 1, (s + 1) % 4 + 1);
+    o += (size_t)snprintf(buf + o, sizeof buf - o, "1 5 1 8\n");
+    for (int k = 0; k < 8; k++)
+        o += (size_t)snprintf(buf + o, sizeof buf - o, "%d %d %d\n", tag++, 5 + k,
+                              5 + (k + 1) % 8);
+    o += (size_t)snprintf(buf + o, sizeof buf - o, "2 1 3 1\n%d 1 2 3 4\n$EndElements\n", tag);
+    mesh_init(&m);
+    cr_assert_eq(read_bytes(buf, o, &m, err), 0, "%s", err);
+    cr_assert_eq(metric_curves_measure(&m, &cs41), 0);
+    mesh_free(&m);
+
+    cr_expect_eq(cs22.curves, 1);
+    cr_expect_eq(cs22.edges, 8);
+    cr_expect_float_eq(cs22.span_max, 45.0, 1e-9);
+    cr_expect(!memcmp(&cs22, &cs41, sizeof cs22), "2.2: %zu edges, 4.1: %zu edges", cs22.edges,
+              cs41.edges);
 }
