@@ -250,14 +250,27 @@ void metric_settings_default(struct metric_settings *s)
         .parallel_deviation_mean = 25, .parallel_deviation_dev = 10};
 }
 
+/* The default weights, and why (README, "The metric"; measured on data/fillet.geo,
+ * tests/data/plate_hole.geo and tests/data/fir_slot.geo with the fast preset):
+ * - pattern 3, quality 2, count 1, invalid 10: the paper's order of importance (pattern,
+ *   then element quality, then element count) and its weights.
+ * - triangle 3: one triangle costs as much as the whole pattern term can, so a mesh with a
+ *   triangle loses to any all-quad mesh of similar shape (with 1, triangle meshes with their
+ *   near-perfect shape scores won on the plate).
+ * - oversize 10: a share, so with 1 the 2 % of elements over 1.5 S cost 0.02 and did not
+ *   stop the coarsening that eq. (3) rewards; the paper needed its penalty for the same
+ *   reason (section 5.2.2).
+ * - resolution 3: every curved-boundary edge over the limit costs as much as the whole
+ *   pattern term, enough to pay for the element count a resolved fillet or hole needs.
+ * "paper" is the metric as it was before the feature resolution term. */
 int metric_weights_preset(const char *name, struct metric_weights *w)
 {
     static const struct {
         const char *name;
         struct metric_weights w;
     } presets[] = {
-        {"default", {.pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1,
-                     .invalid = 10, .resolution = 0}},
+        {"default", {.pattern = 3, .quality = 2, .count = 1, .triangle = 3, .oversize = 10,
+                     .invalid = 10, .resolution = 3}},
         {"paper", {.pattern = 3, .quality = 2, .count = 1, .triangle = 1, .oversize = 1,
                    .invalid = 10, .resolution = 0}},
     };

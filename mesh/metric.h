@@ -104,12 +104,14 @@ struct metric_score {
     double total;
 };
 
-/* Defaults: weights pattern 3, quality 2, count 1, triangle 1, oversize 1, invalid 10; typical
- * values 1.5/0.25, 25/10, 25/10; no size, no max edge. */
+/* Defaults: weights pattern 3, quality 2, count 1, triangle 3, oversize 10, invalid 10,
+ * resolution 3 (metric_weights_preset "default"); typical values 1.5/0.25, 25/10, 25/10; no
+ * size, no max edge; max_span_deg 22.5. */
 void metric_settings_default(struct metric_settings *s);
 
-/* A named weight set: "default" (what metric_settings_default sets) or "paper" (the weights
- * the metric had before the feature resolution term: no resolution term). Returns 0, or
+/* A named weight set: "default" (what metric_settings_default sets) or "paper" (pattern 3,
+ * quality 2, count 1, triangle 1, oversize 1, invalid 10, no resolution term: the metric as
+ * the paper weighed it, before the feature resolution term). Returns 0, or
  * MESH_EINVAL for another name (*w unchanged). */
 int metric_weights_preset(const char *name, struct metric_weights *w);
 

@@ -292,7 +292,7 @@ Test(metric, triangles_and_no_quads)
     cr_expect_float_eq(sc.triangle, 1.0, 0);
     /* (1.4434 - 1) / 0.5 + 0 + 30 / 25 + 0; parallel terms add nothing */
     cr_expect_float_eq(sc.element_quality, (1.4433756729740643 - 1) / 0.5 + 30.0 / 25.0, 1e-9);
-    cr_expect_float_eq(sc.total, 2 * sc.element_quality + 3 * (1 - 2.0 / 4.0) + 1, 1e-9);
+    cr_expect_float_eq(sc.total, 2 * sc.element_quality + 3 * (1 - 2.0 / 4.0) + 3, 1e-9);
     mesh_free(&m);
 }
 
@@ -339,6 +339,7 @@ Test(metric, scoring_is_pure_arithmetic_on_stats)
     st.max_edge = 0.8;
     st.oversize = 8;
     metric_settings_default(&set);
+    cr_assert_eq(metric_weights_preset("paper", &set.weights), 0); /* weights 3 2 1 1 1 10 */
     set.size = 0.5;
     set.max_edge = 0.8;
     metric_score(&st, &set, &sc);
@@ -354,6 +355,12 @@ Test(metric, scoring_is_pure_arithmetic_on_stats)
     metric_score(&st, &set, &sc);
     cr_expect_float_eq(sc.element_quality, 6.75 - 1.5 + 0.75, 1e-12);
     cr_expect_float_eq(sc.total, 2 * 6.0 + 1.0 + 1 + 0.1, 1e-12);
+    /* The default weights: triangle 3, oversize 10 (no curves: no resolution term). */
+    metric_settings_default(&set);
+    set.size = 0.5;
+    set.max_edge = 0.8;
+    metric_score(&st, &set, &sc);
+    cr_expect_float_eq(sc.total, 3 * 0.4 + 2 * 6.75 + 1 * 1.0 + 3 + 10 * 0.1, 1e-12);
 }
 
 Test(metric, empty_mesh_is_an_error)

@@ -235,7 +235,7 @@ def case_other_project_and_weights_reuse_history(d):
     # A cached evaluation is re-scored under the job's own weights.
     b = r2["default"]["breakdown"]
     want = 5 * b["pattern"] + 2 * b["element_quality"] + 0.5 * b["element_count"] + \
-        b["triangle"] + 10 * b["invalid"]
+        3 * b["triangle"] + 10 * b["oversize"] + 10 * b["invalid"] + 3 * b["resolution"]
     assert abs(b["total"] - want) < 1e-9, (b, want)
     assert abs(r2["default"]["score"] - r1["default"]["score"]) > 1e-6
     h = c.result("history.query", {"geometry": {"format": "geo",

@@ -34,7 +34,7 @@ assert r["elements"] > 50 and r["quads"] > 0, r
 assert r["inverted"] == 0, r
 assert abs(r["area"] - (2 - 3.141592653589793 * 0.25**2)) < 0.01, r["area"]
 assert r["element_count"] is not None and r["oversize"] is not None
-t = 3*r["pattern"] + 2*r["element_quality"] + r["element_count"] + r["triangle"] + r["oversize"] + 10*r["invalid"]
+t = 3*r["pattern"] + 2*r["element_quality"] + r["element_count"] + 3*r["triangle"] + 10*r["oversize"] + 10*r["invalid"] + 3*(r["resolution"] or 0)
 assert abs(t - r["total"]) < 1e-9, (t, r["total"])
 PY
 for f in msh22 msh22-bin msh41-bin; do
