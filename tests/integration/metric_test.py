@@ -80,7 +80,33 @@ def case_old_stats_rows_are_remeshed_and_replaced(d):
     assert third["meshes"] == 0, third
 
 
-CASES = [case_size_gets_oversize_limit_in_spec, case_old_stats_rows_are_remeshed_and_replaced]
+SLOT = os.path.join(os.path.dirname(FILLET), "..", "tests", "data", "fir_slot.geo")
+
+
+def case_defaults_keep_the_slot_fillets(d):
+    """The fir-tree slot at S = 0.25 (fillets of radius 0.12-0.2): under the paper's weights the
+    best mesh cuts every fillet with 45-degree edges; under the default weights it is all-quad,
+    follows every fillet within 22.5 degrees and keeps its edges near the 1.5 S limit."""
+    c = d.client()
+    base = {"project": "metric", "geometry": {"format": "geo", "content": open(SLOT).read()},
+            "variables": VARIABLES, "ga": {"preset": "fast", "overrides": SMALL}, "seed": 1}
+    jobs = {}
+    for w in ("paper", "default"):
+        jobs[w] = c.result("job.submit", dict(base, metric={"size": 0.25, "weights": w}))["job"]
+    best = {}
+    for w, j in jobs.items():
+        c.wait_done(j)
+        best[w] = c.result("job.result", {"job": j})["best"]["breakdown"]
+    p, b = best["paper"], best["default"]
+    assert p["curves"]["over"] > 0, p["curves"]
+    assert b["triangles"] == 0 and b["quads"] > 0, b
+    assert b["curves"]["curves"] == 6 and b["curves"]["over"] == 0, b["curves"]
+    assert b["curves"]["exact"] == b["curves"]["edges"], b["curves"]
+    assert b["oversize"] <= 0.01 and b["longest_edge"] <= 1.6 * 0.25, b
+
+
+CASES = [case_size_gets_oversize_limit_in_spec, case_old_stats_rows_are_remeshed_and_replaced,
+         case_defaults_keep_the_slot_fillets]
 
 
 def main():
