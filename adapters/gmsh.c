@@ -304,8 +304,12 @@ static void curve_spans(struct mesh *out, int tag, size_t first, const struct no
         double ua = u_of[out->other_nodes[o->first]], ub = u_of[out->other_nodes[o->first + 1]];
         if (o->dim != 1 || !isfinite(ua) || !isfinite(ub))
             continue;
-        if (period > 0 && fabs(ub - ua) > 0.5 * period)
-            ub < ua ? (ub += period) : (ua += period);
+        if (period > 0 && fabs(ub - ua) > 0.5 * period) {
+            if (ub < ua)
+                ub += period;
+            else
+                ua += period;
+        }
         for (int j = 0; j <= SPAN_SAMPLES; j++) {
             double x = ua + (ub - ua) * j / SPAN_SAMPLES;
             u[nu++] = period > 0 && x > umax[0] ? x - period : x;
