@@ -115,8 +115,9 @@ void metric_settings_default(struct metric_settings *s);
  * MESH_EINVAL for another name (*w unchanged). */
 int metric_weights_preset(const char *name, struct metric_weights *w);
 
-/* Measures `m` (oversize against `max_edge`, <= 0 for none). Returns 0, MESH_EINVAL if the mesh
- * has no surface elements, MESH_ENOMEM. */
+/* Measures `m` (oversize against `max_edge`, <= 0 for none), the curve counts from its line
+ * elements included (metric_curves_measure). Returns 0, MESH_EINVAL if the mesh has no surface
+ * elements, MESH_ENOMEM. */
 int metric_measure(const struct mesh *m, double max_edge, struct metric_stats *out);
 
 /* Reusable scratch memory for metric_measure_ws (zero-initialise with METRIC_WORKSPACE_INIT;

@@ -12,18 +12,24 @@
 
 #include "metric.h"
 
-/* Raw statistics as an object of numbers (means/deviations null where they do not apply), and
- * "regions": [{"kind", the raw counts of that kind}] when regional metrics were measured.
- * Returns a new reference, NULL on allocation failure. */
+/* Raw statistics as an object of numbers (means/deviations null where they do not apply),
+ * "version": METRIC_STATS_VERSION, "curves": {"curves", "edges", "exact", "span_max", "spans":
+ * [[upper bound of a half-degree bin, edges in it], ...]} (metric_curves.h), and "regions":
+ * [{"kind", the raw counts of that kind}] when regional metrics were measured. Returns a new
+ * reference, NULL on allocation failure. */
 json_t *metric_stats_to_json(const struct metric_stats *st);
 
-/* Reads what metric_stats_to_json wrote. Returns 0, or MESH_EINVAL with a message naming the
- * field that is missing or not a number. */
+/* Reads what metric_stats_to_json wrote, and what it wrote before: an object without
+ * "version" is version 1 and has no "curves" (st->version 1, curve counts zero). Returns 0,
+ * or MESH_EINVAL with a message naming the field that is missing or not a number, or curve
+ * counts that disagree with their histogram. */
 int metric_stats_from_json(const json_t *j, struct metric_stats *st, char *err, size_t errlen);
 
-/* Updates *s from an object {"size", "max_edge", "weights": {...}, "typical": {...},
- * "regions": [...]}; fields left out keep their value ("regions" replaces the whole list).
- * Unknown fields, non-numbers, negative weights, typical values equal to the perfect value and
+/* Updates *s from an object {"size", "max_edge", "max_span_deg", "weights": {...} or a weight
+ * set's name (metric_weights_preset), "typical": {...}, "regions": [...]}; fields left out keep
+ * their value ("regions" replaces the whole list). "max_edge": {"relative": r} is r times the
+ * size (given in the same object or before). Unknown fields, non-numbers, negative weights, a
+ * max_span_deg metric_span_limit_ok refuses, typical values equal to the perfect value and
  * malformed regions (regions.h; a field another kind takes, a missing required field, a name
  * longer than REGION_NAME_MAX - 1) are refused with a message naming the field. */
 int metric_settings_from_json(const json_t *j, struct metric_settings *s, char *err,
@@ -40,9 +46,10 @@ json_int_t metric_regions_fingerprint(const struct metric_settings *s);
 
 /* The user-facing breakdown: nodes, elements, quads, triangles, inverted, area,
  * aspect_ratio{mean,dev}, corner_angle_excess{mean,dev}, parallel_deviation{mean,dev},
- * element_quality, pattern, element_count, triangle, oversize, invalid, total (terms that do not
- * apply are null), and "regions": [{kind, raw counts, "value"}] when the settings have regional
- * metrics. New reference. */
+ * element_quality, pattern, element_count, triangle, oversize, invalid, resolution, total
+ * (terms that do not apply are null), pattern_counts, longest_edge, curves{curves, edges,
+ * over, exact, span_max}, and "regions": [{kind, raw counts, "value"}] when the settings have
+ * regional metrics. New reference. */
 json_t *metric_report_to_json(const struct metric_stats *st, const struct metric_score *sc);
 
 #endif
