@@ -289,13 +289,13 @@ static void curve_spans(struct mesh *out, int tag, size_t first, const struct no
     for (size_t i = 0; i < nt; i++)
         if (tags[i] < map->ntags && map->index[tags[i]] != UINT32_MAX)
             u_of[map->index[tags[i]]] = param[i];
-    /* A closed curve (no end points, or both ends the same point) has its seam node at one
-     * end of the range: an edge across the seam runs the short way round. */
+    /* A closed curve (no end points, one, or both ends the same point) has its seam node at
+     * one end of the range: an edge across the seam runs the short way round. */
     gmshModelGetParametrizationBounds(1, tag, &umin, &nmin, &umax, &nmax, &ierr);
     if (ierr || nmin != 1 || nmax != 1)
         goto out;
     gmshModelGetBoundary(dt, 2, &bnd, &nbnd, 0, 0, 0, &ierr);
-    if (!ierr && (nbnd == 0 || (nbnd == 4 && bnd[1] == bnd[3])))
+    if (!ierr && (nbnd <= 2 || (nbnd == 4 && bnd[1] == bnd[3])))
         period = umax[0] - umin[0];
     if (!(u = malloc((out->nothers - first) * (SPAN_SAMPLES + 1) * sizeof *u)))
         goto out;
