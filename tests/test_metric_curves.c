@@ -284,3 +284,24 @@ Test(metric_curves, score_term_is_share_over_limit)
     metric_score(&st, &set, &sc);
     cr_expect(isnan(sc.resolution));
 }
+
+Test(metric_curves, arc_in_3d_reads_as_in_the_plane)
+{
+    /* a quarter arc of 5 edges in the plane x = y (rotated out of xy): 18 degrees each */
+    struct mesh m;
+    mesh_init(&m);
+    uint32_t first = (uint32_t)m.nnodes;
+    for (int i = 0; i <= 5; i++) {
+        double t = 90.0 * i / 5 * PI / 180, r = 2;
+        cr_assert(mesh_add_node(&m, m.nnodes + 1, r * cos(t) / sqrt(2), r * cos(t) / sqrt(2),
+                                r * sin(t)) >= 0);
+    }
+    for (uint32_t i = 0; i < 5; i++)
+        line(&m, 9, first + i, first + i + 1);
+    struct metric_curve_stats cs = measure(&m);
+    cr_expect_eq(cs.curves, 1);
+    cr_expect_eq(cs.edges, 5);
+    cr_expect_float_eq(cs.span_max, 18.0, 1e-9);
+    cr_expect_eq(cs.hist[metric_span_bin(18.0)], 5);
+    mesh_free(&m);
+}
