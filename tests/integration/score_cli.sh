@@ -34,7 +34,7 @@ assert r["elements"] > 50 and r["quads"] > 0, r
 assert r["inverted"] == 0, r
 assert abs(r["area"] - (2 - 3.141592653589793 * 0.25**2)) < 0.01, r["area"]
 assert r["element_count"] is not None and r["oversize"] is not None
-t = 3*r["pattern"] + 2*r["element_quality"] + r["element_count"] + r["triangle"] + r["oversize"] + 10*r["invalid"]
+t = 3*r["pattern"] + 2*r["element_quality"] + r["element_count"] + 3*r["triangle"] + 10*r["oversize"] + 10*r["invalid"] + 3*(r["resolution"] or 0)
 assert abs(t - r["total"]) < 1e-9, (t, r["total"])
 PY
 for f in msh22 msh22-bin msh41-bin; do
@@ -50,6 +50,28 @@ def close(x, y):
 assert close(a, b), (a, b)
 PY
 done
+
+# --size alone limits edges to 1.5 S, as a job does; --no-max-edge turns it off; the hole (one
+# closed curve) is the only curved curve, its spans estimated from the file.
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --json >"$tmp/def.json" || fail "--size alone"
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --max-edge 0.18 --json >"$tmp/l18.json" ||
+    fail "--max-edge 0.18"
+"$MT" score "$tmp/plate-msh41.msh" --size 0.12 --no-max-edge --json >"$tmp/off.json" ||
+    fail "--no-max-edge"
+python3 - "$tmp/def.json" "$tmp/l18.json" "$tmp/off.json" <<'PY' || fail "edge limit default or curves wrong"
+import json, sys
+d, l, o = (json.load(open(p)) for p in sys.argv[1:4])
+assert d["oversize"] == l["oversize"] and d["total"] == l["total"], (d, l)
+assert o["oversize"] is None, o
+c = d["curves"]
+assert c["curves"] == 1 and c["exact"] == 0 and c["edges"] >= 6, c
+assert abs(c["span_max"] - 360.0 / c["edges"]) < 0.5 * 360.0 / c["edges"], c
+assert d["resolution"] == c["over"] / c["edges"], d
+PY
+"$MT" score "$tmp/plate-msh41.msh" --size 0.1 --max-edge 0.2 --no-max-edge 2>"$tmp/err" >/dev/null
+[ $? -eq 1 ] || fail "--max-edge with --no-max-edge should exit 1"
+"$MT" score "$tmp/plate-msh41.msh" --max-span-deg 22.4 2>"$tmp/err" >/dev/null
+[ $? -eq 1 ] && grep -q 'max_span_deg' "$tmp/err" || fail "bad --max-span-deg: $(cat "$tmp/err")"
 
 # The table form without --size says the element count term is left out.
 out=$("$MT" score "$tmp/plate-msh41.msh") || fail "table output failed"
