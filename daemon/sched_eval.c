@@ -78,6 +78,54 @@ static int study_slots_load(struct sched_job *j)
     return 0;
 }
 
+/* The evaluations a job has used of its max_iterations: every candidate told to the GA (meshed
+ * now or found in the store, README "A cached evaluation counts"), plus the reference when it
+ * is an evaluation of its own. */
+static size_t budget_used(const struct sched_job *j)
+{
+    struct ga_stats gs;
+    ga_stats(j->ga, &gs);
+    return gs.meshes + (size_t)j->ref_counted;
+}
+
+/* The GA checks max_iterations only between generations, so on its own the last generation
+ * overshoots by up to a population. The daemon keeps the limit exactly: the first candidates
+ * of the generation (by index, so the cut is the same whatever the store holds or the workers'
+ * timing) up to the limit are evaluated, the rest never are. */
+static void slots_apply_budget(struct sched_job *j)
+{
+    json_int_t max = json_integer_value(
+        json_object_get(json_object_get(j->spec, "ga"), "max_iterations"));
+    size_t used, i;
+
+    j->budget_cut = 0;
+    if (max <= 0)
+        return;
+    used = budget_used(j);
+    for (i = 0; i < j->nslots; i++) {
+        if (j->slots[i].state != SLOT_LOOKUP)
+            continue;
+        if (used < (size_t)max) {
+            used++;
+        } else {
+            j->slots[i].state = SLOT_OVER;
+            j->budget_cut = 1;
+        }
+    }
+}
+
+int sched_budget_spent(const struct sched_job *j)
+{
+    size_t i;
+    if (!j->budget_cut)
+        return 0;
+    for (i = 0; i < j->nslots; i++)
+        if (j->slots[i].state == SLOT_LOOKUP || j->slots[i].state == SLOT_WAITING ||
+            j->slots[i].state == SLOT_INFLIGHT)
+            return 0;
+    return 1;
+}
+
 /* Copies the GA's current generation into slots. Returns 0, or a negative code. */
 static int slots_load(struct sched_job *j)
 {
@@ -107,6 +155,7 @@ static int slots_load(struct sched_job *j)
         sl->seeded = c[i].seeded;
         sl->state = c[i].clone != GA_CLONE_NONE || c[i].told ? SLOT_DONE : SLOT_LOOKUP;
     }
+    slots_apply_budget(j);
     return 0;
 }
 
@@ -363,6 +412,34 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         sched_emit(j, "job.progress", ev);
 }
 
+/* Resolves the reference design once, before the first generation is loaded, and finds out
+ * whether it is the GA's seeded defaults: then the seed's tell is the reference's result (one
+ * mesh, not two) and the reference is not counted apart against max_iterations. They differ
+ * when a variable is narrowed so that its default lies outside (the seed is clamped) or is
+ * relative to the target size (the seed starts from the size, the reference from the
+ * mesher's own default). */
+static void default_prepare(struct sched_job *j)
+{
+    double x[JOBSPEC_MAX_VARIABLES];
+    struct slot seed = {0};
+    char err[512];
+
+    if (j->dflt_resolved)
+        return;
+    j->dflt_resolved = 1;
+    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
+        default_record(j, -1, NULL, NAN, err, NULL);
+        return;
+    }
+    j->ref_counted = 1;
+    if (j->study || jobspec_default_values(j->spec, x) < 0)
+        return; /* no seeded defaults (job_build seeds exactly these) */
+    seed.values = x;
+    if (slot_resolve(j, &seed, err, sizeof err) == 0 && !strcmp(seed.key, j->dflt.key))
+        j->ref_counted = 0;
+    json_decref(seed.params);
+}
+
 /* Looks the reference design up; on a miss it waits for a worker like any candidate. */
 static void default_lookup(struct sched_job *j)
 {
@@ -370,10 +447,6 @@ static void default_lookup(struct sched_job *j)
     char err[512];
     if (j->dflt_done || j->dflt.state != SLOT_LOOKUP)
         return;
-    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
-        default_record(j, -1, NULL, NAN, err, NULL);
-        return;
-    }
     if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0) {
         default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
                        e.reason, NULL);
@@ -402,7 +475,9 @@ static void job_lookups(struct sched_job *j)
         rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
         if (rc == 0) {
             int mine = own_eval(j, e.id);
-            int seen = seen_eval(j, e.id);
+            /* The seeded defaults are the reference: its trajectory row (generation 0) is
+             * theirs too, so one mesh is one row. */
+            int seen = seen_eval(j, e.id) || e.id == j->default_eval;
             if (e.status == STORE_EVAL_OK)
                 slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL);
             else
@@ -426,13 +501,11 @@ static void job_advance(struct sched_job *j)
                 job_finish(j);
             return;
         }
+        default_prepare(j);
         if (!j->nslots) {
-            if (slots_load(j) != 0) {
+            if (slots_load(j) != 0)
                 j->cancelled = 1;
-                continue;
-            }
-            if (!j->nslots)
-                continue; /* GA done */
+            continue; /* GA done, or every slot beyond max_iterations: the top says */
         }
         if (!j->started) {
             char err[256];
@@ -440,6 +513,8 @@ static void job_advance(struct sched_job *j)
             store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err, sizeof err);
         }
         default_lookup(j);
+        if (!j->dflt_done)
+            return; /* the reference first: the seeded defaults are then found, not meshed */
         job_lookups(j);
         if (!j->nslots)
             continue; /* a generation completed: load the next */
@@ -740,9 +815,10 @@ static int remesh_best(struct sched_job *j)
 static void job_finish(struct sched_job *j)
 {
     const char *state = j->cancelled ? "cancelled" : j->best_eval >= 0 ? "done" : "failed";
-    const char *why = j->cancelled ? "cancelled"
-                      : j->study   ? "grid_complete"
-                                   : ga_stop_name(ga_done(j->ga));
+    const char *why = j->cancelled                      ? "cancelled"
+                      : j->study                        ? "grid_complete"
+                      : ga_done(j->ga) != GA_RUNNING    ? ga_stop_name(ga_done(j->ga))
+                                                        : "max_iterations"; /* the daemon's cut */
     char err[256];
     json_t *ev;
 

@@ -18,6 +18,7 @@ enum slot_state {
     SLOT_WAITING,  /* not in the store: waits for a worker */
     SLOT_INFLIGHT, /* sent to the pool */
     SLOT_DONE,     /* told (or a GA clone that needs no tell) */
+    SLOT_OVER,     /* beyond the job's max_iterations: never evaluated, and the job stops */
 };
 
 struct slot {
@@ -74,7 +75,13 @@ struct sched_job {
      * the job gives them), i.e. the mesh the engineer gets without meshtune. It is measured
      * first, and its meshing time sets the job's evaluation timeout. */
     struct slot dflt;
-    int dflt_done;
+    int dflt_resolved, dflt_done;
+    /* Whether the reference is an evaluation of its own: 0 when it is the GA's seeded
+     * defaults (same clone key), whose tell is then its result, not a second mesh. */
+    int ref_counted;
+    /* The current generation has slots beyond max_iterations (SLOT_OVER): the job ends once
+     * the others are told. */
+    int budget_cut;
     unsigned timeout_ms; /* per evaluation; 0 until the reference is measured */
 
     /* Evaluations this job meshed itself (not found in the cache): on resume, finding one of
@@ -129,6 +136,7 @@ void sched_checkpoint(struct sched_job *j);
 void sched_emit(struct sched_job *j, const char *method, json_t *event);
 void sched_job_free(struct sched_job *j);
 int sched_job_running(const struct sched_job *j);
+int sched_budget_spent(const struct sched_job *j);
 void sched_job_stats(const struct sched_job *j, struct ga_stats *gs);
 uint64_t sched_now_ms(const struct sched *s);
 void sched_own_add(struct sched_job *j, int64_t eval_id);

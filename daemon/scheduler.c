@@ -296,10 +296,13 @@ void sched_job_stats(const struct sched_job *j, struct ga_stats *gs)
     gs->failures = j->study->failures;
 }
 
-/* Whether the candidate source has more to give. */
+/* Whether the candidate source has more to give: a GA stops on its own rules between
+ * generations, and the daemon stops it within one when max_iterations is reached. */
 int sched_job_running(const struct sched_job *j)
 {
-    return j->study ? j->study->told < j->study->n : ga_done(j->ga) == GA_RUNNING;
+    if (j->study)
+        return j->study->told < j->study->n;
+    return ga_done(j->ga) == GA_RUNNING && !sched_budget_spent(j);
 }
 
 static json_t *progress_json(const struct sched_job *j)
