@@ -662,6 +662,14 @@ static int transient(const struct pool_result *r)
     return r->status == POOL_FAILED && r->response == NULL;
 }
 
+/* The mesh's identity in a worker's answer (adapters/PROTOCOL.md), borrowed; NULL from a
+ * worker that does not send one (the exec adapter's external mesher, an older worker). */
+static const char *answer_mesh_sha256(const json_t *response)
+{
+    const char *sha = json_string_value(json_object_get(response, "mesh_sha256"));
+    return sha256_is_hex(sha) ? sha : NULL;
+}
+
 static void on_result(const struct pool_result *r, void *data)
 {
     struct eval_ctx *ctx = data;
@@ -716,6 +724,7 @@ static void on_result(const struct pool_result *r, void *data)
                              ? json_number_value(json_object_get(r->response, "score_ms"))
                              : NAN;
             e.first_job = j->id;
+            e.mesh_sha256 = ok ? answer_mesh_sha256(r->response) : NULL;
             if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
                 fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",
                         j->id, err);

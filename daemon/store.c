@@ -29,11 +29,19 @@ static const char schema_sql[] =
  * ... which each take version i to i + 1. To change the schema: edit sql/schema.sql, append the
  * delta (ALTER TABLE ...) that takes the previous version there, bump SCHEMA_VERSION. Version 1 is
  * the first, so there is nothing to upgrade from yet. */
-#define SCHEMA_VERSION 2
+#define SCHEMA_VERSION 4
 static const char *const upgrades[SCHEMA_VERSION] = {
     NULL, /* [0] unused: version 0 is "fresh" and gets schema.sql */
     /* [1] -> 2: the default mesh, for `meshtune compare` (pictures). */
     "ALTER TABLE jobs ADD COLUMN default_mesh BLOB",
+    /* [2] -> 3: version 3 is the store-robustness change's (failure causes); it is merged on
+     * its own, and until then this step changes nothing. */
+    "",
+    /* [3] -> 4: the optimizer's history (mesh identity, what a job learnt from). */
+    "ALTER TABLE evaluations ADD COLUMN mesh_sha256 TEXT"
+    " CHECK (mesh_sha256 IS NULL OR length(mesh_sha256) = 64);"
+    "ALTER TABLE jobs ADD COLUMN history_before INTEGER;"
+    "ALTER TABLE jobs ADD COLUMN observed INTEGER NOT NULL DEFAULT 0",
 };
 
 /* PRAGMA application_id: "MSHT", so a meshtune database is told from any other SQLite file. */
@@ -55,6 +63,8 @@ enum stmt_id {
     ST_EVAL_PUT,
     ST_EVAL_ID,
     ST_EVAL_LOOKUP,
+    ST_EVAL_GET,
+    ST_EVAL_HISTORY,
     ST_JOB_CREATE,
     ST_JOB_SET_STATE,
     ST_JOB_CHECKPOINT,
@@ -63,6 +73,7 @@ enum stmt_id {
     ST_JOB_EVAL_COUNT,
     ST_JOB_SET_BEST_MESH,
     ST_JOB_SET_DEFAULT,
+    ST_JOB_SET_OBSERVED,
     ST_JOB_EXISTS,
     ST_JOB_GET,
     ST_JOB_SUMMARY,
@@ -82,14 +93,19 @@ enum stmt_id {
 #define JOB_SELECT(ck)                                                                           \
     "SELECT j.id, j.project, j.state, j.priority, j.spec, j.geometry_hash, j.adapter, " ck ", "  \
     "j.generation, j.best_eval, j.best_score, j.default_eval, j.default_score, j.stop_reason, "  \
-    "j.error, j.created, j.updated, length(j.best_mesh), j.evaluations, j.clones, j.failures "  \
+    "j.error, j.created, j.updated, length(j.best_mesh), j.evaluations, j.clones, j.failures, " \
+    "j.history_before, j.observed "                                                            \
     "FROM jobs j "
 enum job_col {
     JC_ID, JC_PROJECT, JC_STATE, JC_PRIORITY, JC_SPEC, JC_GEOMETRY, JC_ADAPTER, JC_CHECKPOINT,
     JC_GENERATION, JC_BEST_EVAL, JC_BEST_SCORE, JC_DEFAULT_EVAL, JC_DEFAULT_SCORE,
     JC_STOP_REASON, JC_ERROR, JC_CREATED, JC_UPDATED, JC_MESH_SIZE, JC_EVALS, JC_CLONES,
-    JC_FAILURES
+    JC_FAILURES, JC_HISTORY_BEFORE, JC_OBSERVED
 };
+
+/* One evaluation as struct store_eval reads it (eval_read), in this order. */
+#define EVAL_ROW                                                                               \
+    "id, status, reason, params, stats, mesh_ms, score_ms, first_job, mesh_sha256, clone_key"
 
 /* The evaluation columns both trajectory and history rows end with, in this order. */
 #define EVAL_COLUMNS "e.clone_key, e.status, e.reason, e.params, e.stats, e.mesh_ms, e.score_ms"
@@ -108,14 +124,22 @@ static const char *const stmt_sql[ST_COUNT] = {
     /* ON CONFLICT rather than INSERT OR IGNORE: OR IGNORE would also swallow a CHECK failure and
      * leave the caller with a row that was never written. */
     [ST_EVAL_PUT] = "INSERT INTO evaluations(clone_key, geometry_hash, adapter, mesher_version,"
-                    " params, status, reason, stats, mesh_ms, score_ms, first_job)"
-                    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)"
+                    " params, status, reason, stats, mesh_ms, score_ms, first_job, mesh_sha256)"
+                    " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)"
                     " ON CONFLICT(clone_key) DO NOTHING",
     [ST_EVAL_ID] = "SELECT id FROM evaluations WHERE clone_key = ?1",
-    [ST_EVAL_LOOKUP] = "SELECT id, status, reason, params, stats, mesh_ms, score_ms, first_job"
-                       " FROM evaluations WHERE clone_key = ?1",
-    [ST_JOB_CREATE] = "INSERT INTO jobs(project, priority, spec, geometry_hash, adapter)"
-                      " VALUES (?1, ?2, ?3, ?4, ?5)",
+    [ST_EVAL_LOOKUP] = "SELECT " EVAL_ROW " FROM evaluations WHERE clone_key = ?1",
+    [ST_EVAL_GET] = "SELECT " EVAL_ROW " FROM evaluations WHERE id = ?1",
+    /* The newest ?5 below the horizon ?4, handed out oldest first (evaluations_by_geometry
+     * serves both the filter and the order). */
+    [ST_EVAL_HISTORY] = "SELECT * FROM (SELECT " EVAL_ROW " FROM evaluations"
+                        " WHERE geometry_hash = ?1 AND adapter = ?2 AND mesher_version = ?3"
+                        " AND id < ?4 ORDER BY id DESC LIMIT ?5) ORDER BY 1",
+    /* history_before: the evaluations a job may learn from are those stored before it exists,
+     * so a job rebuilt after a restart observes exactly what it observed the first time. */
+    [ST_JOB_CREATE] = "INSERT INTO jobs(project, priority, spec, geometry_hash, adapter,"
+                      " history_before) VALUES (?1, ?2, ?3, ?4, ?5,"
+                      " (SELECT coalesce(max(id), 0) + 1 FROM evaluations))",
     [ST_JOB_SET_STATE] = "UPDATE jobs SET state = ?2, stop_reason = ?3, error = ?4,"
                          " updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_CHECKPOINT] = "UPDATE jobs SET checkpoint = ?2, generation = ?3, best_eval = ?4,"
@@ -129,6 +153,7 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_JOB_SET_BEST_MESH] = "UPDATE jobs SET best_mesh = ?2, updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_SET_DEFAULT] = "UPDATE jobs SET default_eval = ?2, default_score = ?3,"
                            " updated = " SQL_NOW " WHERE id = ?1",
+    [ST_JOB_SET_OBSERVED] = "UPDATE jobs SET observed = ?2, updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_EXISTS] = "SELECT 1 FROM jobs WHERE id = ?1",
     [ST_JOB_GET] = JOB_SELECT("j.checkpoint") "WHERE j.id = ?1",
     /* The same without the GA checkpoint: most of what parsing a job row costs, and no client
@@ -776,6 +801,8 @@ static json_t *job_from_row(struct row *r, sqlite3_stmt *st, int with_checkpoint
     row_put(r, o, "meshed", json_integer(evals - clones));
     row_put(r, o, "clones", json_integer(clones));
     row_put(r, o, "failures", col_int(st, JC_FAILURES));
+    row_put(r, o, "history_before", col_int(st, JC_HISTORY_BEFORE));
+    row_put(r, o, "observed", col_int(st, JC_OBSERVED));
     if (r->rc) {
         json_decref(o);
         return NULL;
@@ -938,29 +965,15 @@ void store_eval_clear(struct store_eval *e)
     memset(e, 0, sizeof(*e));
 }
 
-int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval *out, char *err,
-                      size_t errlen)
+/* The current row of `st` (columns EVAL_ROW) into *out. Returns 0 or STORE_ECORRUPT /
+ * STORE_ENOMEM with the message in err; *out then holds what was read (store_eval_clear it). */
+static int eval_read(sqlite3_stmt *st, struct store_eval *out, char *err, size_t errlen)
 {
-    sqlite3_stmt *st = s->st[ST_EVAL_LOOKUP];
     char what[40], msg[200];
     struct row r;
-    const char *status;
+    const char *status, *text;
     json_t *stats = NULL;
-    int rc;
 
-    memset(out, 0, sizeof(*out));
-    if (!sha256_is_hex(clone_key))
-        return fail(err, errlen, STORE_EINVAL, "clone key: expected 64 lowercase hex digits");
-    sqlite3_bind_text(st, 1, clone_key, -1, SQLITE_STATIC);
-    rc = sqlite3_step(st);
-    if (rc == SQLITE_DONE) {
-        rc = fail(err, errlen, STORE_ENOTFOUND, "clone key %.12s: no evaluation", clone_key);
-        goto out;
-    }
-    if (rc != SQLITE_ROW) {
-        rc = db_fail(s, rc, err, errlen, "look up evaluation");
-        goto out;
-    }
     out->id = sqlite3_column_int64(st, 0);
     snprintf(what, sizeof(what), "evaluation %lld", (long long)out->id);
     r = (struct row){0, err, errlen, what};
@@ -984,12 +997,96 @@ int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval 
     out->mesh_ms = sqlite3_column_type(st, 5) == SQLITE_NULL ? NAN : sqlite3_column_double(st, 5);
     out->score_ms = sqlite3_column_type(st, 6) == SQLITE_NULL ? NAN : sqlite3_column_double(st, 6);
     out->first_job = sqlite3_column_int64(st, 7); /* NULL reads as 0 */
-    rc = r.rc;
-out:
+    text = (const char *)sqlite3_column_text(st, 8);
+    if (!r.rc && text && !sha256_is_hex(text))
+        r.rc = fail(err, errlen, STORE_ECORRUPT, "%s: mesh_sha256 is not a sha256", what);
+    else if (text)
+        memcpy(out->mesh_sha256, text, 65);
+    text = (const char *)sqlite3_column_text(st, 9);
+    if (!r.rc && !sha256_is_hex(text))
+        r.rc = fail(err, errlen, STORE_ECORRUPT, "%s: clone_key is not a sha256", what);
+    else if (text)
+        memcpy(out->clone_key, text, 65);
     json_decref(stats);
+    return r.rc;
+}
+
+/* Steps `st` (bound) once into *out: 0, STORE_ENOTFOUND (message `missing`), or an error. */
+static int eval_one(struct store *s, sqlite3_stmt *st, struct store_eval *out,
+                    const char *missing, char *err, size_t errlen)
+{
+    int rc = sqlite3_step(st);
+    if (rc == SQLITE_DONE)
+        rc = fail(err, errlen, STORE_ENOTFOUND, "%s", missing);
+    else if (rc != SQLITE_ROW)
+        rc = db_fail(s, rc, err, errlen, "look up evaluation");
+    else
+        rc = eval_read(st, out, err, errlen);
     finish(st);
     if (rc < 0)
         store_eval_clear(out);
+    return rc;
+}
+
+int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval *out, char *err,
+                      size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_EVAL_LOOKUP];
+    char missing[64];
+
+    memset(out, 0, sizeof(*out));
+    if (!sha256_is_hex(clone_key))
+        return fail(err, errlen, STORE_EINVAL, "clone key: expected 64 lowercase hex digits");
+    snprintf(missing, sizeof missing, "clone key %.12s: no evaluation", clone_key);
+    sqlite3_bind_text(st, 1, clone_key, -1, SQLITE_STATIC);
+    return eval_one(s, st, out, missing, err, errlen);
+}
+
+int store_eval_get(struct store *s, int64_t id, struct store_eval *out, char *err,
+                   size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_EVAL_GET];
+    char missing[64];
+
+    memset(out, 0, sizeof(*out));
+    snprintf(missing, sizeof missing, "evaluation %lld: no such evaluation", (long long)id);
+    sqlite3_bind_int64(st, 1, id);
+    return eval_one(s, st, out, missing, err, errlen);
+}
+
+int store_eval_history(struct store *s, const char *geometry_hash, const char *adapter,
+                       const char *mesher_version, int64_t before, int limit,
+                       store_eval_cb *cb, void *data, char *err, size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_EVAL_HISTORY];
+    int rc;
+
+    if (!sha256_is_hex(geometry_hash))
+        return fail(err, errlen, STORE_EINVAL, "history: geometry hash: expected 64 hex digits");
+    if ((rc = check_name(adapter, "history adapter", err, errlen)) < 0 ||
+        (rc = check_name(mesher_version, "history mesher version", err, errlen)) < 0)
+        return rc;
+    if (limit < 1)
+        return fail(err, errlen, STORE_EINVAL, "history: limit %d is below 1", limit);
+    sqlite3_bind_text(st, 1, geometry_hash, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 2, adapter, -1, SQLITE_STATIC);
+    sqlite3_bind_text(st, 3, mesher_version, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 4, before);
+    sqlite3_bind_int(st, 5, limit);
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        struct store_eval e = {0};
+        rc = eval_read(st, &e, err, errlen);
+        if (rc == 0)
+            rc = cb(&e, data);
+        store_eval_clear(&e);
+        if (rc != 0)
+            break;
+    }
+    if (rc == SQLITE_DONE)
+        rc = 0;
+    else if (rc > 0)
+        rc = db_fail(s, rc, err, errlen, "read the history");
+    finish(st);
     return rc;
 }
 
@@ -1012,6 +1109,9 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
         return fail(err, errlen, STORE_EINVAL, "evaluation: status %d", (int)e->status);
     if (ok && !e->stats)
         return fail(err, errlen, STORE_EINVAL, "evaluation: ok without statistics");
+    if (e->mesh_sha256 && !sha256_is_hex(e->mesh_sha256))
+        return fail(err, errlen, STORE_EINVAL,
+                    "evaluation: mesh sha256: expected 64 lowercase hex digits");
     if (!ok && (!e->reason || !*e->reason))
         return fail(err, errlen, STORE_EINVAL, "evaluation: failed without a reason");
     /* A given key is used as given, not recomputed from the fields: the caller may key on more
@@ -1058,6 +1158,7 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
     bind_real(st, 9, e->mesh_ms >= 0 ? e->mesh_ms : NAN);
     bind_real(st, 10, e->score_ms >= 0 ? e->score_ms : NAN);
     bind_id(st, 11, e->first_job);
+    bind_text(st, 12, e->mesh_sha256);
     rc = sqlite3_step(st);
     finish(st);
     if (rc == SQLITE_CONSTRAINT_FOREIGNKEY)
@@ -1277,6 +1378,18 @@ int store_job_set_best_mesh(struct store *s, int64_t id, const void *msh, size_t
     sqlite3_bind_int64(st, 1, id);
     sqlite3_bind_blob64(st, 2, msh, len, SQLITE_STATIC);
     return update_job(s, st, id, "set best mesh", err, errlen);
+}
+
+int store_job_set_observed(struct store *s, int64_t id, int64_t observed, char *err,
+                          size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_JOB_SET_OBSERVED];
+    if (observed < 0)
+        return fail(err, errlen, STORE_EINVAL, "job %lld: observed %lld is negative",
+                    (long long)id, (long long)observed);
+    sqlite3_bind_int64(st, 1, id);
+    sqlite3_bind_int64(st, 2, observed);
+    return update_job(s, st, id, "set observed", err, errlen);
 }
 
 int store_job_set_default_eval(struct store *s, int64_t id, int64_t eval_id, double score,

@@ -96,6 +96,8 @@ struct store_eval {
     json_t *params;           /* the canonical parameter values (new reference) */
     double mesh_ms, score_ms; /* NAN when unknown */
     int64_t first_job;        /* the job that meshed it; 0 if none or since deleted */
+    char mesh_sha256[65];     /* the mesh's identity (adapters/PROTOCOL.md); "" when unknown */
+    char clone_key[65];
 };
 /* Frees reason, releases params and zeroes *e; safe on a zeroed or already cleared struct. */
 void store_eval_clear(struct store_eval *e);
@@ -104,6 +106,20 @@ void store_eval_clear(struct store_eval *e);
  * store_eval_clear()s it), STORE_ENOTFOUND (out zeroed), or another error. */
 int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval *out, char *err,
                       size_t errlen);
+
+/* The evaluation `id`, as store_eval_lookup fills it. STORE_ENOTFOUND if there is none. */
+int store_eval_get(struct store *s, int64_t id, struct store_eval *out, char *err,
+                   size_t errlen);
+
+/* Called for each row of store_eval_history; `e` is borrowed for the call. Returns 0 to go
+ * on, or a negative code (with its own message) that stops the walk and is returned. */
+typedef int store_eval_cb(const struct store_eval *e, void *data);
+/* The newest `limit` (>= 1) evaluations of `geometry_hash` with `adapter` and
+ * `mesher_version` whose id is below `before`, handed to cb in id order (oldest first): what
+ * an optimizer learns from before its first generation. Returns 0, cb's code, or an error. */
+int store_eval_history(struct store *s, const char *geometry_hash, const char *adapter,
+                       const char *mesher_version, int64_t before, int limit,
+                       store_eval_cb *cb, void *data, char *err, size_t errlen);
 
 /* An evaluation to store. Everything is borrowed. */
 struct store_eval_new {
@@ -118,6 +134,7 @@ struct store_eval_new {
     const struct metric_stats *stats; /* OK: required; FAILED: ignored */
     double mesh_ms, score_ms;   /* NAN or negative: unknown */
     int64_t first_job;          /* 0: none */
+    const char *mesh_sha256;    /* 64 lowercase hex digits, or NULL: unknown */
 };
 /* Stores *e unless its clone key is stored already, and sets *id to the row that holds the key
  * either way: the first writer wins, so two jobs racing on one key both end with the same row
@@ -156,9 +173,15 @@ int store_job_set_best_mesh(struct store *s, int64_t id, const void *msh, size_t
 int store_job_set_default_eval(struct store *s, int64_t id, int64_t eval_id, double score,
                                char *err, size_t errlen);
 
+/* How many evaluations of the history (history_before) the job's optimizer was told. */
+int store_job_set_observed(struct store *s, int64_t id, int64_t observed, char *err,
+                           size_t errlen);
+
 /* The job as an object (new reference): id, project, state, priority, spec (object),
  * geometry_hash, adapter, checkpoint (object or null), generation, best_eval, best_score,
  * default_eval, default_score, stop_reason, error, created, updated (null where unset),
+ * history_before (evaluations with a lower id are what it may learn from; null for a job from
+ * before schema version 4), observed (how many of them its optimizer was told),
  * best_mesh_size (bytes, or null), and counts of its trajectory: evaluations (rows), meshed
  * (clone 0), clones (clone 1), failures (rows whose evaluation failed). */
 int store_job_get(struct store *s, int64_t id, json_t **job, char *err, size_t errlen);

@@ -1,4 +1,4 @@
--- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 2).
+-- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 4).
 --
 -- One source of truth: the Makefile embeds this file in daemon/store.c, which runs it on a fresh
 -- database. An existing database at an older version is brought here by the ordered deltas in
@@ -37,6 +37,9 @@ CREATE TABLE evaluations (
     score_ms       REAL,            -- wall time of metric_measure
     created        TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
     first_job      INTEGER REFERENCES jobs(id) ON DELETE SET NULL, -- the job that meshed it
+    -- sha256 of the mesh as scored (adapters/PROTOCOL.md): equal for parameter sets that give
+    -- the same mesh, so convergence can count distinct meshes; NULL when the worker gave none.
+    mesh_sha256    TEXT CHECK (mesh_sha256 IS NULL OR length(mesh_sha256) = 64),
     CHECK ((status = 'ok' AND stats IS NOT NULL AND reason IS NULL)
            OR (status = 'failed' AND stats IS NULL AND reason IS NOT NULL))
 );
@@ -70,6 +73,11 @@ CREATE TABLE jobs (
     evaluations   INTEGER NOT NULL DEFAULT 0,   -- job_evals rows
     clones        INTEGER NOT NULL DEFAULT 0,   -- ... with clone = 1
     failures      INTEGER NOT NULL DEFAULT 0,   -- ... whose evaluation failed
+    -- What the job learnt from: the evaluations of its geometry, adapter and mesher version with
+    -- id < history_before (those stored before the job was created, so a restarted job learns
+    -- the same), of which `observed` fitted its space and were told to the optimizer.
+    history_before INTEGER,                     -- NULL: a job from before schema version 4
+    observed      INTEGER NOT NULL DEFAULT 0,
     created       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
     updated       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
 );

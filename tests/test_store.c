@@ -694,7 +694,9 @@ Test(store, a_version_1_file_is_upgraded_with_the_default_mesh_column)
     put_geometry(s);
     id = new_job(s, "p", 0);
     store_close(s);
-    raw_exec("ALTER TABLE jobs DROP COLUMN default_mesh; PRAGMA user_version = 1;");
+    raw_exec("ALTER TABLE jobs DROP COLUMN default_mesh; ALTER TABLE jobs DROP COLUMN observed;"
+             " ALTER TABLE jobs DROP COLUMN history_before;"
+             " ALTER TABLE evaluations DROP COLUMN mesh_sha256; PRAGMA user_version = 1;");
     s = open_store();
     cr_expect_eq(raw_int("PRAGMA user_version"), store_schema_version());
     cr_expect_eq(raw_int("SELECT count(*) FROM pragma_table_info('jobs') WHERE name = "
@@ -1099,4 +1101,151 @@ Test(clone_key, geometry_adapter_and_version_are_part_of_the_key)
     cr_assert_eq(clone_key(geo_hash, "gmsh4", ".11.1", p, k[1], err, sizeof(err)), 0);
     cr_expect_str_neq(k[0], k[1]);
     json_decref(p);
+}
+
+/* ---- schema version 4: mesh identity, the history a job learns from ---- */
+
+Test(store, version_2_file_gains_mesh_identity_and_history_columns)
+{
+    struct store *s = open_store();
+    json_t *job = NULL;
+    int64_t id;
+    put_geometry(s);
+    store_close(s);
+    raw_exec("ALTER TABLE jobs DROP COLUMN observed; ALTER TABLE jobs DROP COLUMN history_before;"
+             " ALTER TABLE evaluations DROP COLUMN mesh_sha256; PRAGMA user_version = 2;");
+    s = open_store();
+    cr_expect_eq(raw_int("PRAGMA user_version"), 4);
+    cr_expect_eq(raw_int("SELECT count(*) FROM pragma_table_info('evaluations') WHERE name = "
+                         "'mesh_sha256'"), 1);
+    id = new_job(s, "p", 0);
+    cr_assert_eq(store_job_get(s, id, &job, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(json_integer_value(json_object_get(job, "history_before")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(job, "observed")), 0);
+    json_decref(job);
+    store_close(s);
+}
+
+Test(store, mesh_sha256_is_stored_and_read_back_and_checked)
+{
+    struct store *s = open_store();
+    struct metric_stats st;
+    struct store_eval_new e = {0};
+    struct store_eval got;
+    json_t *p = params_of(0.5, 6), *q = params_of(0.25, 6);
+    char sha[65], key[65];
+    int64_t id = 0, id2;
+    put_geometry(s);
+    sample_stats(&st, 0);
+    sha256_hex("mesh", 4, sha);
+    e.geometry_hash = geo_hash;
+    e.adapter = "gmsh";
+    e.mesher_version = "4.11.1";
+    e.params = p;
+    e.status = STORE_EVAL_OK;
+    e.stats = &st;
+    e.mesh_ms = e.score_ms = NAN;
+    e.mesh_sha256 = sha;
+    cr_assert_eq(store_eval_put(s, &e, &id, err, sizeof(err)), 0, "%s", err);
+    key_of(p, key);
+    cr_assert_eq(store_eval_lookup(s, key, &got, err, sizeof(err)), 0, "%s", err);
+    cr_expect_str_eq(got.mesh_sha256, sha);
+    cr_expect_str_eq(got.clone_key, key);
+    store_eval_clear(&got);
+    cr_assert_eq(store_eval_get(s, id, &got, err, sizeof(err)), 0, "%s", err);
+    cr_expect_str_eq(got.mesh_sha256, sha);
+    cr_expect_eq(got.stats.nodes, st.nodes);
+    store_eval_clear(&got);
+    cr_expect_eq(store_eval_get(s, id + 100, &got, err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect(strstr(err, "no such evaluation") != NULL, "%s", err);
+    /* Absent is NULL, not "" */
+    id2 = put_eval(s, q, 1, 0);
+    cr_assert_eq(store_eval_get(s, id2, &got, err, sizeof(err)), 0, "%s", err);
+    cr_expect_str_eq(got.mesh_sha256, "");
+    store_eval_clear(&got);
+    cr_expect_eq(raw_int("SELECT count(*) FROM evaluations WHERE mesh_sha256 IS NULL"), 1);
+    /* A malformed identity is refused, naming it. */
+    e.params = params_of(0.125, 6);
+    e.mesh_sha256 = "ABC";
+    cr_expect_eq(store_eval_put(s, &e, &id, err, sizeof(err)), STORE_EINVAL);
+    cr_expect(strstr(err, "mesh sha256") != NULL, "%s", err);
+    json_decref((json_t *)e.params);
+    json_decref(p);
+    json_decref(q);
+    store_close(s);
+}
+
+struct walk {
+    int64_t ids[16];
+    size_t n;
+    int stop_at;
+};
+
+static int walk_cb(const struct store_eval *e, void *data)
+{
+    struct walk *w = data;
+    cr_assert_lt(w->n, 16);
+    cr_expect_not_null(e->params);
+    w->ids[w->n++] = e->id;
+    return (int)w->n == w->stop_at ? -42 : 0;
+}
+
+Test(store, history_walk_filters_by_mesher_and_horizon_oldest_first)
+{
+    struct store *s = open_store();
+    struct walk w = {{0}, 0, 0};
+    struct metric_stats st;
+    struct store_eval_new e = {0};
+    json_t *job, *other = params_of(9, 1), *p[4];
+    int64_t a, b, c, d, jid, other_id = 0;
+    for (size_t i = 0; i < 4; i++)
+        p[i] = params_of((double)i + 1, 1);
+    put_geometry(s);
+    a = put_eval(s, p[0], 1, 0);
+    b = put_eval(s, p[1], 0, 0);
+    c = put_eval(s, p[2], 1, 0);
+    /* Another mesher version: never part of this history. */
+    sample_stats(&st, 0);
+    e.geometry_hash = geo_hash;
+    e.adapter = "gmsh";
+    e.mesher_version = "4.12.0";
+    e.params = other;
+    e.status = STORE_EVAL_OK;
+    e.stats = &st;
+    cr_assert_eq(store_eval_put(s, &e, &other_id, err, sizeof(err)), 0, "%s", err);
+    jid = new_job(s, "p", 0);
+    d = put_eval(s, p[3], 1, jid); /* after the job: past its horizon */
+    cr_assert_eq(store_job_get(s, jid, &job, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(json_integer_value(json_object_get(job, "history_before")), other_id + 1);
+    cr_assert_eq(store_eval_history(s, geo_hash, "gmsh", "4.11.1", other_id + 1, 100, walk_cb,
+                                    &w, err, sizeof(err)),
+                 0, "%s", err);
+    cr_expect_eq(w.n, 3);
+    cr_expect(w.ids[0] == a && w.ids[1] == b && w.ids[2] == c, "%lld %lld %lld",
+              (long long)w.ids[0], (long long)w.ids[1], (long long)w.ids[2]);
+    /* The newest `limit`, still oldest first. */
+    memset(&w, 0, sizeof w);
+    cr_assert_eq(store_eval_history(s, geo_hash, "gmsh", "4.11.1", d + 1, 2, walk_cb, &w, err,
+                                    sizeof(err)),
+                 0, "%s", err);
+    cr_expect(w.n == 2 && w.ids[0] == c && w.ids[1] == d);
+    /* The reader stops the walk with its own code. */
+    memset(&w, 0, sizeof w);
+    w.stop_at = 1;
+    cr_expect_eq(store_eval_history(s, geo_hash, "gmsh", "4.11.1", d + 1, 100, walk_cb, &w, err,
+                                    sizeof(err)),
+                 -42);
+    cr_expect_eq(store_eval_history(s, geo_hash, "gmsh", "4.11.1", d + 1, 0, walk_cb, &w, err,
+                                    sizeof(err)),
+                 STORE_EINVAL);
+    cr_assert_eq(store_job_set_observed(s, jid, 3, err, sizeof(err)), 0, "%s", err);
+    json_decref(job);
+    cr_assert_eq(store_job_summary(s, jid, &job, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(json_integer_value(json_object_get(job, "observed")), 3);
+    cr_expect_eq(store_job_set_observed(s, jid + 1, 3, err, sizeof(err)), STORE_ENOTFOUND);
+    json_decref(job);
+    json_decref(other);
+    for (size_t i = 0; i < 4; i++)
+        json_decref(p[i]);
+    store_close(s);
 }
