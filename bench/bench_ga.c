@@ -975,13 +975,14 @@ static double median(double *v, size_t n)
 static void bench(const struct bench_objective *obj)
 {
     static const struct method all[] = {
+        {"guided", "guided", 0, 0},
         {"fast", "fast", 0, 0},    {"medium", "medium", 0, 0},    {"slow", "slow", 0, 0},
         {"fast/p", "fast", 1, 0},  {"medium/p", "medium", 1, 0},  {"slow/p", "slow", 1, 0},
         {"fast/nc", "fast", 0, 1}, {"medium/nc", "medium", 0, 1}, {"slow/nc", "slow", 0, 1},
     };
-    struct method methods[9];
+    struct method methods[sizeof all / sizeof all[0]];
     size_t nmethods = 0;
-    for (size_t i = 0; i < 9; i++)
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
         if ((!all[i].paper || obj->paper_variants) &&
             (!all[i].no_converge || obj->no_converge_variants))
             methods[nmethods++] = all[i];

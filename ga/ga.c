@@ -9,6 +9,7 @@
 
 #include "codec.h"
 #include "ga_int.h"
+#include "model.h"
 #include "ops.h"
 
 int ga_error(char *err, size_t errlen, int code, const char *fmt, ...)
@@ -59,10 +60,28 @@ struct preset {
 
 /* paper Table 1: initial population, subsequent population, generations, crossover,
  * mutation, convergence (n within tol), maximum iterations. */
+#define PAPER_PRESET(init, pop, pc, pm, conv_n, maxit)                                         \
+    {                                                                                          \
+        .initial_population = init, .population = pop, .max_generations = 20,                 \
+        .crossover = pc, .mutation = pm, .converge_n = conv_n, .converge_tol = 0.1,            \
+        .max_iterations = maxit, .selection = GA_ROULETTE, .tournament_size = 2,               \
+        .stratified = PRESET_STRATIFIED, .clone_retries = PRESET_RETRIES, .guided = 0          \
+    }
+
+/* Beyond the paper, chosen with bench/bench_optimizers.py on Gmsh and bench/bench_ga.c on
+ * the synthetic objective (ga/README.md, "Model-guided breeding"): 10 stratified individuals
+ * first (Optuna's TPE also starts with 10 random trials), then generations of 4 chosen from
+ * 24 candidates each. The budget, not a convergence rule, ends the run: on meshes the paper's
+ * rule stopped most jobs on a plateau of near-equal meshes long before they stopped
+ * improving. max_generations only bounds the loop. */
 static const struct preset presets[] = {
-    {"fast", {20, 10, 20, 1.00, 0.001, 5, 0.1, 50, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
-    {"medium", {40, 20, 20, 1.00, 0.001, 5, 0.1, 90, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
-    {"slow", {60, 30, 20, 0.80, 0.05, 7, 0.1, 400, GA_ROULETTE, 2, PRESET_STRATIFIED, PRESET_RETRIES}},
+    {"fast", PAPER_PRESET(20, 10, 1.00, 0.001, 5, 50)},
+    {"medium", PAPER_PRESET(40, 20, 1.00, 0.001, 5, 90)},
+    {"slow", PAPER_PRESET(60, 30, 0.80, 0.05, 7, 400)},
+    {"guided", {.initial_population = 10, .population = 4, .max_generations = 10000,
+                .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
+                .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
+                .stratified = 1, .clone_retries = 1, .guided = 24}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)
@@ -144,6 +163,8 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
     /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */
     if (c->clone_retries > 10000)
         return ga_error(err, errlen, GA_EINVAL, "clone_retries above 10000");
+    if (c->guided > 10000)
+        return ga_error(err, errlen, GA_EINVAL, "guided above 10000");
     if (c->initial_population > 1000000 || c->population > 1000000 || c->converge_n > 1000000)
         return ga_error(err, errlen, GA_EINVAL, "population or convergence sizes above 1000000");
     return 0;
@@ -184,12 +205,16 @@ void ga_free(struct ga *ga)
     free(ga->hscore);
     free(ga->hfailed);
     free(ga->hexternal);
+    free(ga->hprior);
+    free(ga->hmesh);
+    free(ga->hhasmesh);
     free(ga->table);
     free(ga->order);
     free(ga->scratch);
     free(ga->children);
     free(ga->child_values);
     free(ga->topn);
+    free(ga->topidx);
     free(ga);
 }
 
@@ -236,11 +261,12 @@ struct ga *ga_alloc(const struct ga_space *space, const struct ga_config *cfg,
     ga->seeds = calloc(cfg->initial_population * ga->nvars, sizeof *ga->seeds);
     ga->order = calloc(2 * poolcap, sizeof *ga->order);
     ga->topn = calloc(cfg->converge_n ? cfg->converge_n : 1, sizeof *ga->topn);
+    ga->topidx = calloc(cfg->converge_n ? cfg->converge_n : 1, sizeof *ga->topidx);
     ga->scratch = calloc(poolcap, sizeof *ga->scratch);
     ga->children = calloc(2, ga->nbits);
     ga->child_values = calloc(ga->nvars, sizeof *ga->child_values);
     if (!ga->cand || !ga->seeds || !ga->order || !ga->scratch || !ga->children || !ga->child_values ||
-        !ga->topn)
+        !ga->topn || !ga->topidx)
         goto nomem;
     return ga;
 
@@ -276,6 +302,28 @@ void ga_link_candidates(struct ga *ga)
     }
 }
 
+/* Stop rule "max_iterations" taken literally: a generation never holds more candidates to
+ * mesh than the budget has left. Clones cost nothing and are kept up to the cut; everything
+ * after the last affordable candidate is dropped. Counted at breeding time, when every
+ * earlier candidate is told, so the cut is the same on a resumed run. Tells marked external
+ * do not count, so such a run may end below the budget, never above it. */
+static void cut_to_budget(struct ga *ga)
+{
+    size_t left, fresh = 0;
+    if (!ga->cfg.max_iterations)
+        return;
+    left = ga->cfg.max_iterations > ga->meshes ? ga->cfg.max_iterations - ga->meshes : 0;
+    for (size_t i = 0; i < ga->gen.n; i++) {
+        if (ga->cand[i].clone != GA_CLONE_NONE)
+            continue;
+        if (fresh == left) {
+            ga->gen.n = i;
+            return;
+        }
+        fresh++;
+    }
+}
+
 void ga_mark_clones(struct ga *ga)
 {
     for (size_t i = 0; i < ga->gen.n; i++) {
@@ -294,7 +342,6 @@ void ga_mark_clones(struct ga *ga)
             c->told = 1;
             c->failed = ga->hfailed[h];
             c->score = ga->hscore[h];
-            ga->clones++;
             continue;
         }
         for (size_t j = 0; j < i; j++) {
@@ -302,10 +349,19 @@ void ga_mark_clones(struct ga *ga)
                 ga_history_same(&ga->gen.values[j * ga->nvars], v, ga->nvars)) {
                 c->clone = GA_CLONE_SIBLING;
                 c->clone_of = j;
-                ga->clones++;
                 break;
             }
         }
+    }
+    cut_to_budget(ga);
+    /* Only what survived the cut is a clone of this run, and an observation repeated by a
+     * candidate becomes this job's own result. */
+    for (size_t i = 0; i < ga->gen.n; i++) {
+        if (ga->cand[i].clone == GA_CLONE_NONE)
+            continue;
+        ga->clones++;
+        if (ga->cand[i].clone == GA_CLONE_HISTORY)
+            ga_history_adopt(ga, ga_history_find(ga, &ga->gen.values[i * ga->nvars]));
     }
     ga_link_candidates(ga);
 }
@@ -352,6 +408,8 @@ static void stratify(struct ga *ga, size_t first, size_t m)
                             &ga->gen.values[i * ga->nvars]);
 }
 
+static int guided_fill(struct ga *ga, size_t want, int from_parents);
+
 static void build_initial(struct ga *ga)
 {
     uint8_t *genes;
@@ -372,6 +430,12 @@ static void build_initial(struct ga *ga)
         ga->cand[i].seeded = 1;
     }
     size_t first = ga->gen.n, m = ga->cfg.initial_population - first;
+    /* Observations from other jobs (ga_observe) are what the model learns from before this
+     * job has meshed anything; without any success among them generation 1 is random. */
+    if (ga->cfg.guided && m > 0 && ga->priors > 0 && guided_fill(ga, m, 0) == 0)
+        m = 0;
+    else
+        ga->gen.n = first;
     while (ga->gen.n < ga->cfg.initial_population) {
         genes = &ga->gen.genes[ga->gen.n * ga->nbits]; /* scratch in place: put_child copies */
         for (size_t b = 0; b < ga->nbits; b++)
@@ -417,9 +481,30 @@ static void avoid_clone(struct ga *ga, uint8_t *genes)
     }
 }
 
+/* Breeds two children of selected parents into c1 and c2: crossover with probability pc at
+ * one point, then every bit flipped with probability pm. */
+static void breed_pair(struct ga *ga, const double *fitness, uint8_t *c1, uint8_t *c2)
+{
+    const struct ga_group *p = &ga->parents;
+    size_t nbits = ga->nbits;
+    const uint8_t *a = &p->genes[select_parent(ga, fitness) * nbits];
+    const uint8_t *b = &p->genes[select_parent(ga, fitness) * nbits];
+    if (nbits > 1 && ga_rng_uniform(&ga->rng) < ga->cfg.crossover) {
+        size_t point = 1 + (size_t)ga_rng_below(&ga->rng, nbits - 1);
+        ga_ops_crossover(a, b, nbits, point, c1, c2);
+    } else {
+        memcpy(c1, a, nbits);
+        memcpy(c2, b, nbits);
+    }
+    ga_ops_mutate(c1, nbits, ga->cfg.mutation, &ga->rng);
+    ga_ops_mutate(c2, nbits, ga->cfg.mutation, &ga->rng);
+}
+
 /* Breeds `population` children from the parents: pairs chosen by selection, crossed over
- * with probability pc at one point, every bit then flipped with probability pm. */
-static void breed(struct ga *ga)
+ * with probability pc at one point, every bit then flipped with probability pm. Not written
+ * with breed_pair: the first child's clone retries draw before the second child's mutation,
+ * and that order is the random sequence runs of the paper presets have always had. */
+static void breed_paper(struct ga *ga)
 {
     const struct ga_group *p = &ga->parents;
     size_t nbits = ga->nbits;
@@ -428,7 +513,6 @@ static void breed(struct ga *ga)
 
     if (ga->cfg.selection == GA_ROULETTE)
         ga_ops_fitness(p->score, p->failed, p->n, fitness);
-    ga->gen.n = 0;
     while (ga->gen.n < ga->cfg.population) {
         const uint8_t *a = &p->genes[select_parent(ga, fitness) * nbits];
         const uint8_t *b = &p->genes[select_parent(ga, fitness) * nbits];
@@ -447,6 +531,120 @@ static void breed(struct ga *ga)
             avoid_clone(ga, c2);
             put_child(ga, c2);
         }
+    }
+}
+
+/* The chromosome nearest to decoded values (each value encoded on its gene's grid). */
+static void encode_values(const struct ga *ga, const double *values, uint8_t *genes)
+{
+    size_t offset = 0;
+    for (size_t k = 0; k < ga->nvars; k++) {
+        uint32_t gene = 0;
+        (void)ga_codec_encode(&ga->vars[k], values[k], &gene); /* sampled inside the domain */
+        ga_codec_set(genes, offset, ga->vars[k].bits, gene);
+        offset += ga->vars[k].bits;
+    }
+}
+
+/* Beyond the paper: model-guided breeding. Fills `want` more individuals of the current
+ * generation out of a pool of guided * want candidates: half bred from the parents as the
+ * paper breeds (or, in generation 1, uniform random chromosomes), half drawn from the good
+ * evaluations' density. The model, a Parzen density ratio fitted to the whole history
+ * (observations from ga_observe included, failures in the bad group) ranks the pool; the
+ * best candidate not yet known is taken, then counted as a poor evaluation ("constant
+ * liar") so the next one is taken elsewhere, and so on. Returns 0, GA_ENOENT when no
+ * evaluation succeeded yet (nothing to learn from: the caller breeds as the paper does) or
+ * GA_ENOMEM. Both are decided before any random draw, so the run stays reproducible. */
+static int guided_fill(struct ga *ga, size_t want, int from_parents)
+{
+    struct ga_model model;
+    size_t npool = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
+    uint8_t *genes = NULL, *taken = NULL;
+    double *values = NULL, *rank = NULL, *fitness = ga->scratch;
+    int rc;
+
+    if (npool < want)
+        npool = want;
+    rc = ga_model_fit(&model, ga->vars, nvars, ga->hvalues, ga->hscore, ga->hfailed, ga->nhist,
+                      want);
+    if (rc < 0)
+        return rc;
+    rc = GA_ENOMEM;
+    genes = malloc((npool + 1) * nbits);
+    values = malloc(npool * nvars * sizeof *values);
+    rank = malloc(npool * sizeof *rank);
+    taken = calloc(npool, 1);
+    if (!genes || !values || !rank || !taken)
+        goto out;
+
+    if (from_parents && ga->cfg.selection == GA_ROULETTE)
+        ga_ops_fitness(ga->parents.score, ga->parents.failed, ga->parents.n, fitness);
+    for (size_t j = 0; j < npool; j++) {
+        uint8_t *g = &genes[j * nbits];
+        if (j % 2 == 0 && from_parents && ga->parents.n > 0) {
+            /* the pair's second child lands in the next slot, or in the spare one at the end */
+            breed_pair(ga, fitness, g, &genes[(j + 1) * nbits]);
+            ga_codec_decode_all(&ga->space, g, &values[j * nvars]);
+            if (j + 1 < npool) {
+                j++;
+                ga_codec_decode_all(&ga->space, &genes[j * nbits], &values[j * nvars]);
+            }
+        } else if (j % 2 == 0) {
+            for (size_t b = 0; b < nbits; b++)
+                g[b] = (uint8_t)(ga_rng_next(&ga->rng) >> 63);
+            ga_codec_decode_all(&ga->space, g, &values[j * nvars]);
+        } else {
+            ga_model_sample(&model, &ga->rng, &values[j * nvars]);
+            encode_values(ga, &values[j * nvars], g);
+            ga_codec_decode_all(&ga->space, g, &values[j * nvars]); /* onto the gene grid */
+        }
+    }
+
+    /* A candidate already evaluated, observed or in this generation is not worth a mesh. */
+    for (size_t j = 0; j < npool; j++) {
+        const double *v = &values[j * nvars];
+        taken[j] = ga_history_find(ga, v) != SIZE_MAX;
+        for (size_t i = 0; i < ga->gen.n && !taken[j]; i++)
+            taken[j] = ga_history_same(&ga->gen.values[i * nvars], v, nvars);
+        for (size_t i = 0; i < j && !taken[j]; i++)
+            taken[j] = ga_history_same(&values[i * nvars], v, nvars);
+    }
+    for (size_t picked = 0; picked < want; picked++) {
+        size_t best = SIZE_MAX;
+        for (size_t j = 0; j < npool; j++) {
+            if (taken[j])
+                continue;
+            rank[j] = ga_model_rank(&model, &values[j * nvars]);
+            if (best == SIZE_MAX || rank[j] > rank[best])
+                best = j; /* strict >: ties keep the earlier candidate */
+        }
+        if (best == SIZE_MAX) {
+            /* Every candidate is known: fill up with the pool's first ones; they become
+             * clones and cost nothing, as the paper's clones do. */
+            best = picked % npool;
+        }
+        taken[best] = 1;
+        put_child(ga, &genes[best * nbits]);
+        ga_model_lie(&model, &values[best * nvars]);
+    }
+    rc = 0;
+out:
+    free(genes);
+    free(values);
+    free(rank);
+    free(taken);
+    ga_model_free(&model);
+    return rc;
+}
+
+/* One later generation: guided when configured and the model has something to learn from,
+ * else the paper's breeding. */
+static void breed(struct ga *ga)
+{
+    ga->gen.n = 0;
+    if (!ga->cfg.guided || guided_fill(ga, ga->cfg.population, 1) < 0) {
+        ga->gen.n = 0; /* GA_ENOMEM may strike halfway */
+        breed_paper(ga);
     }
     ga_mark_clones(ga);
 }
@@ -552,26 +750,39 @@ static void select_survivors(struct ga *ga)
 
 /* paper Table 1: "the C code sorts the entire history and checks the best n values to see
  * if they are within a numerical tolerance. Clones are not counted." The history holds each
- * parameter set once, so clones are not counted by construction; failures are left out. */
+ * parameter set once, so clones are not counted by construction; failures and observations
+ * from elsewhere are left out. Beyond the paper: a clone is also a second parameter set that
+ * gave a mesh already scored (same mesh_sha256, ga_tell_mesh). Many Gmsh settings give the
+ * same mesh, and counting its copies met the tolerance on a single mesh. Same mesh means
+ * same score, so looking for the mesh among the best kept so far is enough. */
 static int converged(struct ga *ga)
 {
     size_t want = ga->cfg.converge_n, have = 0;
     double *top = ga->topn; /* the `have` smallest scores so far, ascending */
+    size_t *idx = ga->topidx;
 
     if (want == 0)
         return 0;
     for (size_t h = 0; h < ga->nhist; h++) {
-        if (ga->hfailed[h])
+        if (ga->hfailed[h] || ga->hprior[h])
             continue;
         double s = ga->hscore[h];
         if (have == want && s >= top[have - 1])
             continue;
+        int same_mesh = 0;
+        for (size_t k = 0; k < have && ga->hhasmesh[h] && !same_mesh; k++)
+            same_mesh = ga->hhasmesh[idx[k]] &&
+                        memcmp(&ga->hmesh[idx[k] * 32], &ga->hmesh[h * 32], 32) == 0;
+        if (same_mesh)
+            continue;
         size_t k = have < want ? have++ : have - 1;
         while (k > 0 && top[k - 1] > s) {
             top[k] = top[k - 1];
+            idx[k] = idx[k - 1];
             k--;
         }
         top[k] = s;
+        idx[k] = h;
     }
     return have == want && top[want - 1] - top[0] <= ga->cfg.converge_tol;
 }
@@ -581,9 +792,9 @@ static enum ga_stop stop_reason(struct ga *ga)
     if (converged(ga))
         return GA_CONVERGED;
     /* paper Table 1: "Once the actual number of meshes generated exceeds this value, the
-     * macro restores the best". Checked between generations, so the last one may overshoot;
-     * we stop on reaching the value, which matches Table 2's fast runs ending at exactly 50
-     * (20 + 3 x 10) with a maximum of 50. */
+     * macro restores the best". We stop on reaching the value, which matches Table 2's fast
+     * runs ending at exactly 50 (20 + 3 x 10) with a maximum of 50; cut_to_budget keeps
+     * the last generation from overshooting it. */
     if (ga->cfg.max_iterations && ga->meshes >= ga->cfg.max_iterations)
         return GA_MAX_ITERATIONS;
     if (ga->generation >= ga->cfg.max_generations)
@@ -610,13 +821,9 @@ static void complete_generation(struct ga *ga)
 
 /* ---- the public loop ---- */
 
-int ga_seed_design(struct ga *ga, const double *values, char *err, size_t errlen)
+/* Values from a caller: each in its variable's domain, or an error naming the variable. */
+static int check_values(const struct ga *ga, const double *values, char *err, size_t errlen)
 {
-    if (ga->started)
-        return ga_error(err, errlen, GA_ESTATE, "designs can be seeded only before the first ask");
-    if (ga->nseeds == ga->cfg.initial_population)
-        return ga_error(err, errlen, GA_ESTATE, "already %zu seeded designs, the initial "
-                        "population size", ga->nseeds);
     for (size_t k = 0; k < ga->nvars; k++) {
         const struct ga_var *v = &ga->vars[k];
         uint32_t gene;
@@ -629,6 +836,39 @@ int ga_seed_design(struct ga *ga, const double *values, char *err, size_t errlen
                             "0 .. %u", v->name, values[k], v->nvalues - 1);
         }
     }
+    return 0;
+}
+
+int ga_observe(struct ga *ga, const double *values, double score, int failed, char *err,
+               size_t errlen)
+{
+    int rc;
+    if (ga->started)
+        return ga_error(err, errlen, GA_ESTATE, "observations can be told only before the "
+                        "first ask");
+    if ((rc = check_values(ga, values, err, errlen)) < 0)
+        return rc;
+    if (!failed && !isfinite(score))
+        return ga_error(err, errlen, GA_EINVAL, "observation: score %g is not finite", score);
+    if (ga_history_find(ga, values) != SIZE_MAX)
+        return 0; /* the first observation of a parameter set stands */
+    rc = ga_history_add(ga, values, score, failed, 0, 1, NULL);
+    if (rc < 0)
+        return ga_error(err, errlen, rc, "out of memory");
+    ga->observed++;
+    return 0;
+}
+
+int ga_seed_design(struct ga *ga, const double *values, char *err, size_t errlen)
+{
+    if (ga->started)
+        return ga_error(err, errlen, GA_ESTATE, "designs can be seeded only before the first ask");
+    if (ga->nseeds == ga->cfg.initial_population)
+        return ga_error(err, errlen, GA_ESTATE, "already %zu seeded designs, the initial "
+                        "population size", ga->nseeds);
+    int rc = check_values(ga, values, err, errlen);
+    if (rc < 0)
+        return rc;
     memcpy(&ga->seeds[ga->nseeds * ga->nvars], values, ga->nvars * sizeof *values);
     ga->nseeds++;
     return 0;
@@ -643,10 +883,33 @@ int ga_ask(struct ga *ga, const struct ga_candidate **cands, size_t *n)
     return 0;
 }
 
+/* 64 lowercase hex digits into 32 bytes; -1 when it is not that. */
+static int parse_sha256(const char *hex, uint8_t *out)
+{
+    for (size_t i = 0; i < 64; i++) {
+        char ch = hex[i];
+        int d = ch >= '0' && ch <= '9' ? ch - '0' : ch >= 'a' && ch <= 'f' ? ch - 'a' + 10 : -1;
+        if (d < 0)
+            return -1;
+        if (i % 2 == 0)
+            out[i / 2] = (uint8_t)(d << 4);
+        else
+            out[i / 2] |= (uint8_t)d;
+    }
+    return hex[64] == '\0' ? 0 : -1;
+}
+
 int ga_tell(struct ga *ga, size_t index, double score, int failed, int external,
             char *err, size_t errlen)
 {
+    return ga_tell_mesh(ga, index, score, failed, external, NULL, err, errlen);
+}
+
+int ga_tell_mesh(struct ga *ga, size_t index, double score, int failed, int external,
+                 const char *mesh_sha256, char *err, size_t errlen)
+{
     struct ga_candidate *c;
+    uint8_t mesh[32];
     int rc;
 
     if (!ga->started || ga->stop != GA_RUNNING)
@@ -665,7 +928,12 @@ int ga_tell(struct ga *ga, size_t index, double score, int failed, int external,
         return ga_error(err, errlen, GA_EINVAL, "candidate %zu: score %g is not finite",
                         index, score);
 
-    rc = ga_history_add(ga, c->values, score, failed, external);
+    if (mesh_sha256 && parse_sha256(mesh_sha256, mesh) < 0)
+        return ga_error(err, errlen, GA_EINVAL, "candidate %zu: mesh sha256 \"%.80s\" is not "
+                        "64 lowercase hex digits", index, mesh_sha256);
+
+    rc = ga_history_add(ga, c->values, score, failed, external, 0,
+                        mesh_sha256 && !failed ? mesh : NULL);
     if (rc < 0)
         return ga_error(err, errlen, rc, "out of memory");
     if (external)
@@ -709,5 +977,6 @@ void ga_stats(const struct ga *ga, struct ga_stats *out)
     out->external = ga->external;
     out->clones = ga->clones;
     out->failures = ga->failures;
-    out->history = ga->nhist;
+    out->history = ga->nhist - ga->priors;
+    out->observed = ga->observed;
 }

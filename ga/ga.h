@@ -83,10 +83,17 @@ struct ga_config {
     int stratified;            /* generation 1's random part is a Latin hypercube per gene */
     unsigned clone_retries;    /* a bred child repeating a known set gets one random bit
                                 * flipped, up to this many times, before it is a clone */
+    /* Beyond the paper: model-guided breeding (ga/README.md). Each later generation breeds
+     * guided * population candidates (children of the parents and draws from the model) and
+     * keeps the population that a Parzen density ratio fitted to every evaluation so far
+     * ranks best. 0 gives the paper's breeding. */
+    unsigned guided;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette
- * selection, tournament size 2 and this project's stratified / clone_retries defaults.
+ * selection, tournament size 2 and this project's stratified / clone_retries defaults
+ * (guided 0), or with "guided": model-guided breeding, 10 initial individuals, 4 per later
+ * generation, a budget of 90 meshes and no convergence stop (ga/README.md says why).
  * Returns GA_EINVAL for any other name. Every field may be overridden afterwards. */
 int ga_config_preset(const char *name, struct ga_config *cfg);
 
@@ -100,6 +107,18 @@ struct ga *ga_new(const struct ga_space *space, const struct ga_config *cfg, uin
                   char *err, size_t errlen);
 
 void ga_free(struct ga *ga);
+
+/* Tells the GA, before the first ga_ask, an evaluation made elsewhere (another job, another
+ * project) of the same space, already scored under this job's metric; `values` as for
+ * ga_seed_design (copied). It trains the model of guided breeding from generation 1 and
+ * makes the values known: a candidate equal to it is a GA_CLONE_HISTORY with this score
+ * (and from then on counts as this job's result, ga_best included). It does not count
+ * against max_iterations, is not a mesh of this job, is never best or part of the
+ * convergence test unless a candidate repeats it. Observing values already observed keeps
+ * the first observation. GA_ESTATE after the first ask; GA_EINVAL for values outside the
+ * space or a score that is not finite without `failed`. */
+int ga_observe(struct ga *ga, const double *values, double score, int failed, char *err,
+               size_t errlen);
 
 /* Puts a given design into generation 1 (in place of a random individual), e.g. the
  * mesher's defaults so the result is never worse than the default mesh. `values` holds
@@ -141,11 +160,21 @@ int ga_ask(struct ga *ga, const struct ga_candidate **cands, size_t *n);
 int ga_tell(struct ga *ga, size_t index, double score, int failed, int external,
             char *err, size_t errlen);
 
+/* ga_tell with the identity of the mesh that was scored: `mesh_sha256` is the worker's
+ * "mesh_sha256" (64 lowercase hex digits; copied), or NULL when unknown or failed. The
+ * convergence test counts distinct meshes: parameter sets that produced the same mesh are
+ * one score there, not several. GA_EINVAL for a malformed hash. */
+int ga_tell_mesh(struct ga *ga, size_t index, double score, int failed, int external,
+                 const char *mesh_sha256, char *err, size_t errlen);
+
 enum ga_stop {
     GA_RUNNING = 0,
-    GA_CONVERGED,       /* the best converge_n distinct scores lie within converge_tol */
+    GA_CONVERGED,       /* the best converge_n scores of distinct parameter sets (of distinct
+                         * meshes where ga_tell_mesh gave one) lie within converge_tol */
     GA_MAX_GENERATIONS,
-    GA_MAX_ITERATIONS   /* the meshes generated reached max_iterations */
+    GA_MAX_ITERATIONS   /* the meshes generated reached max_iterations; a generation that
+                         * would exceed it is cut to the remaining budget, so a run told
+                         * only new meshes (external 0) ends at exactly max_iterations */
 };
 
 /* GA_RUNNING, or why the GA stopped. Checked at the end of each generation, in the order
@@ -154,7 +183,8 @@ enum ga_stop ga_done(const struct ga *ga);
 const char *ga_stop_name(enum ga_stop stop);
 
 /* Copies the best successful evaluation so far into values (nvars doubles) and *score
- * (either may be NULL). Failed evaluations are never best; ties go to the earliest.
+ * (either may be NULL). Failed evaluations are never best, nor observations no candidate
+ * repeated; ties go to the earliest.
  * Returns GA_ENOENT when nothing has succeeded yet. */
 int ga_best(const struct ga *ga, double *values, double *score);
 
@@ -164,7 +194,9 @@ struct ga_stats {
     size_t external;       /* evaluations told with external != 0 */
     size_t clones;         /* candidates that were clones (history or sibling) */
     size_t failures;       /* failed evaluations in the history */
-    size_t history;        /* distinct parameter sets evaluated */
+    size_t history;        /* distinct parameter sets evaluated (observations only once
+                            * a candidate repeated them) */
+    size_t observed;       /* evaluations given by ga_observe and kept */
 };
 
 void ga_stats(const struct ga *ga, struct ga_stats *out);

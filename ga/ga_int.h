@@ -44,15 +44,21 @@ struct ga {
     double *hvalues;
     double *hscore;
     uint8_t *hfailed, *hexternal;
+    uint8_t *hprior;                /* from ga_observe and not repeated by a candidate yet */
+    uint8_t *hmesh;                 /* nhist * 32: the mesh's SHA-256 when hhasmesh */
+    uint8_t *hhasmesh;
     size_t *table;                  /* tablecap slots of history indices, SIZE_MAX free */
     size_t tablecap;
     size_t best;                    /* history index, SIZE_MAX when none */
 
     size_t meshes, external, clones, failures;
+    size_t observed;                /* ga_observe calls kept */
+    size_t priors;                  /* history entries with hprior set */
 
     size_t *order;                  /* scratch for survivor selection */
     double *scratch;                /* scratch: fitness, convergence scores */
     double *topn;                   /* scratch: the converge_n best scores */
+    size_t *topidx;                 /* scratch: their history indices */
     double *child_values;           /* scratch: a child's values while avoiding clones */
     uint8_t *children;              /* scratch: the two chromosomes of a crossover */
 };
@@ -61,9 +67,15 @@ struct ga {
 struct ga *ga_alloc(const struct ga_space *space, const struct ga_config *cfg,
                     char *err, size_t errlen);
 
-/* Appends a told evaluation to the history (values not already present). */
+/* Appends a told evaluation to the history (values not already present). `prior`: an
+ * observation from elsewhere (ga_observe): not a failure of this job, never best. `mesh` is
+ * the 32-byte SHA-256 of the mesh, or NULL. */
 int ga_history_add(struct ga *ga, const double *values, double score, int failed,
-                   int external);
+                   int external, int prior, const uint8_t *mesh);
+
+/* Makes prior history entry h this job's own (a candidate repeated it): it may now be best
+ * and counts in failures and convergence. */
+void ga_history_adopt(struct ga *ga, size_t h);
 
 /* The history index of values, or SIZE_MAX. */
 size_t ga_history_find(const struct ga *ga, const double *values);

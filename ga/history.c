@@ -78,6 +78,18 @@ static int history_reserve(struct ga *ga)
         if (!e)
             return GA_ENOMEM;
         ga->hexternal = e;
+        uint8_t *p = realloc(ga->hprior, cap);
+        if (!p)
+            return GA_ENOMEM;
+        ga->hprior = p;
+        uint8_t *m = realloc(ga->hmesh, cap * 32);
+        if (!m)
+            return GA_ENOMEM;
+        ga->hmesh = m;
+        uint8_t *hm = realloc(ga->hhasmesh, cap);
+        if (!hm)
+            return GA_ENOMEM;
+        ga->hhasmesh = hm;
         ga->histcap = cap;
     }
     /* Keep the table at most half full so probes stay short. */
@@ -97,8 +109,29 @@ static int history_reserve(struct ga *ga)
     return 0;
 }
 
+/* The best is the lowest successful score of this job's entries, the earliest on a tie. */
+static void consider_best(struct ga *ga, size_t h)
+{
+    size_t b = ga->best;
+    if (b == SIZE_MAX || ga->hscore[h] < ga->hscore[b] ||
+        (ga->hscore[h] == ga->hscore[b] && h < b))
+        ga->best = h;
+}
+
+void ga_history_adopt(struct ga *ga, size_t h)
+{
+    if (!ga->hprior[h])
+        return;
+    ga->hprior[h] = 0;
+    ga->priors--;
+    if (ga->hfailed[h])
+        ga->failures++;
+    else
+        consider_best(ga, h);
+}
+
 int ga_history_add(struct ga *ga, const double *values, double score, int failed,
-                   int external)
+                   int external, int prior, const uint8_t *mesh)
 {
     int rc = history_reserve(ga);
     if (rc < 0)
@@ -108,10 +141,18 @@ int ga_history_add(struct ga *ga, const double *values, double score, int failed
     ga->hscore[h] = failed ? 0 : score;
     ga->hfailed[h] = failed != 0;
     ga->hexternal[h] = external != 0;
+    ga->hprior[h] = prior != 0;
+    ga->hhasmesh[h] = mesh != NULL;
+    if (mesh)
+        memcpy(&ga->hmesh[h * 32], mesh, 32);
+    else
+        memset(&ga->hmesh[h * 32], 0, 32);
     table_put(ga, h);
-    if (failed)
+    if (prior)
+        ga->priors++;
+    else if (failed)
         ga->failures++;
-    else if (ga->best == SIZE_MAX || score < ga->hscore[ga->best])
-        ga->best = h; /* strict <: ties keep the earliest */
+    else
+        consider_best(ga, h);
     return 0;
 }

@@ -113,6 +113,7 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "tournament_size", json_integer(c->tournament_size), ok);
     set(o, "stratified", json_boolean(c->stratified), ok);
     set(o, "clone_retries", json_integer(c->clone_retries), ok);
+    set(o, "guided", json_integer(c->guided), ok);
     return o;
 }
 
@@ -164,6 +165,7 @@ json_t *ga_to_json(const struct ga *ga)
     set(root, "meshes", json_integer((json_int_t)ga->meshes), &ok);
     set(root, "external", json_integer((json_int_t)ga->external), &ok);
     set(root, "clones", json_integer((json_int_t)ga->clones), &ok);
+    set(root, "observed", json_integer((json_int_t)ga->observed), &ok);
 
     arr = json_array();
     for (size_t s = 0; arr && s < ga->nseeds; s++)
@@ -204,6 +206,14 @@ json_t *ga_to_json(const struct ga *ga)
         set(o, "score", score_json(ga->hscore[h], ga->hfailed[h]), &ok);
         if (ga->hexternal[h])
             set(o, "external", json_true(), &ok);
+        if (ga->hprior[h])
+            set(o, "observed", json_true(), &ok);
+        if (ga->hhasmesh[h]) {
+            char mesh[65];
+            for (size_t i = 0; i < 32; i++)
+                snprintf(&mesh[2 * i], 3, "%02x", ga->hmesh[h * 32 + i]);
+            set(o, "mesh", json_string(mesh), &ok);
+        }
         append(arr, o, &ok);
     }
     set(root, "history", arr, &ok);
@@ -360,6 +370,14 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
     c->max_generations = (unsigned)gens;
     c->tournament_size = (unsigned)tsize;
     c->clone_retries = (unsigned)retries;
+    /* States written before guided breeding existed have no "guided": the paper's breeding. */
+    c->guided = 0;
+    if (json_object_get(o, "guided")) {
+        size_t guided;
+        if (get_size(o, "guided", 10000, &guided, what, err, errlen) < 0)
+            return GA_EINVAL;
+        c->guided = (unsigned)guided;
+    }
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;
@@ -443,6 +461,19 @@ static int read_candidates(struct ga *ga, const json_t *arr, char *err, size_t e
     return 0;
 }
 
+static int hex_digest(const char *hex, uint8_t *out)
+{
+    if (!hex || strlen(hex) != 64 || strspn(hex, "0123456789abcdef") != 64)
+        return -1;
+    for (size_t i = 0; i < 32; i++) {
+        unsigned byte;
+        if (sscanf(&hex[2 * i], "%2x", &byte) != 1)
+            return -1;
+        out[i] = (uint8_t)byte;
+    }
+    return 0;
+}
+
 static int read_history(struct ga *ga, const json_t *arr, char *err, size_t errlen)
 {
     char what[64];
@@ -457,6 +488,9 @@ static int read_history(struct ga *ga, const json_t *arr, char *err, size_t errl
     for (size_t h = 0; h < json_array_size(arr); h++) {
         const json_t *o = json_array_get(arr, h);
         const json_t *ext = json_object_get(o, "external");
+        const json_t *obs = json_object_get(o, "observed");
+        const json_t *mesh = json_object_get(o, "mesh");
+        uint8_t digest[32];
         double score;
         int failed;
 
@@ -471,11 +505,22 @@ static int read_history(struct ga *ga, const json_t *arr, char *err, size_t errl
                           what);
             goto out;
         }
+        if (obs && !json_is_boolean(obs)) {
+            rc = ga_error(err, errlen, GA_EINVAL, "%s: \"observed\" must be true or false",
+                          what);
+            goto out;
+        }
+        if (mesh && (failed || hex_digest(json_string_value(mesh), digest) < 0)) {
+            rc = ga_error(err, errlen, GA_EINVAL, "%s: \"mesh\" must be 64 lowercase hex "
+                          "digits, on a successful evaluation only", what);
+            goto out;
+        }
         if (ga_history_find(ga, values) != SIZE_MAX) {
             rc = ga_error(err, errlen, GA_EINVAL, "%s: the same values appear earlier", what);
             goto out;
         }
-        rc = ga_history_add(ga, values, score, failed, json_is_true(ext));
+        rc = ga_history_add(ga, values, score, failed, json_is_true(ext), json_is_true(obs),
+                            mesh ? digest : NULL);
         if (rc < 0) {
             ga_error(err, errlen, rc, "out of memory");
             goto out;
@@ -555,6 +600,9 @@ struct ga *ga_from_json(const json_t *state, char *err, size_t errlen)
         get_size(state, "meshes", SIZE_MAX, &ga->meshes, "state", err, errlen) < 0 ||
         get_size(state, "external", SIZE_MAX, &ga->external, "state", err, errlen) < 0)
         goto fail;
+    if (json_object_get(state, "observed") &&
+        get_size(state, "observed", SIZE_MAX, &ga->observed, "state", err, errlen) < 0)
+        goto fail;
 
     seeds = json_object_get(state, "seeds");
     if (!json_is_array(seeds) || json_array_size(seeds) > cfg.initial_population ||
@@ -581,9 +629,10 @@ struct ga *ga_from_json(const json_t *state, char *err, size_t errlen)
                  "be told");
         goto fail;
     }
-    if (!started && (ga->gen.n || ga->parents.n || ga->nhist || ga->stop != GA_RUNNING)) {
+    if (!started && (ga->gen.n || ga->parents.n || ga->nhist != ga->priors ||
+                     ga->stop != GA_RUNNING)) {
         ga_error(err, errlen, GA_EINVAL, "a GA state that has not started has no "
-                 "generation, parents or history");
+                 "generation, parents or history but observations");
         goto fail;
     }
     free(vars);

@@ -360,12 +360,15 @@ Test(config, presets_are_table_1)
         size_t conv_n;
         double tol;
         size_t maxit;
+        unsigned guided;
     } t[] = {
-        {"fast", 20, 10, 20, 1.00, 0.001, 5, 0.1, 50},
-        {"medium", 40, 20, 20, 1.00, 0.001, 5, 0.1, 90},
-        {"slow", 60, 30, 20, 0.80, 0.05, 7, 0.1, 400},
+        {"fast", 20, 10, 20, 1.00, 0.001, 5, 0.1, 50, 0},
+        {"medium", 40, 20, 20, 1.00, 0.001, 5, 0.1, 90, 0},
+        {"slow", 60, 30, 20, 0.80, 0.05, 7, 0.1, 400, 0},
+        /* beyond the paper: the default of jobs (ga/README.md) */
+        {"guided", 10, 4, 10000, 1.00, 0.02, 0, 0.1, 90, 24},
     };
-    for (size_t i = 0; i < 3; i++) {
+    for (size_t i = 0; i < sizeof t / sizeof t[0]; i++) {
         struct ga_config c;
         cr_assert_eq(ga_config_preset(t[i].name, &c), 0);
         cr_assert_eq(c.initial_population, t[i].init, "%s", t[i].name);
@@ -379,6 +382,7 @@ Test(config, presets_are_table_1)
         cr_assert_eq(c.selection, GA_ROULETTE);
         cr_assert_eq(c.stratified, 1, "beyond the paper, on by default");
         cr_assert_eq(c.clone_retries, 1u);
+        cr_assert_eq(c.guided, t[i].guided, "%s", t[i].name);
     }
     struct ga_config c;
     cr_assert_eq(ga_config_preset("turbo", &c), GA_EINVAL);
@@ -692,8 +696,8 @@ Test(ga, external_scores_do_not_count_as_meshes)
 
 Test(stop, max_iterations_counts_meshes)
 {
-    static const char *names[] = {"fast", "medium", "slow"};
-    for (int p = 0; p < 3; p++) {
+    static const char *names[] = {"fast", "medium", "slow", "guided"};
+    for (int p = 0; p < 4; p++) {
         struct ga_config cfg;
         ga_config_preset(names[p], &cfg);
         cfg.converge_n = 0;
@@ -704,9 +708,9 @@ Test(stop, max_iterations_counts_meshes)
         ga_stats(ga, &st);
         cr_assert_eq(ga_done(ga), GA_MAX_ITERATIONS, "%s stopped: %s", names[p],
                      ga_stop_name(ga_done(ga)));
-        cr_assert_geq(st.meshes, cfg.max_iterations);
-        /* checked between generations: overshoot is less than one generation */
-        cr_assert_lt(st.meshes, cfg.max_iterations + cfg.population);
+        /* the last generation is cut to the budget: never one mesh more */
+        cr_assert_eq(st.meshes, cfg.max_iterations, "%s: %zu meshes for a budget of %zu",
+                     names[p], st.meshes, cfg.max_iterations);
         ga_free(ga);
     }
 }
@@ -876,11 +880,16 @@ static struct ga *reload(const struct ga *ga)
  * generations), resume from the JSON text, and the rest of the run is identical. */
 Test(state, resume_continues_identically)
 {
-    static const char *names[] = {"fast", "slow"};
-    for (int p = 0; p < 2; p++) {
+    static const char *names[] = {"fast", "slow", "guided"};
+    for (int p = 0; p < 3; p++) {
         for (int stop_after = 0; stop_after < 40; stop_after += 7) {
             struct ga *orig = make(names[p], 1234, NULL);
             double defaults[4] = {0.333, 2, 1, 0};
+            if (p == 2) { /* observations from elsewhere travel in the state too */
+                double prior[4] = {0.4, 7, 2, 1}, bad[4] = {0.7, 0, 0, 0};
+                cr_assert_eq(ga_observe(orig, prior, 0.9, 0, NULL, 0), 0);
+                cr_assert_eq(ga_observe(orig, bad, 0, 1, NULL, 0), 0);
+            }
             ga_seed_design(orig, defaults, NULL, 0);
             struct ga *copy = NULL;
             int tells = 0;
@@ -1082,4 +1091,309 @@ Test(extras, clone_retries_replace_clones_with_neighbours)
     cr_assert_lt(st[1].clones, st[0].clones / 2, "clones %zu vs %zu", st[1].clones,
                  st[0].clones);
     cr_assert_eq(st[1].meshes, st[1].history);
+}
+
+/* ---- beyond the paper: budget cut, distinct meshes, observations, guided breeding ---- */
+
+/* Medium breeds 20 per generation after 40: 40 + 20 + 20 would be 80, a fourth generation
+ * 100. With clones in the mix the counts are uneven; whatever they are, a budget that does
+ * not fall on a generation boundary is met exactly and the GA says why it stopped. */
+Test(stop, budget_cuts_the_last_generation)
+{
+    for (size_t budget = 41; budget < 100; budget += 13) {
+        struct ga_config cfg;
+        ga_config_preset("medium", &cfg);
+        cfg.converge_n = 0;
+        cfg.max_iterations = budget;
+        struct ga *ga = make(NULL, 5, &cfg);
+        size_t asked_new = 0;
+        while (ga_done(ga) == GA_RUNNING) {
+            const struct ga_candidate *c;
+            size_t n;
+            ga_ask(ga, &c, &n);
+            for (size_t i = 0; i < n; i++)
+                asked_new += c[i].clone == GA_CLONE_NONE;
+            tell_generation(ga, bowl_ok);
+        }
+        struct ga_stats st;
+        ga_stats(ga, &st);
+        cr_assert_eq(ga_done(ga), GA_MAX_ITERATIONS);
+        cr_assert_eq(st.meshes, budget, "%zu meshes for a budget of %zu", st.meshes, budget);
+        cr_assert_eq(asked_new, budget, "the GA asked for %zu new meshes", asked_new);
+        ga_free(ga);
+    }
+}
+
+/* Tells every untold candidate with the same mesh hash: one mesh, however many sets. */
+static void tell_generation_mesh(struct ga *ga, objective_fn *f, const char *sha)
+{
+    const struct ga_candidate *c;
+    size_t n;
+    char err[256];
+    ga_ask(ga, &c, &n);
+    size_t last = n;
+    for (size_t i = 0; i < n; i++)
+        if (!c[i].clone && !c[i].told)
+            last = i;
+    for (size_t i = 0; i <= last && i < n; i++) {
+        if (c[i].clone || c[i].told)
+            continue;
+        int failed;
+        double s = f(c[i].values, &failed);
+        cr_assert_eq(ga_tell_mesh(ga, i, s, failed, 0, sha, err, sizeof err), 0, "%s", err);
+    }
+}
+
+static double same_score(const double *v, int *failed)
+{
+    (void)v;
+    *failed = 0;
+    return 3.0;
+}
+
+Test(stop, convergence_counts_distinct_meshes)
+{
+    static const char one_mesh[] =
+        "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08";
+    /* Every parameter set gave the same mesh: one score, not five, so not converged. */
+    struct ga *ga = make("fast", 4, NULL);
+    tell_generation_mesh(ga, same_score, one_mesh);
+    cr_assert_eq(ga_done(ga), GA_RUNNING, "stopped: %s", ga_stop_name(ga_done(ga)));
+    ga_free(ga);
+    /* Without mesh identity the same scores are five distinct sets: converged at once. */
+    ga = make("fast", 4, NULL);
+    tell_generation_mesh(ga, same_score, NULL);
+    cr_assert_eq(ga_done(ga), GA_CONVERGED);
+    ga_free(ga);
+    /* A malformed hash is refused with the candidate named, and nothing is told. */
+    ga = make("fast", 4, NULL);
+    const struct ga_candidate *c;
+    size_t n;
+    char err[256] = "";
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(ga_tell_mesh(ga, 0, 1.0, 0, 0, "ABCDEF", err, sizeof err), GA_EINVAL);
+    cr_assert(strstr(err, "candidate 0") && strstr(err, "sha256"), "%s", err);
+    cr_assert_eq(ga_tell_mesh(ga, 0, 1.0, 0, 0, one_mesh, NULL, 0), 0, "still untold");
+    ga_free(ga);
+}
+
+/* An observation is known (a candidate repeating it is a history clone with its score) but
+ * is not a mesh of this job, not its best and not in its convergence test. */
+Test(observe, observations_are_clones_not_meshes)
+{
+    char err[256] = "";
+    struct ga *ga = make("fast", 9, NULL);
+    double seen[4] = {0.4, 7, 3, 1}, failed_one[4] = {0.1, 0, 0, 0}, never[4] = {0.2, 1, 1, 0};
+    cr_assert_eq(ga_observe(ga, seen, 0.25, 0, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(ga_observe(ga, failed_one, 0, 1, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(ga_observe(ga, never, 0.01, 0, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(ga_observe(ga, seen, 99, 0, NULL, 0), 0, "a repeat keeps the first");
+    cr_assert_eq(ga_best(ga, NULL, NULL), GA_ENOENT, "an observation is not this job's result");
+    /* bad input is named */
+    double out_of_range[4] = {0.9, 7, 3, 1};
+    cr_assert_eq(ga_observe(ga, out_of_range, 1, 0, err, sizeof err), GA_EINVAL);
+    cr_assert(strstr(err, "\"size\""), "%s", err);
+    cr_assert_eq(ga_observe(ga, seen, NAN, 0, err, sizeof err), GA_EINVAL);
+
+    /* a seeded design equal to an observation is a clone with the observed score */
+    cr_assert_eq(ga_seed_design(ga, seen, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(ga_seed_design(ga, failed_one, err, sizeof err), 0, "%s", err);
+    const struct ga_candidate *c;
+    size_t n;
+    ga_ask(ga, &c, &n);
+    cr_assert_eq(c[0].clone, GA_CLONE_HISTORY);
+    cr_assert_eq(c[0].score, 0.25);
+    cr_assert_eq(c[1].clone, GA_CLONE_HISTORY);
+    cr_assert(c[1].failed);
+    cr_assert_eq(ga_observe(ga, seen, 1, 0, err, sizeof err), GA_ESTATE, "only before asking");
+
+    tell_generation(ga, bowl_ok);
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    cr_assert_eq(st.observed, 3u);
+    cr_assert_eq(st.meshes, 18u, "20 individuals, 2 of them known: %zu", st.meshes);
+    cr_assert_eq(st.failures, 1u, "the repeated failure is this job's, the others are not");
+    double best, values[4];
+    cr_assert_eq(ga_best(ga, values, &best), 0);
+    /* bowl() is at least 0.5: the repeated observation (0.25) is the best; the unrepeated
+     * one (0.01) is not this job's */
+    cr_assert_eq(best, 0.25);
+    cr_assert_eq(values[0], 0.4);
+    ga_free(ga);
+}
+
+/* A budget-sized run of the guided preset, told bowl() plus a failure region. */
+static double bowl_with_holes(const double *v, int *failed)
+{
+    *failed = v[2] == 4 || (v[0] > 0.6 && v[3] == 0);
+    return bowl(v);
+}
+
+Test(guided, same_seed_same_run_and_budget_exact)
+{
+    struct transcript a = {0}, b = {0}, d = {0};
+    struct ga *x = make("guided", 77, NULL), *y = make("guided", 77, NULL);
+    struct ga *z = make("guided", 78, NULL);
+    run_recorded(x, bowl_with_holes, &a);
+    run_recorded(y, bowl_with_holes, &b);
+    run_recorded(z, bowl_with_holes, &d);
+    assert_same(&a, &b);
+    cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0,
+              "another seed must give another run");
+    struct ga_stats st;
+    ga_stats(x, &st);
+    cr_assert_eq(ga_done(x), GA_MAX_ITERATIONS);
+    cr_assert_eq(st.meshes, 90u);
+    cr_assert_gt(st.failures, 0u, "the failure region was visited");
+    double best;
+    int failed;
+    cr_assert_eq(ga_best(x, NULL, &best), 0);
+    cr_assert_lt(best, 2.0);
+    (void)failed;
+    ga_free(x);
+    ga_free(y);
+    ga_free(z);
+    free(a.v);
+    free(b.v);
+    free(d.v);
+}
+
+/* Tell order must not matter: the model is fitted on the set of evaluations. */
+Test(guided, tell_order_does_not_matter)
+{
+    struct ga *fwd = make("guided", 3, NULL), *rev = make("guided", 3, NULL);
+    for (int g = 0; g < 8; g++) {
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(fwd, &c, &n);
+        tell_generation(fwd, bowl_with_holes);
+        ga_ask(rev, &c, &n);
+        for (size_t i = n; i-- > 0;) {
+            if (c[i].clone || c[i].told)
+                continue;
+            int failed;
+            double s = bowl_with_holes(c[i].values, &failed);
+            size_t untold = 0;
+            for (size_t j = 0; j < n; j++)
+                untold += !c[j].clone && !c[j].told;
+            cr_assert_eq(ga_tell(rev, i, s, failed, 0, NULL, 0), 0);
+            if (untold == 1)
+                break;
+        }
+        const struct ga_candidate *cf, *cr;
+        size_t nf, nr;
+        ga_ask(fwd, &cf, &nf);
+        ga_ask(rev, &cr, &nr);
+        cr_assert_eq(nf, nr);
+        for (size_t i = 0; i < nf; i++)
+            cr_assert_eq(memcmp(cf[i].values, cr[i].values, 4 * sizeof(double)), 0,
+                         "generation %d candidate %zu differs", g + 2, i);
+    }
+    ga_free(fwd);
+    ga_free(rev);
+}
+
+static double median_of(double *v, size_t n)
+{
+    for (size_t i = 1; i < n; i++)
+        for (size_t j = i; j > 0 && v[j - 1] > v[j]; j--) {
+            double t = v[j];
+            v[j] = v[j - 1];
+            v[j - 1] = t;
+        }
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* Uniform random search over the same encoded space, the same budget, as a baseline. */
+static double random_best(uint64_t seed, size_t budget, objective_fn *f)
+{
+    struct ga_rng rng;
+    uint8_t genes[64];
+    double v[4], best = INFINITY;
+    size_t nbits = 8 + 4 + 8 + 8;
+    ga_rng_seed(&rng, seed);
+    for (size_t e = 0; e < budget; e++) {
+        for (size_t b = 0; b < nbits; b++)
+            genes[b] = (uint8_t)(ga_rng_next(&rng) >> 63);
+        ga_codec_decode_all(&mixed, genes, v);
+        int failed;
+        double s = f(v, &failed);
+        if (!failed && s < best)
+            best = s;
+    }
+    return best;
+}
+
+/* At equal budgets over a fixed set of seeds, the guided preset's median best is well below
+ * random search's, and below the paper's fast preset's. */
+Test(guided, beats_random_search_at_equal_budget)
+{
+    enum { NSEEDS = 15 };
+    double g[NSEEDS], r[NSEEDS], f[NSEEDS];
+    for (size_t budget = 30; budget <= 90; budget += 60) {
+        for (int s = 0; s < NSEEDS; s++) {
+            struct ga_config cfg;
+            ga_config_preset("guided", &cfg);
+            cfg.max_iterations = budget;
+            struct ga *ga = make(NULL, 1000 + (uint64_t)s, &cfg);
+            run(ga, bowl_with_holes);
+            cr_assert_eq(ga_best(ga, NULL, &g[s]), 0);
+            ga_free(ga);
+            ga_config_preset("fast", &cfg);
+            cfg.max_iterations = budget;
+            cfg.converge_n = 0;
+            ga = make(NULL, 1000 + (uint64_t)s, &cfg);
+            run(ga, bowl_with_holes);
+            cr_assert_eq(ga_best(ga, NULL, &f[s]), 0);
+            ga_free(ga);
+            r[s] = random_best(1000 + (uint64_t)s, budget, bowl_with_holes);
+        }
+        double mg = median_of(g, NSEEDS), mr = median_of(r, NSEEDS), mf = median_of(f, NSEEDS);
+        cr_log_info("budget %zu: guided %.4f fast %.4f random %.4f", budget, mg, mf, mr);
+        /* bowl's minimum is 0.5: compare the excess over it */
+        cr_assert_lt(mg - 0.5, 0.7 * (mr - 0.5), "budget %zu: guided %g, random %g", budget,
+                     mg, mr);
+        cr_assert_lt(mg, mf, "budget %zu: guided %g, fast %g", budget, mg, mf);
+    }
+}
+
+/* Observations train the model from generation 1: with good observations near the optimum,
+ * generation 1 already lands closer to it than without them. */
+Test(guided, observations_train_generation_1)
+{
+    double with_sum = 0, without_sum = 0;
+    for (uint64_t seed = 0; seed < 10; seed++) {
+        struct ga *a = make("guided", seed, NULL), *b = make("guided", seed, NULL);
+        struct ga_rng rng;
+        ga_rng_seed(&rng, 99 + seed);
+        for (int k = 0; k < 30; k++) {
+            double v[4] = {0.1 + 0.6 * ga_rng_uniform(&rng), (double)ga_rng_below(&rng, 11),
+                           (double)ga_rng_below(&rng, 5), (double)ga_rng_below(&rng, 2)};
+            int failed;
+            double s = bowl_with_holes(v, &failed);
+            cr_assert_eq(ga_observe(a, v, s, failed, NULL, 0), 0);
+        }
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(a, &c, &n);
+        for (size_t i = 0; i < n; i++) {
+            int failed;
+            double s = bowl_with_holes(c[i].values, &failed);
+            with_sum += failed ? 10 : s;
+        }
+        ga_ask(b, &c, &n);
+        for (size_t i = 0; i < n; i++) {
+            int failed;
+            double s = bowl_with_holes(c[i].values, &failed);
+            without_sum += failed ? 10 : s;
+        }
+        struct ga_stats st;
+        ga_stats(a, &st);
+        cr_assert_eq(st.meshes, 0u);
+        cr_assert_eq(st.observed, 30u);
+        ga_free(a);
+        ga_free(b);
+    }
+    cr_assert_lt(with_sum, 0.8 * without_sum, "generation 1 with observations %g, without %g",
+                 with_sum, without_sum);
 }

@@ -1,0 +1,307 @@
+/* ga/model.c: the Parzen density ratio that ranks candidates in model-guided breeding. The
+ * estimator follows the Tree-structured Parzen Estimator (Bergstra, Bardenet, Bengio, Kegl,
+ * "Algorithms for Hyper-Parameter Optimization", 2011) in its joint ("multivariate") form as
+ * Optuna's TPE sampler builds it: per group one kernel per evaluation plus a broad prior,
+ * Scott-like bandwidths with Optuna's "magic clip", and its categorical kernel. What differs
+ * is said where it stands. No allocation outside ga_model_fit, no I/O. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "model.h"
+
+/* Optuna's prior_weight: the prior component weighs as much as one evaluation, and a
+ * categorical kernel puts prior_weight / k on every value besides 1 on its own. */
+#define PRIOR_WEIGHT 1.0
+/* Optuna's multivariate bandwidth: 0.2 * n^(-1 / (d + 4)) of the range (SIGMA0_MAGNITUDE). */
+#define SIGMA0 0.2
+#define GOOD_MAX 25 /* Optuna's default gamma caps the good group at 25 */
+
+static int continuous(const struct ga_var *v)
+{
+    return v->type == GA_REAL || v->type == GA_INT;
+}
+
+/* The interval a continuous variable is normalized over. An integer owns [k - 0.5, k + 0.5),
+ * as in Optuna, so both ends get a full share of the kernel's mass. */
+static void bounds(const struct ga_var *v, double *lo, double *hi)
+{
+    *lo = v->type == GA_INT ? v->min - 0.5 : v->min;
+    *hi = v->type == GA_INT ? v->max + 0.5 : v->max;
+}
+
+static double normalize(const struct ga_var *v, double x)
+{
+    double lo, hi;
+    bounds(v, &lo, &hi);
+    return hi > lo ? (x - lo) / (hi - lo) : 0.5;
+}
+
+static double std_normal_cdf(double t)
+{
+    return 0.5 * erfc(-t / sqrt(2.0));
+}
+
+/* log of the mass of N(mu, sigma) inside [0, 1]: the truncated kernel's normalizer. A kernel
+ * far outside [0, 1] cannot occur (mu is always inside), so the mass is never 0. */
+static double log_mass(double mu, double sigma)
+{
+    double m = std_normal_cdf((1 - mu) / sigma) - std_normal_cdf(-mu / sigma);
+    return log(m > 1e-300 ? m : 1e-300);
+}
+
+static void parzen_free(struct ga_parzen *p)
+{
+    free(p->mu);
+    free(p->lognorm);
+    free(p->sigma);
+    memset(p, 0, sizeof *p);
+}
+
+static int parzen_alloc(struct ga_parzen *p, size_t cap, size_t nvars)
+{
+    size_t c = cap ? cap : 1;
+    p->n = 0;
+    p->cap = cap;
+    p->mu = malloc(c * nvars * sizeof *p->mu);
+    p->lognorm = malloc(c * nvars * sizeof *p->lognorm);
+    p->sigma = malloc(nvars * sizeof *p->sigma);
+    return p->mu && p->lognorm && p->sigma ? 0 : GA_ENOMEM;
+}
+
+/* The group's bandwidth, the same for every kernel of a variable (Optuna's multivariate
+ * sigma0), clipped to [1 / min(100, n + 1), 1] of the range (its magic clip). */
+static void parzen_bandwidth(struct ga_parzen *p, size_t n, size_t nvars)
+{
+    double nn = n > 0 ? (double)n : 1.0;
+    double s = SIGMA0 * pow(nn, -1.0 / ((double)nvars + 4.0));
+    double smin = 1.0 / fmin(100.0, nn + 1.0);
+    if (s < smin)
+        s = smin;
+    if (s > 1.0)
+        s = 1.0;
+    for (size_t k = 0; k < nvars; k++)
+        p->sigma[k] = s;
+}
+
+static void parzen_put(struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
+                       const double *values)
+{
+    size_t i = p->n++;
+    for (size_t k = 0; k < nvars; k++) {
+        double *mu = &p->mu[i * nvars + k];
+        if (continuous(&vars[k])) {
+            *mu = normalize(&vars[k], values[k]);
+            p->lognorm[i * nvars + k] = log_mass(*mu, p->sigma[k]);
+        } else {
+            *mu = values[k];
+            p->lognorm[i * nvars + k] = 0;
+        }
+    }
+}
+
+/* log of one kernel's density at x (normalized coordinates u, categorical indices). The
+ * constant -log(sqrt(2 pi)) is left out: it is the same in both groups. */
+static double kernel_log(const struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
+                         size_t i, const double *u)
+{
+    double t = 0;
+    for (size_t k = 0; k < nvars; k++) {
+        const struct ga_var *v = &vars[k];
+        double mu = p->mu[i * nvars + k];
+        if (continuous(v)) {
+            double z = (u[k] - mu) / p->sigma[k];
+            t += -0.5 * z * z - log(p->sigma[k]) - p->lognorm[i * nvars + k];
+        } else {
+            /* (1 on its own value + PRIOR_WEIGHT spread evenly) / (1 + PRIOR_WEIGHT) */
+            double k_values = v->nvalues ? v->nvalues : 2;
+            double share = PRIOR_WEIGHT / k_values + (u[k] == mu ? 1.0 : 0.0);
+            t += log(share / (1.0 + PRIOR_WEIGHT));
+        }
+    }
+    return t;
+}
+
+/* The prior: N(0.5, 1) on every continuous variable, uniform on every categorical. */
+static double prior_log(const struct ga_var *vars, size_t nvars, const double *u)
+{
+    double t = 0, lognorm = log_mass(0.5, 1.0);
+    for (size_t k = 0; k < nvars; k++) {
+        if (continuous(&vars[k])) {
+            double z = u[k] - 0.5;
+            t += -0.5 * z * z - lognorm;
+        } else {
+            t -= log(vars[k].nvalues ? vars[k].nvalues : 2);
+        }
+    }
+    return t;
+}
+
+/* log of the group's mixture density: every kernel weighs 1, the prior PRIOR_WEIGHT. Summed
+ * in kernel order with a running maximum, so it neither overflows nor depends on anything
+ * but the group's contents. */
+static double parzen_log(const struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
+                         const double *u)
+{
+    double top = prior_log(vars, nvars, u) + log(PRIOR_WEIGHT), acc = 1.0;
+    for (size_t i = 0; i < p->n; i++) {
+        double t = kernel_log(p, vars, nvars, i, u);
+        if (t > top) {
+            acc = acc * exp(top - t) + 1.0;
+            top = t;
+        } else {
+            acc += exp(t - top);
+        }
+    }
+    return top + log(acc) - log((double)p->n + PRIOR_WEIGHT);
+}
+
+/* ---- fitting ---- */
+
+struct order_ctx {
+    const double *values, *score;
+    const uint8_t *failed;
+    size_t nvars;
+};
+
+/* Successes first, by score, then failures; ties by the values, so the split and every sum
+ * are the same whatever order the evaluations were told in. */
+static int eval_before(const struct order_ctx *c, size_t a, size_t b)
+{
+    if (c->failed[a] != c->failed[b])
+        return !c->failed[a];
+    if (!c->failed[a] && c->score[a] != c->score[b])
+        return c->score[a] < c->score[b];
+    for (size_t k = 0; k < c->nvars; k++) {
+        double x = c->values[a * c->nvars + k], y = c->values[b * c->nvars + k];
+        if (x != y)
+            return x < y;
+    }
+    return 0;
+}
+
+static void order_sort(const struct order_ctx *c, size_t *idx, size_t *buf, size_t n)
+{
+    for (size_t width = 1; width < n; width *= 2) {
+        for (size_t lo = 0; lo < n; lo += 2 * width) {
+            size_t mid = lo + width < n ? lo + width : n;
+            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
+            size_t i = lo, j = mid, k = lo;
+            while (i < mid && j < hi)
+                buf[k++] = eval_before(c, idx[j], idx[i]) ? idx[j++] : idx[i++];
+            while (i < mid)
+                buf[k++] = idx[i++];
+            while (j < hi)
+                buf[k++] = idx[j++];
+        }
+        memcpy(idx, buf, n * sizeof *idx);
+    }
+}
+
+void ga_model_free(struct ga_model *m)
+{
+    parzen_free(&m->good);
+    parzen_free(&m->bad);
+    free(m->unit);
+    m->unit = NULL;
+}
+
+int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
+                 const double *values, const double *score, const uint8_t *failed, size_t n,
+                 size_t extra)
+{
+    struct order_ctx ctx = {values, score, failed, nvars};
+    size_t *idx = NULL, nsucc = 0, ngood;
+    int rc = GA_ENOMEM;
+
+    memset(m, 0, sizeof *m);
+    m->vars = vars;
+    m->nvars = nvars;
+    for (size_t i = 0; i < n; i++)
+        nsucc += !failed[i];
+    if (nsucc == 0)
+        return GA_ENOENT;
+    /* Optuna's default gamma, min(ceil(0.1 n), 25), at least one. */
+    ngood = (nsucc + 9) / 10;
+    if (ngood > GOOD_MAX)
+        ngood = GOOD_MAX;
+    if (ngood < 1)
+        ngood = 1;
+
+    idx = malloc(2 * n * sizeof *idx);
+    m->unit = malloc(nvars * sizeof *m->unit);
+    if (!idx || !m->unit || parzen_alloc(&m->good, ngood, nvars) < 0 ||
+        parzen_alloc(&m->bad, n - ngood + extra, nvars) < 0)
+        goto out;
+    for (size_t i = 0; i < n; i++)
+        idx[i] = i;
+    order_sort(&ctx, idx, idx + n, n);
+    parzen_bandwidth(&m->good, ngood, nvars);
+    parzen_bandwidth(&m->bad, n - ngood, nvars);
+    for (size_t i = 0; i < n; i++)
+        parzen_put(i < ngood ? &m->good : &m->bad, vars, nvars, &values[idx[i] * nvars]);
+    rc = 0;
+out:
+    free(idx);
+    if (rc < 0)
+        ga_model_free(m);
+    return rc;
+}
+
+static void to_unit(const struct ga_model *m, const double *values, double *u)
+{
+    for (size_t k = 0; k < m->nvars; k++)
+        u[k] = continuous(&m->vars[k]) ? normalize(&m->vars[k], values[k]) : values[k];
+}
+
+double ga_model_rank(struct ga_model *m, const double *values)
+{
+    to_unit(m, values, m->unit);
+    return parzen_log(&m->good, m->vars, m->nvars, m->unit) -
+           parzen_log(&m->bad, m->vars, m->nvars, m->unit);
+}
+
+void ga_model_lie(struct ga_model *m, const double *values)
+{
+    if (m->bad.n < m->bad.cap)
+        parzen_put(&m->bad, m->vars, m->nvars, values);
+}
+
+/* A standard normal draw (Box-Muller, one of the pair), from the GA's own generator. */
+static double normal_draw(struct ga_rng *rng)
+{
+    double a = ga_rng_uniform(rng), b = ga_rng_uniform(rng);
+    return sqrt(-2.0 * log(1.0 - a)) * cos(6.283185307179586 * b);
+}
+
+void ga_model_sample(const struct ga_model *m, struct ga_rng *rng, double *values)
+{
+    const struct ga_parzen *p = &m->good;
+    /* The prior is component n, drawn with weight PRIOR_WEIGHT = 1 like each kernel. */
+    size_t i = (size_t)ga_rng_below(rng, p->n + 1);
+    for (size_t k = 0; k < m->nvars; k++) {
+        const struct ga_var *v = &m->vars[k];
+        if (continuous(v)) {
+            double mu = i < p->n ? p->mu[i * m->nvars + k] : 0.5;
+            double sigma = i < p->n ? p->sigma[k] : 1.0, u = -1, lo, hi;
+            /* Rejection from the truncated kernel; its mass in [0, 1] is at least ~0.3 for
+             * sigma <= 1 and mu inside, so 32 tries almost never run out (then uniform). */
+            for (int t = 0; t < 32 && !(u >= 0 && u <= 1); t++)
+                u = mu + sigma * normal_draw(rng);
+            if (!(u >= 0 && u <= 1))
+                u = ga_rng_uniform(rng);
+            bounds(v, &lo, &hi);
+            double x = lo + u * (hi - lo);
+            if (v->type == GA_INT)
+                x = round(x);
+            values[k] = x < v->min ? v->min : x > v->max ? v->max : x;
+        } else {
+            unsigned nv = v->nvalues ? v->nvalues : 2;
+            /* own value with weight 1, every value with PRIOR_WEIGHT / nv */
+            if (i < p->n && ga_rng_uniform(rng) < 1.0 / (1.0 + PRIOR_WEIGHT))
+                values[k] = p->mu[i * m->nvars + k];
+            else
+                values[k] = (double)ga_rng_below(rng, nv);
+        }
+    }
+}
