@@ -564,17 +564,17 @@ fail:
 
 /* ---- GA settings ---- */
 
-static const char *const preset_names[] = {"fast", "medium", "slow", NULL};
+static const char *const preset_names[] = {"fast", "medium", "slow", "guided", NULL};
 static const char *const selection_names[] = {"roulette", "tournament", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
-    "stratified", "clone_retries", NULL};
+    "stratified", "clone_retries", "guided", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
-    return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I}",
+    return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -582,7 +582,8 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      c->converge_tol, "max_iterations", (json_int_t)c->max_iterations,
                      "selection", selection_names[c->selection], "tournament_size",
                      (json_int_t)c->tournament_size, "stratified", c->stratified,
-                     "clone_retries", (json_int_t)c->clone_retries);
+                     "clone_retries", (json_int_t)c->clone_retries, "guided",
+                     (json_int_t)c->guided);
 }
 
 static json_t *ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -627,6 +628,7 @@ static json_t *ga_normalize(const json_t *ga, struct rpc_error *e)
     OV_INT(max_iterations, 0, 1000000)
     OV_INT(tournament_size, 1, 1000)
     OV_INT(clone_retries, 0, 100)
+    OV_INT(guided, 0, 10000)
 #undef OV_INT
 #undef OV_NUM
     if ((rc = rpc_get_enum(ov, where, "selection", RPC_OPTIONAL, selection_names, &k, e)) < 0)
@@ -885,7 +887,44 @@ outside:
 /* ---- the whole spec ---- */
 
 static const char *const submit_fields[] = {"project", "geometry", "adapter", "variables",
-                                            "fixed", "ga", "metric", "seed", "priority", NULL};
+                                            "fixed", "ga", "metric", "seed", "priority",
+                                            "warm_start", NULL};
+
+/* warm_start: earlier jobs whose best seeds generation 1. Only its shape is checked here;
+ * whether the jobs exist and fit is the daemon's to say (it has the store). */
+static json_t *warm_start_normalize(const json_t *list, struct rpc_error *e)
+{
+    json_t *out, *v;
+    size_t i, k;
+
+    if (!list || json_is_null(list))
+        return json_array();
+    if (!json_is_array(list) || json_array_size(list) > JOBSPEC_MAX_WARM_START) {
+        rpc_error_set(e, RPC_INVALID_PARAMS, "params.warm_start", "params.warm_start: "
+                      "expected an array of at most %d job ids", JOBSPEC_MAX_WARM_START);
+        return NULL;
+    }
+    json_array_foreach(list, i, v) {
+        char field[RPC_FIELD_MAX];
+        rpc_field_path(field, sizeof field, "params.warm_start[%zu]", i);
+        if (!json_is_integer(v) || json_integer_value(v) < 1 ||
+            json_integer_value(v) > JOBSPEC_MAX_SEED) {
+            rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a job id (a positive "
+                          "integer)", field);
+            return NULL;
+        }
+        for (k = 0; k < i; k++)
+            if (json_integer_value(json_array_get(list, k)) == json_integer_value(v)) {
+                rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: job %" JSON_INTEGER_FORMAT
+                              " is already listed at [%zu]", field, json_integer_value(v), k);
+                return NULL;
+            }
+    }
+    out = json_deep_copy(list);
+    if (!out)
+        rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
+    return out;
+}
 
 static int project_ok(const char *s)
 {
@@ -923,7 +962,7 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
     struct metric_settings ms;
     struct space space = {0};
     struct jobspec js = {0};
-    json_t *vars = NULL, *fixed = NULL, *ga = NULL, *metric = NULL, *geo = NULL;
+    json_t *vars = NULL, *fixed = NULL, *ga = NULL, *metric = NULL, *geo = NULL, *warm = NULL;
     json_int_t seed = 0, priority = 0;
     char msg[RPC_MESSAGE_MAX];
     int rc = -1;
@@ -993,16 +1032,18 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
     list = json_object_get(params, "ga");
     if (!(ga = ga_normalize(json_is_null(list) ? NULL : list, e)))
         goto out;
+    if (!(warm = warm_start_normalize(json_object_get(params, "warm_start"), e)))
+        goto out;
     if (jobspec_geometry(geometry, "params.geometry", json_object_get(desc, "formats"), limits,
                          &geo, &js, e) < 0)
         goto out;
 
     version = json_string_value(json_object_get(desc, "version"));
-    js.spec = json_pack("{s:s, s:s, s:o, s:O, s:O, s:O, s:O, s:O, s:I, s:I}", "project",
+    js.spec = json_pack("{s:s, s:s, s:o, s:O, s:O, s:O, s:O, s:O, s:I, s:I, s:O}", "project",
                         project, "adapter", adapter, "mesher_version",
                         version ? json_string(version) : json_null(), "geometry", geo,
                         "variables", vars, "fixed", fixed, "ga", ga, "metric", metric, "seed",
-                        seed, "priority", priority);
+                        seed, "priority", priority, "warm_start", warm);
     if (!js.spec) {
         jobspec_free(&js);
         goto oom;
@@ -1013,6 +1054,7 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
 oom:
     rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
 out:
+    json_decref(warm);
     json_decref(geo);
     json_decref(ga);
     json_decref(fixed);
@@ -1084,6 +1126,7 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     GET_INT(max_iterations);
     GET_INT(tournament_size);
     GET_INT(clone_retries);
+    GET_INT(guided); /* absent in specs stored before guided breeding: 0, the paper's */
 #undef GET_INT
 #undef GET_NUM
     c->stratified = json_is_true(json_object_get(g, "stratified"));
@@ -1129,6 +1172,37 @@ json_t *jobspec_params(const json_t *spec, const double *values)
     return out;
 }
 
+/* Variable v's default in GA decoded form: 0, 1 when a real/int default was clamped into a
+ * narrowed range, -1 when a categorical default is not among its values. */
+static int default_value(const json_t *v, double *x)
+{
+    const char *type = json_string_value(json_object_get(v, "type"));
+    double def = json_number_value(json_object_get(v, "default"));
+    if (json_is_boolean(json_object_get(v, "default")))
+        def = json_is_true(json_object_get(v, "default"));
+    if (type && !strcmp(type, "categorical")) {
+        const json_t *vals = json_object_get(v, "values");
+        size_t k, n = json_array_size(vals);
+        for (k = 0; k < n && json_number_value(json_array_get(vals, k)) != def; k++)
+            ;
+        if (k == n)
+            return -1;
+        *x = (double)k;
+        return 0;
+    } else {
+        double lo = json_number_value(json_object_get(v, "min"));
+        double hi = json_number_value(json_object_get(v, "max"));
+        if (type && !strcmp(type, "bool"))
+            lo = 0, hi = 1;
+        /* "default" is the mesher's absolute default; a relative variable starts from the
+         * nominal size (fraction 1) instead, clamped into its range. */
+        if (json_is_true(json_object_get(v, "relative")))
+            def = 1.0;
+        *x = def < lo ? lo : def > hi ? hi : def;
+        return *x != def;
+    }
+}
+
 int jobspec_default_values(const json_t *spec, double *values)
 {
     const json_t *list = json_object_get(spec, "variables");
@@ -1137,33 +1211,74 @@ int jobspec_default_values(const json_t *spec, double *values)
     int rc = 0;
 
     json_array_foreach(list, i, v) {
-        const char *type = json_string_value(json_object_get(v, "type"));
-        double def = json_number_value(json_object_get(v, "default"));
-        if (json_is_boolean(json_object_get(v, "default")))
-            def = json_is_true(json_object_get(v, "default"));
-        if (type && !strcmp(type, "categorical")) {
-            const json_t *vals = json_object_get(v, "values");
-            size_t k, n = json_array_size(vals);
-            for (k = 0; k < n && json_number_value(json_array_get(vals, k)) != def; k++)
-                ;
-            if (k == n)
-                return -1;
-            values[i] = (double)k;
-        } else {
-            double lo = json_number_value(json_object_get(v, "min"));
-            double hi = json_number_value(json_object_get(v, "max"));
-            if (type && !strcmp(type, "bool"))
-                lo = 0, hi = 1;
-            /* "default" is the mesher's absolute default; a relative variable starts from the
-             * nominal size (fraction 1) instead, clamped into its range. */
-            if (json_is_true(json_object_get(v, "relative")))
-                def = 1.0;
-            if (def < lo || def > hi) {
-                def = def < lo ? lo : hi;
-                rc = 1;
-            }
-            values[i] = def;
-        }
+        int r = default_value(v, &values[i]);
+        if (r < 0)
+            return -1;
+        rc |= r;
+    }
+    return rc;
+}
+
+/* One variable's decoded value for the absolute parameter value x; 0 if it lies in the
+ * variable's range exactly, 1 if it had to be clamped (written clamped), -1 if it cannot be
+ * expressed (a categorical value not in the list, a relative length without a size). */
+static int value_from_param(const json_t *v, double x, double size, double *out)
+{
+    const char *type = json_string_value(json_object_get(v, "type"));
+    double lo, hi, y;
+
+    if (!type || !isfinite(x))
+        return -1;
+    if (!strcmp(type, "categorical")) {
+        const json_t *vals = json_object_get(v, "values");
+        size_t k, n = json_array_size(vals);
+        for (k = 0; k < n && json_number_value(json_array_get(vals, k)) != x; k++)
+            ;
+        if (k == n)
+            return -1;
+        *out = (double)k;
+        return 0;
+    }
+    if (!strcmp(type, "bool")) {
+        *out = x != 0;
+        return x == 0 || x == 1 ? 0 : 1;
+    }
+    lo = json_number_value(json_object_get(v, "min"));
+    hi = json_number_value(json_object_get(v, "max"));
+    y = x;
+    if (json_is_true(json_object_get(v, "relative"))) {
+        if (!(size > 0))
+            return -1;
+        y = x / size;
+    }
+    if (!strcmp(type, "int") && y != round(y)) {
+        *out = round(y) < lo ? lo : round(y) > hi ? hi : round(y);
+        return 1;
+    }
+    *out = y < lo ? lo : y > hi ? hi : y;
+    return *out != y;
+}
+
+int jobspec_values_from_params(const json_t *spec, const json_t *params, double size,
+                               int clamp, double *values)
+{
+    const json_t *list = json_object_get(spec, "variables");
+    size_t i;
+    json_t *v;
+    int rc = 0;
+
+    if (!json_is_array(list) || !json_is_object(params))
+        return -1;
+    json_array_foreach(list, i, v) {
+        const json_t *p = json_object_get(params, json_string_value(json_object_get(v, "name")));
+        int r = json_is_number(p) ? value_from_param(v, json_number_value(p), size, &values[i])
+                                  : -1;
+        if (r != 0 && !clamp)
+            return 1;
+        if (r < 0 && default_value(v, &values[i]) < 0)
+            values[i] = 0; /* a categorical whose default is not among its values: the first */
+        if (r != 0)
+            rc = 1;
     }
     return rc;
 }

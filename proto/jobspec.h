@@ -19,6 +19,7 @@
 #define JOBSPEC_MAX_VARIABLES 32
 #define JOBSPEC_DEFAULT_MAX_GEOMETRY (8u << 20)
 #define JOBSPEC_MAX_SEED 9007199254740992LL /* 2^53: exact in every JSON implementation */
+#define JOBSPEC_MAX_WARM_START 16            /* earlier jobs a job.submit may start from */
 
 /* What the operator allows. */
 struct jobspec_limits {
@@ -46,9 +47,10 @@ struct jobspec {
  *    "ga": {"preset", "initial_population", "population", "max_generations", "crossover",
  *           "mutation", "converge_n", "converge_tol", "max_iterations",
  *           "selection": "roulette"|"tournament", "tournament_size", "stratified",
- *           "clone_retries"},
+ *           "clone_retries", "guided"},
  *    "metric": {metric_settings_to_json form},
- *    "seed": 0, "priority": 0}
+ *    "seed": 0, "priority": 0,
+ *    "warm_start": [earlier job ids as given, [] by default; the daemon checks them]}
  * The daemon adds the geometry's hash itself. */
 
 /* Validates `params` (borrowed; NULL = absent) of job.submit. `adapters` (borrowed) is an
@@ -89,5 +91,15 @@ json_t *jobspec_params(const json_t *spec, const double *values);
  * a default lies outside a narrowed variable (a categorical default not in "values"; a
  * real/int default is then clamped into the range and 1 is returned). */
 int jobspec_default_values(const json_t *spec, double *values);
+/* The GA decoded values (nvars doubles) of a resolved parameter set: `params` (borrowed) maps
+ * every parameter to its absolute value, as the store keeps evaluations; `size` is the target
+ * size those were resolved with, to turn an absolute length back into a relative variable's
+ * fraction. Strict (clamp 0): 0 when every variable is present and inside this spec's space
+ * (a categorical one of its values, an int an integer, a bool 0/1), else 1 with values
+ * unspecified. Clamped (clamp 1): a value outside is clamped into its range, a missing or
+ * inexpressible one takes the variable's default; 0 when nothing had to change, else 1.
+ * -1: a malformed spec or params not an object. */
+int jobspec_values_from_params(const json_t *spec, const json_t *params, double size,
+                               int clamp, double *values);
 
 #endif

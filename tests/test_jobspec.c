@@ -103,7 +103,18 @@ static const struct {
      "params.adapter: unknown adapter 'ansys' (gmsh, netgen)"},
     /* ga */
     {"{" GEO ",\"ga\":{\"preset\":\"quick\"}}", RPC_INVALID_PARAMS,
-     "params.ga.preset: unknown preset 'quick' (fast, medium, slow)"},
+     "params.ga.preset: unknown preset 'quick' (fast, medium, slow, guided)"},
+    {"{" GEO ",\"ga\":{\"overrides\":{\"guided\":-1}}}", RPC_INVALID_PARAMS,
+     "params.ga.overrides.guided: expected an integer 0..10000"},
+    /* warm_start */
+    {"{" GEO ",\"warm_start\":3}", RPC_INVALID_PARAMS,
+     "params.warm_start: expected an array of at most 16 job ids"},
+    {"{" GEO ",\"warm_start\":[1,0]}", RPC_INVALID_PARAMS,
+     "params.warm_start[1]: expected a job id (a positive integer)"},
+    {"{" GEO ",\"warm_start\":[\"4\"]}", RPC_INVALID_PARAMS,
+     "params.warm_start[0]: expected a job id"},
+    {"{" GEO ",\"warm_start\":[4,5,4]}", RPC_INVALID_PARAMS,
+     "params.warm_start[2]: job 4 is already listed at [0]"},
     {"{" GEO ",\"ga\":{\"overrides\":{\"popsize\":3}}}", RPC_INVALID_PARAMS,
      "params.ga.overrides.popsize: unknown field"},
     {"{" GEO ",\"ga\":{\"overrides\":{\"population\":0}}}", RPC_INVALID_PARAMS,
@@ -440,4 +451,88 @@ Test(jobspec, recommended_for_adapters_list)
     cr_expect_null(jobspec_recommended(bad, &e));
     cr_expect_eq(e.code, RPC_INTERNAL_ERROR);
     json_decref(bad);
+}
+
+Test(jobspec, warm_start_and_guided_preset_normalized)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
+    cr_expect(json_is_array(json_object_get(js.spec, "warm_start")));
+    cr_expect_eq(json_array_size(json_object_get(js.spec, "warm_start")), 0);
+    cr_expect_eq(json_integer_value(json_object_get(json_object_get(js.spec, "ga"), "guided")), 0);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO ",\"warm_start\":[7,3],\"ga\":{\"preset\":\"guided\"}}", &js, &e,
+                          0),
+                 0, "%s", e.message);
+    json_t *w = json_object_get(js.spec, "warm_start");
+    cr_expect(json_array_size(w) == 2 && json_integer_value(json_array_get(w, 0)) == 7 &&
+              json_integer_value(json_array_get(w, 1)) == 3);
+    struct ga_config cfg, want;
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_assert_eq(ga_config_preset("guided", &want), 0);
+    cr_expect_gt(want.guided, 0);
+    cr_expect_eq(cfg.guided, want.guided);
+    cr_expect_eq(cfg.initial_population, want.initial_population);
+    jobspec_free(&js);
+}
+
+/* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
+ * history a job learns from, clamped for a warm start. Variables: relative factor 0.5..2
+ * (size 0.1), smoothing 0..10, algorithm [1, 5, 6], recombine. */
+Test(jobspec, values_from_stored_params)
+{
+    static const struct {
+        double factor, smoothing, algorithm, recombine;
+        int clamp, rc;
+        double want[4];
+    } cases[] = {
+        /* inside: exact */
+        {0.1, 3, 5, 1, 0, 0, {1.0, 3, 1, 1}},
+        {0.1, 3, 5, 1, 1, 0, {1.0, 3, 1, 1}},
+        /* smoothing above its narrowed range; algorithm not in the list */
+        {0.1, 14, 6, 0, 0, 1, {0}},
+        {0.1, 14, 6, 0, 1, 1, {1.0, 10, 2, 0}},
+        {0.1, 3, 2, 0, 1, 1, {1.0, 3, 2, 0}}, /* algorithm 2: not listed -> default 6 */
+        /* a factor below the range (0.02 / 0.1 = 0.2), a non-integer smoothing */
+        {0.02, 2.5, 1, 0, 1, 1, {0.5, 3, 0, 0}},
+        {0.02, 2.5, 1, 0, 0, 1, {0}},
+    };
+    struct jobspec js;
+    struct rpc_error e;
+    cr_assert_eq(validate("{" GEO ",\"metric\":{\"size\":0.1},\"variables\":["
+                          "{\"name\":\"Mesh.MeshSizeFactor\",\"relative\":true,\"min\":0.5,\"max\":2},"
+                          "{\"name\":\"Mesh.Smoothing\",\"max\":10},"
+                          "{\"name\":\"Mesh.Algorithm\",\"values\":[1,5,6]},"
+                          "{\"name\":\"Mesh.RecombineAll\"}]}",
+                          &js, &e, 0),
+                 0, "%s", e.message);
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        double x[4] = {-1, -1, -1, -1};
+        json_t *p = json_pack("{s:f, s:f, s:f, s:f, s:f}", "Mesh.MeshSizeFactor", cases[i].factor,
+                              "Mesh.Smoothing", cases[i].smoothing, "Mesh.Algorithm",
+                              cases[i].algorithm, "Mesh.RecombineAll", cases[i].recombine,
+                              "Mesh.MeshSizeMax", 1e22);
+        int rc = jobspec_values_from_params(js.spec, p, 0.1, cases[i].clamp, x);
+        cr_expect_eq(rc, cases[i].rc, "case %zu: rc %d", i, rc);
+        if (rc == 0 || cases[i].clamp)
+            for (size_t k = 0; k < 4; k++)
+                cr_expect_float_eq(x[k], cases[i].want[k], 1e-12, "case %zu value %zu: %g", i, k,
+                                   x[k]);
+        json_decref(p);
+    }
+    /* A variable missing from the stored set: strict refuses, clamped takes the default. */
+    {
+        double x[4];
+        json_t *p = json_pack("{s:f, s:f}", "Mesh.MeshSizeFactor", 0.15, "Mesh.Algorithm", 1.0);
+        cr_expect_eq(jobspec_values_from_params(js.spec, p, 0.1, 0, x), 1);
+        cr_expect_eq(jobspec_values_from_params(js.spec, p, 0.1, 1, x), 1);
+        cr_expect_float_eq(x[0], 1.5, 1e-12);
+        cr_expect_float_eq(x[1], 1, 0); /* smoothing's default */
+        cr_expect_float_eq(x[2], 0, 0);
+        cr_expect_float_eq(x[3], 0, 0);
+        cr_expect_eq(jobspec_values_from_params(js.spec, json_null(), 0.1, 1, x), -1);
+        json_decref(p);
+    }
+    jobspec_free(&js);
 }
