@@ -136,10 +136,17 @@ static const char *const stmt_sql[ST_COUNT] = {
                         " WHERE geometry_hash = ?1 AND adapter = ?2 AND mesher_version = ?3"
                         " AND id < ?4 ORDER BY id DESC LIMIT ?5) ORDER BY 1",
     /* history_before: the evaluations a job may learn from are those stored before it exists,
-     * so a job rebuilt after a restart observes exactly what it observed the first time. */
+     * so a job rebuilt after a restart observes exactly what it observed the first time. A job
+     * with the very spec of an earlier one (the text is canonical: sorted keys) takes that
+     * job's horizon instead: it learns what the earlier job learnt, so it takes the same
+     * course and finds every evaluation of it in the store (an identical resubmission meshes
+     * nothing) rather than becoming another job by learning from the first. */
     [ST_JOB_CREATE] = "INSERT INTO jobs(project, priority, spec, geometry_hash, adapter,"
-                      " history_before) VALUES (?1, ?2, ?3, ?4, ?5,"
-                      " (SELECT coalesce(max(id), 0) + 1 FROM evaluations))",
+                      " history_before) VALUES (?1, ?2, ?3, ?4, ?5, coalesce("
+                      "(SELECT o.history_before FROM jobs o WHERE o.geometry_hash = ?4"
+                      " AND o.adapter = ?5 AND o.spec = ?3 AND o.history_before IS NOT NULL"
+                      " ORDER BY o.id LIMIT 1),"
+                      " (SELECT coalesce(max(id), 0) + 1 FROM evaluations)))",
     [ST_JOB_SET_STATE] = "UPDATE jobs SET state = ?2, stop_reason = ?3, error = ?4,"
                          " updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_CHECKPOINT] = "UPDATE jobs SET checkpoint = ?2, generation = ?3, best_eval = ?4,"

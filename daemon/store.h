@@ -145,7 +145,9 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
 /* ---- jobs ---- */
 
 /* A new job in state "queued". `spec` (borrowed) is the normalized job spec, stored as compact
- * JSON with sorted keys; the geometry must be stored already. */
+ * JSON with sorted keys; the geometry must be stored already. Its history_before is one past
+ * the newest evaluation, or, when an earlier job of the same geometry and adapter has the
+ * identical spec, that job's (so the two learn from the same history). */
 int store_job_create(struct store *s, const char *project, int priority, const json_t *spec,
                      const char *geometry_hash, const char *adapter, int64_t *id, char *err,
                      size_t errlen);

@@ -1238,11 +1238,26 @@ Test(store, history_walk_filters_by_mesher_and_horizon_oldest_first)
     cr_expect_eq(store_eval_history(s, geo_hash, "gmsh", "4.11.1", d + 1, 0, walk_cb, &w, err,
                                     sizeof(err)),
                  STORE_EINVAL);
+    /* The identical spec again: the first one's horizon, so both learn the same; another
+     * spec: the store as it is now. */
+    {
+        json_t *j2, *spec = json_pack("{s:s, s:i}", "adapter", "gmsh", "seed", 43);
+        int64_t id2 = new_job(s, "p", 0), id3 = 0;
+        cr_assert_eq(store_job_get(s, id2, &j2, err, sizeof(err)), 0, "%s", err);
+        cr_expect_eq(json_integer_value(json_object_get(j2, "history_before")), other_id + 1);
+        json_decref(j2);
+        cr_assert_eq(store_job_create(s, "p", 0, spec, geo_hash, "gmsh", &id3, err, sizeof(err)),
+                     0, "%s", err);
+        cr_assert_eq(store_job_get(s, id3, &j2, err, sizeof(err)), 0, "%s", err);
+        cr_expect_eq(json_integer_value(json_object_get(j2, "history_before")), d + 1);
+        json_decref(j2);
+        json_decref(spec);
+    }
     cr_assert_eq(store_job_set_observed(s, jid, 3, err, sizeof(err)), 0, "%s", err);
     json_decref(job);
     cr_assert_eq(store_job_summary(s, jid, &job, err, sizeof(err)), 0, "%s", err);
     cr_expect_eq(json_integer_value(json_object_get(job, "observed")), 3);
-    cr_expect_eq(store_job_set_observed(s, jid + 1, 3, err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect_eq(store_job_set_observed(s, jid + 100, 3, err, sizeof(err)), STORE_ENOTFOUND);
     json_decref(job);
     json_decref(other);
     for (size_t i = 0; i < 4; i++)
