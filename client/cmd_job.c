@@ -26,16 +26,17 @@ static int wants_help(int argc, char **argv)
 static void submit_usage(FILE *f)
 {
     fprintf(f,
-            "usage: meshtune submit GEOMETRY [--adapter gmsh] [--preset fast|medium|slow]\n"
-            "          [--var NAME=MIN:MAX[:BITS]]... [--set NAME=VALUE]... [--size S]\n"
-            "          [--max-edge L] [--project P] [--seed N] [--priority N] [--format F]\n"
-            "          [--watch] [--json]\n"
+            "usage: meshtune submit GEOMETRY [--adapter gmsh]\n"
+            "          [--preset fast|medium|slow|guided] [--var NAME=MIN:MAX[:BITS]]...\n"
+            "          [--set NAME=VALUE]... [--size S] [--max-edge L] [--project P] [--seed N]\n"
+            "          [--priority N] [--warm-start JOB]... [--format F] [--watch] [--json]\n"
             "  GEOMETRY      a geometry file (geo step stp brep iges igs in2d msh), sent inline\n"
             "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
             "                NAME=V1,V2,... a subset of a categorical's values\n"
             "  --set         fix NAME to VALUE (a number, true or false)\n"
             "  --size S      target element size (adds the element count term)\n"
             "  --max-edge L  edge length limit (adds the oversize term)\n"
+            "  --warm-start JOB  start from the best of earlier job JOB (repeat for several)\n"
             "  --watch       follow the job until it ends (exit 5 if it fails)\n" CONNECT_HELP);
 }
 
@@ -45,7 +46,7 @@ int cmd_submit(int argc, char **argv)
     struct rpc_client c;
     const char *geometry = NULL, *format = NULL, *v;
     json_t *params = json_object(), *vars = json_array(), *fixed = json_object();
-    json_t *metric = json_object(), *ga = json_object(), *result = NULL;
+    json_t *metric = json_object(), *ga = json_object(), *warm = json_array(), *result = NULL;
     int watch = 0, rc = EXIT_USAGE;
 
     if (wants_help(argc, argv)) {
@@ -89,6 +90,10 @@ int cmd_submit(int argc, char **argv)
             VALUE() if (client_parse_int("submit", "--seed", v, 0, (long long)1 << 53, &n) < 0)
                 goto out;
             json_object_set_new(params, "seed", json_integer(n));
+        } else if (client_opt_is(a, "--warm-start")) {
+            VALUE() if (client_parse_int("submit", "--warm-start", v, 1, (long long)1 << 53,
+                                         &n) < 0) goto out;
+            json_array_append_new(warm, json_integer(n));
         } else if (client_opt_is(a, "--priority")) {
             VALUE() if (client_parse_int("submit", "--priority", v, -100, 100, &n) < 0) goto out;
             json_object_set_new(params, "priority", json_integer(n));
@@ -124,6 +129,8 @@ int cmd_submit(int argc, char **argv)
         json_object_set(params, "metric", metric);
     if (json_object_size(ga))
         json_object_set(params, "ga", ga);
+    if (json_array_size(warm))
+        json_object_set(params, "warm_start", warm);
 
     if ((rc = client_connect("submit", &o, &c)) != EXIT_OK)
         goto out;
@@ -146,6 +153,7 @@ out:
     json_decref(fixed);
     json_decref(metric);
     json_decref(ga);
+    json_decref(warm);
     return rc;
 }
 

@@ -374,7 +374,7 @@ static json_t *job_progress(struct methods *m, int64_t id, const json_t *job)
     if (live)
         return live;
     ga = json_object_get(json_object_get(job, "spec"), "ga");
-    return json_pack("{s:O, s:O, s:O, s:O, s:O, s:O, s:O, s:O}", "generation",
+    return json_pack("{s:O, s:O, s:O, s:O, s:O, s:O, s:O, s:O, s:O*}", "generation",
                      json_object_get(job, "generation"), "max_generations",
                      json_object_get(ga, "max_generations"), "meshes",
                      json_object_get(job, "meshed"), "max_iterations",
@@ -382,7 +382,8 @@ static json_t *job_progress(struct methods *m, int64_t id, const json_t *job)
                      json_object_get(job, "clones"), "failures",
                      json_object_get(job, "failures"), "best_score",
                      json_object_get(job, "best_score"), "default_score",
-                     json_object_get(job, "default_score"));
+                     json_object_get(job, "default_score"), "observed",
+                     json_object_get(job, "observed"));
 }
 
 static json_t *job_summary(struct methods *m, int64_t id, const json_t *job, int with_spec)

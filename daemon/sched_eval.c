@@ -126,6 +126,59 @@ int sched_budget_spent(const struct sched_job *j)
     return 1;
 }
 
+static int seen_eval(const struct sched_job *j, int64_t eval_id);
+static int slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t errlen);
+
+/* A history clone of an evaluation the GA observed (sched_history.c) rather than one this job
+ * was told: the GA now counts it as this job's result, so the job records it as a cached
+ * evaluation of its own (trajectory row, best) without telling the GA again. A clone of an
+ * evaluation already in the trajectory is left alone, but may still be the best: a job
+ * resumed after the row was written takes the same best as one that ran through. The
+ * reference keeps its own row (generation 0). */
+static void slot_adopt_observed(struct sched_job *j, size_t i)
+{
+    struct slot *sl = &j->slots[i];
+    struct store_eval e;
+    struct metric_score sc;
+    char err[512];
+    int recorded;
+    json_t *ev;
+
+    if (slot_resolve(j, sl, err, sizeof err) != 0 ||
+        (j->dflt_resolved && !strcmp(sl->key, j->dflt.key)) ||
+        store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err) != 0)
+        return;
+    recorded = seen_eval(j, e.id);
+    if (e.status == STORE_EVAL_OK)
+        metric_score(&e.stats, &j->metric, &sc);
+    if (!recorded) {
+        store_job_eval_add(j->s->store, j->id, j->seq++, (int)j->slots_generation, e.id, 1,
+                           e.status == STORE_EVAL_OK ? sc.total : NAN, err, sizeof err);
+        sched_seen_add(j, e.id);
+    }
+    if (e.status == STORE_EVAL_OK && sc.total < j->best_score) {
+        j->best_score = sc.total;
+        j->best_eval = e.id;
+        if (j->best_mesh) { /* a cached best: meshed again at the end */
+            unlink(j->best_mesh);
+            free(j->best_mesh);
+            j->best_mesh = NULL;
+        }
+    }
+    if (!recorded) {
+        ev = json_pack("{s:I, s:I, s:i, s:O*, s:s, s:o, s:s, s:o}", "job", (json_int_t)j->id,
+                       "seq", (json_int_t)++j->notes, "generation", (int)j->slots_generation,
+                       "params", sl->params, "status",
+                       e.status == STORE_EVAL_OK ? "ok" : "failed", "score",
+                       e.status == STORE_EVAL_OK ? json_real(sc.total) : json_null(), "clone",
+                       "store", "best_score",
+                       isfinite(j->best_score) ? json_real(j->best_score) : json_null());
+        if (ev)
+            sched_emit(j, "job.progress", ev);
+    }
+    store_eval_clear(&e);
+}
+
 /* Copies the GA's current generation into slots. Returns 0, or a negative code. */
 static int slots_load(struct sched_job *j)
 {
@@ -154,6 +207,8 @@ static int slots_load(struct sched_job *j)
         memcpy(sl->values, c[i].values, j->nvars * sizeof(double));
         sl->seeded = c[i].seeded;
         sl->state = c[i].clone != GA_CLONE_NONE || c[i].told ? SLOT_DONE : SLOT_LOOKUP;
+        if (c[i].clone == GA_CLONE_HISTORY)
+            slot_adopt_observed(j, i);
     }
     slots_apply_budget(j);
     return 0;
@@ -229,6 +284,35 @@ static int seen_eval(const struct sched_job *j, int64_t eval_id)
     return 0;
 }
 
+void sched_seen_add(struct sched_job *j, int64_t eval_id)
+{
+    if (eval_id < 0 || seen_eval(j, eval_id))
+        return;
+    if (j->nseen == j->capseen) {
+        size_t nc = j->capseen ? 2 * j->capseen : 64;
+        int64_t *ns = realloc(j->seen, nc * sizeof(*ns));
+        if (!ns)
+            return; /* at worst a replayed row is offered twice; the store keeps the first */
+        j->seen = ns;
+        j->capseen = nc;
+    }
+    j->seen[j->nseen++] = eval_id;
+}
+
+/* The clone key a candidate with GA values `values` is looked up by. */
+int sched_values_key(struct sched_job *j, const double *values, char key[65], char *err,
+                     size_t errlen)
+{
+    struct slot tmp = {0};
+    int rc;
+    tmp.values = (double *)values; /* only read */
+    rc = slot_resolve(j, &tmp, err, errlen);
+    json_decref(tmp.params);
+    if (rc == 0)
+        memcpy(key, tmp.key, 65);
+    return rc;
+}
+
 void sched_own_add(struct sched_job *j, int64_t eval_id)
 {
     if (j->nown == j->capown) {
@@ -248,7 +332,7 @@ static void job_finish(struct sched_job *j);
  * `meshed` says whether this job produced the mesh (else it came from the cache). */
 static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
                       const struct metric_stats *stats, const char *reason, int meshed,
-                      int already_recorded, char *mesh_file)
+                      int already_recorded, char *mesh_file, const char *mesh_sha256)
 {
     struct slot *sl = &j->slots[i];
     struct metric_score sc;
@@ -272,6 +356,7 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     if (!already_recorded && eval_id >= 0)
         store_job_eval_add(j->s->store, j->id, j->seq++, (int)gen, eval_id, !meshed,
                            stats ? score : NAN, err, sizeof err);
+    sched_seen_add(j, eval_id);
     if (stats && score < j->best_score) {
         j->best_score = score;
         j->best_eval = eval_id;
@@ -305,7 +390,8 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
         j->study->told++;
         j->study->failures += !stats;
         j->study->recorded[i] = 1;
-    } else if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0) {
+    } else if (ga_tell_mesh(j->ga, i, stats ? score : 0.0, !stats, 0,
+                            stats ? mesh_sha256 : NULL, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
     }
     sched_job_stats(j, &gs);
@@ -371,6 +457,7 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         if (!seen_eval(j, eval_id))
             store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
                                stats ? j->default_score : NAN, err, sizeof err);
+        sched_seen_add(j, eval_id);
     }
     /* pictures: keep the reference mesh for `meshtune compare` (best effort: a job without
      * it still runs, and compare says the default mesh is missing). */
@@ -469,7 +556,7 @@ static void job_lookups(struct sched_job *j)
             continue;
         if (slot_resolve(j, sl, err, sizeof err) != 0) {
             /* A value the space refuses cannot be meshed: a failure, not a crash. */
-            slot_tell(j, i, -1, NULL, err, 1, 1, NULL);
+            slot_tell(j, i, -1, NULL, err, 1, 1, NULL, NULL);
             return; /* slots may have been reloaded */
         }
         rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
@@ -479,9 +566,10 @@ static void job_lookups(struct sched_job *j)
              * theirs too, so one mesh is one row. */
             int seen = seen_eval(j, e.id) || e.id == j->default_eval;
             if (e.status == STORE_EVAL_OK)
-                slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL);
+                slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL,
+                          e.mesh_sha256[0] ? e.mesh_sha256 : NULL);
             else
-                slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL);
+                slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL, NULL);
             store_eval_clear(&e);
             return; /* the tell may have completed the generation */
         }
@@ -501,6 +589,7 @@ static void job_advance(struct sched_job *j)
                 job_finish(j);
             return;
         }
+        sched_history_observe(j); /* before the first ask; once */
         default_prepare(j);
         if (!j->nslots) {
             if (slots_load(j) != 0)
@@ -747,7 +836,8 @@ static void on_result(const struct pool_result *r, void *data)
                 ctx->out_path = NULL; /* default_record kept or removed it */
         } else {
             slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : (reason ? reason : "failed"),
-                      1, 0, ok ? ctx->out_path : NULL);
+                      1, 0, ok ? ctx->out_path : NULL,
+                      ok ? answer_mesh_sha256(r->response) : NULL);
             if (ok)
                 ctx->out_path = NULL; /* slot_tell kept or removed it */
         }

@@ -88,10 +88,17 @@ struct sched_job {
      * these again means "told before the crash, as a mesh", so it is told as a mesh again. */
     int64_t *own;
     size_t nown, capown;
-    /* Every evaluation in its trajectory before a restart: replayed tells are not recorded
-     * twice. */
+    /* Every evaluation in its trajectory (from before a restart, and recorded since): replayed
+     * tells are not recorded twice, and a GA clone of an evaluation not in it is one learnt
+     * from the history (sched_history.c), recorded when a candidate repeats it. */
     int64_t *seen;
-    size_t nseen;
+    size_t nseen, capseen;
+
+    /* What the job learns before its first generation (sched_history.c). */
+    int fresh_ga;           /* the GA was built new (not from a checkpoint): it observes */
+    int history_done;       /* ... and has observed (or had nothing to) */
+    int64_t history_before; /* evaluations with a lower id are its history; 0: none */
+    size_t observed;        /* evaluations of the history told to the GA (ga_observe) */
 
     int started, cancelled, finished;
     uint64_t started_ms;
@@ -140,6 +147,13 @@ int sched_budget_spent(const struct sched_job *j);
 void sched_job_stats(const struct sched_job *j, struct ga_stats *gs);
 uint64_t sched_now_ms(const struct sched *s);
 void sched_own_add(struct sched_job *j, int64_t eval_id);
+void sched_seen_add(struct sched_job *j, int64_t eval_id);
+int sched_values_key(struct sched_job *j, const double *values, char key[65], char *err,
+                     size_t errlen);
+
+/* sched_history.c: before the first generation of a new GA. */
+int sched_warm_start(struct sched_job *j, char *err, size_t errlen);
+void sched_history_observe(struct sched_job *j);
 void sched_pump(struct sched *s);
 void sched_free(struct sched *s);
 void sched_watch_free_all(struct sched_job *j);

@@ -326,6 +326,8 @@ static json_t *progress_json(const struct sched_job *j)
                      (json_int_t)j->inflight);
     if (o && j->study)
         json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
+    if (o)
+        json_object_set_new(o, "observed", json_integer((json_int_t)j->observed));
     return o;
 }
 
@@ -494,12 +496,28 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
             rc = SCHED_EINVAL;
             goto fail;
         }
+        j->fresh_ga = 1;
     }
+    if (!state && (rc = sched_warm_start(j, err, errlen)) != 0)
+        goto fail;
     *out = j;
     return 0;
 fail:
     sched_job_free(j);
     return rc;
+}
+
+/* The store set the job's history horizon when it created the row: read it back. A job whose
+ * horizon cannot be read learns nothing rather than something another run would not. */
+static void job_history_horizon(struct sched *s, struct sched_job *j)
+{
+    json_t *row = NULL;
+    char err[256];
+    if (store_job_summary(s->store, j->id, &row, err, sizeof err) == 0)
+        j->history_before = json_integer_value(json_object_get(row, "history_before"));
+    else
+        fprintf(stderr, "meshtuned: job %" PRId64 ": no history: %s\n", j->id, err);
+    json_decref(row);
 }
 
 static void job_link(struct sched *s, struct sched_job *j)
@@ -570,6 +588,7 @@ int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len
         return SCHED_ESTORE;
     }
     json_decref(stored);
+    job_history_horizon(s, j);
     *id = j->id;
     job_link(s, j);
     sched_pump(s);
@@ -611,7 +630,12 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
             j->best_score = json_number_value(json_object_get(row, "best_score"));
         if (json_is_integer(json_object_get(row, "default_eval")))
             j->default_eval = json_integer_value(json_object_get(row, "default_eval"));
-        j->seen = calloc(json_array_size(evals) + 1, sizeof(int64_t));
+        j->history_before = json_integer_value(json_object_get(row, "history_before"));
+        j->observed = (size_t)json_integer_value(json_object_get(row, "observed"));
+        j->capseen = json_array_size(evals) + 1;
+        j->seen = calloc(j->capseen, sizeof(int64_t));
+        if (!j->seen)
+            j->capseen = 0;
         json_array_foreach(evals, k, e) {
             int64_t seq = json_integer_value(json_object_get(e, "seq"));
             int64_t eid = json_integer_value(json_object_get(e, "eval_id"));

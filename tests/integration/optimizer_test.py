@@ -7,12 +7,15 @@ with an earlier job's best, and that a job killed with SIGKILL resumes to the sa
 Prints one line per case and "optimizer: N passed, M failed" (scripts/run-tests adds it up).
 Usage: optimizer_test.py [CASE...]   (BUILD selects the build directory, default "build")
 """
+import json
 import os
 import signal
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import FILLET, Daemon, run_cases, run_to_end  # noqa: E402
+from daemon_test import FILLET, ROOT, Daemon, run_cases, run_to_end  # noqa: E402
+
+SQUARE_IN2D = os.path.join(ROOT, "tests", "data", "square.in2d")
 
 # Absolute variables whose mesher defaults lie inside their ranges, so the reference mesh (the
 # mesher's defaults) and the GA's seeded individual are the same parameter set. Algorithm 9 is
@@ -73,8 +76,133 @@ def case_max_iterations_exact_and_defaults_meshed_once(d):
     assert progress[-1]["evaluations"] == 25, progress[-1]
 
 
+def in_space(params, variables):
+    """Whether stored (resolved) parameters lie inside a job's variables, as the daemon decides
+    what a job learns from (the fixed parameters are the same in every job here)."""
+    for v in variables:
+        x = params[v["name"]]
+        if "values" in v:
+            if x not in v["values"]:
+                return False
+        elif "min" in v and not (v["min"] <= x <= v["max"]):
+            return False
+    return True
+
+
+def case_second_job_observes_the_first(d):
+    c = d.client()
+    first = c.result("job.submit", spec())["job"]
+    c.wait_done(first)
+    known = history(c)
+    assert len(known) == 25, len(known)
+    # Another seed: its own job, which learns from every evaluation of the first.
+    second = c.result("job.submit", spec(seed=6))["job"]
+    _, done = c.wait_done(second)
+    assert done["state"] == "done", done
+    got = c.result("job.get", {"job": second})
+    assert got["progress"]["observed"] == 25, got["progress"]
+    # Nothing known is meshed again: every mesh of the second job is a new store row.
+    res = c.result("job.result", {"job": second})
+    rows = history(c)
+    new = [r for r in rows if r.get("first_job") == second]
+    assert res["meshes"] == len(new), (res["meshes"], len(new))
+    assert len(new) <= 25, len(new)
+    # A narrower space learns only what lies inside it.
+    narrow = [dict(v) for v in VARIABLES]
+    narrow[4] = {"name": "Mesh.Smoothing", "min": 0, "max": 4}
+    narrow[2] = {"name": "Mesh.Algorithm", "values": [5, 6]}
+    want = sum(1 for r in rows if in_space(r["params"], narrow))
+    assert 0 < want < len(rows), (want, len(rows))
+    third = c.result("job.submit", spec(seed=7, variables=narrow))["job"]
+    c.wait_done(third)
+    got = c.result("job.get", {"job": third})
+    assert got["progress"]["observed"] == want, (got["progress"], want)
+    # The first job learnt nothing (an empty store), and says so.
+    assert c.result("job.get", {"job": first})["progress"]["observed"] == 0
+
+
+def case_warm_start_seeds_the_first_generation(d):
+    c = d.client()
+    first = c.result("job.submit", spec())["job"]
+    c.wait_done(first)
+    best = c.result("job.result", {"job": first})["best"]["params"]
+    # The next variant of the part: another geometry (another hash), started from the best of
+    # the first.
+    variant = open(FILLET).read() + "\n// variant 2\n"
+    s = spec(warm_start=[first], seed=11)
+    s["geometry"] = {"format": "geo", "content": variant}
+    second = c.result("job.submit", s)["job"]
+    progress, done = c.wait_done(second)
+    assert done["state"] == "done", done
+    gen1 = [p["params"] for p in progress if p["generation"] == 1]
+    assert best in gen1, "the first job's best %s is not in generation 1: %s" % (best, gen1)
+    assert c.result("job.get", {"job": second})["spec"]["warm_start"] == [first]
+    # Without the warm start the same job does not propose it (seed 11 is not special).
+    s2 = dict(s, warm_start=[], project="other")
+    third = c.result("job.submit", s2)["job"]
+    progress, _ = c.wait_done(third)
+    assert best not in [p["params"] for p in progress if p["generation"] == 1]
+    # Refusals name the field.
+    e = c.error("job.submit", spec(warm_start=[9999]))
+    assert e["code"] == -32602 and "params.warm_start[0]: no job 9999" in e["message"], e
+    running = c.result("job.submit", spec(seed=12))["job"]
+    e = c.error("job.submit", spec(warm_start=[first, running]))
+    assert e["code"] == -32602 and "params.warm_start[1]" in e["message"] and \
+        "still" in e["message"], e
+    c.result("job.cancel", {"job": running})
+    ng = c.result("job.submit", {"project": "opt", "adapter": "netgen",
+                                 "geometry": {"format": "in2d", "content": open(SQUARE_IN2D).read()},
+                                 "ga": {"preset": "fast", "overrides": {"max_iterations": 3}}})["job"]
+    c.wait_done(ng)
+    e = c.error("job.submit", spec(warm_start=[ng]))
+    assert e["code"] == -32602 and "used adapter 'netgen', this job 'gmsh'" in e["message"], e
+    # The client: --warm-start JOB, repeatable.
+    r = d.cli("submit", FILLET, "--var", "Mesh.MeshSizeFactor=0.5:2", "--size", "0.1",
+              "--warm-start", str(first), "--warm-start", str(second), "--json")
+    job = json.loads(r.stdout)["job"]
+    assert c.result("job.get", {"job": job})["spec"]["warm_start"] == [first, second]
+    c.result("job.cancel", {"job": job})
+
+
+def case_kill9_resume_with_history_same_result(d):
+    """A job that learnt from the history, killed with SIGKILL in its first generation (before
+    any checkpoint) and resumed, ends as the same job uninterrupted."""
+    ref_d = Daemon().start()
+    try:
+        run_to_end(ref_d, spec())
+        ref = run_to_end(ref_d, spec(seed=8))
+        ref_observed = ref_d.client().result("job.get", {"job": 2})["progress"]["observed"]
+    finally:
+        ref_d.cleanup()
+    assert ref_observed == 25, ref_observed
+    run_to_end(d, spec())
+    c = d.client()
+    job = c.result("job.submit", spec(seed=8))["job"]
+    c.result("job.watch", {"job": job})
+    seen = 0
+    while seen < 4:
+        m = c.read()
+        if m.get("method") == "job.progress":
+            seen += 1
+    d.stop(signal.SIGKILL)
+    d.start()
+    c = d.client()
+    prog = c.result("job.get", {"job": job})
+    if prog["state"] != "done":
+        c.wait_done(job)
+    res = c.result("job.result", {"job": job})
+    assert res["best"]["params"] == ref["best"]["params"], (res["best"], ref["best"])
+    assert abs(res["best"]["score"] - ref["best"]["score"]) < 1e-12
+    assert res["meshes"] == ref["meshes"], (res["meshes"], ref["meshes"])
+    assert c.result("job.get", {"job": job})["progress"]["observed"] == ref_observed
+    assert "resumed" in d.tail()
+
+
 CASES = [
     case_max_iterations_exact_and_defaults_meshed_once,
+    case_second_job_observes_the_first,
+    case_warm_start_seeds_the_first_generation,
+    case_kill9_resume_with_history_same_result,
 ]
 
 
