@@ -88,10 +88,11 @@ static size_t budget_used(const struct sched_job *j)
     return gs.meshes + (size_t)j->ref_counted;
 }
 
-/* The GA checks max_iterations only between generations, so on its own the last generation
- * overshoots by up to a population. The daemon keeps the limit exactly: the first candidates
- * of the generation (by index, so the cut is the same whatever the store holds or the workers'
- * timing) up to the limit are evaluated, the rest never are. */
+/* The GA cuts its last generation to what it was told; the daemon's count also holds a
+ * reference that is not the seeded defaults, which the GA never sees. So the daemon keeps the
+ * limit itself: the first candidates of the generation (by index, so the cut is the same
+ * whatever the store holds or the workers' timing) up to the limit are evaluated, the rest
+ * never are, and the job ends there. */
 static void slots_apply_budget(struct sched_job *j)
 {
     json_int_t max = json_integer_value(

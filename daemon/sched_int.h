@@ -1,7 +1,8 @@
-/* sched_int.h: the scheduler's private layout, shared by its two files only: scheduler.c (the
- * adapters, jobs' lifecycle, events, submit/resume/cancel) and sched_eval.c (generations, the
- * clone cache, dispatch to the pool, results, the end of a job). Nothing else includes it; the
- * public face is scheduler.h. (The ga/ga_int.h pattern.)
+/* sched_int.h: the scheduler's private layout, shared by its files only: scheduler.c (the
+ * adapters, jobs' lifecycle, events, submit/resume/cancel), sched_eval.c (generations, the
+ * clone cache, dispatch to the pool, results, the end of a job) and sched_history.c (what a
+ * new GA learns before its first generation: the store's history, warm starts). Nothing else
+ * includes it; the public face is scheduler.h. (The ga/ga_int.h pattern.)
  */
 #ifndef DAEMON_SCHED_INT_H
 #define DAEMON_SCHED_INT_H

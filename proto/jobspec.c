@@ -565,6 +565,9 @@ fail:
 /* ---- GA settings ---- */
 
 static const char *const preset_names[] = {"fast", "medium", "slow", "guided", NULL};
+/* A job without a preset gets the model-guided one: on meshes the paper's presets spend a small
+ * budget where nothing is learnt (ga/README.md, "Model-guided breeding"). */
+#define PRESET_DEFAULT 3 /* preset_names[3] */
 static const char *const selection_names[] = {"roulette", "tournament", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
@@ -593,7 +596,7 @@ static json_t *ga_normalize(const json_t *ga, struct rpc_error *e)
     struct ga_config c;
     json_int_t i;
     double d;
-    int k, preset = 0, rc;
+    int k, preset = PRESET_DEFAULT, rc;
     json_t *out;
 
     if (ga && !json_is_object(ga)) {

@@ -273,12 +273,19 @@ Test(jobspec, defaults_are_filled_in)
     json_t *fixed = json_object_get(s, "fixed");
     cr_expect_eq(json_object_size(fixed), 1);
     cr_expect_float_eq(json_number_value(json_object_get(fixed, "Mesh.MeshSizeMax")), 1e22, 1);
-    /* the fast preset, spelled out */
+    /* the guided preset, spelled out */
     json_t *ga = json_object_get(s, "ga");
-    cr_expect_str_eq(json_string_value(json_object_get(ga, "preset")), "fast");
-    cr_expect_eq(json_integer_value(json_object_get(ga, "initial_population")), 20);
-    cr_expect_eq(json_integer_value(json_object_get(ga, "population")), 10);
-    cr_expect_eq(json_integer_value(json_object_get(ga, "max_iterations")), 50);
+    struct ga_config guided;
+    cr_assert_eq(ga_config_preset("guided", &guided), 0);
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "preset")), "guided");
+    cr_expect_eq(json_integer_value(json_object_get(ga, "initial_population")),
+                 (json_int_t)guided.initial_population);
+    cr_expect_eq(json_integer_value(json_object_get(ga, "population")),
+                 (json_int_t)guided.population);
+    cr_expect_eq(json_integer_value(json_object_get(ga, "max_iterations")),
+                 (json_int_t)guided.max_iterations);
+    cr_expect_eq(json_integer_value(json_object_get(ga, "guided")), (json_int_t)guided.guided);
+    cr_expect_gt(guided.guided, 0);
     cr_expect_str_eq(json_string_value(json_object_get(ga, "selection")), "roulette");
     cr_expect(json_is_boolean(json_object_get(ga, "stratified")));
     /* metric defaults */
@@ -460,7 +467,6 @@ Test(jobspec, warm_start_and_guided_preset_normalized)
     cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
     cr_expect(json_is_array(json_object_get(js.spec, "warm_start")));
     cr_expect_eq(json_array_size(json_object_get(js.spec, "warm_start")), 0);
-    cr_expect_eq(json_integer_value(json_object_get(json_object_get(js.spec, "ga"), "guided")), 0);
     jobspec_free(&js);
     cr_assert_eq(validate("{" GEO ",\"warm_start\":[7,3],\"ga\":{\"preset\":\"guided\"}}", &js, &e,
                           0),
