@@ -74,6 +74,17 @@ def case_max_iterations_exact_and_defaults_meshed_once(d):
     # The seeded defaults were told to the GA from the reference: the last progress counts 25
     # evaluations, the reference included.
     assert progress[-1]["evaluations"] == 25, progress[-1]
+    # With a relative variable the seed (the target size) is not the reference (the mesher's
+    # own default), which is then one of the 25 itself: here found in the store (the first
+    # job meshed it), so 24 meshes.
+    rel = [{"name": "Mesh.MeshSizeMax", "relative": True, "min": 0.67, "max": 1.5}] + VARIABLES
+    job2 = c.result("job.submit", spec(variables=rel, seed=9))["job"]
+    _, done2 = c.wait_done(job2)
+    assert done2["state"] == "done" and done2["stop_reason"] == "max_iterations", done2
+    mine2 = [r for r in history(c) if r.get("first_job") == job2]
+    res2 = c.result("job.result", {"job": job2})
+    assert len(mine2) == 24 and res2["meshes"] == 24 and res2["cached"] == 1, \
+        (len(mine2), res2["meshes"], res2["cached"])
 
 
 def in_space(params, variables):
