@@ -129,6 +129,8 @@ void sched_history_observe(struct sched_job *j)
                 rc ? err : "out of memory");
         goto out;
     }
+    if (w.n == 0)
+        goto out; /* nothing fits (qsort must not be handed a NULL array) */
     qsort(w.obs, w.n, sizeof(*w.obs), observation_rank);
     while (nok < w.n && !w.obs[nok].failed)
         nok++;
