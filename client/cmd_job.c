@@ -198,6 +198,9 @@ static void print_job(const json_t *r)
     client_format_progress(line, sizeof line, p);
     printf("  %s\n", line);
     printf("  default score %s", client_num(b, sizeof b, json_object_get(p, "default_score")));
+    if (json_integer_value(json_object_get(p, "observed")) > 0)
+        printf("  learnt from %" JSON_INTEGER_FORMAT " stored evaluations",
+               json_integer_value(json_object_get(p, "observed")));
     if (json_is_string(json_object_get(r, "stop_reason")))
         printf("  stopped: %s", json_string_value(json_object_get(r, "stop_reason")));
     printf("\n");

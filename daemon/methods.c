@@ -281,6 +281,17 @@ static int geometry_bytes(struct jobspec *js, size_t max, unsigned char **bytes,
     return 0;
 }
 
+/* The field a scheduler refusal names ("warm_start[1]: job 9 ..." -> "params.warm_start[1]"),
+ * or NULL when the message does not start with one. */
+static const char *submit_error_field(const char *err, char *field, size_t len)
+{
+    size_t n = strcspn(err, ": ");
+    if (n == 0 || err[n] != ':' || n + 8 >= len)
+        return NULL;
+    snprintf(field, len, "params.%.*s", (int)n, err);
+    return field;
+}
+
 static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json_t **res,
                         struct rpc_error *e)
 {
@@ -291,7 +302,7 @@ static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json
     unsigned char *bytes = NULL;
     size_t len = 0;
     int64_t id;
-    char err[1024], hash[65];
+    char err[1024], hash[65], field[RPC_FIELD_MAX];
     int rc;
     const char *format;
     (void)c;
@@ -342,7 +353,8 @@ static int m_job_submit(struct methods *m, struct conn *c, const json_t *p, json
     case SCHED_EADAPTER:
         return rpc_error_set(e, RPC_UNKNOWN_ADAPTER, "params.adapter", "params.%s", err);
     case SCHED_EINVAL:
-        return rpc_error_set(e, RPC_INVALID_PARAMS, NULL, "params.%s", err);
+        return rpc_error_set(e, RPC_INVALID_PARAMS, submit_error_field(err, field, sizeof field),
+                             "params.%s", err);
     default:
         return rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "%s", err);
     }

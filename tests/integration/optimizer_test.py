@@ -112,6 +112,7 @@ def case_second_job_observes_the_first(d):
     assert done["state"] == "done", done
     got = c.result("job.get", {"job": second})
     assert got["progress"]["observed"] == 25, got["progress"]
+    assert "learnt from 25 stored evaluations" in d.cli("status", str(second)).stdout
     # Nothing known is meshed again: every mesh of the second job is a new store row.
     res = c.result("job.result", {"job": second})
     rows = history(c)
@@ -156,6 +157,7 @@ def case_warm_start_seeds_the_first_generation(d):
     # Refusals name the field.
     e = c.error("job.submit", spec(warm_start=[9999]))
     assert e["code"] == -32602 and "params.warm_start[0]: no job 9999" in e["message"], e
+    assert e.get("data", {}).get("field") == "params.warm_start[0]", e
     running = c.result("job.submit", spec(seed=12))["job"]
     e = c.error("job.submit", spec(warm_start=[first, running]))
     assert e["code"] == -32602 and "params.warm_start[1]" in e["message"] and \
@@ -173,6 +175,8 @@ def case_warm_start_seeds_the_first_generation(d):
     job = json.loads(r.stdout)["job"]
     assert c.result("job.get", {"job": job})["spec"]["warm_start"] == [first, second]
     c.result("job.cancel", {"job": job})
+    r = d.cli("submit", FILLET, "--warm-start", "0", check=False)
+    assert r.returncode == 1 and "--warm-start" in r.stderr, (r.returncode, r.stderr)
 
 
 def case_kill9_resume_with_history_same_result(d):
