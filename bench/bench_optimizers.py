@@ -1,0 +1,426 @@
+#!/usr/bin/python3
+"""bench/bench_optimizers.py: meshtune's default optimizer against Optuna's TPE sampler and
+random search, on hard 2D parts (bench/parts/*.geo), over exactly the Gmsh adapter's
+recommended space, scored by the same worker with the same metric.
+
+Every method meshes through build/meshtune-worker-gmsh over its JSON-lines protocol
+(adapters/PROTOCOL.md). meshtune's GA runs in build/bench/ga_driver (ga/ as the scheduler
+drives it: the mesher's defaults seeded, a generation asked, its new candidates meshed, the
+results told with their mesh hashes). Optuna's samplers get the same space as Optuna
+distributions. Evaluations are cached by (part, parameters) across methods, because the
+mesher is deterministic for a given request; the time of a cached evaluation is the time it
+took when it was meshed, so "time to budget" is optimizer time plus meshing time, as if run
+alone.
+
+Prints per part the median best score per method and budget, the ratio of meshtune's median
+best at 50 to TPE's at 90 (target <= 1.0), meshtune at 90 against TPE at 400 (target < 1),
+and the fast preset's spread over seeds, (max - min) / median of the best at 50 (target
+<= 0.2). Not a test: it prints numbers.
+
+Usage: bench/bench_optimizers.py [--parts a,b] [--seeds 5] [--budgets 50,90,400]
+       [--methods meshtune,fast,tpe,random] [--long tpe] [--workers N] [--max-edge 1.5]
+       [--metric JSON] [--json OUT]
+Only the --long methods run to the largest budget, the others to the next one (the targets
+compare meshtune at 90 with TPE at 400). Optuna comes from Debian's python3-optuna, hence
+/usr/bin/python3.
+"""
+import argparse
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+import threading
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+BUILD = os.environ.get("BUILD", os.path.join(ROOT, "build"))
+
+# S per part: every part is drawn around 0.1 (bench/parts/*.geo say what is hard in each).
+PARTS = {
+    "lbracket": 0.1,
+    "slot": 0.1,
+    "channel": 0.1,
+    "holes": 0.1,
+    "sector": 0.1,
+}
+
+
+class Worker:
+    """One meshtune-worker-gmsh process; one request at a time."""
+
+    def __init__(self, timeout_ms):
+        self.proc = subprocess.Popen(
+            [os.path.join(BUILD, "meshtune-worker-gmsh"), "--timeout-ms", str(timeout_ms)],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+            text=True, bufsize=1)
+        self.next_id = 0
+
+    def request(self, req):
+        self.next_id += 1
+        req = dict(req, id=self.next_id)
+        self.proc.stdin.write(json.dumps(req) + "\n")
+        self.proc.stdin.flush()
+        line = self.proc.stdout.readline()
+        if not line:
+            raise RuntimeError("the worker exited")
+        return json.loads(line)
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+class Evaluator:
+    """Meshes parameter sets on a few workers in parallel, with a cache shared by methods."""
+
+    def __init__(self, nworkers, timeout_ms, metric, cache_file=None):
+        self.workers = [Worker(timeout_ms) for _ in range(nworkers)]
+        self.metric = metric
+        self.cache = {}
+        self.lock = threading.Lock()
+        self.metric_key = json.dumps(metric, sort_keys=True)
+        self.cache_out = None
+        if cache_file:
+            # Lines of [metric, path, params, score, sha, seconds] from earlier runs with the
+            # same worker: what they meshed is not meshed again.
+            if os.path.exists(cache_file):
+                with open(cache_file) as f:
+                    for line in f:
+                        m, path, params, score, sha, took = json.loads(line)
+                        if m == self.metric_key:
+                            self.cache[(path, params)] = (score, sha, took)
+            self.cache_out = open(cache_file, "a")
+
+    def describe(self):
+        return self.workers[0].request({"op": "describe"})
+
+    def _one(self, worker, path, params):
+        key = (path, json.dumps(params, sort_keys=True))
+        with self.lock:
+            if key in self.cache:
+                return self.cache[key]
+        t0 = time.monotonic()
+        ans = worker.request({"op": "mesh", "geometry": {"path": path}, "params": params,
+                              "metric": self.metric})
+        took = time.monotonic() - t0
+        if ans.get("status") == "ok":
+            res = (ans["score"]["total"], ans.get("mesh_sha256"), took)
+        else:
+            if ans.get("cause") == "geometry":
+                raise RuntimeError(f"{path}: {ans.get('reason')}")
+            res = (None, None, took)
+        with self.lock:
+            self.cache[key] = res
+            if self.cache_out:
+                self.cache_out.write(json.dumps([self.metric_key, path, key[1], *res]) + "\n")
+                self.cache_out.flush()
+        return res
+
+    def evaluate(self, path, param_sets):
+        """[(score or None, mesh_sha256, seconds)] in the order given."""
+        out = [None] * len(param_sets)
+        todo = list(range(len(param_sets)))
+
+        def run(worker):
+            while True:
+                with self.lock:
+                    if not todo:
+                        return
+                    i = todo.pop(0)
+                out[i] = self._one(worker, path, param_sets[i])
+
+        threads = [threading.Thread(target=run, args=(w,)) for w in self.workers]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        return out
+
+    def close(self):
+        for w in self.workers:
+            w.close()
+        if self.cache_out:
+            self.cache_out.close()
+
+
+def recommended_space(describe):
+    """The adapter's recommended variables, typed as the daemon types them (proto/jobspec.c):
+    a list of dicts with name, type, min/max or values, relative, default."""
+    params = {p["name"]: p for p in describe["parameters"]}
+    space = []
+    for rec in describe["recommended"]:
+        p = params[rec["name"]]
+        v = {"name": rec["name"], "type": p["type"], "default": p.get("default"),
+             "relative": bool(rec.get("relative", p.get("relative", False)))}
+        if p["type"] in ("real", "int"):
+            v["min"] = rec.get("min", p.get("min"))
+            v["max"] = rec.get("max", p.get("max"))
+        elif p["type"] == "categorical":
+            v["values"] = rec.get("values", p.get("values"))
+        space.append(v)
+    return space
+
+
+def ga_space(space):
+    out = []
+    for v in space:
+        g = {"name": v["name"], "type": v["type"]}
+        if v["type"] in ("real", "int"):
+            g["min"], g["max"] = v["min"], v["max"]
+        elif v["type"] == "categorical":
+            g["values"] = len(v["values"])
+        out.append(g)
+    return out
+
+
+def default_design(space):
+    """jobspec_default_values: the mesher's defaults, a relative size at 1, clamped."""
+    x = []
+    for v in space:
+        d = v["default"]
+        if v["type"] == "categorical":
+            x.append(float(v["values"].index(d)))
+        elif v["type"] == "bool":
+            x.append(1.0 if d else 0.0)
+        else:
+            d = 1.0 if v["relative"] else float(d)
+            x.append(min(max(d, v["min"]), v["max"]))
+    return x
+
+
+def to_params(space, x):
+    """jobspec_params: decoded GA values to a worker request's params."""
+    params = {}
+    for v, val in zip(space, x):
+        if v["type"] == "categorical":
+            params[v["name"]] = v["values"][int(val)]
+        elif v["type"] == "int":
+            params[v["name"]] = int(round(val))
+        elif v["type"] == "bool":
+            params[v["name"]] = int(val != 0)
+        elif v["relative"]:
+            params[v["name"]] = {"relative": val}
+        else:
+            params[v["name"]] = val
+    return params
+
+
+def curve_of(scores):
+    best, out = math.inf, []
+    for s in scores:
+        if s is not None and s < best:
+            best = s
+        out.append(best)
+    return out
+
+
+def run_ga(ev, path, space, preset, seed, budget, overrides=None):
+    """meshtune's optimizer; returns (best-so-far per mesh, optimizer seconds, mesh seconds)."""
+    drv = subprocess.Popen([os.path.join(BUILD, "bench", "ga_driver")], stdin=subprocess.PIPE,
+                           stdout=subprocess.PIPE, text=True, bufsize=1)
+    setup = {"space": ga_space(space), "preset": preset, "seed": seed,
+             "designs": [default_design(space)]}
+    setup["overrides"] = dict(overrides or {})
+    if budget is not None:
+        setup["overrides"]["max_iterations"] = budget
+    drv.stdin.write(json.dumps(setup) + "\n")
+    scores, mesh_s, t0 = [], 0.0, time.monotonic()
+    while True:
+        msg = json.loads(drv.stdout.readline())
+        if "done" in msg:
+            break
+        ask = msg["ask"]
+        res = ev.evaluate(path, [to_params(space, a["values"]) for a in ask])
+        tell = []
+        for a, (score, sha, took) in zip(ask, res):
+            scores.append(score)
+            mesh_s += took
+            tell.append({"index": a["index"], "score": score, "mesh_sha256": sha})
+        drv.stdin.write(json.dumps({"tell": tell}) + "\n")
+    drv.stdin.close()
+    drv.wait()
+    total = time.monotonic() - t0
+    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
+
+
+def optuna_distributions(space):
+    import optuna  # run_optuna has checked it is there
+    d = {}
+    for v in space:
+        if v["type"] == "real":
+            d[v["name"]] = optuna.distributions.FloatDistribution(v["min"], v["max"])
+        elif v["type"] == "int":
+            d[v["name"]] = optuna.distributions.IntDistribution(int(v["min"]), int(v["max"]))
+        elif v["type"] == "categorical":
+            d[v["name"]] = optuna.distributions.CategoricalDistribution(v["values"])
+        else:
+            d[v["name"]] = optuna.distributions.CategoricalDistribution([False, True])
+    return d
+
+
+def run_optuna(ev, path, space, sampler_name, seed, budget):
+    """Optuna 3.1's TPE (defaults) or random sampler, one trial at a time (TPE's best case).
+    A failed mesh is a failed trial, as an Optuna user would report it."""
+    try:
+        import optuna
+    except ImportError:
+        sys.exit("bench_optimizers: no optuna module for this Python; run it with Debian's "
+                 "/usr/bin/python3 (package python3-optuna, scripts/deps)")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    sampler = (optuna.samplers.TPESampler(seed=seed) if sampler_name == "tpe"
+               else optuna.samplers.RandomSampler(seed=seed))
+    study = optuna.create_study(sampler=sampler, direction="minimize")
+    dists = optuna_distributions(space)
+    scores, mesh_s, t0 = [], 0.0, time.monotonic()
+    for _ in range(budget):
+        trial = study.ask(dists)
+        x = []
+        for v in space:
+            val = trial.params[v["name"]]
+            if v["type"] == "categorical":
+                x.append(v["values"].index(val))
+            elif v["type"] == "bool":
+                x.append(1 if val else 0)
+            else:
+                x.append(val)
+        score, _, took = ev.evaluate(path, [to_params(space, x)])[0]
+        mesh_s += took
+        scores.append(score)
+        if score is None:
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        else:
+            study.tell(trial, score)
+    total = time.monotonic() - t0
+    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
+
+
+def at(curve, n):
+    if not curve:
+        return math.inf
+    return curve[min(n, len(curve)) - 1]
+
+
+def spread(values):
+    med = statistics.median(values)
+    return (max(values) - min(values)) / med if med else math.inf
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--parts", default=",".join(PARTS))
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--budgets", default="50,90,400")
+    ap.add_argument("--methods", default="meshtune,fast,tpe,random")
+    ap.add_argument("--long", default="tpe",
+                    help="methods that run to the largest budget (the others stop at the next)")
+    ap.add_argument("--preset", default="guided", help="meshtune's preset (the jobs' default)")
+    ap.add_argument("--overrides", default="{}",
+                    help="GA config overrides for meshtune as JSON, e.g. '{\"guided\": 8}'")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--timeout-ms", type=int, default=5000)
+    ap.add_argument("--max-edge", type=float, default=1.5,
+                    help="oversize limit relative to S (metric.max_edge)")
+    ap.add_argument("--metric", help="metric settings as JSON (replaces size/max-edge)")
+    ap.add_argument("--json", help="write every curve there")
+    ap.add_argument("--cache", help="keep every evaluation in this file and reuse it (the "
+                    "wall times stay those of the first meshing)")
+    ap.add_argument("--reuse", help="take the runs of a part and method found in this --json "
+                    "file of an earlier run (same seeds and settings) instead of running them")
+    args = ap.parse_args()
+
+    budgets = sorted(int(b) for b in args.budgets.split(","))
+    methods = args.methods.split(",")
+    for m in methods:
+        if m not in ("meshtune", "fast", "tpe", "random"):
+            sys.exit(f"bench_optimizers: unknown method {m!r} (meshtune, fast, tpe, random)")
+    parts = args.parts.split(",")
+    for p in parts:
+        if not os.path.exists(os.path.join(HERE, "parts", p + ".geo")):
+            sys.exit(f"bench_optimizers: no part {p!r} in bench/parts")
+    if not os.path.exists(os.path.join(BUILD, "bench", "ga_driver")):
+        subprocess.run(["make", "-s", "-C", ROOT, f"BUILD={BUILD}",
+                        os.path.join(BUILD, "bench", "ga_driver")], check=True)
+
+    reuse = {}
+    if args.reuse:
+        with open(args.reuse) as f:
+            reuse = json.load(f)
+    top = budgets[-1]
+    long_methods = args.long.split(",")
+    short = budgets[-2] if len(budgets) > 1 else top
+    results = {}
+    for part in parts:
+        size = PARTS.get(part, 0.1)
+        metric = (json.loads(args.metric) if args.metric
+                  else {"size": size, "max_edge": {"relative": args.max_edge}})
+        ev = Evaluator(args.workers, args.timeout_ms, metric, args.cache)
+        space = recommended_space(ev.describe())
+        path = os.path.join(HERE, "parts", part + ".geo")
+        default = ev.evaluate(path, [to_params(space, default_design(space))])[0][0]
+        results[part] = {"default": default}
+        for m in methods:
+            if m in reuse.get(part, {}) and len(reuse[part][m]) >= args.seeds:
+                # seeds 1 .. --seeds of an earlier run with the same settings
+                results[part][m] = reuse[part][m][:args.seeds]
+                print(f"  {part} {m}: {args.seeds} runs from {args.reuse}", file=sys.stderr)
+                continue
+            runs = []
+            budget = top if m in long_methods else short
+            for seed in range(1, args.seeds + 1):
+                if m == "meshtune":
+                    r = run_ga(ev, path, space, args.preset, seed, budget, json.loads(args.overrides))
+                elif m == "fast":
+                    r = run_ga(ev, path, space, "fast", seed, None)  # as shipped: 50 at most
+                else:
+                    r = run_optuna(ev, path, space, m, seed, budget)
+                runs.append({"curve": r[0], "optimizer_s": r[1], "mesh_s": r[2]})
+                results[part][m] = runs
+                if args.json:  # after every run, so an interrupted bench keeps what it did
+                    with open(args.json, "w") as f:
+                        json.dump(results, f)
+                print(f"  {part} {m} seed {seed}: best {r[0][-1]:.4f} after {len(r[0])} "
+                      f"meshes ({r[1]:.1f} s optimizer, {r[2]:.1f} s meshing)",
+                      file=sys.stderr, flush=True)
+            results[part][m] = runs
+        ev.close()
+
+    print(f"median best over {args.seeds} seeds (lower is better); metric: "
+          f"{args.metric or f'size S, max_edge {args.max_edge} S'}")
+    header = f"{'part':<10} {'method':<9}" + "".join(f" {'@' + str(b):>9}" for b in budgets)
+    print(header + f" {'s/run':>7}")
+    summary = []
+    for part in parts:
+        r = results[part]
+        med = {}
+        for m in methods:
+            med[m] = {b: statistics.median(at(x["curve"], b) for x in r[m])
+                      if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) else math.nan
+                      for b in budgets}
+            secs = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])
+            print(f"{part:<10} {m:<9}" + "".join(f" {med[m][b]:9.4f}" for b in budgets) +
+                  f" {secs:7.1f}")
+        line = [part, f"default {r['default']:.4f}"]
+        if "meshtune" in med and "tpe" in med:
+            if 50 in budgets and 90 in budgets:
+                line.append(f"meshtune@50/TPE@90 {med['meshtune'][50] / med['tpe'][90]:.3f}")
+            if 90 in budgets and 400 in budgets:
+                line.append(f"meshtune@90/TPE@400 {med['meshtune'][90] / med['tpe'][400]:.3f}")
+        if "fast" in r and 50 in budgets:
+            line.append(f"fast spread@50 {spread([at(x['curve'], 50) for x in r['fast']]):.3f}")
+        if "meshtune" in r and 50 in budgets:
+            line.append(f"meshtune spread@50 "
+                        f"{spread([at(x['curve'], 50) for x in r['meshtune']]):.3f}")
+        summary.append("  ".join(line))
+    print()
+    for s in summary:
+        print(s)
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(results, f)
+
+
+if __name__ == "__main__":
+    main()
