@@ -78,6 +78,108 @@ static int study_slots_load(struct sched_job *j)
     return 0;
 }
 
+/* The evaluations a job has used of its max_iterations: every candidate told to the GA (meshed
+ * now or found in the store, README "A cached evaluation counts"), plus the reference when it
+ * is an evaluation of its own. */
+static size_t budget_used(const struct sched_job *j)
+{
+    struct ga_stats gs;
+    ga_stats(j->ga, &gs);
+    return gs.meshes + (size_t)j->ref_counted;
+}
+
+/* The GA cuts its last generation to what it was told; the daemon's count also holds a
+ * reference that is not the seeded defaults, which the GA never sees. So the daemon keeps the
+ * limit itself: the first candidates of the generation (by index, so the cut is the same
+ * whatever the store holds or the workers' timing) up to the limit are evaluated, the rest
+ * never are, and the job ends there. */
+static void slots_apply_budget(struct sched_job *j)
+{
+    json_int_t max = json_integer_value(
+        json_object_get(json_object_get(j->spec, "ga"), "max_iterations"));
+    size_t used, i;
+
+    j->budget_cut = 0;
+    if (max <= 0)
+        return;
+    used = budget_used(j);
+    for (i = 0; i < j->nslots; i++) {
+        if (j->slots[i].state != SLOT_LOOKUP)
+            continue;
+        if (used < (size_t)max) {
+            used++;
+        } else {
+            j->slots[i].state = SLOT_OVER;
+            j->budget_cut = 1;
+        }
+    }
+}
+
+int sched_budget_spent(const struct sched_job *j)
+{
+    size_t i;
+    if (!j->budget_cut)
+        return 0;
+    for (i = 0; i < j->nslots; i++)
+        if (j->slots[i].state == SLOT_LOOKUP || j->slots[i].state == SLOT_WAITING ||
+            j->slots[i].state == SLOT_INFLIGHT)
+            return 0;
+    return 1;
+}
+
+static int seen_eval(const struct sched_job *j, int64_t eval_id);
+static int slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t errlen);
+
+/* A history clone of an evaluation the GA observed (sched_history.c) rather than one this job
+ * was told: the GA now counts it as this job's result, so the job records it as a cached
+ * evaluation of its own (trajectory row, best) without telling the GA again. A clone of an
+ * evaluation already in the trajectory is left alone, but may still be the best: a job
+ * resumed after the row was written takes the same best as one that ran through. The
+ * reference keeps its own row (generation 0). */
+static void slot_adopt_observed(struct sched_job *j, size_t i)
+{
+    struct slot *sl = &j->slots[i];
+    struct store_eval e;
+    struct metric_score sc;
+    char err[512];
+    int recorded;
+    json_t *ev;
+
+    if (slot_resolve(j, sl, err, sizeof err) != 0 ||
+        (j->dflt_resolved && !strcmp(sl->key, j->dflt.key)) ||
+        store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err) != 0)
+        return;
+    recorded = seen_eval(j, e.id);
+    if (e.status == STORE_EVAL_OK)
+        metric_score(&e.stats, &j->metric, &sc);
+    if (!recorded) {
+        store_job_eval_add(j->s->store, j->id, j->seq++, (int)j->slots_generation, e.id, 1,
+                           e.status == STORE_EVAL_OK ? sc.total : NAN, err, sizeof err);
+        sched_seen_add(j, e.id);
+    }
+    if (e.status == STORE_EVAL_OK && sc.total < j->best_score) {
+        j->best_score = sc.total;
+        j->best_eval = e.id;
+        if (j->best_mesh) { /* a cached best: meshed again at the end */
+            unlink(j->best_mesh);
+            free(j->best_mesh);
+            j->best_mesh = NULL;
+        }
+    }
+    if (!recorded) {
+        ev = json_pack("{s:I, s:I, s:i, s:O*, s:s, s:o, s:s, s:o}", "job", (json_int_t)j->id,
+                       "seq", (json_int_t)++j->notes, "generation", (int)j->slots_generation,
+                       "params", sl->params, "status",
+                       e.status == STORE_EVAL_OK ? "ok" : "failed", "score",
+                       e.status == STORE_EVAL_OK ? json_real(sc.total) : json_null(), "clone",
+                       "store", "best_score",
+                       isfinite(j->best_score) ? json_real(j->best_score) : json_null());
+        if (ev)
+            sched_emit(j, "job.progress", ev);
+    }
+    store_eval_clear(&e);
+}
+
 /* Copies the GA's current generation into slots. Returns 0, or a negative code. */
 static int slots_load(struct sched_job *j)
 {
@@ -106,7 +208,10 @@ static int slots_load(struct sched_job *j)
         memcpy(sl->values, c[i].values, j->nvars * sizeof(double));
         sl->seeded = c[i].seeded;
         sl->state = c[i].clone != GA_CLONE_NONE || c[i].told ? SLOT_DONE : SLOT_LOOKUP;
+        if (c[i].clone == GA_CLONE_HISTORY)
+            slot_adopt_observed(j, i);
     }
+    slots_apply_budget(j);
     return 0;
 }
 
@@ -180,6 +285,35 @@ static int seen_eval(const struct sched_job *j, int64_t eval_id)
     return 0;
 }
 
+void sched_seen_add(struct sched_job *j, int64_t eval_id)
+{
+    if (eval_id < 0 || seen_eval(j, eval_id))
+        return;
+    if (j->nseen == j->capseen) {
+        size_t nc = j->capseen ? 2 * j->capseen : 64;
+        int64_t *ns = realloc(j->seen, nc * sizeof(*ns));
+        if (!ns)
+            return; /* at worst a replayed row is offered twice; the store keeps the first */
+        j->seen = ns;
+        j->capseen = nc;
+    }
+    j->seen[j->nseen++] = eval_id;
+}
+
+/* The clone key a candidate with GA values `values` is looked up by. */
+int sched_values_key(struct sched_job *j, const double *values, char key[65], char *err,
+                     size_t errlen)
+{
+    struct slot tmp = {0};
+    int rc;
+    tmp.values = (double *)values; /* only read */
+    rc = slot_resolve(j, &tmp, err, errlen);
+    json_decref(tmp.params);
+    if (rc == 0)
+        memcpy(key, tmp.key, 65);
+    return rc;
+}
+
 void sched_own_add(struct sched_job *j, int64_t eval_id)
 {
     if (j->nown == j->capown) {
@@ -199,7 +333,7 @@ static void job_finish(struct sched_job *j);
  * `meshed` says whether this job produced the mesh (else it came from the cache). */
 static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
                       const struct metric_stats *stats, const char *reason, int meshed,
-                      int already_recorded, char *mesh_file)
+                      int already_recorded, char *mesh_file, const char *mesh_sha256)
 {
     struct slot *sl = &j->slots[i];
     struct metric_score sc;
@@ -223,6 +357,7 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     if (!already_recorded && eval_id >= 0)
         store_job_eval_add(j->s->store, j->id, j->seq++, (int)gen, eval_id, !meshed,
                            stats ? score : NAN, err, sizeof err);
+    sched_seen_add(j, eval_id);
     if (stats && score < j->best_score) {
         j->best_score = score;
         j->best_eval = eval_id;
@@ -256,7 +391,8 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
         j->study->told++;
         j->study->failures += !stats;
         j->study->recorded[i] = 1;
-    } else if (ga_tell(j->ga, i, stats ? score : 0.0, !stats, 0, err, sizeof err) != 0) {
+    } else if (ga_tell_mesh(j->ga, i, stats ? score : 0.0, !stats, 0,
+                            stats ? mesh_sha256 : NULL, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
     }
     sched_job_stats(j, &gs);
@@ -322,6 +458,7 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         if (!seen_eval(j, eval_id))
             store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
                                stats ? j->default_score : NAN, err, sizeof err);
+        sched_seen_add(j, eval_id);
     }
     /* pictures: keep the reference mesh for `meshtune compare` (best effort: a job without
      * it still runs, and compare says the default mesh is missing). */
@@ -370,6 +507,34 @@ static int stats_outdated(struct store_eval *e)
     return e->status == STORE_EVAL_OK && e->stats.version < METRIC_STATS_VERSION;
 }
 
+/* Resolves the reference design once, before the first generation is loaded, and finds out
+ * whether it is the GA's seeded defaults: then the seed's tell is the reference's result (one
+ * mesh, not two) and the reference is not counted apart against max_iterations. They differ
+ * when a variable is narrowed so that its default lies outside (the seed is clamped) or is
+ * relative to the target size (the seed starts from the size, the reference from the
+ * mesher's own default). */
+static void default_prepare(struct sched_job *j)
+{
+    double x[JOBSPEC_MAX_VARIABLES];
+    struct slot seed = {0};
+    char err[512];
+
+    if (j->dflt_resolved)
+        return;
+    j->dflt_resolved = 1;
+    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
+        default_record(j, -1, NULL, NAN, err, NULL);
+        return;
+    }
+    j->ref_counted = 1;
+    if (j->study || jobspec_default_values(j->spec, x) < 0)
+        return; /* no seeded defaults (job_build seeds exactly these) */
+    seed.values = x;
+    if (slot_resolve(j, &seed, err, sizeof err) == 0 && !strcmp(seed.key, j->dflt.key))
+        j->ref_counted = 0;
+    json_decref(seed.params);
+}
+
 /* Looks the reference design up; on a miss it waits for a worker like any candidate. */
 static void default_lookup(struct sched_job *j)
 {
@@ -377,10 +542,6 @@ static void default_lookup(struct sched_job *j)
     char err[512];
     if (j->dflt_done || j->dflt.state != SLOT_LOOKUP)
         return;
-    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
-        default_record(j, -1, NULL, NAN, err, NULL);
-        return;
-    }
     if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0 &&
         !stats_outdated(&e)) {
         default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
@@ -405,7 +566,7 @@ static void job_lookups(struct sched_job *j)
             continue;
         if (slot_resolve(j, sl, err, sizeof err) != 0) {
             /* A value the space refuses cannot be meshed: a failure, not a crash. */
-            slot_tell(j, i, -1, NULL, err, 1, 1, NULL);
+            slot_tell(j, i, -1, NULL, err, 1, 1, NULL, NULL);
             return; /* slots may have been reloaded */
         }
         rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
@@ -415,11 +576,14 @@ static void job_lookups(struct sched_job *j)
         }
         if (rc == 0) {
             int mine = own_eval(j, e.id);
-            int seen = seen_eval(j, e.id);
+            /* The seeded defaults are the reference: its trajectory row (generation 0) is
+             * theirs too, so one mesh is one row. */
+            int seen = seen_eval(j, e.id) || e.id == j->default_eval;
             if (e.status == STORE_EVAL_OK)
-                slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL);
+                slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL,
+                          e.mesh_sha256[0] ? e.mesh_sha256 : NULL);
             else
-                slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL);
+                slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL, NULL);
             store_eval_clear(&e);
             return; /* the tell may have completed the generation */
         }
@@ -439,13 +603,12 @@ static void job_advance(struct sched_job *j)
                 job_finish(j);
             return;
         }
+        sched_history_observe(j); /* before the first ask; once */
+        default_prepare(j);
         if (!j->nslots) {
-            if (slots_load(j) != 0) {
+            if (slots_load(j) != 0)
                 j->cancelled = 1;
-                continue;
-            }
-            if (!j->nslots)
-                continue; /* GA done */
+            continue; /* GA done, or every slot beyond max_iterations: the top says */
         }
         if (!j->started) {
             char err[256];
@@ -453,6 +616,8 @@ static void job_advance(struct sched_job *j)
             store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err, sizeof err);
         }
         default_lookup(j);
+        if (!j->dflt_done)
+            return; /* the reference first: the seeded defaults are then found, not meshed */
         job_lookups(j);
         if (!j->nslots)
             continue; /* a generation completed: load the next */
@@ -600,6 +765,14 @@ static int transient(const struct pool_result *r)
     return r->status == POOL_FAILED && r->response == NULL;
 }
 
+/* The mesh's identity in a worker's answer (adapters/PROTOCOL.md), borrowed; NULL from a
+ * worker that does not send one (the exec adapter's external mesher, an older worker). */
+static const char *answer_mesh_sha256(const json_t *response)
+{
+    const char *sha = json_string_value(json_object_get(response, "mesh_sha256"));
+    return sha256_is_hex(sha) ? sha : NULL;
+}
+
 static void on_result(const struct pool_result *r, void *data)
 {
     struct eval_ctx *ctx = data;
@@ -654,6 +827,7 @@ static void on_result(const struct pool_result *r, void *data)
                              ? json_number_value(json_object_get(r->response, "score_ms"))
                              : NAN;
             e.first_job = j->id;
+            e.mesh_sha256 = ok ? answer_mesh_sha256(r->response) : NULL;
             if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
                 fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",
                         j->id, err);
@@ -676,7 +850,8 @@ static void on_result(const struct pool_result *r, void *data)
                 ctx->out_path = NULL; /* default_record kept or removed it */
         } else {
             slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : (reason ? reason : "failed"),
-                      1, 0, ok ? ctx->out_path : NULL);
+                      1, 0, ok ? ctx->out_path : NULL,
+                      ok ? answer_mesh_sha256(r->response) : NULL);
             if (ok)
                 ctx->out_path = NULL; /* slot_tell kept or removed it */
         }
@@ -753,9 +928,10 @@ static int remesh_best(struct sched_job *j)
 static void job_finish(struct sched_job *j)
 {
     const char *state = j->cancelled ? "cancelled" : j->best_eval >= 0 ? "done" : "failed";
-    const char *why = j->cancelled ? "cancelled"
-                      : j->study   ? "grid_complete"
-                                   : ga_stop_name(ga_done(j->ga));
+    const char *why = j->cancelled                      ? "cancelled"
+                      : j->study                        ? "grid_complete"
+                      : ga_done(j->ga) != GA_RUNNING    ? ga_stop_name(ga_done(j->ga))
+                                                        : "max_iterations"; /* the daemon's cut */
     char err[256];
     json_t *ev;
 

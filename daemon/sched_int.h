@@ -1,7 +1,8 @@
-/* sched_int.h: the scheduler's private layout, shared by its two files only: scheduler.c (the
- * adapters, jobs' lifecycle, events, submit/resume/cancel) and sched_eval.c (generations, the
- * clone cache, dispatch to the pool, results, the end of a job). Nothing else includes it; the
- * public face is scheduler.h. (The ga/ga_int.h pattern.)
+/* sched_int.h: the scheduler's private layout, shared by its files only: scheduler.c (the
+ * adapters, jobs' lifecycle, events, submit/resume/cancel), sched_eval.c (generations, the
+ * clone cache, dispatch to the pool, results, the end of a job) and sched_history.c (what a
+ * new GA learns before its first generation: the store's history, warm starts). Nothing else
+ * includes it; the public face is scheduler.h. (The ga/ga_int.h pattern.)
  */
 #ifndef DAEMON_SCHED_INT_H
 #define DAEMON_SCHED_INT_H
@@ -18,6 +19,7 @@ enum slot_state {
     SLOT_WAITING,  /* not in the store: waits for a worker */
     SLOT_INFLIGHT, /* sent to the pool */
     SLOT_DONE,     /* told (or a GA clone that needs no tell) */
+    SLOT_OVER,     /* beyond the job's max_iterations: never evaluated, and the job stops */
 };
 
 struct slot {
@@ -74,17 +76,30 @@ struct sched_job {
      * the job gives them), i.e. the mesh the engineer gets without meshtune. It is measured
      * first, and its meshing time sets the job's evaluation timeout. */
     struct slot dflt;
-    int dflt_done;
+    int dflt_resolved, dflt_done;
+    /* Whether the reference is an evaluation of its own: 0 when it is the GA's seeded
+     * defaults (same clone key), whose tell is then its result, not a second mesh. */
+    int ref_counted;
+    /* The current generation has slots beyond max_iterations (SLOT_OVER): the job ends once
+     * the others are told. */
+    int budget_cut;
     unsigned timeout_ms; /* per evaluation; 0 until the reference is measured */
 
     /* Evaluations this job meshed itself (not found in the cache): on resume, finding one of
      * these again means "told before the crash, as a mesh", so it is told as a mesh again. */
     int64_t *own;
     size_t nown, capown;
-    /* Every evaluation in its trajectory before a restart: replayed tells are not recorded
-     * twice. */
+    /* Every evaluation in its trajectory (from before a restart, and recorded since): replayed
+     * tells are not recorded twice, and a GA clone of an evaluation not in it is one learnt
+     * from the history (sched_history.c), recorded when a candidate repeats it. */
     int64_t *seen;
-    size_t nseen;
+    size_t nseen, capseen;
+
+    /* What the job learns before its first generation (sched_history.c). */
+    int fresh_ga;           /* the GA was built new (not from a checkpoint): it observes */
+    int history_done;       /* ... and has observed (or had nothing to) */
+    int64_t history_before; /* evaluations with a lower id are its history; 0: none */
+    size_t observed;        /* evaluations of the history told to the GA (ga_observe) */
 
     int started, cancelled, finished;
     uint64_t started_ms;
@@ -129,9 +144,17 @@ void sched_checkpoint(struct sched_job *j);
 void sched_emit(struct sched_job *j, const char *method, json_t *event);
 void sched_job_free(struct sched_job *j);
 int sched_job_running(const struct sched_job *j);
+int sched_budget_spent(const struct sched_job *j);
 void sched_job_stats(const struct sched_job *j, struct ga_stats *gs);
 uint64_t sched_now_ms(const struct sched *s);
 void sched_own_add(struct sched_job *j, int64_t eval_id);
+void sched_seen_add(struct sched_job *j, int64_t eval_id);
+int sched_values_key(struct sched_job *j, const double *values, char key[65], char *err,
+                     size_t errlen);
+
+/* sched_history.c: before the first generation of a new GA. */
+int sched_warm_start(struct sched_job *j, char *err, size_t errlen);
+void sched_history_observe(struct sched_job *j);
 void sched_pump(struct sched *s);
 void sched_free(struct sched *s);
 void sched_watch_free_all(struct sched_job *j);

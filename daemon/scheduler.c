@@ -296,10 +296,13 @@ void sched_job_stats(const struct sched_job *j, struct ga_stats *gs)
     gs->failures = j->study->failures;
 }
 
-/* Whether the candidate source has more to give. */
+/* Whether the candidate source has more to give: a GA stops on its own rules between
+ * generations, and the daemon stops it within one when max_iterations is reached. */
 int sched_job_running(const struct sched_job *j)
 {
-    return j->study ? j->study->told < j->study->n : ga_done(j->ga) == GA_RUNNING;
+    if (j->study)
+        return j->study->told < j->study->n;
+    return ga_done(j->ga) == GA_RUNNING && !sched_budget_spent(j);
 }
 
 static json_t *progress_json(const struct sched_job *j)
@@ -323,6 +326,8 @@ static json_t *progress_json(const struct sched_job *j)
                      (json_int_t)j->inflight);
     if (o && j->study)
         json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
+    if (o)
+        json_object_set_new(o, "observed", json_integer((json_int_t)j->observed));
     return o;
 }
 
@@ -491,12 +496,28 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
             rc = SCHED_EINVAL;
             goto fail;
         }
+        j->fresh_ga = 1;
     }
+    if (!state && (rc = sched_warm_start(j, err, errlen)) != 0)
+        goto fail;
     *out = j;
     return 0;
 fail:
     sched_job_free(j);
     return rc;
+}
+
+/* The store set the job's history horizon when it created the row: read it back. A job whose
+ * horizon cannot be read learns nothing rather than something another run would not. */
+static void job_history_horizon(struct sched *s, struct sched_job *j)
+{
+    json_t *row = NULL;
+    char err[256];
+    if (store_job_summary(s->store, j->id, &row, err, sizeof err) == 0)
+        j->history_before = json_integer_value(json_object_get(row, "history_before"));
+    else
+        fprintf(stderr, "meshtuned: job %" PRId64 ": no history: %s\n", j->id, err);
+    json_decref(row);
 }
 
 static void job_link(struct sched *s, struct sched_job *j)
@@ -567,6 +588,7 @@ int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len
         return SCHED_ESTORE;
     }
     json_decref(stored);
+    job_history_horizon(s, j);
     *id = j->id;
     job_link(s, j);
     sched_pump(s);
@@ -608,7 +630,12 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
             j->best_score = json_number_value(json_object_get(row, "best_score"));
         if (json_is_integer(json_object_get(row, "default_eval")))
             j->default_eval = json_integer_value(json_object_get(row, "default_eval"));
-        j->seen = calloc(json_array_size(evals) + 1, sizeof(int64_t));
+        j->history_before = json_integer_value(json_object_get(row, "history_before"));
+        j->observed = (size_t)json_integer_value(json_object_get(row, "observed"));
+        j->capseen = json_array_size(evals) + 1;
+        j->seen = calloc(j->capseen, sizeof(int64_t));
+        if (!j->seen)
+            j->capseen = 0;
         json_array_foreach(evals, k, e) {
             int64_t seq = json_integer_value(json_object_get(e, "seq"));
             int64_t eid = json_integer_value(json_object_get(e, "eval_id"));
