@@ -62,6 +62,13 @@ json_t *client_geometry_from_file(const char *cmd, const char *path, const char 
 
 /* Text helpers. */
 const char *client_num(char *buf, size_t len, const json_t *v); /* "4.1203", "-" for null */
+/* The label of one entry of a score breakdown's "terms" ("pattern", "thickness[0]": a
+ * regional term with its index in metric.regions), into buf. */
+const char *client_term_label(char *buf, size_t len, const json_t *term);
+/* The weighted terms of a score breakdown as text lines "pattern  3 x 0.52 = 1.56", one per
+ * entry of breakdown.terms (they add up to its total), at most `max`; returns how many. A
+ * breakdown without "terms" (stored by an older daemon) gives 0. */
+size_t client_term_lines(const json_t *breakdown, char (*lines)[96], size_t max);
 /* The live progress line "gen 3/20  meshes 31/50  clones 4  failures 1  best 4.1203
  * elapsed 12.4s  ETA 8s" from a progress-like object (job.get progress or job.progress
  * params). */

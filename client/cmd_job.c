@@ -353,17 +353,11 @@ int cmd_cancel(int argc, char **argv)
 
 /* ---- result ---- */
 
-/* The rows of the side-by-side breakdown: label, key, sub-key (NULL for a plain number). */
+/* The rows of the side-by-side breakdown after its weighted terms: label, key, sub-key (NULL
+ * for a plain number). */
 static const struct {
     const char *label, *key, *sub;
 } breakdown_rows[] = {
-    {"total score", "total", NULL},
-    {"  element quality", "element_quality", NULL},
-    {"  pattern", "pattern", NULL},
-    {"  element count", "element_count", NULL},
-    {"  triangle", "triangle", NULL},
-    {"  oversize", "oversize", NULL},
-    {"  invalid", "invalid", NULL},
     {"elements", "elements", NULL},
     {"  quads", "quads", NULL},
     {"  triangles", "triangles", NULL},
@@ -377,10 +371,48 @@ static const struct {
     {"parallel deviation dev", "parallel_deviation", "dev"},
 };
 
+/* Unweighted terms, for a breakdown stored before the daemon listed its weighted "terms". */
+static const char *const plain_terms[] = {"element_quality", "pattern", "element_count",
+                                          "triangle", "oversize", "invalid"};
+
 static const json_t *row_value(const json_t *breakdown, size_t i)
 {
     const json_t *v = json_object_get(breakdown, breakdown_rows[i].key);
     return breakdown_rows[i].sub ? json_object_get(v, breakdown_rows[i].sub) : v;
+}
+
+/* The entry of breakdown.terms with this label, or NULL. */
+static const json_t *term_by_label(const json_t *breakdown, const char *label)
+{
+    const json_t *t;
+    size_t i;
+    char l[64];
+    json_array_foreach(json_object_get(breakdown, "terms"), i, t)
+        if (!strcmp(client_term_label(l, sizeof l, t), label))
+            return t;
+    return NULL;
+}
+
+/* One row per weighted term of either breakdown (best's order, then any only the default
+ * has): "  pattern x3" and the two contributions, which add up to the totals above them. */
+static void print_term_rows(const json_t *db, const json_t *bb)
+{
+    const json_t *lists[2] = {bb, db}, *t;
+    char label[64], row[80], a[32], b[32];
+    size_t i;
+    for (int k = 0; k < 2; k++)
+        json_array_foreach(json_object_get(lists[k], "terms"), i, t) {
+            client_term_label(label, sizeof label, t);
+            if (k == 1 && term_by_label(bb, label))
+                continue; /* listed with best's */
+            snprintf(row, sizeof row, "  %s x%s", label,
+                     client_num(a, sizeof a, json_object_get(t, "weight")));
+            printf("%-26s %12s %12s\n", row,
+                   client_num(a, sizeof a,
+                              json_object_get(term_by_label(db, label), "contribution")),
+                   client_num(b, sizeof b,
+                              json_object_get(term_by_label(bb, label), "contribution")));
+        }
 }
 
 static void print_result(const json_t *r)
@@ -400,6 +432,15 @@ static void print_result(const json_t *r)
     printf("  clones %s", client_num(a, sizeof a, json_object_get(r, "clones")));
     printf("  failures %s\n\n", client_num(a, sizeof a, json_object_get(r, "failures")));
     printf("%-26s %12s %12s\n", "", "default", "best");
+    printf("%-26s %12s %12s\n", "total score", client_num(a, sizeof a, json_object_get(db, "total")),
+           client_num(b, sizeof b, json_object_get(bb, "total")));
+    if (json_is_array(json_object_get(bb, "terms")) || json_is_array(json_object_get(db, "terms")))
+        print_term_rows(db, bb);
+    else
+        for (size_t i = 0; i < sizeof plain_terms / sizeof plain_terms[0]; i++)
+            printf("  %-24s %12s %12s\n", plain_terms[i],
+                   client_num(a, sizeof a, json_object_get(db, plain_terms[i])),
+                   client_num(b, sizeof b, json_object_get(bb, plain_terms[i])));
     for (size_t i = 0; i < sizeof breakdown_rows / sizeof breakdown_rows[0]; i++)
         printf("%-26s %12s %12s\n", breakdown_rows[i].label, client_num(a, sizeof a, row_value(db, i)),
                client_num(b, sizeof b, row_value(bb, i)));

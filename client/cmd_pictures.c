@@ -108,8 +108,9 @@ static const char *fmt_num(char *buf, size_t len, const json_t *v)
     return buf;
 }
 
-/* Breakdown lines of a job.result score object (new strings in lines[], count returned). */
-#define COMPARE_LINES 10
+/* Breakdown lines of a job.result score object (new strings in lines[], count returned): the
+ * total, the element counts and shape means, then every weighted term, so the lines add up. */
+#define COMPARE_LINES 24
 static size_t breakdown_lines(const json_t *summary, char lines[COMPARE_LINES][96])
 {
     const json_t *b = json_object_get(summary, "breakdown");
@@ -132,6 +133,9 @@ static size_t breakdown_lines(const json_t *summary, char lines[COMPARE_LINES][9
                      json_object_get(json_object_get(b, "corner_angle_excess"), "mean")),
              fmt_num(v2, sizeof v2,
                      json_object_get(json_object_get(b, "corner_angle_excess"), "dev")));
+    if (json_is_array(json_object_get(b, "terms")))
+        return n + client_term_lines(b, lines + n, COMPARE_LINES - n);
+    /* A breakdown stored before the daemon listed its terms: the unweighted ones it has. */
     for (i = 0; i < sizeof(terms) / sizeof(terms[0]) && n < COMPARE_LINES; i++)
         snprintf(lines[n++], 96, "term %-16s %s", terms[i],
                  fmt_num(v1, sizeof v1, json_object_get(b, terms[i])));

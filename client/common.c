@@ -304,6 +304,35 @@ out:
     return g;
 }
 
+const char *client_term_label(char *buf, size_t len, const json_t *term)
+{
+    const char *name = json_string_value(json_object_get(term, "name"));
+    const json_t *region = json_object_get(term, "region");
+    if (json_is_integer(region))
+        snprintf(buf, len, "%s[%" JSON_INTEGER_FORMAT "]", name ? name : "?",
+                 json_integer_value(region));
+    else
+        snprintf(buf, len, "%s", name ? name : "?");
+    return buf;
+}
+
+size_t client_term_lines(const json_t *breakdown, char (*lines)[96], size_t max)
+{
+    const json_t *terms = json_object_get(breakdown, "terms"), *t;
+    size_t i, n = 0;
+    json_array_foreach(terms, i, t) {
+        char label[64], w[32], v[32], c[32];
+        if (n == max)
+            break;
+        snprintf(lines[n++], 96, "%-18s %s x %s = %s",
+                 client_term_label(label, sizeof label, t),
+                 client_num(w, sizeof w, json_object_get(t, "weight")),
+                 client_num(v, sizeof v, json_object_get(t, "value")),
+                 client_num(c, sizeof c, json_object_get(t, "contribution")));
+    }
+    return n;
+}
+
 const char *client_num(char *buf, size_t len, const json_t *v)
 {
     if (json_is_integer(v))

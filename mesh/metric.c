@@ -711,9 +711,15 @@ static double scaled(double value, double perfect, double typical)
     return (value - perfect) / (typical - perfect);
 }
 
-static double weighted(double w, double term)
+/* Adds w x value to the total (nothing for a term that does not apply) and lists the term. */
+static void add_term(struct metric_score *out, const char *name, double w, double value,
+                     int region)
 {
-    return isnan(term) ? 0.0 : w * term;
+    if (isnan(value))
+        return;
+    out->total += w * value;
+    if (out->nterms < METRIC_TERMS_MAX)
+        out->terms[out->nterms++] = (struct metric_term){name, value, w, region};
 }
 
 void metric_score(const struct metric_stats *st, const struct metric_settings *s,
@@ -740,19 +746,23 @@ void metric_score(const struct metric_stats *st, const struct metric_settings *s
      * (ANSYS SmartSize's ANGL as a score rather than a rule). */
     out->curve_over = metric_curves_over(&st->curves, s->max_span_deg);
     out->resolution = st->curves.edges ? (double)out->curve_over / (double)st->curves.edges : NAN;
-    out->total = weighted(s->weights.quality, out->element_quality) +
-                 weighted(s->weights.resolution, out->resolution) +
-                 weighted(s->weights.pattern, out->pattern) +
-                 weighted(s->weights.count, out->element_count) +
-                 weighted(s->weights.triangle, out->triangle) +
-                 weighted(s->weights.oversize, out->oversize) +
-                 weighted(s->weights.invalid, out->invalid);
+    /* The order of this sum is part of the result's last bit: keep it. */
+    out->total = 0.0;
+    out->nterms = 0;
+    add_term(out, "element_quality", s->weights.quality, out->element_quality, -1);
+    add_term(out, "resolution", s->weights.resolution, out->resolution, -1);
+    add_term(out, "pattern", s->weights.pattern, out->pattern, -1);
+    add_term(out, "element_count", s->weights.count, out->element_count, -1);
+    add_term(out, "triangle", s->weights.triangle, out->triangle, -1);
+    add_term(out, "oversize", s->weights.oversize, out->oversize, -1);
+    add_term(out, "invalid", s->weights.invalid, out->invalid, -1);
     /* Regional statistics pair with the settings' regions by position; the daemon's clone key
      * holds the region definitions, so stored statistics match the settings they are scored
      * under. A region the statistics lack scores NAN and adds nothing. */
     out->nregions = s->nregions;
     for (size_t i = 0; i < s->nregions && i < REGIONS_MAX; i++) {
         out->regions[i] = i < st->nregions ? region_value(&s->regions[i], &st->regions[i]) : NAN;
-        out->total += weighted(s->regions[i].weight, out->regions[i]);
+        add_term(out, region_kind_name(s->regions[i].kind), s->regions[i].weight,
+                 out->regions[i], (int)i);
     }
 }

@@ -88,6 +88,8 @@ struct metric_settings {
 };
 
 /* The weighted breakdown. A term that does not apply is NAN and adds nothing to the total. */
+#define METRIC_TERMS_MAX (7 + REGIONS_MAX)
+
 struct metric_score {
     double element_quality; /* sum of the (up to) six scaled terms, eq. (1)-(2) */
     double pattern;         /* eq. (5) */
@@ -101,6 +103,16 @@ struct metric_score {
     size_t nregions;        /* as in the settings */
     double regions[REGIONS_MAX]; /* unweighted region_value of each; NAN when the statistics
                                   * lack it (measured without that region) */
+    /* Every term that adds to the total, in the order summed: its name (static: "pattern",
+     * ..., and a region's kind, "thickness"), unweighted value and weight. Terms that do not
+     * apply (NAN) are left out, so the weight x value of these add up to `total` exactly as
+     * computed: what a breakdown table or picture lists. */
+    size_t nterms;
+    struct metric_term {
+        const char *name;
+        double value, weight;
+        int region;         /* index into regions[] for a regional term, else -1 */
+    } terms[METRIC_TERMS_MAX];
     double total;
 };
 

@@ -682,6 +682,27 @@ json_t *metric_report_to_json(const struct metric_stats *st, const struct metric
         json_decref(o);
         return NULL;
     }
+    /* The weighted terms the total is the sum of, in the order summed: a table or picture
+     * that lists these adds up to "total". */
+    if (o) {
+        json_t *terms = json_array();
+        for (size_t i = 0; terms && i < sc->nterms; i++) {
+            const struct metric_term *t = &sc->terms[i];
+            json_t *jt = json_pack("{s:s, s:o, s:o, s:o}", "name", t->name, "value",
+                                   num_or_null(t->value), "weight", num_or_null(t->weight),
+                                   "contribution", num_or_null(t->weight * t->value));
+            if (jt && t->region >= 0)
+                json_object_set_new(jt, "region", json_integer(t->region));
+            if (!jt || json_array_append_new(terms, jt) < 0) {
+                json_decref(terms);
+                terms = NULL;
+            }
+        }
+        if (!terms || json_object_set_new(o, "terms", terms) < 0) {
+            json_decref(o);
+            return NULL;
+        }
+    }
     /* Each regional metric's unweighted value (the total has them weighted), with its raw
      * counts when the statistics hold them. */
     if (o && sc->nregions) {

@@ -244,7 +244,7 @@ Test(metric_json, report_has_the_documented_keys)
     static const char *keys[] = {"nodes", "elements", "quads", "triangles", "inverted", "area",
                                  "aspect_ratio", "corner_angle_excess", "parallel_deviation",
                                  "element_quality", "pattern", "element_count", "triangle",
-                                 "oversize", "invalid", "total"};
+                                 "oversize", "invalid", "total", "terms"};
     struct metric_stats st;
     struct metric_score sc;
     struct metric_settings s;
@@ -264,6 +264,11 @@ Test(metric_json, report_has_the_documented_keys)
         cr_expect_not_null(json_object_get(r, keys[i]), "missing %s", keys[i]);
     cr_expect(json_is_null(json_object_get(r, "element_count")), "no size: null");
     cr_expect(json_is_number(json_object_get(json_object_get(r, "aspect_ratio"), "mean")));
+    /* A term that does not apply (no size: no element count) is not listed among the terms. */
+    json_t *terms = json_object_get(r, "terms"), *t;
+    cr_assert(json_is_array(terms));
+    json_array_foreach(terms, i, t)
+        cr_expect_str_neq(json_string_value(json_object_get(t, "name")), "element_count");
     json_decref(r);
 }
 
@@ -355,6 +360,25 @@ Test(metric_json, region_stats_round_trip_and_rescore)
     cr_expect_float_eq(json_number_value(json_object_get(json_array_get(rr, 0), "value")), 0.6,
                        1e-12);
     cr_expect_eq(json_integer_value(json_object_get(json_array_get(rr, 2), "e3")), 14);
+    /* Its weighted terms add up to the total, regions included, and name them. */
+    json_t *terms = json_object_get(rep, "terms"), *t;
+    size_t ti, nregional = 0;
+    double sum = 0;
+    cr_assert(json_is_array(terms) && json_array_size(terms) == sb.nterms);
+    json_array_foreach(terms, ti, t) {
+        double v = json_number_value(json_object_get(t, "value"));
+        double w = json_number_value(json_object_get(t, "weight"));
+        cr_expect_float_eq(json_number_value(json_object_get(t, "contribution")), w * v, 1e-15);
+        sum += w * v;
+        if (json_is_integer(json_object_get(t, "region")))
+            nregional++;
+    }
+    cr_expect_eq(nregional, 3);
+    cr_expect_float_eq(sum, sb.total, 1e-12, "the listed terms are the whole total");
+    t = json_array_get(terms, json_array_size(terms) - 3);
+    cr_expect_str_eq(json_string_value(json_object_get(t, "name")), "thickness");
+    cr_expect_float_eq(json_number_value(json_object_get(t, "weight")), 2, 0);
+    cr_expect_null(json_object_get(json_array_get(terms, 0), "region"));
     /* Statistics stored before regions existed still read, with none. */
     json_object_del(js, "regions");
     cr_assert_eq(metric_stats_from_json(js, &b, err, sizeof(err)), 0, "%s", err);

@@ -45,6 +45,8 @@ import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
 def close(x, y):
     if isinstance(x, dict): return all(close(x[k], y[k]) for k in x)
+    if isinstance(x, list): return len(x) == len(y) and all(close(p, q) for p, q in zip(x, y))
+    if isinstance(x, str): return x == y
     if x is None or y is None: return x is y
     return abs(x - y) <= 1e-9 * max(1, abs(x))
 assert close(a, b), (a, b)
