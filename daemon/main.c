@@ -24,6 +24,7 @@
 #include "pool.h"
 #include "scheduler.h"
 #include "server.h"
+#include "state_lock.h"
 #include "store.h"
 
 struct daemon {
@@ -193,7 +194,7 @@ int main(int argc, char **argv)
     char err[2048];
     struct sched_options so;
     size_t i;
-    int rc;
+    int rc, lock_fd;
 
     memset(&d, 0, sizeof(d));
     the_daemon = &d;
@@ -209,6 +210,12 @@ int main(int argc, char **argv)
                              sizeof err) != 0) {
         fprintf(stderr, "meshtuned: %s\n", err);
         return 2;
+    }
+    /* Before the store: a second daemon on this directory must not touch the database, resume
+     * its jobs or write its meshes. The descriptor stays open (and locked) until exit. */
+    if (state_lock_take(d.cfg.state_dir, &lock_fd, err, sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 1;
     }
     if (store_open(d.cfg.database, &d.store, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: %s\n", err);
@@ -256,6 +263,7 @@ int main(int argc, char **argv)
     adapters_config_free(&d.adapters);
     daemon_config_free(&d.cfg);
     uv_loop_close(d.loop);
+    close(lock_fd);
     fprintf(stderr, "meshtuned: stopped\n");
     return d.exit_code;
 }
