@@ -54,6 +54,7 @@ enum stmt_id {
     ST_GEOMETRY_GET,
     ST_EVAL_PUT,
     ST_EVAL_ID,
+    ST_EVAL_REPLACE,
     ST_EVAL_LOOKUP,
     ST_JOB_CREATE,
     ST_JOB_SET_STATE,
@@ -64,6 +65,7 @@ enum stmt_id {
     ST_JOB_SET_BEST_MESH,
     ST_JOB_SET_DEFAULT,
     ST_JOB_EXISTS,
+    ST_JOB_TOUCH,
     ST_JOB_GET,
     ST_JOB_SUMMARY,
     ST_JOB_BEST_MESH,
@@ -112,6 +114,12 @@ static const char *const stmt_sql[ST_COUNT] = {
                     " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)"
                     " ON CONFLICT(clone_key) DO NOTHING",
     [ST_EVAL_ID] = "SELECT id FROM evaluations WHERE clone_key = ?1",
+    /* In place, so the id (and every trajectory row naming it) stays; only ever over a failure:
+     * a successful row is a fact and the first writer keeps it. */
+    [ST_EVAL_REPLACE] = "UPDATE evaluations SET geometry_hash = ?2, adapter = ?3,"
+                        " mesher_version = ?4, params = ?5, status = ?6, reason = ?7, stats = ?8,"
+                        " mesh_ms = ?9, score_ms = ?10, first_job = ?11, created = " SQL_NOW
+                        " WHERE clone_key = ?1 AND status = 'failed'",
     [ST_EVAL_LOOKUP] = "SELECT id, status, reason, params, stats, mesh_ms, score_ms, first_job"
                        " FROM evaluations WHERE clone_key = ?1",
     [ST_JOB_CREATE] = "INSERT INTO jobs(project, priority, spec, geometry_hash, adapter)"
@@ -130,6 +138,8 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_JOB_SET_DEFAULT] = "UPDATE jobs SET default_eval = ?2, default_score = ?3,"
                            " updated = " SQL_NOW " WHERE id = ?1",
     [ST_JOB_EXISTS] = "SELECT 1 FROM jobs WHERE id = ?1",
+    /* Rewrites the row as it is: a real write (a page goes to the WAL), changing nothing. */
+    [ST_JOB_TOUCH] = "UPDATE jobs SET updated = updated WHERE id = ?1",
     [ST_JOB_GET] = JOB_SELECT("j.checkpoint") "WHERE j.id = ?1",
     /* The same without the GA checkpoint: most of what parsing a job row costs, and no client
      * method needs it. */
@@ -1047,6 +1057,7 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
     if ((rc = tx_begin(s, err, errlen)) < 0)
         goto out;
     st = s->st[ST_EVAL_PUT];
+again:
     sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 2, e->geometry_hash, -1, SQLITE_STATIC);
     sqlite3_bind_text(st, 3, e->adapter, -1, SQLITE_STATIC);
@@ -1068,8 +1079,15 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
         rc = db_fail(s, rc, err, errlen, "store evaluation");
     else
         rc = 0;
+    if (rc == 0 && e->replace_failure && st == s->st[ST_EVAL_PUT] &&
+        sqlite3_changes(s->db) == 0) {
+        /* The key is taken: by a failure this one may replace (the same bindings, in the same
+         * transaction), or by a result that stays. */
+        st = s->st[ST_EVAL_REPLACE];
+        goto again;
+    }
     if (rc == 0) {
-        /* Inserted or already there: either way the row holding the key is the answer, read in
+        /* Inserted, replaced or already there: either way the row holding the key is the answer, read in
          * the same write transaction so no other writer can come between. */
         st = s->st[ST_EVAL_ID];
         sqlite3_bind_text(st, 1, key, -1, SQLITE_STATIC);
@@ -1290,6 +1308,13 @@ int store_job_set_default_eval(struct store *s, int64_t id, int64_t eval_id, dou
     sqlite3_bind_int64(st, 2, eval_id);
     bind_real(st, 3, score);
     return update_job(s, st, id, "set default evaluation", err, errlen);
+}
+
+int store_write_probe(struct store *s, int64_t job_id, char *err, size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_JOB_TOUCH];
+    sqlite3_bind_int64(st, 1, job_id);
+    return update_job(s, st, job_id, "write probe", err, errlen);
 }
 
 static json_t *build_job(struct store *s, struct row *r, sqlite3_stmt *st)

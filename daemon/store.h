@@ -118,9 +118,12 @@ struct store_eval_new {
     const struct metric_stats *stats; /* OK: required; FAILED: ignored */
     double mesh_ms, score_ms;   /* NAN or negative: unknown */
     int64_t first_job;          /* 0: none */
+    int replace_failure;        /* 1: a stored failure under the same key is replaced by this
+                                   evaluation (in place: its id stays). For a failure the
+                                   caller found to be an accident, not a fact (eval_cause.h). */
 };
-/* Stores *e unless its clone key is stored already, and sets *id to the row that holds the key
- * either way: the first writer wins, so two jobs racing on one key both end with the same row
+/* Stores *e unless its clone key is stored already (and, with replace_failure, holds a success),
+ * and sets *id to the row that holds the key either way: the first writer wins, so two jobs racing on one key both end with the same row
  * (compare *id with what you expected if it matters; STORE_ECONFLICT is never returned here). */
 int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id, char *err,
                    size_t errlen);
@@ -148,6 +151,10 @@ int store_job_checkpoint(struct store *s, int64_t id, int generation, const json
  * an existing seq is STORE_ECONFLICT. */
 int store_job_eval_add(struct store *s, int64_t job_id, int64_t seq, int generation,
                        int64_t eval_id, int clone, double score, char *err, size_t errlen);
+/* Whether the database accepts writes (again): rewrites job `id`'s row unchanged in a
+ * transaction of its own. The scheduler calls it before resuming jobs it paused on a failed
+ * write (a full disk). STORE_ENOTFOUND if there is no such job. */
+int store_write_probe(struct store *s, int64_t job_id, char *err, size_t errlen);
 /* The best mesh as MSH 4.1 (`len` bytes, borrowed, copied). */
 int store_job_set_best_mesh(struct store *s, int64_t id, const void *msh, size_t len, char *err,
                             size_t errlen);

@@ -9,6 +9,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -1099,4 +1100,155 @@ Test(clone_key, geometry_adapter_and_version_are_part_of_the_key)
     cr_assert_eq(clone_key(geo_hash, "gmsh4", ".11.1", p, k[1], err, sizeof(err)), 0);
     cr_expect_str_neq(k[0], k[1]);
     json_decref(p);
+}
+
+/* ---- error paths: accidents are replaced, a full disk loses nothing ---- */
+
+static int64_t put_eval_as(struct store *s, const json_t *params, int ok, const char *reason,
+                           int replace)
+{
+    struct metric_stats st;
+    struct store_eval_new e = {0};
+    int64_t id = 0;
+    sample_stats(&st, 0.5);
+    e.geometry_hash = geo_hash;
+    e.adapter = "gmsh";
+    e.mesher_version = "4.11.1";
+    e.params = params;
+    e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
+    e.stats = ok ? &st : NULL;
+    e.reason = reason;
+    e.mesh_ms = 3;
+    e.score_ms = 1;
+    e.replace_failure = replace;
+    cr_assert_eq(store_eval_put(s, &e, &id, err, sizeof(err)), 0, "%s", err);
+    return id;
+}
+
+Test(store, a_failure_is_replaced_in_place_only_when_asked_and_a_success_never)
+{
+    struct store *s = open_store();
+    json_t *params = params_of(0.02, 6);
+    struct store_eval e;
+    char key[65];
+    int64_t id, job;
+    put_geometry(s);
+    job = new_job(s, "p", 0);
+    key_of(params, key);
+    id = put_eval_as(s, params, 0, "cannot write the mesh: No space left on device", 0);
+    cr_assert_eq(store_job_eval_add(s, job, 0, 1, id, 0, NAN, err, sizeof(err)), 0, "%s", err);
+    /* Without replace_failure the first writer wins, as before. */
+    cr_expect_eq(put_eval_as(s, params, 1, NULL, 0), id);
+    cr_assert_eq(store_eval_lookup(s, key, &e, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(e.status, STORE_EVAL_FAILED);
+    store_eval_clear(&e);
+    /* With it the failure becomes the new result under the same id: the trajectory row that
+     * named the accident names the fact now. */
+    cr_expect_eq(put_eval_as(s, params, 1, NULL, 1), id);
+    cr_assert_eq(store_eval_lookup(s, key, &e, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(e.status, STORE_EVAL_OK);
+    cr_expect_null(e.reason);
+    cr_expect_float_eq(e.stats.area, 1.0 / 3.0 + 0.5, 1e-15);
+    store_eval_clear(&e);
+    /* A success is never replaced, by a failure or by another success. */
+    cr_expect_eq(put_eval_as(s, params, 0, "mesher crashed: SIGSEGV", 1), id);
+    cr_assert_eq(store_eval_lookup(s, key, &e, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(e.status, STORE_EVAL_OK);
+    store_eval_clear(&e);
+    cr_expect_eq(raw_int("SELECT count(*) FROM evaluations"), 1);
+    cr_expect_eq(raw_int("SELECT count(*) FROM job_evals WHERE eval_id IN (SELECT id FROM"
+                         " evaluations WHERE status = 'ok')"),
+                 1);
+    json_decref(params);
+    store_close(s);
+}
+
+Test(store, write_probe_succeeds_on_a_job_and_names_a_missing_one)
+{
+    struct store *s = open_store();
+    int64_t job;
+    put_geometry(s);
+    job = new_job(s, "p", 0);
+    cr_expect_eq(store_write_probe(s, job, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(store_write_probe(s, job + 100, err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect(strstr(err, "no such job") != NULL, "%s", err);
+    store_close(s);
+}
+
+static long file_size(const char *suffix)
+{
+    char p[160];
+    FILE *f;
+    long n;
+    snprintf(p, sizeof(p), "%s%s", db_path, suffix);
+    if (!(f = fopen(p, "rb")))
+        return 0;
+    fseek(f, 0, SEEK_END);
+    n = ftell(f);
+    fclose(f);
+    return n;
+}
+
+/* A full disk, as RLIMIT_FSIZE makes one for this process (criterion runs each test in its own
+ * process): no file of the store may grow. Writes fail with a message, nothing committed is
+ * lost, reads go on, and the same store writes again once there is room. */
+Test(store, a_full_disk_fails_writes_keeps_reads_and_loses_nothing)
+{
+    struct store *s = open_store();
+    json_t *params = params_of(0.03, 5), *job_json = NULL;
+    struct rlimit lim, old;
+    static char big[1 << 20];
+    char big_hash[65];
+    struct store_eval e;
+    char key[65];
+    int64_t job, id;
+    long limit;
+    int rc;
+
+    put_geometry(s);
+    job = new_job(s, "p", 0);
+    id = put_eval_as(s, params, 1, NULL, 0);
+    cr_assert_eq(store_job_eval_add(s, job, 0, 1, id, 0, 1.5, err, sizeof(err)), 0, "%s", err);
+    key_of(params, key);
+
+    memset(big, 'x', sizeof big);
+    sha256_hex(big, sizeof big, big_hash);
+    signal(SIGXFSZ, SIG_IGN); /* a write past the limit then fails with EFBIG instead */
+    limit = file_size("") > file_size("-wal") ? file_size("") : file_size("-wal");
+    cr_assert_eq(getrlimit(RLIMIT_FSIZE, &old), 0);
+    lim = old;
+    lim.rlim_cur = (rlim_t)limit + 4096;
+    cr_assert_eq(setrlimit(RLIMIT_FSIZE, &lim), 0, "%s", strerror(errno));
+
+    rc = store_geometry_put(s, big_hash, "geo", big, sizeof big, err, sizeof(err));
+    cr_expect_lt(rc, 0, "a megabyte past the limit was written");
+    cr_expect(strlen(err) > 0);
+    /* Reads still work while writes fail, and see everything committed. */
+    cr_expect_eq(store_eval_lookup(s, key, &e, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(e.id, id);
+    store_eval_clear(&e);
+    cr_expect_eq(store_job_summary(s, job, &job_json, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(json_integer_value(json_object_get(job_json, "evaluations")), 1);
+    json_decref(job_json);
+    {
+        char *content = NULL;
+        size_t len = 0;
+        cr_expect_eq(store_geometry_get(s, big_hash, &content, &len, NULL, err, sizeof(err)),
+                     STORE_ENOTFOUND, "the failed write left a row behind");
+        free(content);
+    }
+
+    cr_assert_eq(setrlimit(RLIMIT_FSIZE, &old), 0);
+    /* Room again: the same connection writes (no transaction was left open), and the file is
+     * whole. */
+    cr_expect_eq(store_geometry_put(s, big_hash, "geo", big, sizeof big, err, sizeof(err)), 0,
+                 "%s", err);
+    cr_expect_eq(store_write_probe(s, job, err, sizeof(err)), 0, "%s", err);
+    store_close(s);
+    cr_expect_eq(raw_int("SELECT count(*) FROM evaluations"), 1);
+    cr_expect_eq(raw_int("SELECT count(*) FROM geometries"), 2);
+    cr_expect_eq(raw_int("SELECT count(*) FROM pragma_integrity_check WHERE"
+                         " integrity_check <> 'ok'"),
+                 0);
+    json_decref(params);
 }
