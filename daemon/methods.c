@@ -405,6 +405,9 @@ static json_t *job_summary(struct methods *m, int64_t id, const json_t *job, int
         if (live) {
             json_object_set(o, "state", json_object_get(live, "state"));
             json_object_set(o, "best_score", json_object_get(live, "best_score"));
+            /* A paused job (a failed write, e.g. a full disk) says why at the top. */
+            if (json_object_get(live, "paused_reason"))
+                json_object_set(o, "paused_reason", json_object_get(live, "paused_reason"));
             json_decref(live);
         }
     }

@@ -22,11 +22,13 @@
 #include "../proto/jobspec.h"
 #include "../proto/studyspec.h"
 #include "clone_key.h"
+#include "eval_cause.h"
 #include "sched_int.h"
 
 /* ---- generations ---- */
 
-void sched_checkpoint(struct sched_job *j)
+/* Returns 0, or -1 (logged) when the GA state could not be written. */
+int sched_checkpoint(struct sched_job *j)
 {
     /* A study's "checkpoint" only records how far it got (and its best): resuming needs
      * nothing but the spec and the store. */
@@ -34,15 +36,19 @@ void sched_checkpoint(struct sched_job *j)
                              : ga_to_json(j->ga);
     struct ga_stats gs;
     char err[256];
+    int rc = 0;
     sched_job_stats(j, &gs);
     if (!state ||
         store_job_checkpoint(j->s->store, j->id, (int)gs.generation, state,
                              j->best_eval < 0 ? 0 : j->best_eval,
                              isfinite(j->best_score) ? j->best_score : NAN, err,
-                             sizeof err) != 0)
+                             sizeof err) != 0) {
         fprintf(stderr, "meshtuned: job %" PRId64 ": checkpoint failed: %s\n", j->id,
                 state ? err : "out of memory");
+        rc = -1;
+    }
     json_decref(state);
+    return rc;
 }
 
 static void slots_clear(struct sched_job *j)
@@ -216,13 +222,26 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     if (stats) {
         metric_score(stats, &j->metric, &sc);
         score = sc.total;
-    } else if (reason) {
-        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
     }
+    /* The trajectory row first: a resumed job replays it, so the GA is told nothing the store
+     * does not hold. If it cannot be written the job pauses and the slot is looked up again
+     * later (the evaluation itself is committed). */
+    if (!already_recorded && eval_id >= 0) {
+        if (store_job_eval_add(j->s->store, j->id, j->seq, (int)gen, eval_id, !meshed,
+                               stats ? score : NAN, err, sizeof err) != 0) {
+            sched_job_pause(j, "cannot record the job's trajectory", err);
+            sl->state = SLOT_LOOKUP;
+            if (mesh_file) {
+                unlink(mesh_file);
+                free(mesh_file);
+            }
+            return;
+        }
+        j->seq++;
+    }
+    if (!stats && reason)
+        snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
     sl->state = SLOT_DONE;
-    if (!already_recorded && eval_id >= 0)
-        store_job_eval_add(j->s->store, j->id, j->seq++, (int)gen, eval_id, !meshed,
-                           stats ? score : NAN, err, sizeof err);
     if (stats && score < j->best_score) {
         j->best_score = score;
         j->best_eval = eval_id;
@@ -278,7 +297,13 @@ static void slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
     /* The tell that completes a generation breeds the next: checkpoint at that boundary. */
     if (j->study ? !sched_job_running(j) : (gs.generation != gen || !sched_job_running(j))) {
         slots_clear(j);
-        sched_checkpoint(j);
+        if (sched_checkpoint(j) != 0) {
+            /* The GA in memory is right; the store's copy is a generation behind. Nothing
+             * more runs until it is written (a crash now would replay one generation, which
+             * the store answers). */
+            j->checkpoint_pending = 1;
+            sched_job_pause(j, "cannot checkpoint the job", "the store refused the write");
+        }
     }
 }
 
@@ -299,37 +324,61 @@ static void set_timeout(struct sched_job *j, double reference_ms)
 
 static int read_file(const char *path, char **buf, size_t *len);
 
+/* The reference evaluation in the job's row and, as generation 0, in its trajectory (so the
+ * result and the plots can show it). Returns 0 or -1 with err when a write failed. */
+static int default_store(struct sched_job *j, int64_t eval_id, double score, char *err,
+                         size_t errlen)
+{
+    if (eval_id <= 0)
+        return 0;
+    if (store_job_set_default_eval(j->s->store, j->id, eval_id, score, err, errlen) != 0)
+        return -1;
+    if (!seen_eval(j, eval_id)) {
+        if (store_job_eval_add(j->s->store, j->id, j->seq, 0, eval_id, !own_eval(j, eval_id),
+                               score, err, errlen) != 0)
+            return -1;
+        j->seq++;
+    }
+    return 0;
+}
+
 static void default_record(struct sched_job *j, int64_t eval_id,
                            const struct metric_stats *stats, double mesh_ms, const char *reason,
                            char *mesh_file)
 {
     struct metric_score sc;
+    double score = NAN;
     char err[256];
     json_t *ev;
-    j->dflt_done = 1;
-    j->dflt.state = SLOT_DONE;
     if (stats) {
         metric_score(stats, &j->metric, &sc);
-        j->default_score = sc.total;
-    } else if (reason) {
+        score = sc.total;
+    }
+    if (default_store(j, eval_id, score, err, sizeof err) != 0) {
+        /* Looked up again once the job resumes: the evaluation itself is committed. */
+        sched_job_pause(j, "cannot record the reference evaluation", err);
+        j->dflt.state = SLOT_LOOKUP;
+        if (mesh_file) {
+            unlink(mesh_file);
+            free(mesh_file);
+        }
+        return;
+    }
+    j->dflt_done = 1;
+    j->dflt.state = SLOT_DONE;
+    j->default_score = score;
+    if (!stats && reason)
         snprintf(j->last_failure, sizeof j->last_failure, "%s", reason);
-    }
     j->default_eval = eval_id;
-    if (eval_id > 0) {
-        store_job_set_default_eval(j->s->store, j->id, eval_id, j->default_score, err,
-                                   sizeof err);
-        /* In the trajectory as generation 0, so the result and the plots can show it. */
-        if (!seen_eval(j, eval_id))
-            store_job_eval_add(j->s->store, j->id, j->seq++, 0, eval_id, !own_eval(j, eval_id),
-                               stats ? j->default_score : NAN, err, sizeof err);
-    }
     /* pictures: keep the reference mesh for `meshtune compare` (best effort: a job without
-     * it still runs, and compare says the default mesh is missing). */
+     * it still runs, and compare says the default mesh is missing; nothing resumes from it). */
     if (stats && mesh_file && eval_id > 0) {
         char *buf;
         size_t len;
         if (read_file(mesh_file, &buf, &len) == 0) {
-            store_job_set_default_mesh(j->s->store, j->id, buf, len, err, sizeof err);
+            if (store_job_set_default_mesh(j->s->store, j->id, buf, len, err, sizeof err) != 0)
+                fprintf(stderr, "meshtuned: job %" PRId64 ": default mesh not kept: %s\n",
+                        j->id, err);
             free(buf);
         }
     }
@@ -363,6 +412,23 @@ static void default_record(struct sched_job *j, int64_t eval_id,
         sched_emit(j, "job.progress", ev);
 }
 
+/* Looks slot sl up in the store: 0 with *e filled (the caller clears it) on a hit the job may
+ * use. A stored failure whose reason shows an accident, not the parameters (rows written
+ * before workers reported causes, eval_cause.h), is a miss: the slot is meshed again and its
+ * result replaces that row. */
+static int slot_lookup(struct sched_job *j, struct slot *sl, struct store_eval *e)
+{
+    char err[512];
+    if (store_eval_lookup(j->s->store, sl->key, e, err, sizeof err) != 0)
+        return -1;
+    if (e->status == STORE_EVAL_FAILED && eval_reason_environmental(e->reason)) {
+        sl->replace = 1;
+        store_eval_clear(e);
+        return -1;
+    }
+    return 0;
+}
+
 /* Looks the reference design up; on a miss it waits for a worker like any candidate. */
 static void default_lookup(struct sched_job *j)
 {
@@ -370,11 +436,11 @@ static void default_lookup(struct sched_job *j)
     char err[512];
     if (j->dflt_done || j->dflt.state != SLOT_LOOKUP)
         return;
-    if (slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
+    if (!j->dflt.params && slot_resolve(j, &j->dflt, err, sizeof err) != 0) {
         default_record(j, -1, NULL, NAN, err, NULL);
         return;
     }
-    if (store_eval_lookup(j->s->store, j->dflt.key, &e, err, sizeof err) == 0) {
+    if (slot_lookup(j, &j->dflt, &e) == 0) {
         default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL, e.mesh_ms,
                        e.reason, NULL);
         store_eval_clear(&e);
@@ -391,16 +457,14 @@ static void job_lookups(struct sched_job *j)
         struct slot *sl = &j->slots[i];
         struct store_eval e;
         char err[512];
-        int rc;
         if (sl->state != SLOT_LOOKUP)
             continue;
-        if (slot_resolve(j, sl, err, sizeof err) != 0) {
+        if (!sl->params && slot_resolve(j, sl, err, sizeof err) != 0) {
             /* A value the space refuses cannot be meshed: a failure, not a crash. */
             slot_tell(j, i, -1, NULL, err, 1, 1, NULL);
             return; /* slots may have been reloaded */
         }
-        rc = store_eval_lookup(j->s->store, sl->key, &e, err, sizeof err);
-        if (rc == 0) {
+        if (slot_lookup(j, sl, &e) == 0) {
             int mine = own_eval(j, e.id);
             int seen = seen_eval(j, e.id);
             if (e.status == STORE_EVAL_OK)
@@ -421,7 +485,9 @@ static void job_advance(struct sched_job *j)
     size_t guard = 0;
     while (!j->finished && guard++ < 100000) {
         size_t i, open = 0;
-        if (j->cancelled || !sched_job_running(j)) {
+        if (j->paused)
+            return; /* the retry timer resumes it (sched_fault.c) */
+        if (j->cancelled || j->fail_reason || !sched_job_running(j)) {
             if (j->inflight == 0 && !j->best_meshing)
                 job_finish(j);
             return;
@@ -436,8 +502,12 @@ static void job_advance(struct sched_job *j)
         }
         if (!j->started) {
             char err[256];
+            if (store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err,
+                                    sizeof err) != 0) {
+                sched_job_pause(j, "cannot mark the job running", err);
+                return;
+            }
             j->started = 1;
-            store_job_set_state(j->s->store, j->id, "running", NULL, NULL, err, sizeof err);
         }
         default_lookup(j);
         job_lookups(j);
@@ -457,7 +527,7 @@ static void on_result(const struct pool_result *r, void *data);
 static int job_has_waiting(const struct sched_job *j, size_t *slot)
 {
     size_t i;
-    if (j->finished || j->cancelled)
+    if (j->finished || j->cancelled || j->fail_reason || j->paused)
         return 0;
     if (!j->dflt_done) {
         /* The reference goes first: its time sets every other evaluation's timeout. */
@@ -578,13 +648,49 @@ void sched_pump(struct sched *s)
     }
 }
 
-static int transient(const struct pool_result *r)
+/* Commits the result of slot sl, which the cause says is a fact about its parameters. Also for
+ * a cancelled job or during shutdown: it is good history, and a restarted job finds it instead
+ * of meshing again. Returns 0 with *id, or -1 with err. */
+static int result_store(struct sched_job *j, struct slot *sl, const struct pool_result *r,
+                        const struct metric_stats *st, const char *reason, int64_t *id,
+                        char *err, size_t errlen)
 {
-    /* The worker process died or misbehaved under the request (killed from outside, a pool
-     * restart, garbage): nothing says these parameters are at fault, so they are retried and
-     * never cached. A failure the worker itself reports (the mesher's error, a crash of its
-     * evaluation child, the worker's timeout) belongs to the parameters and is cached. */
-    return r->status == POOL_FAILED && r->response == NULL;
+    struct store_eval_new e = {0};
+    int ok = st != NULL;
+    e.clone_key = sl->key;
+    e.geometry_hash = j->hash;
+    e.adapter = j->ad->name;
+    e.mesher_version = j->ad->version;
+    e.params = sl->params;
+    e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
+    e.reason = ok ? NULL : (reason ? reason : "failed");
+    e.stats = st;
+    /* Unknown (NAN, stored as NULL) when the worker measured nothing, e.g. after a timeout: 0
+     * would read as "free". */
+    e.mesh_ms = json_is_number(json_object_get(r->response, "mesh_ms"))
+                    ? json_number_value(json_object_get(r->response, "mesh_ms"))
+                    : NAN;
+    e.score_ms = json_is_number(json_object_get(r->response, "score_ms"))
+                     ? json_number_value(json_object_get(r->response, "score_ms"))
+                     : NAN;
+    e.first_job = j->id;
+    e.replace_failure = sl->replace;
+    return store_eval_put(j->s->store, &e, id, err, errlen) == 0 ? 0 : -1;
+}
+
+/* The re-mesh of a best that came from the cache (SLOT_BEST) came back. */
+static void best_result(struct sched_job *j, const struct pool_result *r, struct eval_ctx *ctx)
+{
+    j->best_meshing = 0;
+    if (r->status == POOL_OK) {
+        free(j->best_mesh);
+        j->best_mesh = ctx->out_path;
+        ctx->out_path = NULL;
+    } else if (eval_reason_disk_full(r->reason)) {
+        /* Worth another try once there is room: the result should carry its mesh. */
+        j->best_remeshed = 0;
+        sched_job_pause(j, "the best mesh could not be written", r->reason);
+    }
 }
 
 static void on_result(const struct pool_result *r, void *data)
@@ -599,71 +705,62 @@ static void on_result(const struct pool_result *r, void *data)
     s->inflight--;
 
     if (ctx->slot == SLOT_BEST) {
-        /* The final re-mesh of a best that came from the cache. */
-        j->best_meshing = 0;
-        if (r->status == POOL_OK) {
-            free(j->best_mesh);
-            j->best_mesh = ctx->out_path;
-            ctx->out_path = NULL;
-        }
+        best_result(j, r, ctx);
     } else {
         struct slot *sl = ctx->slot == SLOT_DEFAULT ? &j->dflt
                           : ctx->slot < j->nslots   ? &j->slots[ctx->slot]
                                                     : NULL;
-        struct store_eval_new e = {0};
         struct metric_stats st;
         int64_t id = -1;
         const char *reason = r->reason;
         int ok = r->status == POOL_OK, stale = !sl || sl->state != SLOT_INFLIGHT;
+        int store_failed = 0;
+        enum eval_cause cause;
 
         if (ok && metric_stats_from_json(json_object_get(r->response, "stats"), &st, err,
                                          sizeof err) != 0) {
             ok = 0;
             reason = err;
         }
-        if (sl && !transient(r)) {
-            /* Committed the moment it arrives, also for a cancelled job or during shutdown:
-             * it is good history, and a restarted job finds it instead of meshing again. */
-            e.clone_key = sl->key;
-            e.geometry_hash = j->hash;
-            e.adapter = j->ad->name;
-            e.mesher_version = j->ad->version;
-            e.params = sl->params;
-            e.status = ok ? STORE_EVAL_OK : STORE_EVAL_FAILED;
-            e.reason = ok ? NULL : (reason ? reason : "failed");
-            e.stats = ok ? &st : NULL;
-            /* Unknown (NAN, stored as NULL) when the worker measured nothing, e.g. after a
-             * timeout: 0 would read as "free". */
-            e.mesh_ms = json_is_number(json_object_get(r->response, "mesh_ms"))
-                            ? json_number_value(json_object_get(r->response, "mesh_ms"))
-                            : NAN;
-            e.score_ms = json_is_number(json_object_get(r->response, "score_ms"))
-                             ? json_number_value(json_object_get(r->response, "score_ms"))
-                             : NAN;
-            e.first_job = j->id;
-            if (store_eval_put(s->store, &e, &id, err, sizeof err) != 0)
+        if (!reason)
+            reason = "failed";
+        cause = ok ? EVAL_CAUSE_PARAMETERS : eval_cause_of(r->response, reason);
+        /* A failure while shutting down or after a cancel is the interruption's, whatever the
+         * worker could tell (its child may have died of the process group's SIGTERM). */
+        if (!ok && (s->closing || j->cancelled))
+            cause = EVAL_CAUSE_ENVIRONMENT;
+        if (sl && cause == EVAL_CAUSE_PARAMETERS) {
+            char serr[512];
+            if (result_store(j, sl, r, ok ? &st : NULL, reason, &id, serr, sizeof serr) != 0) {
                 fprintf(stderr, "meshtuned: job %" PRId64 ": cannot store evaluation: %s\n",
-                        j->id, err);
-            else if (!stale)
+                        j->id, serr);
+                snprintf(err, sizeof err, "%s", serr);
+                store_failed = 1;
+            } else if (!stale) {
                 sched_own_add(j, id);
+            }
         }
-        if (s->closing || j->finished || stale) {
-            /* Shutting down or cancelled: nothing is told; a restart asks again and finds
-             * what was committed. */
-        } else if (transient(r) && sl->retries < s->opt.max_retries) {
-            sl->retries++;
+        if (s->closing || j->finished || j->fail_reason || stale) {
+            /* Shutting down, cancelled or failing: nothing is told; a restart asks again and
+             * finds what was committed. */
+        } else if (store_failed) {
+            /* Meshed again once the job resumes. */
             sl->state = SLOT_WAITING;
-            fprintf(stderr, "meshtuned: job %" PRId64 ": %s; evaluation re-queued\n", j->id,
-                    r->reason ? r->reason : "worker failed");
+            sched_job_pause(j, "cannot store an evaluation", err);
+        } else if (cause == EVAL_CAUSE_GEOMETRY) {
+            sl->state = SLOT_DONE;
+            sched_job_fail_geometry(j, reason);
+        } else if (cause == EVAL_CAUSE_ENVIRONMENT) {
+            sched_slot_retry(j, sl, reason);
         } else if (ctx->slot == SLOT_DEFAULT) {
             default_record(j, id, ok ? &st : NULL,
                            json_number_value(json_object_get(r->response, "mesh_ms")),
-                           ok ? NULL : (reason ? reason : "failed"), ok ? ctx->out_path : NULL);
+                           ok ? NULL : reason, ok ? ctx->out_path : NULL);
             if (ok)
                 ctx->out_path = NULL; /* default_record kept or removed it */
         } else {
-            slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : (reason ? reason : "failed"),
-                      1, 0, ok ? ctx->out_path : NULL);
+            slot_tell(j, ctx->slot, id, ok ? &st : NULL, ok ? NULL : reason, 1, 0,
+                      ok ? ctx->out_path : NULL);
             if (ok)
                 ctx->out_path = NULL; /* slot_tell kept or removed it */
         }
@@ -674,12 +771,8 @@ static void on_result(const struct pool_result *r, void *data)
     }
     free(ctx);
     if (s->closing) {
-        if (s->inflight == 0) {
-            sched_close_cb *c = s->close_cb;
-            sched_free(s);
-            if (c)
-                c(NULL);
-        }
+        if (s->inflight == 0)
+            sched_fault_close(s);
         return;
     }
     sched_pump(s);
@@ -737,34 +830,61 @@ static int remesh_best(struct sched_job *j)
     return 1;
 }
 
+/* Writes the best mesh this run holds into the job's row. Returns 0 or -1 with err. A mesh
+ * file that cannot be read back is logged and left out (the result then has no mesh). */
+static int best_mesh_store(struct sched_job *j, char *err, size_t errlen)
+{
+    char *buf;
+    size_t len;
+    int rc;
+    if (!j->best_mesh)
+        return 0;
+    if (read_file(j->best_mesh, &buf, &len) != 0) {
+        fprintf(stderr, "meshtuned: job %" PRId64 ": cannot read its best mesh %s: %s\n",
+                j->id, j->best_mesh, strerror(errno));
+        return 0;
+    }
+    rc = store_job_set_best_mesh(j->s->store, j->id, buf, len, err, errlen);
+    free(buf);
+    return rc == 0 ? 0 : -1;
+}
+
+/* Ends the job: its best mesh, last checkpoint and final state are committed first, and only
+ * then do watchers get "job.done". A write that fails pauses the job instead, and the retry
+ * timer comes back here once writes work again (remesh_best is not repeated). */
 static void job_finish(struct sched_job *j)
 {
-    const char *state = j->cancelled ? "cancelled" : j->best_eval >= 0 ? "done" : "failed";
-    const char *why = j->cancelled ? "cancelled"
-                      : j->study   ? "grid_complete"
-                                   : ga_stop_name(ga_done(j->ga));
-    char err[256];
+    const char *state = j->cancelled     ? "cancelled"
+                        : j->fail_reason ? "failed"
+                        : j->best_eval >= 0 ? "done"
+                                            : "failed";
+    const char *why = j->cancelled     ? "cancelled"
+                      : j->fail_reason ? j->fail_cause
+                      : j->study       ? "grid_complete"
+                                       : ga_stop_name(ga_done(j->ga));
+    /* A job where nothing could be meshed says why. */
+    char err[256], why_failed[320];
+    const char *error = NULL;
     json_t *ev;
 
-    if (!j->cancelled && remesh_best(j))
+    if (!j->cancelled && !j->fail_reason && remesh_best(j))
         return; /* finished when the mesh arrives */
-    if (j->best_mesh) {
-        char *buf;
-        size_t len;
-        if (read_file(j->best_mesh, &buf, &len) == 0) {
-            store_job_set_best_mesh(j->s->store, j->id, buf, len, err, sizeof err);
-            free(buf);
-        }
+    if (best_mesh_store(j, err, sizeof err) != 0) {
+        sched_job_pause(j, "cannot store the best mesh", err);
+        return;
     }
-    sched_checkpoint(j);
-    {
-        /* A job where nothing could be meshed says why (a geometry the mesher cannot load
-         * fails every evaluation the same way). */
-        char why_failed[320];
+    if (sched_checkpoint(j) != 0) {
+        sched_job_pause(j, "cannot checkpoint the job", "the store refused the write");
+        return;
+    }
+    if (!strcmp(state, "failed")) {
         snprintf(why_failed, sizeof why_failed, "every evaluation failed%s%s",
                  j->last_failure[0] ? "; the last: " : "", j->last_failure);
-        store_job_set_state(j->s->store, j->id, state, why,
-                            !strcmp(state, "failed") ? why_failed : NULL, err, sizeof err);
+        error = j->fail_reason ? j->fail_reason : why_failed;
+    }
+    if (store_job_set_state(j->s->store, j->id, state, why, error, err, sizeof err) != 0) {
+        sched_job_pause(j, "cannot record the job's end", err);
+        return;
     }
     j->finished = 1;
     ev = json_pack("{s:I, s:s, s:s, s:o, s:o}", "job", (json_int_t)j->id, "state", state,
@@ -772,6 +892,8 @@ static void job_finish(struct sched_job *j)
                    isfinite(j->best_score) ? json_real(j->best_score) : json_null(),
                    "default_score",
                    isfinite(j->default_score) ? json_real(j->default_score) : json_null());
+    if (ev && error)
+        json_object_set_new(ev, "error", json_string(error));
     sched_emit(j, "job.done", ev);
     sched_watch_free_all(j);
 }

@@ -18,12 +18,16 @@ enum slot_state {
     SLOT_WAITING,  /* not in the store: waits for a worker */
     SLOT_INFLIGHT, /* sent to the pool */
     SLOT_DONE,     /* told (or a GA clone that needs no tell) */
+    SLOT_BACKOFF,  /* failed for a reason outside its parameters: waits until due_ms, then is
+                      SLOT_WAITING again (sched_fault.c) */
 };
 
 struct slot {
     double *values; /* the GA's decoded values, copied: the GA reuses its array */
     enum slot_state state;
-    unsigned retries;
+    unsigned retries;  /* environmental failures so far (eval_cause.h): bounded, backed off */
+    uint64_t due_ms;   /* SLOT_BACKOFF: when it may be dispatched again */
+    int replace;       /* the store holds an accident under this key: the result replaces it */
     int seeded;
     json_t *params; /* resolved parameter values (what the worker gets), owned */
     char key[65];
@@ -86,6 +90,17 @@ struct sched_job {
     int64_t *seen;
     size_t nseen;
 
+    /* Faults (sched_fault.c). fail_reason: the job fails with it once nothing of it is in
+     * flight (a geometry that cannot be loaded, or accidents past the retries). paused: a write
+     * to the store or the state directory failed (a full disk): nothing is dispatched or told
+     * until writes work again, which the retry timer tries every pause_retry_ms. */
+    char *fail_reason;
+    const char *fail_cause; /* "geometry" or "environment": the failed job's stop_reason */
+    int paused;
+    char paused_reason[512];
+    uint64_t resume_at;     /* paused: when the next attempt to resume is due */
+    int checkpoint_pending; /* the last checkpoint write failed: written before resuming */
+
     int started, cancelled, finished;
     uint64_t started_ms;
     struct sched_watch *watchers;
@@ -112,6 +127,7 @@ struct sched {
     int pumping, repump, closing;
     size_t inflight;
     sched_close_cb *close_cb;
+    uv_timer_t retry_timer; /* backed-off evaluations and paused jobs (sched_fault.c) */
 };
 
 struct eval_ctx {
@@ -124,8 +140,8 @@ struct eval_ctx {
 #define SLOT_BEST ((size_t)-1)    /* the final re-mesh of a best that came from the cache */
 #define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
 
-/* Shared between the two files. */
-void sched_checkpoint(struct sched_job *j);
+/* Shared between the files. */
+int sched_checkpoint(struct sched_job *j);
 void sched_emit(struct sched_job *j, const char *method, json_t *event);
 void sched_job_free(struct sched_job *j);
 int sched_job_running(const struct sched_job *j);
@@ -136,5 +152,22 @@ void sched_pump(struct sched *s);
 void sched_free(struct sched *s);
 void sched_watch_free_all(struct sched_job *j);
 char *sched_strdup(const char *p);
+
+/* sched_fault.c: what the scheduler does when something other than the parameters fails. */
+int sched_fault_init(struct sched *s);
+/* Stops the retry timer and frees the scheduler from its close callback, then calls
+ * s->close_cb (a libuv handle is freed only there). */
+void sched_fault_close(struct sched *s);
+/* Pauses j: `what` failed with `err` (a failed store write, a full disk). Idempotent. */
+void sched_job_pause(struct sched_job *j, const char *what, const char *err);
+/* Makes j fail with `reason` (copied) once nothing of it is in flight; `cause` is
+ * "geometry" or "environment". The first reason wins. */
+void sched_job_fail(struct sched_job *j, const char *cause, const char *reason);
+/* A geometry that cannot be loaded: j fails at once, the reason naming the user's file. */
+void sched_job_fail_geometry(struct sched_job *j, const char *reason);
+/* An evaluation of slot `sl` failed for a reason outside its parameters: a full disk pauses
+ * j, anything else is retried after a backoff, at most opt.max_retries times, and then j
+ * fails with the reason. */
+void sched_slot_retry(struct sched_job *j, struct slot *sl, const char *reason);
 
 #endif

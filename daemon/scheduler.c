@@ -151,7 +151,7 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
     if (!s->opt.max_per_project)
         s->opt.max_per_project = 16;
     if (!s->opt.max_retries)
-        s->opt.max_retries = 2;
+        s->opt.max_retries = 3;
     s->state_dir = sched_strdup(opt->state_dir);
     s->opt.state_dir = s->state_dir;
     snprintf(dir, sizeof dir, "%s/geometries", s->state_dir);
@@ -164,6 +164,12 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
         free(s->state_dir);
         free(s);
         return SCHED_EINVAL;
+    }
+    if ((rc = sched_fault_init(s)) < 0) {
+        snprintf(err, errlen, "retry timer: %s", uv_strerror(rc));
+        free(s->state_dir);
+        free(s);
+        return SCHED_ENOMEM;
     }
     *out = s;
     return 0;
@@ -199,6 +205,7 @@ void sched_job_free(struct sched_job *j)
     }
     free(j->own);
     free(j->seen);
+    free(j->fail_reason);
     free(j->project);
     free(j->geometry_path);
     sched_watch_free_all(j);
@@ -232,13 +239,9 @@ void sched_close(struct sched *s, sched_close_cb *cb)
     s->close_cb = cb;
     for (j = s->jobs; j; j = j->next)
         if (!j->finished && j->ga)
-            sched_checkpoint(j);
-    if (s->inflight == 0) {
-        sched_close_cb *c = s->close_cb;
-        sched_free(s);
-        if (c)
-            c(NULL);
-    }
+            sched_checkpoint(j); /* a failure is logged; the job resumes from the one before */
+    if (s->inflight == 0)
+        sched_fault_close(s);
 }
 
 /* ---- events ---- */
@@ -305,7 +308,10 @@ int sched_job_running(const struct sched_job *j)
 static json_t *progress_json(const struct sched_job *j)
 {
     struct ga_stats gs;
-    const char *state = j->finished ? "done" : j->started ? "running" : "queued";
+    const char *state = j->finished ? "done"
+                        : j->paused ? "paused"
+                        : j->started ? "running"
+                                     : "queued";
     json_t *o;
     sched_job_stats(j, &gs);
     o = json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
@@ -323,6 +329,8 @@ static json_t *progress_json(const struct sched_job *j)
                      (json_int_t)j->inflight);
     if (o && j->study)
         json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
+    if (o && j->paused)
+        json_object_set_new(o, "paused_reason", json_string(j->paused_reason));
     return o;
 }
 
@@ -595,9 +603,13 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
             store_geometry_get(s->store, hash, &geo, &glen, NULL, jerr, sizeof jerr);
         if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL, geo, glen, &j, jerr,
                       sizeof jerr) != 0) {
+            char serr[256];
             free(geo);
-            store_job_set_state(s->store, id, "failed", NULL, jerr, NULL, 0);
             fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
+            /* Left "running" if even that fails: the next start tries again. */
+            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
+                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
+                        serr);
             continue;
         }
         free(geo);

@@ -35,7 +35,8 @@ struct sched_job; /* private */
 /* Events a watcher receives. `event` is a new object for each call, borrowed by the callback:
  * - "job.progress": {job, seq, generation, params, status, reason?, score, clone, best_score,
  *   meshes, clones, failures, max_iterations}
- * - "job.done": {job, state, stop_reason, best_score, default_score, error?}
+ * - "job.done": {job, state, stop_reason, best_score, default_score, error?}, sent only once
+ *   the job's final state is committed (a job whose last writes fail is paused instead).
  * After "job.done" the watch is over: the scheduler frees it and never calls again. */
 typedef void sched_event_cb(const char *method, json_t *event, void *data);
 struct sched_watch;
@@ -46,7 +47,11 @@ struct sched_options {
     const char *state_dir; /* geometries/ and meshes/ live below it */
     size_t max_queued;     /* jobs queued or running over all projects (0: 64) */
     size_t max_per_project;/* jobs queued or running per project (0: 16) */
-    unsigned max_retries;  /* re-queues of an evaluation whose worker died under it (0: 2) */
+    unsigned max_retries;  /* re-queues of an evaluation that failed for a reason outside its
+                              parameters (no answer, a signal from outside, ...), each after a
+                              backoff; then the job fails with the reason (0: 3) */
+    unsigned retry_base_ms; /* the first backoff, doubled at each retry (0: 1000) */
+    unsigned pause_retry_ms; /* how often a job paused on a failed write tries again (0: 2000) */
 };
 
 /* Creates the scheduler. `pool` and `store` are borrowed and must outlive it. */

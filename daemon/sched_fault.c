@@ -1,0 +1,230 @@
+/* sched_fault.c: the scheduler when something other than the parameters fails (scheduler.h).
+ *
+ * Only facts about the parameters are cached (eval_cause.h). The rest is handled here:
+ * - a geometry that cannot be loaded fails its job at once, the message naming the user's file;
+ * - an accident (no answer, a signal from outside, a shutdown, a fork that failed) is retried
+ *   after a backoff that doubles, a bounded number of times, and then fails the job with it;
+ * - a failed write (a full disk: the store, or a mesh file in the state directory) pauses the
+ *   job: nothing of it is dispatched or told, so nothing the GA saw is missing from the store
+ *   and a restart resumes exactly; every pause_retry_ms the job probes the state directory and
+ *   the database and resumes by itself once both take writes again.
+ * One libuv timer serves both waits. Not here: what is cached (sched_eval.c) and why a result
+ * failed (the worker's business).
+ */
+#include "scheduler.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <inttypes.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "eval_cause.h"
+#include "sched_int.h"
+
+/* What the space probe writes: about a mesh file of a small job. A directory that cannot take
+ * this much has no room for the next mesh either. */
+#define SPACE_PROBE_BYTES (256u << 10)
+
+static unsigned retry_base_ms(const struct sched *s)
+{
+    return s->opt.retry_base_ms ? s->opt.retry_base_ms : 1000;
+}
+
+static unsigned pause_retry_ms(const struct sched *s)
+{
+    return s->opt.pause_retry_ms ? s->opt.pause_retry_ms : 2000;
+}
+
+/* ---- the retry timer ---- */
+
+static void slot_wake(struct slot *sl, uint64_t now, uint64_t *next)
+{
+    if (sl->state != SLOT_BACKOFF)
+        return;
+    if (sl->due_ms <= now)
+        sl->state = SLOT_WAITING;
+    else if (sl->due_ms < *next)
+        *next = sl->due_ms;
+}
+
+/* Moves due slots back to waiting; returns the earliest time anything else is due
+ * (UINT64_MAX: nothing). */
+static uint64_t wake_due(struct sched *s, uint64_t now)
+{
+    struct sched_job *j;
+    uint64_t next = UINT64_MAX;
+    size_t i;
+    for (j = s->jobs; j; j = j->next) {
+        if (j->finished)
+            continue;
+        slot_wake(&j->dflt, now, &next);
+        for (i = 0; i < j->nslots; i++)
+            slot_wake(&j->slots[i], now, &next);
+        if (j->paused && j->resume_at < next)
+            next = j->resume_at;
+    }
+    return next;
+}
+
+static void on_retry_timer(uv_timer_t *t);
+
+static void retry_arm(struct sched *s)
+{
+    uint64_t now = uv_now(s->loop), next;
+    if (s->closing)
+        return;
+    next = wake_due(s, now);
+    if (next == UINT64_MAX)
+        uv_timer_stop(&s->retry_timer);
+    else
+        uv_timer_start(&s->retry_timer, on_retry_timer, next > now ? next - now : 0, 0);
+}
+
+/* Whether the state directory takes a file of SPACE_PROBE_BYTES (written, synced, removed). */
+static int space_probe(const struct sched *s, char *err, size_t errlen)
+{
+    static const char zeros[4096];
+    char path[4200];
+    size_t done = 0;
+    int fd, rc = 0;
+
+    snprintf(path, sizeof path, "%s/meshes/.space-probe", s->state_dir);
+    fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (fd < 0) {
+        snprintf(err, errlen, "%s: %s", path, strerror(errno));
+        return -1;
+    }
+    while (done < SPACE_PROBE_BYTES) {
+        ssize_t k = write(fd, zeros, sizeof zeros);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0) {
+            rc = -1;
+            break;
+        }
+        done += (size_t)k;
+    }
+    if (rc == 0 && fsync(fd) != 0)
+        rc = -1;
+    if (rc != 0)
+        snprintf(err, errlen, "state directory %s: %s", s->state_dir, strerror(errno));
+    close(fd);
+    unlink(path);
+    return rc;
+}
+
+/* A paused job resumes once the state directory and the database both take writes again and
+ * its own pending checkpoint is written. */
+static void job_try_resume(struct sched_job *j)
+{
+    char err[4608]; /* a path of the state directory and strerror */
+    if (space_probe(j->s, err, sizeof err) != 0 ||
+        store_write_probe(j->s->store, j->id, err, sizeof err) != 0 ||
+        (j->checkpoint_pending && sched_checkpoint(j) != 0)) {
+        j->resume_at = uv_now(j->s->loop) + pause_retry_ms(j->s);
+        return;
+    }
+    j->checkpoint_pending = 0;
+    j->paused = 0;
+    fprintf(stderr, "meshtuned: job %" PRId64 ": writes work again; resumed (paused: %s)\n",
+            j->id, j->paused_reason);
+    j->paused_reason[0] = '\0';
+}
+
+static void on_retry_timer(uv_timer_t *t)
+{
+    struct sched *s = (struct sched *)((char *)t - offsetof(struct sched, retry_timer));
+    struct sched_job *j;
+    uint64_t now = uv_now(s->loop);
+    if (s->closing)
+        return;
+    wake_due(s, now);
+    for (j = s->jobs; j; j = j->next)
+        if (j->paused && !j->finished && j->resume_at <= now)
+            job_try_resume(j);
+    sched_pump(s);
+    retry_arm(s);
+}
+
+int sched_fault_init(struct sched *s)
+{
+    return uv_timer_init(s->loop, &s->retry_timer);
+}
+
+static void on_timer_closed(uv_handle_t *h)
+{
+    struct sched *s = (struct sched *)((char *)h - offsetof(struct sched, retry_timer));
+    sched_close_cb *cb = s->close_cb;
+    sched_free(s);
+    if (cb)
+        cb(NULL);
+}
+
+void sched_fault_close(struct sched *s)
+{
+    uv_close((uv_handle_t *)&s->retry_timer, on_timer_closed);
+}
+
+/* ---- pausing and failing jobs ---- */
+
+void sched_job_pause(struct sched_job *j, const char *what, const char *err)
+{
+    if (!j->paused) {
+        j->paused = 1;
+        snprintf(j->paused_reason, sizeof j->paused_reason, "%s: %s", what,
+                 err && *err ? err : "failed");
+        fprintf(stderr, "meshtuned: job %" PRId64 ": paused: %s\n", j->id, j->paused_reason);
+    }
+    j->resume_at = uv_now(j->s->loop) + pause_retry_ms(j->s);
+    retry_arm(j->s);
+}
+
+void sched_job_fail(struct sched_job *j, const char *cause, const char *reason)
+{
+    if (j->fail_reason)
+        return;
+    j->fail_reason = sched_strdup(reason && *reason ? reason : "failed");
+    j->fail_cause = cause;
+    fprintf(stderr, "meshtuned: job %" PRId64 ": fails: %s\n", j->id,
+            j->fail_reason ? j->fail_reason : "out of memory");
+}
+
+void sched_job_fail_geometry(struct sched_job *j, const char *reason)
+{
+    const char *path =
+        json_string_value(json_object_get(json_object_get(j->spec, "geometry"), "path"));
+    char renamed[2048], msg[2200];
+    /* Inline content has no file name the daemon knows: say what it was given. */
+    eval_reason_rename(reason, j->hash, path ? path : "the submitted geometry", renamed,
+                       sizeof renamed);
+    snprintf(msg, sizeof msg, "the geometry cannot be loaded: %s", renamed);
+    sched_job_fail(j, "geometry", msg);
+}
+
+void sched_slot_retry(struct sched_job *j, struct slot *sl, const char *reason)
+{
+    struct sched *s = j->s;
+    char msg[1024];
+    if (eval_reason_disk_full(reason)) {
+        /* Not the evaluation's fault, and not worth a retry until there is room. */
+        sl->state = SLOT_WAITING;
+        sched_job_pause(j, "an evaluation could not write its mesh", reason);
+        return;
+    }
+    if (sl->retries >= s->opt.max_retries) {
+        snprintf(msg, sizeof msg, "an evaluation failed %u times for reasons outside its "
+                 "parameters; the last: %s", sl->retries + 1, reason ? reason : "no answer");
+        sl->state = SLOT_DONE;
+        sched_job_fail(j, "environment", msg);
+        return;
+    }
+    sl->due_ms = uv_now(s->loop) + ((uint64_t)retry_base_ms(s) << sl->retries);
+    sl->retries++;
+    sl->state = SLOT_BACKOFF;
+    fprintf(stderr, "meshtuned: job %" PRId64 ": %s; evaluation retried in %" PRIu64 " ms\n",
+            j->id, reason ? reason : "worker failed", sl->due_ms - uv_now(s->loop));
+    retry_arm(s);
+}
