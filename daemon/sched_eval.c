@@ -863,7 +863,7 @@ static void job_finish(struct sched_job *j)
                       : j->study       ? "grid_complete"
                                        : ga_stop_name(ga_done(j->ga));
     /* A job where nothing could be meshed says why. */
-    char err[256], why_failed[320];
+    char err[256], why_failed[1100], last[1024];
     const char *error = NULL;
     json_t *ev;
 
@@ -878,8 +878,11 @@ static void job_finish(struct sched_job *j)
         return;
     }
     if (!strcmp(state, "failed")) {
+        /* The last reason as the user knows the geometry: an older worker's load error names
+         * the daemon's copy of it. */
+        sched_job_user_text(j, j->last_failure, last, sizeof last);
         snprintf(why_failed, sizeof why_failed, "every evaluation failed%s%s",
-                 j->last_failure[0] ? "; the last: " : "", j->last_failure);
+                 last[0] ? "; the last: " : "", last);
         error = j->fail_reason ? j->fail_reason : why_failed;
     }
     if (store_job_set_state(j->s->store, j->id, state, why, error, err, sizeof err) != 0) {

@@ -192,14 +192,18 @@ void sched_job_fail(struct sched_job *j, const char *cause, const char *reason)
             j->fail_reason ? j->fail_reason : "out of memory");
 }
 
-void sched_job_fail_geometry(struct sched_job *j, const char *reason)
+void sched_job_user_text(const struct sched_job *j, const char *text, char *out, size_t outlen)
 {
     const char *path =
         json_string_value(json_object_get(json_object_get(j->spec, "geometry"), "path"));
-    char renamed[2048], msg[2200];
     /* Inline content has no file name the daemon knows: say what it was given. */
-    eval_reason_rename(reason, j->hash, path ? path : "the submitted geometry", renamed,
-                       sizeof renamed);
+    eval_reason_rename(text, j->hash, path ? path : "the submitted geometry", out, outlen);
+}
+
+void sched_job_fail_geometry(struct sched_job *j, const char *reason)
+{
+    char renamed[2048], msg[2200];
+    sched_job_user_text(j, reason, renamed, sizeof renamed);
     snprintf(msg, sizeof msg, "the geometry cannot be loaded: %s", renamed);
     sched_job_fail(j, "geometry", msg);
 }

@@ -163,6 +163,9 @@ void sched_job_pause(struct sched_job *j, const char *what, const char *err);
 /* Makes j fail with `reason` (copied) once nothing of it is in flight; `cause` is
  * "geometry" or "environment". The first reason wins. */
 void sched_job_fail(struct sched_job *j, const char *cause, const char *reason);
+/* `text` with the daemon's and the workers' copies of j's geometry named as the user named it
+ * (its path, or "the submitted geometry" for inline content), into out. */
+void sched_job_user_text(const struct sched_job *j, const char *text, char *out, size_t outlen);
 /* A geometry that cannot be loaded: j fails at once, the reason naming the user's file. */
 void sched_job_fail_geometry(struct sched_job *j, const char *reason);
 /* An evaluation of slot `sl` failed for a reason outside its parameters: a full disk pauses
