@@ -50,6 +50,12 @@ int eval_reason_disk_full(const char *reason)
            (strstr(reason, "No space left on device") || strstr(reason, "Disk quota exceeded"));
 }
 
+int eval_reason_worker_hang(const char *reason)
+{
+    static const char prefix[] = "timeout after ";
+    return reason && !strncmp(reason, prefix, sizeof prefix - 1) && !strchr(reason, ';');
+}
+
 enum eval_cause eval_cause_of(const json_t *response, const char *reason)
 {
     const json_t *c;

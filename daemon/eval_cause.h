@@ -42,6 +42,12 @@ int eval_reason_environmental(const char *reason);
  * of spending its retries. */
 int eval_reason_disk_full(const char *reason);
 
+/* Whether a pool-level failure (no answer) says the worker itself stopped answering within its
+ * timeout ("timeout after 30 s", daemon/pool_worker.c) with nothing else to blame (a Slurm step
+ * that never started adds its own note after a ";"). The worker runs every evaluation in a
+ * child it times out itself, so what hangs in the worker is the geometry being loaded. */
+int eval_reason_worker_hang(const char *reason);
+
 /* Writes `reason` into out (at most outlen bytes, always terminated) with every path that is
  * the daemon's or a worker's copy of the geometry replaced by `name`: a token containing
  * `hash` (STATE_DIR/geometries/<hash>.geo, a worker's shipped-<hash>.geo) or lying in a

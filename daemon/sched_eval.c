@@ -693,6 +693,15 @@ static void best_result(struct sched_job *j, const struct pool_result *r, struct
     }
 }
 
+/* The reference (the job's first evaluation, meshed alone) got no answer because its worker
+ * stopped answering (eval_reason_worker_hang): the geometry hangs while loading. Retrying
+ * would cost the whole worker timeout every time. */
+static int reference_hang(const struct eval_ctx *ctx, const struct pool_result *r)
+{
+    return ctx->slot == SLOT_DEFAULT && r->status == POOL_FAILED && !r->response &&
+           eval_reason_worker_hang(r->reason);
+}
+
 static void on_result(const struct pool_result *r, void *data)
 {
     struct eval_ctx *ctx = data;
@@ -729,6 +738,8 @@ static void on_result(const struct pool_result *r, void *data)
          * worker could tell (its child may have died of the process group's SIGTERM). */
         if (!ok && (s->closing || j->cancelled))
             cause = EVAL_CAUSE_ENVIRONMENT;
+        else if (!ok && reference_hang(ctx, r))
+            cause = EVAL_CAUSE_GEOMETRY;
         if (sl && cause == EVAL_CAUSE_PARAMETERS) {
             char serr[512];
             if (result_store(j, sl, r, ok ? &st : NULL, reason, &id, serr, sizeof serr) != 0) {
@@ -749,7 +760,13 @@ static void on_result(const struct pool_result *r, void *data)
             sched_job_pause(j, "cannot store an evaluation", err);
         } else if (cause == EVAL_CAUSE_GEOMETRY) {
             sl->state = SLOT_DONE;
-            sched_job_fail_geometry(j, reason);
+            /* The hash stands for the geometry: sched_job_fail_geometry names it as the user
+             * named it. */
+            char hang[800];
+            if (reference_hang(ctx, r))
+                snprintf(hang, sizeof hang, "%s: the worker stopped answering (%s) while "
+                         "loading it for the job's first evaluation", j->hash, reason);
+            sched_job_fail_geometry(j, reference_hang(ctx, r) ? hang : reason);
         } else if (cause == EVAL_CAUSE_ENVIRONMENT) {
             sched_slot_retry(j, sl, reason);
         } else if (ctx->slot == SLOT_DEFAULT) {

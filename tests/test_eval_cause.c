@@ -62,6 +62,14 @@ Test(eval_cause, disk_full_is_told_apart)
     cr_expect(!eval_reason_environmental(NULL));
 }
 
+Test(eval_cause, a_worker_that_stopped_answering_is_told_from_a_slurm_step_that_never_ran)
+{
+    cr_expect(eval_reason_worker_hang("timeout after 30 s"));
+    cr_expect(!eval_reason_worker_hang("timeout after 30 s; srun: Partition in DOWN state"));
+    cr_expect(!eval_reason_worker_hang("worker died: SIGKILL"));
+    cr_expect(!eval_reason_worker_hang(NULL));
+}
+
 #define HASH "5f3c00112233445566778899aabbccddeeff00112233445566778899aabbccdd"
 
 struct rename_case {

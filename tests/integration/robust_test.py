@@ -68,6 +68,9 @@ def fake_mesh(req):
             time.sleep(0.05)
         return {"status": "ok", "stats": fake_stats(x), "params": {"x": x}, "mesh_ms": 1.0,
                 "score_ms": 0.1}
+    if answer == "hang":
+        while True:  # stops answering, as a worker stuck loading a geometry does
+            time.sleep(1)
     if answer == "die":
         os._exit(3)  # no answer at all: the pool sees the worker die under the request
     if isinstance(answer, dict):
@@ -120,8 +123,10 @@ class FakeDaemon(Daemon):
         self.requests = os.path.join(files, "requests.log")
         registry = os.path.join(files, "adapters.json")
         with open(registry, "w") as f:
+            # A short timeout: the pool gives up on a worker that stopped answering after it
+            # plus its grace.
             json.dump({"adapters": [{"name": "fake", "executable": HERE,
-                                     "args": ["--fake-worker"]}]}, f)
+                                     "args": ["--fake-worker"], "timeout_ms": 1000}]}, f)
         self.extra += ["--adapters", registry]
 
     def start(self, timeout=30):
@@ -221,6 +226,19 @@ def case_geometry_failure_fails_the_job_at_once_naming_the_users_file(d):
     assert history(c, sub["geometry"], "fake") == []
     job = c.result("job.get", {"job": sub["job"]})
     assert job["stop_reason"] == "geometry" and job["error"] == err, job
+
+
+def case_geometry_that_hangs_while_loading_fails_the_job_after_one_timeout(d):
+    d.set_plan(["hang"])
+    c = d.client()
+    sub = c.result("job.submit", fake_spec())
+    _, done = c.wait_done(sub["job"], timeout=120)
+    assert done["state"] == "failed", done
+    err = done["error"]
+    assert err.startswith("the geometry cannot be loaded: the submitted geometry: the worker "
+                          "stopped answering (timeout after"), err
+    assert d.requested() == [0.5], d.requested()  # not retried
+    assert history(c, sub["geometry"], "fake") == []
 
 
 def case_gmsh_geo_syntax_error_names_the_users_file(d):
@@ -434,6 +452,7 @@ CASES = [
     case_accident_retried_then_job_fails_and_next_job_meshes_it,
     case_one_accident_is_retried_and_the_job_goes_on,
     case_geometry_failure_fails_the_job_at_once_naming_the_users_file,
+    case_geometry_that_hangs_while_loading_fails_the_job_after_one_timeout,
     case_gmsh_geo_syntax_error_names_the_users_file,
     case_stored_accident_is_not_served_but_replaced,
     case_second_daemon_on_the_same_state_dir_exits_1,
