@@ -97,7 +97,10 @@ json_t *sched_stats(const struct sched *s);
 
 /* Stops dispatching, checkpoints every active job and frees the scheduler once no evaluation
  * is in flight any more (the pool must be closed by the caller, which fails what is queued).
- * Jobs stay "running"/"queued" in the store: the next start resumes them. */
+ * Jobs stay "running"/"queued" in the store: the next start resumes them. `cb` runs from the
+ * loop (never inside this call), after the scheduler's timer is closed and its memory freed;
+ * its argument is NULL. A failure of an evaluation still in flight is not stored: it is the
+ * shutdown's, not the parameters'. */
 void sched_close(struct sched *s, sched_close_cb *cb);
 
 #define SCHED_EINVAL (-1)
