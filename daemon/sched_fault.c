@@ -136,7 +136,7 @@ static void job_try_resume(struct sched_job *j)
 
 static void on_retry_timer(uv_timer_t *t)
 {
-    struct sched *s = (struct sched *)((char *)t - offsetof(struct sched, retry_timer));
+    struct sched *s = t->data;
     struct sched_job *j;
     uint64_t now = uv_now(s->loop);
     if (s->closing)
@@ -151,12 +151,14 @@ static void on_retry_timer(uv_timer_t *t)
 
 int sched_fault_init(struct sched *s)
 {
-    return uv_timer_init(s->loop, &s->retry_timer);
+    int rc = uv_timer_init(s->loop, &s->retry_timer);
+    s->retry_timer.data = s; /* its callbacks' owner */
+    return rc;
 }
 
 static void on_timer_closed(uv_handle_t *h)
 {
-    struct sched *s = (struct sched *)((char *)h - offsetof(struct sched, retry_timer));
+    struct sched *s = h->data;
     sched_close_cb *cb = s->close_cb;
     sched_free(s);
     if (cb)
