@@ -722,6 +722,10 @@ static int m_job_watch(struct methods *m, struct conn *c, const json_t *p, json_
                                    json_object_get(job, "stop_reason"), "best_score",
                                    json_object_get(job, "best_score"), "default_score",
                                    json_object_get(job, "default_score")));
+        /* As the live job.done: a failed job says why. */
+        if (json_is_string(json_object_get(job, "error")))
+            json_object_set(json_object_get(*res, "done"), "error",
+                            json_object_get(job, "error"));
     }
     json_decref(job);
     return 0;

@@ -226,6 +226,9 @@ def case_geometry_failure_fails_the_job_at_once_naming_the_users_file(d):
     assert history(c, sub["geometry"], "fake") == []
     job = c.result("job.get", {"job": sub["job"]})
     assert job["stop_reason"] == "geometry" and job["error"] == err, job
+    # Watching the ended job gives the same job.done, with its error.
+    _, again = d.client().wait_done(sub["job"], timeout=60)
+    assert again["error"] == err, again
 
 
 def case_geometry_that_hangs_while_loading_fails_the_job_after_one_timeout(d):
