@@ -195,12 +195,15 @@ def case_accident_retried_then_job_fails_and_next_job_meshes_it(d):
 
 
 def case_one_accident_is_retried_and_the_job_goes_on(d):
-    d.set_plan(["die", {"cause": "environment", "reason": "worker cannot fork the evaluation"}])
+    """No answer at all, an accident the worker names, and an older worker's answer without a
+    cause whose reason shows a signal from outside: each is retried, none is stored."""
+    d.set_plan(["die", {"cause": "environment", "reason": "worker cannot fork the evaluation"},
+                {"reason": "mesher crashed: SIGKILL"}])
     c = d.client()
     sub = c.result("job.submit", fake_spec())
     _, done = c.wait_done(sub["job"], timeout=120)
     assert done["state"] == "done", done
-    assert d.requested()[:3] == [0.5] * 3, d.requested()
+    assert d.requested()[:4] == [0.5] * 4, d.requested()
     rows = history(c, sub["geometry"], "fake")
     assert all(r["status"] == "ok" for r in rows), rows
 
@@ -415,7 +418,7 @@ def full_disk(d, mnt):
     c = small.client()
     spec = fillet_spec(ga={"preset": "fast", "overrides": {"initial_population": 10,
                                                            "population": 6,
-                                                           "max_iterations": 40}})
+                                                           "max_iterations": 60}})
     sub = c.result("job.submit", spec)
     job = sub["job"]
     poll("two meshes", lambda: c.result("job.get", {"job": job})["progress"].get("meshes", 0)
