@@ -117,16 +117,18 @@ static int space_probe(const struct sched *s, char *err, size_t errlen)
 }
 
 /* A paused job resumes once the state directory and the database both take writes again and
- * its own pending checkpoint is written. */
+ * its own pending writes (its geometry file after a restart, its checkpoint) are done. */
 static void job_try_resume(struct sched_job *j)
 {
     char err[4608]; /* a path of the state directory and strerror */
     if (space_probe(j->s, err, sizeof err) != 0 ||
         store_write_probe(j->s->store, j->id, err, sizeof err) != 0 ||
+        (j->geometry_pending && sched_job_geometry_restore(j, err, sizeof err) != 0) ||
         (j->checkpoint_pending && sched_checkpoint(j) != 0)) {
         j->resume_at = uv_now(j->s->loop) + pause_retry_ms(j->s);
         return;
     }
+    j->geometry_pending = 0;
     j->checkpoint_pending = 0;
     j->paused = 0;
     fprintf(stderr, "meshtuned: job %" PRId64 ": writes work again; resumed (paused: %s)\n",

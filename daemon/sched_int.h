@@ -100,6 +100,7 @@ struct sched_job {
     char paused_reason[512];
     uint64_t resume_at;     /* paused: when the next attempt to resume is due */
     int checkpoint_pending; /* the last checkpoint write failed: written before resuming */
+    int geometry_pending;   /* resumed without room for its geometry file: written first */
 
     int started, cancelled, finished;
     uint64_t started_ms;
@@ -152,6 +153,9 @@ void sched_pump(struct sched *s);
 void sched_free(struct sched *s);
 void sched_watch_free_all(struct sched_job *j);
 char *sched_strdup(const char *p);
+
+/* (Re)writes j's geometry file from the store's copy (scheduler.c). 0 or SCHED_ESTORE. */
+int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen);
 
 /* sched_fault.c: what the scheduler does when something other than the parameters fails. */
 int sched_fault_init(struct sched *s);

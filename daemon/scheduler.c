@@ -394,13 +394,35 @@ static int job_geometry_file(struct sched_job *j, const void *data, size_t len, 
     /* Written aside and renamed: a worker never sees half a file. */
     snprintf(tmp, sizeof tmp, "%s.tmp%d", path, (int)getpid());
     f = fopen(tmp, "wb");
-    if (!f || fwrite(data, 1, len, f) != len || fclose(f) != 0 || rename(tmp, path) != 0) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        if (f)
-            unlink(tmp);
+    if (f) {
+        int e = fwrite(data, 1, len, f) != len ? (errno ? errno : EIO) : 0;
+        /* fclose also when the write failed: its flush is where a full disk often shows. */
+        if (fclose(f) != 0 && !e)
+            e = errno;
+        if (!e && rename(tmp, path) != 0)
+            e = errno;
+        if (!e)
+            return 0;
+        unlink(tmp);
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(e));
         return SCHED_ESTORE;
     }
-    return 0;
+    snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+    return SCHED_ESTORE;
+}
+
+int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen)
+{
+    char *geo = NULL;
+    size_t len = 0;
+    int rc;
+    if (store_geometry_get(j->s->store, j->hash, &geo, &len, NULL, err, errlen) != 0)
+        return SCHED_ESTORE;
+    free(j->geometry_path);
+    j->geometry_path = NULL;
+    rc = job_geometry_file(j, geo, len, err, errlen);
+    free(geo);
+    return rc;
 }
 
 /* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it;
@@ -458,8 +480,15 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
         rc = SCHED_EINVAL;
         goto fail;
     }
-    if ((rc = job_geometry_file(j, geometry, len, err, errlen)) < 0)
-        goto fail;
+    if ((rc = job_geometry_file(j, geometry, len, err, errlen)) < 0) {
+        /* Resuming with the bytes at hand (from the store) but no room for the workers' copy
+         * (a full disk): an accident, not a reason to fail the job for good. It resumes
+         * paused (sched_resume) and writes the file once there is room. A new job is refused
+         * instead: its submitter hears why at once. */
+        if (!(id > 0 && geometry && j->geometry_path))
+            goto fail;
+        j->geometry_pending = 1;
+    }
 
     if (studyspec_points(spec, &snx, &sny)) {
         /* A study: the grid is its whole candidate list; a checkpoint holds nothing it needs
@@ -642,6 +671,8 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
         job_link(s, j);
         fprintf(stderr, "meshtuned: job %" PRId64 " resumed (%s)\n", id,
                 json_is_object(cp) ? "from its last checkpoint" : "from the start");
+        if (j->geometry_pending)
+            sched_job_pause(j, "cannot write the job's geometry file", jerr);
     }
     json_decref(jobs);
     (void)err;

@@ -32,16 +32,18 @@ ENV.setdefault("ASAN_OPTIONS", "detect_leaks=0:handle_segv=0")
 class Daemon:
     """A meshtuned process on 127.0.0.1:<free port> with its own state directory."""
 
-    def __init__(self, state=None, extra=(), listen="127.0.0.1:0"):
+    def __init__(self, state=None, extra=(), listen="127.0.0.1:0", port_file=None):
         self.state = state or tempfile.mkdtemp(prefix="meshtuned-test-")
         self.extra = list(extra)
         self.listen = listen
         self.proc = None
         self.port = None
         self.log = os.path.join(self.state, "daemon.log")
+        # Outside the state directory when that may be full (robust_test's full disk).
+        self.port_file = port_file or os.path.join(self.state, "port")
 
     def start(self, timeout=30):
-        port_file = os.path.join(self.state, "port")
+        port_file = self.port_file
         if os.path.exists(port_file):
             os.unlink(port_file)
         args = [MESHTUNED, "--state-dir", self.state, "--listen", self.listen,

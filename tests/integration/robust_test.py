@@ -116,8 +116,8 @@ def fake_worker():
 class FakeDaemon(Daemon):
     """A daemon whose registry adds the fake worker as adapter "fake", with a plan and a log."""
 
-    def __init__(self, state=None, extra=(), files=None):
-        super().__init__(state=state, extra=extra)
+    def __init__(self, state=None, extra=(), files=None, port_file=None):
+        super().__init__(state=state, extra=extra, port_file=port_file)
         files = files or self.state  # the plan, the request log and the registry
         self.plan = os.path.join(files, "plan.json")
         self.requests = os.path.join(files, "requests.log")
@@ -409,6 +409,54 @@ def store_full(d, mnt):
     db.close()
 
 
+def case_restart_on_a_full_disk_resumes_the_job_paused_then_finishes(d):
+    """A restart finds no room to write a job's geometry file for its workers: the job is not
+    failed for good but resumes paused, and finishes once there is room."""
+    d.stop()
+    mnt = os.path.join(d.state, "small")
+    ok, why = mount_tmpfs(mnt, "8m")
+    if not ok:
+        print("     skipped: cannot mount a tmpfs (%s)" % why, flush=True)
+        return
+    release = os.path.join(d.state, "release")
+    try:
+        restart_full(d, mnt, release)
+    finally:
+        open(release, "w").close()  # the held worker of the killed daemon may go
+        d.stop(signal.SIGKILL)
+        subprocess.run(["umount", "-l", mnt])
+
+
+def restart_full(d, mnt, release):
+    state = os.path.join(mnt, "state")
+    small = FakeDaemon(state=state, files=d.state, port_file=os.path.join(d.state, "port2"))
+    small.log = d.log
+    small.set_plan(["ok", {"hold": release}])
+    small.start()
+    d.proc = small.proc
+    c = small.client()
+    sub = c.result("job.submit", fake_spec())
+    job = sub["job"]
+    poll("a candidate in flight", lambda: len(small.requested()) >= 2, 60)
+    c.close()
+    small.stop(signal.SIGKILL)
+    geometry = os.path.join(state, "geometries", sub["geometry"] + ".geo")
+    os.unlink(geometry)
+    fill(os.path.join(mnt, "filler"))
+    small.start()
+    d.proc = small.proc
+    c = small.client()
+    job_get = c.result("job.get", {"job": job})
+    assert job_get["state"] == "paused", job_get
+    assert "geometry file" in job_get["paused_reason"] and \
+        "No space left on device" in job_get["paused_reason"], job_get
+    os.unlink(os.path.join(mnt, "filler"))
+    _, done = c.wait_done(job, timeout=120)
+    assert done["state"] == "done", done
+    assert os.path.exists(geometry)
+    c.close()
+
+
 def full_disk(d, mnt):
     state = os.path.join(mnt, "state")
     small = Daemon(state=state)
@@ -464,6 +512,7 @@ CASES = [
     case_second_daemon_on_the_same_state_dir_exits_1,
     case_full_disk_pauses_jobs_loses_nothing_and_resumes,
     case_failed_store_write_pauses_the_job_until_there_is_room,
+    case_restart_on_a_full_disk_resumes_the_job_paused_then_finishes,
 ]
 
 
