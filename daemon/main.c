@@ -155,11 +155,18 @@ static int start_serving(struct daemon *d)
         char tmp[4200];
         FILE *f;
         snprintf(tmp, sizeof tmp, "%s.tmp", d->cfg.port_file);
+        int bad;
         f = fopen(tmp, "w");
+        bad = !f;
         if (f) {
-            fprintf(f, "%d\n", server_port(d->server));
-            fclose(f);
-            rename(tmp, d->cfg.port_file);
+            bad = fprintf(f, "%d\n", server_port(d->server)) < 0;
+            bad |= fclose(f) != 0;
+        }
+        /* A reader waiting for it would wait forever: say so (the daemon still serves). */
+        if (bad || rename(tmp, d->cfg.port_file) != 0) {
+            fprintf(stderr, "meshtuned: cannot write the port file %s: %s\n", d->cfg.port_file,
+                    strerror(errno));
+            unlink(tmp);
         }
     }
     fprintf(stderr, "meshtuned: listening on %s%s (port %d), database %s\n", d->cfg.listen[0],
