@@ -7,7 +7,8 @@ The real daemon and, where a mesher is asked for, real gmsh workers (daemon_test
 Where the test needs a worker to answer with a given failure cause on cue, this file is also
 that worker: `robust_test.py --fake-worker` speaks the worker protocol (adapters/PROTOCOL.md)
 over a one-variable space and answers each mesh request from a plan file, in order.
-Prints one line per case and "robust: N passed, M failed". Usage: robust_test.py [CASE...]
+Prints one line per case and "robust: N passed, M failed, K skipped".
+Usage: robust_test.py [CASE...]
 """
 import json
 import os
@@ -20,8 +21,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import daemon_test  # noqa: E402
-from daemon_test import (Daemon, ENV, FILLET, MESHTUNED, SMALL, VARIABLES,  # noqa: E402
-                         fillet_spec, run_cases)
+from daemon_test import (Daemon, ENV, MESHTUNED, SMALL, Skip, fillet_spec,  # noqa: E402
+                         run_cases)
 
 HERE = os.path.abspath(__file__)
 
@@ -247,9 +248,9 @@ def case_geometry_that_hangs_while_loading_fails_the_job_after_one_timeout(d):
     assert history(c, sub["geometry"], "fake") == []
 
 
-def case_gmsh_geo_syntax_error_names_the_users_file(d):
-    """The real Gmsh worker on a .geo with a syntax error: the job fails, and its message
-    names the user's file, not the daemon's or the worker's copy."""
+def gmsh_broken_geo_job(d):
+    """Runs a gmsh job on a .geo with a syntax error, submitted by path; returns (path, the
+    submit answer, job.done, job.get)."""
     d.stop()
     geodir = tempfile.mkdtemp(prefix="meshtune-geo-", dir=d.state)
     user_file = os.path.join(geodir, "broken.geo")
@@ -258,21 +259,32 @@ def case_gmsh_geo_syntax_error_names_the_users_file(d):
     d.extra += ["--geometry-dir", geodir]
     d.start()
     c = d.client()
-    t0 = time.time()
     sub = c.result("job.submit", fillet_spec(geometry={"format": "geo", "path": user_file},
                                              ga={"preset": "fast", "overrides": SMALL}))
     _, done = c.wait_done(sub["job"], timeout=300)
+    return user_file, sub, done, c.result("job.get", {"job": sub["job"]})
+
+
+def case_gmsh_geo_syntax_error_names_the_users_file(d):
+    """The real Gmsh worker on a .geo with a syntax error: the job fails, and its message
+    names the user's file, not the daemon's or the worker's copy."""
+    user_file, _, done, _ = gmsh_broken_geo_job(d)
     assert done["state"] == "failed", done
     err = done["error"]
     assert user_file in err, err
     assert "geometries/" not in err and "meshtune-worker" not in err, err
-    job = c.result("job.get", {"job": sub["job"]})
-    if job["stop_reason"] == "geometry":
-        assert job["progress"]["meshes"] <= 1, job
-        assert history(c, sub["geometry"], "gmsh") == []
-    else:
-        print("     skipped: quick failure at the reference (this gmsh worker reports no "
-              "failure cause yet; the job ran %.1f s)" % (time.time() - t0), flush=True)
+
+
+def case_gmsh_geo_syntax_error_fails_at_the_reference(d):
+    """... and it fails at its first evaluation, storing nothing, once the worker reports the
+    geometry as the cause (adapters/PROTOCOL.md)."""
+    _, sub, done, job = gmsh_broken_geo_job(d)
+    assert done["state"] == "failed", done
+    if job["stop_reason"] != "geometry":
+        raise Skip("this gmsh worker reports no failure cause yet (stop_reason %s)" %
+                   job["stop_reason"])
+    assert job["progress"]["meshes"] <= 1, job
+    assert history(d.client(), sub["geometry"], "gmsh") == []
 
 
 def case_stored_accident_is_not_served_but_replaced(d):
@@ -351,8 +363,7 @@ def case_full_disk_pauses_jobs_loses_nothing_and_resumes(d):
     mnt = os.path.join(d.state, "small")
     ok, why = mount_tmpfs(mnt, "24m")
     if not ok:
-        print("     skipped: cannot mount a tmpfs (%s)" % why, flush=True)
-        return
+        raise Skip("cannot mount a tmpfs (%s)" % why)
     try:
         full_disk(d, mnt)
     finally:
@@ -367,8 +378,7 @@ def case_failed_store_write_pauses_the_job_until_there_is_room(d):
     mnt = os.path.join(d.state, "small")
     ok, why = mount_tmpfs(mnt, "8m")
     if not ok:
-        print("     skipped: cannot mount a tmpfs (%s)" % why, flush=True)
-        return
+        raise Skip("cannot mount a tmpfs (%s)" % why)
     try:
         store_full(d, mnt)
     finally:
@@ -416,8 +426,7 @@ def case_restart_on_a_full_disk_resumes_the_job_paused_then_finishes(d):
     mnt = os.path.join(d.state, "small")
     ok, why = mount_tmpfs(mnt, "8m")
     if not ok:
-        print("     skipped: cannot mount a tmpfs (%s)" % why, flush=True)
-        return
+        raise Skip("cannot mount a tmpfs (%s)" % why)
     release = os.path.join(d.state, "release")
     try:
         restart_full(d, mnt, release)
@@ -508,6 +517,7 @@ CASES = [
     case_geometry_failure_fails_the_job_at_once_naming_the_users_file,
     case_geometry_that_hangs_while_loading_fails_the_job_after_one_timeout,
     case_gmsh_geo_syntax_error_names_the_users_file,
+    case_gmsh_geo_syntax_error_fails_at_the_reference,
     case_stored_accident_is_not_served_but_replaced,
     case_second_daemon_on_the_same_state_dir_exits_1,
     case_full_disk_pauses_jobs_loses_nothing_and_resumes,
