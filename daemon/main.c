@@ -24,6 +24,7 @@
 #include "pool.h"
 #include "scheduler.h"
 #include "server.h"
+#include "state_lock.h"
 #include "store.h"
 
 struct daemon {
@@ -154,11 +155,18 @@ static int start_serving(struct daemon *d)
         char tmp[4200];
         FILE *f;
         snprintf(tmp, sizeof tmp, "%s.tmp", d->cfg.port_file);
+        int bad;
         f = fopen(tmp, "w");
+        bad = !f;
         if (f) {
-            fprintf(f, "%d\n", server_port(d->server));
-            fclose(f);
-            rename(tmp, d->cfg.port_file);
+            bad = fprintf(f, "%d\n", server_port(d->server)) < 0;
+            bad |= fclose(f) != 0;
+        }
+        /* A reader waiting for it would wait forever: say so (the daemon still serves). */
+        if (bad || rename(tmp, d->cfg.port_file) != 0) {
+            fprintf(stderr, "meshtuned: cannot write the port file %s: %s\n", d->cfg.port_file,
+                    strerror(errno));
+            unlink(tmp);
         }
     }
     fprintf(stderr, "meshtuned: listening on %s%s (port %d), database %s\n", d->cfg.listen[0],
@@ -193,7 +201,7 @@ int main(int argc, char **argv)
     char err[2048];
     struct sched_options so;
     size_t i;
-    int rc;
+    int rc, lock_fd;
 
     memset(&d, 0, sizeof(d));
     the_daemon = &d;
@@ -209,6 +217,12 @@ int main(int argc, char **argv)
                              sizeof err) != 0) {
         fprintf(stderr, "meshtuned: %s\n", err);
         return 2;
+    }
+    /* Before the store: a second daemon on this directory must not touch the database, resume
+     * its jobs or write its meshes. The descriptor stays open (and locked) until exit. */
+    if (state_lock_take(d.cfg.state_dir, &lock_fd, err, sizeof err) != 0) {
+        fprintf(stderr, "meshtuned: %s\n", err);
+        return 1;
     }
     if (store_open(d.cfg.database, &d.store, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: %s\n", err);
@@ -256,6 +270,7 @@ int main(int argc, char **argv)
     adapters_config_free(&d.adapters);
     daemon_config_free(&d.cfg);
     uv_loop_close(d.loop);
+    close(lock_fd);
     fprintf(stderr, "meshtuned: stopped\n");
     return d.exit_code;
 }

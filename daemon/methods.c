@@ -418,6 +418,9 @@ static json_t *job_summary(struct methods *m, int64_t id, const json_t *job, int
         if (live) {
             json_object_set(o, "state", json_object_get(live, "state"));
             json_object_set(o, "best_score", json_object_get(live, "best_score"));
+            /* A paused job (a failed write, e.g. a full disk) says why at the top. */
+            if (json_object_get(live, "paused_reason"))
+                json_object_set(o, "paused_reason", json_object_get(live, "paused_reason"));
             json_decref(live);
         }
     }
@@ -732,6 +735,10 @@ static int m_job_watch(struct methods *m, struct conn *c, const json_t *p, json_
                                    json_object_get(job, "stop_reason"), "best_score",
                                    json_object_get(job, "best_score"), "default_score",
                                    json_object_get(job, "default_score")));
+        /* As the live job.done: a failed job says why. */
+        if (json_is_string(json_object_get(job, "error")))
+            json_object_set(json_object_get(*res, "done"), "error",
+                            json_object_get(job, "error"));
     }
     json_decref(job);
     return 0;

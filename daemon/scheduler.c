@@ -151,7 +151,7 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
     if (!s->opt.max_per_project)
         s->opt.max_per_project = 16;
     if (!s->opt.max_retries)
-        s->opt.max_retries = 2;
+        s->opt.max_retries = 3;
     s->state_dir = sched_strdup(opt->state_dir);
     s->opt.state_dir = s->state_dir;
     snprintf(dir, sizeof dir, "%s/geometries", s->state_dir);
@@ -164,6 +164,12 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
         free(s->state_dir);
         free(s);
         return SCHED_EINVAL;
+    }
+    if ((rc = sched_fault_init(s)) < 0) {
+        snprintf(err, errlen, "retry timer: %s", uv_strerror(rc));
+        free(s->state_dir);
+        free(s);
+        return SCHED_ENOMEM;
     }
     *out = s;
     return 0;
@@ -199,6 +205,7 @@ void sched_job_free(struct sched_job *j)
     }
     free(j->own);
     free(j->seen);
+    free(j->fail_reason);
     free(j->project);
     free(j->geometry_path);
     sched_watch_free_all(j);
@@ -232,13 +239,9 @@ void sched_close(struct sched *s, sched_close_cb *cb)
     s->close_cb = cb;
     for (j = s->jobs; j; j = j->next)
         if (!j->finished && j->ga)
-            sched_checkpoint(j);
-    if (s->inflight == 0) {
-        sched_close_cb *c = s->close_cb;
-        sched_free(s);
-        if (c)
-            c(NULL);
-    }
+            sched_checkpoint(j); /* a failure is logged; the job resumes from the one before */
+    if (s->inflight == 0)
+        sched_fault_close(s);
 }
 
 /* ---- events ---- */
@@ -308,7 +311,10 @@ int sched_job_running(const struct sched_job *j)
 static json_t *progress_json(const struct sched_job *j)
 {
     struct ga_stats gs;
-    const char *state = j->finished ? "done" : j->started ? "running" : "queued";
+    const char *state = j->finished ? "done"
+                        : j->paused ? "paused"
+                        : j->started ? "running"
+                                     : "queued";
     json_t *o;
     sched_job_stats(j, &gs);
     o = json_pack("{s:I, s:s, s:s, s:i, s:I, s:I, s:I, s:I, s:I, s:I, s:o, s:o, s:f, s:I}",
@@ -328,6 +334,8 @@ static json_t *progress_json(const struct sched_job *j)
         json_object_set_new(o, "study_points", json_integer((json_int_t)j->study->n));
     if (o)
         json_object_set_new(o, "observed", json_integer((json_int_t)j->observed));
+    if (o && j->paused)
+        json_object_set_new(o, "paused_reason", json_string(j->paused_reason));
     return o;
 }
 
@@ -391,13 +399,35 @@ static int job_geometry_file(struct sched_job *j, const void *data, size_t len, 
     /* Written aside and renamed: a worker never sees half a file. */
     snprintf(tmp, sizeof tmp, "%s.tmp%d", path, (int)getpid());
     f = fopen(tmp, "wb");
-    if (!f || fwrite(data, 1, len, f) != len || fclose(f) != 0 || rename(tmp, path) != 0) {
-        snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        if (f)
-            unlink(tmp);
+    if (f) {
+        int e = fwrite(data, 1, len, f) != len ? (errno ? errno : EIO) : 0;
+        /* fclose also when the write failed: its flush is where a full disk often shows. */
+        if (fclose(f) != 0 && !e)
+            e = errno;
+        if (!e && rename(tmp, path) != 0)
+            e = errno;
+        if (!e)
+            return 0;
+        unlink(tmp);
+        snprintf(err, errlen, "cannot write %s: %s", path, strerror(e));
         return SCHED_ESTORE;
     }
-    return 0;
+    snprintf(err, errlen, "cannot write %s: %s", path, strerror(errno));
+    return SCHED_ESTORE;
+}
+
+int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen)
+{
+    char *geo = NULL;
+    size_t len = 0;
+    int rc;
+    if (store_geometry_get(j->s->store, j->hash, &geo, &len, NULL, err, errlen) != 0)
+        return SCHED_ESTORE;
+    free(j->geometry_path);
+    j->geometry_path = NULL;
+    rc = job_geometry_file(j, geo, len, err, errlen);
+    free(geo);
+    return rc;
 }
 
 /* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it;
@@ -455,8 +485,15 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
         rc = SCHED_EINVAL;
         goto fail;
     }
-    if ((rc = job_geometry_file(j, geometry, len, err, errlen)) < 0)
-        goto fail;
+    if ((rc = job_geometry_file(j, geometry, len, err, errlen)) < 0) {
+        /* Resuming with the bytes at hand (from the store) but no room for the workers' copy
+         * (a full disk): an accident, not a reason to fail the job for good. It resumes
+         * paused (sched_resume) and writes the file once there is room. A new job is refused
+         * instead: its submitter hears why at once. */
+        if (!(id > 0 && geometry && j->geometry_path))
+            goto fail;
+        j->geometry_pending = 1;
+    }
 
     if (studyspec_points(spec, &snx, &sny)) {
         /* A study: the grid is its whole candidate list; a checkpoint holds nothing it needs
@@ -617,9 +654,13 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
             store_geometry_get(s->store, hash, &geo, &glen, NULL, jerr, sizeof jerr);
         if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL, geo, glen, &j, jerr,
                       sizeof jerr) != 0) {
+            char serr[256];
             free(geo);
-            store_job_set_state(s->store, id, "failed", NULL, jerr, NULL, 0);
             fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
+            /* Left "running" if even that fails: the next start tries again. */
+            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
+                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
+                        serr);
             continue;
         }
         free(geo);
@@ -657,6 +698,8 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
         job_link(s, j);
         fprintf(stderr, "meshtuned: job %" PRId64 " resumed (%s)\n", id,
                 json_is_object(cp) ? "from its last checkpoint" : "from the start");
+        if (j->geometry_pending)
+            sched_job_pause(j, "cannot write the job's geometry file", jerr);
     }
     json_decref(jobs);
     (void)err;
