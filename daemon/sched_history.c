@@ -15,6 +15,7 @@
 #include "../ga/ga.h"
 #include "../mesh/metric.h"
 #include "../proto/jobspec.h"
+#include "eval_cause.h"
 #include "sched_int.h"
 
 /* Bounds on what a job learns from (README, "History that teaches"): the newest HISTORY_SCAN
@@ -58,6 +59,10 @@ static int history_row(const struct store_eval *e, void *data)
     /* Statistics of an older version lack terms the metric now scores (mesh/metric.h): they
      * would teach the model that unresolved meshes are good. */
     if (e->status == STORE_EVAL_OK && e->stats.version < METRIC_STATS_VERSION)
+        return 0;
+    /* Nor does a stored failure whose reason shows an accident (eval_cause.h): it says nothing
+     * about the parameters, and the job meshes them again when it meets them. */
+    if (e->status == STORE_EVAL_FAILED && eval_reason_environmental(e->reason))
         return 0;
     if (e->status == STORE_EVAL_OK) {
         metric_score(&e->stats, &j->metric, &sc);

@@ -297,7 +297,7 @@ def case_stored_accident_is_not_served_but_replaced(d):
     d.stop()
     db = sqlite3.connect(os.path.join(d.state, "meshtuned.db"))
     ref = db.execute("SELECT default_eval FROM jobs WHERE id = ?", (sub["job"],)).fetchone()[0]
-    nrows = db.execute("SELECT count(*) FROM evaluations").fetchone()[0]
+    nrows, maxid = db.execute("SELECT count(*), max(id) FROM evaluations").fetchone()
     db.execute("UPDATE evaluations SET status = 'failed', stats = NULL, reason = ? WHERE id = ?",
                ("cannot write the mesh: x.msh: write failed: No space left on device", ref))
     db.commit()
@@ -314,7 +314,10 @@ def case_stored_accident_is_not_served_but_replaced(d):
     status, reason = db.execute("SELECT status, reason FROM evaluations WHERE id = ?",
                                 (ref,)).fetchone()
     assert (status, reason) == ("ok", None), (status, reason)
-    assert db.execute("SELECT count(*) FROM evaluations").fetchone()[0] == nrows
+    # Replaced in place: every row the first job left is still there under its id (the second
+    # job, which learnt from the first one's evaluations, may add rows of its own).
+    assert db.execute("SELECT count(*) FROM evaluations WHERE id <= ?",
+                      (maxid,)).fetchone()[0] == nrows
     assert db.execute("SELECT default_eval FROM jobs WHERE id = ?",
                       (sub2["job"],)).fetchone()[0] == ref
     db.close()
