@@ -21,6 +21,7 @@ LDFLAGS_ALL  = $(SAN) -Wl,--as-needed $(LDFLAGS)
 LIBS_JSON    = $(shell pkg-config --libs jansson)
 LIBS_UV      = $(shell pkg-config --libs libuv)
 LIBS_SQLITE  = $(shell pkg-config --libs sqlite3)
+LIBS_SECCOMP = $(shell pkg-config --libs libseccomp)
 LIBS_GMSH    = -lgmsh
 NGLIB_DIR    = /usr/lib/x86_64-linux-gnu/netgen
 LIBS_NGLIB   = -L$(NGLIB_DIR) -Wl,-rpath,$(NGLIB_DIR) -lnglib -linterface -lgeom2d -lmesh -lngcore
@@ -70,7 +71,7 @@ CLIENT_OBJ := $(CLIENT_SRC:%.c=$(BUILD)/%.o)
 CLIENT_BIN := $(BUILD)/meshtune
 
 LIBS_PROJECT = $(LIBDAEMON) $(LIBPROTO) $(LIBADAPTERS) $(LIBGA) $(LIBMESH)
-LIBS_SYSTEM  = $(LIBS_UV) $(LIBS_SQLITE) $(LIBS_JSON) -lm
+LIBS_SYSTEM  = $(LIBS_UV) $(LIBS_SQLITE) $(LIBS_JSON) $(LIBS_SECCOMP) -lm
 
 TEST_SRC  := $(wildcard tests/test_*.c)
 TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
@@ -120,14 +121,14 @@ $(BUILD)/meshtuned: $(BUILD)/daemon/main.o $(LIBS_PROJECT)
 	$(CC) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) $(LIBS_SYSTEM)
 
 $(BUILD)/meshtune-worker-gmsh: $(BUILD)/adapters/gmsh.o $(WORKER_OBJ) $(LIBMESH)
-	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_GMSH) $(LIBS_JSON) -lm
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_GMSH) $(LIBS_JSON) $(LIBS_SECCOMP) -lm
 
 $(BUILD)/meshtune-worker-netgen: $(BUILD)/adapters/netgen.o $(BUILD)/adapters/nglib_shim.o \
                                  $(WORKER_OBJ) $(LIBMESH)
-	$(CXX) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_NGLIB) $(LIBS_JSON) -lm
+	$(CXX) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_NGLIB) $(LIBS_JSON) $(LIBS_SECCOMP) -lm
 
 $(BUILD)/meshtune-worker-exec: $(BUILD)/adapters/exec.o $(WORKER_OBJ) $(LIBMESH)
-	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_JSON) -lm
+	$(CC) $(LDFLAGS_ALL) -o $@ $^ $(LIBS_JSON) $(LIBS_SECCOMP) -lm
 
 $(BUILD)/tests/%: tests/%.c $(LIBS_PROJECT)
 	@mkdir -p $(dir $@)
