@@ -5,11 +5,14 @@
  * adapter only turns (geometry, parameter values) into a struct mesh; it never scores and never
  * writes to stdout (stdout is the protocol channel; logs go to stderr).
  *
- * Process model (adapters/PROTOCOL.md, "Determinism"): load() runs in the worker process and
- * its result is kept while the geometry is reused; mesh() runs in a child forked for that one
- * evaluation, under the memory limit and the timeout, and the child exits afterwards. So mesh()
- * may change global state freely (options, a generated mesh) and never needs to undo it, and a
- * crash inside mesh() costs only that evaluation.
+ * Process model (adapters/PROTOCOL.md, "Process model and determinism"): init() runs in the
+ * worker; load() runs in the geometry's own process, sandboxed (adapters/sandbox.h: no programs,
+ * writes only below $TMPDIR, which is that process's folder) and under the memory limit, and
+ * its result lives as long as that process; mesh() runs in a child forked from it for that one
+ * evaluation, under the memory limit and the timeout, and the child exits afterwards. So load()
+ * and mesh() may change global state freely (options, a generated mesh) and never need to undo
+ * it, a crash inside them costs only that geometry or that evaluation, and unload() is only
+ * for callers that load in-process (the benchmark).
  */
 #ifndef ADAPTERS_ADAPTER_H
 #define ADAPTERS_ADAPTER_H
@@ -64,6 +67,10 @@ struct adapter_ops {
      * array in job.submit's variable form (proto/PROTOCOL.md), e.g. narrower ranges that are
      * worth searching and sizes relative to the target size. Describe passes it on. */
     const char *recommended;
+    /* Optional (NULL for adapters that run no program): the one program an evaluation may
+     * start, as its path and (in *fd) a descriptor opened at init, which the sandbox lets
+     * through execveat(fd, "", ..., AT_EMPTY_PATH) and Landlock's execute right (exec.c). */
+    const char *(*program)(int *fd);
 };
 
 extern const struct adapter_ops adapter_ops;

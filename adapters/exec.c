@@ -17,6 +17,7 @@
 #include "../mesh/msh.h"
 #include "adapter.h"
 #include "geo_check.h"
+#include "sandbox.h"
 #include "space.h"
 
 #define EXEC_MAX_ARGS 256
@@ -31,7 +32,48 @@ static struct {
     size_t nexts;
     int geo_check;
     struct space space;
-} exec_cfg;
+    char program[4096]; /* argv[0] resolved against PATH at init */
+    int program_fd;     /* O_PATH descriptor of it: the one program the sandbox lets run */
+} exec_cfg = {.program_fd = -1};
+
+/* Finds `name` as execvp would (a name with a slash is taken as it is) and opens it, so that the
+ * evaluation runs exactly the file found at start-up, through its descriptor. */
+static int program_open(const char *name, char *err, size_t errlen)
+{
+    const char *path = getenv("PATH");
+    if (strchr(name, '/')) {
+        snprintf(exec_cfg.program, sizeof exec_cfg.program, "%s", name);
+    } else {
+        exec_cfg.program[0] = '\0';
+        for (const char *p = path && *path ? path : "/usr/local/bin:/usr/bin:/bin"; *p;) {
+            const char *colon = strchr(p, ':');
+            size_t n = colon ? (size_t)(colon - p) : strlen(p);
+            char cand[4096];
+            snprintf(cand, sizeof cand, "%.*s/%s", (int)n, n ? p : ".", name);
+            if (access(cand, X_OK) == 0) {
+                snprintf(exec_cfg.program, sizeof exec_cfg.program, "%s", cand);
+                break;
+            }
+            p += n + (colon ? 1 : 0);
+        }
+    }
+    if (!exec_cfg.program[0] || access(exec_cfg.program, X_OK) != 0) {
+        snprintf(err, errlen, "mesher program %s: not found or not executable", name);
+        return -1;
+    }
+    exec_cfg.program_fd = open(exec_cfg.program, O_PATH | O_CLOEXEC);
+    if (exec_cfg.program_fd < 0) {
+        snprintf(err, errlen, "mesher program %s: %s", exec_cfg.program, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+static const char *exec_program(int *fd)
+{
+    *fd = exec_cfg.program_fd;
+    return exec_cfg.program;
+}
 
 static char **strings_from(json_t *a, size_t *n)
 {
@@ -107,6 +149,8 @@ static int exec_init(int argc, char **argv, char *err, size_t errlen)
         }
         exec_cfg.space.n++;
     }
+    if (program_open(exec_cfg.argv[0], err, errlen) != 0)
+        goto out;
     rc = 0;
 out:
     json_decref(c);
@@ -256,13 +300,25 @@ static int exec_mesh(void *handle, json_t *params, struct mesh *out, char *err, 
         dup2(2, 1); /* the mesher's chatter goes to the worker's log */
         if (chdir(dir) != 0)
             _exit(126);
-        execvp(argv[0], argv);
-        fprintf(stderr, "exec adapter: cannot run %s: %s\n", argv[0], strerror(errno));
+        /* The mesher is the evaluation's last process: it may start none of its own. */
+        char serr[256];
+        if (sandbox_no_processes(serr, sizeof serr) != 0) {
+            fprintf(stderr, "exec adapter: %s\n", serr);
+            _exit(127);
+        }
+        extern char **environ;
+        fexecve(exec_cfg.program_fd, argv, environ);
+        fprintf(stderr, "exec adapter: cannot run %s: %s\n", exec_cfg.program, strerror(errno));
         _exit(127);
     }
     int status = 0;
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
         ;
+    if (WIFSIGNALED(status) && WTERMSIG(status) == SIGSYS) {
+        snprintf(err, errlen, "mesher %s: the sandbox refused one of its system calls (SIGSYS)",
+                 argv[0]);
+        goto out;
+    }
     if (WIFSIGNALED(status)) {
         snprintf(err, errlen, "mesher %s crashed: signal %d", argv[0], WTERMSIG(status));
         goto out;
@@ -296,4 +352,5 @@ const struct adapter_ops adapter_ops = {
     .unload = exec_unload,
     .mesh = exec_mesh,
     .init = exec_init,
+    .program = exec_program,
 };

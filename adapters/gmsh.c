@@ -4,14 +4,16 @@
  * Each loaded geometry is its own Gmsh model (named "meshtune-N"), so a worker can keep several
  * and mesh any of them; the evaluation child makes one current and meshes it.
  */
+#define _GNU_SOURCE
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <gmshc.h>
 
 #include "adapter.h"
-#include "geo_check.h"
 
 static const double algorithm_values[] = {1, 2, 5, 6, 7, 9};
 /* 8 (Frontal-Delaunay for quads) segfaults in Debian's 4.8.4: accepted, never proposed. */
@@ -80,22 +82,23 @@ static void gmsh_fixed_options(void)
 /* Puts every option back to Gmsh's default: a .geo may set options while it loads, and they
  * would otherwise leak into the evaluations of every geometry loaded later. The C API of 4.8.4
  * has no call for this; the .geo command `Delete Options;` (ReInitOptions) does it, so we merge
- * a one-line script from an anonymous in-memory file (nothing on disk, nothing to clean up). */
+ * a one-line script from a memfd: nothing on disk, nothing to clean up, and nothing the sandbox
+ * must let the geometry process create (it may not write in /tmp, where tmpfile() would). */
 static int gmsh_reset_options(char *err, size_t errlen)
 {
     static const char script[] = "Delete Options;\n";
-    FILE *f = tmpfile();
-    if (!f) {
+    int fd = memfd_create("meshtune-reset-options.geo", MFD_CLOEXEC);
+    if (fd < 0 || write(fd, script, sizeof script - 1) != (ssize_t)(sizeof script - 1)) {
         snprintf(err, errlen, "cannot create the option-reset script");
+        if (fd >= 0)
+            close(fd);
         return -1;
     }
-    fputs(script, f);
-    fflush(f);
     char path[64];
-    snprintf(path, sizeof path, "/proc/self/fd/%d", fileno(f));
+    snprintf(path, sizeof path, "/proc/self/fd/%d", fd);
     int ierr = 0;
     gmshMerge(path, &ierr);
-    fclose(f);
+    close(fd);
     gmsh_fixed_options();
     if (ierr) {
         gmsh_last_error(err, errlen, "cannot reset Gmsh's options");
@@ -150,41 +153,6 @@ static int has_ext(const char *path, const char *ext)
     return 1;
 }
 
-static int check_geo_file(const char *path, char *err, size_t errlen)
-{
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        snprintf(err, errlen, "cannot open");
-        return -1;
-    }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    while (buf) {
-        if (n == cap) {
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = nb;
-            cap *= 2;
-        }
-        size_t k = fread(buf + n, 1, cap - n, f);
-        if (k == 0)
-            break;
-        n += k;
-    }
-    fclose(f);
-    if (!buf) {
-        snprintf(err, errlen, "out of memory reading the .geo");
-        return -1;
-    }
-    int rc = geo_check(buf, n, err, errlen);
-    free(buf);
-    return rc;
-}
-
 static int gmsh_load(const char *path, void **handle, char *err, size_t errlen)
 {
     static const char *const exts[] = {".geo", ".step", ".stp", ".brep", ".iges", ".igs"};
@@ -196,9 +164,9 @@ static int gmsh_load(const char *path, void **handle, char *err, size_t errlen)
                  ".iges or .igs)");
         return -1;
     }
-    /* The untrusted-.geo check runs before Gmsh sees a single byte of the script. */
-    if (has_ext(path, ".geo") && check_geo_file(path, err, errlen) != 0)
-        return -1;
+    /* No .geo check here: the daemon checks a .geo when it is submitted (daemon/methods.c),
+     * and this runs in the geometry's sandboxed process (adapters/sandbox.h), which must be
+     * safe whatever the script says; the check is not what makes it so. */
 
     char name[32];
     snprintf(name, sizeof name, "meshtune-%u", ++model_counter);

@@ -38,6 +38,7 @@
 #include "../mesh/msh.h"
 #include "../mesh/sha256.h"
 #include "adapter.h"
+#include "sandbox.h"
 #include "space.h"
 
 #define WORKER_PROTOCOL_VERSION 1
@@ -49,9 +50,10 @@
 struct worker_geometry {
     char *path;        /* as the request named it */
     char sha256[65];
-    char *copy;        /* private copy the adapter loaded */
-    void *handle;
+    char *dir;         /* the geometry's own folder in the scratch folder: its copy, its meshes */
+    char *copy;        /* the private copy the geometry process loaded, in dir */
     uint64_t last_used;
+    unsigned outputs;  /* names the meshes written in dir */
     pid_t zygote;      /* the geometry's process (see "evaluation processes") */
     int cmd_fd, status_fd;
 };
@@ -61,6 +63,9 @@ struct worker {
     struct space space;
     unsigned timeout_ms;
     uint64_t memory_limit;
+    unsigned load_timeout_ms;
+    const char *user;  /* who the geometry processes become when the worker is root */
+    int sandbox_warned;
     size_t max_line;
     size_t cache_max;
     struct worker_geometry *cache;
@@ -117,15 +122,29 @@ static void worker_send(struct worker *w, json_t *answer)
     fflush(w->out);
 }
 
-static json_t *failed(const json_t *id, const char *reason)
+/* Failure causes (adapters/PROTOCOL.md, "Failure causes"): what the daemon may conclude. */
+#define CAUSE_PARAMETERS "parameters"
+#define CAUSE_GEOMETRY "geometry"
+#define CAUSE_ENVIRONMENT "environment"
+
+static json_t *failed_cause(const json_t *id, const char *cause, const char *reason)
 {
-    json_t *a = json_pack("{s:s, s:s}", "status", "failed", "reason", reason);
+    json_t *a = json_pack("{s:s, s:s, s:s}", "status", "failed", "reason", reason, "cause",
+                          cause);
     if (a && id)
         json_object_set(a, "id", (json_t *)id);
     return a;
 }
 
-static int zygote_start(struct worker_geometry *g);
+/* A refusal of the request itself (bad JSON, a parameter out of range): a fact about what was
+ * asked, so the daemon may keep it like any other result of these parameters. */
+static json_t *failed(const json_t *id, const char *reason)
+{
+    return failed_cause(id, CAUSE_PARAMETERS, reason);
+}
+
+static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
+                        char *err, size_t errlen, const char **cause);
 static void zygote_stop(struct worker_geometry *g);
 
 /* ---- geometry cache ---- */
@@ -178,15 +197,40 @@ out:
     return rc;
 }
 
-static void geometry_drop(struct worker *w, size_t i)
+/* Removes a geometry's folder: its copy, meshes not yet moved, whatever the mesher left (one
+ * level of folders, as the exec adapter's scratch folders). */
+static void dir_remove(const char *dir)
 {
-    struct worker_geometry *g = &w->cache[i];
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    while (d && (e = readdir(d))) {
+        if (!strcmp(e->d_name, ".") || !strcmp(e->d_name, ".."))
+            continue;
+        if (unlinkat(dirfd(d), e->d_name, 0) != 0 && errno == EISDIR) {
+            char sub[PATH_MAX + 300];
+            snprintf(sub, sizeof sub, "%s/%s", dir, e->d_name);
+            dir_remove(sub);
+        }
+    }
+    if (d)
+        closedir(d);
+    rmdir(dir);
+}
+
+static void geometry_free(struct worker_geometry *g)
+{
     zygote_stop(g);
-    adapter_ops.unload(g->handle);
-    if (g->copy)
-        unlink(g->copy);
+    if (g->dir)
+        dir_remove(g->dir);
+    free(g->dir);
     free(g->copy);
     free(g->path);
+    memset(g, 0, sizeof *g);
+}
+
+static void geometry_drop(struct worker *w, size_t i)
+{
+    geometry_free(&w->cache[i]);
     w->cache[i] = w->cache[--w->ncache];
 }
 
@@ -205,13 +249,65 @@ static const char *file_ext(const char *path, char *buf, size_t len)
     return buf;
 }
 
-/* Finds or loads the geometry (path, sha256). The file is read once, its hash checked against
- * the request, and the verified bytes copied to a private file that the adapter loads: what is
- * loaded is what was hashed, whatever happens to the original meanwhile. A cache hit trusts the
- * (path, sha256) pair without reading the file again. */
-static int geometry_get(struct worker *w, const char *path, const char *sha,
-                        struct worker_geometry **out, char *err, size_t errlen)
+/* Writes len bytes to a new file `path` (mode 0600). Returns 0 or -1 with errno. */
+static int write_new_file(const char *path, const char *buf, size_t len, int flags)
 {
+    int fd = open(path, O_WRONLY | O_CREAT | O_CLOEXEC | flags, 0600);
+    if (fd < 0)
+        return -1;
+    size_t off = 0;
+    while (off < len) {
+        ssize_t k = write(fd, buf + off, len - off);
+        if (k < 0 && errno == EINTR)
+            continue;
+        if (k <= 0) {
+            int e = k < 0 ? errno : EIO;
+            close(fd);
+            errno = e;
+            return -1;
+        }
+        off += (size_t)k;
+    }
+    return close(fd);
+}
+
+/* Copies the string src into dst of len bytes, cut to fit. */
+static void copy_str(char *dst, size_t len, const char *src)
+{
+    size_t n = strnlen(src, len - 1);
+    memcpy(dst, src, n);
+    dst[n] = '\0';
+}
+
+/* Replaces every occurrence of `from` in `msg` by `to`: the mesher's messages name the private
+ * copy, the user must read the file they submitted. */
+static void message_rename(char *msg, size_t len, const char *from, const char *to)
+{
+    char out[2048];
+    size_t n = 0, fl = strlen(from), tl = strlen(to);
+    for (const char *p = msg; *p && n + 1 < sizeof out;) {
+        if (fl && !strncmp(p, from, fl) && n + tl + 1 < sizeof out) {
+            memcpy(out + n, to, tl);
+            n += tl;
+            p += fl;
+        } else {
+            out[n++] = *p++;
+        }
+    }
+    out[n] = '\0';
+    copy_str(msg, len, out);
+}
+
+/* Finds or loads the geometry (path, sha256). The file is read once, its hash checked against
+ * the request, and the verified bytes copied into a folder of the geometry's own, where its
+ * geometry process loads them (see "evaluation processes"): what is loaded is what was hashed,
+ * whatever happens to the original meanwhile. A cache hit trusts the (path, sha256) pair
+ * without reading the file again. On failure *cause says whose fault it is. */
+static int geometry_get(struct worker *w, const char *path, const char *sha, uint64_t memory_limit,
+                        struct worker_geometry **out, char *err, size_t errlen,
+                        const char **cause)
+{
+    *cause = CAUSE_GEOMETRY;
     for (size_t i = 0; i < w->ncache; i++) {
         struct worker_geometry *g = &w->cache[i];
         if (!strcmp(g->path, path) && (!sha || !strcmp(g->sha256, sha))) {
@@ -231,28 +327,6 @@ static int geometry_get(struct worker *w, const char *path, const char *sha,
         free(buf);
         return -1;
     }
-    char ext[16];
-    file_ext(path, ext, sizeof ext);
-    char copy[PATH_MAX + 32];
-    snprintf(copy, sizeof copy, "%s/g%u%s", w->scratch, ++w->copies, ext);
-    int fd = open(copy, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
-    size_t off = 0;
-    while (fd >= 0 && off < len) {
-        ssize_t k = write(fd, buf + off, len - off);
-        if (k < 0 && errno == EINTR)
-            continue;
-        if (k <= 0)
-            break;
-        off += (size_t)k;
-    }
-    free(buf);
-    if (fd < 0 || off < len || close(fd) != 0) {
-        snprintf(err, errlen, "cannot copy %s into the worker's scratch folder: %s", path,
-                 strerror(errno));
-        if (fd >= 0)
-            unlink(copy);
-        return -1;
-    }
     if (w->ncache >= w->cache_max) {
         size_t oldest = 0;
         for (size_t i = 1; i < w->ncache; i++)
@@ -260,34 +334,54 @@ static int geometry_get(struct worker *w, const char *path, const char *sha,
                 oldest = i;
         geometry_drop(w, oldest);
     }
-    char lerr[1024] = "";
-    void *h = NULL;
-    if (adapter_ops.load(copy, &h, lerr, sizeof lerr) != 0) {
-        /* Messages name the private copy; say which file the request meant. */
-        snprintf(err, errlen, "%s: %s", path, lerr[0] ? lerr : "cannot be loaded");
-        unlink(copy);
+    struct worker_geometry *g = &w->cache[w->ncache];
+    memset(g, 0, sizeof *g);
+    char ext[16], dir[PATH_MAX], copy[PATH_MAX + 32];
+    file_ext(path, ext, sizeof ext);
+    if (snprintf(dir, sizeof dir, "%.3900s/g%u", w->scratch, ++w->copies) >= (int)sizeof dir) {
+        snprintf(err, errlen, "the worker's scratch folder's name is too long");
+        *cause = CAUSE_ENVIRONMENT;
+        free(buf);
         return -1;
     }
-    struct worker_geometry *g = &w->cache[w->ncache];
+    snprintf(copy, sizeof copy, "%s/geometry%s", dir, ext);
+    if (mkdir(dir, 0700) != 0) {
+        snprintf(err, errlen, "cannot create a folder for %s in the worker's scratch folder: %s",
+                 path, strerror(errno));
+        *cause = CAUSE_ENVIRONMENT;
+        free(buf);
+        return -1;
+    }
+    g->dir = strdup(dir);
+    int wrc = write_new_file(copy, buf, len, O_EXCL);
+    free(buf);
+    if (wrc != 0) {
+        snprintf(err, errlen, "cannot copy %s into the worker's scratch folder: %s", path,
+                 strerror(errno));
+        *cause = CAUSE_ENVIRONMENT;
+        geometry_free(g);
+        return -1;
+    }
     g->path = strdup(path);
     g->copy = strdup(copy);
-    if (!g->path || !g->copy) {
-        adapter_ops.unload(h);
-        free(g->path);
-        free(g->copy);
-        unlink(copy);
+    if (!g->path || !g->copy || !g->dir) {
+        geometry_free(g);
         snprintf(err, errlen, "worker out of memory");
+        *cause = CAUSE_ENVIRONMENT;
         return -1;
     }
     memcpy(g->sha256, hex, sizeof hex);
-    g->handle = h;
     g->last_used = ++w->clock;
-    if (zygote_start(g) != 0) {
-        snprintf(err, errlen, "worker cannot fork: %s", strerror(errno));
-        adapter_ops.unload(h);
-        free(g->path);
-        free(g->copy);
-        unlink(copy);
+    char lerr[1536] = "";
+    if (zygote_start(w, g, memory_limit, lerr, sizeof lerr, cause) != 0) {
+        message_rename(lerr, sizeof lerr, g->copy, path);
+        message_rename(lerr, sizeof lerr, g->dir, "(scratch)");
+        /* Messages of the mesher may not name the file; say which file the request meant. */
+        if (strstr(lerr, path))
+            snprintf(err, errlen, "%s", lerr);
+        else
+            snprintf(err, errlen, "%s: %s", path, lerr[0] ? lerr : "cannot be loaded");
+        geometry_free(g);
         return -1;
     }
     w->ncache++;
@@ -392,20 +486,37 @@ static void shipped_remove_all(struct worker *w)
 
 /* ---- evaluation processes ----
  *
- * Why a process per geometry ("zygote") between the worker and the evaluation child: Gmsh's
- * results for some algorithms (9, and any that iterates over pointer-ordered containers) depend
- * on the addresses malloc hands out. A child forked straight from the worker inherits a heap
- * that every earlier request has changed, so the same request could mesh differently. The
- * zygote is forked right after the geometry is loaded and then never allocates: it reads a
- * request into a static buffer, forks, relays the answer through static buffers. Every
- * evaluation child of one geometry therefore starts from the very same memory image, and the
- * same request gives the same mesh for as long as the geometry stays loaded.
+ * Every geometry is loaded in a process of its own, the geometry's process ("zygote"), forked
+ * from the worker, which itself never loads or meshes anything. The zygote confines itself
+ * (adapters/sandbox.h: an unprivileged user, Landlock, seccomp) before it reads a byte of the
+ * geometry, loads it under the memory limit while the worker watches the load's own timeout,
+ * and then serves the geometry's evaluations until it is dropped; it dies with the geometry.
+ * So nothing a geometry does while loading (a parser left broken by deep nesting, a script's
+ * tail run again by a later load, options it set) can reach another geometry, and whatever a
+ * script says, it runs as nobody, writes only in its own folder and starts no program.
+ *
+ * Why the evaluations fork from the zygote: Gmsh's results for some algorithms (9, and any that
+ * iterates over pointer-ordered containers) depend on the addresses malloc hands out. After the
+ * load the zygote never allocates: it reads a request into a static buffer, forks, relays the
+ * answer through static buffers. Every evaluation child of one geometry therefore starts from
+ * the very same memory image, and the same request gives the same mesh for as long as the
+ * geometry stays loaded. A child meshes, scores, writes its mesh in the geometry's folder,
+ * answers through a pipe and exits; the worker moves the mesh where the request asked.
  */
+
+struct zygote_load_report {
+    int32_t rc;           /* 0: loaded, serving evaluations */
+    int32_t environment;  /* 1: the failure is not the geometry's (the sandbox could not start) */
+    int64_t maxrss_kb;
+    char message[1536];
+    char warning[512];    /* what the sandbox could not apply on this kernel */
+};
 
 struct zygote_report {
     int32_t wait_status;
     int32_t truncated;
     int64_t maxrss_kb;
+    int64_t cpu_us;       /* the evaluation's CPU time, its own processes included */
     uint32_t len;
 };
 
@@ -452,11 +563,37 @@ static const char *signal_name(int sig)
     case SIGXCPU: return "SIGXCPU";
     case SIGTRAP: return "SIGTRAP";
     case SIGPIPE: return "SIGPIPE";
+    case SIGSYS: return "SIGSYS";
+    case SIGINT: return "SIGINT";
+    case SIGHUP: return "SIGHUP";
     default: return NULL;
     }
 }
 
-/* Virtual size and resident size of process `pid` (0: this one), in bytes. */
+/* Signals a process raises itself when its own code fails; any other signal the worker did not
+ * send came from outside (an operator, the OOM killer) and says nothing about the parameters. */
+static int signal_is_crash(int sig)
+{
+    return sig == SIGSEGV || sig == SIGABRT || sig == SIGBUS || sig == SIGFPE ||
+           sig == SIGILL || sig == SIGTRAP || sig == SIGXCPU;
+}
+
+/* Virtual size and resident size from an open statm file, or of process `pid` (0: this one),
+ * in bytes. */
+static void memory_of_fd(int fd, uint64_t *vm, uint64_t *rss)
+{
+    char buf[128];
+    unsigned long pages = 0, resident = 0;
+    ssize_t n = fd >= 0 ? pread(fd, buf, sizeof buf - 1, 0) : -1;
+    if (n > 0) {
+        buf[n] = '\0';
+        if (sscanf(buf, "%lu %lu", &pages, &resident) != 2)
+            pages = resident = 0;
+    }
+    *vm = (uint64_t)pages * (uint64_t)sysconf(_SC_PAGESIZE);
+    *rss = (uint64_t)resident * (uint64_t)sysconf(_SC_PAGESIZE);
+}
+
 static void memory_of(pid_t pid, uint64_t *vm, uint64_t *rss)
 {
     char path[64];
@@ -464,15 +601,81 @@ static void memory_of(pid_t pid, uint64_t *vm, uint64_t *rss)
         snprintf(path, sizeof path, "/proc/%d/statm", (int)pid);
     else
         snprintf(path, sizeof path, "/proc/self/statm");
-    FILE *f = fopen(path, "r");
-    unsigned long pages = 0, resident = 0;
-    if (f) {
-        if (fscanf(f, "%lu %lu", &pages, &resident) != 2)
-            pages = resident = 0;
-        fclose(f);
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    memory_of_fd(fd, vm, rss);
+    if (fd >= 0)
+        close(fd);
+}
+
+/* The geometry's process's statm, opened before the sandbox; the evaluation children read it
+ * too (it names the zygote, whose memory is theirs at the fork). */
+static int zygote_statm = -1;
+/* The geometry's folder: the evaluation children write their meshes there. */
+static const char *zygote_dir;
+
+/* Hex SHA-256 of the mesh as scored (adapters/PROTOCOL.md, "Mesh identity"): per surface
+ * element its Gmsh type, node count and node indices renumbered by first use, then the
+ * coordinates of the used nodes in that order. Tags, entities and unused nodes do not count,
+ * so two parameter sets that produce the same mesh have the same hash. Returns 0 or -1. */
+static int mesh_identity(const struct mesh *m, char hex[65])
+{
+    uint32_t *order = malloc((m->nnodes ? m->nnodes : 1) * sizeof *order);
+    uint32_t *renum = malloc((m->nnodes ? m->nnodes : 1) * sizeof *renum);
+    if (!order || !renum) {
+        free(order);
+        free(renum);
+        return -1;
     }
-    *vm = (uint64_t)pages * (uint64_t)sysconf(_SC_PAGESIZE);
-    *rss = (uint64_t)resident * (uint64_t)sysconf(_SC_PAGESIZE);
+    memset(renum, 0xff, (m->nnodes ? m->nnodes : 1) * sizeof *renum);
+    struct sha256 h;
+    sha256_init(&h);
+    uint32_t used = 0;
+    for (size_t e = 0; e < m->nelems; e++) {
+        const struct mesh_elem *el = &m->elems[e];
+        uint8_t head[8] = {el->gmsh_type, 0, 0, 0, el->nnodes, 0, 0, 0};
+        sha256_update(&h, head, sizeof head);
+        for (unsigned k = 0; k < el->nnodes; k++) {
+            uint32_t n = el->node[k];
+            if (renum[n] == UINT32_MAX) {
+                renum[n] = used;
+                order[used++] = n;
+            }
+            uint8_t le[4] = {(uint8_t)renum[n], (uint8_t)(renum[n] >> 8),
+                             (uint8_t)(renum[n] >> 16), (uint8_t)(renum[n] >> 24)};
+            sha256_update(&h, le, sizeof le);
+        }
+    }
+    for (uint32_t i = 0; i < used; i++) {
+        const double *xyz = mesh_node_xyz(m, order[i]);
+        for (int c = 0; c < 3; c++) {
+            uint64_t bits;
+            memcpy(&bits, &xyz[c], sizeof bits);
+            uint8_t le[8];
+            for (int b = 0; b < 8; b++)
+                le[b] = (uint8_t)(bits >> (8 * b));
+            sha256_update(&h, le, sizeof le);
+        }
+    }
+    uint8_t digest[32];
+    sha256_final(&h, digest);
+    sha256_digest_hex(digest, hex);
+    free(order);
+    free(renum);
+    return 0;
+}
+
+/* A failure the sandbox explains: the script tried something it may not, and the mesher went on
+ * (or failed) after the call failed. Named, and the geometry's fault. */
+static json_t *refused_answer(const char *what)
+{
+    char reason[256];
+    snprintf(reason, sizeof reason, "the sandbox refused %s: the geometry tried to %s", what,
+             !strcmp(what, "execve") || !strcmp(what, "execveat") ? "run a program"
+             : !strcmp(what, "socket")                           ? "open a network socket"
+             : !strcmp(what, "clone") || !strcmp(what, "fork") || !strcmp(what, "vfork")
+                 ? "start a process"
+                 : "leave the sandbox");
+    return failed_cause(NULL, CAUSE_GEOMETRY, reason);
 }
 
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
@@ -487,6 +690,15 @@ static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
     json_t *a = NULL;
     json_error_t je;
 
+    /* Its own process group: at a timeout the worker kills the evaluation with everything it
+     * started (the exec adapter's mesher). */
+    setpgid(0, 0);
+    /* No new processes, except for the exec adapter, whose mesher is one (it confines the
+     * mesher itself just before starting it). */
+    if (!adapter_ops.program && sandbox_no_processes(err, sizeof err) != 0) {
+        a = failed_cause(NULL, CAUSE_ENVIRONMENT, err);
+        goto send;
+    }
     json_t *req = json_loadb(blob, len, 0, &je);
     json_t *params = json_object_get(req, "params");
     const char *output = json_string_value(json_object_get(req, "output"));
@@ -495,14 +707,14 @@ static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
     if (limit > 0) {
         /* The limit counts what the evaluation adds to the loaded geometry's process. */
         uint64_t vm, rss;
-        memory_of(0, &vm, &rss);
+        memory_of_fd(zygote_statm, &vm, &rss);
         struct rlimit rl = {vm + (uint64_t)limit, vm + (uint64_t)limit};
         setrlimit(RLIMIT_AS, &rl);
     }
     metric_settings_default(&settings);
     if (!req || metric_settings_from_json(json_object_get(req, "metric"), &settings, err,
                                           sizeof err) != 0) {
-        a = failed(NULL, "internal: bad evaluation blob");
+        a = failed_cause(NULL, CAUSE_ENVIRONMENT, "internal: bad evaluation blob");
         goto send;
     }
     mesh_init(&m);
@@ -533,19 +745,31 @@ static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
         st.nregions = settings.nregions;
     }
     metric_score(&st, &settings, &sc);
-    double t2 = now_ms();
-    if (output && msh_write_file(output, &m, binary, err, sizeof err) != 0) {
-        char reason[1200];
-        snprintf(reason, sizeof reason, "cannot write the mesh: %s", err);
-        a = failed(NULL, reason);
+    char identity[65];
+    if (mesh_identity(&m, identity) != 0) {
+        a = failed(NULL, "out of memory while hashing the mesh");
         goto send;
     }
-    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f}", "status", "ok", "stats",
+    double t2 = now_ms();
+    if (output && msh_write_file(output, &m, binary, err, sizeof err) != 0) {
+        /* A full disk or a failing one is the machine's state, not the parameters'. */
+        int e = errno;
+        char reason[1200];
+        snprintf(reason, sizeof reason, "cannot write the mesh: %s", err);
+        a = failed_cause(NULL, e == ENOSPC || e == EIO || e == EDQUOT || e == EROFS
+                                   ? CAUSE_ENVIRONMENT : CAUSE_PARAMETERS, reason);
+        goto send;
+    }
+    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s}", "status", "ok", "stats",
                   metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
-                  "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1);
-    if (a && output)
-        json_object_set_new(a, "mesh_file", json_string(output));
+                  "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1, "mesh_sha256",
+                  identity);
 send:
+    if (sandbox_refused()) {
+        /* Whatever the mesher made of the failed call, the geometry asked for it. */
+        json_decref(a);
+        a = refused_answer(sandbox_refused());
+    }
     if (a) {
         char *s = json_dumps(a, JSON_COMPACT | JSON_REAL_PRECISION(17));
         if (s)
@@ -558,13 +782,18 @@ send:
 static char zygote_request[ZYGOTE_MAX_REQUEST];
 static char zygote_answer[WORKER_MAX_ANSWER];
 
+static int64_t children_cpu_us(void)
+{
+    struct rusage ru;
+    if (getrusage(RUSAGE_CHILDREN, &ru) != 0)
+        return 0;
+    return (int64_t)(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1000000 + ru.ru_utime.tv_usec +
+           ru.ru_stime.tv_usec;
+}
+
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
 {
-    /* A mesher the exec adapter started outlives an evaluation child killed at its timeout
-     * for a moment (PR_SET_PDEATHSIG then kills it); as subreaper the zygote inherits and
-     * reaps it, so no zombie is left to a PID 1 that might never reap. */
-    prctl(PR_SET_CHILD_SUBREAPER, 1);
     for (;;) {
         while (waitpid(-1, NULL, WNOHANG) > 0)
             ;
@@ -575,6 +804,7 @@ static void zygote_main(void *handle, int cmd, int status)
         int p[2];
         if (pipe2(p, O_CLOEXEC) != 0)
             _exit(4);
+        int64_t cpu0 = children_cpu_us();
         pid_t pid = fork();
         if (pid == 0) {
             prctl(PR_SET_PDEATHSIG, SIGKILL);
@@ -587,7 +817,7 @@ static void zygote_main(void *handle, int cmd, int status)
         int32_t spid = (int32_t)pid;
         if (write_full(status, &spid, sizeof spid))
             _exit(0);
-        struct zygote_report rep = {0, 0, 0, 0};
+        struct zygote_report rep = {0, 0, 0, 0, 0};
         size_t n = 0;
         for (;;) {
             char *dst = n < sizeof zygote_answer ? zygote_answer + n : zygote_answer;
@@ -611,8 +841,12 @@ static void zygote_main(void *handle, int cmd, int status)
             while (wait4(pid, &st, 0, &ru) < 0 && errno == EINTR)
                 ;
         rep.wait_status = pid > 0 ? st : -1;
-        while (waitpid(-1, NULL, WNOHANG) > 0)
+        /* The exec adapter's mesher, killed with its evaluation (process group, or
+         * PR_SET_PDEATHSIG): as subreaper the zygote inherits it; waiting for every child
+         * here leaves no zombie and counts its CPU time with the evaluation's. */
+        while (waitpid(-1, NULL, 0) > 0 || errno == EINTR)
             ;
+        rep.cpu_us = children_cpu_us() - cpu0;
         rep.maxrss_kb = ru.ru_maxrss;
         rep.len = (uint32_t)n;
         if (write_full(status, &rep, sizeof rep) || write_full(status, zygote_answer, n))
@@ -620,51 +854,64 @@ static void zygote_main(void *handle, int cmd, int status)
     }
 }
 
-/* Starts the zygote of a freshly loaded geometry. Returns 0 or -1 with errno. */
-static int zygote_start(struct worker_geometry *g)
-{
-    int cmd[2], st[2];
-    if (pipe2(cmd, O_CLOEXEC) != 0)
-        return -1;
-    if (pipe2(st, O_CLOEXEC) != 0) {
-        close(cmd[0]);
-        close(cmd[1]);
-        return -1;
-    }
-    fflush(NULL);
-    pid_t pid = fork();
-    if (pid < 0) {
-        close(cmd[0]);
-        close(cmd[1]);
-        close(st[0]);
-        close(st[1]);
-        return -1;
-    }
-    if (pid == 0) {
-        prctl(PR_SET_PDEATHSIG, SIGKILL);
-        signal(SIGPIPE, SIG_DFL);
-        close(cmd[1]);
-        close(st[0]);
-        zygote_main(g->handle, cmd[0], st[1]);
-    }
-    close(cmd[0]);
-    close(st[1]);
-    g->zygote = pid;
-    g->cmd_fd = cmd[1];
-    g->status_fd = st[0];
-    return 0;
-}
+static struct zygote_load_report zygote_load;
 
-static void zygote_stop(struct worker_geometry *g)
+/* The geometry's process before it serves evaluations: confine itself, then load the geometry
+ * under the memory limit and report. Never returns. */
+static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
+                        int cmd, int status)
 {
-    if (g->zygote <= 0)
-        return;
-    close(g->cmd_fd);
-    close(g->status_fd);
-    kill(g->zygote, SIGKILL);
-    while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
-        ;
-    g->zygote = 0;
+    struct zygote_load_report *r = &zygote_load;
+    /* A mesher the exec adapter started outlives an evaluation child killed at its timeout
+     * for a moment (PR_SET_PDEATHSIG then kills it); as subreaper the zygote inherits and
+     * reaps it, so no zombie is left to a PID 1 that might never reap. */
+    prctl(PR_SET_CHILD_SUBREAPER, 1);
+    /* Temporary files of the mesher libraries (netgen's checked copy, the exec adapter's
+     * folders, the Gmsh binary's $HOME/.gmsh-tmp that carries its -string options) go where
+     * the sandbox lets them write. */
+    setenv("TMPDIR", g->dir, 1);
+    setenv("HOME", g->dir, 1);
+    zygote_dir = g->dir;
+    zygote_statm = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+    int exec_fd = -1;
+    const char *exec_path = adapter_ops.program ? adapter_ops.program(&exec_fd) : NULL;
+    struct sandbox_policy policy = {.user = w->user, .scratch = g->dir, .exec_fd = exec_fd,
+                                    .exec_path = exec_path};
+    if (sandbox_enter(&policy, r->warning, sizeof r->warning, r->message,
+                      sizeof r->message) != 0) {
+        r->rc = -1;
+        r->environment = 1;
+        write_full(status, r, sizeof *r);
+        _exit(0);
+    }
+    /* The load counts against the memory limit too. Only the soft limit: the evaluation
+     * children set their own from the loaded size. */
+    struct rlimit old;
+    getrlimit(RLIMIT_AS, &old);
+    if (memory_limit) {
+        uint64_t vm, rss;
+        memory_of_fd(zygote_statm, &vm, &rss);
+        struct rlimit rl = {vm + memory_limit, old.rlim_max};
+        if (old.rlim_max != RLIM_INFINITY && rl.rlim_cur > old.rlim_max)
+            rl.rlim_cur = old.rlim_max;
+        setrlimit(RLIMIT_AS, &rl);
+    }
+    void *handle = NULL;
+    r->rc = adapter_ops.load(g->copy, &handle, r->message, sizeof r->message);
+    setrlimit(RLIMIT_AS, &old);
+    if (sandbox_refused()) {
+        json_t *a = refused_answer(sandbox_refused());
+        snprintf(r->message, sizeof r->message, "%s",
+                 json_string_value(json_object_get(a, "reason")));
+        json_decref(a);
+        r->rc = -1;
+    }
+    struct rusage ru;
+    if (getrusage(RUSAGE_SELF, &ru) == 0)
+        r->maxrss_kb = ru.ru_maxrss;
+    if (write_full(status, r, sizeof *r) || r->rc != 0)
+        _exit(0);
+    zygote_main(handle, cmd, status);
 }
 
 /* Reads exactly len bytes from fd before the deadline (ms on the monotonic clock; 0 = none).
@@ -699,6 +946,114 @@ static int read_until(int fd, void *buf, size_t len, double deadline)
     return 0;
 }
 
+/* Starts the geometry's process and waits for its load, at most --load-timeout-ms. Returns 0,
+ * or -1 with a message and *cause (a load failure is the geometry's; a fork failure is not). */
+static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
+                        char *err, size_t errlen, const char **cause)
+{
+    int cmd[2], st[2];
+    *cause = CAUSE_ENVIRONMENT;
+    if (pipe2(cmd, O_CLOEXEC) != 0) {
+        snprintf(err, errlen, "worker cannot create a pipe: %s", strerror(errno));
+        return -1;
+    }
+    if (pipe2(st, O_CLOEXEC) != 0) {
+        snprintf(err, errlen, "worker cannot create a pipe: %s", strerror(errno));
+        close(cmd[0]);
+        close(cmd[1]);
+        return -1;
+    }
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid < 0) {
+        snprintf(err, errlen, "worker cannot fork: %s", strerror(errno));
+        close(cmd[0]);
+        close(cmd[1]);
+        close(st[0]);
+        close(st[1]);
+        return -1;
+    }
+    if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        signal(SIGPIPE, SIG_DFL);
+        close(cmd[1]);
+        close(st[0]);
+        close(fileno(w->in));
+        close(fileno(w->out));
+        zygote_boot(w, g, memory_limit, cmd[0], st[1]);
+    }
+    close(cmd[0]);
+    close(st[1]);
+    g->zygote = pid;
+    g->cmd_fd = cmd[1];
+    g->status_fd = st[0];
+
+    struct zygote_load_report *r = &zygote_load;
+    double deadline = w->load_timeout_ms ? now_ms() + w->load_timeout_ms : 0;
+    int rc = read_until(g->status_fd, r, sizeof *r, deadline);
+    if (rc == 0) {
+        r->message[sizeof r->message - 1] = '\0';
+        r->warning[sizeof r->warning - 1] = '\0';
+        if (r->warning[0] && !w->sandbox_warned) {
+            logf_("sandbox incomplete: %s", r->warning);
+            w->sandbox_warned = 1;
+        }
+        if (r->rc == 0)
+            return 0;
+    }
+    /* The load failed, timed out or killed the process: it is gone either way. */
+    kill(pid, SIGKILL);
+    int status = 0;
+    struct rusage ru;
+    memset(&ru, 0, sizeof ru);
+    while (wait4(pid, &status, 0, &ru) < 0 && errno == EINTR)
+        ;
+    g->zygote = 0;
+    close(g->cmd_fd);
+    close(g->status_fd);
+    uint64_t peak = (uint64_t)(rc == 0 ? r->maxrss_kb : ru.ru_maxrss) * 1024;
+    int near_limit = memory_limit && peak >= memory_limit / 2;
+    *cause = CAUSE_GEOMETRY;
+    if (rc == -2) {
+        snprintf(err, errlen, "load timed out after %g s", w->load_timeout_ms / 1000.0);
+    } else if (rc == 0 && r->environment) {
+        *cause = CAUSE_ENVIRONMENT;
+        copy_str(err, errlen, r->message);
+    } else if (near_limit) {
+        snprintf(err, errlen, "load exceeded the memory limit (%" PRIu64 " MiB)%s%.1200s",
+                 memory_limit >> 20, rc == 0 && r->message[0] ? ": " : "",
+                 rc == 0 ? r->message : "");
+    } else if (rc == 0) {
+        copy_str(err, errlen, r->message[0] ? r->message : "cannot be loaded");
+    } else if (WIFSIGNALED(status) && WTERMSIG(status) == SIGSYS) {
+        /* A refused call made with signals blocked (posix_spawn blocks them all, so a
+         * SystemCall ends here) cannot be turned into an error: the kernel ends the process. */
+        snprintf(err, errlen, "the sandbox stopped the geometry's process (SIGSYS): the script "
+                 "tried to run a program, start a process or open a network connection");
+    } else if (WIFSIGNALED(status)) {
+        const char *name = signal_name(WTERMSIG(status));
+        snprintf(err, errlen, "the mesher crashed loading it: %s", name ? name : "a signal");
+        if (!signal_is_crash(WTERMSIG(status)) && WTERMSIG(status) != SIGSYS)
+            *cause = CAUSE_ENVIRONMENT;
+    } else {
+        snprintf(err, errlen, "the mesher exited with status %d loading it",
+                 WEXITSTATUS(status));
+    }
+    return -1;
+}
+
+static void zygote_stop(struct worker_geometry *g)
+{
+    if (g->zygote <= 0)
+        return;
+    close(g->cmd_fd);
+    close(g->status_fd);
+    kill(g->zygote, SIGKILL);
+    while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
+        ;
+    g->zygote = 0;
+}
+
 /* Sends one evaluation to the geometry's zygote and waits for the answer within the timeout.
  * Returns the answer (new reference): the child's own, or a failed one saying why there is
  * none. Sets *zygote_lost when the geometry's process died and must be started again. */
@@ -709,7 +1064,7 @@ static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsi
     *zygote_lost = 0;
     char *blob = json_dumps(blob_json, JSON_COMPACT | JSON_REAL_PRECISION(17));
     if (!blob)
-        return failed(NULL, "worker out of memory");
+        return failed_cause(NULL, CAUSE_ENVIRONMENT, "worker out of memory");
     uint32_t len = (uint32_t)strlen(blob);
     uint64_t base_vm, base_rss;
     memory_of(g->zygote, &base_vm, &base_rss);
@@ -719,24 +1074,29 @@ static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsi
     int32_t pid = 0;
     if (bad || read_full(g->status_fd, &pid, sizeof pid)) {
         *zygote_lost = 1;
-        return failed(NULL, "the geometry's process died; it will be loaded again");
+        return failed_cause(NULL, CAUSE_ENVIRONMENT,
+                            "the geometry's process died; it will be loaded again");
     }
     if (pid < 0)
-        return failed(NULL, "worker cannot fork the evaluation");
+        return failed_cause(NULL, CAUSE_ENVIRONMENT, "worker cannot fork the evaluation");
 
     struct zygote_report rep;
-    double deadline = timeout_ms ? now_ms() + timeout_ms : 0;
+    double t0 = now_ms();
+    double deadline = timeout_ms ? t0 + timeout_ms : 0;
     int rc = read_until(g->status_fd, &rep, sizeof rep, deadline);
     int timed_out = rc == -2;
     if (timed_out) {
+        kill(-pid, SIGKILL);
         kill(pid, SIGKILL);
         rc = read_full(g->status_fd, &rep, sizeof rep);
     }
+    double wall_ms = now_ms() - t0;
     char *buf = rc == 0 ? malloc((size_t)rep.len + 1) : NULL;
     if (rc != 0 || !buf || read_full(g->status_fd, buf, rep.len)) {
         free(buf);
         *zygote_lost = 1;
-        return failed(NULL, "the geometry's process died; it will be loaded again");
+        return failed_cause(NULL, CAUSE_ENVIRONMENT,
+                            "the geometry's process died; it will be loaded again");
     }
     buf[rep.len] = '\0';
 
@@ -747,23 +1107,40 @@ static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsi
     int status = rep.wait_status;
     json_t *answer = NULL;
     if (timed_out) {
+        /* A timeout is the parameters' fault only if the evaluation really had the CPU: on a
+         * loaded machine it may have waited most of the time. */
+        double cpu_ms = rep.cpu_us / 1000.0;
         snprintf(reason, sizeof reason, "timeout after %g s", timeout_ms / 1000.0);
-        answer = failed(NULL, reason);
+        answer = failed_cause(NULL, cpu_ms < 0.5 * timeout_ms ? CAUSE_ENVIRONMENT
+                                                              : CAUSE_PARAMETERS, reason);
+        if (answer) {
+            json_object_set_new(answer, "cpu_ms", json_integer((json_int_t)cpu_ms));
+            json_object_set_new(answer, "wall_ms", json_integer((json_int_t)wall_ms));
+        }
     } else if (rep.truncated) {
         answer = failed(NULL, "the evaluation's answer is too long");
     } else if (WIFSIGNALED(status)) {
-        const char *name = signal_name(WTERMSIG(status));
-        char sig[32];
+        int sig = WTERMSIG(status);
+        const char *name = signal_name(sig);
+        char signame[32];
         if (!name) {
-            snprintf(sig, sizeof sig, "signal %d", WTERMSIG(status));
-            name = sig;
+            snprintf(signame, sizeof signame, "signal %d", sig);
+            name = signame;
         }
-        if (near_limit)
+        const char *cause = CAUSE_PARAMETERS;
+        if (sig == SIGSYS) {
+            snprintf(reason, sizeof reason, "the sandbox refused a system call (SIGSYS)");
+            cause = CAUSE_GEOMETRY;
+        } else if (near_limit) {
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
                      "crashed: %s", memory_limit >> 20, name);
-        else
+        } else if (signal_is_crash(sig)) {
             snprintf(reason, sizeof reason, "mesher crashed: %s", name);
-        answer = failed(NULL, reason);
+        } else {
+            snprintf(reason, sizeof reason, "the evaluation was killed from outside: %s", name);
+            cause = CAUSE_ENVIRONMENT;
+        }
+        answer = failed_cause(NULL, cause, reason);
     } else if (rep.len == 0) {
         if (near_limit)
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
@@ -781,6 +1158,7 @@ static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsi
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): %s",
                      memory_limit >> 20, json_string_value(json_object_get(answer, "reason")));
             json_object_set_new(answer, "reason", json_string(reason));
+            json_object_set_new(answer, "cause", json_string(CAUSE_PARAMETERS));
         }
     }
     free(buf);
@@ -843,7 +1221,7 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
         if (geometry_receive(w, path, sha, json_string_value(jcontent),
                              json_string_length(jcontent), shipped, sizeof shipped, err,
                              sizeof err) != 0)
-            return failed(id, err);
+            return failed_cause(id, CAUSE_GEOMETRY, err);
         use_shipped = 1;
     } else if (sha) {
         use_shipped = shipped_path(w, sha, path, shipped, sizeof shipped) == 0 &&
@@ -911,30 +1289,34 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     json_t *blob = json_pack("{s:O, s:o, s:I, s:b}", "params", params, "metric",
                              metric_settings_to_json(&settings), "memory_limit",
                              (json_int_t)memory_limit, "binary", json_is_true(bin));
-    /* output.inline: the mesh is written in the scratch folder and sent back in the answer
-     * ("mesh_base64"); the caller writes it where it asked (daemon/pool.c does). */
-    char inline_path[PATH_MAX];
-    int inline_mesh = output && json_is_true(json_object_get(out, "inline")) &&
-                      snprintf(inline_path, sizeof inline_path, "%s/out.msh", w->scratch) <
-                          (int)sizeof inline_path;
-    if (blob && output)
-        json_object_set_new(blob, "output", json_string(inline_mesh ? inline_path : output));
+    /* The evaluation child writes its mesh in the geometry's folder, the only place its
+     * sandbox lets it write; the worker then moves it to output.path, or with output.inline
+     * sends it back in the answer ("mesh_base64"; the caller writes it where it asked,
+     * daemon/pool.c does). */
+    int inline_mesh = output && json_is_true(json_object_get(out, "inline"));
     json_decref(params);
     if (!blob)
-        return failed(id, "worker out of memory");
+        return failed_cause(id, CAUSE_ENVIRONMENT, "worker out of memory");
 
     json_t *answer = NULL;
     struct worker_geometry *g = NULL;
+    char mesh_path[PATH_MAX + 64] = "";
     for (int attempt = 0; attempt < 2 && !answer; attempt++) {
-        if (geometry_get(w, path, sha, &g, err, sizeof err) != 0) {
-            answer = failed(NULL, err);
+        const char *cause = CAUSE_GEOMETRY;
+        if (geometry_get(w, path, sha, memory_limit, &g, err, sizeof err, &cause) != 0) {
+            answer = failed_cause(NULL, cause, err);
             break;
+        }
+        if (output) {
+            snprintf(mesh_path, sizeof mesh_path, "%s/mesh-%u.msh", g->dir, ++g->outputs);
+            json_object_set_new(blob, "output", json_string(mesh_path));
         }
         int lost = 0;
         answer = evaluation_run(g, blob, timeout_ms, memory_limit, &lost);
         if (lost) {
             /* The geometry's process is gone (killed from outside): load it again, once. */
             geometry_drop(w, (size_t)(g - w->cache));
+            g = NULL;
             if (attempt == 0) {
                 json_decref(answer);
                 answer = NULL;
@@ -942,24 +1324,39 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
         }
     }
     json_decref(blob);
-    if (answer && inline_mesh) {
-        const char *st = json_string_value(json_object_get(answer, "status"));
-        if (st && !strcmp(st, "ok")) {
-            char *bytes = NULL, *b64 = NULL;
-            size_t n = 0;
-            if (read_whole(inline_path, &bytes, &n, err, sizeof err) != 0 ||
-                !(b64 = base64_encode(bytes, n, NULL))) {
+    const char *st = json_string_value(json_object_get(answer, "status"));
+    if (answer && output && st && !strcmp(st, "ok")) {
+        char *bytes = NULL, *b64 = NULL;
+        size_t n = 0;
+        int e = 0;
+        if (read_whole(mesh_path, &bytes, &n, err, sizeof err) != 0) {
+            json_decref(answer);
+            answer = failed_cause(NULL, CAUSE_ENVIRONMENT, err);
+        } else if (inline_mesh) {
+            if (!(b64 = base64_encode(bytes, n, NULL))) {
                 json_decref(answer);
-                answer = failed(NULL, bytes ? "worker out of memory" : err);
+                answer = failed_cause(NULL, CAUSE_ENVIRONMENT, "worker out of memory");
             } else {
                 json_object_set_new(answer, "mesh_base64", json_string_nocheck(b64));
                 json_object_set_new(answer, "mesh_file", json_string(output));
             }
-            free(b64);
-            free(bytes);
+        } else if (write_new_file(output, bytes, n, O_TRUNC) != 0) {
+            /* Any failure to write where the request asked is the machine's (a full disk, a
+             * folder that is gone), not the parameters'. */
+            e = errno;
+            char reason[PATH_MAX + 128];
+            snprintf(reason, sizeof reason, "cannot write the mesh: %s: %s", output,
+                     strerror(e));
+            json_decref(answer);
+            answer = failed_cause(NULL, CAUSE_ENVIRONMENT, reason);
+        } else {
+            json_object_set_new(answer, "mesh_file", json_string(output));
         }
-        unlink(inline_path);
+        free(b64);
+        free(bytes);
     }
+    if (mesh_path[0])
+        unlink(mesh_path);
     if (answer && id)
         json_object_set(answer, "id", (json_t *)id);
     return answer;
@@ -1027,7 +1424,8 @@ static int parse_u64(const char *s, uint64_t *out)
 static void usage(void)
 {
     fprintf(stderr, "usage: meshtune-worker-%s [--timeout-ms N] [--memory-limit BYTES] "
-            "[--space JSON] [--max-line BYTES] [--cache N] [adapter options]\n"
+            "[--load-timeout-ms N] [--user NAME] [--space JSON] [--max-line BYTES] [--cache N] "
+            "[adapter options]\n"
             "Reads one JSON request per line on stdin, answers on stdout "
             "(adapters/PROTOCOL.md).\n", adapter_ops.name);
 }
@@ -1046,6 +1444,7 @@ int main(int argc, char **argv)
 {
     struct worker w = {0};
     w.timeout_ms = 30000;
+    w.load_timeout_ms = 5000;
     w.max_line = WORKER_DEFAULT_MAX_LINE;
     w.cache_max = WORKER_DEFAULT_CACHE;
     const char *space_overrides = NULL;
@@ -1066,6 +1465,16 @@ int main(int argc, char **argv)
                    v > 0 && v <= UINT_MAX) {
             w.timeout_ms = (unsigned)v;
             i++;
+        } else if (!strcmp(a, "--load-timeout-ms") && has_value && !parse_u64(argv[i + 1], &v) &&
+                   v > 0 && v <= UINT_MAX) {
+            w.load_timeout_ms = (unsigned)v;
+            i++;
+        } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
+            w.user = argv[++i];
+        } else if (!strcmp(a, "--no-sandbox")) {
+            /* For bench/bench_pool.c's measurement of what the sandbox costs; the registry has
+             * no way to pass it (daemon/adapters_config.c builds every argument itself). */
+            sandbox_disabled = 1;
         } else if (!strcmp(a, "--memory-limit") && has_value && !parse_u64(argv[i + 1], &v)) {
             w.memory_limit = v;
             i++;
@@ -1080,7 +1489,8 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--space") && has_value) {
             space_overrides = argv[++i];
         } else if (!strcmp(a, "--timeout-ms") || !strcmp(a, "--memory-limit") ||
-                   !strcmp(a, "--max-line") || !strcmp(a, "--cache") || !strcmp(a, "--space")) {
+                   !strcmp(a, "--max-line") || !strcmp(a, "--cache") || !strcmp(a, "--space") ||
+                   !strcmp(a, "--load-timeout-ms") || !strcmp(a, "--user")) {
             fprintf(stderr, "meshtune-worker-%s: %s needs a valid value\n", adapter_ops.name, a);
             return 2;
         } else {
@@ -1125,6 +1535,14 @@ int main(int argc, char **argv)
     if (!mkdtemp(w.scratch)) {
         logf_("cannot create a scratch folder in %s: %s", tmp && *tmp ? tmp : "/tmp",
               strerror(errno));
+        return 2;
+    }
+    /* As root the geometry processes run as another user: they must reach their own folder
+     * inside (search only: they cannot list the others). */
+    if (geteuid() == 0 && !sandbox_disabled && chmod(w.scratch, 0711) != 0) {
+        logf_("cannot open the scratch folder %s to the sandbox's user: %s", w.scratch,
+              strerror(errno));
+        rmdir(w.scratch);
         return 2;
     }
     w.cache = calloc(w.cache_max, sizeof *w.cache);

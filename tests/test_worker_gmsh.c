@@ -277,9 +277,12 @@ Test(worker_gmsh, systemcall_geo_is_refused_and_runs_nothing)
     cr_assert_eq(chdir(cwd), 0);
     json_t *req = json_pack("{s:s, s:{s:s}}", "op", "mesh", "geometry", "path", geo);
     json_t *a = worker_client_call(&w2, req);
+    /* The worker does not run the .geo check (the daemon does, at submit): the sandbox stops
+     * the script, and the failure is the geometry's. */
     cr_expect_str_eq(answer_status(a), "failed");
-    cr_expect(strstr(answer_reason(a), "line 3: SystemCall runs a shell command") != NULL, "%s",
-              answer_reason(a));
+    cr_expect(strstr(answer_reason(a), "the sandbox stopped the geometry's process") != NULL,
+              "%s", answer_reason(a));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "cause")), "geometry");
     worker_client_stop(&w2);
     struct stat st;
     cr_expect_neq(stat(marker, &st), 0, "the SystemCall ran: %s exists", marker);
