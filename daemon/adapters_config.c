@@ -12,6 +12,7 @@ static void entry_free(struct adapter_entry *e)
 {
     free(e->name);
     free(e->executable);
+    free(e->user);
     for (size_t i = 0; i < e->nargs; i++)
         free(e->args[i]);
     free(e->args);
@@ -89,8 +90,10 @@ static int add_builtin(struct adapters_config *cfg, const char *name, const char
     long cpus = sysconf(_SC_NPROCESSORS_ONLN);
     e->instances = cpus < 1 ? 1 : cpus > 64 ? 64 : (unsigned)cpus;
     e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
+    e->load_timeout_ms = ADAPTERS_CONFIG_DEFAULT_LOAD_TIMEOUT_MS;
+    e->user = strdup(ADAPTERS_CONFIG_DEFAULT_USER);
     e->builtin = 1;
-    return e->name && e->executable ? 0 : -ENOMEM;
+    return e->name && e->executable && e->user ? 0 : -ENOMEM;
 }
 
 /* Reads an array of strings into *out / *n. */
@@ -127,7 +130,7 @@ static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
 {
     static const char *const known[] = {"name", "executable", "args", "launcher", "instances",
                                         "timeout_ms", "memory_limit", "space",
-                                        "ship_geometry"};
+                                        "ship_geometry", "load_timeout_ms", "user"};
     const char *name = json_string_value(json_object_get(j, "name"));
     if (!json_is_object(j) || !name || !*name) {
         snprintf(err, errlen, "every adapter needs a non-empty \"name\"");
@@ -179,6 +182,30 @@ static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
     json_t *mem = json_object_get(j, "memory_limit"), *space = json_object_get(j, "space");
     e->instances = ADAPTERS_CONFIG_DEFAULT_INSTANCES;
     e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
+    e->load_timeout_ms = ADAPTERS_CONFIG_DEFAULT_LOAD_TIMEOUT_MS;
+    json_t *lto = json_object_get(j, "load_timeout_ms"), *user = json_object_get(j, "user");
+    if (lto && (!json_is_integer(lto) || json_integer_value(lto) < 1 ||
+                json_integer_value(lto) > 24 * 3600 * 1000)) {
+        snprintf(err, errlen, "adapter \"%s\": \"load_timeout_ms\" must be an integer "
+                 "1..86400000", name);
+        return -EINVAL;
+    }
+    /* A user name as useradd spells one; never root, which would undo the sandbox. */
+    const char *uname = json_string_value(user);
+    int user_ok = uname && *uname && strlen(uname) < 32 && strcmp(uname, "root") != 0 &&
+                  uname[0] != '-';
+    for (const char *c = uname; user_ok && *c; c++)
+        user_ok = (*c >= 'a' && *c <= 'z') || (*c >= 'A' && *c <= 'Z') ||
+                  (*c >= '0' && *c <= '9') || *c == '_' || *c == '-' || *c == '.';
+    if (user && !user_ok) {
+        snprintf(err, errlen, "adapter \"%s\": \"user\" must name an unprivileged user "
+                 "(letters, digits, _ . -; not root)", name);
+        return -EINVAL;
+    }
+    if (lto)
+        e->load_timeout_ms = (unsigned)json_integer_value(lto);
+    if (!(e->user = strdup(uname ? uname : ADAPTERS_CONFIG_DEFAULT_USER)))
+        return -ENOMEM;
     if (inst && (!json_is_integer(inst) || json_integer_value(inst) < 1 ||
                  json_integer_value(inst) > 64)) {
         snprintf(err, errlen, "adapter \"%s\": \"instances\" must be an integer 1..64", name);
@@ -317,7 +344,7 @@ int adapters_config_load(struct adapters_config *cfg, const char *path, const ch
 
 char **adapters_config_argv(const struct adapter_entry *e)
 {
-    size_t n = e->nlauncher + 1 + e->nargs + 8 + 1;
+    size_t n = e->nlauncher + 1 + e->nargs + 12 + 1;
     char **argv = calloc(n, sizeof *argv);
     if (!argv)
         return NULL;
@@ -339,6 +366,13 @@ char **adapters_config_argv(const struct adapter_entry *e)
         if (!(argv[k++] = strdup("--memory-limit")) || !(argv[k++] = strdup(num)))
             goto nomem;
     }
+    if (e->load_timeout_ms) {
+        snprintf(num, sizeof num, "%u", e->load_timeout_ms);
+        if (!(argv[k++] = strdup("--load-timeout-ms")) || !(argv[k++] = strdup(num)))
+            goto nomem;
+    }
+    if (e->user && (!(argv[k++] = strdup("--user")) || !(argv[k++] = strdup(e->user))))
+        goto nomem;
     if (e->ship_geometry) {
         /* The request line carries the geometry in base64 the first time. */
         snprintf(num, sizeof num, "%u", ADAPTERS_CONFIG_SHIP_MAX_LINE);

@@ -15,6 +15,10 @@
 
 #define ADAPTERS_CONFIG_DEFAULT_INSTANCES 1
 #define ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS 30000
+/* How long a worker lets a geometry load (its own process, adapters/PROTOCOL.md). */
+#define ADAPTERS_CONFIG_DEFAULT_LOAD_TIMEOUT_MS 5000
+/* Who the worker's geometry processes become when the worker runs as root. */
+#define ADAPTERS_CONFIG_DEFAULT_USER "nobody"
 /* What the pool adds to an adapter's timeout before it kills the worker itself: the worker
  * enforces `timeout_ms` on its own meshing child and answers "timeout after N s"; the pool's
  * SIGTERM/SIGKILL is the backstop for a worker that stops answering altogether (a hung geometry
@@ -39,6 +43,8 @@ struct adapter_entry {
     unsigned instances;    /* workers the pool keeps running for this adapter, >= 1 */
     unsigned timeout_ms;   /* per evaluation; enforced by the worker, backstopped by the pool */
     uint64_t memory_limit; /* bytes of address space per evaluation (RLIMIT_AS); 0 = none */
+    unsigned load_timeout_ms; /* per geometry load; enforced by the worker */
+    char *user;            /* the unprivileged user of the sandbox when the worker is root */
     json_t *space;         /* parameter space overrides (object) or NULL; owned reference */
     int ship_geometry;     /* 1: send geometry content to the workers (they cannot read the
                               daemon's files); "ship_geometry", default 1 when a launcher is set */
@@ -71,8 +77,8 @@ const struct adapter_entry *adapters_config_find(const struct adapters_config *c
                                                  const char *name);
 
 /* The full argv to start one worker of `e`: launcher prefix, executable, args, then the limit
- * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --max-line BYTES when it
- * ships geometry, --space JSON). Returns a
+ * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --load-timeout-ms N,
+ * --user NAME, --max-line BYTES when it ships geometry, --space JSON). Returns a
  * new NULL-terminated array (free with adapters_config_argv_free) or NULL when out of memory. */
 char **adapters_config_argv(const struct adapter_entry *e);
 void adapters_config_argv_free(char **argv);

@@ -572,7 +572,10 @@ void pool_worker_send(struct pool_worker *w, struct pool_request *req)
     w->state = W_BUSY;
     w->requests++;
     w->requests_this_life++;
-    worker_timer(w, T_TIMEOUT, (uint64_t)w->cfg->timeout_ms + o->timeout_grace_ms);
+    /* The worker enforces both of its limits itself; this is the backstop for a worker that
+     * stops answering, so it allows for a geometry that loads first. */
+    worker_timer(w, T_TIMEOUT, (uint64_t)w->cfg->timeout_ms + w->cfg->load_timeout_ms +
+                                   o->timeout_grace_ms);
 
     struct worker_write *ww = malloc(sizeof *ww);
     int r = UV_ENOMEM;

@@ -64,6 +64,7 @@ struct pool_worker_config {
     const struct pool_options *opt; /* defaults already filled in */
     char *const *argv;              /* NULL-terminated; argv[0] is the program */
     unsigned timeout_ms;
+    unsigned load_timeout_ms;       /* a request may also wait for its geometry's load */
     const struct pool_worker_owner *owner;
 };
 

@@ -27,7 +27,11 @@ Test(adapters_config, builtins_without_a_file)
     cr_expect_str_eq(argv[0], "/opt/mt/bin/meshtune-worker-gmsh");
     cr_expect_str_eq(argv[1], "--timeout-ms");
     cr_expect_str_eq(argv[2], "30000");
-    cr_expect_null(argv[3]);
+    cr_expect_str_eq(argv[3], "--load-timeout-ms");
+    cr_expect_str_eq(argv[4], "5000");
+    cr_expect_str_eq(argv[5], "--user");
+    cr_expect_str_eq(argv[6], "nobody");
+    cr_expect_null(argv[7]);
     adapters_config_argv_free(argv);
     adapters_config_free(&cfg);
 }
@@ -38,6 +42,7 @@ Test(adapters_config, entries_and_argv)
     char err[512];
     cr_assert_eq(parse("{\"adapters\": [{\"name\": \"gmsh\", \"executable\": \"/usr/bin/w\", "
                        "\"instances\": 2, \"memory_limit\": 1000000, "
+                       "\"load_timeout_ms\": 2500, \"user\": \"meshtune-sandbox\", "
                        "\"space\": {\"Mesh.Algorithm\": {\"values\": [5, 6]}}},"
                        "{\"name\": \"ansys\", \"executable\": \"bin/meshtune-worker-exec\", "
                        "\"args\": [\"--config\", \"ansys.json\"], \"launcher\": [\"ssh\", \"n3\"],"
@@ -47,7 +52,7 @@ Test(adapters_config, entries_and_argv)
     cr_expect_eq(g->builtin, 0);
     char **argv = adapters_config_argv(g);
     const char *want[] = {"/usr/bin/w", "--timeout-ms", "30000", "--memory-limit", "1000000",
-                          "--space", "{\"Mesh.Algorithm\":{\"values\":[5,6]}}", NULL};
+                          "--load-timeout-ms", "2500", "--user", "meshtune-sandbox", "--space", "{\"Mesh.Algorithm\":{\"values\":[5,6]}}", NULL};
     for (int i = 0; want[i]; i++)
         cr_expect_str_eq(argv[i], want[i]);
     adapters_config_argv_free(argv);
@@ -80,6 +85,14 @@ static const struct bad_config bad_configs[] = {
      "\"executable\": \"y\"}]}", "defined twice"},
     {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"args\": [1]}]}",
      "\"args\"[0] must be a string"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"load_timeout_ms\": 0}]}",
+     "\"load_timeout_ms\" must be an integer 1..86400000"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"user\": \"root\"}]}",
+     "\"user\" must name an unprivileged user"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"user\": \"a b\"}]}",
+     "\"user\" must name an unprivileged user"},
+    {"{\"adapters\": [{\"name\": \"a\", \"executable\": \"x\", \"user\": 7}]}",
+     "\"user\" must name an unprivileged user"},
 };
 
 Test(adapters_config, errors_name_the_entry_and_field)
