@@ -1,7 +1,9 @@
 /* bench_pool.c: what an evaluation costs through the pool (daemon/pool.c driving the real
  * meshtune-worker-gmsh) against the same meshing and scoring done in this process through the
  * Gmsh C API with no pool, on two geometries; then the throughput of 2 workers against 1.
- * Targets (issue 3): overhead <= 5% on a ~20 ms meshing; 2 workers >= 1.8x of 1 on 2 cores.
+ * Targets: overhead <= 5% on a ~20 ms meshing; 2 workers >= 1.8x of 1 on 2 cores. Last, what
+ * the sandbox (adapters/sandbox.h) costs: the same evaluations and geometry loads through a
+ * worker started with --no-sandbox, a flag only this benchmark uses.
  * Run from the repository root; $BUILD names the build folder (default "build").
  */
 #include <limits.h>
@@ -205,16 +207,50 @@ static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     return ms;
 }
 
-static void add_adapter(struct pool *pool, const char *name, const char *worker,
-                        unsigned instances)
+static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
+                             unsigned instances, char **args, size_t nargs)
 {
     struct adapter_entry e = {.name = (char *)name, .executable = (char *)worker,
-                              .instances = instances, .timeout_ms = 30000};
+                              .instances = instances, .timeout_ms = 30000, .args = args,
+                              .nargs = nargs};
     char err[256];
     if (pool_add(pool, &e, err, sizeof err) != 0) {
         fprintf(stderr, "bench_pool: %s\n", err);
         exit(1);
     }
+}
+
+static void add_adapter(struct pool *pool, const char *name, const char *worker,
+                        unsigned instances)
+{
+    add_adapter_args(pool, name, worker, instances, NULL, 0);
+}
+
+/* Wall milliseconds per request when every request loads its geometry afresh: a worker with
+ * --cache 1 asked for the two geometries in turn (each load is a new sandboxed process). */
+static double cold_measure(uv_loop_t *loop, struct pool *pool, const char *adapter,
+                           char geo[][PATH_MAX])
+{
+    struct batch b;
+    memset(&b, 0, sizeof b);
+    int n = N_EVALS / 2;
+    b.left = n;
+    double t0 = now_ms();
+    for (int i = 0; i < n; i++) {
+        json_t *req = json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
+                                "path", geo[i % 2], "metric", "size", TARGET_SIZE, "params");
+        if (pool_submit(pool, adapter, req, on_done, &b) != 0) {
+            fprintf(stderr, "bench_pool: pool_submit failed\n");
+            exit(1);
+        }
+    }
+    while (b.left > 0)
+        uv_run(loop, UV_RUN_ONCE);
+    if (b.failed) {
+        fprintf(stderr, "bench_pool: %d evaluations failed\n", b.failed);
+        exit(1);
+    }
+    return (now_ms() - t0) / n;
 }
 
 static void on_closed(struct pool *pool)
@@ -282,10 +318,18 @@ int main(void)
     pool_init(&pool, &loop, NULL);
     add_adapter(&pool, "one", worker, 1);
     add_adapter(&pool, "two", worker, 2);
+    /* The sandbox's cost: the same worker binary without it, warm and with every request
+     * loading its geometry (--cache 1, two geometries in turn). */
+    char *open_args[] = {"--no-sandbox"}, *cold_args[] = {"--cache", "1"};
+    char *cold_open_args[] = {"--cache", "1", "--no-sandbox"};
+    add_adapter_args(&pool, "open", worker, 1, open_args, 1);
+    add_adapter_args(&pool, "cold", worker, 1, cold_args, 2);
+    add_adapter_args(&pool, "cold-open", worker, 1, cold_open_args, 3);
     struct batch b;
     for (int g = 0; g < 2; g++) { /* every worker loads both geometries before timing */
         run_batch(&loop, &pool, "one", geo[g], N_WARMUP, &b);
         run_batch(&loop, &pool, "two", geo[g], 2 * N_WARMUP, &b);
+        run_batch(&loop, &pool, "open", geo[g], N_WARMUP, &b);
     }
 
     double load[3] = {0, 0, 0};
@@ -332,6 +376,25 @@ int main(void)
                    (long long)ne1, ne_in);
     }
     printf("2-worker speed-up is bounded by the machine ceiling above (%.2fx)\n", ceiling);
+    printf("\nsandbox (user, Landlock, seccomp) against the same worker with --no-sandbox, "
+           "1 worker, best of %d rounds:\n", N_ROUNDS);
+    printf("%-30s %12s %12s %8s\n", "evaluation", "sandbox ms", "no-sandbox", "ratio");
+    for (int g = 0; g < 2; g++) {
+        double with = 1e9, without = 1e9, w;
+        json_int_t ne;
+        for (int r = 0; r < N_ROUNDS; r++) {
+            with = min2(with, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
+            without = min2(without, pool_measure(&loop, &pool, "open", 1, geo[g], &w, &ne));
+        }
+        printf("%-30s %12.2f %12.2f %7.3fx\n", geometries[g], with, without, with / without);
+    }
+    double cold = 1e9, cold_open = 1e9;
+    for (int r = 0; r < N_ROUNDS; r++) {
+        cold = min2(cold, cold_measure(&loop, &pool, "cold", geo));
+        cold_open = min2(cold_open, cold_measure(&loop, &pool, "cold-open", geo));
+    }
+    printf("%-30s %12.2f %12.2f %7.3fx\n", "load + evaluation (both, cold)", cold, cold_open,
+           cold / cold_open);
     printf("fork ms = each evaluation in a child forked here after loading (the worker's "
            "isolation model, no pool); vs fork = pool-1 / fork ms - 1;\n");
     printf("overhead = pool-1 / in-proc - 1 (target <= 5%%), of which \"pool part\" = the describe "

@@ -14,6 +14,7 @@ Usage: hostile_test.py [CASE...]   (BUILD selects the build directory, default "
 """
 import json
 import os
+import select
 import shutil
 import signal
 import subprocess
@@ -143,12 +144,19 @@ def wait_for(pred, seconds):
     return pred()
 
 
+# How long an answer may take before the case fails instead of hanging (a worker without its
+# own load limit never answers an endless script). A bound, not a speed assertion.
+ANSWER_BOUND_S = 300
+
+
 class Worker:
-    """meshtune-worker-gmsh with pipes, as the pool runs it."""
+    """meshtune-worker-gmsh with pipes, as the pool runs it. Its log goes to a file: a process
+    a script left behind would hold a pipe open."""
 
     def __init__(self, *args):
+        self.log = tempfile.TemporaryFile()
         self.proc = subprocess.Popen([WORKER] + list(args), stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=ENV)
+                                     stdout=subprocess.PIPE, stderr=self.log, env=ENV)
         self.n = 0
 
     def mesh(self, path, **extra):
@@ -157,6 +165,8 @@ class Worker:
         req.update(extra)
         self.proc.stdin.write((json.dumps(req) + "\n").encode())
         self.proc.stdin.flush()
+        ready, _, _ = select.select([self.proc.stdout], [], [], ANSWER_BOUND_S)
+        assert ready, "no answer within %d s to %s" % (ANSWER_BOUND_S, path)
         line = self.proc.stdout.readline()
         assert line, "the worker died: %s" % self.stop()
         a = json.loads(line)
@@ -166,8 +176,13 @@ class Worker:
     def stop(self):
         if self.proc.poll() is None:
             self.proc.stdin.close()
-            self.proc.wait(60)
-        return self.proc.stderr.read().decode(errors="replace")[-2000:]
+            try:
+                self.proc.wait(60)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self.log.seek(0)
+        return self.log.read().decode(errors="replace")[-2000:]
 
 
 def assert_refused(a, what):
