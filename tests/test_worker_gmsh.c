@@ -184,6 +184,14 @@ Test(worker_gmsh, timeout_kills_the_evaluation_not_the_worker)
     json_t *a = worker_client_call(&wc, req);
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect_str_eq(answer_reason(a), "timeout after 0.3 s");
+    /* The worker reports what the evaluation got; the cause follows from it (the machine may
+     * be loaded, so either cause can be right, but never one that contradicts the numbers). */
+    json_t *cpu = json_object_get(a, "cpu_ms"), *wall = json_object_get(a, "wall_ms");
+    cr_assert(json_is_integer(cpu) && json_is_integer(wall), "no cpu_ms/wall_ms");
+    cr_expect_geq(json_integer_value(wall), 300);
+    cr_expect_leq(json_integer_value(cpu), json_integer_value(wall) + 50);
+    cr_expect_str_eq(json_string_value(json_object_get(a, "cause")),
+                     json_integer_value(cpu) < 150 ? "environment" : "parameters");
     json_decref(a);
     json_decref(req);
     json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
@@ -205,6 +213,71 @@ Test(worker_gmsh, memory_limit_fails_the_evaluation)
     json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
     cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
     json_decref(b);
+}
+
+static const char *cause_of(json_t *a)
+{
+    return json_string_value(json_object_get(a, "cause"));
+}
+
+/* Every failed answer says whose fault it is (PROTOCOL.md, "Failure causes"). */
+Test(worker_gmsh, failures_carry_their_cause)
+{
+    json_t *a = mesh_call("data/fillet.geo", "{\"Mesh.Smoothing\": 99}", 0.1);
+    cr_expect_str_eq(cause_of(a), "parameters", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("data/fillet.geo", "{\"Mesh.Algorithm\": 8}", 0.1);
+    cr_expect_str_eq(cause_of(a), "parameters", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("tests/data/garbage.step", NULL, 0);
+    cr_expect_str_eq(cause_of(a), "geometry", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("tests/data/no-such-file.brep", NULL, 0);
+    cr_expect_str_eq(cause_of(a), "geometry", "%s", answer_reason(a));
+    json_decref(a);
+    /* A mesh that cannot be written where the request asked: the machine's trouble. */
+    json_t *req = mesh_request("tests/data/square_quad.geo", NULL, 0);
+    json_object_set_new(req, "output", json_pack("{s:s}", "path", "/nonexistent/dir/out.msh"));
+    a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "cannot write the mesh: /nonexistent/dir/out.msh") != NULL,
+              "%s", answer_reason(a));
+    cr_expect_str_eq(cause_of(a), "environment", "%s", answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+    a = mesh_call("tests/data/square_quad.geo", NULL, 0);
+    cr_expect_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_null(json_object_get(a, "cause"));
+    json_decref(a);
+}
+
+static const char *sha_of(json_t *a)
+{
+    const char *h = json_string_value(json_object_get(a, "mesh_sha256"));
+    cr_assert(sha256_is_hex(h), "mesh_sha256 missing or malformed: %s", h ? h : "(none)");
+    return h;
+}
+
+/* mesh_sha256 names the mesh, not the request: the transfinite square ignores the size factor,
+ * so two parameter sets give one mesh and one hash; the fillet's mesh changes with it. */
+Test(worker_gmsh, mesh_sha256_names_the_mesh)
+{
+    json_t *a = mesh_call("tests/data/square_quad.geo", NULL, 0);
+    json_t *b = mesh_call("tests/data/square_quad.geo", "{\"Mesh.MeshSizeFactor\": 2}", 0);
+    json_t *c = mesh_call("data/fillet.geo", NULL, 0.1);
+    json_t *d = mesh_call("data/fillet.geo", "{\"Mesh.MeshSizeFactor\": 0.5}", 0.1);
+    json_t *e = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_assert_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    cr_assert_eq(stat_num(a, "quads"), stat_num(b, "quads"));
+    cr_expect_str_eq(sha_of(a), sha_of(b));
+    cr_expect_str_neq(sha_of(c), sha_of(d));
+    cr_expect_str_eq(sha_of(c), sha_of(e));
+    cr_expect_str_neq(sha_of(a), sha_of(c));
+    json_decref(a);
+    json_decref(b);
+    json_decref(c);
+    json_decref(d);
+    json_decref(e);
 }
 
 Test(worker_gmsh, bad_geometry_files_have_clear_errors)
