@@ -56,7 +56,9 @@ struct adapter_ops {
     void (*unload)(void *handle);
     /* Meshes a loaded geometry with `params` (object of name -> number; every parameter the
      * space lists is present, already validated and with relative sizes resolved). Fills `out`
-     * (initialised by the caller). Returns 0 or a negative code with a message. */
+     * (initialised by the caller). Returns 0 or a negative code with a message; -EPERM says
+     * the sandbox refused what the geometry made the mesher try (the failure's cause is then
+     * the geometry, not the parameters). */
     int (*mesh)(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen);
     /* Optional (NULL if unused): called once at start-up with the command-line arguments the
      * worker loop did not consume (argv[0] is the program), before version() or space(). The

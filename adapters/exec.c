@@ -315,8 +315,10 @@ static int exec_mesh(void *handle, json_t *params, struct mesh *out, char *err, 
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR)
         ;
     if (WIFSIGNALED(status) && WTERMSIG(status) == SIGSYS) {
-        snprintf(err, errlen, "mesher %s: the sandbox refused one of its system calls (SIGSYS)",
+        snprintf(err, errlen, "mesher %s: the sandbox refused one of its system calls (SIGSYS): "
+                 "the geometry made it try to run a program, start a process or open a socket",
                  argv[0]);
+        rc = -EPERM; /* adapter.h: the geometry's fault */
         goto out;
     }
     if (WIFSIGNALED(status)) {

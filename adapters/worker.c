@@ -719,8 +719,10 @@ static void evaluation_child(void *handle, const char *blob, size_t len, int fd)
     }
     mesh_init(&m);
     double t0 = now_ms();
-    if (adapter_ops.mesh(handle, params, &m, err, sizeof err) != 0) {
-        a = failed(NULL, err[0] ? err : "the mesher failed without a message");
+    int mrc = adapter_ops.mesh(handle, params, &m, err, sizeof err);
+    if (mrc != 0) {
+        a = failed_cause(NULL, mrc == -EPERM ? CAUSE_GEOMETRY : CAUSE_PARAMETERS,
+                         err[0] ? err : "the mesher failed without a message");
         goto send;
     }
     double t1 = now_ms();

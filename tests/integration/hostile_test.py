@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from daemon_test import BUILD, ENV, ROOT, SQUARE, Daemon  # noqa: E402
 
 WORKER = os.path.join(ROOT, BUILD, "meshtune-worker-gmsh")
+EXEC_WORKER = os.path.join(ROOT, BUILD, "meshtune-worker-exec")
 GMSH = shutil.which("gmsh")
 
 SQUARE_GEO = """Point(1) = {0, 0, 0, 0.1}; Point(2) = {1, 0, 0, 0.1};
@@ -153,18 +154,21 @@ class Worker:
     """meshtune-worker-gmsh with pipes, as the pool runs it. Its log goes to a file: a process
     a script left behind would hold a pipe open."""
 
-    def __init__(self, *args):
+    def __init__(self, *args, binary=None):
         self.log = tempfile.TemporaryFile()
-        self.proc = subprocess.Popen([WORKER] + list(args), stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen([binary or WORKER] + list(args), stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=self.log, env=ENV)
         self.n = 0
 
-    def mesh(self, path, **extra):
+    def send(self, path, **extra):
         self.n += 1
         req = {"op": "mesh", "id": self.n, "geometry": {"path": path}, "metric": {"size": 0.1}}
         req.update(extra)
         self.proc.stdin.write((json.dumps(req) + "\n").encode())
         self.proc.stdin.flush()
+
+    def mesh(self, path, **extra):
+        self.send(path, **extra)
         ready, _, _ = select.select([self.proc.stdout], [], [], ANSWER_BOUND_S)
         assert ready, "no answer within %d s to %s" % (ANSWER_BOUND_S, path)
         line = self.proc.stdout.readline()
@@ -321,7 +325,87 @@ def case_daemon_submit_of_check_bypasses(s):
         d.cleanup()
 
 
-CASES = [case_plain_gmsh_really_does_it, case_worker_refuses_every_effect,
+def status_of(pid):
+    fields = {}
+    try:
+        for line in open("/proc/%d/status" % pid):
+            k, _, v = line.partition(":")
+            fields[k] = v.split()
+    except OSError:
+        pass
+    return fields
+
+
+def descendants(pid):
+    kids, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open("/proc/%d/task/%d/children" % (p, p)) as f:
+                found = [int(x) for x in f.read().split()]
+        except OSError:
+            found = []
+        kids += found
+        todo += found
+    return kids
+
+
+def case_geometry_process_is_confined(s):
+    """While a geometry loads, its process is another user (when the worker is root), has
+    no_new_privs and a seccomp filter; the worker itself keeps its own."""
+    endless = s.write("endless", "For i In {1:1e12}\nx = i;\nEndFor\n" + SQUARE_GEO)
+    w = Worker("--load-timeout-ms", "600000")
+    try:
+        w.send(endless)
+        seen = None
+
+        def confined():
+            nonlocal seen
+            for k in descendants(w.proc.pid):
+                st = status_of(k)
+                if st.get("Seccomp") == ["2"]:
+                    seen = st
+                    return True
+            return False
+        assert wait_for(confined, 120), "no sandboxed geometry process under the worker"
+        assert seen["NoNewPrivs"] == ["1"], seen
+        if os.geteuid() == 0:
+            assert seen["Uid"][0] != "0" and seen["Uid"][1] != "0", seen["Uid"]
+            assert seen["Gid"][0] != "0", seen["Gid"]
+            assert seen.get("Groups", []) == [], seen.get("Groups")
+        me = status_of(w.proc.pid)
+        assert me["Seccomp"] == ["0"], "the worker itself is not the sandbox: %s" % me
+    finally:
+        w.proc.kill()
+        w.stop()
+
+
+def case_exec_adapter_mesher_runs_no_other_program(s):
+    """The exec adapter's mesher (the gmsh binary) may run exactly itself: a SystemCall inside
+    the geometry it meshes is stopped (its registry entry has no .geo check here)."""
+    if not GMSH:
+        print("     (no gmsh binary: the exec adapter has nothing to run)")
+        return
+    cfg = json.load(open(os.path.join(ROOT, "adapters", "examples", "gmsh-exec.json")))
+    cfg["geo_check"] = False
+    path = os.path.join(s.dir, "exec.json")
+    with open(path, "w") as f:
+        json.dump(cfg, f)
+    w = Worker("--config", path, binary=EXEC_WORKER)
+    try:
+        a = w.mesh(s.write("exec-macro", macro_call(s)))
+        assert_refused(a, "exec")
+        assert "sandbox" in a["reason"], a
+        assert not os.path.exists(marker_of(s, "macro")), marker_of(s, "macro")
+        b = w.mesh(SQUARE)
+        assert b["status"] == "ok", b
+        assert not s.processes(), s.processes()
+    finally:
+        w.stop()
+
+
+CASES = [case_geometry_process_is_confined, case_exec_adapter_mesher_runs_no_other_program,
+         case_plain_gmsh_really_does_it, case_worker_refuses_every_effect,
          case_systemcall_reason_names_the_sandbox,
          case_deep_nesting_does_not_poison_the_next_geometry,
          case_endless_loop_fails_at_the_load_limit,
