@@ -65,6 +65,8 @@ struct worker {
     uint64_t memory_limit;
     unsigned load_timeout_ms;
     const char *user;  /* who the geometry processes become when the worker is root */
+    int adapter_argc;  /* the adapter's own arguments, for each geometry process's init */
+    char **adapter_argv;
     int sandbox_warned;
     size_t max_line;
     size_t cache_max;
@@ -338,7 +340,9 @@ static int geometry_get(struct worker *w, const char *path, const char *sha, uin
     memset(g, 0, sizeof *g);
     char ext[16], dir[PATH_MAX], copy[PATH_MAX + 32];
     file_ext(path, ext, sizeof ext);
-    if (snprintf(dir, sizeof dir, "%.3900s/g%u", w->scratch, ++w->copies) >= (int)sizeof dir) {
+    /* A fixed-length name: the geometry process gets it on its command line and Gmsh keeps
+     * the file name, so a longer name would shift every later allocation (determinism). */
+    if (snprintf(dir, sizeof dir, "%.3900s/g%06u", w->scratch, ++w->copies) >= (int)sizeof dir) {
         snprintf(err, errlen, "the worker's scratch folder's name is too long");
         *cause = CAUSE_ENVIRONMENT;
         free(buf);
@@ -858,6 +862,24 @@ static void zygote_main(void *handle, int cmd, int status)
 
 static struct zygote_load_report zygote_load;
 
+/* The geometry process's first word: the load starts now, or a report follows at once (it
+ * failed before it could load). */
+#define ZYGOTE_LOADING 1
+#define ZYGOTE_EARLY_REPORT 0
+
+struct zygote_phase {
+    int32_t phase;
+    int64_t base_rss_kb; /* resident memory before the load: what the load adds is its own */
+};
+
+static void zygote_report_early(int status, const struct zygote_load_report *r)
+{
+    struct zygote_phase phase = {ZYGOTE_EARLY_REPORT, 0};
+    if (write_full(status, &phase, sizeof phase) == 0)
+        write_full(status, r, sizeof *r);
+}
+#define GEOMETRY_ARGV_MAX 256
+
 /* The geometry's process before it serves evaluations: confine itself, then load the geometry
  * under the memory limit and report. Never returns. */
 static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
@@ -883,7 +905,7 @@ static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t me
                       sizeof r->message) != 0) {
         r->rc = -1;
         r->environment = 1;
-        write_full(status, r, sizeof *r);
+        zygote_report_early(status, r);
         _exit(0);
     }
     /* The load counts against the memory limit too. Only the soft limit: the evaluation
@@ -899,6 +921,13 @@ static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t me
         setrlimit(RLIMIT_AS, &rl);
     }
     void *handle = NULL;
+    /* From here the worker's load timeout runs: what came before (a fresh image, the mesher's
+     * initialisation, the sandbox) is not the geometry's doing. */
+    uint64_t vm0, rss0;
+    memory_of_fd(zygote_statm, &vm0, &rss0);
+    struct zygote_phase phase = {ZYGOTE_LOADING, (int64_t)(rss0 / 1024)};
+    if (write_full(status, &phase, sizeof phase))
+        _exit(0);
     r->rc = adapter_ops.load(g->copy, &handle, r->message, sizeof r->message);
     setrlimit(RLIMIT_AS, &old);
     if (sandbox_refused()) {
@@ -948,6 +977,65 @@ static int read_until(int fd, void *buf, size_t len, double deadline)
     return 0;
 }
 
+#define GEOMETRY_START_BOUND_MS 120000
+
+/* CPU time (user + system) process `pid` has used so far, in ms; 0 if unknown. */
+static double process_cpu_ms(pid_t pid)
+{
+    char path[64], buf[1024];
+    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    ssize_t n = fd >= 0 ? read(fd, buf, sizeof buf - 1) : -1;
+    if (fd >= 0)
+        close(fd);
+    if (n <= 0)
+        return 0;
+    buf[n] = '\0';
+    /* Fields after the command name, which is in parentheses and may hold anything. */
+    const char *p = strrchr(buf, ')');
+    unsigned long utime = 0, stime = 0;
+    if (!p || sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %lu %lu", &utime,
+                     &stime) != 2)
+        return 0;
+    return (double)(utime + stime) * 1000.0 / (double)sysconf(_SC_CLK_TCK);
+}
+
+/* In the forked child: becomes the geometry process by running this worker's own program
+ * afresh (see "evaluation processes": a new image, so the geometry's memory never depends on
+ * what the worker did before). The protocol pipes stay open across the exec; everything else
+ * it needs is on its command line. Never returns. */
+static void geometry_exec(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
+                          int cmd, int status)
+{
+    char cmd_s[16], status_s[16], limit_s[32];
+    snprintf(cmd_s, sizeof cmd_s, "%d", cmd);
+    snprintf(status_s, sizeof status_s, "%d", status);
+    snprintf(limit_s, sizeof limit_s, "%" PRIu64, memory_limit);
+    char *argv[GEOMETRY_ARGV_MAX + 12];
+    int n = 0;
+    argv[n++] = w->adapter_argc > 0 ? w->adapter_argv[0] : "meshtune-worker";
+    argv[n++] = "--geometry-process";
+    argv[n++] = cmd_s;
+    argv[n++] = status_s;
+    argv[n++] = g->dir;
+    argv[n++] = g->copy;
+    argv[n++] = limit_s;
+    argv[n++] = (char *)(w->user ? w->user : "");
+    argv[n++] = sandbox_disabled ? "0" : "1";
+    for (int i = 1; i < w->adapter_argc && i < GEOMETRY_ARGV_MAX; i++)
+        argv[n++] = w->adapter_argv[i];
+    argv[n] = NULL;
+    if (fcntl(cmd, F_SETFD, 0) == 0 && fcntl(status, F_SETFD, 0) == 0)
+        execv("/proc/self/exe", argv);
+    struct zygote_load_report *r = &zygote_load;
+    r->rc = -1;
+    r->environment = 1;
+    snprintf(r->message, sizeof r->message, "cannot start the geometry process: %s",
+             strerror(errno));
+    zygote_report_early(status, r);
+    _exit(0);
+}
+
 /* Starts the geometry's process and waits for its load, at most --load-timeout-ms. Returns 0,
  * or -1 with a message and *cause (a load failure is the geometry's; a fork failure is not). */
 static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
@@ -982,7 +1070,7 @@ static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t me
         close(st[0]);
         close(fileno(w->in));
         close(fileno(w->out));
-        zygote_boot(w, g, memory_limit, cmd[0], st[1]);
+        geometry_exec(w, g, memory_limit, cmd[0], st[1]);
     }
     close(cmd[0]);
     close(st[1]);
@@ -991,8 +1079,18 @@ static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t me
     g->status_fd = st[0];
 
     struct zygote_load_report *r = &zygote_load;
-    double deadline = w->load_timeout_ms ? now_ms() + w->load_timeout_ms : 0;
-    int rc = read_until(g->status_fd, r, sizeof *r, deadline);
+    /* Starting the geometry process (a fresh image and the mesher's initialisation) has a
+     * generous bound of its own and is never the geometry's fault; the load timeout starts
+     * when the process says the load does. */
+    struct zygote_phase phase = {-1, 0};
+    int rc = read_until(g->status_fd, &phase, sizeof phase, now_ms() + GEOMETRY_START_BOUND_MS);
+    int started = rc == 0 && phase.phase == ZYGOTE_LOADING;
+    double t_load = now_ms();
+    double deadline = started && w->load_timeout_ms ? t_load + w->load_timeout_ms
+                                                    : now_ms() + GEOMETRY_START_BOUND_MS;
+    if (rc == 0)
+        rc = read_until(g->status_fd, r, sizeof *r, deadline);
+    double load_cpu_ms = rc == -2 && started ? process_cpu_ms(pid) : 0;
     if (rc == 0) {
         r->message[sizeof r->message - 1] = '\0';
         r->warning[sizeof r->warning - 1] = '\0';
@@ -1014,10 +1112,19 @@ static int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t me
     close(g->cmd_fd);
     close(g->status_fd);
     uint64_t peak = (uint64_t)(rc == 0 ? r->maxrss_kb : ru.ru_maxrss) * 1024;
-    int near_limit = memory_limit && peak >= memory_limit / 2;
+    uint64_t base = (uint64_t)phase.base_rss_kb * 1024;
+    int near_limit = started && memory_limit && peak > base && peak - base >= memory_limit / 4;
     *cause = CAUSE_GEOMETRY;
-    if (rc == -2) {
-        snprintf(err, errlen, "load timed out after %g s", w->load_timeout_ms / 1000.0);
+    if (rc == -2 && !started) {
+        *cause = CAUSE_ENVIRONMENT;
+        snprintf(err, errlen, "the geometry process did not start within %d s",
+                 GEOMETRY_START_BOUND_MS / 1000);
+    } else if (rc == -2) {
+        /* As for evaluations: a load that hardly had the CPU says nothing about the geometry. */
+        snprintf(err, errlen, "load timed out after %g s (cpu %.0f ms, wall %.0f ms)",
+                 w->load_timeout_ms / 1000.0, load_cpu_ms, now_ms() - t_load);
+        if (load_cpu_ms < 0.5 * w->load_timeout_ms)
+            *cause = CAUSE_ENVIRONMENT;
     } else if (rc == 0 && r->environment) {
         *cause = CAUSE_ENVIRONMENT;
         copy_str(err, errlen, r->message);
@@ -1105,7 +1212,9 @@ static json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsi
     /* Peak resident memory is the one trace a limit leaves when the mesher dies of it (an
      * allocation that fails inside a C++ library usually ends in abort() or a crash). */
     uint64_t peak = (uint64_t)rep.maxrss_kb * 1024;
-    int near_limit = memory_limit && peak > base_rss && peak - base_rss >= memory_limit / 2;
+    /* A quarter, not half: the limit is address space, and a mesher reserves much of what it
+     * maps without touching it (Gmsh 4.8.4 on the fillet dies at about 52 % resident). */
+    int near_limit = memory_limit && peak > base_rss && peak - base_rss >= memory_limit / 4;
     int status = rep.wait_status;
     json_t *answer = NULL;
     if (timed_out) {
@@ -1442,8 +1551,52 @@ static void scratch_remove(struct worker *w)
     }
 }
 
+/* The geometry process's own entry (geometry_exec): argv is "--geometry-process" CMD_FD
+ * STATUS_FD DIR COPY MEMORY_LIMIT USER SANDBOX then the adapter's arguments. Not a user-facing
+ * mode: it only serves the pipes its worker handed it. */
+static int geometry_process_main(int argc, char **argv)
+{
+    if (argc < 9)
+        return 2;
+    int cmd = atoi(argv[2]), status = atoi(argv[3]);
+    uint64_t memory_limit = 0;
+    struct worker w;
+    memset(&w, 0, sizeof w);
+    w.user = argv[7][0] ? argv[7] : NULL;
+    sandbox_disabled = strcmp(argv[8], "1") != 0;
+    struct worker_geometry g;
+    memset(&g, 0, sizeof g);
+    g.dir = argv[4];
+    g.copy = argv[5];
+    struct zygote_load_report *r = &zygote_load;
+    char **rest = calloc((size_t)argc, sizeof *rest);
+    if (parse_u64(argv[6], &memory_limit) != 0 || !rest) {
+        r->rc = -1;
+        r->environment = 1;
+        snprintf(r->message, sizeof r->message, "geometry process: bad arguments");
+        zygote_report_early(status, r);
+        return 2;
+    }
+    int rest_argc = 0;
+    rest[rest_argc++] = argv[0];
+    for (int i = 9; i < argc; i++)
+        rest[rest_argc++] = argv[i];
+    signal(SIGPIPE, SIG_DFL);
+    if (adapter_ops.init && adapter_ops.init(rest_argc, rest, r->message,
+                                             sizeof r->message) != 0) {
+        r->rc = -1;
+        r->environment = 1;
+        zygote_report_early(status, r);
+        return 2;
+    }
+    zygote_boot(&w, &g, memory_limit, cmd, status);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
+    if (argc > 1 && !strcmp(argv[1], "--geometry-process"))
+        return geometry_process_main(argc, argv);
     struct worker w = {0};
     w.timeout_ms = 30000;
     w.load_timeout_ms = 5000;
@@ -1504,6 +1657,8 @@ int main(int argc, char **argv)
         logf_("cannot set up the protocol channel: %s", strerror(errno));
         return 2;
     }
+    w.adapter_argc = rest_argc < GEOMETRY_ARGV_MAX ? rest_argc : GEOMETRY_ARGV_MAX;
+    w.adapter_argv = rest;
     if (adapter_ops.init && adapter_ops.init(rest_argc, rest, err, sizeof err) != 0) {
         logf_("%s", err);
         return 2;

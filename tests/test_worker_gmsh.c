@@ -148,6 +148,38 @@ Test(worker_gmsh, same_request_same_mesh)
     expect_same_twice("data/fillet.geo", "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": true}");
 }
 
+/* Each geometry process is a fresh image of the worker's program (adapters/PROTOCOL.md,
+ * "Process model and determinism"), so even algorithm 9, whose mesh depends on heap addresses,
+ * gives the same mesh in another worker whatever that worker did before. */
+Test(worker_gmsh, algorithm_9_same_mesh_in_another_worker_after_other_geometries)
+{
+    const char *p9 = "{\"Mesh.Algorithm\": 9, \"Mesh.MeshSizeFactor\": 0.7}";
+    json_t *a = mesh_call("data/fillet.geo", p9, 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+
+    struct worker_client w2;
+    char bin[512];
+    char *argv[] = {(char *)worker_client_bin("meshtune-worker-gmsh", bin, sizeof bin), "--cache",
+                    "1", NULL};
+    cr_assert_eq(worker_client_start(&w2, argv), 0);
+    const char *before[] = {"tests/data/plate_hole_occ.geo", "tests/data/square_quad.geo",
+                            "tests/data/plate_hole_occ.geo"};
+    for (size_t i = 0; i < sizeof before / sizeof before[0]; i++) {
+        json_t *req = mesh_request(before[i], "{\"Mesh.MeshSizeFactor\": 0.8}", 0.1);
+        json_decref(worker_client_call(&w2, req));
+        json_decref(req);
+    }
+    json_t *req = mesh_request("data/fillet.geo", p9, 0.1);
+    json_t *b = worker_client_call(&w2, req);
+    json_decref(req);
+    worker_client_stop(&w2);
+    cr_assert_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_sha256")),
+                     json_string_value(json_object_get(b, "mesh_sha256")));
+    json_decref(a);
+    json_decref(b);
+}
+
 /* A request must not depend on the one before: a recombined mesh in between changes nothing. */
 Test(worker_gmsh, requests_do_not_leak_into_each_other)
 {

@@ -14,6 +14,7 @@ Usage: hostile_test.py [CASE...]   (BUILD selects the build directory, default "
 """
 import json
 import os
+import re
 import select
 import shutil
 import signal
@@ -263,8 +264,13 @@ def case_endless_loop_fails_at_the_load_limit(s):
     w = Worker("--load-timeout-ms", "1500")
     try:
         a = w.mesh(endless, timeout_ms=600000)
-        assert_refused(a, "endless")
-        assert a["reason"].endswith("load timed out after 1.5 s"), a
+        assert a["status"] == "failed" and "load timed out after 1.5 s" in a["reason"], a
+        # The cause follows from the CPU the load really got (the machine may be loaded).
+        m = re.search(r"\(cpu (\d+) ms, wall (\d+) ms\)", a["reason"])
+        assert m, a
+        cpu, wall = int(m.group(1)), int(m.group(2))
+        assert wall >= 1500, a
+        assert a["cause"] == ("geometry" if cpu >= 750 else "environment"), a
         b = w.mesh(SQUARE)
         assert b["status"] == "ok", b
     finally:
