@@ -382,9 +382,9 @@ static int geometry_get(struct worker *w, const char *path, const char *sha, uin
         message_rename(lerr, sizeof lerr, g->dir, "(scratch)");
         /* Messages of the mesher may not name the file; say which file the request meant. */
         if (strstr(lerr, path))
-            snprintf(err, errlen, "%s", lerr);
+            copy_str(err, errlen, lerr);
         else
-            snprintf(err, errlen, "%s: %s", path, lerr[0] ? lerr : "cannot be loaded");
+            snprintf(err, errlen, "%.300s: %.1200s", path, lerr[0] ? lerr : "cannot be loaded");
         geometry_free(g);
         return -1;
     }
