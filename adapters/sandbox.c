@@ -402,6 +402,7 @@ int sandbox_enter(const struct sandbox_policy *p, char *warning, size_t warnlen,
     }
     int abi = 0;
     int rs = landlock_ruleset(p, &abi, err, errlen);
+    int landlock_errno = errno; /* why there is none, for the warning below */
     if (rs == -1)
         return -1;
     if (drop_user(p->user, p->scratch, err, errlen) != 0)
@@ -419,7 +420,7 @@ int sandbox_enter(const struct sandbox_policy *p, char *warning, size_t warnlen,
         rs = -2;
     } else {
         snprintf(warning, warnlen, "the kernel has no Landlock (%s): files are not confined "
-                 "beyond the user's permissions", strerror(errno));
+                 "beyond the user's permissions", strerror(landlock_errno));
     }
     if (prctl(PR_GET_SECCOMP) < 0 && errno == EINVAL) {
         size_t n = strlen(warning);
