@@ -614,8 +614,6 @@ static void memory_of(pid_t pid, uint64_t *vm, uint64_t *rss)
 /* The geometry's process's statm, opened before the sandbox; the evaluation children read it
  * too (it names the zygote, whose memory is theirs at the fork). */
 static int zygote_statm = -1;
-/* The geometry's folder: the evaluation children write their meshes there. */
-static const char *zygote_dir;
 
 /* Hex SHA-256 of the mesh as scored (adapters/PROTOCOL.md, "Mesh identity"): per surface
  * element its Gmsh type, node count and node indices renumbered by first use, then the
@@ -895,7 +893,6 @@ static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t me
      * the sandbox lets them write. */
     setenv("TMPDIR", g->dir, 1);
     setenv("HOME", g->dir, 1);
-    zygote_dir = g->dir;
     zygote_statm = open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
     int exec_fd = -1;
     const char *exec_path = adapter_ops.program ? adapter_ops.program(&exec_fd) : NULL;
