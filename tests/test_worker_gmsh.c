@@ -148,6 +148,38 @@ Test(worker_gmsh, same_request_same_mesh)
     expect_same_twice("data/fillet.geo", "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": true}");
 }
 
+/* Each geometry process is a fresh image of the worker's program (adapters/PROTOCOL.md,
+ * "Process model and determinism"), so even algorithm 9, whose mesh depends on heap addresses,
+ * gives the same mesh in another worker whatever that worker did before. */
+Test(worker_gmsh, algorithm_9_same_mesh_in_another_worker_after_other_geometries)
+{
+    const char *p9 = "{\"Mesh.Algorithm\": 9, \"Mesh.MeshSizeFactor\": 0.7}";
+    json_t *a = mesh_call("data/fillet.geo", p9, 0.1);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+
+    struct worker_client w2;
+    char bin[512];
+    char *argv[] = {(char *)worker_client_bin("meshtune-worker-gmsh", bin, sizeof bin), "--cache",
+                    "1", NULL};
+    cr_assert_eq(worker_client_start(&w2, argv), 0);
+    const char *before[] = {"tests/data/plate_hole_occ.geo", "tests/data/square_quad.geo",
+                            "tests/data/plate_hole_occ.geo"};
+    for (size_t i = 0; i < sizeof before / sizeof before[0]; i++) {
+        json_t *req = mesh_request(before[i], "{\"Mesh.MeshSizeFactor\": 0.8}", 0.1);
+        json_decref(worker_client_call(&w2, req));
+        json_decref(req);
+    }
+    json_t *req = mesh_request("data/fillet.geo", p9, 0.1);
+    json_t *b = worker_client_call(&w2, req);
+    json_decref(req);
+    worker_client_stop(&w2);
+    cr_assert_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_sha256")),
+                     json_string_value(json_object_get(b, "mesh_sha256")));
+    json_decref(a);
+    json_decref(b);
+}
+
 /* A request must not depend on the one before: a recombined mesh in between changes nothing. */
 Test(worker_gmsh, requests_do_not_leak_into_each_other)
 {
@@ -184,6 +216,14 @@ Test(worker_gmsh, timeout_kills_the_evaluation_not_the_worker)
     json_t *a = worker_client_call(&wc, req);
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect_str_eq(answer_reason(a), "timeout after 0.3 s");
+    /* The worker reports what the evaluation got; the cause follows from it (the machine may
+     * be loaded, so either cause can be right, but never one that contradicts the numbers). */
+    json_t *cpu = json_object_get(a, "cpu_ms"), *wall = json_object_get(a, "wall_ms");
+    cr_assert(json_is_integer(cpu) && json_is_integer(wall), "no cpu_ms/wall_ms");
+    cr_expect_geq(json_integer_value(wall), 300);
+    cr_expect_leq(json_integer_value(cpu), json_integer_value(wall) + 50);
+    cr_expect_str_eq(json_string_value(json_object_get(a, "cause")),
+                     json_integer_value(cpu) < 150 ? "environment" : "parameters");
     json_decref(a);
     json_decref(req);
     json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
@@ -205,6 +245,71 @@ Test(worker_gmsh, memory_limit_fails_the_evaluation)
     json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
     cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
     json_decref(b);
+}
+
+static const char *cause_of(json_t *a)
+{
+    return json_string_value(json_object_get(a, "cause"));
+}
+
+/* Every failed answer says whose fault it is (PROTOCOL.md, "Failure causes"). */
+Test(worker_gmsh, failures_carry_their_cause)
+{
+    json_t *a = mesh_call("data/fillet.geo", "{\"Mesh.Smoothing\": 99}", 0.1);
+    cr_expect_str_eq(cause_of(a), "parameters", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("data/fillet.geo", "{\"Mesh.Algorithm\": 8}", 0.1);
+    cr_expect_str_eq(cause_of(a), "parameters", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("tests/data/garbage.step", NULL, 0);
+    cr_expect_str_eq(cause_of(a), "geometry", "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh_call("tests/data/no-such-file.brep", NULL, 0);
+    cr_expect_str_eq(cause_of(a), "geometry", "%s", answer_reason(a));
+    json_decref(a);
+    /* A mesh that cannot be written where the request asked: the machine's trouble. */
+    json_t *req = mesh_request("tests/data/square_quad.geo", NULL, 0);
+    json_object_set_new(req, "output", json_pack("{s:s}", "path", "/nonexistent/dir/out.msh"));
+    a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "cannot write the mesh: /nonexistent/dir/out.msh") != NULL,
+              "%s", answer_reason(a));
+    cr_expect_str_eq(cause_of(a), "environment", "%s", answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+    a = mesh_call("tests/data/square_quad.geo", NULL, 0);
+    cr_expect_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_null(json_object_get(a, "cause"));
+    json_decref(a);
+}
+
+static const char *sha_of(json_t *a)
+{
+    const char *h = json_string_value(json_object_get(a, "mesh_sha256"));
+    cr_assert(sha256_is_hex(h), "mesh_sha256 missing or malformed: %s", h ? h : "(none)");
+    return h;
+}
+
+/* mesh_sha256 names the mesh, not the request: the transfinite square ignores the size factor,
+ * so two parameter sets give one mesh and one hash; the fillet's mesh changes with it. */
+Test(worker_gmsh, mesh_sha256_names_the_mesh)
+{
+    json_t *a = mesh_call("tests/data/square_quad.geo", NULL, 0);
+    json_t *b = mesh_call("tests/data/square_quad.geo", "{\"Mesh.MeshSizeFactor\": 2}", 0);
+    json_t *c = mesh_call("data/fillet.geo", NULL, 0.1);
+    json_t *d = mesh_call("data/fillet.geo", "{\"Mesh.MeshSizeFactor\": 0.5}", 0.1);
+    json_t *e = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_assert_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    cr_assert_eq(stat_num(a, "quads"), stat_num(b, "quads"));
+    cr_expect_str_eq(sha_of(a), sha_of(b));
+    cr_expect_str_neq(sha_of(c), sha_of(d));
+    cr_expect_str_eq(sha_of(c), sha_of(e));
+    cr_expect_str_neq(sha_of(a), sha_of(c));
+    json_decref(a);
+    json_decref(b);
+    json_decref(c);
+    json_decref(d);
+    json_decref(e);
 }
 
 Test(worker_gmsh, bad_geometry_files_have_clear_errors)
@@ -277,9 +382,12 @@ Test(worker_gmsh, systemcall_geo_is_refused_and_runs_nothing)
     cr_assert_eq(chdir(cwd), 0);
     json_t *req = json_pack("{s:s, s:{s:s}}", "op", "mesh", "geometry", "path", geo);
     json_t *a = worker_client_call(&w2, req);
+    /* The worker does not run the .geo check (the daemon does, at submit): the sandbox stops
+     * the script, and the failure is the geometry's. */
     cr_expect_str_eq(answer_status(a), "failed");
-    cr_expect(strstr(answer_reason(a), "line 3: SystemCall runs a shell command") != NULL, "%s",
-              answer_reason(a));
+    cr_expect(strstr(answer_reason(a), "the sandbox stopped the geometry's process") != NULL,
+              "%s", answer_reason(a));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "cause")), "geometry");
     worker_client_stop(&w2);
     struct stat st;
     cr_expect_neq(stat(marker, &st), 0, "the SystemCall ran: %s exists", marker);
