@@ -25,6 +25,7 @@ compare meshtune at 90 with TPE at 400). Optuna comes from Debian's python3-optu
 /usr/bin/python3.
 """
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -37,6 +38,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 BUILD = os.environ.get("BUILD", os.path.join(ROOT, "build"))
+GA_DRIVER = os.environ.get("BENCH_GA_DRIVER", os.path.join(BUILD, "bench", "ga_driver"))
 
 # S per part: every part is drawn around 0.1 (bench/parts/*.geo say what is hard in each).
 PARTS = {
@@ -107,7 +109,12 @@ class Evaluator:
                               "metric": self.metric})
         took = time.monotonic() - t0
         if ans.get("status") == "ok":
-            res = (ans["score"]["total"], ans.get("mesh_sha256"), took)
+            # A worker without "mesh_sha256" (older than the mesh-identity interface): the
+            # raw statistics stand in for it; different meshes practically never share all
+            # their means to the last bit, identical ones always do.
+            sha = ans.get("mesh_sha256") or hashlib.sha256(
+                json.dumps(ans["stats"], sort_keys=True).encode()).hexdigest()
+            res = (ans["score"]["total"], sha, took)
         else:
             if ans.get("cause") == "geometry":
                 raise RuntimeError(f"{path}: {ans.get('reason')}")
@@ -219,7 +226,7 @@ def curve_of(scores):
 
 def run_ga(ev, path, space, preset, seed, budget, overrides=None):
     """meshtune's optimizer; returns (best-so-far per mesh, optimizer seconds, mesh seconds)."""
-    drv = subprocess.Popen([os.path.join(BUILD, "bench", "ga_driver")], stdin=subprocess.PIPE,
+    drv = subprocess.Popen([GA_DRIVER], stdin=subprocess.PIPE,
                            stdout=subprocess.PIPE, text=True, bufsize=1)
     setup = {"space": ga_space(space), "preset": preset, "seed": seed,
              "designs": [default_design(space)]}
@@ -340,7 +347,7 @@ def main():
     for p in parts:
         if not os.path.exists(os.path.join(HERE, "parts", p + ".geo")):
             sys.exit(f"bench_optimizers: no part {p!r} in bench/parts")
-    if not os.path.exists(os.path.join(BUILD, "bench", "ga_driver")):
+    if not os.path.exists(GA_DRIVER):
         subprocess.run(["make", "-s", "-C", ROOT, f"BUILD={BUILD}",
                         os.path.join(BUILD, "bench", "ga_driver")], check=True)
 

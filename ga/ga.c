@@ -559,14 +559,14 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
 {
     struct ga_model model;
     size_t npool = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
-    uint8_t *genes = NULL, *taken = NULL;
+    uint8_t *genes = NULL, *taken = NULL, *uniform = NULL;
     double *values = NULL, *rank = NULL, *fitness = ga->scratch;
     int rc;
 
     if (npool < want)
         npool = want;
-    rc = ga_model_fit(&model, ga->vars, nvars, ga->hvalues, ga->hscore, ga->hfailed, ga->nhist,
-                      want);
+    rc = ga_model_fit(&model, ga->vars, nvars, ga->hvalues, ga->hscore, ga->hfailed, ga->hmesh,
+                      ga->hhasmesh, ga->nhist, want);
     if (rc < 0)
         return rc;
     rc = GA_ENOMEM;
@@ -574,14 +574,18 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     values = malloc(npool * nvars * sizeof *values);
     rank = malloc(npool * sizeof *rank);
     taken = calloc(npool, 1);
-    if (!genes || !values || !rank || !taken)
+    uniform = calloc(npool + 1, 1);
+    if (!genes || !values || !rank || !taken || !uniform)
         goto out;
 
     if (from_parents && ga->cfg.selection == GA_ROULETTE)
         ga_ops_fitness(ga->parents.score, ga->parents.failed, ga->parents.n, fitness);
+    /* The pool by quarters: a bred pair, a draw from the model, a uniform random design (in
+     * generation 1, without parents, the pair is uniform too). */
     for (size_t j = 0; j < npool; j++) {
         uint8_t *g = &genes[j * nbits];
-        if (j % 2 == 0 && from_parents && ga->parents.n > 0) {
+        size_t role = j % 4;
+        if (role == 0 && from_parents && ga->parents.n > 0) {
             /* the pair's second child lands in the next slot, or in the spare one at the end */
             breed_pair(ga, fitness, g, &genes[(j + 1) * nbits]);
             ga_codec_decode_all(&ga->space, g, &values[j * nvars]);
@@ -589,14 +593,15 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                 j++;
                 ga_codec_decode_all(&ga->space, &genes[j * nbits], &values[j * nvars]);
             }
-        } else if (j % 2 == 0) {
-            for (size_t b = 0; b < nbits; b++)
-                g[b] = (uint8_t)(ga_rng_next(&ga->rng) >> 63);
-            ga_codec_decode_all(&ga->space, g, &values[j * nvars]);
-        } else {
+        } else if (role == 2) {
             ga_model_sample(&model, &ga->rng, &values[j * nvars]);
             encode_values(ga, &values[j * nvars], g);
             ga_codec_decode_all(&ga->space, g, &values[j * nvars]); /* onto the gene grid */
+        } else {
+            for (size_t b = 0; b < nbits; b++)
+                g[b] = (uint8_t)(ga_rng_next(&ga->rng) >> 63);
+            ga_codec_decode_all(&ga->space, g, &values[j * nvars]);
+            uniform[j] = 1;
         }
     }
 
@@ -611,8 +616,13 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     }
     for (size_t picked = 0; picked < want; picked++) {
         size_t best = SIZE_MAX;
+        /* The last pick of a generation is taken among the uniform designs only: the model
+         * still chooses, but away from where the good evaluations already are. Without it the
+         * picks clung to the first basin found (one Gmsh algorithm, recombination off) and
+         * most seeds never saw the better basins that random draws reach. */
+        int explore_pick = want >= 2 && picked == want - 1;
         for (size_t j = 0; j < npool; j++) {
-            if (taken[j])
+            if (taken[j] || (explore_pick && !uniform[j]))
                 continue;
             rank[j] = ga_model_rank(&model, &values[j * nvars]);
             if (best == SIZE_MAX || rank[j] > rank[best])
@@ -633,6 +643,7 @@ out:
     free(values);
     free(rank);
     free(taken);
+    free(uniform);
     ga_model_free(&model);
     return rc;
 }

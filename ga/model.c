@@ -65,34 +65,30 @@ static int parzen_alloc(struct ga_parzen *p, size_t cap, size_t nvars)
     p->cap = cap;
     p->mu = malloc(c * nvars * sizeof *p->mu);
     p->lognorm = malloc(c * nvars * sizeof *p->lognorm);
-    p->sigma = malloc(nvars * sizeof *p->sigma);
+    p->sigma = malloc(c * nvars * sizeof *p->sigma);
     return p->mu && p->lognorm && p->sigma ? 0 : GA_ENOMEM;
 }
 
-/* The group's bandwidth, the same for every kernel of a variable (Optuna's multivariate
- * sigma0), clipped to [1 / min(100, n + 1), 1] of the range (its magic clip). */
-static void parzen_bandwidth(struct ga_parzen *p, size_t n, size_t nvars)
+/* The bandwidth of a group of n kernels over d variables: Optuna's multivariate sigma0,
+ * 0.2 * n^(-1/(d+4)) of the range, clipped to [1 / min(100, n + 1), 1] (its magic clip). */
+static double bandwidth(size_t n, size_t d)
 {
     double nn = n > 0 ? (double)n : 1.0;
-    double s = SIGMA0 * pow(nn, -1.0 / ((double)nvars + 4.0));
+    double s = SIGMA0 * pow(nn, -1.0 / ((double)d + 4.0));
     double smin = 1.0 / fmin(100.0, nn + 1.0);
-    if (s < smin)
-        s = smin;
-    if (s > 1.0)
-        s = 1.0;
-    for (size_t k = 0; k < nvars; k++)
-        p->sigma[k] = s;
+    return s < smin ? smin : s > 1.0 ? 1.0 : s;
 }
 
 static void parzen_put(struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
-                       const double *values)
+                       const double *values, double sigma)
 {
     size_t i = p->n++;
     for (size_t k = 0; k < nvars; k++) {
         double *mu = &p->mu[i * nvars + k];
+        p->sigma[i * nvars + k] = sigma;
         if (continuous(&vars[k])) {
             *mu = normalize(&vars[k], values[k]);
-            p->lognorm[i * nvars + k] = log_mass(*mu, p->sigma[k]);
+            p->lognorm[i * nvars + k] = log_mass(*mu, sigma);
         } else {
             *mu = values[k];
             p->lognorm[i * nvars + k] = 0;
@@ -100,58 +96,58 @@ static void parzen_put(struct ga_parzen *p, const struct ga_var *vars, size_t nv
     }
 }
 
-/* log of one kernel's density at x (normalized coordinates u, categorical indices). The
+/* log of kernel i's density in variable k at u (a normalized coordinate or an index). The
  * constant -log(sqrt(2 pi)) is left out: it is the same in both groups. */
-static double kernel_log(const struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
-                         size_t i, const double *u)
+static double kernel_log1(const struct ga_parzen *p, const struct ga_var *v, size_t nvars,
+                          size_t i, size_t k, double u)
 {
-    double t = 0;
-    for (size_t k = 0; k < nvars; k++) {
-        const struct ga_var *v = &vars[k];
-        double mu = p->mu[i * nvars + k];
-        if (continuous(v)) {
-            double z = (u[k] - mu) / p->sigma[k];
-            t += -0.5 * z * z - log(p->sigma[k]) - p->lognorm[i * nvars + k];
-        } else {
-            /* (1 on its own value + PRIOR_WEIGHT spread evenly) / (1 + PRIOR_WEIGHT) */
-            double k_values = v->nvalues ? v->nvalues : 2;
-            double share = PRIOR_WEIGHT / k_values + (u[k] == mu ? 1.0 : 0.0);
-            t += log(share / (1.0 + PRIOR_WEIGHT));
-        }
+    double mu = p->mu[i * nvars + k];
+    if (continuous(v)) {
+        double sigma = p->sigma[i * nvars + k], z = (u - mu) / sigma;
+        return -0.5 * z * z - log(sigma) - p->lognorm[i * nvars + k];
     }
-    return t;
+    /* (1 on its own value + PRIOR_WEIGHT spread evenly) / (1 + PRIOR_WEIGHT) */
+    double nv = v->nvalues ? v->nvalues : 2;
+    return log((PRIOR_WEIGHT / nv + (u == mu ? 1.0 : 0.0)) / (1.0 + PRIOR_WEIGHT));
 }
 
-/* The prior: N(0.5, 1) on every continuous variable, uniform on every categorical. */
-static double prior_log(const struct ga_var *vars, size_t nvars, const double *u)
+/* The prior in variable k: N(0.5, 1) truncated to [0, 1], or uniform over the values. */
+static double prior_log1(const struct ga_var *v, double u)
 {
-    double t = 0, lognorm = log_mass(0.5, 1.0);
-    for (size_t k = 0; k < nvars; k++) {
-        if (continuous(&vars[k])) {
-            double z = u[k] - 0.5;
-            t += -0.5 * z * z - lognorm;
-        } else {
-            t -= log(vars[k].nvalues ? vars[k].nvalues : 2);
-        }
+    if (continuous(v)) {
+        double z = u - 0.5;
+        return -0.5 * z * z - log_mass(0.5, 1.0);
     }
-    return t;
+    return -log(v->nvalues ? v->nvalues : 2);
 }
 
-/* log of the group's mixture density: every kernel weighs 1, the prior PRIOR_WEIGHT. Summed
- * in kernel order with a running maximum, so it neither overflows nor depends on anything
- * but the group's contents. */
+/* Adds e^t to a sum kept as e^top * acc: a running maximum, so it neither overflows nor
+ * depends on anything but the order of the terms. */
+static void logsum_add(double *top, double *acc, double t)
+{
+    if (t > *top) {
+        *acc = *acc * exp(*top - t) + 1.0;
+        *top = t;
+    } else {
+        *acc += exp(t - *top);
+    }
+}
+
+/* log of the group's density at u: one mixture of product kernels, every kernel weighing 1
+ * and the prior PRIOR_WEIGHT. Joint rather than one density per variable (TPE's original
+ * form, Optuna's default): on Gmsh the good settings are combinations (an algorithm with
+ * recombination and a size), and the one-by-one form did no better in bench_optimizers. */
 static double parzen_log(const struct ga_parzen *p, const struct ga_var *vars, size_t nvars,
                          const double *u)
 {
-    double top = prior_log(vars, nvars, u) + log(PRIOR_WEIGHT), acc = 1.0;
+    double top = log(PRIOR_WEIGHT), acc = 1.0;
+    for (size_t k = 0; k < nvars; k++)
+        top += prior_log1(&vars[k], u[k]);
     for (size_t i = 0; i < p->n; i++) {
-        double t = kernel_log(p, vars, nvars, i, u);
-        if (t > top) {
-            acc = acc * exp(top - t) + 1.0;
-            top = t;
-        } else {
-            acc += exp(t - top);
-        }
+        double t = 0;
+        for (size_t k = 0; k < nvars; k++)
+            t += kernel_log1(p, &vars[k], nvars, i, k, u[k]);
+        logsum_add(&top, &acc, t);
     }
     return top + log(acc) - log((double)p->n + PRIOR_WEIGHT);
 }
@@ -206,12 +202,23 @@ void ga_model_free(struct ga_model *m)
     m->unit = NULL;
 }
 
+/* Whether evaluation idx[i]'s mesh is the mesh of an evaluation sorted before it. */
+static int repeats_mesh(const size_t *idx, size_t i, const uint8_t *mesh, const uint8_t *hasmesh)
+{
+    if (!mesh || !hasmesh[idx[i]])
+        return 0;
+    for (size_t j = 0; j < i; j++)
+        if (hasmesh[idx[j]] && memcmp(&mesh[idx[j] * 32], &mesh[idx[i] * 32], 32) == 0)
+            return 1;
+    return 0;
+}
+
 int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
-                 const double *values, const double *score, const uint8_t *failed, size_t n,
-                 size_t extra)
+                 const double *values, const double *score, const uint8_t *failed,
+                 const uint8_t *mesh, const uint8_t *hasmesh, size_t n, size_t extra)
 {
     struct order_ctx ctx = {values, score, failed, nvars};
-    size_t *idx = NULL, nsucc = 0, ngood;
+    size_t *idx = NULL, nsucc = 0, ngood, kept = 0;
     int rc = GA_ENOMEM;
 
     memset(m, 0, sizeof *m);
@@ -228,18 +235,32 @@ int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
     if (ngood < 1)
         ngood = 1;
 
-    idx = malloc(2 * n * sizeof *idx);
+    idx = malloc(3 * n * sizeof *idx);
     m->unit = malloc(nvars * sizeof *m->unit);
     if (!idx || !m->unit || parzen_alloc(&m->good, ngood, nvars) < 0 ||
-        parzen_alloc(&m->bad, n - ngood + extra, nvars) < 0)
+        parzen_alloc(&m->bad, n + extra, nvars) < 0)
         goto out;
     for (size_t i = 0; i < n; i++)
         idx[i] = i;
     order_sort(&ctx, idx, idx + n, n);
-    parzen_bandwidth(&m->good, ngood, nvars);
-    parzen_bandwidth(&m->bad, n - ngood, nvars);
-    for (size_t i = 0; i < n; i++)
-        parzen_put(i < ngood ? &m->good : &m->bad, vars, nvars, &values[idx[i] * nvars]);
+    /* A parameter set that gave a mesh already scored (same mesh_sha256) taught nothing: it
+     * is not good a second time but joins the bad group, so the model stops proposing more
+     * settings that land on that mesh. Many Gmsh settings give the very same mesh, and
+     * without this the good group filled with copies of one mesh and every pick clung to it.
+     * Good: the first ngood successes that are new meshes, in sorted order. */
+    size_t *rest = idx + 2 * n, nrest = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (kept < ngood && !failed[idx[i]] && !repeats_mesh(idx, i, mesh, hasmesh))
+            idx[n + kept++] = idx[i];
+        else
+            rest[nrest++] = idx[i];
+    }
+    m->sigma_good = bandwidth(kept, nvars);
+    m->sigma_bad = bandwidth(nrest, nvars);
+    for (size_t i = 0; i < kept; i++)
+        parzen_put(&m->good, vars, nvars, &values[idx[n + i] * nvars], m->sigma_good);
+    for (size_t i = 0; i < nrest; i++)
+        parzen_put(&m->bad, vars, nvars, &values[rest[i] * nvars], m->sigma_bad);
     rc = 0;
 out:
     free(idx);
@@ -264,7 +285,7 @@ double ga_model_rank(struct ga_model *m, const double *values)
 void ga_model_lie(struct ga_model *m, const double *values)
 {
     if (m->bad.n < m->bad.cap)
-        parzen_put(&m->bad, m->vars, m->nvars, values);
+        parzen_put(&m->bad, m->vars, m->nvars, values, m->sigma_bad);
 }
 
 /* A standard normal draw (Box-Muller, one of the pair), from the GA's own generator. */
@@ -283,7 +304,7 @@ void ga_model_sample(const struct ga_model *m, struct ga_rng *rng, double *value
         const struct ga_var *v = &m->vars[k];
         if (continuous(v)) {
             double mu = i < p->n ? p->mu[i * m->nvars + k] : 0.5;
-            double sigma = i < p->n ? p->sigma[k] : 1.0, u = -1, lo, hi;
+            double sigma = i < p->n ? p->sigma[i * m->nvars + k] : 1.0, u = -1, lo, hi;
             /* Rejection from the truncated kernel; its mass in [0, 1] is at least ~0.3 for
              * sigma <= 1 and mu inside, so 32 tries almost never run out (then uniform). */
             for (int t = 0; t < 32 && !(u >= 0 && u <= 1); t++)

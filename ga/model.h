@@ -20,25 +20,27 @@ struct ga_parzen {
     size_t n, cap;  /* kernels (observations, then liars), without the prior */
     double *mu;     /* n * nvars: normalized position, or the index of a categorical */
     double *lognorm; /* n * nvars: log of the truncated Gaussian's normalizer (reals only) */
-    double *sigma;  /* nvars: one bandwidth per variable for the group */
+    double *sigma;  /* n * nvars: bandwidths */
 };
 
 struct ga_model {
     const struct ga_var *vars; /* borrowed from the GA */
     size_t nvars;
+    double sigma_good, sigma_bad;
     struct ga_parzen good, bad;
     double *unit;              /* scratch: a design in normalized coordinates */
 };
 
 /* Fits the model to n evaluations: values (n * nvars, decoded), score and failed (n each).
  * The best successful ones form the good group (as many as Optuna's default gamma,
- * min(ceil(n / 10), 25), at least 1); the other successes and every failure form the bad
- * group, so failures and timeouts lower the ratio where they happened. `extra` reserves room
+ * min(ceil(n / 10), 25), at least 1), each a mesh not seen in a better one (`mesh`: n * 32
+ * bytes of SHA-256, used where `hasmesh`; both may be NULL); the other successes and every
+ * failure form the bad group, so failures and timeouts lower the ratio where they happened. `extra` reserves room
  * for that many ga_model_lie calls. Returns 0, GA_ENOENT when nothing succeeded (the model
  * cannot say what is good), or GA_ENOMEM. On failure the model is empty and may be freed. */
 int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
-                 const double *values, const double *score, const uint8_t *failed, size_t n,
-                 size_t extra);
+                 const double *values, const double *score, const uint8_t *failed,
+                 const uint8_t *mesh, const uint8_t *hasmesh, size_t n, size_t extra);
 
 void ga_model_free(struct ga_model *m);
 

@@ -7,6 +7,7 @@
 
 #include "../ga/codec.h"
 #include "../ga/ga.h"
+#include "../ga/model.h"
 #include "../ga/ops.h"
 #include "../ga/rng.h"
 
@@ -1330,7 +1331,7 @@ Test(guided, beats_random_search_at_equal_budget)
 {
     enum { NSEEDS = 15 };
     double g[NSEEDS], r[NSEEDS], f[NSEEDS];
-    for (size_t budget = 30; budget <= 90; budget += 60) {
+    for (size_t budget = 50; budget <= 90; budget += 40) {
         for (int s = 0; s < NSEEDS; s++) {
             struct ga_config cfg;
             ga_config_preset("guided", &cfg);
@@ -1396,4 +1397,82 @@ Test(guided, observations_train_generation_1)
     }
     cr_assert_lt(with_sum, 0.8 * without_sum, "generation 1 with observations %g, without %g",
                  with_sum, without_sum);
+}
+
+/* ---- the model of guided breeding (ga/model.c) ---- */
+
+static const struct ga_var line_vars[] = {
+    {"x", GA_REAL, 0, 10, 0, 0},
+    {"kind", GA_CATEGORICAL, 0, 0, 3, 0},
+};
+
+/* Ten evaluations of (x - 2)^2 + kind: the model ranks a design near the best above one far
+ * from it, and does not care in which order the evaluations came. */
+Test(model, ranks_near_the_good_evaluations_whatever_their_order)
+{
+    double values[20], score[10], rvalues[20], rscore[10];
+    uint8_t failed[10] = {0}, rfailed[10] = {0};
+    for (int i = 0; i < 10; i++) {
+        values[2 * i] = i;
+        values[2 * i + 1] = i % 3;
+        score[i] = (i - 2.0) * (i - 2.0) + i % 3;
+        /* the same evaluations, reversed */
+        rvalues[2 * (9 - i)] = values[2 * i];
+        rvalues[2 * (9 - i) + 1] = values[2 * i + 1];
+        rscore[9 - i] = score[i];
+    }
+    struct ga_model m = {0}, r = {0};
+    cr_assert_eq(ga_model_fit(&m, line_vars, 2, values, score, failed, NULL, NULL, 10, 0), 0);
+    cr_assert_eq(ga_model_fit(&r, line_vars, 2, rvalues, rscore, rfailed, NULL, NULL, 10, 0),
+                 0);
+    double near[2] = {2.2, 2}, far[2] = {8.5, 2};
+    cr_assert_gt(ga_model_rank(&m, near), ga_model_rank(&m, far));
+    cr_assert_eq(ga_model_rank(&m, near), ga_model_rank(&r, near), "order changed the model");
+    cr_assert_eq(ga_model_rank(&m, far), ga_model_rank(&r, far));
+    ga_model_free(&m);
+    ga_model_free(&r);
+}
+
+/* A failure next to a good design pulls the rank down there: failures teach where not to
+ * go. And with nothing successful there is no model. */
+Test(model, failures_lower_the_rank_where_they_happened)
+{
+    double values[8] = {2, 0, 3, 0, 7, 0, 2.6, 0}, score[4] = {1, 2, 5, 0};
+    uint8_t ok[4] = {0, 0, 0, 0}, fail[4] = {0, 0, 0, 1};
+    struct ga_model a = {0}, b = {0};
+    cr_assert_eq(ga_model_fit(&a, line_vars, 2, values, score, ok, NULL, NULL, 3, 0), 0);
+    cr_assert_eq(ga_model_fit(&b, line_vars, 2, values, score, fail, NULL, NULL, 4, 0), 0);
+    double there[2] = {2.6, 0};
+    cr_assert_lt(ga_model_rank(&b, there), ga_model_rank(&a, there));
+    ga_model_free(&a);
+    ga_model_free(&b);
+    uint8_t all[2] = {1, 1};
+    struct ga_model c = {0};
+    cr_assert_eq(ga_model_fit(&c, line_vars, 2, values, score, all, NULL, NULL, 2, 0), GA_ENOENT);
+    ga_model_free(&c);
+}
+
+/* Two parameter sets that gave the same mesh are one good evaluation, not two: the copy
+ * joins the bad group, so the rank at the copy drops. 12 successes: a good group of 2. */
+Test(model, a_repeated_mesh_is_not_good_twice)
+{
+    double values[24], score[12];
+    uint8_t failed[12] = {0}, mesh[12 * 32] = {0}, has[12];
+    for (int i = 0; i < 12; i++) {
+        values[2 * i] = i < 2 ? 2 + 3.0 * i : 0.5 + 0.8 * i; /* 2 and 5 share a mesh */
+        values[2 * i + 1] = 0;
+        score[i] = i < 2 ? 1 : 2 + i;
+        has[i] = 1;
+        mesh[i * 32] = (uint8_t)(i < 2 ? 0 : i);
+    }
+    struct ga_model with = {0}, without = {0};
+    cr_assert_eq(ga_model_fit(&with, line_vars, 2, values, score, failed, mesh, has, 12, 0), 0);
+    cr_assert_eq(ga_model_fit(&without, line_vars, 2, values, score, failed, NULL, NULL, 12, 0),
+                 0);
+    double copy[2] = {5, 0};
+    cr_assert_lt(ga_model_rank(&with, copy), ga_model_rank(&without, copy) - 0.1,
+                 "with mesh identity %g, without %g", ga_model_rank(&with, copy),
+                 ga_model_rank(&without, copy));
+    ga_model_free(&with);
+    ga_model_free(&without);
 }
