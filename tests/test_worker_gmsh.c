@@ -231,11 +231,13 @@ Test(worker_gmsh, timeout_kills_the_evaluation_not_the_worker)
     json_decref(b);
 }
 
+/* The outcome is the memory limit however slow the machine is (a sanitizer build under load
+ * took over a minute to get there): the timeout is only a backstop. */
 Test(worker_gmsh, memory_limit_fails_the_evaluation)
 {
     json_t *req = mesh_request("data/fillet.geo", "{\"Mesh.MeshSizeMax\": 0.002}", 0.1);
     json_object_set_new(req, "memory_limit", json_integer(64 << 20));
-    json_object_set_new(req, "timeout_ms", json_integer(60000));
+    json_object_set_new(req, "timeout_ms", json_integer(600000));
     json_t *a = worker_client_call(&wc, req);
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect(strstr(answer_reason(a), "memory limit exceeded (64 MiB)") != NULL, "reason: %s",

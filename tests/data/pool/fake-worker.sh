@@ -11,7 +11,8 @@ while IFS= read -r line; do
     echo)      echo "fake-worker: answering $id" >&2
                printf '{"id":%s,"status":"ok","echo":"%s"}\n' "$id" "$op" ;;
     fail)      printf '{"id":%s,"status":"failed","reason":"bad geometry: line 3"}\n' "$id" ;;
-    slow)      sleep 1; printf '{"id":%s,"status":"ok"}\n' "$id" ;;
+    slow)      t0=$(date +%s%N); sleep 2; t1=$(date +%s%N)
+               printf '{"id":%s,"status":"ok","t0":%s,"t1":%s}\n' "$id" "$t0" "$t1" ;;
     sleep)     sleep 30; printf '{"id":%s,"status":"ok"}\n' "$id" ;;
     hang)      sleep 1000 ;;
     hang-hard) trap '' TERM; sleep 1000 ;;
