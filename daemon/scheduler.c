@@ -32,30 +32,13 @@
 #include "../proto/studyspec.h"
 #include "clone_key.h"
 #include "sched_int.h"
+#include "state_lock.h"
 
 /* ---- small helpers ---- */
 
 char *sched_strdup(const char *p)
 {
     return p ? strdup(p) : NULL;
-}
-
-static int mkdir_p(const char *path)
-{
-    char buf[4096];
-    size_t i, n = strlen(path);
-    if (n >= sizeof buf)
-        return -ENAMETOOLONG;
-    memcpy(buf, path, n + 1);
-    for (i = 1; i <= n; i++)
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0700) != 0 && errno != EEXIST)
-                return -errno;
-            buf[i] = c;
-        }
-    return 0;
 }
 
 uint64_t sched_now_ms(const struct sched *s)
@@ -155,9 +138,9 @@ int sched_new(struct sched **out, uv_loop_t *loop, struct pool *pool, struct sto
     s->state_dir = sched_strdup(opt->state_dir);
     s->opt.state_dir = s->state_dir;
     snprintf(dir, sizeof dir, "%s/geometries", s->state_dir);
-    if ((rc = mkdir_p(dir)) == 0) {
+    if ((rc = state_mkdir_p(dir)) == 0) {
         snprintf(dir, sizeof dir, "%s/meshes", s->state_dir);
-        rc = mkdir_p(dir);
+        rc = state_mkdir_p(dir);
     }
     if (rc < 0) {
         snprintf(err, errlen, "cannot create %s: %s", dir, strerror(-rc));

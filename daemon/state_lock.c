@@ -11,7 +11,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-static int mkdir_parents(const char *path)
+int state_mkdir_p(const char *path)
 {
     char buf[4096];
     size_t i, n = strlen(path);
@@ -51,7 +51,7 @@ int state_lock_take(const char *dir, int *fd, char *err, size_t errlen)
     size_t n;
 
     *fd = -1;
-    if ((rc = mkdir_parents(dir)) < 0) {
+    if ((rc = state_mkdir_p(dir)) < 0) {
         snprintf(err, errlen, "state directory %s: cannot create: %s", dir, strerror(-rc));
         return STATE_LOCK_EIO;
     }

@@ -22,4 +22,8 @@
  * exiting) releases the lock. On failure writes a message naming `dir` into err. */
 int state_lock_take(const char *dir, int *fd, char *err, size_t errlen);
 
+/* Creates `path` and its missing parents (mode 0700), as `mkdir -p`: the state directory and
+ * the folders below it. Returns 0 or a negative errno. */
+int state_mkdir_p(const char *path);
+
 #endif

@@ -697,24 +697,9 @@ static int pool_before(const struct ga *ga, size_t a, size_t b)
     return !fa && sa < sb;
 }
 
-/* Bottom-up merge sort of idx[0..n) with buf[0..n) as room: stable and independent of the
- * C library's qsort, so the same on every machine. */
-static void pool_sort(const struct ga *ga, size_t *idx, size_t *buf, size_t n)
+static int pool_before_cb(const void *ga, size_t a, size_t b)
 {
-    for (size_t width = 1; width < n; width *= 2) {
-        for (size_t lo = 0; lo < n; lo += 2 * width) {
-            size_t mid = lo + width < n ? lo + width : n;
-            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
-            size_t i = lo, j = mid, k = lo;
-            while (i < mid && j < hi)
-                buf[k++] = pool_before(ga, idx[j], idx[i]) ? idx[j++] : idx[i++];
-            while (i < mid)
-                buf[k++] = idx[i++];
-            while (j < hi)
-                buf[k++] = idx[j++];
-        }
-        memcpy(idx, buf, n * sizeof *idx);
-    }
+    return pool_before(ga, a, b);
 }
 
 /* paper: "Each generation of children was compared to the generation of parents and the
@@ -732,7 +717,7 @@ static void select_survivors(struct ga *ga)
 
     for (size_t i = 0; i < n; i++)
         idx[i] = i;
-    pool_sort(ga, idx, buf, n);
+    ga_ops_sort(idx, buf, n, pool_before_cb, ga);
 
     /* First pass picks distinct sets into the front of idx; skipped ones go to buf. */
     for (size_t i = 0; i < n; i++) {

@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "model.h"
+#include "ops.h"
 
 /* Optuna's prior_weight: the prior component weighs as much as one evaluation, and a
  * categorical kernel puts prior_weight / k on every value besides 1 on its own. */
@@ -176,22 +177,9 @@ static int eval_before(const struct order_ctx *c, size_t a, size_t b)
     return 0;
 }
 
-static void order_sort(const struct order_ctx *c, size_t *idx, size_t *buf, size_t n)
+static int eval_before_cb(const void *c, size_t a, size_t b)
 {
-    for (size_t width = 1; width < n; width *= 2) {
-        for (size_t lo = 0; lo < n; lo += 2 * width) {
-            size_t mid = lo + width < n ? lo + width : n;
-            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
-            size_t i = lo, j = mid, k = lo;
-            while (i < mid && j < hi)
-                buf[k++] = eval_before(c, idx[j], idx[i]) ? idx[j++] : idx[i++];
-            while (i < mid)
-                buf[k++] = idx[i++];
-            while (j < hi)
-                buf[k++] = idx[j++];
-        }
-        memcpy(idx, buf, n * sizeof *idx);
-    }
+    return eval_before(c, a, b);
 }
 
 void ga_model_free(struct ga_model *m)
@@ -242,7 +230,7 @@ int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
         goto out;
     for (size_t i = 0; i < n; i++)
         idx[i] = i;
-    order_sort(&ctx, idx, idx + n, n);
+    ga_ops_sort(idx, idx + n, n, eval_before_cb, &ctx);
     /* A parameter set that gave a mesh already scored (same mesh_sha256) taught nothing: it
      * is not good a second time but joins the bad group, so the model stops proposing more
      * settings that land on that mesh. Many Gmsh settings give the very same mesh, and

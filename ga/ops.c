@@ -1,6 +1,8 @@
 /* ga/ops.c: selection, crossover and mutation (paper section 4). */
 #include "ops.h"
 
+#include <string.h>
+
 void ga_ops_fitness(const double *score, const int *failed, size_t n, double *fitness)
 {
     double best = 0, worst = 0;
@@ -90,4 +92,23 @@ size_t ga_ops_mutate(uint8_t *chromosome, size_t nbits, double pm, struct ga_rng
         }
     }
     return flips;
+}
+
+void ga_ops_sort(size_t *idx, size_t *buf, size_t n,
+                 int (*before)(const void *ctx, size_t a, size_t b), const void *ctx)
+{
+    for (size_t width = 1; width < n; width *= 2) {
+        for (size_t lo = 0; lo < n; lo += 2 * width) {
+            size_t mid = lo + width < n ? lo + width : n;
+            size_t hi = lo + 2 * width < n ? lo + 2 * width : n;
+            size_t i = lo, j = mid, k = lo;
+            while (i < mid && j < hi)
+                buf[k++] = before(ctx, idx[j], idx[i]) ? idx[j++] : idx[i++];
+            while (i < mid)
+                buf[k++] = idx[i++];
+            while (j < hi)
+                buf[k++] = idx[j++];
+        }
+        memcpy(idx, buf, n * sizeof *idx);
+    }
 }

@@ -31,4 +31,10 @@ void ga_ops_crossover(const uint8_t *a, const uint8_t *b, size_t nbits, size_t p
 /* Flips each bit with probability pm; returns how many flipped. */
 size_t ga_ops_mutate(uint8_t *chromosome, size_t nbits, double pm, struct ga_rng *rng);
 
+/* Sorts the indices idx[0..n) so that before(ctx, a, b) holds for every a placed ahead of b
+ * that it can tell apart: a bottom-up merge sort with buf[0..n) as room. Stable and
+ * independent of the C library's qsort, so a run orders the same on every machine. */
+void ga_ops_sort(size_t *idx, size_t *buf, size_t n,
+                 int (*before)(const void *ctx, size_t a, size_t b), const void *ctx);
+
 #endif
