@@ -367,6 +367,7 @@ static int drop_user(const char *user, const char *scratch, char *err, size_t er
     }
     uid_t uid = pw->pw_uid;
     gid_t gid = pw->pw_gid;
+    pid_t parent = getppid();
     if (chown_scratch(scratch, uid, gid) != 0) {
         snprintf(err, errlen, "sandbox: cannot hand %s to user %s: %s", scratch, user,
                  strerror(errno));
@@ -380,6 +381,15 @@ static int drop_user(const char *user, const char *scratch, char *err, size_t er
     /* Paranoia that costs one call: root must be gone for good. */
     if (setuid(0) == 0 || geteuid() == 0) {
         snprintf(err, errlen, "sandbox: still root after dropping to %s", user);
+        return -1;
+    }
+    /* A change of credentials clears the parent-death signal (prctl(2)): without it again, a
+     * geometry process whose worker was killed would run on as `user`, e.g. a script's
+     * endless loop spinning forever. Armed again, then checked that the worker did not die in
+     * between. */
+    if (prctl(PR_SET_PDEATHSIG, SIGKILL) != 0 || getppid() != parent) {
+        snprintf(err, errlen, "sandbox: the worker is gone (or the parent-death signal cannot "
+                 "be set: %s)", strerror(errno));
         return -1;
     }
     return 0;

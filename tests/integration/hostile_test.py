@@ -386,6 +386,37 @@ def case_geometry_process_is_confined(s):
         w.stop()
 
 
+def case_killed_worker_takes_its_geometry_process_along(s):
+    """A worker killed from outside while a geometry loads takes the geometry's process with
+    it: that process runs as another user, and a change of user clears the parent-death
+    signal, so an endless script would otherwise spin on for good."""
+    endless = s.write("endless", "For i In {1:1e12}\nx = i;\nEndFor\n" + SQUARE_GEO)
+    w = Worker("--load-timeout-ms", "600000")
+    kids = []
+    try:
+        w.send(endless)
+
+        def loading():
+            kids[:] = [k for k in descendants(w.proc.pid)
+                       if status_of(k).get("Seccomp") == ["2"]]
+            return bool(kids)
+        assert wait_for(loading, 120), "no geometry process under the worker"
+    finally:
+        w.proc.kill()
+        w.stop()
+
+    def gone():
+        return not any(os.path.exists("/proc/%d" % k) and status_of(k).get("State", ["Z"])[0]
+                       not in ("Z", "X") for k in kids)
+    alive = not wait_for(gone, 60)
+    for k in kids:  # do not leave it spinning for the tests after this one
+        try:
+            os.kill(k, signal.SIGKILL)
+        except OSError:
+            pass
+    assert not alive, "geometry processes %s outlived their killed worker" % kids
+
+
 def case_exec_adapter_mesher_runs_no_other_program(s):
     """The exec adapter's mesher (the gmsh binary) may run exactly itself: a SystemCall inside
     the geometry it meshes is stopped (its registry entry has no .geo check here)."""
@@ -410,7 +441,8 @@ def case_exec_adapter_mesher_runs_no_other_program(s):
         w.stop()
 
 
-CASES = [case_geometry_process_is_confined, case_exec_adapter_mesher_runs_no_other_program,
+CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometry_process_along,
+         case_exec_adapter_mesher_runs_no_other_program,
          case_plain_gmsh_really_does_it, case_worker_refuses_every_effect,
          case_systemcall_reason_names_the_sandbox,
          case_deep_nesting_does_not_poison_the_next_geometry,
