@@ -1,4 +1,5 @@
-/* metric.h: the paper's mesh quality metric (../shared/seed, section 2; DEVELOPERS.md).
+/* metric.h: the paper's mesh quality metric ("Mesh Optimization Using a Genetic Algorithm to
+ * Control Mesh Creation Parameters", section 2).
  *
  * Two steps, kept apart on purpose: metric_measure() reduces a mesh to raw statistics (means,
  * deviations, node counts, area, ...), and metric_score() weighs raw statistics into a total.

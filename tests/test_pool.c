@@ -889,7 +889,7 @@ Test(pool, gmsh_describe_and_mesh_are_answered_and_deterministic)
     assert_no_children();
 }
 
-/* Debian's Gmsh 4.8.4 segfaults on any surface with Mesh.Algorithm=8 (issue 3). */
+/* Debian's Gmsh 4.8.4 segfaults on any surface with Mesh.Algorithm=8. */
 Test(pool, gmsh_algorithm_8_crash_fails_and_the_next_request_succeeds)
 {
     start_pool(NULL);
