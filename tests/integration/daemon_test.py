@@ -280,15 +280,8 @@ def case_kill9_resume_same_result(d):
         ref_d.cleanup()
     c = d.client()
     job = c.result("job.submit", fillet_spec(seed=21))["job"]
-    c.result("job.watch", {"job": job})
-    seen = 0
-    while seen < 16:  # into the second generation (10 + the reference + some of 6)
-        m = c.read()
-        if m.get("method") == "job.progress":
-            seen += 1
-    d.stop(signal.SIGKILL)
-    d.start()
-    c = d.client()
+    # into the second generation (10 + the reference + some of 6)
+    c = kill9_during(d, c, job, 16)
     prog = c.result("job.get", {"job": job})
     assert prog["state"] in ("running", "queued", "done"), prog
     _, done = c.wait_done(job) if prog["state"] != "done" else (None, prog)
@@ -504,33 +497,55 @@ class Skip(Exception):
     and printed as skipped, with the reason, never as passed."""
 
 
-def run_cases(suite, cases, names=()):
-    """Runs each case on a fresh daemon; prints a line per case and the closing
-    "SUITE: N passed, M failed, K skipped" line scripts/run-tests reads. Returns the exit
-    status."""
+def run_each(suite, cases, names, make, finish, tail=lambda fixture: ""):
+    """Runs each case (named case_<name>) on a fixture of its own: make() builds it, the case
+    gets it, finish(fixture) cleans up whatever happened. Prints a line per case and the
+    closing "SUITE: N passed, M failed, K skipped" line scripts/run-tests reads; a case that
+    raises Skip counts as skipped. Returns the exit status."""
     passed = failed = skipped = 0
     for case in cases:
         name = case.__name__[5:]
         if names and name not in names:
             continue
-        d = Daemon()
+        fixture = None
         t0 = time.time()
         try:
-            d.start()
-            case(d)
+            fixture = make()
+            case(fixture)
             passed += 1
-            print("ok   %-50s %.1fs" % (name, time.time() - t0), flush=True)
+            print("ok   %-55s %.1fs" % (name, time.time() - t0), flush=True)
         except Skip as why:
             skipped += 1
-            print("skip %-50s %s" % (name, why), flush=True)
+            print("skip %-55s %s" % (name, why), flush=True)
         except Exception:
             failed += 1
-            print("FAIL %s\n%s\n--- daemon log ---\n%s" % (name, traceback.format_exc(),
-                                                          d.tail()), flush=True)
+            print("FAIL %s\n%s%s" % (name, traceback.format_exc(),
+                                     tail(fixture) if fixture is not None else ""), flush=True)
         finally:
-            d.cleanup()
+            if fixture is not None:
+                finish(fixture)
     print("%s: %d passed, %d failed, %d skipped" % (suite, passed, failed, skipped))
     return 1 if failed else 0
+
+
+def run_cases(suite, cases, names=()):
+    """run_each with a fresh, started daemon per case (its log shown when a case fails)."""
+    return run_each(suite, cases, names, lambda: Daemon().start(), Daemon.cleanup,
+                    lambda d: "\n--- daemon log ---\n" + d.tail())
+
+
+def kill9_during(d, c, job, progress):
+    """Watches `job` until `progress` job.progress notifications arrived, then kills the daemon
+    with SIGKILL and starts it again on the same state. Returns a new client."""
+    c.result("job.watch", {"job": job})
+    seen = 0
+    while seen < progress:
+        m = c.read()
+        if m.get("method") == "job.progress":
+            seen += 1
+    d.stop(signal.SIGKILL)
+    d.start()
+    return d.client()
 
 
 def main():

@@ -25,7 +25,7 @@ import time
 import traceback
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import BUILD, ENV, ROOT, SQUARE, Daemon  # noqa: E402
+from daemon_test import BUILD, ENV, ROOT, SQUARE, Daemon, run_each  # noqa: E402
 
 WORKER = os.path.join(ROOT, BUILD, "meshtune-worker-gmsh")
 EXEC_WORKER = os.path.join(ROOT, BUILD, "meshtune-worker-exec")
@@ -452,25 +452,7 @@ CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometr
 
 
 def main():
-    names = sys.argv[1:]
-    passed = failed = 0
-    for case in CASES:
-        name = case.__name__[5:]
-        if names and name not in names:
-            continue
-        s = Scene()
-        t0 = time.time()
-        try:
-            case(s)
-            passed += 1
-            print("ok   %-55s %.1fs" % (name, time.time() - t0), flush=True)
-        except Exception:
-            failed += 1
-            print("FAIL %s\n%s" % (name, traceback.format_exc()), flush=True)
-        finally:
-            s.cleanup()
-    print("hostile: %d passed, %d failed" % (passed, failed))
-    return 1 if failed else 0
+    return run_each("hostile", CASES, sys.argv[1:], Scene, Scene.cleanup)
 
 
 if __name__ == "__main__":

@@ -9,11 +9,10 @@ Usage: optimizer_test.py [CASE...]   (BUILD selects the build directory, default
 """
 import json
 import os
-import signal
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import FILLET, ROOT, Daemon, run_cases, run_to_end  # noqa: E402
+from daemon_test import FILLET, ROOT, Daemon, kill9_during, run_cases, run_to_end  # noqa: E402
 
 SQUARE_IN2D = os.path.join(ROOT, "tests", "data", "square.in2d")
 
@@ -193,15 +192,7 @@ def case_kill9_resume_with_history_same_result(d):
     run_to_end(d, spec())
     c = d.client()
     job = c.result("job.submit", spec(seed=8))["job"]
-    c.result("job.watch", {"job": job})
-    seen = 0
-    while seen < 4:
-        m = c.read()
-        if m.get("method") == "job.progress":
-            seen += 1
-    d.stop(signal.SIGKILL)
-    d.start()
-    c = d.client()
+    c = kill9_during(d, c, job, 4)
     prog = c.result("job.get", {"job": job})
     if prog["state"] != "done":
         c.wait_done(job)

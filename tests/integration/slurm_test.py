@@ -180,28 +180,13 @@ def main():
         return 0
     conf = [l.split("=", 1)[1] for l in r.stdout.splitlines() if l.startswith("export SLURM_CONF=")]
     dt.ENV["SLURM_CONF"] = conf[0]
-    names = sys.argv[1:]
-    passed = failed = 0
     tmp = tempfile.mkdtemp(prefix="slurm-test-")
     try:
-        for case in CASES:
-            name = case.__name__[5:]
-            if names and name not in names:
-                continue
-            t0 = time.time()
-            try:
-                case(tmp)
-                passed += 1
-                print("ok   %-55s %.1fs" % (name, time.time() - t0), flush=True)
-            except Exception:
-                failed += 1
-                print("FAIL %s\n%s" % (name, traceback.format_exc()), flush=True)
+        return dt.run_each("slurm", CASES, sys.argv[1:], lambda: tmp, lambda t: None)
     finally:
         subprocess.run(["rm", "-rf", tmp])
         if "already running" not in r.stdout:  # leave a cluster we did not start
             subprocess.run([SLURM_LOCAL, "stop"], capture_output=True)
-    print("slurm: %d passed, %d failed, 0 skipped" % (passed, failed))
-    return 1 if failed else 0
 
 
 if __name__ == "__main__":
