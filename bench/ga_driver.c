@@ -84,6 +84,8 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->mutation = x;
         else if (!strcmp(key, "guided"))
             c->guided = (unsigned)x;
+        else if (!strcmp(key, "surrogate"))
+            c->surrogate = x == 1 ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
         else
             die("overrides: unknown field", key);
     }

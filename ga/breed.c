@@ -9,6 +9,7 @@
 
 #include "codec.h"
 #include "ga_int.h"
+#include "gp.h"
 #include "model.h"
 #include "ops.h"
 
@@ -429,6 +430,8 @@ static enum pool_role slot_role(size_t j, int from_parents)
 static int guided_fill(struct ga *ga, size_t want, int from_parents)
 {
     struct ga_model model;
+    struct ga_gp gp;
+    int use_gp = 0;
     size_t nbred = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
     size_t nsweep = 0, npool;
     uint8_t *genes = NULL, *taken = NULL, *role = NULL;
@@ -446,6 +449,13 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                       ga->hhasmesh, ga->nhist, want);
     if (rc < 0)
         return rc;
+    if (ga->cfg.surrogate == GA_SURROGATE_GP) {
+        rc = ga_gp_fit(&gp, ga->vars, nvars, ga->hvalues, ga->hscore, ga->hfailed, ga->nhist,
+                       want);
+        if (rc == GA_ENOMEM)
+            goto out;
+        use_gp = rc == 0; /* fewer than two successes: the Parzen ranking */
+    }
     rc = GA_ENOMEM;
     genes = malloc((npool + 1) * nbits);
     values = malloc((npool + 1) * nvars * sizeof *values);
@@ -543,7 +553,8 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                     continue;
                 if (pass == 1 && !(local_pick && role[j] == ROLE_LOCAL))
                     continue;
-                rank[j] = ga_model_rank(&model, &values[j * nvars]);
+                rank[j] = use_gp ? ga_gp_rank(&gp, &values[j * nvars])
+                                 : ga_model_rank(&model, &values[j * nvars]);
                 if (best == SIZE_MAX || rank[j] > rank[best])
                     best = j; /* strict >: ties keep the earlier candidate */
             }
@@ -555,7 +566,10 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         }
         taken[best] = 1;
         put_child(ga, &genes[best * nbits]);
-        ga_model_lie(&model, &values[best * nvars]);
+        if (use_gp)
+            ga_gp_believe(&gp, &values[best * nvars]);
+        else
+            ga_model_lie(&model, &values[best * nvars]);
     }
     rc = 0;
 out:
@@ -565,6 +579,8 @@ out:
     free(taken);
     free(role);
     ga_model_free(&model);
+    if (use_gp)
+        ga_gp_free(&gp);
     return rc;
 }
 

@@ -164,6 +164,8 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
                         c->converge_tol);
     if (c->selection != GA_ROULETTE && c->selection != GA_TOURNAMENT)
         return ga_error(err, errlen, GA_EINVAL, "unknown selection %d", (int)c->selection);
+    if (c->surrogate != GA_SURROGATE_PARZEN && c->surrogate != GA_SURROGATE_GP)
+        return ga_error(err, errlen, GA_EINVAL, "unknown surrogate %d", (int)c->surrogate);
     if (c->selection == GA_TOURNAMENT && c->tournament_size < 1)
         return ga_error(err, errlen, GA_EINVAL, "tournament size must be at least 1");
     /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */

@@ -72,6 +72,11 @@ enum ga_selection {
     GA_TOURNAMENT
 };
 
+enum ga_surrogate {
+    GA_SURROGATE_PARZEN,
+    GA_SURROGATE_GP
+};
+
 struct ga_config {
     size_t initial_population; /* size of generation 1 (>= 1) */
     size_t population;         /* parents kept and children bred per later generation (>= 1) */
@@ -92,6 +97,9 @@ struct ga_config {
      * keeps the population that a Parzen density ratio fitted to every evaluation so far
      * ranks best. 0 gives the paper's breeding. */
     unsigned guided;
+    /* What ranks the guided pool: GA_SURROGATE_PARZEN (the density ratio of ga/model.c, the
+     * default) or GA_SURROGATE_GP (the Gaussian process of ga/gp.c). */
+    enum ga_surrogate surrogate;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette

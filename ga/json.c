@@ -114,6 +114,7 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "stratified", json_boolean(c->stratified), ok);
     set(o, "clone_retries", json_integer(c->clone_retries), ok);
     set(o, "guided", json_integer(c->guided), ok);
+    set(o, "surrogate", json_string(c->surrogate == GA_SURROGATE_GP ? "gp" : "parzen"), ok);
     return o;
 }
 
@@ -350,7 +351,7 @@ static int read_space(const json_t *arr, struct ga_var **vars, size_t *nvars, ch
 
 static int read_config(const json_t *o, struct ga_config *c, char *err, size_t errlen)
 {
-    const char *what = "config", *sel;
+    const char *what = "config", *sel, *sur;
     size_t gens, tsize, retries;
     if (!json_is_object(o))
         return ga_error(err, errlen, GA_EINVAL, "\"config\" must be an object");
@@ -378,6 +379,14 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
             return GA_EINVAL;
         c->guided = (unsigned)guided;
     }
+    /* States written before the Gaussian process existed have no "surrogate": Parzen's. */
+    sur = json_string_value(json_object_get(o, "surrogate"));
+    if (!json_object_get(o, "surrogate") || (sur && strcmp(sur, "parzen") == 0))
+        c->surrogate = GA_SURROGATE_PARZEN;
+    else if (sur && strcmp(sur, "gp") == 0)
+        c->surrogate = GA_SURROGATE_GP;
+    else
+        return ga_error(err, errlen, GA_EINVAL, "config: unknown \"surrogate\"");
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;

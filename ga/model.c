@@ -182,6 +182,15 @@ static int eval_before_cb(const void *c, size_t a, size_t b)
     return eval_before(c, a, b);
 }
 
+void ga_model_order(const double *values, const double *score, const uint8_t *failed,
+                    size_t nvars, size_t n, size_t *idx)
+{
+    struct order_ctx ctx = {values, score, failed, nvars};
+    for (size_t i = 0; i < n; i++)
+        idx[i] = i;
+    ga_ops_sort(idx, idx + n, n, eval_before_cb, &ctx);
+}
+
 void ga_model_free(struct ga_model *m)
 {
     parzen_free(&m->good);
@@ -205,7 +214,6 @@ int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
                  const double *values, const double *score, const uint8_t *failed,
                  const uint8_t *mesh, const uint8_t *hasmesh, size_t n, size_t extra)
 {
-    struct order_ctx ctx = {values, score, failed, nvars};
     size_t *idx = NULL, nsucc = 0, ngood, kept = 0;
     int rc = GA_ENOMEM;
 
@@ -228,9 +236,7 @@ int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
     if (!idx || !m->unit || parzen_alloc(&m->good, ngood, nvars) < 0 ||
         parzen_alloc(&m->bad, n + extra, nvars) < 0)
         goto out;
-    for (size_t i = 0; i < n; i++)
-        idx[i] = i;
-    ga_ops_sort(idx, idx + n, n, eval_before_cb, &ctx);
+    ga_model_order(values, score, failed, nvars, n, idx);
     /* A parameter set that gave a mesh already scored (same mesh_sha256) taught nothing: it
      * is not good a second time but joins the bad group, so the model stops proposing more
      * settings that land on that mesh. Many Gmsh settings give the very same mesh, and

@@ -44,6 +44,12 @@ int ga_model_fit(struct ga_model *m, const struct ga_var *vars, size_t nvars,
 
 void ga_model_free(struct ga_model *m);
 
+/* The order every fit sees evaluations in: successes by score, then failures, ties by the
+ * values, so a fit does not depend on the order of tells. idx gets n indices and needs room
+ * for 2 * n (the sort's buffer). */
+void ga_model_order(const double *values, const double *score, const uint8_t *failed,
+                    size_t nvars, size_t n, size_t *idx);
+
 /* log l(x) - log g(x): higher means more likely among the good evaluations than among the
  * others (the ranking that maximizes TPE's expected improvement). */
 double ga_model_rank(struct ga_model *m, const double *values);

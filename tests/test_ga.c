@@ -8,6 +8,7 @@
 
 #include "../ga/codec.h"
 #include "../ga/ga.h"
+#include "../ga/gp.h"
 #include "../ga/model.h"
 #include "../ga/ops.h"
 #include "../ga/rng.h"
@@ -1612,4 +1613,248 @@ Test(model, a_repeated_mesh_is_not_good_twice)
                  ga_model_rank(&without, copy));
     ga_model_free(&with);
     ga_model_free(&without);
+}
+
+/* ---- the Gaussian-process ranking (ga/gp.c) ---- */
+
+/* Twelve designs on the line, a smooth score with its best at x = 4 in kind 1. */
+static void gp_line(double *values, double *score, uint8_t *failed)
+{
+    for (int i = 0; i < 12; i++) {
+        values[2 * i] = 0.4 + 0.8 * i;
+        values[2 * i + 1] = i % 3;
+        score[i] = (values[2 * i] - 4) * (values[2 * i] - 4) + (i % 3 == 1 ? 0 : 3);
+        failed[i] = 0;
+    }
+}
+
+/* The posterior mean at the training points is in the order of their scores (it follows
+ * them, the noise fitted is small), and the uncertainty there is far below the uncertainty
+ * at an untried design. */
+Test(gp, posterior_interpolates_the_training_points)
+{
+    double values[24], score[12];
+    uint8_t failed[12];
+    gp_line(values, score, failed);
+    struct ga_gp g = {0};
+    cr_assert_eq(ga_gp_fit(&g, line_vars, 2, values, score, failed, 12, 0), 0);
+    double mean[12], sd[12], fm, fsd, far[2] = {9.9, 2};
+    for (int i = 0; i < 12; i++)
+        ga_gp_predict(&g, &values[2 * i], &mean[i], &sd[i]);
+    ga_gp_predict(&g, far, &fm, &fsd);
+    for (int i = 0; i < 12; i++) {
+        for (int j = 0; j < 12; j++)
+            if (score[i] < score[j])
+                cr_assert_lt(mean[i], mean[j], "points %d and %d: means %g, %g", i, j,
+                             mean[i], mean[j]);
+        cr_assert_lt(sd[i], 0.25 * fsd, "point %d: sd %g, untried %g", i, sd[i], fsd);
+    }
+    cr_assert_lt(g.noise, 0.05, "noise %g", g.noise);
+    ga_gp_free(&g);
+}
+
+/* The confidence bound ranks a design where the model is certain and worse (the worst
+ * training point) below the best training point and below an untried design far from both,
+ * whose uncertainty is what a bound with GA_GP_KAPPA = 5 rewards. */
+Test(gp, a_certain_worse_design_ranks_last)
+{
+    double values[24], score[12];
+    uint8_t failed[12];
+    gp_line(values, score, failed);
+    struct ga_gp g = {0};
+    cr_assert_eq(ga_gp_fit(&g, line_vars, 2, values, score, failed, 12, 0), 0);
+    double worst[2] = {values[22], values[23]}, best[2] = {values[8], values[9]}; /* x 9.2, 4.0 */
+    double untried[2] = {2.1, 2}, mw, sw, mb, sb;
+    double rw = ga_gp_rank(&g, worst), rb = ga_gp_rank(&g, best), ru = ga_gp_rank(&g, untried);
+    ga_gp_predict(&g, worst, &mw, &sw);
+    ga_gp_predict(&g, best, &mb, &sb);
+    cr_log_info("worst %g (mean %g sd %g), best %g (mean %g sd %g), untried %g", rw, mw, sw,
+                rb, mb, sb, ru);
+    cr_assert_lt(rw, rb - 1, "worst %g, best %g", rw, rb);
+    cr_assert_lt(rw, ru, "worst %g, untried %g", rw, ru);
+    cr_assert_lt(sw, 0.2 * sqrt(g.signal), "the model is certain at a training point");
+    ga_gp_free(&g);
+}
+
+/* A pure function of the set of evaluations: reversed, the ranks are identical to the bit. */
+Test(gp, fit_does_not_depend_on_the_order_of_evaluations)
+{
+    double values[24], score[12], rv[24], rs[12];
+    uint8_t failed[12], rf[12];
+    gp_line(values, score, failed);
+    failed[5] = 1;
+    for (int i = 0; i < 12; i++) {
+        rv[2 * (11 - i)] = values[2 * i];
+        rv[2 * (11 - i) + 1] = values[2 * i + 1];
+        rs[11 - i] = score[i];
+        rf[11 - i] = failed[i];
+    }
+    struct ga_gp a = {0}, b = {0};
+    cr_assert_eq(ga_gp_fit(&a, line_vars, 2, values, score, failed, 12, 1), 0);
+    cr_assert_eq(ga_gp_fit(&b, line_vars, 2, rv, rs, rf, 12, 1), 0);
+    for (double x = 0.25; x < 10; x += 1.1) {
+        double q[2] = {x, (double)((int)x % 3)};
+        cr_assert_eq(ga_gp_rank(&a, q), ga_gp_rank(&b, q), "at %g", x);
+    }
+    double pick[2] = {4.4, 1};
+    ga_gp_believe(&a, pick);
+    ga_gp_believe(&b, pick);
+    double q[2] = {4.6, 1};
+    cr_assert_eq(ga_gp_rank(&a, q), ga_gp_rank(&b, q));
+    ga_gp_free(&a);
+    ga_gp_free(&b);
+}
+
+/* Failures teach: with a run of failures at x > 7 the rank there falls below what the same
+ * model gives without them, and a believed pick lowers the rank next to it. */
+Test(gp, failures_and_believed_picks_lower_the_rank)
+{
+    double values[32], score[16];
+    uint8_t failed[16];
+    gp_line(values, score, failed);
+    for (int i = 12; i < 16; i++) {
+        values[2 * i] = 7.3 + 0.6 * (i - 12);
+        values[2 * i + 1] = 1;
+        score[i] = 0;
+        failed[i] = 1;
+    }
+    struct ga_gp with = {0}, without = {0};
+    /* without: the twelve successes with x <= 7 only, the failures left out */
+    size_t n = 0;
+    double v2[32], s2[16];
+    uint8_t f2[16];
+    for (int i = 0; i < 12; i++)
+        if (values[2 * i] <= 7) {
+            v2[2 * n] = values[2 * i], v2[2 * n + 1] = values[2 * i + 1];
+            s2[n] = score[i], f2[n++] = 0;
+        }
+    size_t m = 0;
+    double v1[32], s1[16];
+    uint8_t f1[16];
+    for (int i = 0; i < 16; i++)
+        if (failed[i] || values[2 * i] <= 7) {
+            v1[2 * m] = values[2 * i], v1[2 * m + 1] = values[2 * i + 1];
+            s1[m] = score[i], f1[m++] = failed[i];
+        }
+    cr_assert_eq(ga_gp_fit(&with, line_vars, 2, v1, s1, f1, m, 1), 0);
+    cr_assert_eq(ga_gp_fit(&without, line_vars, 2, v2, s2, f2, n, 1), 0);
+    double there[2] = {8.5, 1};
+    cr_assert_lt(ga_gp_rank(&with, there), ga_gp_rank(&without, there) - 1,
+                 "with failures %g, without %g", ga_gp_rank(&with, there),
+                 ga_gp_rank(&without, there));
+    double near[2] = {5.0, 0}, before = ga_gp_rank(&without, near);
+    ga_gp_believe(&without, near);
+    cr_assert_lt(ga_gp_rank(&without, near), before);
+    ga_gp_free(&with);
+    ga_gp_free(&without);
+    uint8_t one[2] = {0, 1};
+    struct ga_gp none = {0};
+    cr_assert_eq(ga_gp_fit(&none, line_vars, 2, values, score, one, 2, 0), GA_ENOENT);
+    ga_gp_free(&none);
+}
+
+static struct ga *make_gp(uint64_t seed)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.surrogate = GA_SURROGATE_GP;
+    return make(NULL, seed, &cfg);
+}
+
+/* Same history, same picks: two runs of one seed are identical, another seed differs, and
+ * the GP ranking picks differently from the Parzen one. */
+Test(gp, guided_runs_are_deterministic)
+{
+    struct transcript a = {0}, b = {0}, d = {0}, p = {0};
+    struct ga *x = make_gp(77), *y = make_gp(77), *z = make_gp(78);
+    struct ga *parzen = make("guided", 77, NULL);
+    run_recorded(x, bowl_with_holes, &a);
+    run_recorded(y, bowl_with_holes, &b);
+    run_recorded(z, bowl_with_holes, &d);
+    run_recorded(parzen, bowl_with_holes, &p);
+    assert_same(&a, &b);
+    cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0);
+    cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
+              "the surrogate setting changed nothing");
+    struct ga_stats st;
+    ga_stats(x, &st);
+    cr_assert_eq(st.meshes, 90u);
+    double best;
+    cr_assert_eq(ga_best(x, NULL, &best), 0);
+    cr_assert_lt(best, 2.0);
+    ga_free(x);
+    ga_free(y);
+    ga_free(z);
+    ga_free(parzen);
+    free(a.v);
+    free(b.v);
+    free(d.v);
+    free(p.v);
+}
+
+/* A GA serialized mid-run (mid-generation and between generations) and restored picks the
+ * same next candidates: the GP is refitted from the history, nothing of it is stored but the
+ * setting, which the state keeps. */
+Test(gp, resumed_run_picks_the_same_candidates)
+{
+    for (int stop_after = 7; stop_after < 60; stop_after += 13) {
+        struct ga *orig = make_gp(4321), *copy = NULL;
+        double defaults[4] = {0.333, 2, 1, 0};
+        ga_seed_design(orig, defaults, NULL, 0);
+        for (int tells = 0; !copy && ga_done(orig) == GA_RUNNING;) {
+            const struct ga_candidate *c;
+            size_t n, last = 0;
+            ga_ask(orig, &c, &n);
+            for (size_t i = 0; i < n; i++)
+                if (!c[i].clone && !c[i].told)
+                    last = i;
+            for (size_t i = 0; i < n && !copy; i++) {
+                if (c[i].clone || c[i].told)
+                    continue;
+                int failed;
+                double s = fails_sometimes(c[i].values, &failed);
+                cr_assert_eq(ga_tell(orig, i, s, failed, 0, NULL, 0), 0);
+                if (++tells == stop_after)
+                    copy = reload(orig);
+                if (i == last)
+                    break;
+            }
+        }
+        cr_assert_not_null(copy);
+        json_t *st = ga_to_json(copy);
+        cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
+                                                           "surrogate")), "gp");
+        json_decref(st);
+        struct transcript a = {0}, b = {0};
+        run_recorded(orig, fails_sometimes, &a);
+        run_recorded(copy, fails_sometimes, &b);
+        assert_same(&a, &b);
+        free(a.v);
+        free(b.v);
+        ga_free(orig);
+        ga_free(copy);
+    }
+}
+
+/* Failures teach: a run on bowl_with_holes (a fifth of the categorical values fail, and a
+ * corner of the reals) meshes far fewer failures after generation 1 than uniform sampling,
+ * which fails about a quarter of the time. */
+Test(gp, a_region_of_failures_is_not_picked)
+{
+    size_t total = 0;
+    for (uint64_t seed = 1; seed <= 5; seed++) {
+        struct ga *ga = make_gp(seed);
+        size_t first = 0;
+        for (int g = 0; ga_done(ga) == GA_RUNNING; g++) {
+            struct ga_stats st;
+            tell_generation(ga, bowl_with_holes);
+            ga_stats(ga, &st);
+            if (g == 0)
+                first = st.failures;
+            total += ga_done(ga) != GA_RUNNING ? st.failures - first : 0;
+        }
+        ga_free(ga);
+    }
+    cr_log_info("failures after generation 1: %zu of 400", total);
+    cr_assert_lt(total, 400 / 8, "%zu failures in 400 guided meshes", total);
 }
