@@ -39,6 +39,7 @@ static const struct {
     {"stratified", 'b', 0, 0, NULL},
     {"clone_retries", 'i', 0, 100, NULL},
     {"guided", 'i', 0, 10000, NULL},
+    {"surrogate", 's', 0, 0, "parzen|gp"},
 };
 
 int client_parse_ga(const char *cmd, const char *opt, const char *arg, json_t *overrides)
@@ -173,7 +174,8 @@ void client_submit_usage(FILE *f)
             "                population, max_generations, converge_n, max_iterations,\n"
             "                tournament_size, clone_retries, guided (integers), crossover,\n"
             "                mutation, converge_tol (numbers), selection (roulette|tournament),\n"
-            "                stratified (true|false)\n"
+            "                stratified (true|false), surrogate (parzen|gp: what ranks the\n"
+            "                guided candidates)\n"
             "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
             "                MINS:MAXS a length as fractions of the size S (0.67S:1.5S);\n"
             "                V1,V2,... a subset of a categorical's values. Without --var the\n"

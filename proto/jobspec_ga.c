@@ -14,15 +14,18 @@ static const char *const preset_names[] = {"fast", "medium", "slow", "guided", "
  * budget where nothing is learnt (ga/README.md, "Model-guided breeding"). */
 #define PRESET_DEFAULT 3 /* preset_names[3] */
 static const char *const selection_names[] = {"roulette", "tournament", NULL};
+/* enum ga_surrogate's values, in order */
+static const char *const surrogate_names[] = {"parzen", "gp", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
-    "stratified", "clone_retries", "guided", NULL};
+    "stratified", "clone_retries", "guided", "surrogate", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
-    return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I}",
+    return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
+                     "s:s}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -31,7 +34,7 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      "selection", selection_names[c->selection], "tournament_size",
                      (json_int_t)c->tournament_size, "stratified", c->stratified,
                      "clone_retries", (json_int_t)c->clone_retries, "guided",
-                     (json_int_t)c->guided);
+                     (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate]);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -87,6 +90,10 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
         return NULL;
     if (rc == 0)
         c.stratified = k;
+    if ((rc = rpc_get_enum(ov, where, "surrogate", RPC_OPTIONAL, surrogate_names, &k, e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.surrogate = k ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
     if (!(out = ga_to_spec(preset_names[preset], &c)))
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
     return out;
@@ -151,5 +158,8 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
 #undef GET_NUM
     c->stratified = json_is_true(json_object_get(g, "stratified"));
     c->selection = !strcmp(sel, "tournament") ? GA_TOURNAMENT : GA_ROULETTE;
+    /* absent in specs stored before the Gaussian process: the Parzen ranking */
+    const char *sur = json_string_value(json_object_get(g, "surrogate"));
+    c->surrogate = sur && !strcmp(sur, "gp") ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
     return 0;
 }

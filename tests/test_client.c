@@ -289,6 +289,8 @@ static const struct {
      "{\"ga\": {\"overrides\": {\"max_iterations\": 7}}}", 0, NULL},
     {"submit g.geo --ga=stratified=false --ga selection=roulette",
      "{\"ga\": {\"overrides\": {\"stratified\": false, \"selection\": \"roulette\"}}}", 0, NULL},
+    {"submit g.geo --ga surrogate=gp",
+     "{\"ga\": {\"overrides\": {\"surrogate\": \"gp\"}}}", 0, NULL},
     {"submit g.geo --size 0.1 --var Mesh.MeshSizeMax=0.67S:1.5S --var Mesh.Algorithm=1,6",
      "{\"metric\": {\"size\": 0.1}, \"variables\": [{\"name\": \"Mesh.MeshSizeMax\", "
      "\"relative\": true, \"min\": 0.67, \"max\": 1.5}, {\"name\": \"Mesh.Algorithm\", "
@@ -330,6 +332,7 @@ static const struct {
     {"submit g.geo --ga stratified=yes", NULL, EXIT_USAGE,
      "--ga stratified: expected true or false"},
     {"submit g.geo --ga selection=best", NULL, EXIT_USAGE, "roulette|tournament, got 'best'"},
+    {"submit g.geo --ga surrogate=forest", NULL, EXIT_USAGE, "parzen|gp, got 'forest'"},
     {"submit g.geo --ga tournament_size=1001", NULL, EXIT_USAGE, "--ga tournament_size"},
     {"submit g.geo --ga clone_retries=101", NULL, EXIT_USAGE, "--ga clone_retries"},
     {"submit g.geo --ga guided=-1", NULL, EXIT_USAGE, "--ga guided"},

@@ -629,6 +629,29 @@ Test(jobspec, warm_start_and_guided_preset_normalized)
     jobspec_free(&js);
 }
 
+/* The ranking of guided breeding is a setting: "surrogate" resolves into the spec, reaches
+ * the GA, and a spec stored before it existed gets the Parzen ranking. */
+Test(jobspec, surrogate_setting_reaches_the_ga)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    struct ga_config cfg;
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"surrogate\":\"gp\"}}}", &js, &e, 0),
+                 0, "%s", e.message);
+    cr_expect_str_eq(json_string_value(json_object_get(json_object_get(js.spec, "ga"),
+                                                       "surrogate")), "gp");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.surrogate, GA_SURROGATE_GP);
+    json_object_del(json_object_get(js.spec, "ga"), "surrogate");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.surrogate, GA_SURROGATE_PARZEN);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"surrogate\":\"forest\"}}}", &js, &e,
+                          0),
+                 -1);
+    cr_expect(strstr(e.message, "surrogate") != NULL, "%s", e.message);
+}
+
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
  * history a job learns from, clamped for a warm start. Variables: relative factor 0.5..2
  * (size 0.1), smoothing 0..10, algorithm [1, 5, 6], recombine. */
