@@ -8,6 +8,7 @@
  * stdin, first line: {"space": [{"name", "type": "real|int|categorical|bool", "min", "max",
  *   "values": N}...], "preset": "guided", "overrides": {"max_iterations": 90, ...},
  *   "seed": 1, "designs": [[values...]...], "observations": [{"values", "score"|null}...]}
+ *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP).
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
  * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c}.

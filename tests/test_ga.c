@@ -1705,12 +1705,13 @@ Test(gp, fit_does_not_depend_on_the_order_of_evaluations)
     ga_gp_free(&b);
 }
 
-/* Failures teach: with a run of failures at x > 7 the rank there falls below what the same
- * model gives without them, and a believed pick lowers the rank next to it. */
+/* Failures teach: four failures at x > 7 rank that region below what the same four designs
+ * told as good successes give, and the mean there is worse than at the best design; a
+ * believed pick lowers the rank next to it. Fewer than two successes: no model. */
 Test(gp, failures_and_believed_picks_lower_the_rank)
 {
-    double values[32], score[16];
-    uint8_t failed[16];
+    double values[32], score[16], good[16];
+    uint8_t failed[16], none_failed[16];
     gp_line(values, score, failed);
     for (int i = 12; i < 16; i++) {
         values[2 * i] = 7.3 + 0.6 * (i - 12);
@@ -1718,47 +1719,41 @@ Test(gp, failures_and_believed_picks_lower_the_rank)
         score[i] = 0;
         failed[i] = 1;
     }
-    struct ga_gp with = {0}, without = {0};
-    /* without: the twelve successes with x <= 7 only, the failures left out */
-    size_t n = 0;
-    double v2[32], s2[16];
-    uint8_t f2[16];
-    for (int i = 0; i < 12; i++)
-        if (values[2 * i] <= 7) {
-            v2[2 * n] = values[2 * i], v2[2 * n + 1] = values[2 * i + 1];
-            s2[n] = score[i], f2[n++] = 0;
-        }
-    size_t m = 0;
-    double v1[32], s1[16];
-    uint8_t f1[16];
-    for (int i = 0; i < 16; i++)
-        if (failed[i] || values[2 * i] <= 7) {
-            v1[2 * m] = values[2 * i], v1[2 * m + 1] = values[2 * i + 1];
-            s1[m] = score[i], f1[m++] = failed[i];
-        }
-    cr_assert_eq(ga_gp_fit(&with, line_vars, 2, v1, s1, f1, m, 1), 0);
-    cr_assert_eq(ga_gp_fit(&without, line_vars, 2, v2, s2, f2, n, 1), 0);
-    double there[2] = {8.5, 1};
-    cr_assert_lt(ga_gp_rank(&with, there), ga_gp_rank(&without, there) - 1,
-                 "with failures %g, without %g", ga_gp_rank(&with, there),
-                 ga_gp_rank(&without, there));
-    double near[2] = {5.0, 0}, before = ga_gp_rank(&without, near);
-    ga_gp_believe(&without, near);
-    cr_assert_lt(ga_gp_rank(&without, near), before);
+    for (int i = 0; i < 16; i++) {
+        good[i] = i < 12 ? score[i] : 0.5;
+        none_failed[i] = 0;
+    }
+    struct ga_gp with = {0}, told_good = {0};
+    cr_assert_eq(ga_gp_fit(&with, line_vars, 2, values, score, failed, 16, 1), 0);
+    cr_assert_eq(ga_gp_fit(&told_good, line_vars, 2, values, good, none_failed, 16, 1), 0);
+    double there[2] = {8.5, 1}, best[2] = {values[8], values[9]}, mt, st, mb, sb;
+    cr_assert_lt(ga_gp_rank(&with, there), ga_gp_rank(&told_good, there) - 1,
+                 "failed %g, good %g", ga_gp_rank(&with, there), ga_gp_rank(&told_good, there));
+    ga_gp_predict(&with, there, &mt, &st);
+    ga_gp_predict(&with, best, &mb, &sb);
+    cr_assert_gt(mt, mb + 1, "mean among the failures %g, at the best %g", mt, mb);
+    double near[2] = {5.0, 0}, before = ga_gp_rank(&with, near);
+    ga_gp_believe(&with, near);
+    cr_assert_lt(ga_gp_rank(&with, near), before);
     ga_gp_free(&with);
-    ga_gp_free(&without);
+    ga_gp_free(&told_good);
     uint8_t one[2] = {0, 1};
     struct ga_gp none = {0};
     cr_assert_eq(ga_gp_fit(&none, line_vars, 2, values, score, one, 2, 0), GA_ENOENT);
     ga_gp_free(&none);
 }
 
-static struct ga *make_gp(uint64_t seed)
+static struct ga *make_ranked(uint64_t seed, enum ga_surrogate surrogate)
 {
     struct ga_config cfg;
     cr_assert_eq(ga_config_preset("guided", &cfg), 0);
-    cfg.surrogate = GA_SURROGATE_GP;
+    cfg.surrogate = surrogate;
     return make(NULL, seed, &cfg);
+}
+
+static struct ga *make_gp(uint64_t seed)
+{
+    return make_ranked(seed, GA_SURROGATE_GP);
 }
 
 /* Same history, same picks: two runs of one seed are identical, another seed differs, and
@@ -1767,7 +1762,7 @@ Test(gp, guided_runs_are_deterministic)
 {
     struct transcript a = {0}, b = {0}, d = {0}, p = {0};
     struct ga *x = make_gp(77), *y = make_gp(77), *z = make_gp(78);
-    struct ga *parzen = make("guided", 77, NULL);
+    struct ga *parzen = make_ranked(77, GA_SURROGATE_PARZEN);
     run_recorded(x, bowl_with_holes, &a);
     run_recorded(y, bowl_with_holes, &b);
     run_recorded(z, bowl_with_holes, &d);
