@@ -14,6 +14,14 @@
 #include "clone_key.h"
 #include "store_int.h"
 
+/* 0, or STORE_EINVAL naming `what` when `hash` is not a sha256 in lowercase hex. */
+static int check_hash(const char *hash, const char *what, char *err, size_t errlen)
+{
+    if (sha256_is_hex(hash))
+        return 0;
+    return store_fail(err, errlen, STORE_EINVAL, "%s: expected 64 lowercase hex digits", what);
+}
+
 /* ---- geometries ---- */
 
 int store_geometry_put(struct store *s, const char *hash, const char *format, const void *content,
@@ -24,9 +32,8 @@ int store_geometry_put(struct store *s, const char *hash, const char *format, co
     char actual[65];
     int rc;
 
-    if (!sha256_is_hex(hash))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "geometry hash: expected 64 lowercase hex digits");
+    if ((rc = check_hash(hash, "geometry hash", err, errlen)) < 0)
+        return rc;
     if ((rc = store_check_name(format, "geometry format", err, errlen)) < 0)
         return rc;
     if (!content || len == 0)
@@ -81,9 +88,8 @@ int store_geometry_get(struct store *s, const char *hash, char **content, size_t
 
     *content = NULL;
     *len = 0;
-    if (!sha256_is_hex(hash))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "geometry hash: expected 64 lowercase hex digits");
+    if ((rc = check_hash(hash, "geometry hash", err, errlen)) < 0)
+        return rc;
     store_bind_text(st, &b, 1, hash);
     rc = b == SQLITE_OK ? sqlite3_step(st) : b;
     if (rc == SQLITE_DONE) {
@@ -203,10 +209,11 @@ int store_eval_lookup(struct store *s, const char *clone_key, struct store_eval 
     sqlite3_stmt *st = s->st[ST_EVAL_LOOKUP];
     int b = SQLITE_OK;
     char missing[64];
+    int rc;
 
     memset(out, 0, sizeof(*out));
-    if (!sha256_is_hex(clone_key))
-        return store_fail(err, errlen, STORE_EINVAL, "clone key: expected 64 lowercase hex digits");
+    if ((rc = check_hash(clone_key, "clone key", err, errlen)) < 0)
+        return rc;
     snprintf(missing, sizeof missing, "clone key %.12s: no evaluation", clone_key);
     store_bind_text(st, &b, 1, clone_key);
     return eval_one(s, st, b, out, missing, err, errlen);
@@ -233,9 +240,8 @@ int store_eval_history(struct store *s, const char *geometry_hash, const char *a
     int b = SQLITE_OK;
     int rc;
 
-    if (!sha256_is_hex(geometry_hash))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "history: geometry hash: expected 64 hex digits");
+    if ((rc = check_hash(geometry_hash, "history: geometry hash", err, errlen)) < 0)
+        return rc;
     if ((rc = store_check_name(adapter, "history adapter", err, errlen)) < 0 ||
         (rc = store_check_name(mesher_version, "history mesher version", err, errlen)) < 0)
         return rc;
@@ -275,9 +281,8 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
     int rc, ok;
 
     *id = 0;
-    if (!sha256_is_hex(e->geometry_hash))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "evaluation: geometry hash: expected 64 hex digits");
+    if ((rc = check_hash(e->geometry_hash, "evaluation: geometry hash", err, errlen)) < 0)
+        return rc;
     if ((rc = store_check_name(e->adapter, "evaluation adapter", err, errlen)) < 0 ||
         (rc = store_check_name(e->mesher_version, "evaluation mesher version", err, errlen)) < 0)
         return rc;
@@ -286,18 +291,17 @@ int store_eval_put(struct store *s, const struct store_eval_new *e, int64_t *id,
         return store_fail(err, errlen, STORE_EINVAL, "evaluation: status %d", (int)e->status);
     if (ok && !e->stats)
         return store_fail(err, errlen, STORE_EINVAL, "evaluation: ok without statistics");
-    if (e->mesh_sha256 && !sha256_is_hex(e->mesh_sha256))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "evaluation: mesh sha256: expected 64 lowercase hex digits");
+    if (e->mesh_sha256 &&
+        (rc = check_hash(e->mesh_sha256, "evaluation: mesh sha256", err, errlen)) < 0)
+        return rc;
     if (!ok && (!e->reason || !*e->reason))
         return store_fail(err, errlen, STORE_EINVAL, "evaluation: failed without a reason");
     /* A given key is used as given, not recomputed from the fields: the caller may key on more
      * than the stored parameters (the scheduler adds the oversize edge limit, which changes
      * the raw statistics but is not a mesher parameter). */
     if (e->clone_key) {
-        if (!sha256_is_hex(e->clone_key))
-            return store_fail(err, errlen, STORE_EINVAL,
-                              "evaluation: clone key: expected 64 lowercase hex digits");
+        if ((rc = check_hash(e->clone_key, "evaluation: clone key", err, errlen)) < 0)
+            return rc;
         memcpy(key, e->clone_key, sizeof(key));
     } else {
         rc = clone_key(e->geometry_hash, e->adapter, e->mesher_version, e->params, key, err,
@@ -441,9 +445,8 @@ int store_history_query(struct store *s, const char *geometry_hash, const char *
     int rc;
 
     *array = NULL;
-    if (!sha256_is_hex(geometry_hash))
-        return store_fail(err, errlen, STORE_EINVAL,
-                          "history: geometry hash: expected 64 hex digits");
+    if ((rc = check_hash(geometry_hash, "history: geometry hash", err, errlen)) < 0)
+        return rc;
     if (adapter && (rc = store_check_name(adapter, "history adapter", err, errlen)) < 0)
         return rc;
     if (limit < 1 || limit > STORE_LIST_MAX)

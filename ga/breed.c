@@ -290,9 +290,9 @@ static void avoid_clone(struct ga *ga, uint8_t *genes)
     }
 }
 
-/* Breeds two children of selected parents into c1 and c2: crossover with probability pc at
- * one point, then every bit flipped with probability pm. */
-static void breed_pair(struct ga *ga, const double *fitness, uint8_t *c1, uint8_t *c2)
+/* Two selected parents into c1 and c2: crossed over at one point with probability pc, else
+ * copied. Mutation is left to the caller, whose order of random draws it decides. */
+static void cross_parents(struct ga *ga, const double *fitness, uint8_t *c1, uint8_t *c2)
 {
     const struct ga_group *p = &ga->parents;
     size_t nbits = ga->nbits;
@@ -305,13 +305,20 @@ static void breed_pair(struct ga *ga, const double *fitness, uint8_t *c1, uint8_
         memcpy(c1, a, nbits);
         memcpy(c2, b, nbits);
     }
-    ga_ops_mutate(c1, nbits, ga->cfg.mutation, &ga->rng);
-    ga_ops_mutate(c2, nbits, ga->cfg.mutation, &ga->rng);
+}
+
+/* Breeds two children of selected parents into c1 and c2: crossover with probability pc at
+ * one point, then every bit flipped with probability pm. */
+static void breed_pair(struct ga *ga, const double *fitness, uint8_t *c1, uint8_t *c2)
+{
+    cross_parents(ga, fitness, c1, c2);
+    ga_ops_mutate(c1, ga->nbits, ga->cfg.mutation, &ga->rng);
+    ga_ops_mutate(c2, ga->nbits, ga->cfg.mutation, &ga->rng);
 }
 
 /* Breeds `population` children from the parents: pairs chosen by selection, crossed over
  * with probability pc at one point, every bit then flipped with probability pm. Not written
- * with breed_pair: the first child's clone retries draw before the second child's mutation,
+ * with breed_pair (only its crossover is shared): the first child's clone retries draw before the second child's mutation,
  * and that order is the random sequence runs of the paper presets have always had. */
 static void breed_paper(struct ga *ga)
 {
@@ -323,15 +330,7 @@ static void breed_paper(struct ga *ga)
     if (ga->cfg.selection == GA_ROULETTE)
         ga_ops_fitness(p->score, p->failed, p->n, fitness);
     while (ga->gen.n < ga->cfg.population) {
-        const uint8_t *a = &p->genes[select_parent(ga, fitness) * nbits];
-        const uint8_t *b = &p->genes[select_parent(ga, fitness) * nbits];
-        if (nbits > 1 && ga_rng_uniform(&ga->rng) < ga->cfg.crossover) {
-            size_t point = 1 + (size_t)ga_rng_below(&ga->rng, nbits - 1);
-            ga_ops_crossover(a, b, nbits, point, c1, c2);
-        } else {
-            memcpy(c1, a, nbits);
-            memcpy(c2, b, nbits);
-        }
+        cross_parents(ga, fitness, c1, c2);
         ga_ops_mutate(c1, nbits, ga->cfg.mutation, &ga->rng);
         avoid_clone(ga, c1);
         put_child(ga, c1);
