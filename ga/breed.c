@@ -318,8 +318,9 @@ static void breed_pair(struct ga *ga, const double *fitness, uint8_t *c1, uint8_
 
 /* Breeds `population` children from the parents: pairs chosen by selection, crossed over
  * with probability pc at one point, every bit then flipped with probability pm. Not written
- * with breed_pair (only its crossover is shared): the first child's clone retries draw before the second child's mutation,
- * and that order is the random sequence runs of the paper presets have always had. */
+ * with breed_pair (only its crossover is shared): the first child's clone retries draw before
+ * the second child's mutation, and that order is the random sequence runs of the paper presets
+ * have always had. */
 static void breed_paper(struct ga *ga)
 {
     const struct ga_group *p = &ga->parents;
