@@ -163,8 +163,15 @@ int cmd_history(int argc, char **argv)
                client_num(s, sizeof s, json_object_get(r, "count")));
         json_array_foreach(json_object_get(r, "evaluations"), i, ev) {
             char *p = json_dumps(json_object_get(ev, "params"), JSON_COMPACT);
-            printf("%10s  %-6s  %s", client_num(s, sizeof s, json_object_get(ev, "score")),
-                   json_string_value(json_object_get(ev, "status")) ?: "?", p ? p : "");
+            const json_t *a = json_object_get(ev, "area");
+            const char *name = json_string_value(json_object_get(a, "name"));
+            printf("%10s  %-6s  ", client_num(s, sizeof s, json_object_get(ev, "score")),
+                   json_string_value(json_object_get(ev, "status")) ?: "?");
+            if (json_is_object(a))
+                printf("area %" JSON_INTEGER_FORMAT "%s%s%s  ",
+                       json_integer_value(json_object_get(a, "surface")), name ? " (" : "",
+                       name ? name : "", name ? ")" : "");
+            printf("%s", p ? p : "");
             if (json_is_string(json_object_get(ev, "reason")))
                 printf("  (%s)", json_string_value(json_object_get(ev, "reason")));
             printf("\n");

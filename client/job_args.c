@@ -5,6 +5,7 @@
  * mapping. */
 #include "client.h"
 
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -465,7 +466,8 @@ void client_history_usage(FILE *f)
 {
     fprintf(f,
             "usage: meshtune history GEOMETRY|SHA256 [--geometry-dir DIR] [--adapter A]\n"
-            "          [--limit N] [--order score|time] [--size S] [--max-edge L|RS|none]\n"
+            "          [--area TAG|NAME] [--limit N] [--order score|time] [--size S]\n"
+            "          [--max-edge L|RS|none]\n"
             "          [--max-span-deg D] [--weights default|paper|NAME=W,...]\n"
             "          [--typical NAME=V,...]\n"
             "          [--metric SETTINGS.json] [--csv] [--connect ADDR] [--token-file FILE]\n"
@@ -474,6 +476,8 @@ void client_history_usage(FILE *f)
             "  re-scored under the metric given (default: the default metric, no size)\n"
             "  --geometry-dir DIR  GEOMETRY is a .geo sent with the files of DIR it names (a\n"
             "                bundle, as `meshtune submit --geometry-dir` sends it)\n"
+            "  --area TAG|NAME  only the evaluations of that area of an area job (its surface\n"
+            "                tag or its name)\n"
             "  --limit N     the best N (default 100, at most 10000)\n"
             "  --order       score: best first, failures last (the default); time: newest first\n"
             "  --size ... --metric  metric settings as `meshtune submit` takes them\n"
@@ -520,6 +524,15 @@ int client_history_args(int argc, char **argv, struct client_history *h)
                 client_parse_int(cmd, "--limit", v, 1, 10000, &n) < 0)
                 goto out;
             json_object_set_new(h->params, "limit", json_integer(n));
+        } else if (client_opt_is(argv[i], "--area")) {
+            int tag;
+            if (!(v = client_opt_value(cmd, argc, argv, &i)))
+                goto out;
+            /* A whole number is a surface tag, anything else an area's name. */
+            tag = *v && v[strspn(v, "0123456789")] == '\0';
+            if (tag && client_parse_int(cmd, "--area", v, 1, INT32_MAX, &n) < 0)
+                goto out;
+            json_object_set_new(h->params, "area", tag ? json_integer(n) : json_string(v));
         } else if (!strcmp(argv[i], "--csv")) {
             h->csv = 1;
         } else if (client_opt_is(argv[i], "--geometry-dir")) {
@@ -606,7 +619,11 @@ void client_history_csv(FILE *f, const json_t *result)
             if (!seen)
                 json_array_append_new(names, json_string(key));
         }
-    fputs("score,status", f);
+    /* The area columns only when a row is an area's: other histories keep their header. */
+    int areas = 0;
+    json_array_foreach(evals, i, ev)
+        areas |= json_is_object(json_object_get(ev, "area"));
+    fputs(areas ? "score,status,area,area_name" : "score,status", f);
     json_array_foreach(names, k, n) {
         fputc(',', f);
         csv_field(f, n);
@@ -616,6 +633,13 @@ void client_history_csv(FILE *f, const json_t *result)
         csv_field(f, json_object_get(ev, "score"));
         fputc(',', f);
         csv_field(f, json_object_get(ev, "status"));
+        if (areas) {
+            const json_t *a = json_object_get(ev, "area");
+            fputc(',', f);
+            csv_field(f, json_object_get(a, "surface"));
+            fputc(',', f);
+            csv_field(f, json_object_get(a, "name"));
+        }
         json_array_foreach(names, k, n) {
             fputc(',', f);
             csv_field(f, json_object_get(json_object_get(ev, "params"), json_string_value(n)));

@@ -2,6 +2,7 @@
  * adapter, scored under the caller's metric settings, best first (methods_int.h). */
 #include "methods_int.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -21,10 +22,33 @@ static int cmp_score(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
+/* params.area, an area's surface tag (an integer) or its name, as the store's filter text in
+ * buf: 1 when given, 0 when absent, -1 with e set when it is neither. */
+static int area_param(const json_t *p, char *buf, size_t len, struct rpc_error *e)
+{
+    const json_t *a = json_object_get(p, "area");
+    if (!a)
+        return 0;
+    if (json_is_integer(a) && json_integer_value(a) >= 1) {
+        snprintf(buf, len, "%" JSON_INTEGER_FORMAT, json_integer_value(a));
+        return 1;
+    }
+    if (json_is_string(a) && json_string_length(a) > 0 && json_string_length(a) < len &&
+        !memchr(json_string_value(a), 0, json_string_length(a))) {
+        memcpy(buf, json_string_value(a), json_string_length(a) + 1);
+        return 1;
+    }
+    return rpc_error_set(e, RPC_INVALID_PARAMS, "params.area",
+                         "params.area: expected a surface tag (an integer >= 1) or an area name "
+                         "(1..%zu characters)",
+                         len - 1);
+}
+
 static int m_history_query(struct methods *m, struct conn *c, const json_t *p, json_t **res,
                            struct rpc_error *e)
 {
-    static const char *const known[] = {"geometry", "adapter", "metric", "limit", "order", NULL};
+    static const char *const known[] = {"geometry", "adapter", "metric", "limit",
+                                        "order",    "area",    NULL};
     static const char *const orders[] = {"score", "time", NULL};
     struct metric_settings ms;
     const char *adapter = "gmsh";
@@ -32,9 +56,11 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
     json_t *g = json_object_get(p, "geometry"), *arr = NULL, *out, *row;
     json_int_t limit = 100;
     int order = 0;
-    char hash[65], err[512] = "";
+    char hash[65], err[512] = "", area[64];
+    const char *area_filter = NULL;
     size_t i, n;
     json_t **rows;
+    int rc;
     (void)c;
     if (rpc_check_fields(p, "params", known, e) < 0 ||
         rpc_get_string(p, "params", "adapter", RPC_OPTIONAL, &adapter, e) < 0 ||
@@ -42,6 +68,10 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
         rpc_get_int(p, "params", "limit", RPC_OPTIONAL, 1, 10000, &limit, e) < 0 ||
         rpc_get_enum(p, "params", "order", RPC_OPTIONAL, orders, &order, e) < 0)
         return -1;
+    if ((rc = area_param(p, area, sizeof area, e)) < 0)
+        return -1;
+    if (rc > 0)
+        area_filter = area;
     metric_settings_default(&ms);
     if (metric && metric_settings_from_json(metric, &ms, err, sizeof err) != 0)
         return rpc_error_set(e, RPC_INVALID_PARAMS, NULL, "params.%s", err);
@@ -65,8 +95,8 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
     /* Best first means best of everything stored (the newest STORE_LIST_MAX), re-scored under
      * this request's metric, then cut to `limit`: the store cannot order by a score it does
      * not know. Newest first is the store's own order. */
-    if (store_history_query(m->store, hash, adapter, order == 0 ? STORE_LIST_MAX : (int)limit,
-                            &arr, err, sizeof err) != 0)
+    if (store_history_query(m->store, hash, adapter, area_filter,
+                            order == 0 ? STORE_LIST_MAX : (int)limit, &arr, err, sizeof err) != 0)
         return methods_store_error(e, "reading the history", err);
     n = json_array_size(arr);
     rows = calloc(n ? n : 1, sizeof(*rows));
@@ -75,8 +105,10 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
         goto oom;
     json_array_foreach(arr, i, row) {
         static const struct methods_field fields[] = {
-            {"params", "params"}, {"mesher_version", "mesher_version"}, {"status", "status"}, {"reason", "reason"}, {"stats", "stats"},
-            {"created_at", "created"}, {"jobs", "jobs"}, {"first_job", "first_job"},
+            {"params", "params"},       {"mesher_version", "mesher_version"},
+            {"status", "status"},       {"reason", "reason"},
+            {"stats", "stats"},         {"created_at", "created"},
+            {"jobs", "jobs"},           {"first_job", "first_job"},
             {NULL, NULL}};
         struct metric_stats st;
         struct metric_score sc;
@@ -91,7 +123,9 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
         } else {
             score = json_null();
         }
-        if (json_object_set_new(o, "score", score) < 0)
+        if (json_object_set_new(o, "score", score) < 0 ||
+            (json_object_get(row, "area") &&
+             json_object_set(o, "area", json_object_get(row, "area")) < 0))
             goto oom;
     }
     if (order == 0)

@@ -176,11 +176,21 @@ static const char *const stmt_sql[ST_COUNT] = {
     [ST_JOB_EVALS] = "SELECT je.seq, je.generation, je.eval_id, je.clone, je.score, " EVAL_COLUMNS
                      " FROM job_evals je JOIN evaluations e ON e.id = je.eval_id"
                      " WHERE je.job_id = ?1 ORDER BY je.seq",
+    /* The area an evaluation meshed is its first job's (an area job's child: spec "area"),
+     * read with SQLite's JSON functions; a spec that is not JSON just names no area. */
     [ST_HISTORY] = "SELECT e.id, e.adapter, e.mesher_version, e.created, e.first_job, j.project,"
                    " (SELECT group_concat(job_id, ',') FROM (SELECT DISTINCT u.job_id"
-                   " FROM job_evals u WHERE u.eval_id = e.id ORDER BY u.job_id)), " EVAL_COLUMNS
+                   " FROM job_evals u WHERE u.eval_id = e.id ORDER BY u.job_id)),"
+                   " a.surface, a.name, " EVAL_COLUMNS
                    " FROM evaluations e LEFT JOIN jobs j ON j.id = e.first_job"
+                   " LEFT JOIN (SELECT id,"
+                   "   CASE WHEN json_valid(spec) THEN json_extract(spec, '$.area.surface') END"
+                   "     AS surface,"
+                   "   CASE WHEN json_valid(spec) THEN json_extract(spec, '$.area.name') END"
+                   "     AS name"
+                   "   FROM jobs) a ON a.id = e.first_job"
                    " WHERE e.geometry_hash = ?1 AND (?2 IS NULL OR e.adapter = ?2)"
+                   " AND (?4 IS NULL OR CAST(a.surface AS TEXT) = ?4 OR a.name = ?4)"
                    " ORDER BY e.id DESC LIMIT ?3",
     [ST_JOBS_UNFINISHED] = JOB_SELECT("j.checkpoint") "WHERE j.state IN ('queued', 'running')"
                            " ORDER BY j.priority DESC, j.id",

@@ -247,9 +247,11 @@ int store_job_evals(struct store *s, int64_t job_id, json_t **array, char *err, 
  * projects, newest first, at most `limit` (1..STORE_LIST_MAX) (new reference): objects with id,
  * clone_key, adapter, mesher_version, params, status, reason, stats, mesh_ms, score_ms, created,
  * first_job and project (of the first job; null if none), jobs (the ids of the jobs whose
- * trajectories name it, ascending). */
+ * trajectories name it, ascending), and area ({"surface": tag, "name": name or null}) when the
+ * first job was an area of an area job. `area` (NULL: all) keeps only the evaluations of the
+ * area whose surface tag (in decimal) or name it is. */
 int store_history_query(struct store *s, const char *geometry_hash, const char *adapter,
-                        int limit, json_t **array, char *err, size_t errlen);
+                        const char *area, int limit, json_t **array, char *err, size_t errlen);
 
 /* Queued and running jobs, for resuming after a restart, by priority (highest first) then id
  * (new reference): each as store_job_get describes it plus "evals", its trajectory as

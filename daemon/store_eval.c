@@ -428,7 +428,14 @@ static json_t *build_history(struct store *s, struct store_row *r, sqlite3_stmt 
     store_row_put(r, o, "first_job", store_col_int(st, 4));
     store_row_put(r, o, "project", store_col_text(r, st, 5, "project"));
     store_row_put(r, o, "jobs", job_ids(r, st, 6));
-    store_eval_fields(r, o, st, 7);
+    if (sqlite3_column_type(st, 7) == SQLITE_INTEGER) {
+        json_t *name = store_col_text(r, st, 8, "area name");
+        store_row_put(r, o, "area",
+                      name ? json_pack("{s:I, s:o}", "surface",
+                                       (json_int_t)sqlite3_column_int64(st, 7), "name", name)
+                           : NULL);
+    }
+    store_eval_fields(r, o, st, 9);
     if (r->rc) {
         json_decref(o);
         return NULL;
@@ -437,7 +444,7 @@ static json_t *build_history(struct store *s, struct store_row *r, sqlite3_stmt 
 }
 
 int store_history_query(struct store *s, const char *geometry_hash, const char *adapter,
-                        int limit, json_t **array, char *err, size_t errlen)
+                        const char *area, int limit, json_t **array, char *err, size_t errlen)
 {
     sqlite3_stmt *st = s->st[ST_HISTORY];
     int b = SQLITE_OK;
@@ -455,6 +462,7 @@ int store_history_query(struct store *s, const char *geometry_hash, const char *
     store_bind_text(st, &b, 1, geometry_hash);
     store_bind_text(st, &b, 2, adapter);
     store_bind_int(st, &b, 3, limit);
+    store_bind_text(st, &b, 4, area);
     if ((rc = store_bound(s, st, b, err, errlen, "history")) < 0)
         return rc;
     return store_collect(s, st, &r, build_history, array);

@@ -408,7 +408,7 @@ static int64_t evaluations_stored(void)
     cr_assert_eq(store_job_summary(store, 1, &row, err, sizeof err), 0, "%s", err);
     snprintf(hash, sizeof hash, "%s", json_string_value(json_object_get(row, "geometry_hash")));
     json_decref(row);
-    cr_assert_eq(store_history_query(store, hash, NULL, STORE_LIST_MAX, &a, err, sizeof err), 0,
+    cr_assert_eq(store_history_query(store, hash, NULL, NULL, STORE_LIST_MAX, &a, err, sizeof err), 0,
                  "%s", err);
     n = (int64_t)json_array_size(a);
     json_decref(a);

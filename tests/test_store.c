@@ -822,6 +822,71 @@ Test(store, job_evals_come_back_in_seq_order_with_their_evaluations)
     store_close(s);
 }
 
+/* An area job's child carries its area in its spec ("area"): the history names it, and can be
+ * cut to one area by its surface tag or its name. A spec SQLite cannot read names none. */
+Test(store, history_names_and_filters_areas)
+{
+    struct store *s = open_store();
+    json_t *p0 = params_of(0.1, 8), *p1 = params_of(0.2, 8), *p2 = params_of(0.3, 8);
+    json_t *spec = json_pack("{s:s, s:{s:i, s:s}}", "adapter", "gmsh", "area", "surface", 7,
+                             "name", "skin-7");
+    json_t *hist, *row, *a;
+    int64_t plain, area = 0, e_plain, e_area, e_lost;
+    char sql[128];
+    put_geometry(s);
+    plain = new_job(s, "blade", 0);
+    cr_assert_eq(store_job_create(s, "blade", 0, spec, geo_hash, "gmsh", &area, err, sizeof err),
+                 0, "%s", err);
+    e_plain = put_eval(s, p0, 1, plain);
+    e_area = put_eval(s, p1, 1, area);
+    e_lost = put_eval(s, p2, 1, new_job(s, "blade", 0));
+
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, NULL, 100, &hist, err, sizeof err), 0,
+                 "%s", err);
+    cr_assert_eq(json_array_size(hist), 3);
+    row = json_array_get(hist, 1);
+    cr_assert_eq(json_integer_value(json_object_get(row, "id")), e_area);
+    a = json_object_get(row, "area");
+    cr_assert(json_is_object(a));
+    cr_expect_eq(json_integer_value(json_object_get(a, "surface")), 7);
+    cr_expect_str_eq(json_string_value(json_object_get(a, "name")), "skin-7");
+    row = json_array_get(hist, 2);
+    cr_assert_eq(json_integer_value(json_object_get(row, "id")), e_plain);
+    cr_expect_null(json_object_get(row, "area"));
+    json_decref(hist);
+
+    /* By tag, by name, and a tag no area has. */
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, "7", 100, &hist, err, sizeof err), 0);
+    cr_assert_eq(json_array_size(hist), 1);
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(hist, 0), "id")), e_area);
+    json_decref(hist);
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, "skin-7", 100, &hist, err, sizeof err),
+                 0);
+    cr_assert_eq(json_array_size(hist), 1);
+    json_decref(hist);
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, "8", 100, &hist, err, sizeof err), 0);
+    cr_expect_eq(json_array_size(hist), 0);
+    json_decref(hist);
+
+    /* A job row whose spec is not JSON: its evaluations are still listed, with no area. */
+    store_close(s);
+    snprintf(sql, sizeof sql, "UPDATE jobs SET spec = '{not json' WHERE id = %lld",
+             (long long)area);
+    raw_exec(sql);
+    s = open_store();
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, NULL, 100, &hist, err, sizeof err), 0,
+                 "%s", err);
+    cr_assert_eq(json_array_size(hist), 3);
+    cr_expect_eq(json_integer_value(json_object_get(json_array_get(hist, 0), "id")), e_lost);
+    cr_expect_null(json_object_get(json_array_get(hist, 1), "area"));
+    json_decref(hist);
+    json_decref(spec);
+    json_decref(p0);
+    json_decref(p1);
+    json_decref(p2);
+    store_close(s);
+}
+
 Test(store, history_spans_jobs_and_projects)
 {
     struct store *s = open_store();
@@ -847,7 +912,7 @@ Test(store, history_spans_jobs_and_projects)
     e.stats = &st;
     cr_assert_eq(store_eval_put(s, &e, &e_netgen, err, sizeof(err)), 0, "%s", err);
 
-    cr_assert_eq(store_history_query(s, geo_hash, "gmsh", 100, &hist, err, sizeof(err)), 0, "%s",
+    cr_assert_eq(store_history_query(s, geo_hash, "gmsh", NULL, 100, &hist, err, sizeof(err)), 0, "%s",
                  err);
     cr_assert_eq(json_array_size(hist), 2);
     row = json_array_get(hist, 0); /* newest first */
@@ -865,15 +930,15 @@ Test(store, history_spans_jobs_and_projects)
     cr_expect(json_is_object(json_object_get(row, "stats")));
     json_decref(hist);
 
-    cr_assert_eq(store_history_query(s, geo_hash, NULL, 100, &hist, err, sizeof(err)), 0);
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, NULL, 100, &hist, err, sizeof(err)), 0);
     cr_expect_eq(json_array_size(hist), 3);
     json_decref(hist);
-    cr_assert_eq(store_history_query(s, geo_hash, NULL, 1, &hist, err, sizeof(err)), 0);
+    cr_assert_eq(store_history_query(s, geo_hash, NULL, NULL, 1, &hist, err, sizeof(err)), 0);
     cr_expect_eq(json_array_size(hist), 1);
     cr_expect_eq(json_integer_value(json_object_get(json_array_get(hist, 0), "id")), e_netgen);
     cr_expect(json_is_null(json_object_get(json_array_get(hist, 0), "project")));
     json_decref(hist);
-    cr_expect_eq(store_history_query(s, geo_hash, NULL, 0, &hist, err, sizeof(err)),
+    cr_expect_eq(store_history_query(s, geo_hash, NULL, NULL, 0, &hist, err, sizeof(err)),
                  STORE_EINVAL);
     json_decref(p0);
     json_decref(p1);

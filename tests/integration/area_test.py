@@ -11,6 +11,8 @@ against proto/schema, refusals, and the CLI's table and whole-model picture. Pri
 "area: N passed, M failed" (scripts/run-tests adds it up).
 """
 import base64
+import csv
+import io
 import json
 import os
 import signal
@@ -433,6 +435,17 @@ def case_cli_table_and_whole_model_picture(d):
     worst = [t for t in root.iter(SVG + "text") if t.get("class") == "worst-label"]
     assert len(worst) == 3, len(worst)
     assert os.path.getsize(msh) > 1000
+    # the history names each evaluation's area, and keeps one area by its name or its tag
+    rows = list(csv.DictReader(io.StringIO(d.cli("history", BLADE, "--csv", "--limit",
+                                                 "10000").stdout)))
+    named = {r["area_name"] for r in rows if r["area"]}
+    assert {"wall1_0", "wall2_0", "cavity2_0"} <= named, named
+    wall = next(a for a in areas if a["name"] == "wall1_0")
+    for key in ("wall1_0", str(wall["surface"])):
+        one = list(csv.DictReader(io.StringIO(d.cli("history", BLADE, "--csv", "--area",
+                                                    key).stdout)))
+        assert one and all(r["area_name"] == "wall1_0" for r in one), (key, one[:3])
+        assert all(r["area"] == str(wall["surface"]) for r in one), one[:3]
 
 
 CASES = [case_refusals, case_answers_match_the_documented_schemas, case_cancel_cancels_every_area,
