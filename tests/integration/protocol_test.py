@@ -181,6 +181,12 @@ def case_every_answer_and_notification_matches_its_schema(d):
     v.error(c, "job.mesh", {"job": job, "seq": len(traj["evaluations"])})
     v.result(c, "history.query", {"geometry": sub["geometry"], "limit": 5})
     v.result(c, "history.query", {"geometry": sub["geometry"], "order": "time", "limit": 5})
+    # an ordinary job's evaluations name no area; a filter on an area keeps none of them
+    none = v.result(c, "history.query", {"geometry": sub["geometry"], "area": 1})
+    assert none["count"] == 0, none
+    for bad in (0, -3, "", 1.5, [1], True):
+        e = v.error(c, "history.query", {"geometry": sub["geometry"], "area": bad})
+        assert e["code"] == -32602 and "params.area" in e["message"], (bad, e)
     v.result(c, "job.watch", {"job": job})   # an ended job: the answer, then job.done at once
     v.note(c.read())
 
