@@ -110,6 +110,10 @@ static void print_job(const json_t *r, const char *study)
            json_string_value(json_object_get(r, "project")),
            json_string_value(json_object_get(r, "adapter")),
            json_integer_value(json_object_get(r, "priority")));
+    /* A paused job waits for its writes to work again (a full disk): say why first. */
+    if (json_is_string(json_object_get(r, "paused_reason")))
+        printf("  paused: %s (it resumes by itself once writes work again)\n",
+               json_string_value(json_object_get(r, "paused_reason")));
     if (*study)
         snprintf(line, sizeof line, "%s", study);
     else

@@ -411,6 +411,9 @@ def store_full(d, mnt):
     assert history(c, sub["geometry"], "fake") == []
     time.sleep(1)  # a retry or two while the disk is still full: it stays paused
     assert c.result("job.get", {"job": job})["state"] == "paused"
+    # and `meshtune status` says why, not just the state
+    st = small.cli("status", str(job)).stdout
+    assert "paused: cannot store an evaluation" in st, st
     os.unlink(os.path.join(mnt, "filler"))
     _, done = c.wait_done(job, timeout=120)
     assert done["state"] == "done", done
