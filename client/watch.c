@@ -1,6 +1,6 @@
-/* watch.c: `meshtune watch JOB` — follows a job's job.progress notifications until job.done.
- * On a terminal one line is redrawn in place (\r); piped, every evaluation is a plain line
- * so logs and scripts can read it. */
+/* watch.c: `meshtune watch JOB` — follows a job's job.progress notifications until job.done,
+ * saying when it pauses and resumes (job.state). On a terminal one line is redrawn in place (\r);
+ * piped, every evaluation is a plain line so logs and scripts can read it. */
 #include "client.h"
 
 #include <string.h>
@@ -120,6 +120,23 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
                            clone ? "  clone:" : "", clone ? clone : "", line);
                 }
             }
+            fflush(stdout);
+        }
+        if (!strcmp(method, "job.state")) {
+            const char *state = json_string_value(json_object_get(params, "state"));
+            const char *why = json_string_value(json_object_get(params, "paused_reason"));
+            const char *an = json_string_value(
+                json_object_get(json_object_get(params, "area"), "name"));
+            if (json)
+                client_print_json(msg);
+            else if (state && !strcmp(state, "paused"))
+                printf("%sjob %lld%s%s  paused: %s (it resumes by itself once writes work "
+                       "again)\n",
+                       tty ? "\r\033[K" : "", job, an ? "  area " : "", an ? an : "",
+                       why ? why : "?");
+            else
+                printf("%sjob %lld%s%s  resumed\n", tty ? "\r\033[K" : "", job,
+                       an ? "  area " : "", an ? an : "");
             fflush(stdout);
         }
         json_decref(msg);

@@ -208,7 +208,8 @@ void sched_area_forward(struct sched_job *child, const char *method, const json_
     struct sched_job *p = active_job(child->s, child->parent);
     const json_t *a = json_object_get(child->spec, "area");
     json_t *copy;
-    if (!p || !p->watchers || p->finished || strcmp(method, "job.progress") != 0)
+    if (!p || !p->watchers || p->finished ||
+        (strcmp(method, "job.progress") != 0 && strcmp(method, "job.state") != 0))
         return;
     if (!(copy = json_deep_copy(event)))
         return;

@@ -22,6 +22,7 @@
 #include <unistd.h>
 
 #include "../util/io.h"
+#include "../util/utf8.h"
 #include "eval_cause.h"
 #include "sched_int.h"
 
@@ -109,6 +110,24 @@ static int space_probe(const struct sched *s, char *err, size_t errlen)
     return rc;
 }
 
+/* Tells the job's watchers that it paused or runs again: without it a watcher of a paused job
+ * sees nothing and cannot tell a full disk from a slow mesh. */
+static void emit_state(struct sched_job *j)
+{
+    json_t *ev = json_pack("{s:I, s:s}", "job", (json_int_t)j->id, "state",
+                           j->paused ? "paused" : "running");
+    if (ev && j->paused && json_object_set_new(ev, "paused_reason",
+                                               json_string(j->paused_reason)) < 0) {
+        json_decref(ev);
+        ev = NULL;
+    }
+    if (!ev) {
+        fprintf(stderr, "meshtuned: job %" PRId64 ": state note out of memory\n", j->id);
+        return;
+    }
+    sched_emit(j, "job.state", ev);
+}
+
 /* A paused job resumes once the state directory and the database both take writes again and
  * its own pending writes (its geometry file after a restart, its checkpoint) are done. */
 static void job_try_resume(struct sched_job *j)
@@ -130,6 +149,7 @@ static void job_try_resume(struct sched_job *j)
     fprintf(stderr, "meshtuned: job %" PRId64 ": writes work again; resumed (paused: %s)\n",
             j->id, j->paused_reason);
     j->paused_reason[0] = '\0';
+    emit_state(j);
 }
 
 static void on_retry_timer(uv_timer_t *t)
@@ -177,7 +197,9 @@ void sched_job_pause(struct sched_job *j, const char *what, const char *err)
         j->paused = 1;
         snprintf(j->paused_reason, sizeof j->paused_reason, "%s: %s", what,
                  err && *err ? err : "failed");
+        utf8_scrub(j->paused_reason); /* cut to fit, it must still be text for JSON */
         fprintf(stderr, "meshtuned: job %" PRId64 ": paused: %s\n", j->id, j->paused_reason);
+        emit_state(j);
     }
     j->resume_at = uv_now(j->s->loop) + pause_retry_ms(j->s);
     retry_arm(j->s);

@@ -60,6 +60,7 @@ struct watch {
     double best_score;
     char stored_state[32]; /* the store's state when job.done arrived */
     long long meshes, cached; /* the live counters of the last job.progress */
+    int paused, resumed;      /* job.state events: "paused", then "running" */
 };
 
 static void control_file(const char *name, const char *text)
@@ -319,6 +320,20 @@ static void on_event(const char *method, json_t *event, void *data)
             control_file("hold", "");
         if (w->refuse_at && w->progress == w->refuse_at)
             query_only(1);
+        return;
+    }
+    if (!strcmp(method, "job.state")) {
+        const char *state = json_string_value(json_object_get(event, "state"));
+        cr_assert(state, "job.state without a state");
+        if (!strcmp(state, "paused")) {
+            cr_expect_eq(w->paused, w->resumed, "paused twice without resuming");
+            cr_expect(json_is_string(json_object_get(event, "paused_reason")));
+            w->paused++;
+        } else {
+            /* A watcher may have come while the job was paused: it sees the resume only. */
+            cr_expect_str_eq(state, "running");
+            w->resumed++;
+        }
         return;
     }
     cr_assert_str_eq(method, "job.done");
@@ -708,8 +723,10 @@ Test(scheduler, a_store_that_refuses_writes_pauses_the_job_until_it_takes_them_a
         cr_expect_str_eq(row_state(row), "running");
         json_decref(row);
     }
+    cr_expect_eq(w.paused, 1, "watchers were not told of the pause");
     query_only(0);
     run_until(&w.done);
+    cr_expect_eq(w.resumed, 1, "watchers were not told the job runs again");
     expect_same(&w, id, &ref);
     stop();
 }
@@ -863,6 +880,7 @@ Test(scheduler, refused_rows_of_observed_clones_pause_the_job_and_are_written_la
     watch(id, &w2);
     sqlite3_set_authorizer(store->db, NULL, NULL);
     run_until(&w2.done);
+    cr_expect_eq(w2.resumed, 1, "a watcher of the paused job was not told it runs again");
     cr_expect_str_eq(w2.state, "done");
     /* The reference and the three other values, each a row, all found in the store. */
     cr_assert_eq(store_job_evals(store, id, &evals, err, sizeof err), 0, "%s", err);
@@ -901,8 +919,10 @@ Test(scheduler, a_refused_final_write_pauses_the_job_and_done_follows_the_commit
         cr_expect_str_eq(row_state(row), "running");
         json_decref(row);
     }
+    cr_expect_eq(w.paused, 1, "watchers were not told of the pause");
     query_only(0);
     run_until(&w.done);
+    cr_expect_eq(w.resumed, 1, "watchers were not told the job runs again");
     expect_same(&w, id, &ref);
     stop();
 }
@@ -945,6 +965,7 @@ Test(scheduler, a_geometry_the_store_cannot_read_at_resume_pauses_the_job)
     watch(id, &w2);
     sqlite3_set_authorizer(store->db, NULL, NULL);
     run_until(&w2.done);
+    cr_expect_eq(w2.resumed, 1, "a watcher of the paused job was not told it runs again");
     cr_expect_str_eq(w2.state, "done");
     cr_expect_str_eq(w2.stored_state, "done");
     stop();

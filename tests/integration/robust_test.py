@@ -401,6 +401,12 @@ def store_full(d, mnt):
     c = small.client()
     sub = c.result("job.submit", fake_spec())
     job = sub["job"]
+    # a watcher is told when the job pauses and when it resumes (job.state), not left silent
+    w = small.client()
+    w.result("job.watch", {"job": job})
+    watch = subprocess.Popen([daemon_test.MESHTUNE, "watch", str(job)], stdout=subprocess.PIPE,
+                             stderr=subprocess.STDOUT, text=True,
+                             env=dict(ENV, MESHTUNE_CONNECT="127.0.0.1:%d" % small.port))
     poll("the reference to be meshed", lambda: small.requested(), 60)
     fill(os.path.join(mnt, "filler"))
     open(release, "w").close()
@@ -418,6 +424,20 @@ def store_full(d, mnt):
     _, done = c.wait_done(job, timeout=120)
     assert done["state"] == "done", done
     assert small.requested()[:2] == [0.5, 0.5], small.requested()
+    states = []
+    while True:
+        m = w.read()
+        if m.get("method") == "job.state":
+            states.append(m["params"])
+        if m.get("method") == "job.done":
+            break
+    assert [x["state"] for x in states] == ["paused", "running"], states
+    assert "cannot store an evaluation" in states[0]["paused_reason"], states
+    w.close()
+    out, _ = watch.communicate(timeout=60)
+    assert watch.returncode == 0, out
+    assert "paused: cannot store an evaluation" in out and "resumed" in out, out
+    assert out.index("paused:") < out.index("resumed"), out
     c.close()
     small.stop()
     db = sqlite3.connect(os.path.join(mnt, "state", "meshtuned.db"))
