@@ -165,6 +165,8 @@ int cmd_history(int argc, char **argv)
             char *p = json_dumps(json_object_get(ev, "params"), JSON_COMPACT);
             const json_t *a = json_object_get(ev, "area");
             const char *name = json_string_value(json_object_get(a, "name"));
+            if (name && !*name)
+                name = NULL; /* an area without a physical name */
             printf("%10s  %-6s  ", client_num(s, sizeof s, json_object_get(ev, "score")),
                    json_string_value(json_object_get(ev, "status")) ?: "?");
             if (json_is_object(a))
