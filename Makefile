@@ -88,7 +88,7 @@ TEST_BIN  := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%)
 BENCH_SRC := $(wildcard bench/bench_*.c)
 BENCH_BIN := $(BENCH_SRC:bench/%.c=$(BUILD)/bench/%)
 
-.PHONY: all test check bench install clean fuzz fuzz-rpc
+.PHONY: all test check bench install clean fuzz fuzz-rpc fuzz-geo
 all: $(CLIENT_BIN) $(DAEMON_BIN) $(WORKERS)
 
 $(BUILD)/%.o: %.c
@@ -182,11 +182,27 @@ fuzz-rpc: $(FUZZ_RPC_BIN)
 	    -artifact_prefix=$(BUILD)/fuzz/rpc- $(BUILD)/fuzz/work_rpc tests/fuzz/corpus_rpc
 # ---- end fuzz-rpc ----
 
+# ---- fuzz-geo: the .geo check and bundle unpacking the daemon runs on every submitted script
+# (adapters/geo_check.h). Crashes found here go into tests/fuzz/corpus_geo, which
+# tests/test_geo_check.c replays. ----
+FUZZ_GEO_BIN := $(BUILD)/fuzz/fuzz_geo
+FUZZ_GEO_SECONDS ?= 30
+$(FUZZ_GEO_BIN): tests/fuzz/fuzz_geo.c adapters/geo_check.c adapters/geo_skip.c \
+                 adapters/geo_bundle.c adapters/geo_lex.c
+	@mkdir -p $(dir $@)
+	$(CLANG) -std=c11 -g -O1 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE \
+	    -fsanitize=fuzzer,address,undefined -o $@ $^
+fuzz-geo: $(FUZZ_GEO_BIN)
+	@mkdir -p $(BUILD)/fuzz/work_geo
+	$(FUZZ_GEO_BIN) -max_total_time=$(FUZZ_GEO_SECONDS) -max_len=16384 -timeout=10 \
+	    -artifact_prefix=$(BUILD)/fuzz/geo- $(BUILD)/fuzz/work_geo tests/fuzz/corpus_geo
+
 check:
 	$(MAKE) BUILD=build/san OPT="-O1 -g" \
 	    SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" test
 	$(MAKE) BUILD=build/san fuzz FUZZ_SECONDS=45
 	$(MAKE) BUILD=build/san fuzz-rpc
+	$(MAKE) BUILD=build/san fuzz-geo
 
 bench: all $(BENCH_BIN)
 	BUILD=$(BUILD) scripts/run-bench

@@ -280,3 +280,57 @@ Test(geo_check, long_run_before_a_loop_header)
         free(text);
     }
 }
+
+/* ---- the fuzzer's corpus: every input must go through without a crash or a leak ---- */
+
+/* The fuzz target's body, compiled here without libFuzzer: its LLVMFuzzerTestOneInput is
+ * just an unused function in this binary. */
+#include <dirent.h>
+
+#include "fuzz/fuzz_geo.c"
+
+Test(geo_check, fuzz_corpus_replays)
+{
+    DIR *d = opendir("tests/fuzz/corpus_geo");
+    struct dirent *de;
+    int n = 0;
+    cr_assert_not_null(d, "run from the repository root");
+    while ((de = readdir(d))) {
+        char path[512];
+        static unsigned char buf[65536];
+        FILE *f;
+        size_t len;
+        if (de->d_name[0] == '.')
+            continue;
+        snprintf(path, sizeof path, "tests/fuzz/corpus_geo/%s", de->d_name);
+        cr_assert_not_null(f = fopen(path, "rb"), "%s", path);
+        len = fread(buf, 1, sizeof buf, f);
+        fclose(f);
+        fuzz_geo_one(buf, len);
+        n++;
+    }
+    closedir(d);
+    cr_expect_gt(n, 40);
+}
+
+/* The hostile shapes of the corpus are refused by the check itself, not only survived. */
+Test(geo_check, fuzz_corpus_hostile_shapes_are_refused)
+{
+    static const char *const refused[] = {"script-if-false-endif-in-string", "script-long-string",
+                                          "script-macro-call", "script-for-empty",
+                                          "script-comments-nested", "script-systemcall"};
+    for (size_t i = 0; i < sizeof refused / sizeof *refused; i++) {
+        char path[256], err[512] = "";
+        static char buf[65536];
+        FILE *f;
+        size_t len;
+        snprintf(path, sizeof path, "tests/fuzz/corpus_geo/%s", refused[i]);
+        cr_assert_not_null(f = fopen(path, "rb"), "%s", path);
+        len = fread(buf, 1, sizeof buf, f);
+        fclose(f);
+        cr_assert_gt(len, 1);
+        cr_expect_eq(geo_check(buf + 1, len - 1, err, sizeof err), GEO_CHECK_REFUSED, "%s",
+                     refused[i]);
+        cr_expect_neq(err[0], '\0', "%s", refused[i]);
+    }
+}
