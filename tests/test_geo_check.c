@@ -285,32 +285,12 @@ Test(geo_check, long_run_before_a_loop_header)
 
 /* The fuzz target's body, compiled here without libFuzzer: its LLVMFuzzerTestOneInput is
  * just an unused function in this binary. */
-#include <dirent.h>
-
 #include "fuzz/fuzz_geo.c"
+#include "support/corpus.h"
 
 Test(geo_check, fuzz_corpus_replays)
 {
-    DIR *d = opendir("tests/fuzz/corpus_geo");
-    struct dirent *de;
-    int n = 0;
-    cr_assert_not_null(d, "run from the repository root");
-    while ((de = readdir(d))) {
-        char path[512];
-        static unsigned char buf[65536];
-        FILE *f;
-        size_t len;
-        if (de->d_name[0] == '.')
-            continue;
-        snprintf(path, sizeof path, "tests/fuzz/corpus_geo/%s", de->d_name);
-        cr_assert_not_null(f = fopen(path, "rb"), "%s", path);
-        len = fread(buf, 1, sizeof buf, f);
-        fclose(f);
-        fuzz_geo_one(buf, len);
-        n++;
-    }
-    closedir(d);
-    cr_expect_gt(n, 40);
+    cr_expect_gt(corpus_replay("tests/fuzz/corpus_geo", fuzz_geo_one), 40);
 }
 
 /* The hostile shapes of the corpus are refused by the check itself, not only survived. */

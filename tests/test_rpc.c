@@ -2,7 +2,6 @@
  * decoding (every shape error and its message, duplicate keys), line builders and the param
  * readers' messages; also replays the fuzzer's corpus (tests/fuzz/corpus_rpc). */
 #include <criterion/criterion.h>
-#include <dirent.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -317,29 +316,11 @@ Test(rpc, every_code_has_a_name)
 /* The fuzz target's body, compiled here without libFuzzer: its LLVMFuzzerTestOneInput is
  * just an unused function in this binary. */
 #include "fuzz/fuzz_rpc.c"
+#include "support/corpus.h"
 
 Test(rpc, fuzz_corpus_replays)
 {
-    DIR *d = opendir("tests/fuzz/corpus_rpc");
-    struct dirent *de;
-    int n = 0;
-    cr_assert_not_null(d, "run from the repository root");
-    while ((de = readdir(d))) {
-        char path[512];
-        unsigned char buf[65536];
-        FILE *f;
-        size_t len;
-        if (de->d_name[0] == '.')
-            continue;
-        snprintf(path, sizeof path, "tests/fuzz/corpus_rpc/%s", de->d_name);
-        cr_assert_not_null(f = fopen(path, "rb"), "%s", path);
-        len = fread(buf, 1, sizeof buf, f);
-        fclose(f);
-        fuzz_rpc_one(buf, len);
-        n++;
-    }
-    closedir(d);
-    cr_expect_gt(n, 0);
+    cr_expect_gt(corpus_replay("tests/fuzz/corpus_rpc", fuzz_rpc_one), 0);
 }
 
 /* A connection that once sent a large line must not keep a buffer of its size. */
