@@ -24,6 +24,14 @@ int methods_store_error(struct rpc_error *e, const char *what, const char *err)
     return rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "%s: %s", what, err);
 }
 
+int methods_check_name(const char *name, const char *field, struct rpc_error *e)
+{
+    char err[256];
+    if (!name || store_check_name(name, field, err, sizeof err) == 0)
+        return 0;
+    return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s", err);
+}
+
 json_t *methods_num_or_null(double v)
 {
     return isfinite(v) ? json_real(v) : json_null();

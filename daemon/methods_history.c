@@ -68,6 +68,8 @@ static int m_history_query(struct methods *m, struct conn *c, const json_t *p, j
         rpc_get_int(p, "params", "limit", RPC_OPTIONAL, 1, 10000, &limit, e) < 0 ||
         rpc_get_enum(p, "params", "order", RPC_OPTIONAL, orders, &order, e) < 0)
         return -1;
+    if (methods_check_name(adapter, "params.adapter", e) < 0)
+        return -1;
     if ((rc = area_param(p, area, sizeof area, e)) < 0)
         return -1;
     if (rc > 0)

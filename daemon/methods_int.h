@@ -73,6 +73,9 @@ extern const struct method methods_mesh_table[];
 int methods_oom(struct rpc_error *e);
 /* -32603 "WHAT: ERR" for a store failure; returns -1. */
 int methods_store_error(struct rpc_error *e, const char *what, const char *err);
+/* A name a request gives the store (a project, an adapter; NULL: absent) as store_check_name
+ * judges it: 0, or -1 with a -32602 naming `field` ("params.adapter") in e. */
+int methods_check_name(const char *name, const char *field, struct rpc_error *e);
 /* A number, or null for NaN/inf (new reference). */
 json_t *methods_num_or_null(double v);
 /* The job's metric settings from its stored spec (defaults where it has none). */

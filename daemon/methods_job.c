@@ -643,7 +643,8 @@ static int m_job_list(struct methods *m, struct conn *c, const json_t *p, struct
     if (rpc_check_fields(p, "params", known, e) < 0 ||
         rpc_get_string(p, "params", "project", RPC_OPTIONAL, &project, e) < 0 ||
         rpc_get_enum(p, "params", "state", RPC_OPTIONAL, states, &st, e) < 0 ||
-        rpc_get_int(p, "params", "limit", RPC_OPTIONAL, 1, 1000, &limit, e) < 0)
+        rpc_get_int(p, "params", "limit", RPC_OPTIONAL, 1, 1000, &limit, e) < 0 ||
+        methods_check_name(project, "params.project", e) < 0)
         return -1;
     if (!(cache = job_cache(m)))
         return methods_oom(e);

@@ -52,6 +52,12 @@ const char *store_strerror(int code);
 #define STORE_LIST_MAX 10000
 #define STORE_TEXT_MAX 4096
 #define STORE_NAME_MAX 128
+
+/* A name (project, adapter, version, format): 1..STORE_NAME_MAX bytes of UTF-8, no control
+ * characters. Returns 0 or STORE_EINVAL naming `what`. Callers with a name from a request
+ * check it first, so a client is told its field was wrong rather than of a store failure. */
+int store_check_name(const char *name, const char *what, char *err, size_t errlen);
+
 #define STORE_BUSY_TIMEOUT_MS 5000
 
 struct store;

@@ -80,9 +80,6 @@ int store_fail(char *err, size_t errlen, int code, const char *fmt, ...)
 int store_db_fail(struct store *s, int rc, char *err, size_t errlen, const char *what);
 /* Resets a statement and clears its bindings: none stays active between calls. */
 void store_reset(sqlite3_stmt *st);
-/* A name (project, adapter, version, format): 1..STORE_NAME_MAX bytes of UTF-8, no control
- * characters. Returns 0 or STORE_EINVAL naming `what`. */
-int store_check_name(const char *name, const char *what, char *err, size_t errlen);
 /* A copy of free text fit for the database and for JSON (cut to STORE_TEXT_MAX bytes on a
  * character boundary, bytes that are not UTF-8 replaced by '?'). NULL stays NULL; *out is a
  * new buffer. Returns 0 or STORE_ENOMEM. */
