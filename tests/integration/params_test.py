@@ -5,8 +5,9 @@ The libFuzzer target (tests/fuzz/fuzz_rpc.c) covers request decoding and job.sub
 validation inside one process; this suite covers every other method handler of a running
 daemon with real Gmsh workers and a real store: params of the wrong type, out of range, of
 another method, deeply nested, of long or odd strings, ids of jobs that exist and of jobs that
-do not, evaluations past the end (three seeded runs, PARAMS_SEED=1,2,3 by default). Each request must get one well-formed answer (a result, or an
-error with a known code and a message naming what was wrong), never an internal error, and the
+do not, evaluations past the end (three seeded runs, PARAMS_SEED=1,2,3 by default). Each
+request must get one well-formed answer (a result, or an error with a known code and a message
+naming what was wrong), never an internal error, and the
 daemon must go on serving: after every batch it still answers server.info, and at the end the
 jobs it held are intact. The random draws are seeded, so a failure repeats.
 """
