@@ -16,9 +16,10 @@
 
 #include "ga.h"
 
-/* At most this many evaluations are fitted (the best half and an even spread of the rest):
- * a Cholesky factor of GP_MAX points per hyper-parameter tried stays in milliseconds. */
-#define GA_GP_MAX 240
+/* At most this many evaluations are fitted (the best half and an even spread of the rest).
+ * The fit runs where ga_tell runs (the daemon's loop): about 130 Cholesky factorizations of
+ * up to GA_GP_MAX points, some 50 ms at 90 points on a loaded 2-core machine, 0.2 s at 150. */
+#define GA_GP_MAX 120
 
 /* The weight of the uncertainty in the ranking. Chosen on the replay of bench_optimizers'
  * evaluations (ga/README.md): 1 and 3 explored too little, 8 too much; the expected
