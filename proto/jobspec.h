@@ -54,7 +54,7 @@ struct jobspec {
  *    "ga": {"preset", "initial_population", "population", "max_generations", "crossover",
  *           "mutation", "converge_n", "converge_tol", "max_iterations",
  *           "selection": "roulette"|"tournament", "tournament_size", "stratified",
- *           "clone_retries", "guided"},
+ *           "clone_retries", "guided", "surrogate": "parzen"|"gp"},
  *    "metric": {metric_settings_to_json form},
  *    "seed": 0, "priority": 0,
  *    "warm_start": [earlier job ids as given, [] by default; the daemon checks them],
