@@ -72,9 +72,10 @@ struct preset {
 /* Beyond the paper, chosen with bench/bench_optimizers.py on Gmsh and bench/bench_ga.c on
  * the synthetic objective (ga/README.md, "Model-guided breeding"): 10 stratified individuals
  * first (Optuna's TPE also starts with 10 random trials), then generations of 4 chosen from
- * 24 candidates each. The budget, not a convergence rule, ends the run: on meshes the paper's
- * rule stopped most jobs on a plateau of near-equal meshes long before they stopped
- * improving. max_generations only bounds the loop. */
+ * 24 candidates each, ranked by the Gaussian process of ga/gp.c (the Parzen ranking of
+ * ga/model.c is surrogate = GA_SURROGATE_PARZEN). The budget, not a convergence rule, ends
+ * the run: on meshes the paper's rule stopped most jobs on a plateau of near-equal meshes
+ * long before they stopped improving. max_generations only bounds the loop. */
 static const struct preset presets[] = {
     {.name = "fast", .cfg = PAPER_PRESET(20, 10, 1.00, 0.001, 5, 50)},
     {.name = "medium", .cfg = PAPER_PRESET(40, 20, 1.00, 0.001, 5, 90)},
@@ -87,7 +88,8 @@ static const struct preset presets[] = {
      .cfg = {.initial_population = 10, .population = 4, .max_generations = 10000,
              .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
              .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
-             .stratified = 1, .clone_retries = 1, .guided = 24}},
+             .stratified = 1, .clone_retries = 1, .guided = 24,
+             .surrogate = GA_SURROGATE_GP}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)

@@ -97,15 +97,17 @@ struct ga_config {
      * keeps the population that a Parzen density ratio fitted to every evaluation so far
      * ranks best. 0 gives the paper's breeding. */
     unsigned guided;
-    /* What ranks the guided pool: GA_SURROGATE_PARZEN (the density ratio of ga/model.c, the
-     * default) or GA_SURROGATE_GP (the Gaussian process of ga/gp.c). */
+    /* What ranks the guided pool: GA_SURROGATE_GP (the Gaussian process of ga/gp.c, the
+     * guided preset's) or GA_SURROGATE_PARZEN (the density ratio of ga/model.c, 0: also what
+     * a state or job spec written before the setting existed gets). */
     enum ga_surrogate surrogate;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette
  * selection, tournament size 2 and this project's stratified / clone_retries defaults
- * (guided 0), or with "guided": model-guided breeding, 10 initial individuals, 4 per later
- * generation, a budget of 90 meshes and no convergence stop (ga/README.md says why).
+ * (guided 0), or with "guided": model-guided breeding ranked by the Gaussian process,
+ * 10 initial individuals, 4 per later generation, a budget of 90 meshes and no convergence
+ * stop (ga/README.md says why).
  * Returns GA_EINVAL for any other name. Every field may be overridden afterwards. */
 int ga_config_preset(const char *name, struct ga_config *cfg);
 

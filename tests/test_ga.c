@@ -403,6 +403,8 @@ Test(config, presets_are_table_1)
         cr_assert_eq(c.stratified, 1, "beyond the paper, on by default");
         cr_assert_eq(c.clone_retries, 1u);
         cr_assert_eq(c.guided, t[i].guided, "%s", t[i].name);
+        cr_assert_eq(c.surrogate, t[i].guided ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN, "%s",
+                     t[i].name);
     }
     /* Table 1's presets also under names that say where they come from */
     static const char *const paper[][2] = {

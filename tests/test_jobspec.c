@@ -352,6 +352,7 @@ Test(jobspec, defaults_are_filled_in)
                  (json_int_t)guided.max_iterations);
     cr_expect_eq(json_integer_value(json_object_get(ga, "guided")), (json_int_t)guided.guided);
     cr_expect_gt(guided.guided, 0);
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "surrogate")), "gp");
     cr_expect_str_eq(json_string_value(json_object_get(ga, "selection")), "roulette");
     cr_expect(json_is_boolean(json_object_get(ga, "stratified")));
     /* metric defaults */
