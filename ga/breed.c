@@ -1,8 +1,8 @@
 /* ga/breed.c: how a generation is built: the first generation (seeds, a Latin hypercube, the
  * pairwise cover of the categorical values), the paper's breeding (selection, crossover,
  * mutation, one clone retry) and model-guided breeding (a candidate pool ranked by the
- * Parzen density ratio of ga/model.c, ga/README.md). The loop that asks for generations and
- * ends them is ga/ga.c. */
+ * Gaussian process of ga/gp.c or the Parzen density ratio of ga/model.c, ga/README.md). The
+ * loop that asks for generations and ends them is ga/ga.c. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -414,11 +414,13 @@ static enum pool_role slot_role(size_t j, int from_parents)
 
 /* Beyond the paper: model-guided breeding (ga/README.md). Fills `want` more individuals of
  * the current generation out of a pool of about guided * want candidates of several roles
- * (slot_role), plus every design one categorical or bool away from the incumbent best. The
- * model, a Parzen density ratio fitted to the whole history (observations from ga_observe
- * included, failures in the bad group) ranks the pool. Each pick takes the best-ranked
- * candidate not yet known among those its turn allows, then counts it as a poor evaluation
- * ("constant liar") so the next pick lands elsewhere:
+ * (slot_role), plus every design one categorical or bool away from the incumbent best. A
+ * model fitted to the whole history (observations from ga_observe included, failures as
+ * the worst) ranks the pool: the Gaussian process (cfg.surrogate GA_SURROGATE_GP, with two
+ * successes or more) or the Parzen density ratio, which also draws the pool's model designs.
+ * Each pick takes the best-ranked candidate not yet known among those its turn allows, then
+ * counts it as evaluated (the GP's kriging believer, Parzen's constant liar) so the next pick
+ * lands elsewhere:
  * - the last pick of a generation (of 2 or more) is among the uniform designs only while
  *   fewer than 2 * initial_population meshes were made, then local like the second;
  * - the second (of 3 or more) is local: a categorical sweep of the incumbent while one is

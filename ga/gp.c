@@ -149,7 +149,7 @@ struct order_item {
 };
 
 /* The warped scores: every success its normal score by rank (ties share their mean rank;
- * Φ^-1((rank + 1/2) / nsucc)), a failure the worst of them. A copula warp, as HEBO and
+ * Phi^-1((rank + 1/2) / nsucc)), a failure the worst of them. A copula warp, as HEBO and
  * Salinas et al. use: only the order of the scores counts, so a few huge scores of broken
  * meshes do not flatten the rest. */
 static void warp(const double *score, const uint8_t *failed, const size_t *idx, size_t n,
@@ -223,8 +223,8 @@ int ga_gp_fit(struct ga_gp *g, const struct ga_var *vars, size_t nvars, const do
     g->tmp = malloc(g->cap * sizeof *g->tmp);
     g->scale = malloc(nvars * sizeof *g->scale);
     g->unit = malloc(nvars * sizeof *g->unit);
-    if (!g->unit || !idx || !y || !trial || !g->x || !g->resid || !g->chol || !g->alpha || !g->kvec ||
-        !g->tmp || !g->scale)
+    if (!idx || !y || !trial || !g->x || !g->resid || !g->chol || !g->alpha || !g->kvec ||
+        !g->tmp || !g->scale || !g->unit)
         goto out;
 
     /* Sorted (successes by score, then failures, ties by values) so the fit does not depend

@@ -1,13 +1,13 @@
-/* ga/gp.h: a Gaussian-process surrogate over the decoded mixed design space, the other
- * ranking of model-guided breeding (ga/README.md, "The Gaussian-process ranking"): reals and
+/* ga/gp.h: a Gaussian-process surrogate over the decoded mixed design space, the ranking of
+ * the guided preset's candidates (ga/README.md, "The Gaussian-process ranking"): reals and
  * integers normalized to [0, 1] under a Matern-5/2 kernel with one length scale each, times
  * exp(-theta_k) for every categorical or bool k on which two designs differ (an overlap
  * kernel with a weight per variable, as in CoCaBO's and CASMOPOLITAN's mixed kernels).
  * Scores are warped to normal ranks, failures imputed as the worst, hyper-parameters chosen
  * by a deterministic coordinate search of the marginal likelihood over fixed grids, and
- * candidates ranked by a lower confidence bound, mean - GA_GP_KAPPA sd. Like ga/model.c it is a pure
- * function of the set of evaluations it is fitted to (not of their order) and keeps no state
- * between generations, so the GA's JSON state needs nothing of it. */
+ * candidates ranked by a lower confidence bound, mean - GA_GP_KAPPA sd. Like ga/model.c it
+ * is a pure function of the set of evaluations it is fitted to (not of their order) and keeps
+ * no state between generations, so the GA's JSON state needs nothing of it. */
 #ifndef GA_GP_H
 #define GA_GP_H
 
