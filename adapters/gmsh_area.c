@@ -43,9 +43,84 @@ static double curve_length(int tag)
     return len;
 }
 
+/* Curve `tag` walked in the direction of `sign`: its first and last point and its unit
+ * direction there. 0, or -1 when Gmsh cannot say or a direction vanishes. */
+static int curve_ends(int tag, int sign, double p[2][3], double t[2][3])
+{
+    double *umin = NULL, *umax = NULL, *xyz = NULL, *der = NULL, u[2];
+    size_t nmin = 0, nmax = 0, nxyz = 0, nder = 0;
+    int ierr = 0, rc = -1;
+    gmshModelGetParametrizationBounds(1, tag, &umin, &nmin, &umax, &nmax, &ierr);
+    if (!ierr && nmin == 1 && nmax == 1) {
+        u[0] = sign > 0 ? umin[0] : umax[0];
+        u[1] = sign > 0 ? umax[0] : umin[0];
+        gmshModelGetValue(1, tag, u, 2, &xyz, &nxyz, &ierr);
+        if (!ierr)
+            gmshModelGetDerivative(1, tag, u, 2, &der, &nder, &ierr);
+        if (!ierr && nxyz == 6 && nder == 6) {
+            rc = 0;
+            for (int e = 0; e < 2; e++) {
+                double n = sqrt(der[3 * e] * der[3 * e] + der[3 * e + 1] * der[3 * e + 1] +
+                                der[3 * e + 2] * der[3 * e + 2]);
+                if (!(n > 0))
+                    rc = -1;
+                for (int k = 0; k < 3; k++) {
+                    p[e][k] = xyz[3 * e + k];
+                    t[e][k] = n > 0 ? (sign > 0 ? 1 : -1) * der[3 * e + k] / n : 0;
+                }
+            }
+        }
+    }
+    gmshFree(umin);
+    gmshFree(umax);
+    gmshFree(xyz);
+    gmshFree(der);
+    return rc;
+}
+
+/* The turn of surface boundary `bnd` (dim-tag pairs, oriented, in loop order) at the end of
+ * each of its curves, in whole degrees from the curve's direction to the next one's: 0 where
+ * it runs straight on, 90 at a rectangle's corner; null where the next curve does not start
+ * where this one ends (another loop) or a direction is unknown. What the plan finds a
+ * four-sided area's corners with (proto/jobspec_area.h). */
+static json_t *boundary_turns(const int *bnd, size_t nb)
+{
+    size_t n = nb / 2;
+    double (*p)[2][3] = calloc(n + 1, sizeof *p), (*t)[2][3] = calloc(n + 1, sizeof *t);
+    int *ok = calloc(n + 1, sizeof *ok);
+    json_t *out = json_array();
+    for (size_t k = 0; p && t && ok && k < n; k++)
+        ok[k] = curve_ends(abs(bnd[2 * k + 1]), bnd[2 * k + 1] < 0 ? -1 : 1, p[k], t[k]) == 0;
+    for (size_t k = 0; p && t && ok && out && k < n; k++) {
+        size_t m = (k + 1) % n;
+        double gap = 0, scale = 0, dot = 0;
+        for (int c = 0; c < 3; c++) {
+            gap += (p[k][1][c] - p[m][0][c]) * (p[k][1][c] - p[m][0][c]);
+            scale += (p[k][1][c] - p[k][0][c]) * (p[k][1][c] - p[k][0][c]) +
+                     (p[m][1][c] - p[m][0][c]) * (p[m][1][c] - p[m][0][c]);
+            dot += t[k][1][c] * t[m][0][c];
+        }
+        if (!ok[k] || !ok[m] || sqrt(gap) > 1e-6 * (1 + sqrt(scale)))
+            json_array_append_new(out, json_null());
+        else
+            json_array_append_new(out, json_integer(lround(acos(dot > 1 ? 1 : dot < -1 ? -1
+                                                                                      : dot) *
+                                                           180 / M_PI)));
+    }
+    free(p);
+    free(t);
+    free(ok);
+    if (json_array_size(out) != n) {
+        json_decref(out);
+        return NULL;
+    }
+    return out;
+}
+
 /* What an area job plans with (proto/jobspec_area.h): every curve with its length, every
  * surface with its boundary curves, every physical surface group with its surfaces:
  *   {"curves": [[tag, length], ...], "surfaces": [[tag, [curve, ...]], ...],
+ *    "turns": [[tag, [degrees or null, ...]], ...] (boundary_turns, one per boundary curve),
  *    "groups": {"name": [surface, ...], ...}}
  * NULL (and no topology reported) for a model past the bounds above or on a Gmsh error. */
 json_t *gmsh_topology(void)
@@ -53,11 +128,12 @@ json_t *gmsh_topology(void)
     int ierr = 0, *curves = NULL, *surfaces = NULL, *groups = NULL;
     size_t nc = 0, ns = 0, ng = 0;
     json_t *t = NULL, *jc = json_array(), *js = json_array(), *jg = json_object();
+    json_t *jt = json_array();
 
     gmshModelGetEntities(&curves, &nc, 1, &ierr);
     if (!ierr)
         gmshModelGetEntities(&surfaces, &ns, 2, &ierr);
-    if (ierr || !jc || !js || !jg || nc / 2 > TOPOLOGY_MAX_CURVES ||
+    if (ierr || !jc || !js || !jg || !jt || nc / 2 > TOPOLOGY_MAX_CURVES ||
         ns / 2 > TOPOLOGY_MAX_SURFACES)
         goto out;
     for (size_t i = 0; i < nc; i += 2) {
@@ -70,15 +146,20 @@ json_t *gmsh_topology(void)
         int *bnd = NULL;
         size_t nb = 0;
         json_t *list = json_array();
+        json_t *turns = NULL;
         gmshModelGetBoundary(&surfaces[i], 2, &bnd, &nb, 0, 1, 0, &ierr);
         for (size_t k = 0; !ierr && list && k + 1 < nb; k += 2)
             json_array_append_new(list, json_integer(bnd[k + 1]));
+        if (!ierr)
+            turns = boundary_turns(bnd, nb);
         gmshFree(bnd);
-        if (ierr || !list) {
+        if (ierr || !list || !turns) {
             json_decref(list);
+            json_decref(turns);
             goto out;
         }
         json_array_append_new(js, json_pack("[i, o]", surfaces[i + 1], list));
+        json_array_append_new(jt, json_pack("[i, o]", surfaces[i + 1], turns));
     }
     gmshModelGetPhysicalGroups(&groups, &ng, 2, &ierr);
     for (size_t g = 0; !ierr && g + 1 < ng; g += 2) {
@@ -98,8 +179,10 @@ json_t *gmsh_topology(void)
         gmshFree(tags);
     }
     if (!ierr)
-        t = json_pack("{s:O, s:O, s:O}", "curves", jc, "surfaces", js, "groups", jg);
+        t = json_pack("{s:O, s:O, s:O, s:O}", "curves", jc, "surfaces", js, "turns", jt,
+                      "groups", jg);
 out:
+    json_decref(jt);
     json_decref(jc);
     json_decref(js);
     json_decref(jg);
@@ -140,27 +223,61 @@ static int remove_except(int dim, const int *keep, size_t nkeep)
  * A curve of `area.free` is the area's own choice: divided by the size its parameters give
  * the area's interior, h = max(Mesh.MeshSizeMax, Mesh.MeshSizeMin) * Mesh.MeshSizeFactor
  * (Gmsh's order: the size bounded, then scaled; area.size, S, in MeshSizeMax's place when that
- * is unset, 1e21 or more), into round(L / h) edges, or with
- * `area.even` into the listed count plus the even number of edges nearest that (so every
- * area's boundary keeps the parity the plan gave it). */
-static long free_nodes(int tag, long nodes, const json_t *area, const json_t *params)
+ * is unset, 1e21 or more). A free curve of a class of `area.classes` ({"curves": [tag, ...],
+ * "step": 1 | 2}: curves that take one count, proto/jobspec_area.h) gets the fewest edges no
+ * longer than h on the longest curve of its class, ceil(L / h), with step 2 the fewest of the
+ * listed count's parity (so the classes that flip an area's parity keep it even); every curve
+ * of the class so gets the same count, in whichever area it is computed. Any other free curve
+ * gets round(L / h) edges, or with `area.even` the listed count plus the even number of edges
+ * nearest that (so every area's boundary keeps the parity the plan gave it). */
+static double area_size(const json_t *area, const json_t *params)
 {
     double lo = json_number_value(json_object_get(params, "Mesh.MeshSizeMin"));
     double hi = json_number_value(json_object_get(params, "Mesh.MeshSizeMax"));
     double f = json_number_value(json_object_get(params, "Mesh.MeshSizeFactor"));
-    double h = json_number_value(json_object_get(area, "size")), len = curve_length(tag);
-    long d;
+    double h = json_number_value(json_object_get(area, "size"));
     if (hi > 0 && hi < 1e21)
         h = hi;
     if (h < lo)
         h = lo;
-    h *= f > 0 ? f : 1;
+    return h * (f > 0 ? f : 1);
+}
+
+/* The class of area.classes that has curve `tag`, or NULL. */
+static const json_t *class_of(const json_t *area, int tag)
+{
+    size_t i, k;
+    const json_t *cl, *t;
+    json_array_foreach(json_object_get(area, "classes"), i, cl)
+        json_array_foreach(json_object_get(cl, "curves"), k, t)
+            if (json_integer_value(t) == tag)
+                return cl;
+    return NULL;
+}
+
+static long free_nodes(int tag, long nodes, const json_t *area, const json_t *params)
+{
+    const json_t *cl = class_of(area, tag), *t;
+    double h = area_size(area, params), len = cl ? 0 : curve_length(tag);
+    size_t k;
+    long d;
+    json_array_foreach(json_object_get(cl, "curves"), k, t) {
+        double l = curve_length((int)json_integer_value(t)); /* -1: not in the model */
+        if (l > len)
+            len = l;
+    }
     if (!(h > 0) || !(len > 0))
         return nodes;
     double want = len / h;
     if (want > AREA_MAX_NODES)
         want = AREA_MAX_NODES;
-    if (json_is_true(json_object_get(area, "even"))) {
+    if (cl) {
+        d = (long)ceil(want - 1e-9);
+        if (json_integer_value(json_object_get(cl, "step")) == 2 && (d - (nodes - 1)) % 2)
+            d++;
+        while (d < 1)
+            d += 2;
+    } else if (json_is_true(json_object_get(area, "even"))) {
         d = nodes - 1 + 2 * lround((want - (double)(nodes - 1)) / 2);
         while (d < 1)
             d += 2;

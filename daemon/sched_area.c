@@ -394,16 +394,40 @@ static long best_mesh_curve_nodes(struct store *st, int64_t id, int tag, char *e
     return n ? n + 1 : 0;
 }
 
-/* The area of parent spec that chooses curve `tag` (its "free" has it), or -1. */
-static long chooser_of(const json_t *spec, int tag)
+/* The area of parent spec that chooses curve `tag` (its "free" has it, or, with classes, one
+ * of its "classes": then *cls is that class), or -1. */
+static long chooser_of(const json_t *spec, int tag, const json_t **cls)
 {
-    const json_t *list = json_object_get(json_object_get(spec, "areas"), "list"), *a, *t;
-    size_t i, k;
-    json_array_foreach(list, i, a)
+    const json_t *list = json_object_get(json_object_get(spec, "areas"), "list"), *a, *t, *c;
+    size_t i, k, m;
+    *cls = NULL;
+    json_array_foreach(list, i, a) {
+        json_array_foreach(json_object_get(a, "classes"), m, c)
+            json_array_foreach(json_object_get(c, "curves"), k, t)
+                if (json_integer_value(t) == tag) {
+                    *cls = c;
+                    return (long)i;
+                }
         json_array_foreach(json_object_get(a, "free"), k, t)
             if (json_integer_value(t) == tag)
                 return (long)i;
+    }
     return -1;
+}
+
+/* The count job `id`'s best mesh chose for curve `tag`: its own nodes on it, or, for a curve
+ * of class `cls` it does not bound, those on a curve of that class it does (one count per
+ * class, jobspec_area.h). 0 when none, -1 with err. */
+static long chosen_nodes(struct store *st, int64_t id, int tag, const json_t *cls, char *err,
+                         size_t errlen)
+{
+    long n = best_mesh_curve_nodes(st, id, tag, err, errlen);
+    size_t k;
+    const json_t *t;
+    json_array_foreach(json_object_get(cls, "curves"), k, t)
+        if (n == 0)
+            n = best_mesh_curve_nodes(st, id, (int)json_integer_value(t), err, errlen);
+    return n;
 }
 
 /* Area c of parent j waits for the curves earlier waves choose (jobspec_area.h): once every
@@ -423,7 +447,8 @@ static int area_release(struct sched_job *j, struct sched_job *c)
     curves = json_object_get(area, "curves");
     json_array_foreach(curves, i, e) {
         int tag = (int)json_integer_value(json_array_get(e, 0));
-        long k = chooser_of(j->spec, tag), nodes;
+        const json_t *cls;
+        long k = chooser_of(j->spec, tag, &cls), nodes;
         int64_t id;
         json_t *row = NULL;
         const char *st;
@@ -444,7 +469,7 @@ static int area_release(struct sched_job *j, struct sched_job *c)
             goto out;
         }
         json_decref(row);
-        nodes = best_mesh_curve_nodes(j->s->store, id, tag, err, sizeof err);
+        nodes = chosen_nodes(j->s->store, id, tag, cls, err, sizeof err);
         if (nodes < 0) {
             sched_job_pause(j, "cannot read an area's best mesh", err);
             rc = -1;

@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "../util/sha256.h"
+#include "jobspec_area_int.h"
 
 #define FIELD "params.areas"
 
@@ -81,9 +82,12 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
                              FIELD ".even: expected true or false");
     if (divisions && !(json_is_string(divisions) &&
                        (!strcmp(json_string_value(divisions), "areas") ||
+                        !strcmp(json_string_value(divisions), "classes") ||
+                        !strcmp(json_string_value(divisions), "matched") ||
                         !strcmp(json_string_value(divisions), "plan"))))
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".divisions",
-                             FIELD ".divisions: expected \"areas\" or \"plan\"");
+                             FIELD ".divisions: expected \"classes\", \"matched\", \"areas\" "
+                             "or \"plan\"");
     norm = json_pack("{s:O, s:o, s:b, s:s}", "select", sel, "curves",
                      curves ? json_deep_copy(curves) : json_object(), "even",
                      even ? json_is_true(even) : 1, "divisions",
@@ -132,34 +136,14 @@ int jobspec_area_attach(json_t *spec, json_t *areas, struct rpc_error *e)
 
 /* ---- phase 1 ---- */
 
-struct plan_curve {
-    int tag;
-    double length;
-    long divisions; /* edges: nodes - 1 */
-    int locked;     /* the user gave its count */
-    int users;      /* boundary entries of selected areas naming it */
-};
-
-struct plan_area {
-    int surface;
-    const json_t *name; /* owned */
-    size_t *curves; /* indices into the curve table, one per boundary entry */
-    size_t ncurves;
-    int wave; /* areas of one wave share no curve; wave w starts once waves < w ended */
-};
-
-struct plan {
-    struct plan_curve *curves;
-    size_t ncurves;
-    struct plan_area *areas;
-    size_t nareas;
-};
-
 static void plan_free(struct plan *p)
 {
-    for (size_t i = 0; i < p->nareas; i++)
+    for (size_t i = 0; i < p->nareas; i++) {
         free(p->areas[i].curves);
+        free(p->areas[i].side);
+    }
     free(p->areas);
+    free(p->classes);
     free(p->curves);
 }
 
@@ -169,102 +153,6 @@ static long curve_index(const struct plan *p, int tag)
         if (p->curves[i].tag == tag)
             return (long)i;
     return -1;
-}
-
-static long area_edges(const struct plan *p, const struct plan_area *a)
-{
-    long n = 0;
-    for (size_t k = 0; k < a->ncurves; k++)
-        n += p->curves[a->curves[k]].divisions;
-    return n;
-}
-
-/* Whether curve c appears exactly once in area a's boundary. */
-static int once_in(const struct plan_area *a, size_t c)
-{
-    int n = 0;
-    for (size_t k = 0; k < a->ncurves; k++)
-        n += a->curves[k] == c;
-    return n == 1;
-}
-
-/* A curve of area a no other area uses (and the user did not fix): the one with the longest
- * edges, whose extra edge changes least. -1 when there is none. */
-static long own_curve(const struct plan *p, const struct plan_area *a)
-{
-    long best = -1;
-    for (size_t k = 0; k < a->ncurves; k++) {
-        const struct plan_curve *c = &p->curves[a->curves[k]];
-        if (c->locked || c->users != 1)
-            continue;
-        if (best < 0 || c->length / (double)c->divisions >
-                            p->curves[best].length / (double)p->curves[best].divisions)
-            best = (long)a->curves[k];
-    }
-    return best;
-}
-
-/* The area other than `from` that uses curve c once, or -1. */
-static long other_area(const struct plan *p, size_t from, size_t c)
-{
-    if (p->curves[c].users != 2 || p->curves[c].locked)
-        return -1;
-    for (size_t i = 0; i < p->nareas; i++)
-        if (i != from && once_in(&p->areas[i], c))
-            return once_in(&p->areas[from], c) ? (long)i : -1;
-    return -1;
-}
-
-/* Makes area `odd` even: breadth first over shared curves to the nearest area that is odd
- * too or has a curve of its own, then one more edge on every curve of the path (and on that
- * own curve): the areas in between gain two, so only the two ends change parity. */
-static int make_even(struct plan *p, size_t odd)
-{
-    long *via_area = malloc(p->nareas * sizeof *via_area);
-    long *via_curve = malloc(p->nareas * sizeof *via_curve);
-    size_t *queue = malloc(p->nareas * sizeof *queue), head = 0, tail = 0;
-    long found = -1, own = -1;
-    int rc = -1;
-
-    if (!via_area || !via_curve || !queue)
-        goto out;
-    for (size_t i = 0; i < p->nareas; i++)
-        via_area[i] = via_curve[i] = -2;
-    via_area[odd] = -1;
-    queue[tail++] = odd;
-    while (head < tail && found < 0) {
-        size_t a = queue[head++];
-        if (a != odd && area_edges(p, &p->areas[a]) % 2) {
-            found = (long)a;
-            break;
-        }
-        if ((own = own_curve(p, &p->areas[a])) >= 0) {
-            found = (long)a;
-            break;
-        }
-        for (size_t k = 0; k < p->areas[a].ncurves; k++) {
-            long b = other_area(p, a, p->areas[a].curves[k]);
-            if (b >= 0 && via_area[b] == -2) {
-                via_area[b] = (long)a;
-                via_curve[b] = (long)p->areas[a].curves[k];
-                queue[tail++] = (size_t)b;
-            }
-        }
-    }
-    if (found < 0) {
-        rc = 1;
-        goto out;
-    }
-    if (own >= 0)
-        p->curves[own].divisions++;
-    for (long a = found; via_area[a] >= 0; a = via_area[a])
-        p->curves[via_curve[a]].divisions++;
-    rc = 0;
-out:
-    free(via_area);
-    free(via_curve);
-    free(queue);
-    return rc;
 }
 
 /* Whether areas a and b share a curve. */
@@ -456,37 +344,53 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
     if (plan_select(&p, json_object_get(areas, "select"),
                     json_object_get(topo, "surfaces"), json_object_get(topo, "groups"), e) < 0)
         goto out;
-    if (json_is_true(json_object_get(areas, "even")))
-        for (i = 0; i < p.nareas; i++)
-            if (area_edges(&p, &p.areas[i]) % 2) {
-                int r = make_even(&p, i);
-                if (r < 0) {
-                    rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
-                    goto out;
-                }
-                if (r > 0) {
-                    rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
-                                  FIELD ": surface %d has an odd number of boundary edges and "
-                                  "no curve whose count may change (given in areas.curves): "
-                                  "change one, or set areas.even to false", p.areas[i].surface);
-                    goto out;
-                }
+    const char *div = json_string_value(json_object_get(areas, "divisions")) ?: "";
+    int by_areas = !strcmp(div, "areas"), by_classes = !strcmp(div, "classes");
+    int even = json_is_true(json_object_get(areas, "even"));
+    p.size = size;
+    if (plan_classes(&p, json_object_get(topo, "turns"),
+                     by_classes || !strcmp(div, "matched")) < 0) {
+        rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
+        goto out;
+    }
+    for (i = 0; even && i < p.nareas; i++)
+        if (plan_area_edges(&p, &p.areas[i]) % 2) {
+            int r = plan_make_even(&p, i);
+            if (r < 0) {
+                rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
+                goto out;
             }
-    int by_areas = !strcmp(json_string_value(json_object_get(areas, "divisions")) ?: "", "areas");
+            if (r > 0) {
+                rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
+                              FIELD ": surface %d has an odd number of boundary edges and "
+                              "no curve whose count may change (given in areas.curves): "
+                              "change one, or set areas.even to false", p.areas[i].surface);
+                goto out;
+            }
+        }
     if (by_areas)
         plan_waves(&p);
+    if (by_classes)
+        plan_owners(&p, even);
+    if ((by_classes || !strcmp(div, "matched")) && plan_classes_out(&p, areas) != 0) {
+        rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
+        goto out;
+    }
     list = json_array();
     counts = json_object();
     for (i = 0; list && counts && i < p.nareas; i++) {
         json_t *ac = json_array(), *free_ = json_array();
-        for (k = 0; by_areas && free_ && k < p.areas[i].ncurves; k++) {
+        json_t *owned = by_classes ? plan_owned_classes(&p, i) : json_array();
+        for (k = 0; (by_areas || by_classes) && free_ && k < p.areas[i].ncurves; k++) {
             int tag = p.curves[p.areas[i].curves[k]].tag;
             size_t m;
             json_t *t;
             json_array_foreach(free_, m, t)
                 if (json_integer_value(t) == tag)
                     break;
-            if (m == json_array_size(free_) && chooses(&p, i, p.areas[i].curves[k]))
+            if (m == json_array_size(free_) &&
+                (by_areas ? chooses(&p, i, p.areas[i].curves[k])
+                          : p.classes[p.curves[p.areas[i].curves[k]].cls].owner == (long)i))
                 json_array_append_new(free_, json_integer(tag));
         }
         for (k = 0; ac && k < p.areas[i].ncurves; k++) {
@@ -503,7 +407,12 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
                                    : (json_decref(ac), (json_t *)NULL);
         ac = NULL;
         /* The lever of jobspec_area.h: its own curves, and whose counts it waits for. */
-        if (item && by_areas &&
+        if (item && by_classes && (!owned || json_object_set(item, "classes", owned) != 0)) {
+            json_decref(item);
+            item = NULL;
+        }
+        json_decref(owned);
+        if (item && (by_areas || by_classes) &&
             (json_object_set_new(item, "free", json_incref(free_)) != 0 ||
              json_object_set_new(item, "wave", json_integer(p.areas[i].wave)) != 0 ||
              json_object_set_new(item, "size", json_real(size)) != 0 ||
@@ -571,6 +480,9 @@ long long jobspec_area_key(const json_t *spec)
         json_object_set_new(what, "free",
                             json_pack("[O, O, O]", json_object_get(a, "free"),
                                       json_object_get(a, "size"), json_object_get(a, "even")));
+    /* and the classes those curves are counted in (another rule: ceil over the class) */
+    if (what && json_array_size(json_object_get(a, "classes")))
+        json_object_set(what, "classes", json_object_get(a, "classes"));
     text = what ? json_dumps(what, JSON_COMPACT | JSON_SORT_KEYS) : NULL;
     json_decref(what);
     if (!text)
@@ -594,6 +506,11 @@ json_t *jobspec_area_request(const json_t *spec)
         json_object_update_new(r, json_pack("{s:O, s:O, s:O}", "free", json_object_get(a, "free"),
                                         "size", json_object_get(a, "size"), "even",
                                         json_object_get(a, "even"))) != 0) {
+        json_decref(r);
+        return NULL;
+    }
+    if (r && json_array_size(json_object_get(a, "classes")) &&
+        json_object_set(r, "classes", json_object_get(a, "classes")) != 0) {
         json_decref(r);
         return NULL;
     }
