@@ -30,12 +30,15 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
+import area_test as at  # noqa: E402
 import daemon_test as dt  # noqa: E402
+from collections import Counter  # noqa: E402
 
 BLADE = os.path.join(ROOT, "data", "fanblade.geo")
 WORKER = os.path.join(ROOT, dt.BUILD, "meshtune-worker-gmsh")
 BUDGET = int(os.environ.get("BENCH_AREAS_BUDGET", "20"))
 WALL_ONLY = os.environ.get("BENCH_AREAS_WALL_ONLY") == "1"  # (b) alone: a minute
+COMPARE_ONLY = os.environ.get("BENCH_AREAS_COMPARE_ONLY") == "1"  # (a) alone
 METRIC = {"size": 0.3, "max_edge": 0.3}
 # MeshAdapt (1) takes tens of seconds on the thin areas with fixed boundaries, and the
 # full-quad recombinations (2, 3) abort in Gmsh 4.8.4 on most of them: both jobs keep to the
@@ -65,14 +68,22 @@ def run(d, s, timeout=3600):
     return job, time.time() - t0, c
 
 
-def area_scores_of(params, plan, free):
+def area_scores_of(params, plan, rule, classes=(), counts=None):
     """Each area of `plan` (spec.areas.list) meshed with `params` by the worker: its score.
-    `free`: every curve divided by the set's own size (else the plan's fixed counts)."""
+    `rule`: "classes" (every curve divided by the set's own size, one count per class of
+    `classes`, spec.areas.classes: the conforming model the set makes under the classes rule),
+    "curves" (every curve by its own length, the rule of "divisions": "areas"), or "fixed"
+    (the counts as listed, or as `counts`, {curve tag: nodes}, gives them)."""
     reqs = []
     for i, a in enumerate(plan):
-        area = {"surface": a["surface"], "curves": a["curves"]}
-        if free:
-            area.update(free=[t for t, _ in a["curves"]], size=METRIC["size"], even=True)
+        tags = [t for t, _ in a["curves"]]
+        area = {"surface": a["surface"],
+                "curves": [[t, counts[t]] for t in tags] if counts else a["curves"]}
+        if rule != "fixed":
+            area.update(free=tags, size=METRIC["size"], even=True)
+        if rule == "classes":
+            area["classes"] = [{"curves": c["curves"], "step": c["step"]} for c in classes
+                               if set(c["curves"]) & set(tags)]
         reqs.append(json.dumps({"op": "mesh", "id": i, "geometry": {"path": BLADE},
                                 "params": params, "metric": METRIC, "area": area}))
     r = subprocess.run([WORKER], input="\n".join(reqs) + "\n", capture_output=True, text=True,
@@ -82,6 +93,22 @@ def area_scores_of(params, plan, free):
         a = json.loads(line)
         out[a["id"]] = a["score"]["total"] if a.get("status") == "ok" else float("inf")
     return [out.get(i, float("inf")) for i in range(len(plan))]
+
+
+def assembled_counts(msh):
+    """{curve tag: nodes} of an assembled model (its line elements on each curve, + 1)."""
+    _, elems, _, _ = at.parse_msh41(msh)
+    lines = Counter(etag for _, edim, etag, _ in elems if edim == 1)
+    return {t: n + 1 for t, n in lines.items()}
+
+
+def matched_share(msh, topology):
+    """The share of the model's four-curve areas whose opposite curves carry equal counts in
+    the assembled mesh `msh`."""
+    n = assembled_counts(msh)
+    four = [b for _, b in topology["surfaces"] if len(b) == 4]
+    ok = sum(1 for b in four if n[abs(b[0])] == n[abs(b[2])] and n[abs(b[1])] == n[abs(b[3])])
+    return ok / len(four)
 
 
 def slurm_start():
@@ -137,9 +164,9 @@ def report(label, share, same, tot_area, tot_glob):
 def main():
     tmp = tempfile.mkdtemp(prefix="bench-areas-")
     walls = {}
-    slurm, why = slurm_start()
-    runs = [(1, None), (2, None)] + ([(2, ["srun", "--ntasks=1", "--cpus-per-task=1",
-                                           "--quiet"])] if slurm else [])
+    slurm, why = slurm_start() if not COMPARE_ONLY else (None, "")
+    runs = [(2, None)] if COMPARE_ONLY else [(1, None), (2, None)] + (
+        [(2, ["srun", "--ntasks=1", "--cpus-per-task=1", "--quiet"])] if slurm else [])
     try:
         for workers, launcher in runs:
             if launcher:
@@ -151,11 +178,19 @@ def main():
                 job, wall, c = run(d, spec(areas="each"))
                 walls[(workers, bool(launcher))] = wall
                 if workers == 2 and not launcher and not WALL_ONLY:
-                    res = c.result("job.result", {"job": job})
-                    plan = c.result("job.get", {"job": job})["spec"]["areas"]["list"]
-                    n = len(plan)
-                    pjob, _, _ = run(d, spec(areas={"select": "each", "divisions": "plan"}))
-                    pres = c.result("job.result", {"job": pjob})
+                    g = c.result("job.get", {"job": job})["spec"]["areas"]
+                    plan, n = g["list"], len(g["list"])
+                    topology = c.result("geometry.check", {"geometry": spec()["geometry"]})[
+                        "geometry"]["topology"]
+                    jobs = {g["divisions"]: job}
+                    for div in ("classes", "matched", "areas", "plan"):
+                        if div not in jobs:
+                            jobs[div] = run(d, spec(areas={"select": "each",
+                                                           "divisions": div}))[0]
+                    areas_of = {}
+                    for div, jid in jobs.items():
+                        r = c.result("job.result", {"job": jid, "mesh": "msh"})
+                        areas_of[div] = (r, c.result("job.get", {"job": jid})["spec"]["areas"])
                     gjob, gwall, _ = run(d, spec(ga={"preset": "guided",
                                                      "overrides": {"max_iterations": n * BUDGET}}))
                     gres = c.result("job.result", {"job": gjob})
@@ -166,7 +201,7 @@ def main():
                         "max_iterations": n * BUDGET // 2}}))
                     wjob, _, _ = run(d, spec(areas="each", warm_start=[hjob], ga={
                         "preset": "guided", "overrides": {"max_iterations": BUDGET // 2}}))
-                    wres = c.result("job.result", {"job": wjob})
+                    wres = c.result("job.result", {"job": wjob, "mesh": "msh"})
                     hres = c.result("job.result", {"job": hjob})
             finally:
                 d.cleanup()
@@ -177,24 +212,44 @@ def main():
     if WALL_ONLY:
         return walls_report(walls, slurm, why)
     gp = gres["best"]["params"]
-    glob_free = area_scores_of(gp, plan, True)
-    share, same, tot_area, tot_glob = compare(
-        "areas choose their curves; global set: every curve by its own size",
-        res["areas"]["areas"], glob_free)
-    wshare, wsame, wtot_area, wtot_glob = compare(
-        "global job of half the budget, then each area from its best with the other half; "
-        "global set of the whole budget as above", wres["areas"]["areas"], glob_free)
-    pshare, psame, ptot_area, ptot_glob = compare(
-        "plan's fixed counts for both", pres["areas"]["areas"], area_scores_of(gp, plan, False))
+    default = g["divisions"]
+    classes = areas_of["classes"][1]["classes"]
+    glob_classes = area_scores_of(gp, plan, "classes", classes)
+    rows = []
+    for label, (r, a) in [("area job (%s)" % default, areas_of[default]),
+                          ("two stages (%s)" % default, (wres, None))]:
+        share, same, tot, tglob = compare(
+            "%s; global set: the conforming model it makes under the classes rule" % label,
+            r["areas"]["areas"], glob_classes)
+        rows.append((label + ", global under its own rule", share, same, tot, tglob))
+        own = area_scores_of(gp, plan, "fixed", counts=assembled_counts(r["mesh"]["content"]))
+        share, same, tot, tglob = compare(
+            "%s; global set on the same counts" % label, r["areas"]["areas"], own)
+        rows.append((label + ", global on the same counts", share, same, tot, tglob))
+    for div, rule in (("classes", "classes"), ("matched", None), ("areas", "curves"),
+                      ("plan", None)):
+        if div == default:
+            continue
+        r, a = areas_of[div]
+        glob = (area_scores_of(gp, plan, rule, classes) if rule else
+                area_scores_of(gp, a["list"], "fixed"))
+        share, same, tot, tglob = compare("divisions %s; global set %s" % (
+            div, "under the same rule" if rule else "on the same counts"),
+            r["areas"]["areas"], glob)
+        rows.append(("divisions %s" % div, share, same, tot, tglob))
     print("global job: %d meshes of the whole model in %.1f s; best whole-model score %.4f"
           % (gres["meshes"], gwall, gres["best"]["score"]))
     print("global stage of the two-stage run: %d meshes, best whole-model score %.4f"
           % (hres["meshes"], hres["best"]["score"]))
-    report("two stages", wshare, wsame, wtot_area, wtot_glob)
-    report("area job alone", share, same, tot_area, tot_glob)
-    print("RESULT\tareas: plan's fixed counts: better share, ties, totals\t%.2f, %.2f, %.4f vs "
-          "%.4f\t-\tinfo" % (pshare, psame, ptot_area, ptot_glob))
-    return walls_report(walls, slurm, why)
+    for div, (r, a) in sorted(areas_of.items()):
+        print("RESULT\tareas: divisions %s, four-curve areas whose opposite curves match\t%.2f"
+              "\t-\tinfo" % (div, matched_share(r["mesh"]["content"], topology)))
+    for row in rows[:4]:
+        report(*row)
+    for label, share, same, tot, tglob in rows[4:]:
+        print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
+              "info" % (label, share, same, tot, tglob))
+    return 0 if COMPARE_ONLY else walls_report(walls, slurm, why)
 
 
 if __name__ == "__main__":

@@ -18,12 +18,14 @@ static json_t *topology(double l1, double l2, double l5)
                      "left", 1);
 }
 
-/* A planned spec for `areas` (job.submit's form) over `inspection` (stolen), or NULL with e. */
-static json_t *plan(const char *areas_json, json_t *inspection, struct rpc_error *e)
+/* A planned spec for `areas` (job.submit's form) over `inspection` (stolen) at target size
+ * `size`, or NULL with e. */
+static json_t *plan_at(const char *areas_json, json_t *inspection, double size,
+                       struct rpc_error *e)
 {
     json_t *params = json_pack("{s:o}", "areas", json_loads(areas_json, JSON_DECODE_ANY, NULL));
     json_t *rest = NULL, *areas = NULL;
-    json_t *spec = json_pack("{s:{s:f}, s:[]}", "metric", "size", 1.0, "variables");
+    json_t *spec = json_pack("{s:{s:f}, s:[]}", "metric", "size", size, "variables");
     cr_assert_eq(jobspec_area_split(params, &rest, &areas, e), 0, "%s", e->message);
     cr_assert_null(json_object_get(rest, "areas"));
     cr_assert_eq(jobspec_area_attach(spec, areas, e), 0, "%s", e->message);
@@ -36,6 +38,11 @@ static json_t *plan(const char *areas_json, json_t *inspection, struct rpc_error
         return NULL;
     }
     return spec;
+}
+
+static json_t *plan(const char *areas_json, json_t *inspection, struct rpc_error *e)
+{
+    return plan_at(areas_json, inspection, 1.0, e);
 }
 
 static long nodes_of(const json_t *spec, int curve)
@@ -278,4 +285,226 @@ Test(jobspec_area, the_first_wave_chooses_shared_curves_the_next_waits)
     cr_assert_eq(jobspec_area_split(bad, &rest, &areas, &e), -1);
     cr_assert_str_eq(e.field, "params.areas.divisions");
     json_decref(bad);
+}
+
+/* ---- classes: opposite sides of four-sided areas take one count ---- */
+
+static json_t *topo_text(const char *text)
+{
+    json_error_t je;
+    json_t *t = json_loads(text, 0, &je);
+    cr_assert_not_null(t, "%s", je.text);
+    return t;
+}
+
+/* A 2 x 2 grid of rectangles: horizontal curves 1..6 (h(row, column) = 1 + 2 row + column, rows
+ * 0..2), vertical 7..12 (v(row, column) = 7 + 3 row + column), areas 101 (bottom left), 102,
+ * 103, 104 (top right); with `turns`, every corner turning 90 degrees. */
+static json_t *grid(int turns)
+{
+    return topo_text(turns ?
+        "{\"topology\": {\"curves\": [[1,1.0],[2,2.0],[3,1.2],[4,2.0],[5,1.1],[6,1.9],[7,0.5],"
+        "[8,0.6],[9,0.5],[10,1.0],[11,1.0],[12,1.4]], \"surfaces\": [[101,[1,8,-3,-7]],"
+        "[102,[2,9,-4,-8]],[103,[3,11,-5,-10]],[104,[4,12,-6,-11]]], \"turns\": [[101,[90,90,"
+        "90,90]],[102,[90,90,90,90]],[103,[90,90,90,90]],[104,[90,90,90,90]]], \"groups\": {}}}"
+        :
+        "{\"topology\": {\"curves\": [[1,1.0],[2,2.0],[3,1.2],[4,2.0],[5,1.1],[6,1.9],[7,0.5],"
+        "[8,0.6],[9,0.5],[10,1.0],[11,1.0],[12,1.4]], \"surfaces\": [[101,[1,8,-3,-7]],"
+        "[102,[2,9,-4,-8]],[103,[3,11,-5,-10]],[104,[4,12,-6,-11]]], \"groups\": {}}}");
+}
+
+static const json_t *area_entry(const json_t *spec, size_t i)
+{
+    return json_array_get(json_object_get(json_object_get(spec, "areas"), "list"), i);
+}
+
+static int has_tag(const json_t *list, int tag)
+{
+    size_t i;
+    const json_t *t;
+    json_array_foreach(list, i, t)
+        if (json_integer_value(t) == tag)
+            return 1;
+    return 0;
+}
+
+/* Every four-curve area of spec: opposite curves carry equal counts. */
+static void assert_opposites_equal(const json_t *spec)
+{
+    size_t i;
+    const json_t *a;
+    json_array_foreach(json_object_get(json_object_get(spec, "areas"), "list"), i, a) {
+        const json_t *c = json_object_get(a, "curves");
+        if (json_array_size(c) != 4)
+            continue;
+        for (size_t k = 0; k < 2; k++)
+            cr_assert_eq(json_integer_value(json_array_get(json_array_get(c, k), 1)),
+                         json_integer_value(json_array_get(json_array_get(c, k + 2), 1)),
+                         "surface %lld, sides %zu and %zu",
+                         (long long)json_integer_value(json_object_get(a, "surface")), k, k + 2);
+    }
+}
+
+Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
+{
+    struct rpc_error e;
+    for (int turns = 0; turns < 2; turns++) {
+        json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"matched\"}", grid(turns),
+                            0.5, &e);
+        cr_assert_not_null(s, "%s", e.message);
+        /* one count per column of horizontals and per row of verticals: the fewest edges no
+         * longer than S on the class's longest curve */
+        for (int c = 1; c <= 5; c += 2)
+            cr_assert_eq(nodes_of(s, c), 4, "curve %d: %ld", c, nodes_of(s, c)); /* 1.2 / 0.5 */
+        for (int c = 2; c <= 6; c += 2)
+            cr_assert_eq(nodes_of(s, c), 5, "curve %d: %ld", c, nodes_of(s, c)); /* 2.0 / 0.5 */
+        for (int c = 7; c <= 9; c++)
+            cr_assert_eq(nodes_of(s, c), 3, "curve %d", c);                      /* 0.6 / 0.5 */
+        for (int c = 10; c <= 12; c++)
+            cr_assert_eq(nodes_of(s, c), 4, "curve %d", c);                      /* 1.4 / 0.5 */
+        assert_opposites_equal(s);
+        const json_t *cl = json_object_get(json_object_get(s, "areas"), "classes");
+        cr_assert_eq(json_array_size(cl), 4);
+        cr_assert_null(json_object_get(area_entry(s, 0), "free"), "matched: nothing chosen");
+        json_decref(s);
+    }
+    /* the old rules keep every curve alone: curves 1 and 3 of area 101 differ */
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"plan\", \"even\": false}",
+                        grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_eq(nodes_of(s, 1), 3);
+    cr_assert_eq(nodes_of(s, 3), 3); /* round(2.4) */
+    cr_assert_eq(nodes_of(s, 8), 2); /* round(1.2): its opposite, 7, has round(1.0) */
+    cr_assert_null(json_object_get(json_object_get(s, "areas"), "classes"));
+    json_decref(s);
+}
+
+Test(jobspec_area, classes_are_chosen_by_their_first_area_and_waited_for)
+{
+    struct rpc_error e;
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    assert_opposites_equal(s);
+    const json_t *a0 = area_entry(s, 0), *a1 = area_entry(s, 1), *a3 = area_entry(s, 3);
+    /* 101 chooses its column's and its row's class, every curve of each */
+    cr_assert_eq(json_integer_value(json_object_get(a0, "wave")), 0);
+    cr_assert_null(json_object_get(a0, "pending"));
+    cr_assert_eq(json_array_size(json_object_get(a0, "free")), 4);
+    cr_assert_eq(json_array_size(json_object_get(a0, "classes")), 2);
+    const json_t *k = json_array_get(json_object_get(a0, "classes"), 0);
+    cr_assert(has_tag(json_object_get(k, "curves"), 1) && has_tag(json_object_get(k, "curves"), 5),
+              "the class lists curves of other areas too");
+    cr_assert_eq(json_integer_value(json_object_get(k, "step")), 1, "a matched pair keeps parity");
+    /* 102 chooses its column (2, 4) and takes row 0 from 101 */
+    cr_assert_eq(json_integer_value(json_object_get(a1, "wave")), 1);
+    cr_assert(json_is_true(json_object_get(a1, "pending")));
+    cr_assert(has_tag(json_object_get(a1, "free"), 2) && has_tag(json_object_get(a1, "free"), 4));
+    cr_assert(!has_tag(json_object_get(a1, "free"), 9), "row 0 is 101's");
+    /* 104 chooses nothing: after 102 and 103 */
+    cr_assert_eq(json_integer_value(json_object_get(a3, "wave")), 2);
+    cr_assert_eq(json_array_size(json_object_get(a3, "free")), 0);
+    /* the worker is told the classes it counts in, and they are in the key */
+    json_t *child = jobspec_area_child(s, 0), *req = jobspec_area_request(child);
+    cr_assert(json_equal(json_object_get(req, "classes"), json_object_get(a0, "classes")));
+    json_t *plain = json_deep_copy(child);
+    json_object_del(json_object_get(plain, "area"), "classes");
+    cr_assert_neq(jobspec_area_key(child), jobspec_area_key(plain));
+    json_decref(plain);
+    json_decref(req);
+    json_decref(child);
+    json_decref(s);
+}
+
+Test(jobspec_area, a_curve_the_user_fixed_fixes_its_class)
+{
+    struct rpc_error e;
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\", "
+                        "\"curves\": {\"3\": 7}}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_eq(nodes_of(s, 1), 7);
+    cr_assert_eq(nodes_of(s, 3), 7);
+    cr_assert_eq(nodes_of(s, 5), 7);
+    assert_opposites_equal(s);
+    for (size_t i = 0; i < 4; i++)
+        for (int c = 1; c <= 5; c += 2)
+            cr_assert(!has_tag(json_object_get(area_entry(s, i), "free"), c),
+                      "area %zu chooses the user's class", i);
+    /* 103 chooses row 1 now that column 0 is nobody's: wave 0 too */
+    cr_assert_eq(json_integer_value(json_object_get(area_entry(s, 2), "wave")), 0);
+    json_decref(s);
+}
+
+Test(jobspec_area, a_ring_shares_one_radial_class)
+{
+    /* four areas around a square hole: inner 1..4 (length 1), outer 5..8 (3), radial 9..12
+     * (1); area 201 + k is [inner k, radial k + 1, -outer k, -radial k] */
+    struct rpc_error e;
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,1],[2,1],[3,1],[4,1],[5,3],[6,3],[7,3],[8,3],[9,1],"
+        "[10,1],[11,1],[12,1]], \"surfaces\": [[201,[1,10,-5,-9]],[202,[2,11,-6,-10]],"
+        "[203,[3,12,-7,-11]],[204,[4,9,-8,-12]]], \"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (int c = 1; c <= 8; c++)
+        cr_assert_eq(nodes_of(s, c), 7, "curve %d", c);
+    for (int c = 9; c <= 12; c++)
+        cr_assert_eq(nodes_of(s, c), 3, "curve %d", c);
+    cr_assert_eq(json_array_size(json_object_get(json_object_get(s, "areas"), "classes")), 5);
+    /* 201 chooses the radials for the whole ring; the others their own inner/outer pair */
+    for (size_t i = 1; i < 4; i++) {
+        const json_t *a = area_entry(s, i);
+        cr_assert_eq(json_integer_value(json_object_get(a, "wave")), 1);
+        cr_assert_eq(json_array_size(json_object_get(a, "free")), 2);
+    }
+    json_decref(s);
+}
+
+Test(jobspec_area, a_triangle_is_made_even_without_unmatching_its_neighbour)
+{
+    /* triangle 301 (curves 1, 2, 3; three corners) beside rectangle 302 ([-3, 4, 5, 6]): 3 and
+     * 5 are one class; the triangle's own curves are the user's, so its odd boundary takes
+     * an edge on class {3, 5}, which keeps the rectangle matched */
+    struct rpc_error e;
+    const char *topo =
+        "{\"topology\": {\"curves\": [[1,1.0],[2,0.5],[3,1.0],[4,2.0],[5,1.0],[6,2.0]], "
+        "\"surfaces\": [[301,[1,2,3]],[302,[-3,4,5,6]]], \"turns\": [[301,[120,120,120]],"
+        "[302,[90,90,90,90]]], \"groups\": {}}}";
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\", "
+                        "\"curves\": {\"1\": 3, \"2\": 2}}", topo_text(topo), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_eq(nodes_of(s, 3), 4);
+    cr_assert_eq(nodes_of(s, 5), 4);
+    cr_assert_eq(edges_of(s, 0) % 2, 0);
+    cr_assert_eq(edges_of(s, 1) % 2, 0);
+    assert_opposites_equal(s);
+    /* the class flips the triangle: whoever chooses it keeps its parity (steps of two) */
+    const json_t *k = json_array_get(json_object_get(area_entry(s, 0), "classes"), 0);
+    cr_assert(has_tag(json_object_get(k, "curves"), 3));
+    cr_assert_eq(json_integer_value(json_object_get(k, "step")), 2);
+    json_decref(s);
+    /* without turns a three-curve area is no rectangle either: parity only */
+    s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,1.0],[2,0.5],[3,1.0]], \"surfaces\": "
+        "[[301,[1,2,3]]], \"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_eq(edges_of(s, 0) % 2, 0);
+    json_decref(s);
+}
+
+Test(jobspec_area, a_side_of_two_curves_is_matched_by_its_opposite)
+{
+    /* area 401: bottom = curves 1 and 2 (straight on between them), right 3, top 4, left 5 */
+    struct rpc_error e;
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
+        "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
+        "\"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_eq(nodes_of(s, 1) + nodes_of(s, 2) - 2, nodes_of(s, 4) - 1, "bottom = top");
+    cr_assert_eq(nodes_of(s, 4), 5);
+    cr_assert_eq(nodes_of(s, 3), nodes_of(s, 5));
+    /* the sides of several curves keep those counts: only right and left are chosen */
+    const json_t *f = json_object_get(area_entry(s, 0), "free");
+    cr_assert_eq(json_array_size(f), 2);
+    cr_assert(has_tag(f, 3) && has_tag(f, 5));
+    json_decref(s);
 }
