@@ -95,6 +95,14 @@ def area_scores_of(params, plan, rule, classes=(), counts=None):
     return [out.get(i, float("inf")) for i in range(len(plan))]
 
 
+def set_size(params):
+    """The size a parameter set meshes at under the areas' rule (adapters/PROTOCOL.md, "mesh"'s
+    area): max(MeshSizeMax, MeshSizeMin) times MeshSizeFactor, S for an unset maximum."""
+    hi = params.get("Mesh.MeshSizeMax", 1e22)
+    h = max(hi if 0 < hi < 1e21 else METRIC["size"], params.get("Mesh.MeshSizeMin", 0))
+    return h * (params.get("Mesh.MeshSizeFactor") or 1)
+
+
 def assembled_counts(msh):
     """{curve tag: nodes} of an assembled model (its line elements on each curve, + 1)."""
     _, elems, _, _ = at.parse_msh41(msh)
@@ -194,15 +202,26 @@ def main():
                     gjob, gwall, _ = run(d, spec(ga={"preset": "guided",
                                                      "overrides": {"max_iterations": n * BUDGET}}))
                     gres = c.result("job.result", {"job": gjob})
+                    # a global set of the area job's meshing work: BUDGET meshes of the whole
+                    # model (each mesh of the whole model meshes every area once)
+                    ejob, _, _ = run(d, spec(ga={"preset": "guided",
+                                                 "overrides": {"max_iterations": BUDGET}}))
+                    eres = c.result("job.result", {"job": ejob})
                     # two stages in the same total budget: a global job of half of it, then
                     # each area from its best with the other half (a different seed, so the
-                    # global stage is not the full global job's first half)
+                    # global stage is not the full global job's first half); once with the
+                    # default divisions, once with every class fixed at the count the global
+                    # stage's own size gives it ("matched" at that size)
                     hjob, _, _ = run(d, spec(seed=4, ga={"preset": "guided", "overrides": {
                         "max_iterations": n * BUDGET // 2}}))
-                    wjob, _, _ = run(d, spec(areas="each", warm_start=[hjob], ga={
-                        "preset": "guided", "overrides": {"max_iterations": BUDGET // 2}}))
-                    wres = c.result("job.result", {"job": wjob, "mesh": "msh"})
                     hres = c.result("job.result", {"job": hjob})
+                    half = {"preset": "guided", "overrides": {"max_iterations": BUDGET // 2}}
+                    wjob, _, _ = run(d, spec(areas="each", warm_start=[hjob], ga=half))
+                    wres = c.result("job.result", {"job": wjob, "mesh": "msh"})
+                    mjob, _, _ = run(d, spec(areas={"select": "each", "divisions": "matched",
+                                                    "size": set_size(hres["best"]["params"])},
+                                             warm_start=[hjob], ga=half))
+                    mres = c.result("job.result", {"job": mjob, "mesh": "msh"})
             finally:
                 d.cleanup()
     finally:
@@ -217,7 +236,8 @@ def main():
     glob_classes = area_scores_of(gp, plan, "classes", classes)
     rows = []
     for label, (r, a) in [("area job (%s)" % default, areas_of[default]),
-                          ("two stages (%s)" % default, (wres, None))]:
+                          ("two stages (%s)" % default, (wres, None)),
+                          ("two stages (matched at the global stage's size)", (mres, None))]:
         share, same, tot, tglob = compare(
             "%s; global set: the conforming model it makes under the classes rule" % label,
             r["areas"]["areas"], glob_classes)
@@ -226,6 +246,12 @@ def main():
         share, same, tot, tglob = compare(
             "%s; global set on the same counts" % label, r["areas"]["areas"], own)
         rows.append((label + ", global on the same counts", share, same, tot, tglob))
+    share, same, tot, tglob = compare(
+        "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
+        "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
+        area_scores_of(eres["best"]["params"], plan, "classes", classes))
+    rows.append(("area job (%s) against a global set of its meshing work" % default, share,
+                 same, tot, tglob))
     for div, rule in (("classes", "classes"), ("matched", None), ("areas", "curves"),
                       ("plan", None)):
         if div == default:
@@ -244,9 +270,10 @@ def main():
     for div, (r, a) in sorted(areas_of.items()):
         print("RESULT\tareas: divisions %s, four-curve areas whose opposite curves match\t%.2f"
               "\t-\tinfo" % (div, matched_share(r["mesh"]["content"], topology)))
-    for row in rows[:4]:
+    print("global set: %s" % json.dumps(gp, sort_keys=True))
+    for row in rows[:6]:
         report(*row)
-    for label, share, same, tot, tglob in rows[4:]:
+    for label, share, same, tot, tglob in rows[6:]:
         print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
               "info" % (label, share, same, tot, tglob))
     return 0 if COMPARE_ONLY else walls_report(walls, slurm, why)

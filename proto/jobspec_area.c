@@ -40,7 +40,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
                        struct rpc_error *e)
 {
     const json_t *a = json_object_get(params, "areas");
-    json_t *norm, *sel, *curves, *even, *divisions = NULL, *v;
+    json_t *norm, *sel, *curves, *even, *divisions = NULL, *size = NULL, *v;
     const char *k;
 
     *areas = NULL;
@@ -52,13 +52,14 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (json_is_object(a)) {
         json_object_foreach((json_t *)a, k, v)
             if (strcmp(k, "select") && strcmp(k, "curves") && strcmp(k, "even") &&
-                strcmp(k, "divisions"))
+                strcmp(k, "divisions") && strcmp(k, "size"))
                 return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
                                      FIELD ": unknown field '%s'", k);
         sel = json_object_get(a, "select");
         curves = json_object_get(a, "curves");
         even = json_object_get(a, "even");
         divisions = json_object_get(a, "divisions");
+        size = json_object_get(a, "size");
     } else {
         sel = (json_t *)a;
         curves = even = NULL;
@@ -88,10 +89,17 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".divisions",
                              FIELD ".divisions: expected \"classes\", \"matched\", \"areas\" "
                              "or \"plan\"");
+    if (size && !(json_is_number(size) && json_number_value(size) > 0 &&
+                  json_number_value(size) < 1e21))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".size",
+                             FIELD ".size: expected a positive number (the size the plan "
+                             "divides curves by; metric.size when absent)");
     norm = json_pack("{s:O, s:o, s:b, s:s}", "select", sel, "curves",
                      curves ? json_deep_copy(curves) : json_object(), "even",
                      even ? json_is_true(even) : 1, "divisions",
-                     divisions ? json_string_value(divisions) : "areas");
+                     divisions ? json_string_value(divisions) : "classes");
+    if (norm && size)
+        json_object_set_new(norm, "size", json_real(json_number_value(size)));
     *job_params = json_deep_copy(params);
     if (!norm || !*job_params) {
         json_decref(norm);
@@ -323,6 +331,9 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
                              FIELD ": the adapter did not report the model's topology (an "
                              "adapter without area support, or a model too large to report)");
     over = json_object_get(areas, "curves");
+    /* the plan's divisor: areas.size when given (e.g. the size a global set meshes at) */
+    double divisor = json_is_number(json_object_get(areas, "size"))
+                         ? json_number_value(json_object_get(areas, "size")) : size;
     p.curves = calloc(json_array_size(curves) + 1, sizeof *p.curves);
     if (!p.curves)
         return rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
@@ -332,7 +343,7 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
         pc->tag = (int)json_integer_value(json_array_get(c, 0));
         pc->length = json_number_value(json_array_get(c, 1));
         /* paper eq. (3)'s S: a curve of length L gets edges of about S */
-        double d = round(pc->length / size);
+        double d = round(pc->length / divisor);
         pc->divisions = d < 1 ? 1 : d > JOBSPEC_AREA_MAX_NODES - 1 ? JOBSPEC_AREA_MAX_NODES - 1
                                                                   : (long)d;
         snprintf(key, sizeof key, "%d", pc->tag);
@@ -347,7 +358,7 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
     const char *div = json_string_value(json_object_get(areas, "divisions")) ?: "";
     int by_areas = !strcmp(div, "areas"), by_classes = !strcmp(div, "classes");
     int even = json_is_true(json_object_get(areas, "even"));
-    p.size = size;
+    p.size = divisor;
     if (plan_classes(&p, json_object_get(topo, "turns"),
                      by_classes || !strcmp(div, "matched")) < 0) {
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
