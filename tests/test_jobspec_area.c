@@ -85,8 +85,9 @@ Test(jobspec_area, counts_from_length_and_size)
 Test(jobspec_area, an_odd_area_takes_an_edge_on_a_curve_of_its_own)
 {
     struct rpc_error e;
-    /* curve 1 of length 3: 3 edges, area 1 has 7 */
-    json_t *s = plan("\"each\"", topology(3.0, 1.0, 1.0), &e);
+    /* curve 1 of length 3: 3 edges, area 1 has 7 (each curve by its own length) */
+    json_t *s = plan("{\"select\": \"each\", \"divisions\": \"areas\"}", topology(3.0, 1.0, 1.0),
+                     &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert_eq(edges_of(s, 0) % 2, 0);
     cr_assert_eq(edges_of(s, 1), 6);  /* the neighbour untouched */
@@ -244,7 +245,11 @@ Test(jobspec_area, the_first_wave_chooses_shared_curves_the_next_waits)
                      &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert_str_eq(json_string_value(json_object_get(json_object_get(s, "areas"),
-                                                       "divisions")), "areas");
+                                                       "divisions")), "classes", "the default");
+    json_decref(s);
+    s = plan("{\"select\": \"each\", \"curves\": {\"1\": 3}, \"divisions\": \"areas\"}",
+             topology(2.0, 1.0, 1.0), &e);
+    cr_assert_not_null(s, "%s", e.message);
     /* neighbours: two waves; the shared curve 3 is the first's; curve 1 is the user's */
     cr_assert_eq(json_integer_value(json_object_get(area_of(s, 0), "wave")), 0);
     cr_assert_eq(json_integer_value(json_object_get(area_of(s, 1), "wave")), 1);
@@ -275,7 +280,7 @@ Test(jobspec_area, the_first_wave_chooses_shared_curves_the_next_waits)
     cr_assert_null(json_object_get(area_of(s, 1), "pending"));
     json_decref(s);
     /* the list's order is the waves' order: surface 2 first chooses curve 3 */
-    s = plan("{\"select\": [2, 1]}", topology(2.0, 1.0, 1.0), &e);
+    s = plan("{\"select\": [2, 1], \"divisions\": \"areas\"}", topology(2.0, 1.0, 1.0), &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert(free_mask(s, 0) & (1u << 3));
     cr_assert_eq(free_mask(s, 1) & (1u << 3), 0);
@@ -368,6 +373,17 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
         cr_assert_null(json_object_get(area_entry(s, 0), "free"), "matched: nothing chosen");
         json_decref(s);
     }
+    /* areas.size divides in S's place (the size a set meshes at): 1.2 / 0.25 */
+    json_t *z = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", \"size\": 0.25}",
+                        grid(1), 0.5, &e);
+    cr_assert_not_null(z, "%s", e.message);
+    cr_assert_eq(nodes_of(z, 3), 6);
+    cr_assert_eq(nodes_of(z, 1), 6);
+    json_decref(z);
+    json_t *bad = json_pack("{s:{s:s, s:i}}", "areas", "select", "each", "size", 0), *rest, *ar;
+    cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
+    cr_assert_str_eq(e.field, "params.areas.size");
+    json_decref(bad);
     /* the old rules keep every curve alone: curves 1 and 3 of area 101 differ */
     json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"plan\", \"even\": false}",
                         grid(1), 0.5, &e);

@@ -202,7 +202,7 @@ def case_areas_choose_their_curves_and_neighbours_take_them(d):
     c = d.client()
     topology = c.result("geometry.check",
                         {"geometry": area_spec()["geometry"]})["geometry"]["topology"]
-    spec = area_spec(areas={"select": "each", "curves": {"5": 22}})
+    spec = area_spec(areas={"select": "each", "curves": {"5": 22}, "divisions": "areas"})
     spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
     job, _, done = run_area_job(c, spec)
     assert done["state"] == "done", done
@@ -249,6 +249,97 @@ def case_areas_choose_their_curves_and_neighbours_take_them(d):
     g2 = c.result("job.get", {"job": job2})["spec"]["areas"]
     assert all("free" not in a and "pending" not in a for a in g2["list"]), g2["list"][0]
     c.result("job.cancel", {"job": job2})
+
+
+def case_classes_give_opposite_sides_one_count(d):
+    # "divisions": "classes": every four-sided area's opposite sides take one count (a class of
+    # curves across the model), chosen by the class's first area under its own size and taken
+    # by the others; the model conforms and is all quads
+    c = d.client()
+    topology = c.result("geometry.check",
+                        {"geometry": area_spec()["geometry"]})["geometry"]["topology"]
+    spec = area_spec(areas={"select": "each", "divisions": "classes"},
+                     fixed={"Mesh.RecombineAll": 1})
+    spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
+    spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
+    job, _, done = run_area_job(c, spec)
+    assert done["state"] == "done", done
+    g = c.result("job.get", {"job": job})["spec"]["areas"]
+    assert g["divisions"] == "classes", g["divisions"]
+    # the blade: one class per span segment's spanwise curves, one per strip's chordwise ones
+    assert len(g["classes"]) == 15, [k["curves"] for k in g["classes"]]
+    assert {a["wave"] for a in g["list"]} == {0, 1, 2}, [a["wave"] for a in g["list"]]
+    res = c.result("job.result", {"job": job, "mesh": "msh"})
+    _, elems, _, _ = parse_msh41(res["mesh"]["content"])
+    lines = Counter(etag for _, edim, etag, _ in elems if edim == 1)
+    four = [(s, b) for s, b in topology["surfaces"] if len(b) == 4]
+    assert len(four) == 26
+    for surface, b in four:
+        assert lines[abs(b[0])] == lines[abs(b[2])] and lines[abs(b[1])] == lines[abs(b[3])], \
+            (surface, [lines[abs(t)] for t in b])
+    for k in g["classes"]:
+        assert len({lines[t] for t in k["curves"]}) == 1, (k, [lines[t] for t in k["curves"]])
+    # some class was chosen other than the plan's count: the areas' own sizes decided
+    assert any(lines[k["curves"][0]] + 1 != k["nodes"] for k in g["classes"]), g["classes"]
+    conf = res["areas"]["conformity"]
+    assert conf["duplicate_nodes"] == 0 and conf["edges_over_two"] == 0 and \
+        conf["open_shared"] == 0 and conf["open_off_curves"] == 0, conf
+    check_conforming(res["mesh"]["content"], topology)
+
+
+GRID = """// a planar 3 x 2 grid of rectangles of unequal widths and heights
+xs[] = {0, 1.0, 1.45, 2.75};
+ys[] = {0, 0.8, 2.5};
+For j In {0 : 2}
+  For i In {0 : 3}
+    p[j * 4 + i] = newp; Point(p[j * 4 + i]) = {xs[i], ys[j], 0};
+  EndFor
+EndFor
+For j In {0 : 2}
+  For i In {0 : 2}
+    h[j * 3 + i] = newl; Line(h[j * 3 + i]) = {p[j * 4 + i], p[j * 4 + i + 1]};
+  EndFor
+EndFor
+For j In {0 : 1}
+  For i In {0 : 3}
+    v[j * 4 + i] = newl; Line(v[j * 4 + i]) = {p[j * 4 + i], p[(j + 1) * 4 + i]};
+  EndFor
+EndFor
+For j In {0 : 1}
+  For i In {0 : 2}
+    cl = newll;
+    Curve Loop(cl) = {h[j * 3 + i], v[j * 4 + i + 1], -h[(j + 1) * 3 + i], -v[j * 4 + i]};
+    s = news; Plane Surface(s) = {cl};
+  EndFor
+EndFor
+"""
+
+
+def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
+    # the default divisions on a small planar model: a column's horizontal curves and a row's
+    # vertical ones each take one count, so every area meshes to quads only
+    c = d.client()
+    geo = {"format": "geo", "content": GRID}
+    topology = c.result("geometry.check", {"geometry": geo})["geometry"]["topology"]
+    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1})
+    spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
+    spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
+    job, _, done = run_area_job(c, spec)
+    assert done["state"] == "done", done
+    g = c.result("job.get", {"job": job})["spec"]["areas"]
+    assert g["divisions"] == "classes", g["divisions"]
+    assert sorted(len(k["curves"]) for k in g["classes"]) == [3, 3, 3, 4, 4], g["classes"]
+    res = c.result("job.result", {"job": job, "mesh": "msh"})
+    _, elems, _, _, _, _ = check_conforming(res["mesh"]["content"], topology)
+    lines = Counter(etag for _, edim, etag, _ in elems if edim == 1)
+    for surface, b in topology["surfaces"]:
+        assert lines[abs(b[0])] == lines[abs(b[2])] and lines[abs(b[1])] == lines[abs(b[3])], \
+            (surface, [lines[abs(t)] for t in b])
+    tri = [(a["name"], a["breakdown"]["triangles"], a["params"]) for a in res["areas"]["areas"]
+           if a["breakdown"]["triangles"]]
+    assert not tri, tri
+    assert all(etype == 3 for etype, edim, _, _ in elems if edim == 2), \
+        Counter(etype for etype, edim, _, _ in elems if edim == 2)
 
 
 def case_second_job_reuses_every_area(d):
@@ -440,6 +531,8 @@ CASES = [case_refusals, case_answers_match_the_documented_schemas, case_cancel_c
          case_closed_occ_shell_with_a_hole_is_watertight, case_brep_shell_is_watertight_too,
          case_second_job_reuses_every_area,
          case_areas_choose_their_curves_and_neighbours_take_them,
+         case_classes_give_opposite_sides_one_count,
+         case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class,
          case_changed_model_starts_each_area_from_the_same_area_before,
          case_resume_after_kill9_mid_model, case_cli_table_and_whole_model_picture]
 
