@@ -187,3 +187,57 @@ Test(worker_gmsh_area, free_curves_divided_by_the_areas_own_size)
     }
     unlink(path);
 }
+
+Test(worker_gmsh_area, a_class_of_curves_gets_one_count_from_its_longest)
+{
+    /* wall1_0's spanwise curves 5 and 7 (5.00 long) in one class with curve 2 (another area's,
+     * 7.036, the longest): at h = 0.25 all get ceil(7.036 / 0.25) = 29 edges */
+    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
+    int fd = mkstemps(path, 4);
+    cr_assert(fd >= 0);
+    close(fd);
+    json_t *req = json_pack(
+        "{s:s, s:i, s:{s:s}, s:{s:b, s:f}, s:{s:f}, s:{s:i, s:o, s:[i, i], s:f, s:b, s:o},"
+        " s:{s:s}}", "op", "mesh", "id", 1, "geometry", "path", "data/fanblade.geo",
+        "params", "Mesh.RecombineAll", 1, "Mesh.MeshSizeMax", 0.25, "metric", "size", 0.3,
+        "area", "surface", 73, "curves",
+        json_loads("[[5, 18], [7, 18], [44, 2], [31, 2]]", 0, NULL), "free", 5, 7, "size", 0.3,
+        "even", 1, "classes",
+        json_loads("[{\"curves\": [2, 5, 7], \"step\": 1}]", 0, NULL), "output", "path", path);
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    struct mesh m;
+    read_mesh(path, &m);
+    double xyz[3 * 128];
+    cr_expect_eq(curve_nodes(&m, 5, xyz, 128), 30);
+    cr_expect_eq(curve_nodes(&m, 7, xyz, 128), 30);
+    cr_expect_eq(curve_nodes(&m, 44, xyz, 128), 2);
+    mesh_free(&m);
+    json_decref(a);
+    unlink(path);
+}
+
+Test(worker_gmsh_area, the_topology_has_each_boundarys_turns)
+{
+    json_t *req = json_pack("{s:s, s:i, s:{s:s}}", "op", "inspect", "id", 2, "geometry", "path",
+                            "data/fanblade.geo");
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    const json_t *turns = json_object_get(json_object_get(json_object_get(a, "geometry"),
+                                                          "topology"), "turns"), *t;
+    size_t i, k;
+    cr_assert_eq(json_array_size(turns), 26);
+    /* every area of the blade is a curved four-sided patch: four corners near 90 degrees */
+    json_array_foreach(turns, i, t) {
+        const json_t *deg = json_array_get(t, 1), *v;
+        cr_assert_eq(json_array_size(deg), 4);
+        json_array_foreach(deg, k, v)
+            cr_expect(json_is_integer(v) && json_integer_value(v) > 80 &&
+                      json_integer_value(v) < 100, "surface %lld",
+                      (long long)json_integer_value(json_array_get(t, 0)));
+    }
+    json_decref(a);
+}
