@@ -251,21 +251,26 @@ def case_areas_choose_their_curves_and_neighbours_take_them(d):
     c.result("job.cancel", {"job": job2})
 
 
-def case_classes_give_opposite_sides_one_count(d):
-    # "divisions": "classes": every four-sided area's opposite sides take one count (a class of
-    # curves across the model), chosen by the class's first area under its own size and taken
-    # by the others; the model conforms and is all quads
-    c = d.client()
-    topology = c.result("geometry.check",
-                        {"geometry": area_spec()["geometry"]})["geometry"]["topology"]
-    spec = area_spec(areas={"select": "each", "divisions": "classes"},
-                     fixed={"Mesh.RecombineAll": 1})
+def classes_job(c, geo):
+    """An area job of the default divisions on `geo`, recombined, each area's size a variable:
+    the model's topology, the job and its spec.areas once it is done."""
+    topology = c.result("geometry.check", {"geometry": geo})["geometry"]["topology"]
+    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1})
     spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
     spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
     job, _, done = run_area_job(c, spec)
     assert done["state"] == "done", done
     g = c.result("job.get", {"job": job})["spec"]["areas"]
     assert g["divisions"] == "classes", g["divisions"]
+    return topology, job, g
+
+
+def case_classes_give_opposite_sides_one_count(d):
+    # "divisions": "classes": every four-sided area's opposite sides take one count (a class of
+    # curves across the model), chosen by the class's first area under its own size and taken
+    # by the others; the model conforms and is all quads
+    c = d.client()
+    topology, job, g = classes_job(c, area_spec()["geometry"])
     # the blade: one class per span segment's spanwise curves, one per strip's chordwise ones
     assert len(g["classes"]) == 15, [k["curves"] for k in g["classes"]]
     assert {a["wave"] for a in g["list"]} == {0, 1, 2}, [a["wave"] for a in g["list"]]
@@ -319,15 +324,7 @@ def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
     # the default divisions on a small planar model: a column's horizontal curves and a row's
     # vertical ones each take one count, so every area meshes to quads only
     c = d.client()
-    geo = {"format": "geo", "content": GRID}
-    topology = c.result("geometry.check", {"geometry": geo})["geometry"]["topology"]
-    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1})
-    spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
-    spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
-    job, _, done = run_area_job(c, spec)
-    assert done["state"] == "done", done
-    g = c.result("job.get", {"job": job})["spec"]["areas"]
-    assert g["divisions"] == "classes", g["divisions"]
+    topology, job, g = classes_job(c, {"format": "geo", "content": GRID})
     assert sorted(len(k["curves"]) for k in g["classes"]) == [3, 3, 3, 4, 4], g["classes"]
     res = c.result("job.result", {"job": job, "mesh": "msh"})
     _, elems, _, _, _, _ = check_conforming(res["mesh"]["content"], topology)
