@@ -2,16 +2,22 @@
 """bench/bench_areas.py: area jobs on the bundled fan blade skin (data/fanblade.geo, 26 areas).
 
 (a) Per-area parameters against one global set. The area job tunes every area on its own with
-BUDGET meshes per area, each area choosing the node counts of the curves it owns
-(proto/PROTOCOL.md, "Area jobs": waves of non-adjacent areas); the global job tunes one
-parameter set for the whole model as an ordinary job with the same total budget (26 x BUDGET
-meshes of the whole model). The global set is then meshed on every area the way an area job
-with that set everywhere meshes it: every curve divided by the set's own size under the same
-rule (the worker's own "area" request, "free" = every curve), which is the conforming model
-that set makes, and scored under the same metric. A tie counts as not better. For reference
-the same comparison is printed for the area job with the plan's fixed counts
-("divisions": "plan", the global set then on the same fixed counts). The target is better on
-at least 80 % of the areas and in total.
+BUDGET meshes per area under the default divisions ("classes", proto/PROTOCOL.md "Area jobs":
+opposite sides of four-sided areas take one count, chosen by the class's first area); the
+global job tunes one parameter set for the whole model as an ordinary job with the same total
+budget in meshes (26 x BUDGET meshes of the whole model, each of which meshes every area). The
+global set is then meshed on every area the way an area job with that set everywhere meshes
+it, by the worker's own "area" request: under the classes rule (every class divided by the
+set's own size: the conforming model that set makes under the area job's rule), on the very
+counts the area job's assembled mesh has (the stricter comparison), and under the per-curve
+rule of "divisions": "areas" (every curve by its own length); all scored under the same
+metric. A tie counts as not better. Also printed: a two-stage run in the same total budget (a
+global job of half of it, then the area job warm-started from its best with the other half),
+once with the default divisions and once with every class fixed at the count the global
+stage's size gives it, a global set of the area job's own meshing work (BUDGET meshes of the
+whole model), each other divisions mode against the global set under its rule or on its counts,
+and the share of four-curve areas whose opposite curves match. The target is better on at
+least 80 % of the areas and in total.
 
 (b) The area job's wall time with 1 and with 2 local workers, and with 2 workers as Slurm job
 steps (srun) on the single-node cluster scripts/slurm-local starts (root only; the row says
@@ -19,7 +25,7 @@ why when it cannot run).
 
 Not run by `make bench` (it takes minutes): `python3 bench/bench_areas.py` (BUILD=build by
 default; BENCH_AREAS_BUDGET sets the meshes per area, default 20; BENCH_AREAS_WALL_ONLY=1
-runs (b) alone).
+runs (b) alone, BENCH_AREAS_COMPARE_ONLY=1 (a) alone).
 """
 import json
 import os
@@ -246,6 +252,15 @@ def main():
         share, same, tot, tglob = compare(
             "%s; global set on the same counts" % label, r["areas"]["areas"], own)
         rows.append((label + ", global on the same counts", share, same, tot, tglob))
+    # the same global set under the per-curve rule ("divisions": "areas": every curve by its
+    # own length, not matched): another conforming model it makes, the better one on the blade
+    glob_curves = area_scores_of(gp, plan, "curves")
+    for label, r in [("area job (%s)" % default, areas_of[default][0]),
+                     ("two stages (%s)" % default, wres)]:
+        share, same, tot, tglob = compare(
+            "%s; global set under the per-curve rule" % label, r["areas"]["areas"], glob_curves)
+        rows.append((label + " against the global set under the per-curve rule", share, same,
+                     tot, tglob))
     share, same, tot, tglob = compare(
         "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
         "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
@@ -257,7 +272,8 @@ def main():
         if div == default:
             continue
         r, a = areas_of[div]
-        glob = (area_scores_of(gp, plan, rule, classes) if rule else
+        glob = (glob_curves if rule == "curves" else
+                area_scores_of(gp, plan, rule, classes) if rule else
                 area_scores_of(gp, a["list"], "fixed"))
         share, same, tot, tglob = compare("divisions %s; global set %s" % (
             div, "under the same rule" if rule else "on the same counts"),
@@ -271,9 +287,9 @@ def main():
         print("RESULT\tareas: divisions %s, four-curve areas whose opposite curves match\t%.2f"
               "\t-\tinfo" % (div, matched_share(r["mesh"]["content"], topology)))
     print("global set: %s" % json.dumps(gp, sort_keys=True))
-    for row in rows[:6]:
+    for row in rows[:4] + rows[6:8]:
         report(*row)
-    for label, share, same, tot, tglob in rows[6:]:
+    for label, share, same, tot, tglob in rows[4:6] + rows[8:]:
         print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
               "info" % (label, share, same, tot, tglob))
     return 0 if COMPARE_ONLY else walls_report(walls, slurm, why)
