@@ -97,7 +97,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     norm = json_pack("{s:O, s:o, s:b, s:s}", "select", sel, "curves",
                      curves ? json_deep_copy(curves) : json_object(), "even",
                      even ? json_is_true(even) : 1, "divisions",
-                     divisions ? json_string_value(divisions) : "classes");
+                     divisions ? json_string_value(divisions) : "matched");
     if (norm && size)
         json_object_set_new(norm, "size", json_real(json_number_value(size)));
     *job_params = json_deep_copy(params);

@@ -245,7 +245,7 @@ Test(jobspec_area, the_first_wave_chooses_shared_curves_the_next_waits)
                      &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert_str_eq(json_string_value(json_object_get(json_object_get(s, "areas"),
-                                                       "divisions")), "classes", "the default");
+                                                       "divisions")), "matched", "the default");
     json_decref(s);
     s = plan("{\"select\": \"each\", \"curves\": {\"1\": 3}, \"divisions\": \"areas\"}",
              topology(2.0, 1.0, 1.0), &e);

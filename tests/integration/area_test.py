@@ -253,17 +253,18 @@ def case_areas_choose_their_curves_and_neighbours_take_them(d):
     c.result("job.cancel", {"job": job2})
 
 
-def classes_job(c, geo):
-    """An area job of the default divisions on `geo`, recombined, each area's size a variable:
-    the model's topology, the job and its spec.areas once it is done."""
+def classes_job(c, geo, divisions=None):
+    """An area job on `geo` (`divisions`, else the default, "matched"), recombined, each area's
+    size a variable: the model's topology, the job and its spec.areas once it is done."""
     topology = c.result("geometry.check", {"geometry": geo})["geometry"]["topology"]
-    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1})
+    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1},
+                     areas={"select": "each", "divisions": divisions} if divisions else "each")
     spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
     spec["variables"].append({"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2})
     job, _, done = run_area_job(c, spec)
     assert done["state"] == "done", done
     g = c.result("job.get", {"job": job})["spec"]["areas"]
-    assert g["divisions"] == "classes", g["divisions"]
+    assert g["divisions"] == (divisions or "matched"), g["divisions"]
     return topology, job, g
 
 
@@ -272,7 +273,7 @@ def case_classes_give_opposite_sides_one_count(d):
     # curves across the model), chosen by the class's first area under its own size and taken
     # by the others; the model conforms and is all quads
     c = d.client()
-    topology, job, g = classes_job(c, area_spec()["geometry"])
+    topology, job, g = classes_job(c, area_spec()["geometry"], "classes")
     # the blade: one class per span segment's spanwise curves, one per strip's chordwise ones
     assert len(g["classes"]) == 15, [k["curves"] for k in g["classes"]]
     assert {a["wave"] for a in g["list"]} == {0, 1, 2}, [a["wave"] for a in g["list"]]
@@ -323,8 +324,8 @@ EndFor
 
 
 def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
-    # the default divisions on a small planar model: a column's horizontal curves and a row's
-    # vertical ones each take one count, so every area meshes to quads only
+    # the default divisions ("matched") on a small planar model: a column's horizontal curves
+    # and a row's vertical ones each take one count, so every area meshes to quads only
     c = d.client()
     topology, job, g = classes_job(c, {"format": "geo", "content": GRID})
     assert sorted(len(k["curves"]) for k in g["classes"]) == [3, 3, 3, 4, 4], g["classes"]
