@@ -24,7 +24,10 @@
  *   {"select": "each" | [surface tag or physical surface name, ...],
  *    "curves": {"<curve tag>": nodes, ...}  (the user's overrides, {} by default),
  *    "even": true,  (each area's boundary gets an even number of edges: quads need it)
- *    "divisions": "areas" | "plan"}  (whether areas choose their own curves' counts)
+ *    "divisions": "matched" | "classes" | "areas" | "plan",  (one count per class of opposite
+ *                 sides, fixed or chosen by the class's first area; or each curve on its own,
+ *                 chosen by its first wave's area or fixed)
+ *    "size": h}  (optional: what the plan divides by in metric.size's place)
  * The given form may be that object, or just its "select" ("each", or the list).
  * Returns 0, or -1 with e set (-32602 naming the field). */
 int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas,
@@ -41,11 +44,17 @@ int jobspec_area_attach(json_t *spec, json_t *areas, struct rpc_error *e);
  *   "list": [{"surface": tag, "name": its physical surface name or "", "curves": [[curve tag,
  *             nodes], ...] (its boundary, as the worker fixes it)}, ...]
  *   "curves": every curve of those areas -> its node count
- * A curve of length L gets max(2, round(L / S) + 1) nodes (S: metric.size) unless the user
- * gave its count; with "even", an area whose boundary has an odd number of edges gets one more
- * on a curve of its own (one no other area shares) or, through a path of neighbours, on shared
- * curves up to another odd area, so every area ends even.
- * With "divisions": "areas" (the default) each area also chooses the counts of some curves:
+ *   "classes" (with "matched" and "classes"): [{"curves", "nodes", "step", "surface"}, ...]
+ * With "matched" (the default) and "classes" the curves are put in classes (opposite sides of
+ * every four-sided area, its corners from the topology's "turns": jobspec_area_int.h) and a
+ * class gets max(1, ceil(L / S)) edges, L its longest curve; with "areas" and "plan" a curve of
+ * length L gets max(2, round(L / S) + 1) nodes (S: areas.size, else metric.size); the user's
+ * counts win either way. With "even", an area whose boundary has an odd number of edges gets
+ * one more on a class of its own (one no other area uses oddly) or, through a path of
+ * neighbours, on shared classes up to another odd area, so every area ends even.
+ * With "classes" each class is chosen by the first area that uses it (its entry's "classes"
+ * and "free"; "wave" and "pending" as below). With "divisions": "areas" each area chooses
+ * the counts of some curves:
  * the areas are put in waves (in list order, each area the first wave none of its earlier
  * neighbours is in: areas of one wave share no curve), and a curve the user did not give
  * belongs to the area of the earliest wave among those that use it. An area's entry then has
