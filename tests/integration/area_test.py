@@ -5,7 +5,9 @@ curved 3D skin of 26 areas) on its own and delivers one mesh. Checks the assembl
 independently of the daemon's own check (no two nodes in one place, no edge of three elements,
 open edges only on curves that bound one surface, the model's physical groups), that every
 area's elements in it are its own best mesh, per-area progress in the watch, that a second
-identical job meshes nothing (every area's rows found in the store), a closed OpenCASCADE
+identical job meshes nothing (every area's rows found in the store), opposite sides of every
+four-sided area on one count (the classes, chosen by areas or fixed; a planar grid all quads),
+a closed OpenCASCADE
 shell that assembles watertight, a resume after kill -9 mid-model, cancelling, the answers
 against proto/schema, refusals, and the CLI's table and whole-model picture. Prints one line per case and
 "area: N passed, M failed" (scripts/run-tests adds it up).
@@ -388,13 +390,15 @@ def case_changed_model_starts_each_area_from_the_same_area_before(d):
 
 def case_resume_after_kill9_mid_model(d):
     c = d.client()
-    job = c.result("job.submit", area_spec(areas=["cavities"], budget=8))["job"]
+    job = c.result("job.submit", area_spec(areas={"select": ["cavities"], "divisions": "classes"},
+                                           budget=8))["job"]
     c = kill9_during(d, c, job, 20)
     _, done = c.wait_done(job, timeout=900)
     assert done["state"] == "done", done
     res = c.result("job.result", {"job": job, "mesh": "msh"})
     assert len(res["areas"]["areas"]) == 12, res["areas"]
-    # root and tip cavities are neighbours: the second wave waited across the restart
+    # a tip cavity takes its chordwise class from its root cavity: the second wave waited
+    # across the restart
     plan = c.result("job.get", {"job": job})["spec"]["areas"]["list"]
     assert {a["wave"] for a in plan} == {0, 1}, [a["wave"] for a in plan]
     conf = res["areas"]["conformity"]
