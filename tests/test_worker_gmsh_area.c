@@ -154,6 +154,29 @@ Test(worker_gmsh_area, refusals_name_what_is_wrong)
 /* Curves of "free" are the area's own: divided by the size its parameters give it (here
  * Mesh.MeshSizeMax = S / 2: about twice the plan's edges), with "even" in steps of two edges
  * from the listed count; the other curves stay as listed. */
+/* wall1_0 (surface 73) meshed into `path` (read into *m) at Mesh.MeshSizeMax `max`, its curves
+ * `free_json` its own choice (with `even`, and `classes_json` when not NULL): the answer, ok. */
+static json_t *wall_free_mesh(double max, const char *free_json, int even,
+                              const char *classes_json, const char *path, struct mesh *m)
+{
+    json_t *req = json_pack(
+        "{s:s, s:i, s:{s:s}, s:{s:b, s:f}, s:{s:f}, s:{s:i, s:o, s:o, s:f, s:b}, s:{s:s}}",
+        "op", "mesh", "id", 1, "geometry", "path", "data/fanblade.geo", "params",
+        "Mesh.RecombineAll", 1, "Mesh.MeshSizeMax", max, "metric", "size", 0.3, "area",
+        "surface", 73, "curves", json_loads("[[5, 18], [7, 18], [44, 2], [31, 2]]", 0, NULL),
+        "free", json_loads(free_json, 0, NULL), "size", 0.3, "even", even, "output", "path",
+        path);
+    if (classes_json)
+        json_object_set_new(json_object_get(req, "area"), "classes",
+                            json_loads(classes_json, 0, NULL));
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    read_mesh(path, m);
+    return a;
+}
+
 Test(worker_gmsh_area, free_curves_divided_by_the_areas_own_size)
 {
     char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
@@ -161,19 +184,8 @@ Test(worker_gmsh_area, free_curves_divided_by_the_areas_own_size)
     cr_assert(fd >= 0);
     close(fd);
     for (int even = 0; even <= 1; even++) {
-        json_t *req = json_pack(
-            "{s:s, s:i, s:{s:s}, s:{s:b, s:f}, s:{s:f}, s:{s:i, s:o, s:[i], s:f, s:b},"
-            " s:{s:s}}", "op", "mesh", "id", 1, "geometry", "path", "data/fanblade.geo",
-            "params", "Mesh.RecombineAll", 1, "Mesh.MeshSizeMax", 0.15, "metric", "size", 0.3,
-            "area", "surface", 73, "curves",
-            json_loads("[[5, 18], [7, 18], [44, 2], [31, 2]]", 0, NULL), "free", 5, "size", 0.3,
-            "even", even, "output", "path", path);
-        json_t *a = worker_client_call(&wc, req);
-        json_decref(req);
-        cr_assert(a, "no answer from the worker");
-        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
         struct mesh m;
-        read_mesh(path, &m);
+        json_t *a = wall_free_mesh(0.15, "[5]", even, NULL, path, &m);
         double xyz[3 * 128];
         size_t n5 = curve_nodes(&m, 5, xyz, 128), n7 = curve_nodes(&m, 7, xyz, 128);
         /* curve 5 is 17 edges of about 0.3: now about 34 of 0.15 */
@@ -196,20 +208,9 @@ Test(worker_gmsh_area, a_class_of_curves_gets_one_count_from_its_longest)
     int fd = mkstemps(path, 4);
     cr_assert(fd >= 0);
     close(fd);
-    json_t *req = json_pack(
-        "{s:s, s:i, s:{s:s}, s:{s:b, s:f}, s:{s:f}, s:{s:i, s:o, s:[i, i], s:f, s:b, s:o},"
-        " s:{s:s}}", "op", "mesh", "id", 1, "geometry", "path", "data/fanblade.geo",
-        "params", "Mesh.RecombineAll", 1, "Mesh.MeshSizeMax", 0.25, "metric", "size", 0.3,
-        "area", "surface", 73, "curves",
-        json_loads("[[5, 18], [7, 18], [44, 2], [31, 2]]", 0, NULL), "free", 5, 7, "size", 0.3,
-        "even", 1, "classes",
-        json_loads("[{\"curves\": [2, 5, 7], \"step\": 1}]", 0, NULL), "output", "path", path);
-    json_t *a = worker_client_call(&wc, req);
-    json_decref(req);
-    cr_assert(a, "no answer from the worker");
-    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
     struct mesh m;
-    read_mesh(path, &m);
+    json_t *a = wall_free_mesh(0.25, "[5, 7]", 1, "[{\"curves\": [2, 5, 7], \"step\": 1}]", path,
+                               &m);
     double xyz[3 * 128];
     cr_expect_eq(curve_nodes(&m, 5, xyz, 128), 30);
     cr_expect_eq(curve_nodes(&m, 7, xyz, 128), 30);
