@@ -384,7 +384,7 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
     cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
     cr_assert_str_eq(e.field, "params.areas.size");
     json_decref(bad);
-    /* the old rules keep every curve alone: curves 1 and 3 of area 101 differ */
+    /* the per-curve rules keep every curve alone: curves 1 and 3 of area 101 differ */
     json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"plan\", \"even\": false}",
                         grid(1), 0.5, &e);
     cr_assert_not_null(s, "%s", e.message);
