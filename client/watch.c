@@ -31,6 +31,17 @@ static void print_done(const json_t *p, int tty)
     printf("  best %s\n", client_num(b, sizeof b, json_object_get(p, "best_score")));
 }
 
+/* A job (or one of its areas, `area` not NULL) paused for `why`, or (why NULL) running again. */
+static void print_state(long long job, const char *area, const char *why, int tty)
+{
+    printf("%sjob %lld%s%s  ", tty ? "\r\033[K" : "", job, area ? "  area " : "",
+           area ? area : "");
+    if (why)
+        printf("paused: %s (it resumes by itself once writes work again)\n", why);
+    else
+        printf("resumed\n");
+}
+
 int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
 {
     struct rpc_error e = {0};
@@ -52,6 +63,8 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
         elapsed0 = json_number_value(json_object_get(p, "elapsed_s"));
         client_format_progress(line, sizeof line, p);
         printf(tty ? "\rjob %lld  %s\033[K" : "job %lld  %s\n", job, line);
+        if (json_is_string(json_object_get(r, "paused_reason")))
+            print_state(job, NULL, json_string_value(json_object_get(r, "paused_reason")), tty);
     }
     fflush(stdout);
     json_decref(r);
@@ -129,14 +142,9 @@ int client_watch(const char *cmd, struct rpc_client *c, long long job, int json)
                 json_object_get(json_object_get(params, "area"), "name"));
             if (json)
                 client_print_json(msg);
-            else if (state && !strcmp(state, "paused"))
-                printf("%sjob %lld%s%s  paused: %s (it resumes by itself once writes work "
-                       "again)\n",
-                       tty ? "\r\033[K" : "", job, an ? "  area " : "", an ? an : "",
-                       why ? why : "?");
             else
-                printf("%sjob %lld%s%s  resumed\n", tty ? "\r\033[K" : "", job,
-                       an ? "  area " : "", an ? an : "");
+                print_state(job, an, state && !strcmp(state, "paused") ? (why ? why : "?") : NULL,
+                            tty);
             fflush(stdout);
         }
         json_decref(msg);

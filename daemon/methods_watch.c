@@ -144,6 +144,12 @@ static int m_job_watch(struct methods *m, struct conn *c, const json_t *p, json_
                                 json_object_get(live, "seq"), "progress",
                                 methods_progress_public(live))
                     : NULL;
+        /* A watch of a paused job says why at once: its job.state came before the watch. */
+        if (*res && json_is_string(json_object_get(live, "paused_reason")) &&
+            json_object_set(*res, "paused_reason", json_object_get(live, "paused_reason")) < 0) {
+            json_decref(*res);
+            *res = NULL;
+        }
         json_decref(live);
         json_decref(job);
         if (!*res) {

@@ -221,7 +221,9 @@ def case_every_answer_and_notification_matches_its_schema(d):
         v.problems.append("a limit error must be -32002 with data.limit: %r" % big)
     c.close()
     v.verdict()
-    missing = set(SCHEMAS) - v.seen
+    # job.state needs a write that fails: robust_test checks it against its schema on a
+    # filled disk (failed_store_write_pauses_the_job_until_there_is_room).
+    missing = set(SCHEMAS) - v.seen - {"job.state"}
     assert not missing, "methods never exercised: %s" % sorted(missing)
 
 

@@ -22,6 +22,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import daemon_test  # noqa: E402
+import protocol_test  # noqa: E402
 from daemon_test import (Daemon, ENV, MESHTUNED, SMALL, Skip, fillet_spec,  # noqa: E402
                          run_cases)
 
@@ -407,6 +408,8 @@ def store_full(d, mnt):
     watch = subprocess.Popen([daemon_test.MESHTUNE, "watch", str(job)], stdout=subprocess.PIPE,
                              stderr=subprocess.STDOUT, text=True,
                              env=dict(ENV, MESHTUNE_CONNECT="127.0.0.1:%d" % small.port))
+    first = watch.stdout.readline()  # its first line is printed once it is subscribed
+    assert first.startswith("job %d" % job), first
     poll("the reference to be meshed", lambda: small.requested(), 60)
     fill(os.path.join(mnt, "filler"))
     open(release, "w").close()
@@ -417,6 +420,12 @@ def store_full(d, mnt):
     assert history(c, sub["geometry"], "fake") == []
     time.sleep(1)  # a retry or two while the disk is still full: it stays paused
     assert c.result("job.get", {"job": job})["state"] == "paused"
+    # a watch that starts now is told why at once, in its response
+    late = small.client()
+    answer = late.result("job.watch", {"job": job})
+    assert answer["state"] == "paused" and "full" in answer["paused_reason"], answer
+    protocol_test.Checked().check("job.watch", answer)
+    late.close()
     # and `meshtune status` says why, not just the state
     st = small.cli("status", str(job)).stdout
     assert "paused: cannot store an evaluation" in st, st
@@ -433,8 +442,13 @@ def store_full(d, mnt):
             break
     assert [x["state"] for x in states] == ["paused", "running"], states
     assert "cannot store an evaluation" in states[0]["paused_reason"], states
+    v = protocol_test.Checked()  # as documented in proto/schema/job.state.json
+    for x in states:
+        v.check("job.state", x, "notification")
+    v.verdict()
     w.close()
     out, _ = watch.communicate(timeout=60)
+    out = first + out
     assert watch.returncode == 0, out
     assert "paused: cannot store an evaluation" in out and "resumed" in out, out
     assert out.index("paused:") < out.index("resumed"), out
