@@ -424,7 +424,9 @@ def store_full(d, mnt):
     late = small.client()
     answer = late.result("job.watch", {"job": job})
     assert answer["state"] == "paused" and "full" in answer["paused_reason"], answer
-    protocol_test.Checked().check("job.watch", answer)
+    v = protocol_test.Checked()
+    v.check("job.watch", answer)
+    v.verdict()
     late.close()
     # and `meshtune status` says why, not just the state
     st = small.cli("status", str(job)).stdout
