@@ -173,8 +173,10 @@ int evaluation_prepare(char *err, size_t errlen)
 }
 
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
- * file; the answer goes to `fd` as one struct eval_frame and its bytes. Never returns. */
-void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err)
+ * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, if `learn`, the
+ * pages it touched). Never returns. */
+void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
+                      int learn)
 {
     char err[1024] = "";
     struct mesh m;
@@ -183,6 +185,8 @@ void evaluation_child(void *handle, const char *blob, size_t len, int fd, const 
     struct metric_settings settings;
     json_t *a = NULL;
     json_error_t je;
+    struct rusage ru0; /* the evaluation starts with its request */
+    getrusage(RUSAGE_SELF, &ru0);
 
     if (prepare_err) {
         a = worker_failed_cause(NULL, CAUSE_ENVIRONMENT, prepare_err);
@@ -277,10 +281,14 @@ void evaluation_child(void *handle, const char *blob, size_t len, int fd, const 
                                    ? CAUSE_ENVIRONMENT : CAUSE_PARAMETERS, reason);
         goto send;
     }
-    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s}", "status", "ok", "stats",
+    struct rusage ru1;
+    getrusage(RUSAGE_SELF, &ru1);
+    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s, s:f, s:I}", "status", "ok", "stats",
                   metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
                   "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1, "mesh_sha256",
-                  identity);
+                  identity, "cpu_ms", (double)(rusage_cpu_us(&ru1) - rusage_cpu_us(&ru0)) / 1e3,
+                  "page_faults", (json_int_t)(ru1.ru_minflt - ru0.ru_minflt + ru1.ru_majflt -
+                                              ru0.ru_majflt));
 send:
     if (sandbox_refused()) {
         /* Whatever the mesher made of the failed call, the geometry asked for it. */
@@ -301,8 +309,8 @@ send:
         f.len = (uint32_t)strlen(s);
         f.maxrss_kb = self.ru_maxrss > kids.ru_maxrss ? self.ru_maxrss : kids.ru_maxrss;
         f.cpu_us = rusage_cpu_us(&self) + rusage_cpu_us(&kids);
-        if (io_write_all(fd, &f, sizeof f) == 0)
-            io_write_all(fd, s, f.len);
+        if (io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0 && learn)
+            prefault_learn_report(fd); /* after the answer: no part of the request's time */
     }
     /* _exit: no atexit handlers, no stdio flush, no Gmsh or OpenCASCADE teardown. */
     _exit(s ? 0 : 3);

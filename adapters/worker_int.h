@@ -139,6 +139,30 @@ int geometry_process_main(int argc, char **argv);
 /* The zygote's statm, opened before its sandbox; read by the evaluation children too. */
 extern int zygote_statm;
 
+/* ---- worker_prefault.c: the pages a parked evaluation child makes present ---- */
+#define PREFAULT_HEAP 1          /* copy the heap up to the break */
+#define PREFAULT_LEARNED 2       /* learn the evaluations' pages; copy the written ones */
+#define PREFAULT_POPULATE_READ 4 /* map the read ones with MADV_POPULATE_READ */
+#define PREFAULT_TOUCH 8         /* read one byte of each learned page */
+#define PREFAULT_RESERVE 16      /* one untrimmed heap with room ahead (prefault_heap_reserve) */
+#define PREFAULT_DEFAULT (PREFAULT_HEAP | PREFAULT_LEARNED | PREFAULT_POPULATE_READ | PREFAULT_TOUCH)
+extern int prefault_mode;
+/* In the geometry's process: where its heap starts (before the mesher's initialisation), and
+ * after its load the table of its mappings. */
+void prefault_heap_start(void);
+void prefault_heap_reserve(void);
+void prefault_init(void);
+/* In the zygote, once per evaluation handed over: whether that child reports its pages. */
+int prefault_learning(void);
+/* In the parked child, before its request. */
+void prefault_touch(void);
+/* In a learning child after its answer: its pages' classes on fd. */
+void prefault_learn_report(int fd);
+/* In the zygote: one learning child's report read from fd and merged. 0 or -1. */
+int prefault_learn_receive(int fd);
+/* Pages learned so far. */
+size_t prefault_pages(void);
+
 /* ---- worker_eval.c: one evaluation ---- */
 /* In the evaluation child, before it has its request: process group, no new processes.
  * Returns 0, or -1 with a message (which evaluation_child then answers). */
@@ -147,9 +171,10 @@ int evaluation_prepare(char *err, size_t errlen);
  * children share what it allocates): builds the filter evaluation_prepare installs. */
 void evaluation_filter_prepare(void);
 /* In the evaluation child: meshes, scores, answers on fd (struct eval_frame); a non-NULL
- * prepare_err is answered as the failure instead. Never returns. */
-void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err)
-    __attribute__((noreturn));
+ * prepare_err is answered as the failure instead. With `learn`, its pages follow the answer
+ * (prefault_learn_report). Never returns. */
+void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
+                      int learn) __attribute__((noreturn));
 /* User + system time of a struct rusage, in microseconds. */
 int64_t rusage_cpu_us(const struct rusage *ru);
 json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned timeout_ms,

@@ -6,10 +6,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
-#include <sys/mman.h>
-#ifndef MADV_POPULATE_WRITE
-#define MADV_POPULATE_WRITE 23 /* Linux 5.14 */
-#endif
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -77,12 +74,24 @@ static int64_t children_cpu_us(void)
 /* ---- the evaluation child forked ahead ----
  *
  * Where an evaluation's time went (bench/bench_pool.c measures it): the fork of a process
- * holding Gmsh and OpenCASCADE, the child's copy-on-write faults while it meshes, and the
- * kernel's teardown of its address space at its exit. So the zygote forks each child before
- * its request, while the previous evaluation still runs ("parked" on a pipe of its own, its
- * process group and seccomp filter already set, its heap copied). The parked
- * child is a fork of the same frozen image as every other (the zygote allocates nothing
- * between forks), so the same request still gives the same mesh.
+ * holding Gmsh and OpenCASCADE, the child's first access of each page in its new address space
+ * (worker_prefault.c: tens of µs a fault on the VMs measured), and the kernel's teardown of its
+ * address space at its exit. So none of these is on a request's path:
+ * - The zygote keeps one child forked ahead, the spare ("parked" on a pipe of its own, its
+ *   process group and seccomp filter already set): forked as soon as the geometry is loaded,
+ *   and again right after each request is handed to the previous spare.
+ * - While parked, the spare makes present the pages the evaluations were seen to touch (the
+ *   heap copied, the pages they wrote copied, the ones they read mapped and read once).
+ * - The zygote reports an evaluation as soon as its answer is whole, and reaps the child
+ *   later: its exit runs beside the next evaluation.
+ * The spare is a fork of the same frozen image as a fork at request time would be (the zygote
+ * allocates nothing between forks, and its state never depends on a request: a geometry
+ * dropped or loaded again is a new zygote and a new spare), and what it touches changes no
+ * byte the mesher reads, so the same request still gives the same mesh.
+ *
+ * Its lifetime: the spare has the parent-death signal (SIGKILL) like every child, so a zygote
+ * or worker killed takes it along; a zygote told to stop (the end of its request pipe) kills
+ * and reaps its children before it exits, which leaves no process behind.
  *
  * Not for an adapter that starts a program (exec): the zygote, as subreaper, waits for that
  * mesher after each evaluation to count its CPU time, which a parked child would block. */
@@ -91,14 +100,22 @@ struct parked {
     int req, ans; /* the request pipe's write end, the answer pipe's read end */
 };
 static struct parked parked;
-/* Where the heap began (before the mesher's initialisation): the parked child's prefault
- * covers it up to the break. */
-static uintptr_t heap_lo;
+/* A finished learning child whose pages are still to be read from its answer pipe. */
+static struct parked learner = {0, -1, -1};
+
+/* What the zygote writes on a spare's request pipe: this, then `len` bytes of the request. */
+struct handoff {
+    uint32_t len;
+    uint32_t learn; /* report the pages touched after the answer (worker_prefault.c) */
+};
 
 static void parked_close(struct parked *c)
 {
-    close(c->req);
-    close(c->ans);
+    if (c->req >= 0)
+        close(c->req);
+    if (c->ans >= 0)
+        close(c->ans);
+    c->req = c->ans = -1;
     c->pid = 0;
 }
 
@@ -133,22 +150,18 @@ static int park(void *handle, int cmd, int status, int busy)
         close(status);
         if (busy >= 0)
             close(busy);
+        if (learner.ans >= 0)
+            close(learner.ans);
         char err[512];
         int prep = evaluation_prepare(err, sizeof err);
-        /* While parked, take the copy-on-write copies of the loaded heap in one call instead
-         * of one fault at a time during the evaluation. Measured (bench_pool, one run, load 8.9
-         * on 2 cores): about 1 ms less CPU per evaluation on the fillet and the plate, and the
-         * best wall time of the variants tried; mixed in a busier run. The pages' contents do
-         * not change, so neither do the meshes. Only advice: an older kernel says EINVAL. */
-        uintptr_t lo = heap_lo & ~(uintptr_t)4095, hi = (uintptr_t)sbrk(0);
-        if (hi > lo)
-            madvise((void *)lo, hi - lo, MADV_POPULATE_WRITE);
-        uint32_t len;
-        if (io_read_exact(rq[0], &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(rq[0], zygote_request, len))
+        prefault_touch();
+        struct handoff h;
+        if (io_read_exact(rq[0], &h, sizeof h) || h.len > ZYGOTE_MAX_REQUEST ||
+            io_read_exact(rq[0], zygote_request, h.len))
             raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
         close(rq[0]);
-        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL);
+        if (h.learn) { void prefault_debug_before(void); prefault_debug_before(); }
+        evaluation_child(handle, zygote_request, h.len, an[1], prep ? err : NULL, (int)h.learn);
     }
     close(rq[0]);
     close(an[1]);
@@ -183,22 +196,72 @@ static int read_frame(int fd, struct zygote_report *rep)
     return 1;
 }
 
+/* Reaps the children that have ended (answered evaluations reaped late, a spare killed from
+ * outside) without waiting. */
+static void reap_ended(void)
+{
+    pid_t done;
+    while ((done = waitpid(-1, NULL, WNOHANG)) > 0)
+        if (done == parked.pid)
+            parked_close(&parked);
+}
+
+/* Until the next request arrives: reads the learning child's pages when they come first. */
+static void wait_request(int cmd)
+{
+    while (learner.ans >= 0) {
+        struct pollfd p[2] = {{.fd = cmd, .events = POLLIN}, {.fd = learner.ans, .events = POLLIN}};
+        if (poll(p, 2, -1) < 0) {
+            if (errno == EINTR)
+                continue;
+            break;
+        }
+        if (p[1].revents) {
+            int lrc = prefault_learn_receive(learner.ans); /* a short report is only not learned */
+            fprintf(stderr, "DEBUG learn rc %d pages %zu\n", lrc, prefault_pages());
+            parked_close(&learner);
+            reap_ended();
+        }
+        if (p[0].revents)
+            break;
+    }
+}
+
+/* The end of the request pipe: the geometry is dropped. Ends and reaps every child first, so
+ * that none outlives the zygote. Never returns. */
+static void zygote_exit(void)
+{
+    if (parked.pid)
+        kill(parked.pid, SIGKILL);
+    if (learner.pid)
+        kill(learner.pid, SIGKILL);
+    while (waitpid(-1, NULL, 0) > 0 || errno == EINTR)
+        ;
+    _exit(0);
+}
+
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
 {
     int ahead = !adapter_ops.program;
     /* A parked child that died leaves a broken pipe: an error to handle, not a signal. */
     signal(SIGPIPE, SIG_IGN);
+    if (ahead) {
+        prefault_heap_reserve();
+        prefault_init();
+        fprintf(stderr, "DEBUG prefault_init mode %d pages %zu\n", prefault_mode, prefault_pages());
+        park(handle, cmd, status, -1); /* failure: tried again at the first request */
+    }
     for (;;) {
-        pid_t done;
-        while ((done = waitpid(-1, NULL, WNOHANG)) > 0)
-            if (done == parked.pid)
-                parked_close(&parked);
-        uint32_t len;
-        if (io_read_exact(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(cmd, zygote_request, len))
-            _exit(0);
+        reap_ended();
+        wait_request(cmd);
+        struct handoff h = {0, 0};
+        if (io_read_exact(cmd, &h.len, sizeof h.len) || h.len > ZYGOTE_MAX_REQUEST ||
+            io_read_exact(cmd, zygote_request, h.len))
+            zygote_exit();
         int64_t cpu0 = children_cpu_us();
+        /* One learner at a time: the next one after its pages are read. */
+        h.learn = ahead && learner.pid == 0 && prefault_learning();
         struct parked cur = {0, -1, -1};
         int32_t spid = 0;
         for (int attempt = 0; attempt < 2 && !cur.pid; attempt++) {
@@ -206,9 +269,9 @@ static void zygote_main(void *handle, int cmd, int status)
             if (spid != 0)
                 break;
             cur = parked;
-            parked.pid = 0;
-            if (io_write_all(cur.req, &len, sizeof len) ||
-                io_write_all(cur.req, zygote_request, len)) {
+            parked = (struct parked){0, -1, -1};
+            if (io_write_all(cur.req, &h, sizeof h) ||
+                io_write_all(cur.req, zygote_request, h.len)) {
                 /* It died parked (killed from outside): fork another, once. */
                 kill(cur.pid, SIGKILL);
                 while (waitpid(cur.pid, NULL, 0) < 0 && errno == EINTR)
@@ -219,6 +282,7 @@ static void zygote_main(void *handle, int cmd, int status)
         }
         if (cur.pid) {
             close(cur.req);
+            cur.req = -1;
             spid = (int32_t)cur.pid;
         }
         if (io_write_all(status, &spid, sizeof spid))
@@ -229,10 +293,20 @@ static void zygote_main(void *handle, int cmd, int status)
             park(handle, cmd, status, cur.ans); /* failure: tried again at the next request */
         struct zygote_report rep = {0, 0, 0, 0, 0};
         int whole = read_frame(cur.ans, &rep);
+        if (whole && ahead) {
+            /* The answer is whole and the child only exits (or reports its pages) after it:
+             * the report goes now, the child is reaped later (reap_ended). A zygote killed
+             * before that takes the child along (its parent-death signal). */
+            if (h.learn)
+                learner = cur;
+            else
+                parked_close(&cur);
+            if (io_write_all(status, &rep, sizeof rep) ||
+                io_write_all(status, zygote_answer, rep.len))
+                zygote_exit();
+            continue;
+        }
         close(cur.ans);
-        /* Reaped before the report, not after: a zygote killed between the two would leave
-         * the child's exit to whoever inherits it as an unexplained orphan. Reporting before
-         * the exit measured no gain in CPU time (bench_pool), so the exit stays here. */
         int st = 0;
         struct rusage ru;
         memset(&ru, 0, sizeof ru);
@@ -546,7 +620,12 @@ void zygote_stop(struct worker_geometry *g)
 {
     if (g->zygote <= 0)
         return;
+    /* The end of its request pipe: the zygote ends and reaps its children (the spare) and
+     * exits, which closes its status pipe. A zygote that does not within a second is killed;
+     * its children then follow by their parent-death signal. */
     close(g->cmd_fd);
+    char c;
+    worker_read_until(g->status_fd, &c, 1, worker_now_ms() + 1000);
     close(g->status_fd);
     kill(g->zygote, SIGKILL);
     while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
@@ -561,7 +640,9 @@ int geometry_process_main(int argc, char **argv)
 {
     if (argc < 9)
         return 2;
-    heap_lo = (uintptr_t)sbrk(0);
+    prefault_heap_start();
+    if (getenv("MESHTUNE_PREFAULT")) /* EXPERIMENT */
+        prefault_mode = atoi(getenv("MESHTUNE_PREFAULT"));
     int cmd = atoi(argv[2]), status = atoi(argv[3]);
     uint64_t memory_limit = 0;
     struct worker w;

@@ -282,6 +282,8 @@ struct batch {
     int left;
     int failed;
     double worker_ms;  /* sum of the workers' own mesh_ms + score_ms */
+    double eval_cpu_ms; /* sum of the evaluations' own cpu_ms (from their request on) */
+    double faults;     /* sum of their page_faults */
     json_int_t nelems;
 };
 
@@ -298,6 +300,8 @@ static void on_done(const struct pool_result *r, void *data)
         return; /* a describe answer */
     b->worker_ms += json_number_value(json_object_get(r->response, "mesh_ms")) +
                     json_number_value(json_object_get(r->response, "score_ms"));
+    b->eval_cpu_ms += json_number_value(json_object_get(r->response, "cpu_ms"));
+    b->faults += (double)json_integer_value(json_object_get(r->response, "page_faults"));
     b->nelems =
         json_integer_value(json_object_get(json_object_get(r->response, "stats"), "elements"));
 }
@@ -329,6 +333,7 @@ static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, c
 /* Wall milliseconds per evaluation through `adapter` (all its workers busy), and the workers'
  * own mean meshing + scoring time. */
 static double pool_cpu_ms; /* CPU ms per evaluation of the last pool_measure, its processes' */
+static double pool_eval_cpu_ms, pool_faults; /* the evaluations' own, from their request on */
 
 static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapter,
                            unsigned workers, const char *geo, double *worker_ms,
@@ -341,6 +346,8 @@ static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     double ms = (now_ms() - t0) / n;
     pool_cpu_ms = (tree_cpu_ms(getpid(), 0) - c0) / n;
     *worker_ms = b.worker_ms / n;
+    pool_eval_cpu_ms = b.eval_cpu_ms / n;
+    pool_faults = b.faults / n;
     *nelems = b.nelems;
     return ms;
 }
@@ -506,6 +513,8 @@ int main(int argc, char **argv)
             in_cpu = min2(in_cpu, inproc_cpu_ms);
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1));
             p1_cpu = min2(p1_cpu, pool_cpu_ms);
+            printf("  round %d: eval cpu %.2f ms, %.0f faults (wall %.2f, total cpu %.2f)\n", r,
+                   pool_eval_cpu_ms, pool_faults, p1, pool_cpu_ms);
         }
         /* The fillet's target is relative, the small plate's absolute (its meshing is so short
          * that any fixed cost dominates a ratio). */
