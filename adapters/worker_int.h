@@ -140,28 +140,22 @@ int geometry_process_main(int argc, char **argv);
 extern int zygote_statm;
 
 /* ---- worker_prefault.c: the pages a parked evaluation child makes present ---- */
-#define PREFAULT_HEAP 1          /* copy the heap up to the break */
-#define PREFAULT_LEARNED 2       /* learn the evaluations' pages; copy the written ones */
-#define PREFAULT_POPULATE_READ 4 /* map the read ones with MADV_POPULATE_READ */
-#define PREFAULT_TOUCH 8         /* read one byte of each learned page */
-#define PREFAULT_RESERVE 16      /* one untrimmed heap with room ahead (prefault_heap_reserve) */
-#define PREFAULT_DEFAULT (PREFAULT_HEAP | PREFAULT_LEARNED | PREFAULT_POPULATE_READ | PREFAULT_TOUCH)
-extern int prefault_mode;
-/* In the geometry's process: where its heap starts (before the mesher's initialisation), and
- * after its load the table of its mappings. */
+/* In the geometry's process: where its heap starts (first thing in main), then after its load
+ * and before its first fork the allocator's settings and heap reserve, and the table of its
+ * mappings. */
 void prefault_heap_start(void);
 void prefault_heap_reserve(void);
 void prefault_init(void);
-/* In the zygote, once per evaluation handed over: whether that child reports its pages. */
+/* In the zygote, at each fork of a parked child: whether that child learns (it then touches
+ * nothing ahead, and reports its pages after its answer). */
 int prefault_learning(void);
-/* In the parked child, before its request. */
-void prefault_touch(void);
+/* In the parked child that does not learn: makes the learned pages present, until its request
+ * shows up on request_fd. */
+void prefault_touch(int request_fd);
 /* In a learning child after its answer: its pages' classes on fd. */
 void prefault_learn_report(int fd);
 /* In the zygote: one learning child's report read from fd and merged. 0 or -1. */
 int prefault_learn_receive(int fd);
-/* Pages learned so far. */
-size_t prefault_pages(void);
 
 /* ---- worker_eval.c: one evaluation ---- */
 /* In the evaluation child, before it has its request: process group, no new processes.

@@ -98,16 +98,12 @@ static int64_t children_cpu_us(void)
 struct parked {
     pid_t pid;
     int req, ans; /* the request pipe's write end, the answer pipe's read end */
+    int learn;    /* it reports the pages it touched after its answer (worker_prefault.c) */
 };
-static struct parked parked;
-/* A finished learning child whose pages are still to be read from its answer pipe. */
-static struct parked learner = {0, -1, -1};
-
-/* What the zygote writes on a spare's request pipe: this, then `len` bytes of the request. */
-struct handoff {
-    uint32_t len;
-    uint32_t learn; /* report the pages touched after the answer (worker_prefault.c) */
-};
+#define NO_CHILD ((struct parked){0, -1, -1, 0})
+static struct parked parked = NO_CHILD;
+/* A learning child that has answered: its pages are still to be read from its answer pipe. */
+static struct parked learner = NO_CHILD;
 
 static void parked_close(struct parked *c)
 {
@@ -115,8 +111,7 @@ static void parked_close(struct parked *c)
         close(c->req);
     if (c->ans >= 0)
         close(c->ans);
-    c->req = c->ans = -1;
-    c->pid = 0;
+    *c = NO_CHILD;
 }
 
 /* Forks the next evaluation child, which waits for its request on a pipe. Returns 0,
@@ -138,6 +133,7 @@ static int park(void *handle, int cmd, int status, int busy)
         close(rq[1]);
         return ZYGOTE_FORK_FAILED;
     }
+    int learn = prefault_learning();
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
@@ -154,14 +150,14 @@ static int park(void *handle, int cmd, int status, int busy)
             close(learner.ans);
         char err[512];
         int prep = evaluation_prepare(err, sizeof err);
-        prefault_touch();
-        struct handoff h;
-        if (io_read_exact(rq[0], &h, sizeof h) || h.len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(rq[0], zygote_request, h.len))
+        if (!learn)
+            prefault_touch(rq[0]);
+        uint32_t len;
+        if (io_read_exact(rq[0], &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
+            io_read_exact(rq[0], zygote_request, len))
             raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
         close(rq[0]);
-        if (h.learn) { void prefault_debug_before(void); prefault_debug_before(); }
-        evaluation_child(handle, zygote_request, h.len, an[1], prep ? err : NULL, (int)h.learn);
+        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL, learn);
     }
     close(rq[0]);
     close(an[1]);
@@ -170,7 +166,7 @@ static int park(void *handle, int cmd, int status, int busy)
         close(an[0]);
         return ZYGOTE_FORK_FAILED;
     }
-    parked = (struct parked){pid, rq[1], an[0]};
+    parked = (struct parked){pid, rq[1], an[0], learn};
     return 0;
 }
 
@@ -206,6 +202,14 @@ static void reap_ended(void)
             parked_close(&parked);
 }
 
+/* Reads the pages of the learning child that has answered, once they come. */
+static void learner_receive(void)
+{
+    prefault_learn_receive(learner.ans); /* a short report is only not learned */
+    parked_close(&learner);
+    reap_ended();
+}
+
 /* Until the next request arrives: reads the learning child's pages when they come first. */
 static void wait_request(int cmd)
 {
@@ -216,12 +220,8 @@ static void wait_request(int cmd)
                 continue;
             break;
         }
-        if (p[1].revents) {
-            int lrc = prefault_learn_receive(learner.ans); /* a short report is only not learned */
-            fprintf(stderr, "DEBUG learn rc %d pages %zu\n", lrc, prefault_pages());
-            parked_close(&learner);
-            reap_ended();
-        }
+        if (p[1].revents)
+            learner_receive();
         if (p[0].revents)
             break;
     }
@@ -249,29 +249,28 @@ static void zygote_main(void *handle, int cmd, int status)
     if (ahead) {
         prefault_heap_reserve();
         prefault_init();
-        fprintf(stderr, "DEBUG prefault_init mode %d pages %zu\n", prefault_mode, prefault_pages());
         park(handle, cmd, status, -1); /* failure: tried again at the first request */
     }
     for (;;) {
         reap_ended();
         wait_request(cmd);
-        struct handoff h = {0, 0};
-        if (io_read_exact(cmd, &h.len, sizeof h.len) || h.len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(cmd, zygote_request, h.len))
+        uint32_t len;
+        if (io_read_exact(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
+            io_read_exact(cmd, zygote_request, len))
             zygote_exit();
         int64_t cpu0 = children_cpu_us();
-        /* One learner at a time: the next one after its pages are read. */
-        h.learn = ahead && learner.pid == 0 && prefault_learning();
-        struct parked cur = {0, -1, -1};
+        struct parked cur = NO_CHILD;
         int32_t spid = 0;
         for (int attempt = 0; attempt < 2 && !cur.pid; attempt++) {
             spid = parked.pid ? 0 : park(handle, cmd, status, -1);
             if (spid != 0)
                 break;
             cur = parked;
-            parked = (struct parked){0, -1, -1};
-            if (io_write_all(cur.req, &h, sizeof h) ||
-                io_write_all(cur.req, zygote_request, h.len)) {
+            parked = NO_CHILD;
+            if (cur.learn && learner.ans >= 0)
+                learner_receive(); /* one learner's pages at a time: the last ones are due */
+            if (io_write_all(cur.req, &len, sizeof len) ||
+                io_write_all(cur.req, zygote_request, len)) {
                 /* It died parked (killed from outside): fork another, once. */
                 kill(cur.pid, SIGKILL);
                 while (waitpid(cur.pid, NULL, 0) < 0 && errno == EINTR)
@@ -297,7 +296,7 @@ static void zygote_main(void *handle, int cmd, int status)
             /* The answer is whole and the child only exits (or reports its pages) after it:
              * the report goes now, the child is reaped later (reap_ended). A zygote killed
              * before that takes the child along (its parent-death signal). */
-            if (h.learn)
+            if (cur.learn)
                 learner = cur;
             else
                 parked_close(&cur);
@@ -641,8 +640,6 @@ int geometry_process_main(int argc, char **argv)
     if (argc < 9)
         return 2;
     prefault_heap_start();
-    if (getenv("MESHTUNE_PREFAULT")) /* EXPERIMENT */
-        prefault_mode = atoi(getenv("MESHTUNE_PREFAULT"));
     int cmd = atoi(argv[2]), status = atoi(argv[3]);
     uint64_t memory_limit = 0;
     struct worker w;
