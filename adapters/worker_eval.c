@@ -173,10 +173,10 @@ int evaluation_prepare(char *err, size_t errlen)
 }
 
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
- * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, if `learn`, the
- * pages it touched). Never returns. */
+ * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, with EVAL_LEARN,
+ * the pages it touched). Never returns. */
 void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                      int learn)
+                      int flags)
 {
     char err[1024] = "";
     struct mesh m;
@@ -309,8 +309,14 @@ send:
         f.len = (uint32_t)strlen(s);
         f.maxrss_kb = self.ru_maxrss > kids.ru_maxrss ? self.ru_maxrss : kids.ru_maxrss;
         f.cpu_us = rusage_cpu_us(&self) + rusage_cpu_us(&kids);
-        if (io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0 && learn)
-            prefault_learn_report(fd); /* after the answer: no part of the request's time */
+        if (io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0) {
+            if (flags & EVAL_LEARN)
+                prefault_learn_report(fd); /* after the answer: no part of the request's time */
+            /* Answered: the zygote ends this process (or its parent-death signal does), so
+             * that it never ends on its own after the zygote that should reap it is gone. */
+            while (flags & EVAL_AWAIT_END)
+                pause();
+        }
     }
     /* _exit: no atexit handlers, no stdio flush, no Gmsh or OpenCASCADE teardown. */
     _exit(s ? 0 : 3);

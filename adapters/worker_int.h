@@ -165,10 +165,12 @@ int evaluation_prepare(char *err, size_t errlen);
  * children share what it allocates): builds the filter evaluation_prepare installs. */
 void evaluation_filter_prepare(void);
 /* In the evaluation child: meshes, scores, answers on fd (struct eval_frame); a non-NULL
- * prepare_err is answered as the failure instead. With `learn`, its pages follow the answer
- * (prefault_learn_report). Never returns. */
+ * prepare_err is answered as the failure instead. Flags: */
+#define EVAL_LEARN 1     /* its pages follow the answer (prefault_learn_report) */
+#define EVAL_AWAIT_END 2 /* once answered it waits for the zygote's SIGKILL instead of exiting */
+/* Never returns. */
 void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                      int learn) __attribute__((noreturn));
+                      int flags) __attribute__((noreturn));
 /* User + system time of a struct rusage, in microseconds. */
 int64_t rusage_cpu_us(const struct rusage *ru);
 json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned timeout_ms,

@@ -157,7 +157,9 @@ static int park(void *handle, int cmd, int status, int busy)
             io_read_exact(rq[0], zygote_request, len))
             raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
         close(rq[0]);
-        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL, learn);
+        /* (The exec adapter's child exits: the zygote waits for it, see zygote_main.) */
+        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL,
+                         (adapter_ops.program ? 0 : EVAL_AWAIT_END) | (learn ? EVAL_LEARN : 0));
     }
     close(rq[0]);
     close(an[1]);
@@ -192,38 +194,50 @@ static int read_frame(int fd, struct zygote_report *rep)
     return 1;
 }
 
-/* Reaps the children that have ended (answered evaluations reaped late, a spare killed from
- * outside) without waiting. */
+/* Children the zygote ended (answered ones) and has not reaped yet. */
+static int unreaped;
+
+/* Reaps the children that have ended (answered evaluations, a spare killed from outside)
+ * without waiting. */
 static void reap_ended(void)
 {
     pid_t done;
-    while ((done = waitpid(-1, NULL, WNOHANG)) > 0)
+    while ((done = waitpid(-1, NULL, WNOHANG)) > 0) {
         if (done == parked.pid)
             parked_close(&parked);
+        else if (done == learner.pid)
+            learner.pid = 0; /* died before its pages were read: its pipe says so */
+        else if (unreaped > 0)
+            unreaped--;
+    }
 }
 
-/* Reads the pages of the learning child that has answered, once they come. */
+/* Reads the pages of the learning child that has answered, then ends it. */
 static void learner_receive(void)
 {
     prefault_learn_receive(learner.ans); /* a short report is only not learned */
+    if (learner.pid) {
+        kill(learner.pid, SIGKILL);
+        unreaped++;
+    }
     parked_close(&learner);
-    reap_ended();
 }
 
-/* Until the next request arrives: reads the learning child's pages when they come first. */
+/* Until the next request arrives: reads the learning child's pages when they come first, and
+ * reaps the ended children as soon as their exit is through (polling for it: the zygote takes
+ * no signals). */
 static void wait_request(int cmd)
 {
-    while (learner.ans >= 0) {
+    for (;;) {
+        reap_ended();
         struct pollfd p[2] = {{.fd = cmd, .events = POLLIN}, {.fd = learner.ans, .events = POLLIN}};
-        if (poll(p, 2, -1) < 0) {
-            if (errno == EINTR)
-                continue;
-            break;
-        }
-        if (p[1].revents)
+        int n = poll(p, 2, unreaped ? 10 : -1);
+        if (n < 0 && errno != EINTR)
+            return;
+        if (n > 0 && p[1].revents)
             learner_receive();
-        if (p[0].revents)
-            break;
+        if (n > 0 && p[0].revents)
+            return;
     }
 }
 
@@ -252,7 +266,6 @@ static void zygote_main(void *handle, int cmd, int status)
         park(handle, cmd, status, -1); /* failure: tried again at the first request */
     }
     for (;;) {
-        reap_ended();
         wait_request(cmd);
         uint32_t len;
         if (io_read_exact(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
@@ -293,13 +306,17 @@ static void zygote_main(void *handle, int cmd, int status)
         struct zygote_report rep = {0, 0, 0, 0, 0};
         int whole = read_frame(cur.ans, &rep);
         if (whole && ahead) {
-            /* The answer is whole and the child only exits (or reports its pages) after it:
-             * the report goes now, the child is reaped later (reap_ended). A zygote killed
-             * before that takes the child along (its parent-death signal). */
-            if (cur.learn)
+            /* The answer is whole, and the child now only waits for its end (a learning one
+             * reports its pages first): the report goes now, the child is ended and reaped
+             * later (reap_ended), its exit beside the next evaluation. A zygote killed before
+             * that takes the child along (its parent-death signal). */
+            if (cur.learn) {
                 learner = cur;
-            else
+            } else {
+                kill(cur.pid, SIGKILL);
+                unreaped++;
                 parked_close(&cur);
+            }
             if (io_write_all(status, &rep, sizeof rep) ||
                 io_write_all(status, zygote_answer, rep.len))
                 zygote_exit();
