@@ -39,12 +39,16 @@
  * script says, it runs as nobody, writes only in its own folder and starts no program.
  *
  * Why the evaluations fork from the zygote: Gmsh's results for some algorithms (9, and any that
- * iterates over pointer-ordered containers) depend on the addresses malloc hands out. After the
- * load the zygote never allocates: it reads a request into a static buffer, forks, relays the
- * answer through static buffers. Every evaluation child of one geometry therefore starts from
- * the very same memory image, and the same request gives the same mesh for as long as the
- * geometry stays loaded. A child meshes, scores, writes its mesh in the geometry's folder,
- * answers through a pipe and exits; the worker moves the mesh where the request asked.
+ * iterates over pointer-ordered containers) depend on the addresses malloc hands out. Right
+ * after the load the zygote sets the allocator once (one untrimmed heap with room ahead,
+ * worker_prefault.c), and from then on never allocates: it reads a request into a static
+ * buffer, hands it to the parked child, relays the answer through static buffers. Every
+ * evaluation child of one geometry therefore starts from the very same memory image, whether
+ * it was forked at the load or after any request, and the same request gives the same mesh
+ * for as long as the geometry stays loaded. (Running several evaluations in one child would
+ * not: a process that meshed once may mesh the same request differently.) A child meshes,
+ * scores, writes its mesh in the geometry's folder, answers through a pipe and is ended by the
+ * zygote; the worker moves the mesh where the request asked.
  */
 
 struct zygote_load_report {

@@ -501,28 +501,30 @@ int main(int argc, char **argv)
     printf("%d evaluations per measurement after %d warm-up ones, in-process and through the "
            "worker in turn; in-process = the gmsh adapter's mesh + convert + score here, no "
            "pool; worker = 1 worker through the pool\n", N_EVALS, N_WARMUP);
-    printf("%-30s %8s %10s %10s %8s %10s %-26s %-7s %8s %8s %8s %8s\n", "geometry", "elements",
-           "in-proc ms", "worker ms", "ratio", "over ms", "target", "", "in cpu", "wk cpu",
-           "ratio", "over");
+    printf("%-30s %8s %10s %10s %8s %10s %-26s %-7s %8s %8s %8s %8s %8s %7s\n", "geometry",
+           "elements", "in-proc ms", "worker ms", "ratio", "over ms", "target", "", "in cpu",
+           "wk cpu", "ratio", "over", "eval cpu", "faults");
     for (int g = 0; g < 2; g++) {
         size_t ne_in = 0;
         json_int_t ne1 = 0;
-        double in = 1e9, p1 = 1e9, w, in_cpu = 1e9, p1_cpu = 1e9;
+        double in = 1e9, p1 = 1e9, w, in_cpu = 1e9, p1_cpu = 1e9, ev_cpu = 1e9, faults = 0;
         for (int r = 0; r < N_ROUNDS; r++) {
             in = min2(in, inproc_measure(g, &ne_in));
             in_cpu = min2(in_cpu, inproc_cpu_ms);
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1));
             p1_cpu = min2(p1_cpu, pool_cpu_ms);
-            printf("  round %d: eval cpu %.2f ms, %.0f faults (wall %.2f, total cpu %.2f)\n", r,
-                   pool_eval_cpu_ms, pool_faults, p1, pool_cpu_ms);
+            if (pool_eval_cpu_ms < ev_cpu) {
+                ev_cpu = pool_eval_cpu_ms;
+                faults = pool_faults;
+            }
         }
         /* The fillet's target is relative, the small plate's absolute (its meshing is so short
          * that any fixed cost dominates a ratio). */
         int met = g == 0 ? p1 <= 1.10 * in : p1 - in <= 2.0;
-        printf("%-30s %8zu %10.2f %10.2f %7.2fx %+10.2f %-26s %-7s %8.2f %8.2f %7.2fx %+8.2f\n",
-               geometries[g], ne_in, in, p1, p1 / in, p1 - in,
+        printf("%-30s %8zu %10.2f %10.2f %7.2fx %+10.2f %-26s %-7s %8.2f %8.2f %7.2fx %+8.2f "
+               "%8.2f %7.1f\n", geometries[g], ne_in, in, p1, p1 / in, p1 - in,
                g == 0 ? "<= 1.10x in-process" : "<= +2 ms over in-process", met ? "met" : "missed",
-               in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu);
+               in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu, ev_cpu, faults);
         if ((json_int_t)ne_in != ne1)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
@@ -540,10 +542,15 @@ int main(int argc, char **argv)
                          p1_cpu - in_cpu);
         }
     }
-    printf("ratio = worker / in-process, over ms = worker - in-process, per evaluation by the "
-           "wall clock (the verdict); the same in CPU ms (in cpu: this process; wk cpu: the "
-           "worker, its geometry process and evaluation children, from /proc), which other work "
-           "on the machine skews less; the describe round trip above is the pool's own part\n");
+    printf("worker ms = a request's latency through 1 worker, requests back to back; ratio = "
+           "worker / in-process, over ms = worker - in-process, by the wall clock (the verdict); "
+           "the same in CPU ms (in cpu: this process; wk cpu: all the CPU of the worker, its "
+           "geometry process and evaluation children per evaluation, from /proc, the parked "
+           "child's prefault included), which other work on the machine skews less; eval cpu and "
+           "faults: the evaluation's own CPU and page faults from its request to its answer (what "
+           "the request waits for); the describe round trip above is the pool's own part\n");
+    getloadavg(load, 3);
+    printf("load average now: %.2f\n", load[0]);
     printf("\nwhere the isolation's time goes: an evaluation in a child forked from this loaded "
            "process (no pool, pipes or JSON), ms per evaluation:\n");
     printf("%-30s %8s %10s %10s %12s %10s %10s %10s %10s %12s %10s\n", "geometry", "fork()",
@@ -586,27 +593,33 @@ int main(int argc, char **argv)
     /* The ceiling is measured again in the same rounds as the pool runs: on a shared machine
      * it moves within minutes. Each figure is the best of its rounds (the least contended):
      * the speed-up min(pool-1) / min(pool-2) against 2 min(spin 1) / min(spin 2). */
+    getloadavg(load, 3);
     printf("\n2 workers against 1, best of %d rounds, beside the machine's 2-process ceiling "
-           "measured in the same rounds:\n%-30s %10s %10s %9s %9s %12s\n", N_ROUNDS, "geometry",
-           "pool-1 ms", "pool-2 ms", "speed-up", "ceiling", "of ceiling");
+           "measured in the same rounds (load average %.2f):\n%-30s %10s %10s %9s %9s %12s "
+           "%10s %10s\n", N_ROUNDS, load[0], "geometry", "pool-1 ms", "pool-2 ms", "speed-up",
+           "ceiling", "of ceiling", "cpu/eval 1", "cpu/eval 2");
     for (int g = 0; g < 2; g++) {
         json_int_t ne;
-        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w;
+        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w, c1 = 1e9, c2 = 1e9;
         for (int r = 0; r < N_ROUNDS; r++) {
             s1 = min2(s1, spin_ms(1));
             s2 = min2(s2, spin_ms(2));
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
+            c1 = min2(c1, pool_cpu_ms);
             p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w, &ne));
+            c2 = min2(c2, pool_cpu_ms);
         }
         double c = 2.0 * s1 / s2, of = (p1 / p2) / c;
-        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx\n", geometries[g], p1, p2, p1 / p2, c,
-               of);
+        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx %10.2f %10.2f\n", geometries[g], p1,
+               p2, p1 / p2, c, of, c1, c2);
         if (g == 0)
             bench_result("2 workers / 1, fillet, against the 2-process ceiling", ">= 0.95x",
                          of >= 0.95 ? BENCH_MET : BENCH_MISSED, "%.2fx (%.2fx, ceiling %.2fx)",
                          of, p1 / p2, c);
     }
-    printf("2-worker speed-up is bounded by the machine's ceiling (%.2fx at the start)\n",
+    printf("pool-N ms = wall ms per evaluation with N workers busy (throughput); cpu/eval N = "
+           "all the CPU per evaluation with N workers (parked children's prefault included); "
+           "2-worker speed-up is bounded by the machine's ceiling (%.2fx at the start)\n",
            ceiling);
     printf("\nsandbox (user, Landlock, seccomp) against the same worker with --no-sandbox, "
            "1 worker, best of %d rounds:\n", N_ROUNDS);
