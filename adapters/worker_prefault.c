@@ -171,7 +171,8 @@ static int request_waiting(int fd)
     return poll(&p, 1, 0) > 0;
 }
 
-void prefault_touch(int request_fd)
+/* Not instrumented: a byte of any page is read, a sanitizer's poisoned ones too. */
+__attribute__((no_sanitize_address)) void prefault_touch(int request_fd)
 {
     /* Only advice: a kernel before 5.14 says EINVAL, and a page it cannot populate is left to
      * its fault. */
