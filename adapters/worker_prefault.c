@@ -231,9 +231,13 @@ void prefault_learn_report(int fd)
      * moment before its exit, once its answer is sent; Landlock keeps the other geometries'
      * processes from tracing it all the same. */
     prctl(PR_SET_DUMPABLE, 1, 0, 0, 0);
+    struct learned_head h = {LEARNED_MAGIC, npages};
     int pm = open("/proc/self/pagemap", O_RDONLY | O_CLOEXEC);
-    if (pm < 0)
+    if (pm < 0) {
+        h.npages = 0; /* a report all the same: the zygote never waits for one that is not coming */
+        io_write_all(fd, &h, sizeof h);
         return;
+    }
     uint64_t e[512];
     for (size_t k = 0; k < nmaps; k++) {
         const struct map *m = &maps[k];
@@ -253,7 +257,6 @@ void prefault_learn_report(int fd)
         }
     }
     close(pm);
-    struct learned_head h = {LEARNED_MAGIC, npages};
     if (io_write_all(fd, &h, sizeof h) == 0)
         io_write_all(fd, received, npages);
 }

@@ -216,10 +216,9 @@ static void reap_ended(void)
     }
 }
 
-/* Reads the pages of the learning child that has answered, then ends it. */
-static void learner_receive(void)
+/* Ends the learning child that has answered (whose pages have come, or are not waited for). */
+static void learner_end(void)
 {
-    prefault_learn_receive(learner.ans); /* a short report is only not learned */
     if (learner.pid) {
         kill(learner.pid, SIGKILL);
         unreaped++;
@@ -238,8 +237,10 @@ static void wait_request(int cmd)
         int n = poll(p, 2, unreaped ? 10 : -1);
         if (n < 0 && errno != EINTR)
             return;
-        if (n > 0 && p[1].revents)
-            learner_receive();
+        if (n > 0 && p[1].revents) {
+            prefault_learn_receive(learner.ans); /* a short report is only not learned */
+            learner_end();
+        }
         if (n > 0 && p[0].revents)
             return;
     }
@@ -285,7 +286,7 @@ static void zygote_main(void *handle, int cmd, int status)
             cur = parked;
             parked = NO_CHILD;
             if (cur.learn && learner.ans >= 0)
-                learner_receive(); /* one learner's pages at a time: the last ones are due */
+                learner_end(); /* one learner at a time, and never waited for */
             if (io_write_all(cur.req, &len, sizeof len) ||
                 io_write_all(cur.req, zygote_request, len)) {
                 /* It died parked (killed from outside): fork another, once. */
