@@ -313,6 +313,9 @@ static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, c
 {
     memset(b, 0, sizeof *b);
     b->left = n;
+    /* The pool arms each request's backstop timer from the loop's clock, which stood still
+     * while this process measured without the loop (the forked children, the ceiling). */
+    uv_update_time(loop);
     for (int i = 0; i < n; i++) {
         json_t *req = geo ? json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
                                       "path", geo, "metric", "size", TARGET_SIZE, "params")
@@ -381,6 +384,7 @@ static double cold_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     int n = N_EVALS / 2;
     b.left = n;
     double t0 = now_ms();
+    uv_update_time(loop); /* as in run_batch */
     for (int i = 0; i < n; i++) {
         json_t *req = json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
                                 "path", geo[i % 2], "metric", "size", TARGET_SIZE, "params");
