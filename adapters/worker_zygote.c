@@ -93,9 +93,13 @@ static int64_t children_cpu_us(void)
  * dropped or loaded again is a new zygote and a new spare), and what it touches changes no
  * byte the mesher reads, so the same request still gives the same mesh.
  *
- * Its lifetime: the spare has the parent-death signal (SIGKILL) like every child, so a zygote
- * or worker killed takes it along; a zygote told to stop (the end of its request pipe) kills
- * and reaps its children before it exits, which leaves no process behind.
+ * Its lifetime and limits: the spare is confined as any evaluation child (the zygote's sandbox,
+ * its own no-new-processes filter before it touches anything); the request's memory limit is
+ * set when the request comes, counted from the zygote's size as before (the prefault adds
+ * resident pages, no address space). It has the parent-death signal (SIGKILL) like every
+ * child, so a zygote or worker killed takes it along; a zygote told to stop (the end of its
+ * request pipe) kills and reaps its children before it exits, and an answered child waits for
+ * the zygote's SIGKILL instead of exiting on its own: no process is left behind or reparented.
  *
  * Not for an adapter that starts a program (exec): the zygote, as subreaper, waits for that
  * mesher after each evaluation to count its CPU time, which a parked child would block. */
