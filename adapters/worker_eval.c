@@ -281,14 +281,18 @@ void evaluation_child(void *handle, const char *blob, size_t len, int fd, const 
                                    ? CAUSE_ENVIRONMENT : CAUSE_PARAMETERS, reason);
         goto send;
     }
-    struct rusage ru1;
+    /* With the exec adapter's mesher, which this process waited for (a new child has no
+     * children's time before its request). */
+    struct rusage ru1, kids;
     getrusage(RUSAGE_SELF, &ru1);
+    getrusage(RUSAGE_CHILDREN, &kids);
     a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s, s:f, s:I}", "status", "ok", "stats",
                   metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
                   "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1, "mesh_sha256",
-                  identity, "cpu_ms", (double)(rusage_cpu_us(&ru1) - rusage_cpu_us(&ru0)) / 1e3,
+                  identity, "cpu_ms",
+                  (double)(rusage_cpu_us(&ru1) - rusage_cpu_us(&ru0) + rusage_cpu_us(&kids)) / 1e3,
                   "page_faults", (json_int_t)(ru1.ru_minflt - ru0.ru_minflt + ru1.ru_majflt -
-                                              ru0.ru_majflt));
+                                              ru0.ru_majflt + kids.ru_minflt + kids.ru_majflt));
 send:
     if (sandbox_refused()) {
         /* Whatever the mesher made of the failed call, the geometry asked for it. */
