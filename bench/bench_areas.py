@@ -2,16 +2,22 @@
 """bench/bench_areas.py: area jobs on the bundled fan blade skin (data/fanblade.geo, 26 areas).
 
 (a) Per-area parameters against one global set. The area job tunes every area on its own with
-BUDGET meshes per area, each area choosing the node counts of the curves it owns
-(proto/PROTOCOL.md, "Area jobs": waves of non-adjacent areas); the global job tunes one
-parameter set for the whole model as an ordinary job with the same total budget (26 x BUDGET
-meshes of the whole model). The global set is then meshed on every area the way an area job
-with that set everywhere meshes it: every curve divided by the set's own size under the same
-rule (the worker's own "area" request, "free" = every curve), which is the conforming model
-that set makes, and scored under the same metric. A tie counts as not better. For reference
-the same comparison is printed for the area job with the plan's fixed counts
-("divisions": "plan", the global set then on the same fixed counts). The target is better on
-at least 80 % of the areas and in total.
+BUDGET meshes per area under the default divisions ("classes", proto/PROTOCOL.md "Area jobs":
+opposite sides of four-sided areas take one count, chosen by the class's first area); the
+global job tunes one parameter set for the whole model as an ordinary job with the same total
+budget in meshes (26 x BUDGET meshes of the whole model, each of which meshes every area). The
+global set is then meshed on every area the way an area job with that set everywhere meshes
+it, by the worker's own "area" request: under the classes rule (every class divided by the
+set's own size: the conforming model that set makes under the area job's rule), on the very
+counts the area job's assembled mesh has (the stricter comparison), and under the per-curve
+rule of "divisions": "areas" (every curve by its own length); all scored under the same
+metric. A tie counts as not better. Also printed: a two-stage run in the same total budget (a
+global job of half of it, then the area job warm-started from its best with the other half),
+once with the default divisions and once with every class fixed at the count the global
+stage's size gives it, a global set of the area job's own meshing work (BUDGET meshes of the
+whole model), each other divisions mode against the global set under its rule or on its counts,
+and the share of four-curve areas whose opposite curves match. The target is better on at
+least 80 % of the areas and in total.
 
 (b) The area job's wall time with 1 and with 2 local workers, and with 2 workers as Slurm job
 steps (srun) on the single-node cluster scripts/slurm-local starts (root only; the row says
@@ -19,7 +25,7 @@ why when it cannot run).
 
 Not run by `make bench` (it takes minutes): `python3 bench/bench_areas.py` (BUILD=build by
 default; BENCH_AREAS_BUDGET sets the meshes per area, default 20; BENCH_AREAS_WALL_ONLY=1
-runs (b) alone).
+runs (b) alone, BENCH_AREAS_COMPARE_ONLY=1 (a) alone).
 """
 import json
 import os
@@ -30,12 +36,15 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tests", "integration"))
+import area_test as at  # noqa: E402
 import daemon_test as dt  # noqa: E402
+from collections import Counter  # noqa: E402
 
 BLADE = os.path.join(ROOT, "data", "fanblade.geo")
 WORKER = os.path.join(ROOT, dt.BUILD, "meshtune-worker-gmsh")
 BUDGET = int(os.environ.get("BENCH_AREAS_BUDGET", "20"))
 WALL_ONLY = os.environ.get("BENCH_AREAS_WALL_ONLY") == "1"  # (b) alone: a minute
+COMPARE_ONLY = os.environ.get("BENCH_AREAS_COMPARE_ONLY") == "1"  # (a) alone
 METRIC = {"size": 0.3, "max_edge": 0.3}
 # MeshAdapt (1) takes tens of seconds on the thin areas with fixed boundaries, and the
 # full-quad recombinations (2, 3) abort in Gmsh 4.8.4 on most of them: both jobs keep to the
@@ -65,14 +74,22 @@ def run(d, s, timeout=3600):
     return job, time.time() - t0, c
 
 
-def area_scores_of(params, plan, free):
+def area_scores_of(params, plan, rule, classes=(), counts=None):
     """Each area of `plan` (spec.areas.list) meshed with `params` by the worker: its score.
-    `free`: every curve divided by the set's own size (else the plan's fixed counts)."""
+    `rule`: "classes" (every curve divided by the set's own size, one count per class of
+    `classes`, spec.areas.classes: the conforming model the set makes under the classes rule),
+    "curves" (every curve by its own length, the rule of "divisions": "areas"), or "fixed"
+    (the counts as listed, or as `counts`, {curve tag: nodes}, gives them)."""
     reqs = []
     for i, a in enumerate(plan):
-        area = {"surface": a["surface"], "curves": a["curves"]}
-        if free:
-            area.update(free=[t for t, _ in a["curves"]], size=METRIC["size"], even=True)
+        tags = [t for t, _ in a["curves"]]
+        area = {"surface": a["surface"],
+                "curves": [[t, counts[t]] for t in tags] if counts else a["curves"]}
+        if rule != "fixed":
+            area.update(free=tags, size=METRIC["size"], even=True)
+        if rule == "classes":
+            area["classes"] = [{"curves": c["curves"], "step": c["step"]} for c in classes
+                               if set(c["curves"]) & set(tags)]
         reqs.append(json.dumps({"op": "mesh", "id": i, "geometry": {"path": BLADE},
                                 "params": params, "metric": METRIC, "area": area}))
     r = subprocess.run([WORKER], input="\n".join(reqs) + "\n", capture_output=True, text=True,
@@ -82,6 +99,30 @@ def area_scores_of(params, plan, free):
         a = json.loads(line)
         out[a["id"]] = a["score"]["total"] if a.get("status") == "ok" else float("inf")
     return [out.get(i, float("inf")) for i in range(len(plan))]
+
+
+def set_size(params):
+    """The size a parameter set meshes at under the areas' rule (adapters/PROTOCOL.md, "mesh"'s
+    area): max(MeshSizeMax, MeshSizeMin) times MeshSizeFactor, S for an unset maximum."""
+    hi = params.get("Mesh.MeshSizeMax", 1e22)
+    h = max(hi if 0 < hi < 1e21 else METRIC["size"], params.get("Mesh.MeshSizeMin", 0))
+    return h * (params.get("Mesh.MeshSizeFactor") or 1)
+
+
+def assembled_counts(msh):
+    """{curve tag: nodes} of an assembled model (its line elements on each curve, + 1)."""
+    _, elems, _, _ = at.parse_msh41(msh)
+    lines = Counter(etag for _, edim, etag, _ in elems if edim == 1)
+    return {t: n + 1 for t, n in lines.items()}
+
+
+def matched_share(msh, topology):
+    """The share of the model's four-curve areas whose opposite curves carry equal counts in
+    the assembled mesh `msh`."""
+    n = assembled_counts(msh)
+    four = [b for _, b in topology["surfaces"] if len(b) == 4]
+    ok = sum(1 for b in four if n[abs(b[0])] == n[abs(b[2])] and n[abs(b[1])] == n[abs(b[3])])
+    return ok / len(four)
 
 
 def slurm_start():
@@ -137,9 +178,9 @@ def report(label, share, same, tot_area, tot_glob):
 def main():
     tmp = tempfile.mkdtemp(prefix="bench-areas-")
     walls = {}
-    slurm, why = slurm_start()
-    runs = [(1, None), (2, None)] + ([(2, ["srun", "--ntasks=1", "--cpus-per-task=1",
-                                           "--quiet"])] if slurm else [])
+    slurm, why = slurm_start() if not COMPARE_ONLY else (None, "")
+    runs = [(2, None)] if COMPARE_ONLY else [(1, None), (2, None)] + (
+        [(2, ["srun", "--ntasks=1", "--cpus-per-task=1", "--quiet"])] if slurm else [])
     try:
         for workers, launcher in runs:
             if launcher:
@@ -151,23 +192,42 @@ def main():
                 job, wall, c = run(d, spec(areas="each"))
                 walls[(workers, bool(launcher))] = wall
                 if workers == 2 and not launcher and not WALL_ONLY:
-                    res = c.result("job.result", {"job": job})
-                    plan = c.result("job.get", {"job": job})["spec"]["areas"]["list"]
-                    n = len(plan)
-                    pjob, _, _ = run(d, spec(areas={"select": "each", "divisions": "plan"}))
-                    pres = c.result("job.result", {"job": pjob})
+                    g = c.result("job.get", {"job": job})["spec"]["areas"]
+                    plan, n = g["list"], len(g["list"])
+                    topology = c.result("geometry.check", {"geometry": spec()["geometry"]})[
+                        "geometry"]["topology"]
+                    jobs = {g["divisions"]: job}
+                    for div in ("classes", "matched", "areas", "plan"):
+                        if div not in jobs:
+                            jobs[div] = run(d, spec(areas={"select": "each",
+                                                           "divisions": div}))[0]
+                    areas_of = {}
+                    for div, jid in jobs.items():
+                        r = c.result("job.result", {"job": jid, "mesh": "msh"})
+                        areas_of[div] = (r, c.result("job.get", {"job": jid})["spec"]["areas"])
                     gjob, gwall, _ = run(d, spec(ga={"preset": "guided",
                                                      "overrides": {"max_iterations": n * BUDGET}}))
                     gres = c.result("job.result", {"job": gjob})
+                    # a global set of the area job's meshing work: BUDGET meshes of the whole
+                    # model (each mesh of the whole model meshes every area once)
+                    ejob, _, _ = run(d, spec(ga={"preset": "guided",
+                                                 "overrides": {"max_iterations": BUDGET}}))
+                    eres = c.result("job.result", {"job": ejob})
                     # two stages in the same total budget: a global job of half of it, then
                     # each area from its best with the other half (a different seed, so the
-                    # global stage is not the full global job's first half)
+                    # global stage is not the full global job's first half); once with the
+                    # default divisions, once with every class fixed at the count the global
+                    # stage's own size gives it ("matched" at that size)
                     hjob, _, _ = run(d, spec(seed=4, ga={"preset": "guided", "overrides": {
                         "max_iterations": n * BUDGET // 2}}))
-                    wjob, _, _ = run(d, spec(areas="each", warm_start=[hjob], ga={
-                        "preset": "guided", "overrides": {"max_iterations": BUDGET // 2}}))
-                    wres = c.result("job.result", {"job": wjob})
                     hres = c.result("job.result", {"job": hjob})
+                    half = {"preset": "guided", "overrides": {"max_iterations": BUDGET // 2}}
+                    wjob, _, _ = run(d, spec(areas="each", warm_start=[hjob], ga=half))
+                    wres = c.result("job.result", {"job": wjob, "mesh": "msh"})
+                    mjob, _, _ = run(d, spec(areas={"select": "each", "divisions": "matched",
+                                                    "size": set_size(hres["best"]["params"])},
+                                             warm_start=[hjob], ga=half))
+                    mres = c.result("job.result", {"job": mjob, "mesh": "msh"})
             finally:
                 d.cleanup()
     finally:
@@ -177,24 +237,62 @@ def main():
     if WALL_ONLY:
         return walls_report(walls, slurm, why)
     gp = gres["best"]["params"]
-    glob_free = area_scores_of(gp, plan, True)
-    share, same, tot_area, tot_glob = compare(
-        "areas choose their curves; global set: every curve by its own size",
-        res["areas"]["areas"], glob_free)
-    wshare, wsame, wtot_area, wtot_glob = compare(
-        "global job of half the budget, then each area from its best with the other half; "
-        "global set of the whole budget as above", wres["areas"]["areas"], glob_free)
-    pshare, psame, ptot_area, ptot_glob = compare(
-        "plan's fixed counts for both", pres["areas"]["areas"], area_scores_of(gp, plan, False))
+    default = g["divisions"]
+    classes = areas_of["classes"][1]["classes"]
+    glob_classes = area_scores_of(gp, plan, "classes", classes)
+    rows = []
+    for label, (r, a) in [("area job (%s)" % default, areas_of[default]),
+                          ("two stages (%s)" % default, (wres, None)),
+                          ("two stages (matched at the global stage's size)", (mres, None))]:
+        share, same, tot, tglob = compare(
+            "%s; global set: the conforming model it makes under the classes rule" % label,
+            r["areas"]["areas"], glob_classes)
+        rows.append((label + ", global under its own rule", share, same, tot, tglob))
+        own = area_scores_of(gp, plan, "fixed", counts=assembled_counts(r["mesh"]["content"]))
+        share, same, tot, tglob = compare(
+            "%s; global set on the same counts" % label, r["areas"]["areas"], own)
+        rows.append((label + ", global on the same counts", share, same, tot, tglob))
+    # the same global set under the per-curve rule ("divisions": "areas": every curve by its
+    # own length, not matched): another conforming model it makes, the better one on the blade
+    glob_curves = area_scores_of(gp, plan, "curves")
+    for label, r in [("area job (%s)" % default, areas_of[default][0]),
+                     ("two stages (%s)" % default, wres)]:
+        share, same, tot, tglob = compare(
+            "%s; global set under the per-curve rule" % label, r["areas"]["areas"], glob_curves)
+        rows.append((label + " against the global set under the per-curve rule", share, same,
+                     tot, tglob))
+    share, same, tot, tglob = compare(
+        "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
+        "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
+        area_scores_of(eres["best"]["params"], plan, "classes", classes))
+    rows.append(("area job (%s) against a global set of its meshing work" % default, share,
+                 same, tot, tglob))
+    for div, rule in (("classes", "classes"), ("matched", None), ("areas", "curves"),
+                      ("plan", None)):
+        if div == default:
+            continue
+        r, a = areas_of[div]
+        glob = (glob_curves if rule == "curves" else
+                area_scores_of(gp, plan, rule, classes) if rule else
+                area_scores_of(gp, a["list"], "fixed"))
+        share, same, tot, tglob = compare("divisions %s; global set %s" % (
+            div, "under the same rule" if rule else "on the same counts"),
+            r["areas"]["areas"], glob)
+        rows.append(("divisions %s" % div, share, same, tot, tglob))
     print("global job: %d meshes of the whole model in %.1f s; best whole-model score %.4f"
           % (gres["meshes"], gwall, gres["best"]["score"]))
     print("global stage of the two-stage run: %d meshes, best whole-model score %.4f"
           % (hres["meshes"], hres["best"]["score"]))
-    report("two stages", wshare, wsame, wtot_area, wtot_glob)
-    report("area job alone", share, same, tot_area, tot_glob)
-    print("RESULT\tareas: plan's fixed counts: better share, ties, totals\t%.2f, %.2f, %.4f vs "
-          "%.4f\t-\tinfo" % (pshare, psame, ptot_area, ptot_glob))
-    return walls_report(walls, slurm, why)
+    for div, (r, a) in sorted(areas_of.items()):
+        print("RESULT\tareas: divisions %s, four-curve areas whose opposite curves match\t%.2f"
+              "\t-\tinfo" % (div, matched_share(r["mesh"]["content"], topology)))
+    print("global set: %s" % json.dumps(gp, sort_keys=True))
+    for row in rows[:4] + rows[6:8]:
+        report(*row)
+    for label, share, same, tot, tglob in rows[4:6] + rows[8:]:
+        print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
+              "info" % (label, share, same, tot, tglob))
+    return 0 if COMPARE_ONLY else walls_report(walls, slurm, why)
 
 
 if __name__ == "__main__":
