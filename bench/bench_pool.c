@@ -355,6 +355,34 @@ static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     return ms;
 }
 
+/* A request's latency through 1 worker when requests come one at a time with a pause between
+ * them (PACE_MS), so that the parked child has finished its prefault when its request comes:
+ * the request's own path, without the previous evaluation and the prefault sharing the CPUs.
+ * Sets *eval_cpu to the evaluations' own mean CPU. Median ms. */
+#define PACE_MS 40
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
+                            double *eval_cpu)
+{
+    double ms[N_EVALS / 2], cpu = 0;
+    struct batch b;
+    for (int i = 0; i < N_EVALS / 2; i++) {
+        usleep(PACE_MS * 1000);
+        double t0 = now_ms();
+        run_batch(loop, pool, "one", geo, 1, &b);
+        ms[i] = now_ms() - t0;
+        cpu += b.eval_cpu_ms;
+    }
+    qsort(ms, N_EVALS / 2, sizeof ms[0], cmp_double);
+    *eval_cpu = cpu / (N_EVALS / 2);
+    return ms[N_EVALS / 4];
+}
+
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
                              unsigned instances, char **args, size_t nargs)
 {
@@ -529,6 +557,11 @@ int main(int argc, char **argv)
                "%8.2f %7.1f\n", geometries[g], ne_in, in, p1, p1 / in, p1 - in,
                g == 0 ? "<= 1.10x in-process" : "<= +2 ms over in-process", met ? "met" : "missed",
                in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu, ev_cpu, faults);
+        double paced_cpu, paced = paced_measure(&loop, &pool, geo[g], &paced_cpu);
+        printf("%-30s %8s %10s %10.2f %7.2fx %+10.2f %-26s %-7s %8s %8s %8s %8s %8.2f\n",
+               "  the same, paced", "", "", paced, paced / in, paced - in, "(one at a time)",
+               g == 0 ? (paced <= 1.10 * in ? "met" : "missed")
+                      : (paced - in <= 2.0 ? "met" : "missed"), "", "", "", "", paced_cpu);
         if ((json_int_t)ne_in != ne1)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
@@ -552,7 +585,9 @@ int main(int argc, char **argv)
            "geometry process and evaluation children per evaluation, from /proc, the parked "
            "child's prefault included), which other work on the machine skews less; eval cpu and "
            "faults: the evaluation's own CPU and page faults from its request to its answer (what "
-           "the request waits for); the describe round trip above is the pool's own part\n");
+           "the request waits for); paced: the median latency of requests sent one at a time "
+           "%d ms apart (the parked child ready, not sharing the CPUs with the previous "
+           "evaluation); the describe round trip above is the pool's own part\n", PACE_MS);
     getloadavg(load, 3);
     printf("load average now: %.2f\n", load[0]);
     printf("\nwhere the isolation's time goes: an evaluation in a child forked from this loaded "
