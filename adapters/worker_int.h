@@ -139,6 +139,24 @@ int geometry_process_main(int argc, char **argv);
 /* The zygote's statm, opened before its sandbox; read by the evaluation children too. */
 extern int zygote_statm;
 
+/* ---- worker_prefault.c: the pages a parked evaluation child makes present ---- */
+/* In the geometry's process: where its heap starts (first thing in main), then after its load
+ * and before its first fork the allocator's settings and heap reserve, and the table of its
+ * mappings. */
+void prefault_heap_start(void);
+void prefault_heap_reserve(void);
+void prefault_init(void);
+/* In the zygote, at each fork of a parked child: whether that child learns (it then touches
+ * nothing ahead, and reports its pages after its answer). */
+int prefault_learning(void);
+/* In the parked child that does not learn: makes the learned pages present, until its request
+ * shows up on request_fd. */
+void prefault_touch(int request_fd);
+/* In a learning child after its answer: its pages' classes on fd. */
+void prefault_learn_report(int fd);
+/* In the zygote: one learning child's report read from fd and merged. 0 or -1. */
+int prefault_learn_receive(int fd);
+
 /* ---- worker_eval.c: one evaluation ---- */
 /* In the evaluation child, before it has its request: process group, no new processes.
  * Returns 0, or -1 with a message (which evaluation_child then answers). */
@@ -147,9 +165,12 @@ int evaluation_prepare(char *err, size_t errlen);
  * children share what it allocates): builds the filter evaluation_prepare installs. */
 void evaluation_filter_prepare(void);
 /* In the evaluation child: meshes, scores, answers on fd (struct eval_frame); a non-NULL
- * prepare_err is answered as the failure instead. Never returns. */
-void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err)
-    __attribute__((noreturn));
+ * prepare_err is answered as the failure instead. Flags: */
+#define EVAL_LEARN 1     /* its pages follow the answer (prefault_learn_report) */
+#define EVAL_AWAIT_END 2 /* once answered it waits for the zygote's SIGKILL instead of exiting */
+/* Never returns. */
+void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
+                      int flags) __attribute__((noreturn));
 /* User + system time of a struct rusage, in microseconds. */
 int64_t rusage_cpu_us(const struct rusage *ru);
 json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned timeout_ms,

@@ -282,6 +282,8 @@ struct batch {
     int left;
     int failed;
     double worker_ms;  /* sum of the workers' own mesh_ms + score_ms */
+    double eval_cpu_ms; /* sum of the evaluations' own cpu_ms (from their request on) */
+    double faults;     /* sum of their page_faults */
     json_int_t nelems;
 };
 
@@ -298,6 +300,8 @@ static void on_done(const struct pool_result *r, void *data)
         return; /* a describe answer */
     b->worker_ms += json_number_value(json_object_get(r->response, "mesh_ms")) +
                     json_number_value(json_object_get(r->response, "score_ms"));
+    b->eval_cpu_ms += json_number_value(json_object_get(r->response, "cpu_ms"));
+    b->faults += (double)json_integer_value(json_object_get(r->response, "page_faults"));
     b->nelems =
         json_integer_value(json_object_get(json_object_get(r->response, "stats"), "elements"));
 }
@@ -309,6 +313,9 @@ static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, c
 {
     memset(b, 0, sizeof *b);
     b->left = n;
+    /* The pool arms each request's backstop timer from the loop's clock, which stood still
+     * while this process measured without the loop (the forked children, the ceiling). */
+    uv_update_time(loop);
     for (int i = 0; i < n; i++) {
         json_t *req = geo ? json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
                                       "path", geo, "metric", "size", TARGET_SIZE, "params")
@@ -329,6 +336,7 @@ static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, c
 /* Wall milliseconds per evaluation through `adapter` (all its workers busy), and the workers'
  * own mean meshing + scoring time. */
 static double pool_cpu_ms; /* CPU ms per evaluation of the last pool_measure, its processes' */
+static double pool_eval_cpu_ms, pool_faults; /* the evaluations' own, from their request on */
 
 static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapter,
                            unsigned workers, const char *geo, double *worker_ms,
@@ -341,8 +349,38 @@ static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     double ms = (now_ms() - t0) / n;
     pool_cpu_ms = (tree_cpu_ms(getpid(), 0) - c0) / n;
     *worker_ms = b.worker_ms / n;
+    pool_eval_cpu_ms = b.eval_cpu_ms / n;
+    pool_faults = b.faults / n;
     *nelems = b.nelems;
     return ms;
+}
+
+/* A request's latency through 1 worker when requests come one at a time with a pause between
+ * them (PACE_MS), so that the parked child has finished its prefault when its request comes:
+ * the request's own path, without the previous evaluation and the prefault sharing the CPUs.
+ * Sets *eval_cpu to the evaluations' own mean CPU. Median ms. */
+#define PACE_MS 40
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
+                            double *eval_cpu)
+{
+    double ms[N_EVALS / 2], cpu = 0;
+    struct batch b;
+    for (int i = 0; i < N_EVALS / 2; i++) {
+        usleep(PACE_MS * 1000);
+        double t0 = now_ms();
+        run_batch(loop, pool, "one", geo, 1, &b);
+        ms[i] = now_ms() - t0;
+        cpu += b.eval_cpu_ms;
+    }
+    qsort(ms, N_EVALS / 2, sizeof ms[0], cmp_double);
+    *eval_cpu = cpu / (N_EVALS / 2);
+    return ms[N_EVALS / 4];
 }
 
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
@@ -374,6 +412,7 @@ static double cold_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     int n = N_EVALS / 2;
     b.left = n;
     double t0 = now_ms();
+    uv_update_time(loop); /* as in run_batch */
     for (int i = 0; i < n; i++) {
         json_t *req = json_pack("{s:s, s:{s:s}, s:{s:f}, s:{}}", "op", "mesh", "geometry",
                                 "path", geo[i % 2], "metric", "size", TARGET_SIZE, "params");
@@ -494,26 +533,35 @@ int main(int argc, char **argv)
     printf("%d evaluations per measurement after %d warm-up ones, in-process and through the "
            "worker in turn; in-process = the gmsh adapter's mesh + convert + score here, no "
            "pool; worker = 1 worker through the pool\n", N_EVALS, N_WARMUP);
-    printf("%-30s %8s %10s %10s %8s %10s %-26s %-7s %8s %8s %8s %8s\n", "geometry", "elements",
-           "in-proc ms", "worker ms", "ratio", "over ms", "target", "", "in cpu", "wk cpu",
-           "ratio", "over");
+    printf("%-30s %8s %10s %10s %8s %10s %-26s %-7s %8s %8s %8s %8s %8s %7s\n", "geometry",
+           "elements", "in-proc ms", "worker ms", "ratio", "over ms", "target", "", "in cpu",
+           "wk cpu", "ratio", "over", "eval cpu", "faults");
     for (int g = 0; g < 2; g++) {
         size_t ne_in = 0;
         json_int_t ne1 = 0;
-        double in = 1e9, p1 = 1e9, w, in_cpu = 1e9, p1_cpu = 1e9;
+        double in = 1e9, p1 = 1e9, w, in_cpu = 1e9, p1_cpu = 1e9, ev_cpu = 1e9, faults = 0;
         for (int r = 0; r < N_ROUNDS; r++) {
             in = min2(in, inproc_measure(g, &ne_in));
             in_cpu = min2(in_cpu, inproc_cpu_ms);
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1));
             p1_cpu = min2(p1_cpu, pool_cpu_ms);
+            if (pool_eval_cpu_ms < ev_cpu) {
+                ev_cpu = pool_eval_cpu_ms;
+                faults = pool_faults;
+            }
         }
         /* The fillet's target is relative, the small plate's absolute (its meshing is so short
          * that any fixed cost dominates a ratio). */
         int met = g == 0 ? p1 <= 1.10 * in : p1 - in <= 2.0;
-        printf("%-30s %8zu %10.2f %10.2f %7.2fx %+10.2f %-26s %-7s %8.2f %8.2f %7.2fx %+8.2f\n",
-               geometries[g], ne_in, in, p1, p1 / in, p1 - in,
+        printf("%-30s %8zu %10.2f %10.2f %7.2fx %+10.2f %-26s %-7s %8.2f %8.2f %7.2fx %+8.2f "
+               "%8.2f %7.1f\n", geometries[g], ne_in, in, p1, p1 / in, p1 - in,
                g == 0 ? "<= 1.10x in-process" : "<= +2 ms over in-process", met ? "met" : "missed",
-               in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu);
+               in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu, ev_cpu, faults);
+        double paced_cpu, paced = paced_measure(&loop, &pool, geo[g], &paced_cpu);
+        printf("%-30s %8s %10s %10.2f %7.2fx %+10.2f %-26s %-7s %8s %8s %8s %8s %8.2f\n",
+               "  the same, paced", "", "", paced, paced / in, paced - in, "(one at a time)",
+               g == 0 ? (paced <= 1.10 * in ? "met" : "missed")
+                      : (paced - in <= 2.0 ? "met" : "missed"), "", "", "", "", paced_cpu);
         if ((json_int_t)ne_in != ne1)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
@@ -531,10 +579,17 @@ int main(int argc, char **argv)
                          p1_cpu - in_cpu);
         }
     }
-    printf("ratio = worker / in-process, over ms = worker - in-process, per evaluation by the "
-           "wall clock (the verdict); the same in CPU ms (in cpu: this process; wk cpu: the "
-           "worker, its geometry process and evaluation children, from /proc), which other work "
-           "on the machine skews less; the describe round trip above is the pool's own part\n");
+    printf("worker ms = a request's latency through 1 worker, requests back to back; ratio = "
+           "worker / in-process, over ms = worker - in-process, by the wall clock (the verdict); "
+           "the same in CPU ms (in cpu: this process; wk cpu: all the CPU of the worker, its "
+           "geometry process and evaluation children per evaluation, from /proc, the parked "
+           "child's prefault included), which other work on the machine skews less; eval cpu and "
+           "faults: the evaluation's own CPU and page faults from its request to its answer (what "
+           "the request waits for); paced: the median latency of requests sent one at a time "
+           "%d ms apart (the parked child ready, not sharing the CPUs with the previous "
+           "evaluation); the describe round trip above is the pool's own part\n", PACE_MS);
+    getloadavg(load, 3);
+    printf("load average now: %.2f\n", load[0]);
     printf("\nwhere the isolation's time goes: an evaluation in a child forked from this loaded "
            "process (no pool, pipes or JSON), ms per evaluation:\n");
     printf("%-30s %8s %10s %10s %12s %10s %10s %10s %10s %12s %10s\n", "geometry", "fork()",
@@ -577,27 +632,33 @@ int main(int argc, char **argv)
     /* The ceiling is measured again in the same rounds as the pool runs: on a shared machine
      * it moves within minutes. Each figure is the best of its rounds (the least contended):
      * the speed-up min(pool-1) / min(pool-2) against 2 min(spin 1) / min(spin 2). */
+    getloadavg(load, 3);
     printf("\n2 workers against 1, best of %d rounds, beside the machine's 2-process ceiling "
-           "measured in the same rounds:\n%-30s %10s %10s %9s %9s %12s\n", N_ROUNDS, "geometry",
-           "pool-1 ms", "pool-2 ms", "speed-up", "ceiling", "of ceiling");
+           "measured in the same rounds (load average %.2f):\n%-30s %10s %10s %9s %9s %12s "
+           "%10s %10s\n", N_ROUNDS, load[0], "geometry", "pool-1 ms", "pool-2 ms", "speed-up",
+           "ceiling", "of ceiling", "cpu/eval 1", "cpu/eval 2");
     for (int g = 0; g < 2; g++) {
         json_int_t ne;
-        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w;
+        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w, c1 = 1e9, c2 = 1e9;
         for (int r = 0; r < N_ROUNDS; r++) {
             s1 = min2(s1, spin_ms(1));
             s2 = min2(s2, spin_ms(2));
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
+            c1 = min2(c1, pool_cpu_ms);
             p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w, &ne));
+            c2 = min2(c2, pool_cpu_ms);
         }
         double c = 2.0 * s1 / s2, of = (p1 / p2) / c;
-        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx\n", geometries[g], p1, p2, p1 / p2, c,
-               of);
+        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx %10.2f %10.2f\n", geometries[g], p1,
+               p2, p1 / p2, c, of, c1, c2);
         if (g == 0)
             bench_result("2 workers / 1, fillet, against the 2-process ceiling", ">= 0.95x",
                          of >= 0.95 ? BENCH_MET : BENCH_MISSED, "%.2fx (%.2fx, ceiling %.2fx)",
                          of, p1 / p2, c);
     }
-    printf("2-worker speed-up is bounded by the machine's ceiling (%.2fx at the start)\n",
+    printf("pool-N ms = wall ms per evaluation with N workers busy (throughput); cpu/eval N = "
+           "all the CPU per evaluation with N workers (parked children's prefault included); "
+           "2-worker speed-up is bounded by the machine's ceiling (%.2fx at the start)\n",
            ceiling);
     printf("\nsandbox (user, Landlock, seccomp) against the same worker with --no-sandbox, "
            "1 worker, best of %d rounds:\n", N_ROUNDS);
