@@ -6,10 +6,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
-#include <sys/mman.h>
-#ifndef MADV_POPULATE_WRITE
-#define MADV_POPULATE_WRITE 23 /* Linux 5.14 */
-#endif
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -42,12 +39,16 @@
  * script says, it runs as nobody, writes only in its own folder and starts no program.
  *
  * Why the evaluations fork from the zygote: Gmsh's results for some algorithms (9, and any that
- * iterates over pointer-ordered containers) depend on the addresses malloc hands out. After the
- * load the zygote never allocates: it reads a request into a static buffer, forks, relays the
- * answer through static buffers. Every evaluation child of one geometry therefore starts from
- * the very same memory image, and the same request gives the same mesh for as long as the
- * geometry stays loaded. A child meshes, scores, writes its mesh in the geometry's folder,
- * answers through a pipe and exits; the worker moves the mesh where the request asked.
+ * iterates over pointer-ordered containers) depend on the addresses malloc hands out. Right
+ * after the load the zygote sets the allocator once (one untrimmed heap with room ahead,
+ * worker_prefault.c), and from then on never allocates: it reads a request into a static
+ * buffer, hands it to the parked child, relays the answer through static buffers. Every
+ * evaluation child of one geometry therefore starts from the very same memory image, whether
+ * it was forked at the load or after any request, and the same request gives the same mesh
+ * for as long as the geometry stays loaded. (Running several evaluations in one child would
+ * not: a process that meshed once may mesh the same request differently.) A child meshes,
+ * scores, writes its mesh in the geometry's folder, answers through a pipe and is ended by the
+ * zygote; the worker moves the mesh where the request asked.
  */
 
 struct zygote_load_report {
@@ -77,29 +78,48 @@ static int64_t children_cpu_us(void)
 /* ---- the evaluation child forked ahead ----
  *
  * Where an evaluation's time went (bench/bench_pool.c measures it): the fork of a process
- * holding Gmsh and OpenCASCADE, the child's copy-on-write faults while it meshes, and the
- * kernel's teardown of its address space at its exit. So the zygote forks each child before
- * its request, while the previous evaluation still runs ("parked" on a pipe of its own, its
- * process group and seccomp filter already set, its heap copied). The parked
- * child is a fork of the same frozen image as every other (the zygote allocates nothing
- * between forks), so the same request still gives the same mesh.
+ * holding Gmsh and OpenCASCADE, the child's first access of each page in its new address space
+ * (worker_prefault.c: tens of µs a fault on the VMs measured), and the kernel's teardown of its
+ * address space at its exit. So none of these is on a request's path:
+ * - The zygote keeps one child forked ahead, the spare ("parked" on a pipe of its own, its
+ *   process group and seccomp filter already set): forked as soon as the geometry is loaded,
+ *   and again right after each request is handed to the previous spare.
+ * - While parked, the spare makes present the pages the evaluations were seen to touch (the
+ *   heap copied, the pages they wrote copied, the ones they read mapped and read once).
+ * - The zygote reports an evaluation as soon as its answer is whole, and reaps the child
+ *   later: its exit runs beside the next evaluation.
+ * The spare is a fork of the same frozen image as a fork at request time would be (the zygote
+ * allocates nothing between forks, and its state never depends on a request: a geometry
+ * dropped or loaded again is a new zygote and a new spare), and what it touches changes no
+ * byte the mesher reads, so the same request still gives the same mesh.
+ *
+ * Its lifetime and limits: the spare is confined as any evaluation child (the zygote's sandbox,
+ * its own no-new-processes filter before it touches anything); the request's memory limit is
+ * set when the request comes, counted from the zygote's size as before (the prefault adds
+ * resident pages, no address space). It has the parent-death signal (SIGKILL) like every
+ * child, so a zygote or worker killed takes it along; a zygote told to stop (the end of its
+ * request pipe) kills and reaps its children before it exits, and an answered child waits for
+ * the zygote's SIGKILL instead of exiting on its own: no process is left behind or reparented.
  *
  * Not for an adapter that starts a program (exec): the zygote, as subreaper, waits for that
  * mesher after each evaluation to count its CPU time, which a parked child would block. */
 struct parked {
     pid_t pid;
     int req, ans; /* the request pipe's write end, the answer pipe's read end */
+    int learn;    /* it reports the pages it touched after its answer (worker_prefault.c) */
 };
-static struct parked parked;
-/* Where the heap began (before the mesher's initialisation): the parked child's prefault
- * covers it up to the break. */
-static uintptr_t heap_lo;
+#define NO_CHILD ((struct parked){0, -1, -1, 0})
+static struct parked parked = NO_CHILD;
+/* A learning child that has answered: its pages are still to be read from its answer pipe. */
+static struct parked learner = NO_CHILD;
 
 static void parked_close(struct parked *c)
 {
-    close(c->req);
-    close(c->ans);
-    c->pid = 0;
+    if (c->req >= 0)
+        close(c->req);
+    if (c->ans >= 0)
+        close(c->ans);
+    *c = NO_CHILD;
 }
 
 /* Forks the next evaluation child, which waits for its request on a pipe. Returns 0,
@@ -121,6 +141,7 @@ static int park(void *handle, int cmd, int status, int busy)
         close(rq[1]);
         return ZYGOTE_FORK_FAILED;
     }
+    int learn = prefault_learning();
     pid_t parent = getpid();
     pid_t pid = fork();
     if (pid == 0) {
@@ -133,22 +154,20 @@ static int park(void *handle, int cmd, int status, int busy)
         close(status);
         if (busy >= 0)
             close(busy);
+        if (learner.ans >= 0)
+            close(learner.ans);
         char err[512];
         int prep = evaluation_prepare(err, sizeof err);
-        /* While parked, take the copy-on-write copies of the loaded heap in one call instead
-         * of one fault at a time during the evaluation. Measured (bench_pool, one run, load 8.9
-         * on 2 cores): about 1 ms less CPU per evaluation on the fillet and the plate, and the
-         * best wall time of the variants tried; mixed in a busier run. The pages' contents do
-         * not change, so neither do the meshes. Only advice: an older kernel says EINVAL. */
-        uintptr_t lo = heap_lo & ~(uintptr_t)4095, hi = (uintptr_t)sbrk(0);
-        if (hi > lo)
-            madvise((void *)lo, hi - lo, MADV_POPULATE_WRITE);
+        if (!learn)
+            prefault_touch(rq[0]);
         uint32_t len;
         if (io_read_exact(rq[0], &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
             io_read_exact(rq[0], zygote_request, len))
             raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
         close(rq[0]);
-        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL);
+        /* (The exec adapter's child exits: the zygote waits for it, see zygote_main.) */
+        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL,
+                         (adapter_ops.program ? 0 : EVAL_AWAIT_END) | (learn ? EVAL_LEARN : 0));
     }
     close(rq[0]);
     close(an[1]);
@@ -157,7 +176,7 @@ static int park(void *handle, int cmd, int status, int busy)
         close(an[0]);
         return ZYGOTE_FORK_FAILED;
     }
-    parked = (struct parked){pid, rq[1], an[0]};
+    parked = (struct parked){pid, rq[1], an[0], learn};
     return 0;
 }
 
@@ -183,30 +202,95 @@ static int read_frame(int fd, struct zygote_report *rep)
     return 1;
 }
 
+/* Children the zygote ended (answered ones) and has not reaped yet. */
+static int unreaped;
+
+/* Reaps the children that have ended (answered evaluations, a spare killed from outside)
+ * without waiting. */
+static void reap_ended(void)
+{
+    pid_t done;
+    while ((done = waitpid(-1, NULL, WNOHANG)) > 0) {
+        if (done == parked.pid)
+            parked_close(&parked);
+        else if (done == learner.pid)
+            learner.pid = 0; /* died before its pages were read: its pipe says so */
+        else if (unreaped > 0)
+            unreaped--;
+    }
+}
+
+/* Ends the learning child that has answered (whose pages have come, or are not waited for). */
+static void learner_end(void)
+{
+    if (learner.pid) {
+        kill(learner.pid, SIGKILL);
+        unreaped++;
+    }
+    parked_close(&learner);
+}
+
+/* Until the next request arrives: reads the learning child's pages when they come first, and
+ * reaps the ended children as soon as their exit is through (polling for it: the zygote takes
+ * no signals). */
+static void wait_request(int cmd)
+{
+    for (;;) {
+        reap_ended();
+        struct pollfd p[2] = {{.fd = cmd, .events = POLLIN}, {.fd = learner.ans, .events = POLLIN}};
+        int n = poll(p, 2, unreaped ? 10 : -1);
+        if (n < 0 && errno != EINTR)
+            return;
+        if (n > 0 && p[1].revents) {
+            prefault_learn_receive(learner.ans); /* a short report is only not learned */
+            learner_end();
+        }
+        if (n > 0 && p[0].revents)
+            return;
+    }
+}
+
+/* The end of the request pipe: the geometry is dropped. Ends and reaps every child first, so
+ * that none outlives the zygote. Never returns. */
+static void zygote_exit(void)
+{
+    if (parked.pid)
+        kill(parked.pid, SIGKILL);
+    if (learner.pid)
+        kill(learner.pid, SIGKILL);
+    while (waitpid(-1, NULL, 0) > 0 || errno == EINTR)
+        ;
+    _exit(0);
+}
+
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
 {
     int ahead = !adapter_ops.program;
     /* A parked child that died leaves a broken pipe: an error to handle, not a signal. */
     signal(SIGPIPE, SIG_IGN);
+    if (ahead) {
+        prefault_heap_reserve();
+        prefault_init();
+        park(handle, cmd, status, -1); /* failure: tried again at the first request */
+    }
     for (;;) {
-        pid_t done;
-        while ((done = waitpid(-1, NULL, WNOHANG)) > 0)
-            if (done == parked.pid)
-                parked_close(&parked);
+        wait_request(cmd);
         uint32_t len;
         if (io_read_exact(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
             io_read_exact(cmd, zygote_request, len))
-            _exit(0);
+            zygote_exit();
         int64_t cpu0 = children_cpu_us();
-        struct parked cur = {0, -1, -1};
+        struct parked cur = NO_CHILD;
         int32_t spid = 0;
         for (int attempt = 0; attempt < 2 && !cur.pid; attempt++) {
             spid = parked.pid ? 0 : park(handle, cmd, status, -1);
             if (spid != 0)
                 break;
             cur = parked;
-            parked.pid = 0;
+            parked = NO_CHILD;
+            if (cur.learn && learner.ans >= 0)
+                learner_end(); /* one learner at a time, and never waited for */
             if (io_write_all(cur.req, &len, sizeof len) ||
                 io_write_all(cur.req, zygote_request, len)) {
                 /* It died parked (killed from outside): fork another, once. */
@@ -219,6 +303,7 @@ static void zygote_main(void *handle, int cmd, int status)
         }
         if (cur.pid) {
             close(cur.req);
+            cur.req = -1;
             spid = (int32_t)cur.pid;
         }
         if (io_write_all(status, &spid, sizeof spid))
@@ -229,10 +314,24 @@ static void zygote_main(void *handle, int cmd, int status)
             park(handle, cmd, status, cur.ans); /* failure: tried again at the next request */
         struct zygote_report rep = {0, 0, 0, 0, 0};
         int whole = read_frame(cur.ans, &rep);
+        if (whole && ahead) {
+            /* The answer is whole, and the child now only waits for its end (a learning one
+             * reports its pages first): the report goes now, the child is ended and reaped
+             * later (reap_ended), its exit beside the next evaluation. A zygote killed before
+             * that takes the child along (its parent-death signal). */
+            if (cur.learn) {
+                learner = cur;
+            } else {
+                kill(cur.pid, SIGKILL);
+                unreaped++;
+                parked_close(&cur);
+            }
+            if (io_write_all(status, &rep, sizeof rep) ||
+                io_write_all(status, zygote_answer, rep.len))
+                zygote_exit();
+            continue;
+        }
         close(cur.ans);
-        /* Reaped before the report, not after: a zygote killed between the two would leave
-         * the child's exit to whoever inherits it as an unexplained orphan. Reporting before
-         * the exit measured no gain in CPU time (bench_pool), so the exit stays here. */
         int st = 0;
         struct rusage ru;
         memset(&ru, 0, sizeof ru);
@@ -546,7 +645,12 @@ void zygote_stop(struct worker_geometry *g)
 {
     if (g->zygote <= 0)
         return;
+    /* The end of its request pipe: the zygote ends and reaps its children (the spare) and
+     * exits, which closes its status pipe. A zygote that does not within a second is killed;
+     * its children then follow by their parent-death signal. */
     close(g->cmd_fd);
+    char c;
+    worker_read_until(g->status_fd, &c, 1, worker_now_ms() + 1000);
     close(g->status_fd);
     kill(g->zygote, SIGKILL);
     while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
@@ -561,7 +665,7 @@ int geometry_process_main(int argc, char **argv)
 {
     if (argc < 9)
         return 2;
-    heap_lo = (uintptr_t)sbrk(0);
+    prefault_heap_start();
     int cmd = atoi(argv[2]), status = atoi(argv[3]);
     uint64_t memory_limit = 0;
     struct worker w;
