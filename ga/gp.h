@@ -22,8 +22,8 @@
 #define GA_GP_MAX 120
 
 /* The weight of the uncertainty in the ranking. Chosen on the replay of bench_optimizers'
- * evaluations (ga/README.md): 1 and 3 explored too little, 8 too much; the expected
- * improvement, which explores less than any of them here, did worse still. */
+ * evaluations (ga/README.md): 1 and 3 explored too little, 8 and 12 too much; the expected
+ * improvement and the posterior mean alone did worse than 3. */
 #define GA_GP_KAPPA 5.0
 
 struct ga_gp {
