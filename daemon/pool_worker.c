@@ -339,6 +339,10 @@ static void on_timer(uv_timer_t *t)
 static void worker_timer(struct pool_worker *w, enum pool_worker_timer action, uint64_t ms)
 {
     w->action = action;
+    /* libuv counts a timer from the loop's cached clock: after a long callback (a large
+     * result-time sweep) or a caller outside the loop it is stale, and a backstop of the
+     * evaluation's time limit would fire at once. */
+    uv_update_time(w->timer.loop);
     uv_timer_start(&w->timer, on_timer, ms, 0);
 }
 
