@@ -1,14 +1,15 @@
 /* ga/breed.c: how a generation is built: the first generation (seeds, a Latin hypercube, the
  * pairwise cover of the categorical values), the paper's breeding (selection, crossover,
  * mutation, one clone retry) and model-guided breeding (a candidate pool ranked by the
- * Parzen density ratio of ga/model.c, ga/README.md). The loop that asks for generations and
- * ends them is ga/ga.c. */
+ * Gaussian process of ga/gp.c or the Parzen density ratio of ga/model.c, ga/README.md). The
+ * loop that asks for generations and ends them is ga/ga.c. */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "codec.h"
 #include "ga_int.h"
+#include "gp.h"
 #include "model.h"
 #include "ops.h"
 
@@ -413,11 +414,13 @@ static enum pool_role slot_role(size_t j, int from_parents)
 
 /* Beyond the paper: model-guided breeding (ga/README.md). Fills `want` more individuals of
  * the current generation out of a pool of about guided * want candidates of several roles
- * (slot_role), plus every design one categorical or bool away from the incumbent best. The
- * model, a Parzen density ratio fitted to the whole history (observations from ga_observe
- * included, failures in the bad group) ranks the pool. Each pick takes the best-ranked
- * candidate not yet known among those its turn allows, then counts it as a poor evaluation
- * ("constant liar") so the next pick lands elsewhere:
+ * (slot_role), plus every design one categorical or bool away from the incumbent best. A
+ * model fitted to the whole history (observations from ga_observe included, failures as
+ * the worst) ranks the pool: the Gaussian process (cfg.surrogate GA_SURROGATE_GP, with two
+ * successes or more) or the Parzen density ratio, which also draws the pool's model designs.
+ * Each pick takes the best-ranked candidate not yet known among those its turn allows, then
+ * counts it as evaluated (the GP's kriging believer, Parzen's constant liar) so the next pick
+ * lands elsewhere:
  * - the last pick of a generation (of 2 or more) is among the uniform designs only while
  *   fewer than 2 * initial_population meshes were made, then local like the second;
  * - the second (of 3 or more) is local: a categorical sweep of the incumbent while one is
@@ -429,6 +432,8 @@ static enum pool_role slot_role(size_t j, int from_parents)
 static int guided_fill(struct ga *ga, size_t want, int from_parents)
 {
     struct ga_model model;
+    struct ga_gp gp;
+    int use_gp = 0;
     size_t nbred = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
     size_t nsweep = 0, npool;
     uint8_t *genes = NULL, *taken = NULL, *role = NULL;
@@ -446,6 +451,13 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                       ga->hhasmesh, ga->nhist, want);
     if (rc < 0)
         return rc;
+    if (ga->cfg.surrogate == GA_SURROGATE_GP) {
+        rc = ga_gp_fit(&gp, ga->vars, nvars, ga->hvalues, ga->hscore, ga->hfailed, ga->nhist,
+                       want);
+        if (rc == GA_ENOMEM)
+            goto out;
+        use_gp = rc == 0; /* fewer than two successes: the Parzen ranking */
+    }
     rc = GA_ENOMEM;
     genes = malloc((npool + 1) * nbits);
     values = malloc((npool + 1) * nvars * sizeof *values);
@@ -543,7 +555,8 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                     continue;
                 if (pass == 1 && !(local_pick && role[j] == ROLE_LOCAL))
                     continue;
-                rank[j] = ga_model_rank(&model, &values[j * nvars]);
+                rank[j] = use_gp ? ga_gp_rank(&gp, &values[j * nvars])
+                                 : ga_model_rank(&model, &values[j * nvars]);
                 if (best == SIZE_MAX || rank[j] > rank[best])
                     best = j; /* strict >: ties keep the earlier candidate */
             }
@@ -555,7 +568,10 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         }
         taken[best] = 1;
         put_child(ga, &genes[best * nbits]);
-        ga_model_lie(&model, &values[best * nvars]);
+        if (use_gp)
+            ga_gp_believe(&gp, &values[best * nvars]);
+        else
+            ga_model_lie(&model, &values[best * nvars]);
     }
     rc = 0;
 out:
@@ -565,6 +581,8 @@ out:
     free(taken);
     free(role);
     ga_model_free(&model);
+    if (use_gp)
+        ga_gp_free(&gp);
     return rc;
 }
 

@@ -72,9 +72,10 @@ struct preset {
 /* Beyond the paper, chosen with bench/bench_optimizers.py on Gmsh and bench/bench_ga.c on
  * the synthetic objective (ga/README.md, "Model-guided breeding"): 10 stratified individuals
  * first (Optuna's TPE also starts with 10 random trials), then generations of 4 chosen from
- * 24 candidates each. The budget, not a convergence rule, ends the run: on meshes the paper's
- * rule stopped most jobs on a plateau of near-equal meshes long before they stopped
- * improving. max_generations only bounds the loop. */
+ * 24 candidates each, ranked by the Gaussian process of ga/gp.c (the Parzen ranking of
+ * ga/model.c is surrogate = GA_SURROGATE_PARZEN). The budget, not a convergence rule, ends
+ * the run: on meshes the paper's rule stopped most jobs on a plateau of near-equal meshes
+ * long before they stopped improving. max_generations only bounds the loop. */
 static const struct preset presets[] = {
     {.name = "fast", .cfg = PAPER_PRESET(20, 10, 1.00, 0.001, 5, 50)},
     {.name = "medium", .cfg = PAPER_PRESET(40, 20, 1.00, 0.001, 5, 90)},
@@ -87,7 +88,8 @@ static const struct preset presets[] = {
      .cfg = {.initial_population = 10, .population = 4, .max_generations = 10000,
              .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
              .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
-             .stratified = 1, .clone_retries = 1, .guided = 24}},
+             .stratified = 1, .clone_retries = 1, .guided = 24,
+             .surrogate = GA_SURROGATE_GP}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)
@@ -164,6 +166,8 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
                         c->converge_tol);
     if (c->selection != GA_ROULETTE && c->selection != GA_TOURNAMENT)
         return ga_error(err, errlen, GA_EINVAL, "unknown selection %d", (int)c->selection);
+    if (c->surrogate != GA_SURROGATE_PARZEN && c->surrogate != GA_SURROGATE_GP)
+        return ga_error(err, errlen, GA_EINVAL, "unknown surrogate %d", (int)c->surrogate);
     if (c->selection == GA_TOURNAMENT && c->tournament_size < 1)
         return ga_error(err, errlen, GA_EINVAL, "tournament size must be at least 1");
     /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */

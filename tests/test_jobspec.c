@@ -352,6 +352,7 @@ Test(jobspec, defaults_are_filled_in)
                  (json_int_t)guided.max_iterations);
     cr_expect_eq(json_integer_value(json_object_get(ga, "guided")), (json_int_t)guided.guided);
     cr_expect_gt(guided.guided, 0);
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "surrogate")), "gp");
     cr_expect_str_eq(json_string_value(json_object_get(ga, "selection")), "roulette");
     cr_expect(json_is_boolean(json_object_get(ga, "stratified")));
     /* metric defaults */
@@ -627,6 +628,29 @@ Test(jobspec, warm_start_and_guided_preset_normalized)
     cr_expect_eq(cfg.guided, want.guided);
     cr_expect_eq(cfg.initial_population, want.initial_population);
     jobspec_free(&js);
+}
+
+/* The ranking of guided breeding is a setting: "surrogate" resolves into the spec, reaches
+ * the GA, and a spec stored before it existed gets the Parzen ranking. */
+Test(jobspec, surrogate_setting_reaches_the_ga)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    struct ga_config cfg;
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"surrogate\":\"gp\"}}}", &js, &e, 0),
+                 0, "%s", e.message);
+    cr_expect_str_eq(json_string_value(json_object_get(json_object_get(js.spec, "ga"),
+                                                       "surrogate")), "gp");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.surrogate, GA_SURROGATE_GP);
+    json_object_del(json_object_get(js.spec, "ga"), "surrogate");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.surrogate, GA_SURROGATE_PARZEN);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"surrogate\":\"forest\"}}}", &js, &e,
+                          0),
+                 -1);
+    cr_expect(strstr(e.message, "surrogate") != NULL, "%s", e.message);
 }
 
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
