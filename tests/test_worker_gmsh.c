@@ -500,9 +500,7 @@ Test(worker_gmsh, invalid_parameters_name_the_parameter)
 Test(worker_gmsh, writes_the_mesh_when_asked)
 {
     char path[] = "/tmp/meshtune-test-mesh-XXXXXX.msh";
-    int fd = mkstemps(path, 4);
-    cr_assert(fd >= 0);
-    close(fd);
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     json_t *req = mesh_request("tests/data/square_quad.geo", NULL, 0.1);
     json_object_set_new(req, "output", json_pack("{s:s}", "path", path));
     json_t *a = worker_client_call(&wc, req);

@@ -71,9 +71,7 @@ static size_t curve_nodes(const struct mesh *m, int tag, double *xyz, size_t cap
 Test(worker_gmsh_area, one_surface_alone_with_its_curves_divided_as_asked)
 {
     char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
-    int fd = mkstemps(path, 4);
-    cr_assert(fd >= 0);
-    close(fd);
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     json_t *a = area_mesh(73, "[[5, 18], [7, 18], [44, 2], [31, 2]]", path, NULL);
     cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
     struct mesh m;
@@ -100,10 +98,8 @@ Test(worker_gmsh_area, one_surface_alone_with_its_curves_divided_as_asked)
 Test(worker_gmsh_area, two_areas_put_the_same_nodes_on_the_curve_they_share)
 {
     char p1[] = "/tmp/meshtune-test-area-XXXXXX.msh", p2[] = "/tmp/meshtune-test-area-XXXXXX.msh";
-    int f1 = mkstemps(p1, 4), f2 = mkstemps(p2, 4);
-    cr_assert(f1 >= 0 && f2 >= 0);
-    close(f1);
-    close(f2);
+    cr_assert_eq(worker_client_temp_file(p1, 4), 0, "%s", strerror(errno));
+    cr_assert_eq(worker_client_temp_file(p2, 4), 0, "%s", strerror(errno));
     /* different parameters on each side: the shared curve 5 still gets the same nodes */
     json_t *a = area_mesh(73, "[[5, 18], [7, 18], [44, 2], [31, 2]]", p1,
                           "{\"Mesh.Algorithm\": 5, \"Mesh.Smoothing\": 0}");
@@ -180,9 +176,7 @@ static json_t *wall_free_mesh(double max, const char *free_json, int even,
 Test(worker_gmsh_area, free_curves_divided_by_the_areas_own_size)
 {
     char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
-    int fd = mkstemps(path, 4);
-    cr_assert(fd >= 0);
-    close(fd);
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     for (int even = 0; even <= 1; even++) {
         struct mesh m;
         json_t *a = wall_free_mesh(0.15, "[5]", even, NULL, path, &m);
@@ -205,9 +199,7 @@ Test(worker_gmsh_area, a_class_of_curves_gets_one_count_from_its_longest)
     /* wall1_0's spanwise curves 5 and 7 (5.00 long) in one class with curve 2 (another area's,
      * 7.036, the longest): at h = 0.25 all get ceil(7.036 / 0.25) = 29 edges */
     char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
-    int fd = mkstemps(path, 4);
-    cr_assert(fd >= 0);
-    close(fd);
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     struct mesh m;
     json_t *a = wall_free_mesh(0.25, "[5, 7]", 1, "[{\"curves\": [2, 5, 7], \"step\": 1}]", path,
                                &m);

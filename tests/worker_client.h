@@ -113,6 +113,17 @@ static inline int worker_client_stop(struct worker_client *c)
     return status;
 }
 
+/* Makes an empty file from `templ` ("/tmp/name-XXXXXX.msh", its last `suffix` characters
+ * kept) for a worker to write a mesh into; the name is written back into templ. 0 or -1. */
+static inline int worker_client_temp_file(char *templ, int suffix)
+{
+    int fd = mkstemps(templ, suffix);
+    if (fd < 0)
+        return -1;
+    close(fd);
+    return 0;
+}
+
 static inline const char *answer_status(json_t *a)
 {
     const char *s = json_string_value(json_object_get(a, "status"));
