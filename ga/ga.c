@@ -515,11 +515,14 @@ int ga_ask(struct ga *ga, const struct ga_candidate **cands, size_t *n)
     /* A first generation made only of observed values (history clones) has nothing to tell:
      * it is complete once the caller has seen it, so the next ask breeds on, as a bred
      * generation of clones is completed at once. */
-    if (!ga->started)
-        ga_build_initial(ga);
-    else if (ga->stop == GA_RUNNING && ga->gen.n > 0 && ga->untold == 0)
-        complete_generation(ga);
     *cands = ga->cand;
+    *n = 0;
+    if (ga_breed_due(ga)) {
+        if (ga->defer_breeding)
+            return GA_ESTATE; /* the caller runs ga_breed_next first */
+        ga_breed_next(ga);
+    }
+    ga->fresh = 0;
     *n = ga->stop == GA_RUNNING ? ga->gen.n : 0;
     return 0;
 }
@@ -590,8 +593,37 @@ int ga_tell_mesh(struct ga *ga, size_t index, double score, int failed, int exte
             ga->untold--;
         }
     }
-    if (ga->untold == 0)
+    ga->fresh = 0;
+    if (ga->untold == 0 && !ga->defer_breeding)
         complete_generation(ga);
+    return 0;
+}
+
+/* ---- breeding elsewhere ---- */
+
+void ga_defer_breeding(struct ga *ga, int on)
+{
+    ga->defer_breeding = on != 0;
+}
+
+/* The state in which the inline ga_ask builds (not started) or completes a generation (every
+ * candidate known), less a generation ga_breed_next built that nobody has seen yet. */
+int ga_breed_due(const struct ga *ga)
+{
+    if (!ga->started)
+        return 1;
+    return ga->stop == GA_RUNNING && ga->gen.n > 0 && ga->untold == 0 && !ga->fresh;
+}
+
+int ga_breed_next(struct ga *ga)
+{
+    if (!ga_breed_due(ga))
+        return GA_ESTATE;
+    if (!ga->started)
+        ga_build_initial(ga);
+    else
+        complete_generation(ga);
+    ga->fresh = 1;
     return 0;
 }
 

@@ -219,6 +219,32 @@ void ga_stats(const struct ga *ga, struct ga_stats *out);
 /* The number of design variables (the length of every values array). */
 size_t ga_nvars(const struct ga *ga);
 
+/* ---- breeding elsewhere ----
+ * By default building a generation happens inside the call that needs it: the first ga_ask
+ * builds generation 1, and the tell that completes a generation selects the parents and breeds
+ * the next (guided breeding fits its model then, milliseconds). A caller that must not block
+ * there (an event loop) defers it: the completing tell then only records the result, ga_ask
+ * builds nothing, and the caller runs ga_breed_next when ga_breed_due says so, on any thread,
+ * while nothing else touches this GA. Same seed, same tells: the same candidates, results and
+ * state (ga_to_json) as inline; the mode itself is not part of the state. Save a started GA's
+ * state while no breed is due: ga_from_json refuses a complete generation left unbred. */
+
+/* Turns deferred building on (on != 0) or off. Off by default and after ga_from_json. */
+void ga_defer_breeding(struct ga *ga, int on);
+
+/* Whether a generation is waiting to be built: generation 1 before the first one, or the next
+ * one once the current is complete and was asked or told (a first generation made only of
+ * clones needs one ask, as inline). Then ga_ask returns GA_ESTATE with *n 0. Inline, only a
+ * complete generation of clones asked once is ever due (the next ga_ask would build). */
+int ga_breed_due(const struct ga *ga);
+
+/* Builds what ga_breed_due says is due, exactly as the inline ask or tell would have: selects
+ * the survivors, decides whether the GA stops (ga_done), breeds the next generation (again
+ * while a bred generation is made only of clones). The candidates ga_ask returned before are
+ * no longer valid. GA_ESTATE when nothing is due. Touches nothing but `ga`: safe on another
+ * thread while the caller leaves this GA alone (no other ga_* call on it, reading included). */
+int ga_breed_next(struct ga *ga);
+
 /* ---- resumable state (ga/json.c) ---- */
 
 /* Returns a new reference to the whole state: space, config, random generator, parents, the

@@ -27,6 +27,8 @@ struct ga {
 
     struct ga_rng rng;
     int started;         /* generation 1 has been built (first ga_ask) */
+    int defer_breeding;  /* ga_defer_breeding: tells and asks leave building to ga_breed_next */
+    int fresh;           /* ga_breed_next built the current generation; no ask or tell since */
     enum ga_stop stop;
     unsigned generation; /* 1-based; 0 before start */
 
