@@ -7,6 +7,7 @@
  */
 #include "scheduler.h"
 
+#include <assert.h>
 #include <errno.h>
 #include <inttypes.h>
 #include <math.h>
@@ -29,6 +30,9 @@
 
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
 {
+    /* The GA is the thread's while it is bred (sched_breed.c), and holds no checkpointable
+     * state until then: every caller waits for the breed. */
+    assert(!j->breeding);
     /* A study's "checkpoint" only records how far it got (and its best): resuming needs
      * nothing but the spec and the store. */
     json_t *state = j->study ? json_pack("{s:I}", "study_points_told", (json_int_t)j->study->told)
@@ -95,7 +99,7 @@ static int study_slots_load(struct sched_job *j, char *err, size_t errlen)
 static size_t budget_used(const struct sched_job *j)
 {
     struct ga_stats gs;
-    ga_stats(j->ga, &gs);
+    sched_job_stats(j, &gs);
     return gs.meshes + (size_t)j->ref_counted;
 }
 
@@ -225,7 +229,7 @@ static int slots_load(struct sched_job *j, char *err, size_t errlen)
     if (j->study)
         return study_slots_load(j, err, errlen);
     if (ga_ask(j->ga, &c, &n) != 0) {
-        snprintf(err, errlen, "the GA has no generation to give");
+        snprintf(err, errlen, "the GA has no generation to give (a breed is due)");
         return SCHED_EINVAL;
     }
     ga_stats(j->ga, &gs);
@@ -394,7 +398,6 @@ void sched_slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
 {
     struct slot *sl = &j->slots[i];
     struct metric_score sc;
-    struct ga_stats gs;
     double score = NAN;
     char err[256];
     /* A study's point i is its trajectory row of "generation" i + 1 (studyspec_matrix). */
@@ -462,10 +465,13 @@ void sched_slot_tell(struct sched_job *j, size_t i, int64_t eval_id,
                             stats ? mesh_sha256 : NULL, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: job %" PRId64 ": tell failed: %s\n", j->id, err);
     }
-    sched_job_stats(j, &gs);
     sched_emit_progress(j, ev, stats ? NULL : reason);
-    /* The tell that completes a generation breeds the next: checkpoint at that boundary. */
-    if (j->study ? !sched_job_running(j) : (gs.generation != gen || !sched_job_running(j))) {
+    /* The tell that completes a generation leaves the next to be bred off the loop, and the
+     * checkpoint at that boundary to when it is bred (sched_breed.c). */
+    if (!j->study && ga_breed_due(j->ga)) {
+        slots_clear(j);
+        sched_breed(j, 1);
+    } else if (!sched_job_running(j)) {
         slots_clear(j);
         if (sched_checkpoint(j, err, sizeof err) != 0) {
             /* The GA in memory is right; the store's copy is a generation behind. Nothing
@@ -566,6 +572,8 @@ void sched_job_advance(struct sched_job *j)
     while (!j->finished && guard++ < 100000) {
         size_t i, open = 0;
         int running;
+        if (j->breeding)
+            return; /* the thread owns its GA; sched_breed.c pumps once it is bred */
         if (j->paused)
             return; /* the retry timer resumes it (sched_fault.c) */
         running = sched_job_running(j);
@@ -582,6 +590,12 @@ void sched_job_advance(struct sched_job *j)
         sched_default_prepare(j);
         if (!j->nslots && running) {
             char err[256], msg[320];
+            if (!j->study && ga_breed_due(j->ga)) {
+                /* Generation 1, or the next after a first generation of clones: bred off the
+                 * loop too, not a generation boundary of tells (no checkpoint). */
+                sched_breed(j, 0);
+                continue;
+            }
             if (slots_load(j, err, sizeof err) != 0) {
                 /* Not the user's doing: the job fails and says why. */
                 slots_clear(j);

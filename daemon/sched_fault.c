@@ -133,7 +133,8 @@ static void emit_state(struct sched_job *j)
 static void job_try_resume(struct sched_job *j)
 {
     char err[4608]; /* a path of the state directory and strerror */
-    if (space_probe(j->s, err, sizeof err) != 0 ||
+    /* Its GA is the thread's while it is bred: tried again at the next round. */
+    if (j->breeding || space_probe(j->s, err, sizeof err) != 0 ||
         store_write_probe(j->s->store, j->id, err, sizeof err) != 0 ||
         (j->geometry_pending && sched_job_geometry_restore(j, err, sizeof err) != 0) ||
         (j->checkpoint_pending && sched_checkpoint(j, err, sizeof err) != 0) ||
@@ -186,6 +187,10 @@ static void on_timer_closed(uv_handle_t *h)
 
 void sched_fault_close(struct sched *s)
 {
+    /* A breed on the thread pool still uses its job: the last one to return comes back here
+     * (sched_breed.c), and the scheduler is freed after it. */
+    if (s->breeding > 0 || uv_is_closing((uv_handle_t *)&s->retry_timer))
+        return;
     uv_close((uv_handle_t *)&s->retry_timer, on_timer_closed);
 }
 

@@ -3,7 +3,7 @@
  * clone cache, tells), sched_reference.c (the reference mesh), sched_dispatch.c (dispatch to
  * the pool, results), sched_finish.c (the end of a job), sched_fault.c (retries, pauses) and
  * sched_history.c (what a new GA learns before its first generation: the store's history,
- * warm starts). Nothing else includes it; the public face is scheduler.h. (The ga/ga_int.h
+ * warm starts) and sched_breed.c (building generations on libuv's thread pool). Nothing else includes it; the public face is scheduler.h. (The ga/ga_int.h
  * pattern.)
  */
 #ifndef DAEMON_SCHED_INT_H
@@ -126,6 +126,15 @@ struct sched_job {
     struct sched_area *area;
     int64_t parent;
 
+    /* Breeding (sched_breed.c): while `breeding`, j->ga is being built on libuv's thread pool
+     * and nothing on the loop touches it. What the loop shows of it meanwhile (job.get,
+     * job.progress, an area's counts) is `breed_stats`, the GA's counters as the breed began;
+     * the job neither advances nor ends until the work has returned. */
+    int breeding;
+    int breed_boundary;     /* the breed completes a generation: checkpointed once bred */
+    struct ga_stats breed_stats;
+    uv_work_t breed_req;
+
     int started, cancelled, finished;
     uint64_t started_ms;
     struct sched_watch *watchers;
@@ -154,6 +163,16 @@ struct sched {
     sched_close_cb *close_cb;
     void *close_data; /* close_cb's argument */
     uv_timer_t retry_timer; /* backed-off evaluations and paused jobs (sched_fault.c) */
+    size_t breeding;        /* breeds on the thread pool: closing waits for them too */
+    /* Tests only (tests/test_sched_breed.c); zero in the daemon. breed_inline: breed on the
+     * loop inside the call, as before breeding moved off it, so a test can compare the two.
+     * breed_hook: called on the thread pool as each breed starts, with the job's id, so a test
+     * can hold a breed there and look at the daemon meanwhile. */
+    struct {
+        int breed_inline;
+        void (*breed_hook)(int64_t job, void *data);
+        void *breed_data;
+    } test;
 };
 
 struct eval_ctx {
@@ -229,6 +248,16 @@ char *sched_mesh_path(const struct sched_job *j, const char *what);
 /* sched_finish.c: commits j's end, then sends "job.done" (or pauses j on a failed write). */
 void sched_job_finish(struct sched_job *j);
 
+/* sched_breed.c: building j's next generation (or its first) with ga_breed_next on libuv's
+ * thread pool; the loop goes on serving everyone meanwhile (j waits: j->breeding). Called
+ * when ga_breed_due(j->ga). `boundary`: a tell completed a generation, so j is checkpointed
+ * once it is bred (the checkpoint holds the bred generation). Once bred, the scheduler pumps. */
+void sched_breed(struct sched_job *j, int boundary);
+/* Closing: cancels the breeds not started yet; their jobs resume from the checkpoint before
+ * (a restart replays the generation from the store). The scheduler is freed once every breed
+ * has returned (sched_fault_close waits for them). */
+void sched_breed_close(struct sched *s);
+
 /* sched_history.c: before the first generation of a new GA. */
 int sched_warm_start(struct sched_job *j, char *err, size_t errlen);
 void sched_history_observe(struct sched_job *j);
@@ -263,7 +292,8 @@ int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen);
 /* sched_fault.c: what the scheduler does when something other than the parameters fails. */
 int sched_fault_init(struct sched *s);
 /* Stops the retry timer and frees the scheduler from its close callback, then calls
- * s->close_cb (a libuv handle is freed only there). */
+ * s->close_cb (a libuv handle is freed only there). Called once nothing is in flight; while a
+ * breed is (s->breeding), it does nothing: the last breed to return calls it again. */
 void sched_fault_close(struct sched *s);
 /* Pauses j: `what` failed with `err` (a failed store write, a full disk). Idempotent. */
 void sched_job_pause(struct sched_job *j, const char *what, const char *err);

@@ -83,9 +83,15 @@ void sched_unwatch(struct sched *s, struct sched_watch *w)
         }
 }
 
-/* The candidate source's counters: the GA's, or a study's (every point is one evaluation). */
+/* The candidate source's counters: the GA's, or a study's (every point is one evaluation).
+ * While the GA is bred on the thread pool, the counters it had as the breed began: job.get
+ * then shows the generation just completed, whole, until the next one is there. */
 void sched_job_stats(const struct sched_job *j, struct ga_stats *gs)
 {
+    if (j->breeding) {
+        *gs = j->breed_stats;
+        return;
+    }
     if (!j->study) {
         ga_stats(j->ga, gs);
         return;
@@ -100,6 +106,8 @@ void sched_job_stats(const struct sched_job *j, struct ga_stats *gs)
  * generations, and the daemon stops it within one when max_iterations is reached. */
 int sched_job_running(const struct sched_job *j)
 {
+    if (j->breeding)
+        return 1; /* whether the GA stops there is decided by the breed */
     if (j->study)
         return j->study->told < j->study->n;
     return ga_done(j->ga) == GA_RUNNING && !sched_budget_spent(j);

@@ -235,12 +235,15 @@ void sched_close(struct sched *s, sched_close_cb *cb, void *data)
     char err[512];
     /* A failure is logged; the job resumes from the checkpoint before. A generation loaded
      * with nothing left to tell (only clones, its job paused before asking on) is left to
-     * the replay: the GA's state then is one its loader refuses. */
+     * the replay: the GA's state then is one its loader refuses. A job being bred is
+     * checkpointed once bred, or, if its breed had not started, left to the replay too
+     * (sched_breed.c). */
     for (j = s->jobs; j; j = j->next)
-        if (!j->finished && j->ga && (!j->nslots || sched_generation_open(j)))
+        if (!j->finished && j->ga && !j->breeding && (!j->nslots || sched_generation_open(j)))
             sched_checkpoint(j, err, sizeof err);
+    sched_breed_close(s);
     if (s->inflight == 0)
-        sched_fault_close(s);
+        sched_fault_close(s); /* waits for the breeds */
 }
 
 /* ---- building a job from its spec ---- */
@@ -436,6 +439,9 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
         }
         j->fresh_ga = 1;
     }
+    /* Generations are built on libuv's thread pool, not inside the tell (sched_breed.c). */
+    if (j->ga)
+        ga_defer_breeding(j->ga, 1);
     if (!state && (rc = sched_warm_start(j, err, errlen)) != 0)
         goto fail;
     *out = j;

@@ -875,9 +875,10 @@ Test(scheduler, refused_rows_of_observed_clones_pause_the_job_and_are_written_la
     sqlite3_set_authorizer(store->db, deny_one, &deny_trajectory);
     cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
     job_paused_id = (int)id;
-    cr_assert(job_paused(), "a refused write did not pause the job");
-    cr_expect(strstr(paused_reason, "trajectory") != NULL, "%s", paused_reason);
     watch(id, &w2);
+    /* Its first generation is built on the thread pool: the pause follows once it is. */
+    run_loop(NULL, job_paused, &w2.done);
+    cr_expect(strstr(paused_reason, "trajectory") != NULL, "%s", paused_reason);
     sqlite3_set_authorizer(store->db, NULL, NULL);
     run_until(&w2.done);
     cr_expect_eq(w2.resumed, 1, "a watcher of the paused job was not told it runs again");

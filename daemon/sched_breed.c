@@ -1,0 +1,99 @@
+/* sched_breed.c: building a job's generations on libuv's thread pool (uv_queue_work), so that
+ * the loop keeps answering job.get, watches and every other job while a guided generation's
+ * Gaussian process is fitted (milliseconds to tens of milliseconds, README). The GA knows
+ * nothing of this: the job's GA defers its building (ga_defer_breeding), the loop hands it to
+ * a thread when ga_breed_due says so, and ga_breed_next runs there exactly as the inline tell
+ * would have, so a job's course does not depend on where, or how fast, it was bred.
+ *
+ * One rule makes it safe: while j->breeding, the thread owns j->ga and nothing on the loop
+ * touches it. Readers get the counters cached as the breed began (sched_job_stats), the job
+ * does not advance (sched_job_advance), so it is neither dispatched, checkpointed, finished nor
+ * freed; a cancel waits for the work to return (a few milliseconds: a breed is never
+ * abandoned halfway), and closing waits for every breed that started.
+ *
+ * Every breed goes to the pool, also the paper presets' and the Parzen ranking's (tens of
+ * microseconds): the hop costs the loop about as much as such a breed, so keeping them inline
+ * would save nothing measurable and make two paths of one.
+ */
+#include "scheduler.h"
+
+#include <inttypes.h>
+#include <stdio.h>
+
+#include "../ga/ga.h"
+#include "sched_int.h"
+
+/* The checkpoint after a breed: at a generation boundary, as the tell checkpointed when it bred
+ * inline, and while closing, as sched_close checkpoints every job between generations. A write
+ * that fails pauses the job; the GA in memory is right, the store's copy a generation behind
+ * (a crash now replays that generation, which the store answers). */
+static void breed_checkpoint(struct sched_job *j)
+{
+    char err[256];
+    if (!j->breed_boundary && !j->s->closing)
+        return;
+    if (sched_checkpoint(j, err, sizeof err) != 0) {
+        j->checkpoint_pending = 1;
+        sched_job_pause(j, "cannot checkpoint the job", err);
+    }
+}
+
+/* On a thread of the pool: only j->ga is touched (and the test hook called). */
+static void breed_work(uv_work_t *req)
+{
+    struct sched_job *j = req->data;
+    if (j->s->test.breed_hook)
+        j->s->test.breed_hook(j->id, j->s->test.breed_data);
+    (void)ga_breed_next(j->ga);
+}
+
+/* Back on the loop. UV_ECANCELED: sched_breed_close cancelled it before it started; the GA is
+ * left unbred, a state no checkpoint may hold, and the store's checkpoint of the generation
+ * before stands: a restart asks that generation again and finds every answer stored. */
+static void breed_done(uv_work_t *req, int status)
+{
+    struct sched_job *j = req->data;
+    struct sched *s = j->s;
+
+    j->breeding = 0;
+    s->breeding--;
+    if (status != UV_ECANCELED)
+        breed_checkpoint(j);
+    if (s->closing) {
+        if (s->inflight == 0)
+            sched_fault_close(s); /* also waits for the other breeds */
+        return;
+    }
+    sched_pump(s);
+}
+
+void sched_breed(struct sched_job *j, int boundary)
+{
+    struct sched *s = j->s;
+    int rc;
+
+    j->breed_boundary = boundary;
+    if (!s->test.breed_inline) {
+        sched_job_stats(j, &j->breed_stats); /* before j->breeding: from the GA itself */
+        j->breed_req.data = j;
+        rc = uv_queue_work(s->loop, &j->breed_req, breed_work, breed_done);
+        if (rc == 0) {
+            j->breeding = 1;
+            s->breeding++;
+            return;
+        }
+        /* Only arguments libuv refuses fail here; the loop breeds rather than stall the job. */
+        fprintf(stderr, "meshtuned: job %" PRId64 ": breeding on the loop: %s\n", j->id,
+                uv_strerror(rc));
+    }
+    (void)ga_breed_next(j->ga);
+    breed_checkpoint(j);
+}
+
+void sched_breed_close(struct sched *s)
+{
+    struct sched_job *j;
+    for (j = s->jobs; j; j = j->next)
+        if (j->breeding)
+            (void)uv_cancel((uv_req_t *)&j->breed_req); /* UV_EBUSY: running, waited for */
+}
