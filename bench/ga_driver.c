@@ -8,18 +8,29 @@
  * stdin, first line: {"space": [{"name", "type": "real|int|categorical|bool", "min", "max",
  *   "values": N}...], "preset": "guided", "overrides": {"max_iterations": 90, ...},
  *   "seed": 1, "designs": [[values...]...], "observations": [{"values", "score"|null}...]}
- *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP).
+ *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP),
+ *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best).
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
- * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c}.
+ * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c,
+ *   "breed_ms": [mean, max]}: the CPU time of the tells that bred a generation.
  * Errors: one line on stderr naming what was wrong, exit status 1. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include <jansson.h>
 
 #include "../ga/ga.h"
+
+/* This process's CPU time in milliseconds: what breeding costs, whatever else the machine runs. */
+static double cpu_ms(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec / 1e6;
+}
 
 static void die(const char *what, const char *msg)
 {
@@ -87,9 +98,18 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->guided = (unsigned)x;
         else if (!strcmp(key, "surrogate"))
             c->surrogate = x == 1 ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
+        else if (!strcmp(key, "acquisition"))
+            c->acquisition = x == 1 ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
         else
             die("overrides: unknown field", key);
     }
+}
+
+static unsigned ga_stats_generation(const struct ga *ga)
+{
+    struct ga_stats st;
+    ga_stats(ga, &st);
+    return st.generation;
 }
 
 int main(void)
@@ -135,6 +155,8 @@ int main(void)
             die("design", err);
     }
 
+    double breed_sum = 0, breed_max = 0;
+    unsigned breeds = 0;
     while (ga_done(ga) == GA_RUNNING) {
         const struct ga_candidate *c;
         size_t n;
@@ -151,6 +173,8 @@ int main(void)
         }
         write_line(json_pack("{s:o}", "ask", ask));
         json_t *answer = read_line("tell"), *t;
+        unsigned generation = ga_stats_generation(ga);
+        double t0 = cpu_ms();
         json_array_foreach(json_object_get(answer, "tell"), i, t) {
             const json_t *s = json_object_get(t, "score");
             if (ga_tell_mesh(ga, (size_t)json_integer_value(json_object_get(t, "index")),
@@ -158,6 +182,12 @@ int main(void)
                              json_string_value(json_object_get(t, "mesh_sha256")), err,
                              sizeof err) < 0)
                 die("tell", err);
+        }
+        if (ga_done(ga) == GA_RUNNING && ga_stats_generation(ga) != generation) {
+            double ms = cpu_ms() - t0; /* the last tell bred the next generation */
+            breed_sum += ms;
+            breed_max = ms > breed_max ? ms : breed_max;
+            breeds++;
         }
         json_decref(answer);
     }
@@ -169,9 +199,10 @@ int main(void)
     if (ga_best(ga, x, &best) == 0)
         for (size_t d = 0; d < nvars; d++)
             json_array_append_new(bv, json_real(x[d]));
-    write_line(json_pack("{s:s,s:o,s:f,s:I,s:I}", "done", ga_stop_name(ga_done(ga)), "best", bv,
-                         "score", best, "meshes", (json_int_t)st.meshes, "clones",
-                         (json_int_t)st.clones));
+    write_line(json_pack("{s:s,s:o,s:f,s:I,s:I,s:[f,f]}", "done", ga_stop_name(ga_done(ga)),
+                         "best", bv, "score", best, "meshes", (json_int_t)st.meshes, "clones",
+                         (json_int_t)st.clones, "breed_ms", breeds ? breed_sum / breeds : 0.0,
+                         breed_max));
     ga_free(ga);
     free(x);
     free(vars);

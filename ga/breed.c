@@ -391,6 +391,91 @@ static void neighbour(struct ga *ga, const double *from, uint8_t *g, double *val
     ga_codec_decode_all(&ga->space, g, values);
 }
 
+/* Whether values are in the history or already in the generation being built. */
+static int known_here(const struct ga *ga, const double *v)
+{
+    if (ga_history_find(ga, v) != SIZE_MAX)
+        return 1;
+    for (size_t i = 0; i < ga->gen.n; i++)
+        if (ga_history_same(&ga->gen.values[i * ga->nvars], v, ga->nvars))
+            return 1;
+    return 0;
+}
+
+/* The climbed acquisition (cfg.acquisition GA_ACQUISITION_CLIMB, ga/README.md): the steps of
+ * a real or integer, in fractions of its range (an integer moves by at least 1), at most
+ * CLIMB_ROUNDS moves per pick, and the weight of the uncertainty, GA_GP_KAPPA until twice
+ * generation 1's size has been meshed, then falling linearly to CLIMB_KAPPA_END at the
+ * budget. */
+static const double climb_steps[] = {0.02, 0.05, 0.12, 0.3};
+#define CLIMB_ROUNDS 10
+#define CLIMB_KAPPA_END 2.0
+
+static double climb_kappa(const struct ga *ga)
+{
+    double t0 = 2.0 * (double)ga->cfg.initial_population, t1 = (double)ga->cfg.max_iterations;
+    double t = (double)ga->meshes;
+    if (!ga->cfg.max_iterations || t <= t0 || t1 <= t0)
+        return GA_GP_KAPPA;
+    if (t >= t1)
+        return CLIMB_KAPPA_END;
+    return GA_GP_KAPPA + (CLIMB_KAPPA_END - GA_GP_KAPPA) * (t - t0) / (t1 - t0);
+}
+
+/* A local search of the GP's rank (its lower confidence bound) from design v (decoded, on the
+ * gene grid), in place, with its chromosome in g: each round tries every move of one variable
+ * (a real or integer up or down by each of climb_steps, a categorical or bool to each other
+ * value), on the gene grid, skipping designs already evaluated or picked, and takes the move
+ * that raises the rank most; it stops when none does. No random draws: a function of the fit
+ * and the history. `w` is scratch for 2 * nvars values. Standard Bayesian optimization
+ * maximizes its acquisition rather than ranking a fixed sample (SMAC's local search from the
+ * best candidates, Hutter et al. 2011); in a space of a few mixed dimensions a pool of 100 is
+ * sparse. */
+static void climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double *w)
+{
+    size_t nvars = ga->nvars, nsteps = sizeof climb_steps / sizeof climb_steps[0];
+    double *bw = w + nvars, cur = ga_gp_rank(gp, v);
+    for (int r = 0; r < CLIMB_ROUNDS; r++) {
+        double bestr = cur;
+        int moved = 0;
+        for (size_t k = 0; k < nvars; k++) {
+            const struct ga_var *var = &ga->vars[k];
+            size_t nm = discrete(var) ? var->nvalues : 2 * nsteps;
+            for (size_t m = 0; m < nm; m++) {
+                memcpy(w, v, nvars * sizeof *w);
+                if (discrete(var)) {
+                    if ((double)m == v[k])
+                        continue;
+                    w[k] = (double)m;
+                } else {
+                    double x = v[k] + (m & 1 ? -1 : 1) * climb_steps[m / 2] * (var->max - var->min);
+                    if (var->type == GA_INT) {
+                        x = round(x);
+                        if (x == v[k])
+                            x += m & 1 ? -1 : 1;
+                    }
+                    w[k] = x < var->min ? var->min : x > var->max ? var->max : x;
+                }
+                encode_values(ga, w, g);
+                ga_codec_decode_all(&ga->space, g, w);
+                if (ga_history_same(w, v, nvars) || known_here(ga, w))
+                    continue;
+                double rk = ga_gp_rank(gp, w);
+                if (rk > bestr) { /* strict: ties keep the earlier move */
+                    bestr = rk;
+                    memcpy(bw, w, nvars * sizeof *bw);
+                    moved = 1;
+                }
+            }
+        }
+        if (!moved)
+            break;
+        cur = bestr;
+        memcpy(v, bw, nvars * sizeof *v);
+    }
+    encode_values(ga, v, g);
+}
+
 /* The roles of a pool's candidates (guided_fill). */
 enum pool_role {
     ROLE_BRED,    /* a child of the parents as the paper breeds it */
@@ -433,11 +518,11 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
 {
     struct ga_model model;
     struct ga_gp gp;
-    int use_gp = 0;
+    int use_gp = 0, climbing = 0;
     size_t nbred = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
     size_t nsweep = 0, npool;
     uint8_t *genes = NULL, *taken = NULL, *role = NULL;
-    double *values = NULL, *rank = NULL, *fitness = ga->scratch;
+    double *values = NULL, *rank = NULL, *work = NULL, *fitness = ga->scratch;
     const double *inc = ga->best != SIZE_MAX ? &ga->hvalues[ga->best * nvars] : NULL;
     int rc;
 
@@ -457,14 +542,18 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         if (rc == GA_ENOMEM)
             goto out;
         use_gp = rc == 0; /* fewer than two successes: the Parzen ranking */
+        climbing = use_gp && ga->cfg.acquisition == GA_ACQUISITION_CLIMB;
+        if (climbing)
+            gp.kappa = climb_kappa(ga);
     }
     rc = GA_ENOMEM;
     genes = malloc((npool + 1) * nbits);
     values = malloc((npool + 1) * nvars * sizeof *values);
     rank = malloc(npool * sizeof *rank);
+    work = malloc(2 * nvars * sizeof *work);
     taken = calloc(npool, 1);
     role = calloc(npool + 1, 1);
-    if (!genes || !values || !rank || !taken || !role)
+    if (!genes || !values || !rank || !work || !taken || !role)
         goto out;
 
     if (from_parents && ga->cfg.selection == GA_ROULETTE)
@@ -567,7 +656,14 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             best = picked % npool;
         }
         taken[best] = 1;
+        /* The climbed acquisition: every pick but the explore one climbs the bound from the
+         * candidate chosen, a global pick anywhere, a local one from its sweep or neighbour. */
+        if (climbing && !explore_pick && !known_here(ga, &values[best * nvars]))
+            climb(ga, &gp, &values[best * nvars], &genes[best * nbits], work);
         put_child(ga, &genes[best * nbits]);
+        for (size_t j = 0; climbing && j < npool; j++) /* a climb may land on another one */
+            if (!taken[j] && ga_history_same(&values[j * nvars], &values[best * nvars], nvars))
+                taken[j] = 1;
         if (use_gp)
             ga_gp_believe(&gp, &values[best * nvars]);
         else
@@ -578,6 +674,7 @@ out:
     free(genes);
     free(values);
     free(rank);
+    free(work);
     free(taken);
     free(role);
     ga_model_free(&model);

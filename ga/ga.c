@@ -89,7 +89,7 @@ static const struct preset presets[] = {
              .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
              .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
              .stratified = 1, .clone_retries = 1, .guided = 24,
-             .surrogate = GA_SURROGATE_GP}},
+             .surrogate = GA_SURROGATE_GP, .acquisition = GA_ACQUISITION_CLIMB}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)
@@ -168,6 +168,8 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
         return ga_error(err, errlen, GA_EINVAL, "unknown selection %d", (int)c->selection);
     if (c->surrogate != GA_SURROGATE_PARZEN && c->surrogate != GA_SURROGATE_GP)
         return ga_error(err, errlen, GA_EINVAL, "unknown surrogate %d", (int)c->surrogate);
+    if (c->acquisition != GA_ACQUISITION_POOL && c->acquisition != GA_ACQUISITION_CLIMB)
+        return ga_error(err, errlen, GA_EINVAL, "unknown acquisition %d", (int)c->acquisition);
     if (c->selection == GA_TOURNAMENT && c->tournament_size < 1)
         return ga_error(err, errlen, GA_EINVAL, "tournament size must be at least 1");
     /* Bound what the arrays below are sized from, so a state file cannot ask for terabytes. */

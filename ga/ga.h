@@ -77,6 +77,12 @@ enum ga_surrogate {
     GA_SURROGATE_GP
 };
 
+enum ga_acquisition {
+    GA_ACQUISITION_POOL, /* the GP ranks the fixed pool, mean - GA_GP_KAPPA sd */
+    GA_ACQUISITION_CLIMB /* each pick climbs the bound from the pool's best, the weight of the
+                          * uncertainty falling over the budget (ga/README.md) */
+};
+
 struct ga_config {
     size_t initial_population; /* size of generation 1 (>= 1) */
     size_t population;         /* parents kept and children bred per later generation (>= 1) */
@@ -101,6 +107,10 @@ struct ga_config {
      * guided preset's) or GA_SURROGATE_PARZEN (the density ratio of ga/model.c, 0: also what
      * a state or job spec written before the setting existed gets). */
     enum ga_surrogate surrogate;
+    /* How the GP's picks are found: GA_ACQUISITION_CLIMB (the guided preset's) or
+     * GA_ACQUISITION_POOL (0: also what a state or job spec written before the setting
+     * existed gets). Nothing without the GP. */
+    enum ga_acquisition acquisition;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette

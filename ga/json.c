@@ -115,6 +115,8 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "clone_retries", json_integer(c->clone_retries), ok);
     set(o, "guided", json_integer(c->guided), ok);
     set(o, "surrogate", json_string(c->surrogate == GA_SURROGATE_GP ? "gp" : "parzen"), ok);
+    set(o, "acquisition",
+        json_string(c->acquisition == GA_ACQUISITION_CLIMB ? "climb" : "pool"), ok);
     return o;
 }
 
@@ -351,7 +353,7 @@ static int read_space(const json_t *arr, struct ga_var **vars, size_t *nvars, ch
 
 static int read_config(const json_t *o, struct ga_config *c, char *err, size_t errlen)
 {
-    const char *what = "config", *sel, *sur;
+    const char *what = "config", *sel, *sur, *acq;
     size_t gens, tsize, retries;
     if (!json_is_object(o))
         return ga_error(err, errlen, GA_EINVAL, "\"config\" must be an object");
@@ -387,6 +389,14 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
         c->surrogate = GA_SURROGATE_GP;
     else
         return ga_error(err, errlen, GA_EINVAL, "config: unknown \"surrogate\"");
+    /* States written before the acquisition was climbed have no "acquisition": the pool's. */
+    acq = json_string_value(json_object_get(o, "acquisition"));
+    if (!json_object_get(o, "acquisition") || (acq && strcmp(acq, "pool") == 0))
+        c->acquisition = GA_ACQUISITION_POOL;
+    else if (acq && strcmp(acq, "climb") == 0)
+        c->acquisition = GA_ACQUISITION_CLIMB;
+    else
+        return ga_error(err, errlen, GA_EINVAL, "config: unknown \"acquisition\"");
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;
