@@ -16,16 +16,18 @@ static const char *const preset_names[] = {"fast", "medium", "slow", "guided", "
 static const char *const selection_names[] = {"roulette", "tournament", NULL};
 /* enum ga_surrogate's values, in order */
 static const char *const surrogate_names[] = {"parzen", "gp", NULL};
+/* enum ga_acquisition's values, in order */
+static const char *const acquisition_names[] = {"pool", "climb", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
-    "stratified", "clone_retries", "guided", "surrogate", NULL};
+    "stratified", "clone_retries", "guided", "surrogate", "acquisition", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
     return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
-                     "s:s}",
+                     "s:s, s:s}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -34,7 +36,8 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      "selection", selection_names[c->selection], "tournament_size",
                      (json_int_t)c->tournament_size, "stratified", c->stratified,
                      "clone_retries", (json_int_t)c->clone_retries, "guided",
-                     (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate]);
+                     (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate],
+                     "acquisition", acquisition_names[c->acquisition]);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -94,6 +97,11 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
         return NULL;
     if (rc == 0)
         c.surrogate = k ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
+    if ((rc = rpc_get_enum(ov, where, "acquisition", RPC_OPTIONAL, acquisition_names, &k,
+                           e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.acquisition = k ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
     if (!(out = ga_to_spec(preset_names[preset], &c)))
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
     return out;
@@ -161,5 +169,8 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     /* absent in specs stored before the Gaussian process: the Parzen ranking */
     const char *sur = json_string_value(json_object_get(g, "surrogate"));
     c->surrogate = sur && !strcmp(sur, "gp") ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
+    /* absent in specs stored before the climbed acquisition: the pool's ranking */
+    const char *acq = json_string_value(json_object_get(g, "acquisition"));
+    c->acquisition = acq && !strcmp(acq, "climb") ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
     return 0;
 }

@@ -405,6 +405,8 @@ Test(config, presets_are_table_1)
         cr_assert_eq(c.guided, t[i].guided, "%s", t[i].name);
         cr_assert_eq(c.surrogate, t[i].guided ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN, "%s",
                      t[i].name);
+        cr_assert_eq(c.acquisition, t[i].guided ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL,
+                     "%s", t[i].name);
     }
     /* Table 1's presets also under names that say where they come from */
     static const char *const paper[][2] = {
@@ -1279,6 +1281,15 @@ static double bowl_with_holes(const double *v, int *failed)
     return bowl(v);
 }
 
+/* The guided preset with the GP's picks found one way or the other. */
+static struct ga *make_acquired(uint64_t seed, enum ga_acquisition acquisition)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.acquisition = acquisition;
+    return make(NULL, seed, &cfg);
+}
+
 Test(guided, same_seed_same_run_and_budget_exact)
 {
     struct transcript a = {0}, b = {0}, d = {0};
@@ -1433,12 +1444,12 @@ Test(guided, first_generation_covers_every_pair)
 
 /* The second pick of a guided generation is local: the incumbent best with one categorical
  * or bool changed (its sweep) while such a design is left untried, else one of its
- * neighbours. */
+ * neighbours. With the climbed acquisition the GP's bound then climbs from there. */
 Test(guided, second_pick_sweeps_the_incumbent)
 {
     size_t sweeps = 0, gens = 0;
     for (uint64_t seed = 1; seed <= 10; seed++) {
-        struct ga *ga = make("guided", seed, NULL);
+        struct ga *ga = make_acquired(seed, GA_ACQUISITION_POOL);
         tell_generation(ga, bowl_ok);
         for (int g = 0; g < 4; g++, gens++) {
             double best[4];
@@ -1469,7 +1480,7 @@ Test(guided, last_pick_turns_local_after_twice_generation_1)
 {
     size_t early = 0, far = 0;
     for (uint64_t seed = 1; seed <= 10; seed++) {
-        struct ga *ga = make("guided", seed, NULL);
+        struct ga *ga = make_acquired(seed, GA_ACQUISITION_POOL);
         tell_generation(ga, bowl_ok);
         for (int g = 2; g <= 12; g++) {
             double best[4];
@@ -1854,4 +1865,149 @@ Test(gp, a_region_of_failures_is_not_picked)
     }
     cr_log_info("failures after generation 1: %zu of 400", total);
     cr_assert_lt(total, 400 / 8, "%zu failures in 400 guided meshes", total);
+}
+
+/* ---- the climbed acquisition ---- */
+
+/* Every candidate lies in the space: reals and integers within their bounds, integers whole,
+ * categoricals and bools a valid index. */
+static void assert_in_space(const struct ga_candidate *c, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        for (size_t k = 0; k < mixed.nvars; k++) {
+            const struct ga_var *v = &mixed_vars[k];
+            double x = c[i].values[k];
+            if (v->type == GA_REAL || v->type == GA_INT) {
+                cr_assert(x >= v->min && x <= v->max, "%s = %g outside [%g, %g]", v->name, x,
+                          v->min, v->max);
+                if (v->type == GA_INT)
+                    cr_assert_eq(x, round(x), "%s = %g is not an integer", v->name, x);
+            } else {
+                unsigned nv = v->type == GA_BOOL ? 2 : v->nvalues;
+                cr_assert(x >= 0 && x < nv && x == floor(x), "%s = %g is not an index below %u",
+                          v->name, x, nv);
+            }
+        }
+    }
+}
+
+/* Same seed, same run; another seed another; the climb picks differently from the pool's
+ * ranking; every candidate is in the space; the budget is met exactly and the run finds the
+ * bowl's basin. */
+Test(climb, runs_are_deterministic_and_stay_in_the_space)
+{
+    struct transcript a = {0}, b = {0}, d = {0}, p = {0};
+    struct ga *x = make_acquired(77, GA_ACQUISITION_CLIMB);
+    struct ga *y = make_acquired(77, GA_ACQUISITION_CLIMB);
+    struct ga *z = make_acquired(78, GA_ACQUISITION_CLIMB);
+    struct ga *pool = make_acquired(77, GA_ACQUISITION_POOL);
+    run_recorded(y, bowl_with_holes, &b);
+    run_recorded(z, bowl_with_holes, &d);
+    run_recorded(pool, bowl_with_holes, &p);
+    while (ga_done(x) == GA_RUNNING) { /* the transcript of run_recorded, checking bounds */
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(x, &c, &n);
+        assert_in_space(c, n);
+        for (size_t i = 0; i < n; i++) {
+            for (size_t k = 0; k < ga_nvars(x); k++)
+                record(&a, c[i].values[k]);
+            record(&a, c[i].clone);
+        }
+        tell_generation(x, bowl_with_holes);
+    }
+    double best;
+    cr_assert_eq(ga_best(x, NULL, &best), 0);
+    record(&a, best);
+    record(&a, ga_done(x));
+    assert_same(&a, &b);
+    cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0,
+              "another seed must give another run");
+    cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
+              "the acquisition setting changed nothing");
+    struct ga_stats st;
+    ga_stats(x, &st);
+    cr_assert_eq(st.meshes, 90u);
+    cr_assert_lt(best, 1.0, "the bowl's minimum is 0.5, its basin's floor 0.5");
+    ga_free(x);
+    ga_free(y);
+    ga_free(z);
+    ga_free(pool);
+    free(a.v);
+    free(b.v);
+    free(d.v);
+    free(p.v);
+}
+
+/* Serialized mid-generation and between generations and restored, a climbing GA picks the
+ * same candidates: the climb is a function of the history and the fit, and the state keeps
+ * the setting. */
+Test(climb, resumed_run_climbs_to_the_same_candidates)
+{
+    for (int stop_after = 5; stop_after < 70; stop_after += 16) {
+        struct ga *orig = make_acquired(2468, GA_ACQUISITION_CLIMB), *copy = NULL;
+        double defaults[4] = {0.333, 2, 1, 0};
+        ga_seed_design(orig, defaults, NULL, 0);
+        for (int tells = 0; !copy && ga_done(orig) == GA_RUNNING;) {
+            const struct ga_candidate *c;
+            size_t n, last = 0;
+            ga_ask(orig, &c, &n);
+            for (size_t i = 0; i < n; i++)
+                if (!c[i].clone && !c[i].told)
+                    last = i;
+            for (size_t i = 0; i < n && !copy; i++) {
+                if (c[i].clone || c[i].told)
+                    continue;
+                int failed;
+                double s = fails_sometimes(c[i].values, &failed);
+                cr_assert_eq(ga_tell(orig, i, s, failed, 0, NULL, 0), 0);
+                if (++tells == stop_after)
+                    copy = reload(orig);
+                if (i == last)
+                    break;
+            }
+        }
+        cr_assert_not_null(copy);
+        json_t *st = ga_to_json(copy);
+        cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
+                                                           "acquisition")), "climb");
+        json_decref(st);
+        struct transcript a = {0}, b = {0};
+        run_recorded(orig, fails_sometimes, &a);
+        run_recorded(copy, fails_sometimes, &b);
+        assert_same(&a, &b);
+        free(a.v);
+        free(b.v);
+        ga_free(orig);
+        ga_free(copy);
+    }
+}
+
+/* A state written before the setting existed has no "acquisition": it resumes with the
+ * pool's ranking, exactly as it ran before, and an unknown value is refused. */
+Test(climb, a_state_without_the_setting_ranks_the_pool)
+{
+    struct ga *orig = make_acquired(1357, GA_ACQUISITION_POOL);
+    for (int g = 0; g < 5; g++)
+        tell_generation(orig, bowl_with_holes);
+    json_t *st = ga_to_json(orig);
+    cr_assert_not_null(st);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_str_eq(json_string_value(json_object_get(config, "acquisition")), "pool");
+    json_object_del(config, "acquisition");
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_with_holes, &a);
+    run_recorded(old, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, "acquisition", json_string("gradient"));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "acquisition") != NULL, "%s", err);
+    json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
 }
