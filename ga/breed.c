@@ -403,24 +403,10 @@ static int known_here(const struct ga *ga, const double *v)
 }
 
 /* The climbed acquisition (cfg.acquisition GA_ACQUISITION_CLIMB, ga/README.md): the steps of
- * a real or integer, in fractions of its range (an integer moves by at least 1), at most
- * CLIMB_ROUNDS moves per pick, and the weight of the uncertainty, GA_GP_KAPPA until twice
- * generation 1's size has been meshed, then falling linearly to CLIMB_KAPPA_END at the
- * budget. */
+ * a real or integer, in fractions of its range (an integer moves by at least 1), and at most
+ * CLIMB_ROUNDS moves per pick. */
 static const double climb_steps[] = {0.02, 0.05, 0.12, 0.3};
 #define CLIMB_ROUNDS 10
-#define CLIMB_KAPPA_END 2.0
-
-static double climb_kappa(const struct ga *ga)
-{
-    double t0 = 2.0 * (double)ga->cfg.initial_population, t1 = (double)ga->cfg.max_iterations;
-    double t = (double)ga->meshes;
-    if (!ga->cfg.max_iterations || t <= t0 || t1 <= t0)
-        return GA_GP_KAPPA;
-    if (t >= t1)
-        return CLIMB_KAPPA_END;
-    return GA_GP_KAPPA + (CLIMB_KAPPA_END - GA_GP_KAPPA) * (t - t0) / (t1 - t0);
-}
 
 /* A local search of the GP's rank (its lower confidence bound) from design v (decoded, on the
  * gene grid), in place, with its chromosome in g: each round tries every move of one variable
@@ -543,8 +529,6 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             goto out;
         use_gp = rc == 0; /* fewer than two successes: the Parzen ranking */
         climbing = use_gp && ga->cfg.acquisition == GA_ACQUISITION_CLIMB;
-        if (climbing)
-            gp.kappa = climb_kappa(ga);
     }
     rc = GA_ENOMEM;
     genes = malloc((npool + 1) * nbits);

@@ -79,8 +79,8 @@ enum ga_surrogate {
 
 enum ga_acquisition {
     GA_ACQUISITION_POOL, /* the GP ranks the fixed pool, mean - GA_GP_KAPPA sd */
-    GA_ACQUISITION_CLIMB /* each pick climbs the bound from the pool's best, the weight of the
-                          * uncertainty falling over the budget (ga/README.md) */
+    GA_ACQUISITION_CLIMB /* each pick but the explore one climbs that bound from the pool's
+                          * best (ga/README.md) */
 };
 
 struct ga_config {

@@ -206,7 +206,6 @@ int ga_gp_fit(struct ga_gp *g, const struct ga_var *vars, size_t nvars, const do
     memset(g, 0, sizeof *g);
     g->vars = vars;
     g->nvars = nvars;
-    g->kappa = GA_GP_KAPPA;
     for (size_t i = 0; i < n; i++)
         nsucc += !failed[i];
     if (nsucc < 2)
@@ -325,7 +324,7 @@ double ga_gp_rank(struct ga_gp *g, const double *values)
 {
     double mean, sd;
     ga_gp_predict(g, values, &mean, &sd);
-    return -(mean - g->kappa * sd);
+    return -(mean - GA_GP_KAPPA * sd);
 }
 
 void ga_gp_believe(struct ga_gp *g, const double *values)

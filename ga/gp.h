@@ -39,7 +39,6 @@ struct ga_gp {
     double *scale;             /* nvars: length scale (reals/ints) or mismatch weight */
     double noise;              /* noise variance relative to the signal's */
     double mean, signal;       /* fitted constant mean and signal variance (warped units) */
-    double kappa;              /* the weight of sd in ga_gp_rank (GA_GP_KAPPA after a fit) */
 };
 
 /* Fits the GP to n evaluations (values n * nvars decoded, score, failed). Returns 0,
