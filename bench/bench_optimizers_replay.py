@@ -12,7 +12,11 @@ enough for hundreds of seeds, which is what separates a change from the noise of
 Prints per part, for the GA driver given (BENCH_GA_DRIVER or build/bench/ga_driver), the
 median best at 50 over the seeds divided by Optuna TPE's median best at 90, and at 90 divided
 by TPE's at 400 (TPE's real runs, from bench_optimizers' --run-cache), the spread at 50 over
-groups of five seeds, and the mean of each over the parts.
+groups of five seeds, and the mean of each over the parts. "far" is the share of requests
+whose nearest cached evaluation is more than 0.1 away (normalized, or of other categorical
+values): there the replay answers for a design it has not seen, and a variant that asks far
+from the cache (e.g. corners of the space) is judged on borrowed scores, which have flattered
+exploration before (ga/README.md, "The climbed acquisition").
 
 Usage: bench/bench_optimizers_replay.py --cache EVALS.jsonl [--run-cache DIR] [--seeds 100]
        [--first-seed 1] [--parts a,b] [--budget 90] [--overrides JSON]
@@ -61,6 +65,7 @@ class Replay:
         self.answers = [(score, sha) for _, score, sha in rows]
         self.c = np.array([[self.unit(i, x[i]) for i in self.cont] for x in xs])
         self.d = np.array([[x[i] for i in self.disc] for x in xs])
+        self.far = self.asked = 0  # requests answered from afar, requests (see the docstring)
 
     def unit(self, i, value):
         v = self.space[i]
@@ -71,7 +76,10 @@ class Replay:
         mismatch = (self.d != np.array([x[i] for i in self.disc])).sum(1)
         # a differing categorical costs more than any continuous distance in [0, 1]^n
         dist = ((self.c - q) ** 2).sum(1) + (len(self.cont) + 1) * mismatch
-        return self.answers[int(dist.argmin())]
+        i = int(dist.argmin())
+        self.far += dist[i] > 0.01
+        self.asked += 1
+        return self.answers[i]
 
 
 def run(driver, replay, space, seed, budget, overrides):
@@ -147,7 +155,7 @@ def main():
             rows.setdefault(part, []).append((params, score, sha))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     overrides = json.loads(args.overrides)
-    total = {"r50": [], "r90": [], "spread": []}
+    total = {"r50": [], "r90": [], "spread": [], "far": []}
     for part in args.parts.split(","):
         if part not in rows:
             print(f"{part}: no cached evaluations", file=sys.stderr)
@@ -162,9 +170,12 @@ def main():
         groups = [curves[i:i + 5] for i in range(0, len(curves) - 4, 5)]
         spread = statistics.mean(bo.spread([bo.at(c, 50) for c in g]) for g in groups)
         r50, r90 = m50 / t90, m90 / t400
-        print(f"{part:<10} @50/TPE@90 {r50:.3f}  @90/TPE@400 {r90:.3f}  spread@50 {spread:.2f}")
+        far = replay.far / max(replay.asked, 1)
+        print(f"{part:<10} @50/TPE@90 {r50:.3f}  @90/TPE@400 {r90:.3f}  spread@50 {spread:.2f}"
+              f"  far {far:.0%}")
         total["r50"].append(r50)
         total["spread"].append(spread)
+        total["far"].append(far)
         if not math.isnan(r90):
             total["r90"].append(r90)
     print("mean       " + "  ".join(f"{k} {statistics.mean(v):.4f}" for k, v in total.items()

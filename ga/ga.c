@@ -89,7 +89,7 @@ static const struct preset presets[] = {
              .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
              .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
              .stratified = 1, .clone_retries = 1, .guided = 24,
-             .surrogate = GA_SURROGATE_GP, .acquisition = GA_ACQUISITION_CLIMB}},
+             .surrogate = GA_SURROGATE_GP, .acquisition = GA_ACQUISITION_POOL}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)
