@@ -42,7 +42,8 @@ def case_submit_options_reach_the_normalized_spec(d):
     # every ga.overrides field but the three of SMALL, each away from the fast preset's value
     ga_set = {"selection": "tournament", "tournament_size": 3, "stratified": False,
               "crossover": 0.7, "converge_n": 0, "max_generations": 5, "mutation": 0.05,
-              "converge_tol": 0.001, "clone_retries": 2, "guided": 3, "surrogate": "gp"}
+              "converge_tol": 0.001, "clone_retries": 2, "guided": 3, "surrogate": "gp",
+              "acquisition": "climb"}
     ga_args = []
     for k, v in ga_set.items():
         ga_args += ["--ga", "%s=%s" % (k, json.dumps(v).strip('"'))]
