@@ -351,9 +351,24 @@ static int read_space(const json_t *arr, struct ga_var **vars, size_t *nvars, ch
     return 0;
 }
 
+/* A setting that later versions added: 0 when absent or `old` (what states written before
+ * it ran), 1 when `new`, else GA_EINVAL naming it. */
+static int get_setting(const json_t *o, const char *key, const char *old, const char *new,
+                       char *err, size_t errlen)
+{
+    const json_t *v = json_object_get(o, key);
+    const char *s = json_string_value(v);
+    if (!v || (s && strcmp(s, old) == 0))
+        return 0;
+    if (s && strcmp(s, new) == 0)
+        return 1;
+    return ga_error(err, errlen, GA_EINVAL, "config: unknown \"%s\"", key);
+}
+
 static int read_config(const json_t *o, struct ga_config *c, char *err, size_t errlen)
 {
-    const char *what = "config", *sel, *sur, *acq;
+    const char *what = "config", *sel;
+    int k;
     size_t gens, tsize, retries;
     if (!json_is_object(o))
         return ga_error(err, errlen, GA_EINVAL, "\"config\" must be an object");
@@ -381,22 +396,14 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
             return GA_EINVAL;
         c->guided = (unsigned)guided;
     }
-    /* States written before the Gaussian process existed have no "surrogate": Parzen's. */
-    sur = json_string_value(json_object_get(o, "surrogate"));
-    if (!json_object_get(o, "surrogate") || (sur && strcmp(sur, "parzen") == 0))
-        c->surrogate = GA_SURROGATE_PARZEN;
-    else if (sur && strcmp(sur, "gp") == 0)
-        c->surrogate = GA_SURROGATE_GP;
-    else
-        return ga_error(err, errlen, GA_EINVAL, "config: unknown \"surrogate\"");
-    /* States written before the acquisition was climbed have no "acquisition": the pool's. */
-    acq = json_string_value(json_object_get(o, "acquisition"));
-    if (!json_object_get(o, "acquisition") || (acq && strcmp(acq, "pool") == 0))
-        c->acquisition = GA_ACQUISITION_POOL;
-    else if (acq && strcmp(acq, "climb") == 0)
-        c->acquisition = GA_ACQUISITION_CLIMB;
-    else
-        return ga_error(err, errlen, GA_EINVAL, "config: unknown \"acquisition\"");
+    /* States written before the Gaussian process existed have no "surrogate": Parzen's;
+     * before the acquisition was climbed no "acquisition": the pool's. */
+    if ((k = get_setting(o, "surrogate", "parzen", "gp", err, errlen)) < 0)
+        return k;
+    c->surrogate = k ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
+    if ((k = get_setting(o, "acquisition", "pool", "climb", err, errlen)) < 0)
+        return k;
+    c->acquisition = k ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;

@@ -1799,13 +1799,14 @@ Test(gp, guided_runs_are_deterministic)
     free(p.v);
 }
 
-/* A GA serialized mid-run (mid-generation and between generations) and restored picks the
- * same next candidates: the GP is refitted from the history, nothing of it is stored but the
- * setting, which the state keeps. */
-Test(gp, resumed_run_picks_the_same_candidates)
+/* Serializes a fresh GA of `seed` mid-run (after tells first, first + step, ... < end: mid-
+ * generation and between generations) and restores it: the rest of both runs is identical, and
+ * the state's config has `field` = `value`. */
+static void assert_resumes_identically(struct ga *(*fresh)(uint64_t), uint64_t seed, int first,
+                                       int end, int step, const char *field, const char *value)
 {
-    for (int stop_after = 7; stop_after < 60; stop_after += 13) {
-        struct ga *orig = make_gp(4321), *copy = NULL;
+    for (int stop_after = first; stop_after < end; stop_after += step) {
+        struct ga *orig = fresh(seed), *copy = NULL;
         double defaults[4] = {0.333, 2, 1, 0};
         ga_seed_design(orig, defaults, NULL, 0);
         for (int tells = 0; !copy && ga_done(orig) == GA_RUNNING;) {
@@ -1830,7 +1831,7 @@ Test(gp, resumed_run_picks_the_same_candidates)
         cr_assert_not_null(copy);
         json_t *st = ga_to_json(copy);
         cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
-                                                           "surrogate")), "gp");
+                                                           field)), value);
         json_decref(st);
         struct transcript a = {0}, b = {0};
         run_recorded(orig, fails_sometimes, &a);
@@ -1841,6 +1842,14 @@ Test(gp, resumed_run_picks_the_same_candidates)
         ga_free(orig);
         ga_free(copy);
     }
+}
+
+/* A GA serialized mid-run (mid-generation and between generations) and restored picks the
+ * same next candidates: the GP is refitted from the history, nothing of it is stored but the
+ * setting, which the state keeps. */
+Test(gp, resumed_run_picks_the_same_candidates)
+{
+    assert_resumes_identically(make_gp, 4321, 7, 60, 13, "surrogate", "gp");
 }
 
 /* Failures teach: a run on bowl_with_holes (a fifth of the categorical values fail, and a
@@ -1938,48 +1947,17 @@ Test(climb, runs_are_deterministic_and_stay_in_the_space)
     free(p.v);
 }
 
+static struct ga *make_climb(uint64_t seed)
+{
+    return make_acquired(seed, GA_ACQUISITION_CLIMB);
+}
+
 /* Serialized mid-generation and between generations and restored, a climbing GA picks the
  * same candidates: the climb is a function of the history and the fit, and the state keeps
  * the setting. */
 Test(climb, resumed_run_climbs_to_the_same_candidates)
 {
-    for (int stop_after = 5; stop_after < 70; stop_after += 16) {
-        struct ga *orig = make_acquired(2468, GA_ACQUISITION_CLIMB), *copy = NULL;
-        double defaults[4] = {0.333, 2, 1, 0};
-        ga_seed_design(orig, defaults, NULL, 0);
-        for (int tells = 0; !copy && ga_done(orig) == GA_RUNNING;) {
-            const struct ga_candidate *c;
-            size_t n, last = 0;
-            ga_ask(orig, &c, &n);
-            for (size_t i = 0; i < n; i++)
-                if (!c[i].clone && !c[i].told)
-                    last = i;
-            for (size_t i = 0; i < n && !copy; i++) {
-                if (c[i].clone || c[i].told)
-                    continue;
-                int failed;
-                double s = fails_sometimes(c[i].values, &failed);
-                cr_assert_eq(ga_tell(orig, i, s, failed, 0, NULL, 0), 0);
-                if (++tells == stop_after)
-                    copy = reload(orig);
-                if (i == last)
-                    break;
-            }
-        }
-        cr_assert_not_null(copy);
-        json_t *st = ga_to_json(copy);
-        cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
-                                                           "acquisition")), "climb");
-        json_decref(st);
-        struct transcript a = {0}, b = {0};
-        run_recorded(orig, fails_sometimes, &a);
-        run_recorded(copy, fails_sometimes, &b);
-        assert_same(&a, &b);
-        free(a.v);
-        free(b.v);
-        ga_free(orig);
-        ga_free(copy);
-    }
+    assert_resumes_identically(make_climb, 2468, 5, 70, 16, "acquisition", "climb");
 }
 
 /* A state written before the setting existed has no "acquisition": it resumes with the
