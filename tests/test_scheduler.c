@@ -1,7 +1,8 @@
 /* test_scheduler.c: daemon/scheduler.c and daemon/sched_*.c driving a real pool of scripted
  * workers (tests/support/sched-worker.py) and a real SQLite store in a temporary directory:
  * retries of accidents with backoff, a result that arrives after job.cancel, shutdown with
- * evaluations in flight and the resume after it, study resume, a store that refuses writes.
+ * evaluations in flight and the resume after it, study resume, a store that refuses writes,
+ * generations bred on libuv's thread pool (sched_breed.c) while the loop goes on.
  * Every check is on an outcome (states, rows, counts), never on how long something took.
  * Run from the repository root (scripts/run-tests does).
  */
@@ -14,6 +15,8 @@
 #include <sys/prctl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include <stdatomic.h>
 
 #include <criterion/criterion.h>
 
@@ -61,7 +64,14 @@ struct watch {
     char stored_state[32]; /* the store's state when job.done arrived */
     long long meshes, cached; /* the live counters of the last job.progress */
     int paused, resumed;      /* job.state events: "paused", then "running" */
+    int64_t id;               /* track_checkpoints: the job whose checkpoints are kept */
+    int track_checkpoints;    /* keep every distinct checkpoint the store held, in order */
+    char *checkpoints, *last_checkpoint;
 };
+
+/* Breeding as start() sets it up for the next scheduler (sched_int.h's test hooks). */
+static int breed_inline;
+static void (*breed_hook)(int64_t job, void *data);
 
 static void control_file(const char *name, const char *text)
 {
@@ -230,6 +240,8 @@ static void start(unsigned workers, unsigned max_retries)
     cr_assert_eq(pool_init(&pool, &loop, &po), 0);
     cr_assert_eq(pool_add(&pool, &e, err, sizeof err), 0, "%s", err);
     cr_assert_eq(sched_new(&sched, &loop, &pool, store, &so, err, sizeof err), 0, "%s", err);
+    sched->test.breed_inline = breed_inline;
+    sched->test.breed_hook = breed_hook;
     cr_assert_eq(sched_add_adapter(sched, "fake", describe, workers, err, sizeof err), 0, "%s",
                  err);
     json_decref(describe);
@@ -309,9 +321,35 @@ static int64_t submit_study(void)
 
 static void query_only(int on);
 
+/* Appends the job's stored checkpoint to w->checkpoints when it changed. */
+static void note_checkpoint(struct watch *w)
+{
+    json_t *row = NULL;
+    char *text;
+    if (!w->track_checkpoints)
+        return;
+    cr_assert_eq(store_job_get(store, w->id, &row, err, sizeof err), 0, "%s", err);
+    text = json_dumps(json_object_get(row, "checkpoint"),
+                      JSON_COMPACT | JSON_SORT_KEYS | JSON_ENCODE_ANY);
+    json_decref(row);
+    cr_assert_not_null(text);
+    if (w->last_checkpoint && !strcmp(text, w->last_checkpoint)) {
+        free(text);
+        return;
+    }
+    size_t have = w->checkpoints ? strlen(w->checkpoints) : 0;
+    w->checkpoints = realloc(w->checkpoints, have + strlen(text) + 2);
+    cr_assert_not_null(w->checkpoints);
+    sprintf(w->checkpoints + have, "%s\n", text);
+    free(w->last_checkpoint);
+    w->last_checkpoint = text;
+}
+
 static void on_event(const char *method, json_t *event, void *data)
 {
     struct watch *w = data;
+    if (strcmp(method, "job.state"))
+        note_checkpoint(w);
     if (!strcmp(method, "job.progress")) {
         w->progress++;
         w->meshes = json_integer_value(json_object_get(event, "meshes"));
@@ -970,4 +1008,356 @@ Test(scheduler, a_geometry_the_store_cannot_read_at_resume_pauses_the_job)
     cr_expect_str_eq(w2.state, "done");
     cr_expect_str_eq(w2.stored_state, "done");
     stop();
+}
+
+/* ---- breeding off the loop (daemon/sched_breed.c) ---- */
+
+/* The default preset: each later generation is picked by a Gaussian process fitted to every
+ * evaluation so far, the breed the thread pool takes off the loop. */
+static const char guided_params[] = "{\"adapter\": \"fake\", " GEOMETRY ", " VARIABLES ", "
+                                    "\"ga\": {\"preset\": \"guided\", \"overrides\": "
+                                    "{\"max_iterations\": 26}}, \"seed\": 7}";
+
+static int64_t submit_guided(void)
+{
+    return submit(guided_params);
+}
+
+/* What a guided job did, in full: its trajectory, best, end, and every checkpoint it wrote. */
+struct course_run {
+    struct outcome o;
+    char *checkpoints;
+};
+
+static void run_guided(struct course_run *r)
+{
+    struct watch w = {0};
+    start(1, 3);
+    w.id = submit_guided();
+    w.track_checkpoints = 1;
+    watch(w.id, &w);
+    run_until(&w.done);
+    snprintf(r->o.state, sizeof r->o.state, "%s", w.state);
+    snprintf(r->o.stop_reason, sizeof r->o.stop_reason, "%s", w.stop_reason);
+    r->o.best_score = w.best_score;
+    r->o.trajectory = trajectory(w.id);
+    r->o.progress = w.progress;
+    r->checkpoints = w.checkpoints;
+    free(w.last_checkpoint);
+    stop();
+}
+
+/* Same spec, same seed: the job bred on the thread pool meshes the same candidates, finds the
+ * same best and writes the same checkpoints, byte for byte, as the job bred inside the tell. */
+Test(scheduler, a_guided_job_bred_off_the_loop_takes_the_inline_course)
+{
+    struct course_run in = {0}, off = {0};
+    use_db("inline.db");
+    breed_inline = 1;
+    run_guided(&in);
+    control_remove("requests");
+    use_db("meshtune.db");
+    breed_inline = 0;
+    run_guided(&off);
+    cr_assert_str_eq(in.o.state, "done");
+    cr_expect_str_eq(off.o.state, in.o.state);
+    cr_expect_str_eq(off.o.stop_reason, in.o.stop_reason);
+    cr_expect_eq(memcmp(&off.o.best_score, &in.o.best_score, sizeof(double)), 0, "%.17g vs %.17g",
+                 off.o.best_score, in.o.best_score);
+    cr_expect_str_eq(off.o.trajectory, in.o.trajectory);
+    cr_expect_eq(off.o.progress, in.o.progress);
+    cr_assert_not_null(in.checkpoints);
+    cr_expect_gt(strlen(in.checkpoints), 0);
+    cr_expect_str_eq(off.checkpoints, in.checkpoints, "the checkpoints differ");
+    free(in.o.trajectory);
+    free(off.o.trajectory);
+    free(in.checkpoints);
+    free(off.checkpoints);
+}
+
+/* A breed held on the thread pool: breed_hook blocks the `nth` breed of job `job` (the first
+ * is generation 1's, the second the first one a tell completed) until released. */
+static struct {
+    int64_t job;
+    int nth;
+    atomic_int calls, state; /* state: 1 held, 2 released */
+    uv_sem_t release;
+} held;
+
+static void hold_breed(int64_t job, void *data)
+{
+    (void)data;
+    if (job != held.job || atomic_fetch_add(&held.calls, 1) + 1 != held.nth)
+        return;
+    atomic_store(&held.state, 1);
+    uv_sem_wait(&held.release);
+    atomic_store(&held.state, 2);
+}
+
+static void hold_setup(int64_t job, int nth)
+{
+    held.job = job;
+    held.nth = nth;
+    atomic_store(&held.calls, 0);
+    atomic_store(&held.state, 0);
+    cr_assert_eq(uv_sem_init(&held.release, 0), 0);
+    breed_hook = hold_breed;
+}
+
+static int breed_held(void)
+{
+    return atomic_load(&held.state) == 1;
+}
+
+/* The scheduler's own record of job `id` (sched_int.h). */
+static struct sched_job *job_of(int64_t id)
+{
+    struct sched_job *j;
+    for (j = sched->jobs; j && j->id != id; j = j->next)
+        ;
+    cr_assert_not_null(j, "job %lld is not in the scheduler", (long long)id);
+    return j;
+}
+
+/* Runs the loop for `ms` milliseconds: a timer on the loop must fire meanwhile. */
+static void on_ms(uv_timer_t *t)
+{
+    *(int *)t->data = 1;
+}
+
+static void run_for(unsigned ms)
+{
+    uv_timer_t t;
+    int fired = 0;
+    uv_timer_init(&loop, &t);
+    t.data = &fired;
+    uv_timer_start(&t, on_ms, ms, 0);
+    run_until(&fired);
+    uv_close((uv_handle_t *)&t, NULL);
+    uv_run(&loop, UV_RUN_NOWAIT);
+}
+
+/* libuv's thread pool with one thread, occupied by a work item until `blocker_release` is
+ * posted: whatever the scheduler queues waits behind it. */
+static uv_sem_t blocker_release;
+static uv_work_t blocker;
+static int blocker_done;
+
+static void block_work(uv_work_t *r)
+{
+    (void)r;
+    uv_sem_wait(&blocker_release);
+}
+
+static void block_done(uv_work_t *r, int status)
+{
+    (void)r, (void)status;
+    blocker_done = 1;
+}
+
+static int64_t blocked_job;
+/* Generation 1 of blocked_job is over (every slot told, none loaded for generation 2). */
+static int generation_one_told(void)
+{
+    struct sched_job *j = job_of(blocked_job);
+    return j->slots_generation == 1 && j->nslots == 0;
+}
+
+/* While the thread pool cannot breed, the job waits between generations and the loop goes on
+ * serving: job.get shows generation 1 complete, consistently, and generation 2 is neither
+ * bred nor dispatched until the pool is free. Bred inside the tell (the inline breed), the job
+ * went on to generation 2 at once and the wait below never comes. The course is the unheld
+ * one. */
+Test(scheduler, the_loop_serves_while_a_generation_waits_to_be_bred)
+{
+    struct course_run ref = {0};
+    struct watch w = {0};
+    json_t *a, *b;
+    size_t before;
+
+    /* One thread, before anything in this process uses the pool (libuv sizes it once). */
+    cr_assert_eq(setenv("UV_THREADPOOL_SIZE", "1", 1), 0);
+    use_db("reference.db");
+    run_guided(&ref);
+    control_remove("requests");
+    use_db("meshtune.db");
+
+    cr_assert_eq(uv_sem_init(&blocker_release, 0), 0);
+    control_file("hold", ""); /* generation 1's first mesh waits: the pool is blocked first */
+    start(1, 3);
+    blocked_job = w.id = submit_guided();
+    watch(w.id, &w);
+    run_until_cond(holding, &w.done);
+    cr_assert_eq(job_of(w.id)->slots_generation, 1);
+    cr_assert_eq(uv_queue_work(&loop, &blocker, block_work, block_done), 0);
+    control_remove("hold");
+    run_loop(NULL, generation_one_told, &w.done);
+
+    before = requests();
+    a = sched_job_progress(sched, w.id);
+    run_for(30); /* the loop's timers fire: it is not stuck in a breed */
+    b = sched_job_progress(sched, w.id);
+    cr_assert(a && b);
+    cr_expect_eq(json_integer_value(json_object_get(a, "generation")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(b, "generation")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(a, "evaluations")),
+                 json_integer_value(json_object_get(b, "evaluations")));
+    cr_expect_eq(json_integer_value(json_object_get(a, "clones")),
+                 json_integer_value(json_object_get(b, "clones")));
+    cr_expect_str_eq(json_string_value(json_object_get(b, "state")), "running");
+    cr_expect_eq(requests(), before, "generation 2 was dispatched while it could not be bred");
+    cr_expect_eq(w.done, 0);
+    json_decref(a);
+    json_decref(b);
+
+    uv_sem_post(&blocker_release);
+    run_until(&w.done);
+    cr_assert(blocker_done);
+    {
+        char *traj = trajectory(w.id);
+        cr_expect_str_eq(w.state, ref.o.state);
+        cr_expect_eq(w.best_score, ref.o.best_score);
+        cr_expect_str_eq(traj, ref.o.trajectory);
+        free(traj);
+    }
+    stop();
+    control_remove("holding");
+    uv_sem_destroy(&blocker_release);
+    free(ref.o.trajectory);
+    free(ref.checkpoints);
+}
+
+/* Counters read while the breed runs (job.get, an area's sums) are the completed generation's,
+ * the same at every read, and the GA is not touched meanwhile. */
+Test(scheduler, job_get_during_a_breed_reads_the_state_before_it)
+{
+    struct watch w = {0};
+    json_t *a, *b;
+    hold_setup(1, 2);
+    start(1, 3);
+    w.id = submit_guided();
+    cr_assert_eq(w.id, 1);
+    watch(w.id, &w);
+    run_loop(NULL, breed_held, &w.done);
+    cr_assert(job_of(w.id)->breeding);
+    a = sched_job_progress(sched, w.id);
+    run_for(20);
+    b = sched_job_progress(sched, w.id);
+    cr_assert(a && b);
+    json_object_del(a, "elapsed_s");
+    json_object_del(b, "elapsed_s");
+    cr_expect(json_equal(a, b), "job.get moved during the breed");
+    cr_expect_eq(json_integer_value(json_object_get(a, "generation")), 1);
+    cr_expect_eq(json_integer_value(json_object_get(a, "inflight")), 0);
+    json_decref(a);
+    json_decref(b);
+    uv_sem_post(&held.release);
+    run_until(&w.done);
+    cr_expect_str_eq(w.state, "done");
+    stop();
+    uv_sem_destroy(&held.release);
+}
+
+/* A cancel during the breed: the job ends cancelled once the work is back, and its last
+ * checkpoint holds the bred generation. */
+Test(scheduler, a_job_cancelled_during_its_breed_ends_once_the_breed_returns)
+{
+    struct watch w = {0};
+    json_t *row = NULL;
+    hold_setup(1, 2);
+    start(1, 3);
+    w.id = submit_guided();
+    watch(w.id, &w);
+    run_loop(NULL, breed_held, &w.done);
+    cr_assert_eq(sched_cancel(sched, w.id, err, sizeof err), 0, "%s", err);
+    run_for(20);
+    cr_expect_eq(w.done, 0, "the job ended under its breed");
+    cr_expect(job_of(w.id)->breeding);
+    uv_sem_post(&held.release);
+    run_until(&w.done);
+    cr_expect_str_eq(w.state, "cancelled");
+    cr_expect_str_eq(w.stored_state, "cancelled");
+    cr_assert_eq(store_job_get(store, w.id, &row, err, sizeof err), 0, "%s", err);
+    cr_expect_eq(json_integer_value(json_object_get(row, "generation")), 2);
+    cr_expect(json_is_object(json_object_get(row, "checkpoint")));
+    json_decref(row);
+    stop();
+    uv_sem_destroy(&held.release);
+}
+
+static int two_breeds(void)
+{
+    return sched->breeding == 2 && breed_held();
+}
+
+/* Shutdown with one breed running (held) and one queued behind it (one thread): closing waits
+ * for the running one, which is checkpointed when it returns, and cancels the queued one (its
+ * job, which had no checkpoint yet, resumes from the start). Both jobs resume and end as if
+ * never stopped. */
+Test(scheduler, shutdown_during_breeds_waits_for_them_and_resume_takes_the_same_course)
+{
+    struct course_run ref = {0};
+    struct watch w1 = {0}, w2 = {0}, r1 = {0}, r2 = {0};
+    char *traj;
+
+    /* One thread, before anything in this process uses the pool (libuv sizes it once). */
+    cr_assert_eq(setenv("UV_THREADPOOL_SIZE", "1", 1), 0);
+    use_db("reference.db");
+    run_guided(&ref);
+    control_remove("requests");
+    use_db("meshtune.db");
+
+    hold_setup(1, 2);
+    start(2, 3);
+    w1.id = submit_guided();
+    cr_assert_eq(w1.id, 1);
+    watch(w1.id, &w1);
+    run_loop(NULL, breed_held, &w1.done);
+    /* The same spec again, its own job: its first generation waits behind the held breed. */
+    w2.id = submit_guided();
+    watch(w2.id, &w2);
+    run_loop(NULL, two_breeds, &w2.done);
+    cr_assert(job_of(w2.id)->breeding);
+
+    sched_close(sched, on_sched_closed, &sched_closed);
+    pool_close(&pool, on_pool_closed);
+    run_for(20);
+    cr_expect_eq(sched_closed, 0, "the scheduler was freed under a running breed");
+    uv_sem_post(&held.release);
+    run_until(&sched_closed);
+    run_until(&pool_closed);
+    cr_expect_eq(w1.done + w2.done, 0);
+    {
+        /* The running breed was checkpointed bred; the queued one never ran. */
+        json_t *row = NULL;
+        cr_assert_eq(store_job_get(store, w1.id, &row, err, sizeof err), 0, "%s", err);
+        cr_expect_eq(json_integer_value(json_object_get(row, "generation")), 2);
+        json_decref(row);
+        cr_assert_eq(store_job_get(store, w2.id, &row, err, sizeof err), 0, "%s", err);
+        cr_expect(json_is_null(json_object_get(row, "checkpoint")), "the queued breed ran");
+        json_decref(row);
+    }
+    store_close(store);
+
+    breed_hook = NULL;
+    start(2, 3);
+    cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
+    watch(w1.id, &r1);
+    watch(w2.id, &r2);
+    run_until(&r1.done);
+    run_until(&r2.done);
+    traj = trajectory(w1.id);
+    cr_expect_str_eq(r1.state, "done");
+    cr_expect_eq(r1.best_score, ref.o.best_score);
+    cr_expect_str_eq(traj, ref.o.trajectory);
+    free(traj);
+    traj = trajectory(w2.id);
+    cr_expect_str_eq(r2.state, "done");
+    cr_expect_eq(r2.best_score, ref.o.best_score);
+    cr_expect_str_eq(traj, ref.o.trajectory);
+    free(traj);
+    stop();
+    uv_sem_destroy(&held.release);
+    free(ref.o.trajectory);
+    free(ref.checkpoints);
 }
