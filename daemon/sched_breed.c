@@ -9,15 +9,21 @@
  * touches it. Readers get the counters cached as the breed began (sched_job_stats), the job
  * does not advance (sched_job_advance), so it is neither dispatched, checkpointed, finished nor
  * freed; a cancel waits for the work to return (a few milliseconds: a breed is never
- * abandoned halfway), and closing waits for every breed that started.
+ * abandoned halfway), and closing waits for every breed that started. No copy of the GA is
+ * needed for that: one through its JSON state would cost the loop some 0.3 ms at 90
+ * evaluations, fifty times the hop.
  *
- * Every breed goes to the pool, also the paper presets' and the Parzen ranking's (tens of
- * microseconds): the hop costs the loop about as much as such a breed, so keeping them inline
- * would save nothing measurable and make two paths of one.
+ * Every breed goes to the pool, also the paper presets' (7 us a generation) and the Parzen
+ * ranking's (0.2-0.7 ms): the hop costs the loop some 6-25 us, more than a paper breed, but
+ * that is microseconds a generation either way, and one path keeps the rules above true for
+ * every job. The first breed of the daemon's life also starts libuv's threads (about 1 ms).
  */
+#define _GNU_SOURCE /* SCHED_BATCH */
 #include "scheduler.h"
 
 #include <inttypes.h>
+#include <pthread.h>
+#include <sched.h>
 #include <stdio.h>
 
 #include "../ga/ga.h"
@@ -42,6 +48,16 @@ static void breed_checkpoint(struct sched_job *j)
 static void breed_work(uv_work_t *req)
 {
     struct sched_job *j = req->data;
+    /* SCHED_BATCH: a breed is batch work, the loop is not. Without it, on a machine with no
+     * idle core, waking the thread preempted the loop in the middle of uv_queue_work for the
+     * whole breed (up to 11 ms measured); with it, the loop keeps its CPU (6 us median).
+     * Nothing else of the daemon runs on libuv's thread pool. */
+    static _Thread_local int batch;
+    if (!batch) {
+        struct sched_param sp = {0};
+        batch = 1;
+        (void)pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
+    }
     if (j->s->test.breed_hook)
         j->s->test.breed_hook(j->id, j->s->test.breed_data);
     (void)ga_breed_next(j->ga);

@@ -164,7 +164,7 @@ struct sched {
     void *close_data; /* close_cb's argument */
     uv_timer_t retry_timer; /* backed-off evaluations and paused jobs (sched_fault.c) */
     size_t breeding;        /* breeds on the thread pool: closing waits for them too */
-    /* Tests only (tests/test_sched_breed.c); zero in the daemon. breed_inline: breed on the
+    /* Tests only (tests/test_scheduler.c); zero in the daemon. breed_inline: breed on the
      * loop inside the call, as before breeding moved off it, so a test can compare the two.
      * breed_hook: called on the thread pool as each breed starts, with the job's id, so a test
      * can hold a breed there and look at the daemon meanwhile. */

@@ -4,7 +4,8 @@
  * the adapter's space, keyed (clone_key.h) and looked up in the store. A hit is told at once (a
  * clone: no meshing); a miss waits for a free worker. Workers are shared by round robin among
  * the jobs of the highest priority that have work, so two jobs progress side by side. The tell
- * that completes a generation breeds the next one, and the GA state is checkpointed then.
+ * that completes a generation hands the breeding of the next one to libuv's thread pool
+ * (sched_breed.c), and the GA state is checkpointed once it is bred.
  *
  * Crash safety rests on two facts: every evaluation is committed to the store the moment its
  * answer arrives, and a checkpoint is the GA state at a generation boundary. A restarted daemon
