@@ -1109,6 +1109,18 @@ static int breed_held(void)
     return atomic_load(&held.state) == 1;
 }
 
+/* A scheduler on `workers` workers with a guided job (the first: id 1) watched by w, the loop
+ * run until the job's first breed at a generation boundary is held. */
+static void start_held(unsigned workers, struct watch *w)
+{
+    hold_setup(1, 2);
+    start(workers, 3);
+    w->id = submit_guided();
+    cr_assert_eq(w->id, 1);
+    watch(w->id, w);
+    run_loop(NULL, breed_held, &w->done);
+}
+
 /* The scheduler's own record of job `id` (sched_int.h). */
 static struct sched_job *job_of(int64_t id)
 {
@@ -1233,12 +1245,7 @@ Test(scheduler, job_get_during_a_breed_reads_the_state_before_it)
 {
     struct watch w = {0};
     json_t *a, *b;
-    hold_setup(1, 2);
-    start(1, 3);
-    w.id = submit_guided();
-    cr_assert_eq(w.id, 1);
-    watch(w.id, &w);
-    run_loop(NULL, breed_held, &w.done);
+    start_held(1, &w);
     cr_assert(job_of(w.id)->breeding);
     a = sched_job_progress(sched, w.id);
     run_for(20);
@@ -1264,11 +1271,7 @@ Test(scheduler, a_job_cancelled_during_its_breed_ends_once_the_breed_returns)
 {
     struct watch w = {0};
     json_t *row = NULL;
-    hold_setup(1, 2);
-    start(1, 3);
-    w.id = submit_guided();
-    watch(w.id, &w);
-    run_loop(NULL, breed_held, &w.done);
+    start_held(1, &w);
     cr_assert_eq(sched_cancel(sched, w.id, err, sizeof err), 0, "%s", err);
     run_for(20);
     cr_expect_eq(w.done, 0, "the job ended under its breed");
@@ -1307,12 +1310,7 @@ Test(scheduler, shutdown_during_breeds_waits_for_them_and_resume_takes_the_same_
     control_remove("requests");
     use_db("meshtune.db");
 
-    hold_setup(1, 2);
-    start(2, 3);
-    w1.id = submit_guided();
-    cr_assert_eq(w1.id, 1);
-    watch(w1.id, &w1);
-    run_loop(NULL, breed_held, &w1.done);
+    start_held(2, &w1);
     /* The same spec again, its own job: its first generation waits behind the held breed. */
     w2.id = submit_guided();
     watch(w2.id, &w2);
