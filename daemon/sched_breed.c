@@ -14,9 +14,9 @@
  * evaluations, fifty times the hop.
  *
  * Every breed goes to the pool, also the paper presets' (7 us a generation) and the Parzen
- * ranking's (0.2-0.7 ms): the hop costs the loop some 6-25 us, more than a paper breed, but
- * that is microseconds a generation either way, and one path keeps the rules above true for
- * every job. The first breed of the daemon's life also starts libuv's threads (about 1 ms).
+ * ranking's (about 0.4 ms): the hop costs the loop 4-10 us (bench/bench_breed), about a paper
+ * breed, microseconds a generation either way, and one path keeps the rules above true for
+ * every job. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
  */
 #define _GNU_SOURCE /* SCHED_BATCH */
 #include "scheduler.h"
@@ -49,9 +49,9 @@ static void breed_work(uv_work_t *req)
 {
     struct sched_job *j = req->data;
     /* SCHED_BATCH: a breed is batch work, the loop is not. Without it, on a machine with no
-     * idle core, waking the thread preempted the loop in the middle of uv_queue_work for the
-     * whole breed (up to 11 ms measured); with it, the loop keeps its CPU (6 us median).
-     * Nothing else of the daemon runs on libuv's thread pool. */
+     * idle core, waking the thread preempted the loop inside uv_queue_work for about the whole
+     * breed (bench/bench_breed: 2.2-3.3 ms a generation, 12 ms at worst); with it the call
+     * takes microseconds. Nothing else of the daemon runs on libuv's thread pool. */
     static _Thread_local int batch;
     if (!batch) {
         struct sched_param sp = {0};

@@ -1,10 +1,10 @@
 /* sched_int.h: the scheduler's private layout, shared by its files only: scheduler.c (the
  * adapters, jobs' lifecycle, events, submit/resume/cancel), sched_eval.c (generations, the
  * clone cache, tells), sched_reference.c (the reference mesh), sched_dispatch.c (dispatch to
- * the pool, results), sched_finish.c (the end of a job), sched_fault.c (retries, pauses) and
+ * the pool, results), sched_finish.c (the end of a job), sched_fault.c (retries, pauses),
  * sched_history.c (what a new GA learns before its first generation: the store's history,
- * warm starts) and sched_breed.c (building generations on libuv's thread pool). Nothing else includes it; the public face is scheduler.h. (The ga/ga_int.h
- * pattern.)
+ * warm starts) and sched_breed.c (building generations on libuv's thread pool). Nothing else
+ * includes it; the public face is scheduler.h. (The ga/ga_int.h pattern.)
  */
 #ifndef DAEMON_SCHED_INT_H
 #define DAEMON_SCHED_INT_H
