@@ -9,10 +9,7 @@
  * the timer came at worst. Also the paper's fast preset, whose breed is microseconds. Run from
  * anywhere; the machine is shared, so the figures are of this run only.
  */
-#define _GNU_SOURCE /* SCHED_BATCH */
 #include <math.h>
-#include <pthread.h>
-#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,6 +17,7 @@
 #include <uv.h>
 
 #include "../ga/ga.h"
+#include "../util/batch.h"
 #include "bench_result.h"
 
 static const struct ga_var vars[] = {
@@ -70,12 +68,7 @@ static void generation(struct run *r);
 static void breed_work(uv_work_t *w)
 {
     struct run *r = w->data;
-    static _Thread_local int batch;
-    if (!batch) {
-        struct sched_param sp = {0};
-        batch = 1;
-        (void)pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
-    }
+    batch_thread_enter();
     (void)ga_breed_next(r->ga);
 }
 

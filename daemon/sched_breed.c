@@ -18,15 +18,13 @@
  * breed, microseconds a generation either way, and one path keeps the rules above true for
  * every job. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
  */
-#define _GNU_SOURCE /* SCHED_BATCH */
 #include "scheduler.h"
 
 #include <inttypes.h>
-#include <pthread.h>
-#include <sched.h>
 #include <stdio.h>
 
 #include "../ga/ga.h"
+#include "../util/batch.h"
 #include "sched_int.h"
 
 /* The checkpoint after a breed: at a generation boundary, as the tell checkpointed when it bred
@@ -52,12 +50,7 @@ static void breed_work(uv_work_t *req)
      * idle core, waking the thread preempted the loop inside uv_queue_work for about the whole
      * breed (bench/bench_breed: 2.2-3.3 ms a generation, 12 ms at worst); with it the call
      * takes microseconds. Nothing else of the daemon runs on libuv's thread pool. */
-    static _Thread_local int batch;
-    if (!batch) {
-        struct sched_param sp = {0};
-        batch = 1;
-        (void)pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
-    }
+    batch_thread_enter();
     if (j->s->test.breed_hook)
         j->s->test.breed_hook(j->id, j->s->test.breed_data);
     (void)ga_breed_next(j->ga);
