@@ -181,9 +181,10 @@ const char *client_term_label(char *buf, size_t len, const json_t *term);
  * entry of breakdown.terms (they add up to its total), at most `max`; returns how many. A
  * breakdown without "terms" (stored by an older daemon) gives 0. */
 size_t client_term_lines(const json_t *breakdown, char (*lines)[96], size_t max);
-/* The live progress line "gen 3/20  meshes 31/50  clones 4  failures 1  best 4.1203
- * elapsed 12.4s  ETA 8s" from a progress-like object (job.get progress or job.progress
- * params). */
+/* The live progress line "gen 3/20  evals 25/50  meshed 21  cached 4  failures 1  best 4.12
+ * elapsed 10.0s  ETA 10.0s" from a progress-like object (job.get progress or job.progress
+ * params). The generation limit is left out when it cannot bind before the evaluation budget
+ * ("gen 3  evals 25/90 ..."). */
 void client_format_progress(char *buf, size_t len, const json_t *p);
 /* cmd_study.c: a study's progress line instead of the GA's, from job.get's answer `job` and
  * the job's trajectory (fetched on `c`): "study X (x: ...) by Y (y: ...)  points 5/12 ...".

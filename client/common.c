@@ -557,7 +557,10 @@ void client_format_progress(char *buf, size_t len, const json_t *p)
     json_int_t mi = json_integer_value(json_object_get(p, "max_iterations"));
     double elapsed = json_number_value(json_object_get(p, "elapsed_s"));
 
-    if (mg > 0)
+    /* A generation holds at least one evaluation, so a generation limit at or above the
+     * evaluation budget can never end the job (the guided preset's 10000 only bounds its loop):
+     * printing it would only suggest a run far longer than the budget allows. */
+    if (mg > 0 && (mi <= 0 || mg < mi))
         snprintf(gen, sizeof gen, "%" JSON_INTEGER_FORMAT "/%" JSON_INTEGER_FORMAT, g, mg);
     else
         snprintf(gen, sizeof gen, "%" JSON_INTEGER_FORMAT, g);

@@ -103,6 +103,18 @@ Test(client, progress_line)
     client_format_progress(line, sizeof line, p);
     cr_expect_str_eq(line, "gen 3/20  evals 21/50  meshed 21  cached 4  failures 1  best -  "
                            "elapsed 1h06m  ETA 1h32m");
+    /* A generation limit that cannot end the job before its budget is not printed. */
+    json_object_set_new(p, "max_generations", json_integer(10000));
+    json_object_set_new(p, "max_iterations", json_integer(90));
+    json_object_set_new(p, "elapsed_s", json_real(10.5));
+    client_format_progress(line, sizeof line, p);
+    cr_expect_str_eq(line, "gen 3  evals 21/90  meshed 21  cached 4  failures 1  best -  "
+                           "elapsed 10.5s  ETA 34.5s");
+    /* Without an evaluation budget the generation limit is the job's only bound. */
+    json_object_set_new(p, "max_iterations", json_integer(0));
+    client_format_progress(line, sizeof line, p);
+    cr_expect_str_eq(line, "gen 3/10000  evals 21  meshed 21  cached 4  failures 1  best -  "
+                           "elapsed 10.5s  ETA -");
     json_decref(p);
 }
 
