@@ -287,6 +287,88 @@ static long free_nodes(int tag, long nodes, const json_t *area, const json_t *pa
     return d + 1;
 }
 
+/* The nodes restrict_area gives boundary curve `tag` of `area` (its listed count, or its own
+ * choice when free), 0 when the area does not list it. */
+static long area_curve_nodes(int tag, const json_t *area, const json_t *params)
+{
+    size_t i, f;
+    const json_t *c, *ft;
+    json_array_foreach(json_object_get(area, "curves"), i, c)
+        if (abs((int)json_integer_value(json_array_get(c, 0))) == tag) {
+            long nodes = (long)json_integer_value(json_array_get(c, 1));
+            json_array_foreach(json_object_get(area, "free"), f, ft)
+                if (json_integer_value(ft) == tag)
+                    return free_nodes(tag, nodes, area, params);
+            return nodes;
+        }
+    return 0;
+}
+
+/* The point curves a and b (tags) share, 0 when none. */
+static int common_point(int a, int b)
+{
+    int ca[2] = {1, a}, cb[2] = {1, b}, *pa = NULL, *pb = NULL, r = 0, ierr = 0;
+    size_t na = 0, nb = 0;
+    gmshModelGetBoundary(ca, 2, &pa, &na, 0, 0, 0, &ierr);
+    if (!ierr)
+        gmshModelGetBoundary(cb, 2, &pb, &nb, 0, 0, 0, &ierr);
+    for (size_t i = 1; !ierr && !r && i < na; i += 2)
+        for (size_t k = 1; !r && k < nb; k += 2)
+            if (abs(pa[i]) == abs(pb[k]))
+                r = abs(pa[i]);
+    gmshFree(pa);
+    gmshFree(pb);
+    return r;
+}
+
+/* With `area.mapped` ([side 0..3 of each entry of area.curves, in its order]: the plan's four
+ * sides, proto/jobspec_area.h), an area whose opposite sides got equal numbers of edges is
+ * meshed as a structured grid: a transfinite surface on the corners where the sides meet, the
+ * mapped mesh of its four sides (quadrangles where the parameters recombine). An area whose
+ * sides do not match (a free curve's own choice, the user's counts) keeps the free mesher.
+ * 0, or -1 with err. */
+static int map_area(int surface, const json_t *area, const json_t *params, char *err,
+                    size_t errlen)
+{
+    const json_t *sides = json_object_get(area, "mapped"), *curves = json_object_get(area,
+                                                                                 "curves");
+    size_t n = json_array_size(curves), k, nc = 0;
+    long edges[4] = {0, 0, 0, 0};
+    int corners[4], ierr = 0;
+    if (n < 4 || json_array_size(sides) != n)
+        return 0;
+    for (k = 0; k < n; k++) {
+        int tag = abs((int)json_integer_value(json_array_get(json_array_get(curves, k), 0)));
+        long s = (long)json_integer_value(json_array_get(sides, k));
+        long nodes = area_curve_nodes(tag, area, params);
+        if (s < 0 || s > 3 || nodes < 2)
+            return 0;
+        edges[s] += nodes - 1;
+    }
+    if (edges[0] != edges[2] || edges[1] != edges[3])
+        return 0;
+    for (k = 0; k < n; k++) {
+        size_t m = (k + 1) % n;
+        if (json_integer_value(json_array_get(sides, k)) ==
+            json_integer_value(json_array_get(sides, m)))
+            continue;
+        int p = common_point(
+            abs((int)json_integer_value(json_array_get(json_array_get(curves, k), 0))),
+            abs((int)json_integer_value(json_array_get(json_array_get(curves, m), 0))));
+        if (!p || nc == 4)
+            return 0;
+        corners[nc++] = p;
+    }
+    if (nc != 4)
+        return 0;
+    gmshModelMeshSetTransfiniteSurface(surface, "Left", corners, 4, &ierr);
+    if (ierr) {
+        gmsh_last_error(err, errlen, "area: cannot map the surface");
+        return -1;
+    }
+    return 0;
+}
+
 int gmsh_restrict_area(void *handle, const json_t *area, const json_t *params, char *err,
                        size_t errlen)
 {
@@ -325,6 +407,8 @@ int gmsh_restrict_area(void *handle, const json_t *area, const json_t *params, c
             goto out;
         }
     }
+    if (map_area(st[1], area, params, err, errlen) != 0)
+        goto out;
     gmshModelGetBoundary(bnd, nb, &pts, &np, 0, 0, 0, &ierr);
     if (ierr || remove_except(3, NULL, 0) || remove_except(2, st, 2) ||
         remove_except(1, bnd, nb) || remove_except(0, pts, np)) {

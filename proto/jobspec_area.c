@@ -40,7 +40,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
                        struct rpc_error *e)
 {
     const json_t *a = json_object_get(params, "areas");
-    json_t *norm, *sel, *curves, *even, *divisions = NULL, *size = NULL, *v;
+    json_t *norm, *sel, *curves, *even, *divisions = NULL, *size = NULL, *mapped = NULL, *v;
     const char *k;
 
     *areas = NULL;
@@ -52,7 +52,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (json_is_object(a)) {
         json_object_foreach((json_t *)a, k, v)
             if (strcmp(k, "select") && strcmp(k, "curves") && strcmp(k, "even") &&
-                strcmp(k, "divisions") && strcmp(k, "size"))
+                strcmp(k, "divisions") && strcmp(k, "size") && strcmp(k, "mapped"))
                 return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
                                      FIELD ": unknown field '%s'", k);
         sel = json_object_get(a, "select");
@@ -60,6 +60,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         even = json_object_get(a, "even");
         divisions = json_object_get(a, "divisions");
         size = json_object_get(a, "size");
+        mapped = json_object_get(a, "mapped");
     } else {
         sel = (json_t *)a;
         curves = even = NULL;
@@ -81,6 +82,9 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (even && !json_is_boolean(even))
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".even",
                              FIELD ".even: expected true or false");
+    if (mapped && !json_is_boolean(mapped))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".mapped",
+                             FIELD ".mapped: expected true or false");
     if (divisions && !(json_is_string(divisions) &&
                        (!strcmp(json_string_value(divisions), "areas") ||
                         !strcmp(json_string_value(divisions), "classes") ||
@@ -94,10 +98,11 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".size",
                              FIELD ".size: expected a positive number (the size the plan "
                              "divides curves by; metric.size when absent)");
-    norm = json_pack("{s:O, s:o, s:b, s:s}", "select", sel, "curves",
+    norm = json_pack("{s:O, s:o, s:b, s:s, s:b}", "select", sel, "curves",
                      curves ? json_deep_copy(curves) : json_object(), "even",
                      even ? json_is_true(even) : 1, "divisions",
-                     divisions ? json_string_value(divisions) : "matched");
+                     divisions ? json_string_value(divisions) : "matched", "mapped",
+                     mapped ? json_is_true(mapped) : 1);
     if (norm && size)
         json_object_set_new(norm, "size", json_real(json_number_value(size)));
     *job_params = json_deep_copy(params);
@@ -313,6 +318,18 @@ static int plan_select(struct plan *p, const json_t *select, const json_t *surfa
     return 0;
 }
 
+/* Area a's side of each boundary entry, [0..3, ...] (new reference, NULL out of memory). */
+static json_t *area_sides_json(const struct plan_area *a)
+{
+    json_t *out = json_array();
+    for (size_t k = 0; out && k < a->ncurves; k++)
+        if (json_array_append_new(out, json_integer(a->side[k])) != 0) {
+            json_decref(out);
+            return NULL;
+        }
+    return out;
+}
+
 int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *e)
 {
     json_t *areas = json_object_get(spec, "areas");
@@ -358,6 +375,7 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
     const char *div = json_string_value(json_object_get(areas, "divisions")) ?: "";
     int by_areas = !strcmp(div, "areas"), by_classes = !strcmp(div, "classes");
     int even = json_is_true(json_object_get(areas, "even"));
+    int mapped = json_is_true(json_object_get(areas, "mapped"));
     p.size = divisor;
     if (plan_classes(&p, json_object_get(topo, "turns"),
                      by_classes || !strcmp(div, "matched")) < 0) {
@@ -433,6 +451,12 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
             item = NULL;
         }
         json_decref(free_);
+        /* a four-sided area's sides, for the structured grid where they match */
+        if (item && mapped && p.areas[i].side &&
+            json_object_set_new(item, "mapped", area_sides_json(&p.areas[i])) != 0) {
+            json_decref(item);
+            item = NULL;
+        }
         if (!item || json_array_append_new(list, item) != 0)
             break;
     }
@@ -491,6 +515,9 @@ long long jobspec_area_key(const json_t *spec)
         json_object_set_new(what, "free",
                             json_pack("[O, O, O]", json_object_get(a, "free"),
                                       json_object_get(a, "size"), json_object_get(a, "even")));
+    /* the sides a structured grid is mapped on (another mesh where they match) */
+    if (what && json_object_get(a, "mapped"))
+        json_object_set(what, "mapped", json_object_get(a, "mapped"));
     /* and the classes those curves are counted in (another rule: ceil over the class) */
     if (what && json_array_size(json_object_get(a, "classes")))
         json_object_set(what, "classes", json_object_get(a, "classes"));
@@ -517,6 +544,11 @@ json_t *jobspec_area_request(const json_t *spec)
         json_object_update_new(r, json_pack("{s:O, s:O, s:O}", "free", json_object_get(a, "free"),
                                         "size", json_object_get(a, "size"), "even",
                                         json_object_get(a, "even"))) != 0) {
+        json_decref(r);
+        return NULL;
+    }
+    if (r && json_object_get(a, "mapped") &&
+        json_object_set(r, "mapped", json_object_get(a, "mapped")) != 0) {
         json_decref(r);
         return NULL;
     }

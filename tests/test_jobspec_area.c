@@ -524,3 +524,58 @@ Test(jobspec_area, a_side_of_two_curves_is_matched_by_its_opposite)
     cr_assert(has_tag(f, 3) && has_tag(f, 5));
     json_decref(s);
 }
+
+/* The side of each boundary entry of area i's "mapped", -1 when it has none. */
+static long mapped_side(const json_t *spec, size_t i, size_t entry)
+{
+    const json_t *m = json_object_get(area_entry(spec, i), "mapped");
+    return m ? (long)json_integer_value(json_array_get(m, entry)) : -1;
+}
+
+Test(jobspec_area, four_sided_areas_carry_their_sides_for_a_structured_grid)
+{
+    struct rpc_error e;
+    /* a side of two curves: its two entries are one side, the worker maps on four corners */
+    json_t *s = plan_at("{\"select\": \"each\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
+        "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
+        "\"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert(json_is_true(json_object_get(json_object_get(s, "areas"), "mapped")));
+    cr_assert_eq(json_array_size(json_object_get(area_entry(s, 0), "mapped")), 5);
+    cr_assert_eq(mapped_side(s, 0, 0), mapped_side(s, 0, 1), "curves 1 and 2: one side");
+    for (size_t k = 1; k < 4; k++)
+        cr_assert_eq(mapped_side(s, 0, k + 1), (mapped_side(s, 0, 1) + (long)k) % 4);
+    /* the worker's request and the clone key carry them: another mesh than the free one */
+    json_t *child = jobspec_area_child(s, 0), *req = jobspec_area_request(child);
+    cr_assert(json_equal(json_object_get(req, "mapped"),
+                         json_object_get(area_entry(s, 0), "mapped")));
+    long long key = jobspec_area_key(child);
+    json_object_del(json_object_get(child, "area"), "mapped");
+    cr_assert_neq(jobspec_area_key(child), key);
+    json_decref(req);
+    json_decref(child);
+    json_decref(s);
+    /* "mapped": false, or an area that is not four-sided: the free mesher only */
+    s = plan_at("{\"select\": \"each\", \"mapped\": false}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (size_t i = 0; i < 4; i++)
+        cr_assert_null(json_object_get(area_entry(s, i), "mapped"));
+    json_decref(s);
+    s = plan_at("{\"select\": \"each\"}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (size_t i = 0; i < 4; i++)
+        cr_assert_eq(json_array_size(json_object_get(area_entry(s, i), "mapped")), 4);
+    json_decref(s);
+    s = plan_at("{\"select\": \"each\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,1.0],[2,1.0],[3,1.0]], \"surfaces\": [[7,[1,2,3]]], "
+        "\"turns\": [[7,[120,120,120]]], \"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_null(json_object_get(area_entry(s, 0), "mapped"));
+    json_decref(s);
+    json_t *bad = json_pack("{s:{s:s, s:i}}", "areas", "select", "each", "mapped", 1), *rest,
+           *ar;
+    cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
+    cr_assert_str_eq(e.field, "params.areas.mapped");
+    json_decref(bad);
+}

@@ -234,3 +234,42 @@ Test(worker_gmsh_area, the_topology_has_each_boundarys_turns)
     }
     json_decref(a);
 }
+
+Test(worker_gmsh_area, matched_sides_are_meshed_as_a_structured_grid)
+{
+    /* cavity1_0 (surface 71: curves 3, 43, 5, 30 in loop order) with 17 x 4 edges: mapped on
+     * its four sides, exactly 17 x 4 quadrangles on 18 x 5 nodes, whatever the 2D algorithm */
+    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
+    const char *params = "{\"Mesh.RecombineAll\": true, \"Mesh.Algorithm\": 5}";
+    for (int mapped = 0; mapped <= 1; mapped++) {
+        json_t *req = json_pack(
+            "{s:s, s:i, s:{s:s}, s:o, s:{s:f}, s:{s:i, s:o}, s:{s:s}}", "op", "mesh", "id", 1,
+            "geometry", "path", "data/fanblade.geo", "params", json_loads(params, 0, NULL),
+            "metric", "size", 0.3, "area", "surface", 71, "curves",
+            json_loads("[[3, 18], [43, 5], [5, 18], [30, 5]]", 0, NULL), "output", "path", path);
+        if (mapped)
+            json_object_set_new(json_object_get(req, "area"), "mapped",
+                                json_loads("[0, 1, 2, 3]", 0, NULL));
+        json_t *a = worker_client_call(&wc, req);
+        json_decref(req);
+        cr_assert(a, "no answer from the worker");
+        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+        const json_t *st = json_object_get(a, "stats");
+        if (mapped) {
+            cr_expect_eq(json_integer_value(json_object_get(st, "quads")), 68);
+            cr_expect_eq(json_integer_value(json_object_get(st, "triangles")), 0);
+            cr_expect_eq(json_integer_value(json_object_get(st, "nodes")), 90);
+            cr_expect_eq(json_integer_value(json_object_get(st, "interior4")), 16 * 3);
+        } else {
+            cr_expect_neq(json_integer_value(json_object_get(st, "interior4")), 16 * 3,
+                          "the free mesher happens to make the grid: pick another area");
+        }
+        json_decref(a);
+    }
+    /* sides that do not match (4 edges against 6) keep the free mesher */
+    json_t *a = area_mesh(71, "[[3, 18], [43, 5], [5, 18], [30, 7]]", NULL, params);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_decref(a);
+    unlink(path);
+}

@@ -342,6 +342,11 @@ def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
     assert not tri, tri
     assert all(etype == 3 for etype, edim, _, _ in elems if edim == 2), \
         Counter(etype for etype, edim, _, _ in elems if edim == 2)
+    # matched sides are mapped: every area is the structured grid of its sides' counts
+    quads = Counter(etag for _, edim, etag, _ in elems if edim == 2)
+    for surface, b in topology["surfaces"]:
+        assert quads[surface] == lines[abs(b[0])] * lines[abs(b[1])], \
+            (surface, quads[surface], [lines[abs(t)] for t in b])
 
 
 def case_second_job_reuses_every_area(d):
