@@ -2,22 +2,25 @@
 """bench/bench_areas.py: area jobs on the bundled fan blade skin (data/fanblade.geo, 26 areas).
 
 (a) Per-area parameters against one global set. The area job tunes every area on its own with
-BUDGET meshes per area under the default divisions ("classes", proto/PROTOCOL.md "Area jobs":
-opposite sides of four-sided areas take one count, chosen by the class's first area); the
-global job tunes one parameter set for the whole model as an ordinary job with the same total
-budget in meshes (26 x BUDGET meshes of the whole model, each of which meshes every area). The
-global set is then meshed on every area the way an area job with that set everywhere meshes
-it, by the worker's own "area" request: under the classes rule (every class divided by the
-set's own size: the conforming model that set makes under the area job's rule), on the very
-counts the area job's assembled mesh has (the stricter comparison), and under the per-curve
-rule of "divisions": "areas" (every curve by its own length); all scored under the same
-metric. A tie counts as not better. Also printed: a two-stage run in the same total budget (a
-global job of half of it, then the area job warm-started from its best with the other half),
-once with the default divisions and once with every class fixed at the count the global
-stage's size gives it, a global set of the area job's own meshing work (BUDGET meshes of the
-whole model), each other divisions mode against the global set under its rule or on its counts,
-and the share of four-curve areas whose opposite curves match. The target is better on at
-least 80 % of the areas and in total.
+BUDGET meshes per area under the default divisions ("matched", proto/PROTOCOL.md "Area jobs":
+opposite sides of four-sided areas take one count per class, chosen in phase 1 by a model of
+the metric on structured grids, "counts": "grid"; matched four-sided areas meshed as
+structured grids, "mapped"); the global job tunes one parameter set for the whole model as an
+ordinary job with the same total budget in meshes (26 x BUDGET meshes of the whole model, each
+of which meshes every area). The global set is then meshed on every area three ways, all
+conforming, all scored under the same metric: under the per-curve rule of "divisions":
+"areas" (every curve by its own length at the set's size, Gmsh's free mesher on every area:
+the model one global set really makes, the comparison the target is about), under the classes
+rule (every class divided by the set's own size) and on the very counts the area job's
+assembled mesh has, these two as an area job with that set everywhere meshes them (structured
+grids where the sides match). A tie counts as not better. Also printed: a two-stage run in the
+same total budget (a global job of half of it, then the area job warm-started from its best
+with the other half), once with the default divisions and once with the classes at the size
+the global stage meshes at, a global set of the area job's own meshing work (BUDGET meshes of
+the whole model), each other divisions mode, the default without structured grids
+("mapped": false) and with the plan's ceil(L / S) counts ("counts": "ceil"), and the share of
+four-curve areas whose opposite curves match. The target is better on at least 80 % of the
+areas and in total.
 
 (b) The area job's wall time with 1 and with 2 local workers, and with 2 workers as Slurm job
 steps (srun) on the single-node cluster scripts/slurm-local starts (root only; the row says
@@ -66,25 +69,37 @@ def spec(**over):
 
 
 def run(d, s, timeout=3600):
+    """Submits `s` and waits for it: (job, wall time, client). A job that failed for reasons
+    outside its parameters (a loaded machine: an evaluation that timed out without the CPU) is
+    submitted again, up to twice: the store keeps what it had evaluated."""
     c = d.client()
     t0 = time.time()
-    job = c.result("job.submit", s)["job"]
-    _, done = c.wait_done(job, timeout=timeout)
+    for attempt in range(3):
+        job = c.result("job.submit", s)["job"]
+        _, done = c.wait_done(job, timeout=timeout)
+        if done["state"] == "done" or done.get("stop_reason") != "environment":
+            break
+        print("job %d failed (%s): submitted again" % (job, done.get("error")), flush=True)
     assert done["state"] == "done", done
     return job, time.time() - t0, c
 
 
-def area_scores_of(params, plan, rule, classes=(), counts=None):
+def area_scores_of(params, plan, rule, classes=(), counts=None, mapped=True):
     """Each area of `plan` (spec.areas.list) meshed with `params` by the worker: its score.
     `rule`: "classes" (every curve divided by the set's own size, one count per class of
     `classes`, spec.areas.classes: the conforming model the set makes under the classes rule),
     "curves" (every curve by its own length, the rule of "divisions": "areas"), or "fixed"
-    (the counts as listed, or as `counts`, {curve tag: nodes}, gives them)."""
+    (the counts as listed, or as `counts`, {curve tag: nodes}, gives them). With `mapped` an
+    area whose plan entry has sides ("mapped") and whose opposite sides match is meshed as a
+    structured grid, as an area job meshes it; without, the free mesher meshes every area, as
+    Gmsh meshes the whole model under one parameter set."""
     reqs = []
     for i, a in enumerate(plan):
         tags = [t for t, _ in a["curves"]]
         area = {"surface": a["surface"],
                 "curves": [[t, counts[t]] for t in tags] if counts else a["curves"]}
+        if mapped and a.get("mapped"):
+            area["mapped"] = a["mapped"]
         if rule != "fixed":
             area.update(free=tags, size=METRIC["size"], even=True)
         if rule == "classes":
@@ -201,6 +216,10 @@ def main():
                         if div not in jobs:
                             jobs[div] = run(d, spec(areas={"select": "each",
                                                            "divisions": div}))[0]
+                    # the default without its structured grids: the free mesher on every area
+                    jobs["free"] = run(d, spec(areas={"select": "each", "mapped": False}))[0]
+                    # and with the plan's counts as they were (ceil(L / S) per class)
+                    jobs["ceil"] = run(d, spec(areas={"select": "each", "counts": "ceil"}))[0]
                     areas_of = {}
                     for div, jid in jobs.items():
                         r = c.result("job.result", {"job": jid, "mesh": "msh"})
@@ -239,7 +258,10 @@ def main():
     gp = gres["best"]["params"]
     default = g["divisions"]
     classes = areas_of["classes"][1]["classes"]
-    glob_classes = area_scores_of(gp, plan, "classes", classes)
+    # the global set's own rules start from the classes plan (ceil(L / S) per class, the even
+    # rule): the parities its curves keep do not depend on how the area job chose its counts
+    base = areas_of["classes"][1]["list"]
+    glob_classes = area_scores_of(gp, base, "classes", classes)
     rows = []
     for label, (r, a) in [("area job (%s)" % default, areas_of[default]),
                           ("two stages (%s)" % default, (wres, None)),
@@ -253,8 +275,9 @@ def main():
             "%s; global set on the same counts" % label, r["areas"]["areas"], own)
         rows.append((label + ", global on the same counts", share, same, tot, tglob))
     # the same global set under the per-curve rule ("divisions": "areas": every curve by its
-    # own length, not matched): another conforming model it makes, the better one on the blade
-    glob_curves = area_scores_of(gp, plan, "curves")
+    # own length, not matched) and Gmsh's free mesher on every area: the model one global set
+    # really makes, the comparison the target is about
+    glob_curves = area_scores_of(gp, base, "curves", mapped=False)
     for label, r in [("area job (%s)" % default, areas_of[default][0]),
                      ("two stages (%s)" % default, wres)]:
         share, same, tot, tglob = compare(
@@ -264,21 +287,29 @@ def main():
     share, same, tot, tglob = compare(
         "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
         "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
-        area_scores_of(eres["best"]["params"], plan, "classes", classes))
+        area_scores_of(eres["best"]["params"], base, "classes", classes))
     rows.append(("area job (%s) against a global set of its meshing work" % default, share,
                  same, tot, tglob))
     for div, rule in (("classes", "classes"), ("matched", None), ("areas", "curves"),
-                      ("plan", None)):
+                      ("plan", None), ("free", "curves"), ("free", None), ("ceil", "curves"),
+                      ("ceil", None)):
         if div == default:
             continue
         r, a = areas_of[div]
         glob = (glob_curves if rule == "curves" else
-                area_scores_of(gp, plan, rule, classes) if rule else
+                area_scores_of(gp, base, rule, classes) if rule else
                 area_scores_of(gp, a["list"], "fixed"))
-        share, same, tot, tglob = compare("divisions %s; global set %s" % (
-            div, "under the same rule" if rule else "on the same counts"),
-            r["areas"]["areas"], glob)
-        rows.append(("divisions %s" % div, share, same, tot, tglob))
+        variant = div in ("free", "ceil")
+        name = {"free": "matched without structured grids",
+                "ceil": "matched with ceil(L / S) counts"}.get(div, "divisions " + div)
+        if not rule and variant:
+            glob = area_scores_of(gp, a["list"], "fixed", counts=assembled_counts(
+                r["mesh"]["content"]), mapped=div != "free")
+        share, same, tot, tglob = compare("%s; global set %s" % (
+            name, "under the per-curve rule" if variant and rule else
+            "under the same rule" if rule else "on the same counts"), r["areas"]["areas"], glob)
+        rows.append(("%s%s" % (name, ", global under the per-curve rule" if variant and
+                                rule else ""), share, same, tot, tglob))
     print("global job: %d meshes of the whole model in %.1f s; best whole-model score %.4f"
           % (gres["meshes"], gwall, gres["best"]["score"]))
     print("global stage of the two-stage run: %d meshes, best whole-model score %.4f"

@@ -10,6 +10,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../mesh/metric.h"
+#include "../mesh/metric_json.h"
 #include "../util/sha256.h"
 #include "jobspec_area_int.h"
 
@@ -41,6 +43,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
 {
     const json_t *a = json_object_get(params, "areas");
     json_t *norm, *sel, *curves, *even, *divisions = NULL, *size = NULL, *mapped = NULL, *v;
+    json_t *counts = NULL;
     const char *k;
 
     *areas = NULL;
@@ -52,7 +55,8 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (json_is_object(a)) {
         json_object_foreach((json_t *)a, k, v)
             if (strcmp(k, "select") && strcmp(k, "curves") && strcmp(k, "even") &&
-                strcmp(k, "divisions") && strcmp(k, "size") && strcmp(k, "mapped"))
+                strcmp(k, "divisions") && strcmp(k, "size") && strcmp(k, "mapped") &&
+                strcmp(k, "counts"))
                 return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
                                      FIELD ": unknown field '%s'", k);
         sel = json_object_get(a, "select");
@@ -61,6 +65,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         divisions = json_object_get(a, "divisions");
         size = json_object_get(a, "size");
         mapped = json_object_get(a, "mapped");
+        counts = json_object_get(a, "counts");
     } else {
         sel = (json_t *)a;
         curves = even = NULL;
@@ -85,6 +90,10 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (mapped && !json_is_boolean(mapped))
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".mapped",
                              FIELD ".mapped: expected true or false");
+    if (counts && !(json_is_string(counts) && (!strcmp(json_string_value(counts), "grid") ||
+                                               !strcmp(json_string_value(counts), "ceil"))))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".counts",
+                             FIELD ".counts: expected \"grid\" or \"ceil\"");
     if (divisions && !(json_is_string(divisions) &&
                        (!strcmp(json_string_value(divisions), "areas") ||
                         !strcmp(json_string_value(divisions), "classes") ||
@@ -98,11 +107,12 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".size",
                              FIELD ".size: expected a positive number (the size the plan "
                              "divides curves by; metric.size when absent)");
-    norm = json_pack("{s:O, s:o, s:b, s:s, s:b}", "select", sel, "curves",
+    norm = json_pack("{s:O, s:o, s:b, s:s, s:b, s:s}", "select", sel, "curves",
                      curves ? json_deep_copy(curves) : json_object(), "even",
                      even ? json_is_true(even) : 1, "divisions",
                      divisions ? json_string_value(divisions) : "matched", "mapped",
-                     mapped ? json_is_true(mapped) : 1);
+                     mapped ? json_is_true(mapped) : 1, "counts",
+                     counts ? json_string_value(counts) : "grid");
     if (norm && size)
         json_object_set_new(norm, "size", json_real(json_number_value(size)));
     *job_params = json_deep_copy(params);
@@ -381,6 +391,14 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
                      by_classes || !strcmp(div, "matched")) < 0) {
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
         goto out;
+    }
+    if (mapped && !strcmp(div, "matched") &&
+        !strcmp(json_string_value(json_object_get(areas, "counts")) ?: "", "grid")) {
+        struct metric_settings ms;
+        char merr[256];
+        metric_settings_default(&ms);
+        metric_settings_from_json(json_object_get(spec, "metric"), &ms, merr, sizeof merr);
+        plan_grid_counts(&p, &ms);
     }
     for (i = 0; even && i < p.nareas; i++)
         if (plan_area_edges(&p, &p.areas[i]) % 2) {

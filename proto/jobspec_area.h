@@ -27,7 +27,8 @@
  *    "divisions": "matched" | "classes" | "areas" | "plan",  (one count per class of opposite
  *                 sides, fixed or chosen by the class's first area; or each curve on its own,
  *                 chosen by its first wave's area or fixed)
- *    "size": h}  (optional: what the plan divides by in metric.size's place)
+ *    "size": h,  (optional: what the plan divides by in metric.size's place)
+ *    "mapped": true}  (four-sided areas whose opposite sides match: structured grids)
  * The given form may be that object, or just its "select" ("each", or the list).
  * Returns 0, or -1 with e set (-32602 naming the field). */
 int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas,
@@ -42,7 +43,9 @@ int jobspec_area_attach(json_t *spec, json_t *areas, struct rpc_error *e);
 /* Phase 1: resolves spec.areas.select against the loaded model's topology (`inspection`, the
  * worker's inspect answer, borrowed) and writes into spec.areas:
  *   "list": [{"surface": tag, "name": its physical surface name or "", "curves": [[curve tag,
- *             nodes], ...] (its boundary, as the worker fixes it)}, ...]
+ *             nodes], ...] (its boundary, as the worker fixes it), and with "mapped" for a
+ *             four-sided area "mapped": [its side 0..3 of each entry of "curves"] (the worker
+ *             meshes it as a structured grid when opposite sides get equal edges)}, ...]
  *   "curves": every curve of those areas -> its node count
  *   "classes" (with "matched" and "classes"): [{"curves", "nodes", "step", "surface"}, ...]
  * With "matched" (the default) and "classes" the curves are put in classes (opposite sides of

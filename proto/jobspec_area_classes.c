@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "../mesh/metric.h"
 #include "jobspec_area.h"
 
 /* A vertex whose boundary turns by this much or more (degrees) is a corner: an interior angle
@@ -320,6 +321,101 @@ out:
     free(via_class);
     free(queue);
     return rc;
+}
+
+/* ---- counts for structured grids ---- */
+
+/* The terms of the metric (mesh/metric.h) that the counts of a four-sided area decide when it
+ * is meshed as the structured grid of its sides (its element shapes, angles and curvature are
+ * the surface's): the aspect ratio of its cells, eq. (3)'s element count, eq. (5)'s pattern
+ * (on a grid only the four corners miss it) and the oversize share (every cell along a side
+ * whose edges are longer than the limit). Weighted like the metric, times the area's size. */
+static double grid_cost(const struct plan *p, const struct plan_area *a,
+                        const struct metric_settings *ms)
+{
+    double len[4] = {0, 0, 0, 0}, longest[4] = {0, 0, 0, 0};
+    long n[4] = {0, 0, 0, 0};
+    for (size_t k = 0; k < a->ncurves; k++) {
+        const struct plan_curve *c = &p->curves[a->curves[k]];
+        len[a->side[k]] += c->length;
+        n[a->side[k]] += c->divisions;
+        if (c->length / (double)c->divisions > longest[a->side[k]])
+            longest[a->side[k]] = c->length / (double)c->divisions;
+    }
+    double u = (len[0] + len[2]) / 2, v = (len[1] + len[3]) / 2, area = u * v;
+    double nu = (double)(n[0] > n[2] ? n[0] : n[2]), nv = (double)(n[1] > n[3] ? n[1] : n[3]);
+    if (!(area > 0) || nu < 1 || nv < 1)
+        return 0;
+    double du = u / nu, dv = v / nv, ar = du > dv ? du / dv : dv / du;
+    double typ = ms->typical.aspect_ratio_mean > 1 ? ms->typical.aspect_ratio_mean : 1.5;
+    double cost = ms->weights.quality * (ar - 1) / (typ - 1) +
+                  ms->weights.pattern * 4 / ((nu + 1) * (nv + 1));
+    if (ms->size > 0)
+        cost += ms->weights.count * nu * nv * ms->size * ms->size / area;
+    if (ms->max_edge > 0) {
+        double over = 0;
+        for (int s = 0; s < 4; s++)
+            if (longest[s] > ms->max_edge)
+                over += s % 2 ? nu : nv;
+        cost += ms->weights.oversize * (over > nu * nv ? 1 : over / (nu * nv));
+    }
+    return cost * area;
+}
+
+/* The summed grid_cost of the four-sided areas that use class k. */
+static double class_cost(const struct plan *p, size_t k, const struct metric_settings *ms)
+{
+    double sum = 0;
+    for (size_t i = 0; i < p->nareas; i++)
+        if (p->areas[i].side && uses(p, &p->areas[i], k))
+            sum += grid_cost(p, &p->areas[i], ms);
+    return sum;
+}
+
+static void set_class(struct plan *p, size_t k, long d)
+{
+    for (size_t c = 0; c < p->ncurves; c++)
+        if (p->curves[c].cls == k)
+            p->curves[c].divisions = d;
+}
+
+void plan_grid_counts(struct plan *p, const struct metric_settings *ms)
+{
+    long *floor_ = malloc((p->nclasses + 1) * sizeof *floor_);
+    if (!floor_)
+        return; /* the plan's counts stand */
+    for (size_t k = 0; k < p->nclasses; k++)
+        floor_[k] = 0;
+    for (size_t c = 0; c < p->ncurves; c++)
+        if (floor_[p->curves[c].cls] == 0)
+            floor_[p->curves[c].cls] = p->curves[c].divisions;
+    /* coordinate descent: each class in turn takes the count, from the plan's (the fewest
+     * edges no longer than S) to twice that, that its grids cost least at; a few sweeps */
+    for (int sweep = 0; sweep < 4; sweep++) {
+        int moved = 0;
+        for (size_t k = 0; k < p->nclasses; k++) {
+            if (!changeable(p, k))
+                continue;
+            long now = 0, best = 0;
+            for (size_t c = 0; c < p->ncurves && !now; c++)
+                if (p->curves[c].cls == k)
+                    now = p->curves[c].divisions;
+            double best_cost = INFINITY;
+            for (long d = floor_[k]; d <= 2 * floor_[k] && d < JOBSPEC_AREA_MAX_NODES; d++) {
+                set_class(p, k, d);
+                double cost = class_cost(p, k, ms);
+                if (cost < best_cost - 1e-12) {
+                    best_cost = cost;
+                    best = d;
+                }
+            }
+            set_class(p, k, best);
+            moved |= best != now;
+        }
+        if (!moved)
+            break;
+    }
+    free(floor_);
 }
 
 /* ---- who chooses ---- */

@@ -54,6 +54,15 @@ struct plan {
  * count. 0, or -1 out of memory. */
 int plan_classes(struct plan *p, const json_t *turns, int match);
 
+struct metric_settings;
+
+/* With matched classes and structured grids: every class that may change (not given, not on a
+ * side of several curves) takes the count, from the plan's up to twice it, at which the
+ * four-sided areas using it cost least under a model of the metric `ms` on their structured
+ * grids (cell aspect ratio, element count, pattern, oversize, weighted by area), classes in
+ * turn until none moves. Never fewer edges than the plan's, so never longer ones. */
+void plan_grid_counts(struct plan *p, const struct metric_settings *ms);
+
 /* The even-boundary rule for area `odd` (its boundary has an odd number of edges): 0 made
  * even, 1 no class may change, -1 out of memory. */
 int plan_make_even(struct plan *p, size_t odd);

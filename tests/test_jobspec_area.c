@@ -354,8 +354,8 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
 {
     struct rpc_error e;
     for (int turns = 0; turns < 2; turns++) {
-        json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"matched\"}", grid(turns),
-                            0.5, &e);
+        json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", "
+                            "\"counts\": \"ceil\"}", grid(turns), 0.5, &e);
         cr_assert_not_null(s, "%s", e.message);
         /* one count per column of horizontals and per row of verticals: the fewest edges no
          * longer than S on the class's longest curve */
@@ -374,8 +374,8 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
         json_decref(s);
     }
     /* areas.size divides in S's place (the size a set meshes at): 1.2 / 0.25 */
-    json_t *z = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", \"size\": 0.25}",
-                        grid(1), 0.5, &e);
+    json_t *z = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", \"size\": 0.25, "
+                        "\"counts\": \"ceil\"}", grid(1), 0.5, &e);
     cr_assert_not_null(z, "%s", e.message);
     cr_assert_eq(nodes_of(z, 3), 6);
     cr_assert_eq(nodes_of(z, 1), 6);
@@ -577,5 +577,48 @@ Test(jobspec_area, four_sided_areas_carry_their_sides_for_a_structured_grid)
            *ar;
     cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
     cr_assert_str_eq(e.field, "params.areas.mapped");
+    json_decref(bad);
+}
+
+Test(jobspec_area, grid_counts_trade_cell_shape_against_element_count)
+{
+    /* two thin strips sharing curve 3 (101: 4.0 x 0.3, 102: 4.0 x 0.2); the long curves 1, 3,
+     * 5 are one class, at S = 0.5 the fewest edges no longer than S are 8 of 0.5, but the
+     * cells are then 0.5 x 0.3 and 0.5 x 0.2 */
+    struct rpc_error e;
+    const char *topo = "{\"topology\": {\"curves\": [[1,4.0],[2,0.3],[3,4.0],[4,0.3],[5,4.0],"
+                       "[6,0.2],[7,0.2]], \"surfaces\": [[101,[1,2,-3,-4]],[102,[3,6,-5,-7]]], "
+                       "\"turns\": [[101,[90,90,90,90]],[102,[90,90,90,90]]], \"groups\": {}}}";
+    json_t *c = plan_at("{\"select\": \"each\", \"counts\": \"ceil\"}", topo_text(topo), 0.5,
+                        &e);
+    cr_assert_not_null(c, "%s", e.message);
+    cr_assert_eq(nodes_of(c, 1), 9);
+    cr_assert_eq(nodes_of(c, 2), 2);
+    cr_assert_eq(nodes_of(c, 6), 2);
+    json_t *g = plan_at("{\"select\": \"each\"}", topo_text(topo), 0.5, &e);
+    cr_assert_not_null(g, "%s", e.message);
+    cr_assert_str_eq(json_string_value(json_object_get(json_object_get(g, "areas"), "counts")),
+                     "grid");
+    /* more edges along the strip (never fewer than ceil's), one count for the whole class */
+    cr_assert_gt(nodes_of(g, 1), 9, "%ld", nodes_of(g, 1));
+    cr_assert_eq(nodes_of(g, 1), nodes_of(g, 3));
+    cr_assert_eq(nodes_of(g, 3), nodes_of(g, 5));
+    cr_assert_geq(nodes_of(g, 2), 2);
+    cr_assert_geq(nodes_of(g, 6), 2);
+    assert_opposites_equal(g);
+    cr_assert_eq(edges_of(g, 0) % 2, 0);
+    cr_assert_eq(edges_of(g, 1) % 2, 0);
+    json_decref(c);
+    json_decref(g);
+    /* a class given by the user stays as given */
+    g = plan_at("{\"select\": \"each\", \"curves\": {\"3\": 9}}", topo_text(topo), 0.5, &e);
+    cr_assert_not_null(g, "%s", e.message);
+    cr_assert_eq(nodes_of(g, 1), 9);
+    cr_assert_eq(nodes_of(g, 5), 9);
+    json_decref(g);
+    json_t *bad = json_pack("{s:{s:s, s:s}}", "areas", "select", "each", "counts", "round"),
+           *rest, *ar;
+    cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
+    cr_assert_str_eq(e.field, "params.areas.counts");
     json_decref(bad);
 }
