@@ -325,7 +325,8 @@ static int common_point(int a, int b)
  * sides, proto/jobspec_area.h), an area whose opposite sides got equal numbers of edges is
  * meshed as a structured grid: a transfinite surface on the corners where the sides meet, the
  * mapped mesh of its four sides (quadrangles where the parameters recombine). An area whose
- * sides do not match (a free curve's own choice, the user's counts) keeps the free mesher.
+ * sides do not match (a free curve's own choice, the user's counts) or whose boundary is not
+ * one loop of distinct curves keeps the free mesher.
  * 0, or -1 with err. */
 static int map_area(int surface, const json_t *area, const json_t *params, char *err,
                     size_t errlen)
@@ -347,15 +348,24 @@ static int map_area(int surface, const json_t *area, const json_t *params, char 
     }
     if (edges[0] != edges[2] || edges[1] != edges[3])
         return 0;
+    /* one loop (each curve meets the next: a hole's loop does not; a seam, one curve twice,
+     * is a closed surface's: Gmsh aborts on those), its corners where a side ends */
+    for (k = 0; k < n; k++)
+        for (size_t m = k + 1; m < n; m++)
+            if (abs((int)json_integer_value(json_array_get(json_array_get(curves, k), 0))) ==
+                abs((int)json_integer_value(json_array_get(json_array_get(curves, m), 0))))
+                return 0;
     for (k = 0; k < n; k++) {
         size_t m = (k + 1) % n;
-        if (json_integer_value(json_array_get(sides, k)) ==
-            json_integer_value(json_array_get(sides, m)))
-            continue;
         int p = common_point(
             abs((int)json_integer_value(json_array_get(json_array_get(curves, k), 0))),
             abs((int)json_integer_value(json_array_get(json_array_get(curves, m), 0))));
-        if (!p || nc == 4)
+        if (!p)
+            return 0;
+        if (json_integer_value(json_array_get(sides, k)) ==
+            json_integer_value(json_array_get(sides, m)))
+            continue;
+        if (nc == 4)
             return 0;
         corners[nc++] = p;
     }

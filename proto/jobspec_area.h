@@ -28,7 +28,9 @@
  *                 sides, fixed or chosen by the class's first area; or each curve on its own,
  *                 chosen by its first wave's area or fixed)
  *    "size": h,  (optional: what the plan divides by in metric.size's place)
- *    "mapped": true}  (four-sided areas whose opposite sides match: structured grids)
+ *    "mapped": true,  (four-sided areas whose opposite sides match: structured grids)
+ *    "counts": "grid" | "ceil"}  (with "matched" and "mapped": each class's count chosen for
+ *                 the structured grids of its areas, or ceil(L / S))
  * The given form may be that object, or just its "select" ("each", or the list).
  * Returns 0, or -1 with e set (-32602 naming the field). */
 int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas,
@@ -50,7 +52,9 @@ int jobspec_area_attach(json_t *spec, json_t *areas, struct rpc_error *e);
  *   "classes" (with "matched" and "classes"): [{"curves", "nodes", "step", "surface"}, ...]
  * With "matched" (the default) and "classes" the curves are put in classes (opposite sides of
  * every four-sided area, its corners from the topology's "turns": jobspec_area_int.h) and a
- * class gets max(1, ceil(L / S)) edges, L its longest curve; with "areas" and "plan" a curve of
+ * class gets max(1, ceil(L / S)) edges, L its longest curve (with "matched", "mapped" and
+ * "counts": "grid" then up to twice that, as a model of the metric on the four-sided areas'
+ * structured grids prefers: plan_grid_counts); with "areas" and "plan" a curve of
  * length L gets max(2, round(L / S) + 1) nodes (S: areas.size, else metric.size); the user's
  * counts win either way. With "even", an area whose boundary has an odd number of edges gets
  * one more on a class of its own (one no other area uses oddly) or, through a path of

@@ -506,14 +506,19 @@ Test(jobspec_area, a_triangle_is_made_even_without_unmatching_its_neighbour)
     json_decref(s);
 }
 
+/* Area 401: bottom = curves 1 and 2 (straight on between them), right 3, top 4, left 5. */
+static json_t *two_curve_side(void)
+{
+    return topo_text("{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
+                     "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
+                     "\"groups\": {}}}");
+}
+
 Test(jobspec_area, a_side_of_two_curves_is_matched_by_its_opposite)
 {
-    /* area 401: bottom = curves 1 and 2 (straight on between them), right 3, top 4, left 5 */
     struct rpc_error e;
-    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", topo_text(
-        "{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
-        "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
-        "\"groups\": {}}}"), 0.5, &e);
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", two_curve_side(),
+                        0.5, &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert_eq(nodes_of(s, 1) + nodes_of(s, 2) - 2, nodes_of(s, 4) - 1, "bottom = top");
     cr_assert_eq(nodes_of(s, 4), 5);
@@ -536,10 +541,7 @@ Test(jobspec_area, four_sided_areas_carry_their_sides_for_a_structured_grid)
 {
     struct rpc_error e;
     /* a side of two curves: its two entries are one side, the worker maps on four corners */
-    json_t *s = plan_at("{\"select\": \"each\"}", topo_text(
-        "{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
-        "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
-        "\"groups\": {}}}"), 0.5, &e);
+    json_t *s = plan_at("{\"select\": \"each\"}", two_curve_side(), 0.5, &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert(json_is_true(json_object_get(json_object_get(s, "areas"), "mapped")));
     cr_assert_eq(json_array_size(json_object_get(area_entry(s, 0), "mapped")), 5);

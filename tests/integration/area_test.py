@@ -147,7 +147,9 @@ def case_each_area_optimized_and_assembled_conforming(d):
     topology = check["geometry"]["topology"]
     assert len(topology["surfaces"]) == 26 and len(topology["curves"]) == 67, \
         (len(topology["surfaces"]), len(topology["curves"]))
-    job, progress, done = run_area_job(c, area_spec())
+    # the free mesher on every area: a structured grid ("mapped", the default) is nearly the
+    # same mesh under any parameters, and this case shows each area's own parameters applied
+    job, progress, done = run_area_job(c, area_spec(areas={"select": "each", "mapped": False}))
     assert done["state"] == "done" and done["stop_reason"] == "areas_assembled", done
     # per-area progress in the watch: notifications of many areas, each naming its area
     seen = {p["area"]["surface"] for p in progress if "area" in p}
