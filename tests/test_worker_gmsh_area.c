@@ -273,3 +273,47 @@ Test(worker_gmsh_area, matched_sides_are_meshed_as_a_structured_grid)
     json_decref(a);
     unlink(path);
 }
+
+Test(worker_gmsh_area, a_side_of_two_curves_is_mapped_on_its_four_corners)
+{
+    /* a 2 x 1 rectangle whose bottom is two curves (1, 2), then right 3, top 4, left 5: the
+     * grid's corners are where the sides meet, not the point between curves 1 and 2 */
+    char geo[] = "/tmp/meshtune-test-area-XXXXXX.geo";
+    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
+    cr_assert_eq(worker_client_temp_file(geo, 4), 0, "%s", strerror(errno));
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
+    FILE *f = fopen(geo, "w");
+    cr_assert(f);
+    fputs("Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {2, 0, 0};\n"
+          "Point(4) = {2, 1, 0}; Point(5) = {0, 1, 0};\n"
+          "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 5};\n"
+          "Line(5) = {5, 1}; Curve Loop(1) = {1, 2, 3, 4, 5}; Plane Surface(1) = {1};\n", f);
+    cr_assert_eq(fclose(f), 0);
+    for (int match = 0; match <= 1; match++) {
+        json_t *req = json_pack(
+            "{s:s, s:i, s:{s:s}, s:{s:b}, s:{s:f}, s:{s:i, s:o, s:o}, s:{s:s}}", "op", "mesh",
+            "id", 1, "geometry", "path", geo, "params", "Mesh.RecombineAll", 1, "metric", "size",
+            0.5, "area", "surface", 1, "curves",
+            json_loads(match ? "[[1, 3], [2, 3], [3, 3], [4, 5], [5, 3]]"
+                             : "[[1, 3], [2, 3], [3, 3], [4, 7], [5, 3]]", 0, NULL),
+            "mapped", json_loads("[0, 0, 1, 2, 3]", 0, NULL), "output", "path", path);
+        json_t *a = worker_client_call(&wc, req);
+        json_decref(req);
+        cr_assert(a, "no answer from the worker");
+        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+        const json_t *st = json_object_get(a, "stats");
+        if (match) {
+            /* 4 x 2 cells on 5 x 3 nodes, the 3 inner nodes of valence 4 */
+            cr_expect_eq(json_integer_value(json_object_get(st, "quads")), 8);
+            cr_expect_eq(json_integer_value(json_object_get(st, "triangles")), 0);
+            cr_expect_eq(json_integer_value(json_object_get(st, "nodes")), 15);
+            cr_expect_eq(json_integer_value(json_object_get(st, "interior4")), 3);
+        } else {
+            /* bottom 4 edges against top 6: not a grid, the free mesher's */
+            cr_expect_neq(json_integer_value(json_object_get(st, "nodes")), 15);
+        }
+        json_decref(a);
+    }
+    unlink(geo);
+    unlink(path);
+}
