@@ -147,6 +147,16 @@ Test(worker_gmsh_area, refusals_name_what_is_wrong)
     json_decref(req);
 }
 
+/* The worker's answer to `req` (stolen), asserted ok. */
+static json_t *call_ok(json_t *req)
+{
+    json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    cr_assert(a, "no answer from the worker");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    return a;
+}
+
 /* Curves of "free" are the area's own: divided by the size its parameters give it (here
  * Mesh.MeshSizeMax = S / 2: about twice the plan's edges), with "even" in steps of two edges
  * from the listed count; the other curves stay as listed. */
@@ -165,10 +175,7 @@ static json_t *wall_free_mesh(double max, const char *free_json, int even,
     if (classes_json)
         json_object_set_new(json_object_get(req, "area"), "classes",
                             json_loads(classes_json, 0, NULL));
-    json_t *a = worker_client_call(&wc, req);
-    json_decref(req);
-    cr_assert(a, "no answer from the worker");
-    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_t *a = call_ok(req);
     read_mesh(path, m);
     return a;
 }
@@ -235,43 +242,50 @@ Test(worker_gmsh_area, the_topology_has_each_boundarys_turns)
     json_decref(a);
 }
 
+/* Surface `surface` of `geo` meshed alone with `curves_json` and the sides `mapped_json` (NULL:
+ * none) under `params`: its statistics (the answer's "stats", owned by *answer, which the
+ * caller frees), the answer asserted ok. */
+static const json_t *mapped_mesh(const char *geo, int surface, const char *curves_json,
+                                 const char *mapped_json, const char *params, json_t **answer)
+{
+    json_t *req = json_pack("{s:s, s:i, s:{s:s}, s:o, s:{s:f}, s:{s:i, s:o}}", "op", "mesh",
+                            "id", 1, "geometry", "path", geo, "params",
+                            json_loads(params, 0, NULL), "metric", "size", 0.3, "area",
+                            "surface", surface, "curves", json_loads(curves_json, 0, NULL));
+    if (mapped_json)
+        json_object_set_new(json_object_get(req, "area"), "mapped",
+                            json_loads(mapped_json, 0, NULL));
+    *answer = call_ok(req);
+    return json_object_get(*answer, "stats");
+}
+
+static long stat_of(const json_t *st, const char *name)
+{
+    return (long)json_integer_value(json_object_get(st, name));
+}
+
 Test(worker_gmsh_area, matched_sides_are_meshed_as_a_structured_grid)
 {
     /* cavity1_0 (surface 71: curves 3, 43, 5, 30 in loop order) with 17 x 4 edges: mapped on
      * its four sides, exactly 17 x 4 quadrangles on 18 x 5 nodes, whatever the 2D algorithm */
-    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
-    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     const char *params = "{\"Mesh.RecombineAll\": true, \"Mesh.Algorithm\": 5}";
-    for (int mapped = 0; mapped <= 1; mapped++) {
-        json_t *req = json_pack(
-            "{s:s, s:i, s:{s:s}, s:o, s:{s:f}, s:{s:i, s:o}, s:{s:s}}", "op", "mesh", "id", 1,
-            "geometry", "path", "data/fanblade.geo", "params", json_loads(params, 0, NULL),
-            "metric", "size", 0.3, "area", "surface", 71, "curves",
-            json_loads("[[3, 18], [43, 5], [5, 18], [30, 5]]", 0, NULL), "output", "path", path);
-        if (mapped)
-            json_object_set_new(json_object_get(req, "area"), "mapped",
-                                json_loads("[0, 1, 2, 3]", 0, NULL));
-        json_t *a = worker_client_call(&wc, req);
-        json_decref(req);
-        cr_assert(a, "no answer from the worker");
-        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
-        const json_t *st = json_object_get(a, "stats");
-        if (mapped) {
-            cr_expect_eq(json_integer_value(json_object_get(st, "quads")), 68);
-            cr_expect_eq(json_integer_value(json_object_get(st, "triangles")), 0);
-            cr_expect_eq(json_integer_value(json_object_get(st, "nodes")), 90);
-            cr_expect_eq(json_integer_value(json_object_get(st, "interior4")), 16 * 3);
-        } else {
-            cr_expect_neq(json_integer_value(json_object_get(st, "interior4")), 16 * 3,
-                          "the free mesher happens to make the grid: pick another area");
-        }
-        json_decref(a);
-    }
-    /* sides that do not match (4 edges against 6) keep the free mesher */
-    json_t *a = area_mesh(71, "[[3, 18], [43, 5], [5, 18], [30, 7]]", NULL, params);
-    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    const char *counts = "[[3, 18], [43, 5], [5, 18], [30, 5]]";
+    json_t *a;
+    const json_t *st = mapped_mesh("data/fanblade.geo", 71, counts, "[0, 1, 2, 3]", params, &a);
+    cr_expect_eq(stat_of(st, "quads"), 68);
+    cr_expect_eq(stat_of(st, "triangles"), 0);
+    cr_expect_eq(stat_of(st, "nodes"), 90);
+    cr_expect_eq(stat_of(st, "interior4"), 16 * 3);
     json_decref(a);
-    unlink(path);
+    st = mapped_mesh("data/fanblade.geo", 71, counts, NULL, params, &a);
+    cr_expect_neq(stat_of(st, "interior4"), 16 * 3,
+                  "the free mesher happens to make the grid: pick another area");
+    json_decref(a);
+    /* sides that do not match (4 edges against 6) keep the free mesher */
+    st = mapped_mesh("data/fanblade.geo", 71, "[[3, 18], [43, 5], [5, 18], [30, 7]]",
+                     "[0, 1, 2, 3]", params, &a);
+    cr_expect_neq(stat_of(st, "nodes"), 90);
+    json_decref(a);
 }
 
 Test(worker_gmsh_area, a_side_of_two_curves_is_mapped_on_its_four_corners)
@@ -279,9 +293,7 @@ Test(worker_gmsh_area, a_side_of_two_curves_is_mapped_on_its_four_corners)
     /* a 2 x 1 rectangle whose bottom is two curves (1, 2), then right 3, top 4, left 5: the
      * grid's corners are where the sides meet, not the point between curves 1 and 2 */
     char geo[] = "/tmp/meshtune-test-area-XXXXXX.geo";
-    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
     cr_assert_eq(worker_client_temp_file(geo, 4), 0, "%s", strerror(errno));
-    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
     FILE *f = fopen(geo, "w");
     cr_assert(f);
     fputs("Point(1) = {0, 0, 0}; Point(2) = {1, 0, 0}; Point(3) = {2, 0, 0};\n"
@@ -289,31 +301,20 @@ Test(worker_gmsh_area, a_side_of_two_curves_is_mapped_on_its_four_corners)
           "Line(1) = {1, 2}; Line(2) = {2, 3}; Line(3) = {3, 4}; Line(4) = {4, 5};\n"
           "Line(5) = {5, 1}; Curve Loop(1) = {1, 2, 3, 4, 5}; Plane Surface(1) = {1};\n", f);
     cr_assert_eq(fclose(f), 0);
-    for (int match = 0; match <= 1; match++) {
-        json_t *req = json_pack(
-            "{s:s, s:i, s:{s:s}, s:{s:b}, s:{s:f}, s:{s:i, s:o, s:o}, s:{s:s}}", "op", "mesh",
-            "id", 1, "geometry", "path", geo, "params", "Mesh.RecombineAll", 1, "metric", "size",
-            0.5, "area", "surface", 1, "curves",
-            json_loads(match ? "[[1, 3], [2, 3], [3, 3], [4, 5], [5, 3]]"
-                             : "[[1, 3], [2, 3], [3, 3], [4, 7], [5, 3]]", 0, NULL),
-            "mapped", json_loads("[0, 0, 1, 2, 3]", 0, NULL), "output", "path", path);
-        json_t *a = worker_client_call(&wc, req);
-        json_decref(req);
-        cr_assert(a, "no answer from the worker");
-        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
-        const json_t *st = json_object_get(a, "stats");
-        if (match) {
-            /* 4 x 2 cells on 5 x 3 nodes, the 3 inner nodes of valence 4 */
-            cr_expect_eq(json_integer_value(json_object_get(st, "quads")), 8);
-            cr_expect_eq(json_integer_value(json_object_get(st, "triangles")), 0);
-            cr_expect_eq(json_integer_value(json_object_get(st, "nodes")), 15);
-            cr_expect_eq(json_integer_value(json_object_get(st, "interior4")), 3);
-        } else {
-            /* bottom 4 edges against top 6: not a grid, the free mesher's */
-            cr_expect_neq(json_integer_value(json_object_get(st, "nodes")), 15);
-        }
-        json_decref(a);
-    }
+    const char *params = "{\"Mesh.RecombineAll\": true}";
+    json_t *a;
+    /* 4 x 2 cells on 5 x 3 nodes, the 3 inner nodes of valence 4 */
+    const json_t *st = mapped_mesh(geo, 1, "[[1, 3], [2, 3], [3, 3], [4, 5], [5, 3]]",
+                                   "[0, 0, 1, 2, 3]", params, &a);
+    cr_expect_eq(stat_of(st, "quads"), 8);
+    cr_expect_eq(stat_of(st, "triangles"), 0);
+    cr_expect_eq(stat_of(st, "nodes"), 15);
+    cr_expect_eq(stat_of(st, "interior4"), 3);
+    json_decref(a);
+    /* bottom 4 edges against top 6: not a grid, the free mesher's */
+    st = mapped_mesh(geo, 1, "[[1, 3], [2, 3], [3, 3], [4, 7], [5, 3]]", "[0, 0, 1, 2, 3]",
+                     params, &a);
+    cr_expect_neq(stat_of(st, "nodes"), 15);
+    json_decref(a);
     unlink(geo);
-    unlink(path);
 }
