@@ -1171,8 +1171,10 @@ static int64_t blocked_job;
 /* Generation 1 of blocked_job is over (every slot told, none loaded for generation 2). */
 static int generation_one_told(void)
 {
-    struct sched_job *j = job_of(blocked_job);
-    return j->slots_generation == 1 && j->nslots == 0;
+    struct sched_job *j;
+    for (j = sched->jobs; j && j->id != blocked_job; j = j->next)
+        ;
+    return j && !j->finished && j->slots_generation == 1 && j->nslots == 0;
 }
 
 /* While the thread pool cannot breed, the job waits between generations and the loop goes on
@@ -1240,7 +1242,8 @@ Test(scheduler, the_loop_serves_while_a_generation_waits_to_be_bred)
 }
 
 /* Counters read while the breed runs (job.get, an area's sums) are the completed generation's,
- * the same at every read, and the GA is not touched meanwhile. */
+ * the same at every read: they come from what was cached as the breed began, not from the GA
+ * the thread is building. */
 Test(scheduler, job_get_during_a_breed_reads_the_state_before_it)
 {
     struct watch w = {0};
