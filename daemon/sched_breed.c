@@ -9,11 +9,14 @@
  * touches it. Readers get the counters cached as the breed began (sched_job_stats), the job
  * does not advance (sched_job_advance), so it is neither dispatched, checkpointed, finished nor
  * freed; a cancel waits for the work to return (a few milliseconds: a breed is never
- * abandoned halfway), and closing waits for every breed that started.
+ * abandoned halfway), and closing waits for every breed that started. No copy of the GA is
+ * needed for that: one through its JSON state would cost the loop some 0.3 ms at 90
+ * evaluations, fifty times the hop.
  *
- * Every breed goes to the pool, also the paper presets' and the Parzen ranking's (tens of
- * microseconds): the hop costs the loop about as much as such a breed, so keeping them inline
- * would save nothing measurable and make two paths of one.
+ * Every breed goes to the pool, also the paper presets' (7 us a generation) and the Parzen
+ * ranking's (about 0.4 ms): the hop costs the loop 4-10 us (bench/bench_breed), about a paper
+ * breed, microseconds a generation either way, and one path keeps the rules above true for
+ * every job. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
  */
 #include "scheduler.h"
 
@@ -21,6 +24,7 @@
 #include <stdio.h>
 
 #include "../ga/ga.h"
+#include "../util/batch.h"
 #include "sched_int.h"
 
 /* The checkpoint after a breed: at a generation boundary, as the tell checkpointed when it bred
@@ -42,6 +46,11 @@ static void breed_checkpoint(struct sched_job *j)
 static void breed_work(uv_work_t *req)
 {
     struct sched_job *j = req->data;
+    /* SCHED_BATCH: a breed is batch work, the loop is not. Without it, on a machine with no
+     * idle core, waking the thread preempted the loop inside uv_queue_work for about the whole
+     * breed (bench/bench_breed: 2.2-3.3 ms a generation, 12 ms at worst); with it the call
+     * takes microseconds. Nothing else of the daemon runs on libuv's thread pool. */
+    batch_thread_enter();
     if (j->s->test.breed_hook)
         j->s->test.breed_hook(j->id, j->s->test.breed_data);
     (void)ga_breed_next(j->ga);

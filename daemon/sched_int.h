@@ -1,10 +1,10 @@
 /* sched_int.h: the scheduler's private layout, shared by its files only: scheduler.c (the
  * adapters, jobs' lifecycle, events, submit/resume/cancel), sched_eval.c (generations, the
  * clone cache, tells), sched_reference.c (the reference mesh), sched_dispatch.c (dispatch to
- * the pool, results), sched_finish.c (the end of a job), sched_fault.c (retries, pauses) and
+ * the pool, results), sched_finish.c (the end of a job), sched_fault.c (retries, pauses),
  * sched_history.c (what a new GA learns before its first generation: the store's history,
- * warm starts) and sched_breed.c (building generations on libuv's thread pool). Nothing else includes it; the public face is scheduler.h. (The ga/ga_int.h
- * pattern.)
+ * warm starts) and sched_breed.c (building generations on libuv's thread pool). Nothing else
+ * includes it; the public face is scheduler.h. (The ga/ga_int.h pattern.)
  */
 #ifndef DAEMON_SCHED_INT_H
 #define DAEMON_SCHED_INT_H
@@ -164,7 +164,7 @@ struct sched {
     void *close_data; /* close_cb's argument */
     uv_timer_t retry_timer; /* backed-off evaluations and paused jobs (sched_fault.c) */
     size_t breeding;        /* breeds on the thread pool: closing waits for them too */
-    /* Tests only (tests/test_sched_breed.c); zero in the daemon. breed_inline: breed on the
+    /* Tests only (tests/test_scheduler.c); zero in the daemon. breed_inline: breed on the
      * loop inside the call, as before breeding moved off it, so a test can compare the two.
      * breed_hook: called on the thread pool as each breed starts, with the job's id, so a test
      * can hold a breed there and look at the daemon meanwhile. */
