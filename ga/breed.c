@@ -269,6 +269,17 @@ static size_t select_parent(struct ga *ga, const double *fitness)
     return ga_ops_roulette(fitness, p->n, &ga->rng);
 }
 
+/* Whether values are in the history or already in the generation being built. */
+static int known_here(const struct ga *ga, const double *v)
+{
+    if (ga_history_find(ga, v) != SIZE_MAX)
+        return 1;
+    for (size_t i = 0; i < ga->gen.n; i++)
+        if (ga_history_same(&ga->gen.values[i * ga->nvars], v, ga->nvars))
+            return 1;
+    return 0;
+}
+
 /* Beyond the paper: a child that repeats a parameter set already evaluated, or already bred
  * in this generation, brings no information. With the fast and medium presets' pm = 0.001
  * most children are such clones once the parents agree, and the run spends its generations
@@ -280,12 +291,8 @@ static void avoid_clone(struct ga *ga, uint8_t *genes)
 {
     double *v = ga->child_values;
     for (unsigned r = 0; r < ga->cfg.clone_retries; r++) {
-        int known;
         ga_codec_decode_all(&ga->space, genes, v);
-        known = ga_history_find(ga, v) != SIZE_MAX;
-        for (size_t j = 0; j < ga->gen.n && !known; j++)
-            known = ga_history_same(&ga->gen.values[j * ga->nvars], v, ga->nvars);
-        if (!known)
+        if (!known_here(ga, v))
             return;
         genes[ga_rng_below(&ga->rng, ga->nbits)] ^= 1;
     }
@@ -391,17 +398,6 @@ static void neighbour(struct ga *ga, const double *from, uint8_t *g, double *val
     ga_codec_decode_all(&ga->space, g, values);
 }
 
-/* Whether values are in the history or already in the generation being built. */
-static int known_here(const struct ga *ga, const double *v)
-{
-    if (ga_history_find(ga, v) != SIZE_MAX)
-        return 1;
-    for (size_t i = 0; i < ga->gen.n; i++)
-        if (ga_history_same(&ga->gen.values[i * ga->nvars], v, ga->nvars))
-            return 1;
-    return 0;
-}
-
 /* The climbed acquisition (cfg.acquisition GA_ACQUISITION_CLIMB, ga/README.md): the steps of
  * a real or integer, in fractions of its range (an integer moves by at least 1), and at most
  * CLIMB_ROUNDS moves per pick. */
@@ -434,7 +430,8 @@ static void climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double
                         continue;
                     w[k] = (double)m;
                 } else {
-                    double x = v[k] + (m & 1 ? -1 : 1) * climb_steps[m / 2] * (var->max - var->min);
+                    double span = var->max - var->min;
+                    double x = v[k] + (m & 1 ? -1 : 1) * climb_steps[m / 2] * span;
                     if (var->type == GA_INT) {
                         x = round(x);
                         if (x == v[k])
