@@ -107,9 +107,9 @@ struct ga_config {
      * guided preset's) or GA_SURROGATE_PARZEN (the density ratio of ga/model.c, 0: also what
      * a state or job spec written before the setting existed gets). */
     enum ga_surrogate surrogate;
-    /* How the GP's picks are found: GA_ACQUISITION_POOL (0, the guided preset's, and what a
-     * state or job spec written before the setting existed gets) or GA_ACQUISITION_CLIMB
-     * (better on the replay, not on Gmsh: ga/README.md). Nothing without the GP. */
+    /* How the GP's picks are found: GA_ACQUISITION_CLIMB (the guided preset's) or
+     * GA_ACQUISITION_POOL (0: also what a state or job spec written before the setting
+     * existed gets). Nothing without the GP. */
     enum ga_acquisition acquisition;
 };
 

@@ -405,7 +405,8 @@ Test(config, presets_are_table_1)
         cr_assert_eq(c.guided, t[i].guided, "%s", t[i].name);
         cr_assert_eq(c.surrogate, t[i].guided ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN, "%s",
                      t[i].name);
-        cr_assert_eq(c.acquisition, GA_ACQUISITION_POOL, "%s", t[i].name);
+        cr_assert_eq(c.acquisition, t[i].guided ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL,
+                     "%s", t[i].name);
     }
     /* Table 1's presets also under names that say where they come from */
     static const char *const paper[][2] = {

@@ -654,20 +654,20 @@ Test(jobspec, surrogate_setting_reaches_the_ga)
 }
 
 /* How the GP picks is a setting too: "acquisition" resolves into the spec (the guided
- * preset's "pool" by default), reaches the GA, and a spec stored before it existed gets the
- * pool's ranking. */
+ * preset's "climb" by default, "pool" on request), reaches the GA, and a spec stored before
+ * it existed gets the pool's ranking. */
 Test(jobspec, acquisition_setting_reaches_the_ga)
 {
     struct jobspec js;
     struct rpc_error e;
     struct ga_config cfg;
-    cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"acquisition\":\"pool\"}}}",
+                          &js, &e, 0),
+                 0, "%s", e.message);
     cr_expect_str_eq(json_string_value(json_object_get(json_object_get(js.spec, "ga"),
                                                        "acquisition")), "pool");
     jobspec_free(&js);
-    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"acquisition\":\"climb\"}}}",
-                          &js, &e, 0),
-                 0, "%s", e.message);
+    cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
     cr_expect_str_eq(json_string_value(json_object_get(json_object_get(js.spec, "ga"),
                                                        "acquisition")), "climb");
     cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
