@@ -27,6 +27,10 @@ static int remesh_best(struct sched_job *j)
     if (j->best_mesh || j->best_eval < 0 || j->cancelled || j->best_remeshed || j->study)
         return 0; /* a study's result is its matrix, not a mesh */
     j->best_remeshed = 1;
+    /* A mesh of it already stored (an identical resubmission's best): copied, not meshed. A
+     * store that cannot say is a miss: meshing again costs time, not results. */
+    if (store_job_reuse_best_mesh(j->s->store, j->id, j->best_eval, err, sizeof err) == 0)
+        return 0;
     x = malloc(j->nvars * sizeof(double));
     if (!x || ga_best(j->ga, x, NULL) != 0) {
         free(x);

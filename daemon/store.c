@@ -53,6 +53,17 @@ static const char *const upgrades[SCHEMA_VERSION] = {
 /* PRAGMA application_id: "MSHT", so a meshtune database is told from any other SQLite file. */
 #define APPLICATION_ID 0x4d534854
 
+/* The stored meshes of evaluation ?2 (column m: the exact evaluation first), for
+ * ST_JOB_REUSE_BEST_MESH. */
+#define MESH_OF_EVAL(what)                                                                      \
+    "WITH b AS (SELECT id, mesh_sha256, geometry_hash, adapter FROM evaluations WHERE id = ?2),"   \
+    " same AS (SELECT e.id FROM evaluations e, b WHERE e.id = b.id OR (b.mesh_sha256 IS NOT NULL" \
+    " AND e.geometry_hash = b.geometry_hash AND e.adapter = b.adapter"                          \
+    " AND e.mesh_sha256 = b.mesh_sha256))"                                                      \
+    " SELECT " what " FROM (SELECT o.best_mesh AS m, o.best_eval <> ?2 AS other FROM jobs o"     \
+    " WHERE o.best_mesh IS NOT NULL AND o.best_eval IN same"                                    \
+    " UNION ALL SELECT o.default_mesh, o.default_eval <> ?2 FROM jobs o"                         \
+    " WHERE o.default_mesh IS NOT NULL AND o.default_eval IN same) ORDER BY other LIMIT 1"
 #define SQL_NOW "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')"
 
 
@@ -161,6 +172,13 @@ static const char *const stmt_sql[ST_COUNT] = {
      * method needs it. */
     [ST_JOB_SUMMARY] = JOB_SELECT("NULL") "WHERE j.id = ?1",
     [ST_JOB_BEST_MESH] = "SELECT best_mesh FROM jobs WHERE id = ?1",
+    /* Job ?1's best mesh taken from a mesh of evaluation ?2 already stored (another job's best
+     * or default mesh: the same clone key, the mesh that was scored), else from one of the same
+     * mesh hash of that geometry (a mesh made by other parameters, the same mesh), so a job
+     * whose best came from the store meshes nothing again at its end. Only when one exists. */
+    [ST_JOB_REUSE_BEST_MESH] = "UPDATE jobs SET best_mesh = (" MESH_OF_EVAL("m") "),"
+                               " updated = " SQL_NOW
+                               " WHERE id = ?1 AND EXISTS (" MESH_OF_EVAL("1") ")",
     /* pictures: the job's own default mesh, else one another job meshed for the same
      * evaluation (same clone key: the same mesh), so a job whose default came from the cache
      * still has one. */

@@ -191,6 +191,11 @@ int store_write_probe(struct store *s, int64_t job_id, char *err, size_t errlen)
 /* The best mesh as MSH 4.1 (`len` bytes, borrowed, copied). */
 int store_job_set_best_mesh(struct store *s, int64_t id, const void *msh, size_t len, char *err,
                             size_t errlen);
+/* The best mesh copied from a stored mesh of evaluation `eval_id` (another job's best or default
+ * mesh of it, else one with the same mesh hash on the same geometry): 0 when the job now has it,
+ * STORE_ENOTFOUND when none is stored (or there is no such job). */
+int store_job_reuse_best_mesh(struct store *s, int64_t id, int64_t eval_id, char *err,
+                              size_t errlen);
 /* The evaluation of the adapter's default parameters and its score under the job's weights, for
  * the "default vs optimized" comparison (score NAN if it failed). */
 int store_job_set_default_eval(struct store *s, int64_t id, int64_t eval_id, double score,

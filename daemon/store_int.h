@@ -47,6 +47,7 @@ enum stmt_id {
     ST_JOB_GET,
     ST_JOB_SUMMARY,
     ST_JOB_BEST_MESH,
+    ST_JOB_REUSE_BEST_MESH,
     ST_JOB_SET_DEFAULT_MESH, /* pictures */
     ST_JOB_DEFAULT_MESH,
     ST_JOB_LIST,

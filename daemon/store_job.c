@@ -212,6 +212,17 @@ int store_job_set_best_mesh(struct store *s, int64_t id, const void *msh, size_t
     return update_job(s, st, b, id, "set best mesh", err, errlen);
 }
 
+int store_job_reuse_best_mesh(struct store *s, int64_t id, int64_t eval_id, char *err,
+                              size_t errlen)
+{
+    sqlite3_stmt *st = s->st[ST_JOB_REUSE_BEST_MESH];
+    int b = SQLITE_OK;
+    store_bind_int64(st, &b, 1, id);
+    store_bind_int64(st, &b, 2, eval_id);
+    /* update_job's "no such job" is also "no mesh of it stored": the row is left alone. */
+    return update_job(s, st, b, id, "reuse a stored best mesh", err, errlen);
+}
+
 int store_job_set_observed(struct store *s, int64_t id, int64_t observed, char *err,
                           size_t errlen)
 {

@@ -205,6 +205,10 @@ def fillet_spec(**over):
 # ---- cases ----
 
 def case_full_job_and_identical_resubmission(d):
+    # --verbose: the workers log Gmsh's "Meshing ..." lines, so the log shows any mesh made.
+    d.stop()
+    d.extra.append("--verbose")
+    d.start()
     c = d.client()
     job = c.result("job.submit", fillet_spec())["job"]
     progress, done = c.wait_done(job)
@@ -215,10 +219,16 @@ def case_full_job_and_identical_resubmission(d):
         "the best is never worse than the default mesh: %s" % res
     assert res["mesh"]["content"].startswith("$MeshFormat"), res["mesh"]
     assert progress and all("seq" in p for p in progress)
-    # The same job again meshes nothing: every candidate is a clone found in the store.
+    # The same job again meshes nothing: every candidate is a clone found in the store, and
+    # its result's mesh is the stored mesh of that best, not the best meshed again.
+    logged = len(open(d.log, errors="replace").read())
     job2 = c.result("job.submit", fillet_spec())["job"]
     _, done2 = c.wait_done(job2)
-    res2 = c.result("job.result", {"job": job2})
+    res2 = c.result("job.result", {"job": job2, "mesh": "msh"})
+    meshing = [line for line in open(d.log, errors="replace").read()[logged:].splitlines()
+               if "Meshing" in line]
+    assert not meshing, "the resubmission meshed: %s" % meshing[:5]
+    assert res2["mesh"] == res["mesh"], "the resubmission's mesh is not the original's"
     assert res2["meshes"] == 0, "identical resubmission meshed %d times" % res2["meshes"]
     assert res2["cached"] > 0
     assert res2["best"]["params"] == res["best"]["params"], (res2["best"], res["best"])
