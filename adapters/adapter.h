@@ -11,9 +11,10 @@
  * worker; load() runs in the geometry's own process, sandboxed (adapters/sandbox.h: no programs,
  * writes only below $TMPDIR, which is that process's folder) and under the memory limit, and
  * its result lives as long as that process; mesh() runs in a child forked from it for that one
- * evaluation, under the memory limit and the timeout, and the child exits afterwards. So load()
- * and mesh() may change global state freely (options, a generated mesh) and never need to undo
- * it, a crash inside them costs only that geometry or that evaluation, and unload() is only
+ * evaluation, under the memory limit and the timeout, and the child exits afterwards (or, for
+ * the requests an adapter declares `reusable`, serves the next such request after its
+ * reuse_reset). So load() and mesh() may change global state freely (options, a generated
+ * mesh) and never need to undo it, a crash inside them costs only that geometry or that evaluation, and unload() is only
  * for callers that load in-process (the benchmark).
  */
 #ifndef ADAPTERS_ADAPTER_H
@@ -110,6 +111,16 @@ struct adapter_ops {
      * adapters/PROTOCOL.md, "mesh"). Returns 0 or a negative code with a message. */
     int (*restrict_area)(void *handle, const json_t *area, const json_t *params, char *err,
                          size_t errlen);
+    /* Optional (NULL: every evaluation runs in a child of its own): whether an evaluation of
+     * `params` (resolved, as mesh() gets them) may run in an evaluation child that already
+     * meshed other requests for which this also holds, after reuse_reset: only for settings
+     * measured to give there, bit for bit, the mesh a fresh child gives (adapters/PROTOCOL.md,
+     * "Process model and determinism"). Runs in the worker; an area request never reuses. */
+    int (*reusable)(const json_t *params);
+    /* With `reusable`: in such a child, after an evaluation and before the next, puts the
+     * model and the mesher's options back as the load left them (the mesh cleared, every
+     * option reset). Returns 0, or -1: the child is not reused. */
+    int (*reuse_reset)(void *handle);
 };
 
 extern const struct adapter_ops adapter_ops;

@@ -453,7 +453,8 @@ out:
     return rc;
 }
 
-/* Runs in the evaluation child (adapter.h): options changed here die with it. */
+/* Runs in the evaluation child (adapter.h): options changed here die with it, or are reset
+ * before its next evaluation (gmsh_reuse_reset). */
 static int gmsh_mesh(void *handle, json_t *params, struct mesh *out, char *err, size_t errlen)
 {
     int ierr = 0;
@@ -477,6 +478,32 @@ static int gmsh_mesh(void *handle, json_t *params, struct mesh *out, char *err, 
         return -1;
     }
     return gmsh_convert(out, err, errlen);
+}
+
+/* Which requests an evaluation child may mesh after others (adapter.h: reusable): the 2D
+ * algorithms whose mesh a child that meshed other requests of this set (its mesh cleared and
+ * its options reset, gmsh_reuse_reset) was measured to give bit for bit as a fresh child does,
+ * whatever the other settings (recombination, smoothing, sizes) and over the bundled parts,
+ * the test geometries and Gmsh's own demos: 1 MeshAdapt, 2 Automatic, 5 Delaunay,
+ * 6 Frontal-Delaunay. Not 7 (BAMG) nor 9 (packing of parallelograms), which mesh differently
+ * once the process's heap has been used (addresses order their containers), nor 8. */
+static int gmsh_reusable(const json_t *params)
+{
+    double a = json_number_value(json_object_get(params, "Mesh.Algorithm"));
+    return a == 1 || a == 2 || a == 5 || a == 6;
+}
+
+static int gmsh_reuse_reset(void *handle)
+{
+    int ierr = 0;
+    char err[256];
+    gmshModelSetCurrent(handle, &ierr);
+    if (ierr)
+        return -1;
+    gmshModelMeshClear(NULL, 0, &ierr);
+    if (ierr)
+        return -1;
+    return gmsh_reset_options(err, sizeof err);
 }
 
 /* Entity counts, physical groups and the bounding box of the loaded model (adapter.h). */
@@ -533,6 +560,8 @@ const struct adapter_ops adapter_ops = {
     .script_check = gmsh_script_check,
     .inspect = gmsh_inspect,
     .restrict_area = gmsh_restrict_area,
+    .reusable = gmsh_reusable,
+    .reuse_reset = gmsh_reuse_reset,
     /* The roles of the paper's SmartSize controls (section 3): ESIZE as the largest element
      * size relative to the job's target size S (67-150%), FAC, ANGL as elements per 2*pi of
      * curvature; plus the choices Gmsh offers for quads. Ranges are the useful part of each

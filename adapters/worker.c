@@ -6,6 +6,8 @@
  * exits. That gives each evaluation the same starting state (the mesher cannot carry anything
  * from one request to the next), confines a crash to one evaluation, and lets the worker apply
  * the memory limit (RLIMIT_AS in the child) and the timeout (SIGKILL of the child) itself.
+ * (A child may serve the next request instead of exiting only for settings the adapter
+ * declares reusable: measured to mesh there as in a fresh child; worker_zygote.c.)
  *
  * This file is the program: its arguments, the protocol channel and the line loop, and the small
  * I/O helpers the other worker files share (worker_int.h says which file does what).
@@ -208,6 +210,10 @@ int main(int argc, char **argv)
             /* For bench/bench_pool.c's measurement of what the sandbox costs; the registry has
              * no way to pass it (daemon/adapters_config.c builds every argument itself). */
             sandbox_disabled = 1;
+        } else if (!strcmp(a, "--fresh-children")) {
+            /* Every evaluation in a child of its own, none served by a child that meshed
+             * before (worker_zygote.c): for the benchmarks' and tests' comparisons. */
+            worker_fresh_children = 1;
         } else if (!strcmp(a, "--memory-limit") && has_value &&
                    !worker_parse_u64(argv[i + 1], &v)) {
             w.memory_limit = v;

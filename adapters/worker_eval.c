@@ -172,45 +172,66 @@ int evaluation_prepare(char *err, size_t errlen)
     return 0;
 }
 
+/* Whether this child may serve another request of its class after the one it answers now
+ * (worker_zygote.c, "a child that serves several requests"): only after a success the sandbox
+ * had nothing to say about, while it has served fewer than EVAL_REUSE_MAX and its peak memory
+ * stays near the geometry's own: a later request must not fail, or be judged near the memory
+ * limit, for what an earlier one left (an eighth of the limit, 256 MiB without one). */
+static int reuse_offer(const json_t *answer, int flags, unsigned served, uint64_t limit)
+{
+    struct rusage ru;
+    uint64_t vm, rss;
+    if (!(flags & EVAL_REUSE) || (flags & EVAL_LEARN) || !adapter_ops.reuse_reset ||
+        served + 1 >= EVAL_REUSE_MAX || sandbox_refused() ||
+        strcmp(json_string_value(json_object_get(answer, "status")) ?: "", "ok") != 0 ||
+        getrusage(RUSAGE_SELF, &ru) != 0)
+        return 0;
+    worker_memory_of_fd(zygote_statm, &vm, &rss);
+    uint64_t peak = (uint64_t)ru.ru_maxrss * 1024, room = limit ? limit / 8 : 256u << 20;
+    return peak <= rss + room;
+}
+
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
  * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, with EVAL_LEARN,
- * the pages it touched). Never returns. */
-void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                      int flags)
+ * the pages it touched; or, offering to serve another request, its ready byte). */
+int evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
+                     int flags, unsigned served)
 {
     char err[1024] = "";
     struct mesh m;
     struct metric_stats st;
     struct metric_score sc;
     struct metric_settings settings;
-    json_t *a = NULL;
+    json_t *a = NULL, *req = NULL;
     json_error_t je;
+    json_int_t limit = 0;
     struct rusage ru0; /* the evaluation starts with its request */
     getrusage(RUSAGE_SELF, &ru0);
+    mesh_init(&m);
+    metric_settings_default(&settings);
 
     if (prepare_err) {
         a = worker_failed_cause(NULL, CAUSE_ENVIRONMENT, prepare_err);
         goto send;
     }
-    json_t *req = json_loadb(blob, len, 0, &je);
+    req = json_loadb(blob, len, 0, &je);
     json_t *params = json_object_get(req, "params");
     const char *output = json_string_value(json_object_get(req, "output"));
     int binary = json_is_true(json_object_get(req, "binary"));
-    json_int_t limit = json_integer_value(json_object_get(req, "memory_limit"));
+    limit = json_integer_value(json_object_get(req, "memory_limit"));
     if (limit > 0) {
-        /* The limit counts what the evaluation adds to the loaded geometry's process. */
+        /* The limit counts what the evaluation adds to the loaded geometry's process. (A
+         * child serving another request of its class sets the same limit again.) */
         uint64_t vm, rss;
         worker_memory_of_fd(zygote_statm, &vm, &rss);
         struct rlimit rl = {vm + (uint64_t)limit, vm + (uint64_t)limit};
         setrlimit(RLIMIT_AS, &rl);
     }
-    metric_settings_default(&settings);
     if (!req || metric_settings_from_json(json_object_get(req, "metric"), &settings, err,
                                           sizeof err) != 0) {
         a = worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "internal: bad evaluation blob");
         goto send;
     }
-    mesh_init(&m);
     double t0 = worker_now_ms();
     json_t *area = json_object_get(req, "area");
     if (area && (!adapter_ops.restrict_area ||
@@ -286,13 +307,14 @@ void evaluation_child(void *handle, const char *blob, size_t len, int fd, const 
     struct rusage ru1, kids;
     getrusage(RUSAGE_SELF, &ru1);
     getrusage(RUSAGE_CHILDREN, &kids);
-    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s, s:f, s:I}", "status", "ok", "stats",
+    a = json_pack("{s:s, s:o, s:o, s:O, s:f, s:f, s:s, s:f, s:I, s:I}", "status", "ok", "stats",
                   metric_stats_to_json(&st), "score", metric_report_to_json(&st, &sc),
                   "params", params, "mesh_ms", t1 - t0, "score_ms", t2 - t1, "mesh_sha256",
                   identity, "cpu_ms",
                   (double)(rusage_cpu_us(&ru1) - rusage_cpu_us(&ru0) + rusage_cpu_us(&kids)) / 1e3,
                   "page_faults", (json_int_t)(ru1.ru_minflt - ru0.ru_minflt + ru1.ru_majflt -
-                                              ru0.ru_majflt + kids.ru_minflt + kids.ru_majflt));
+                                              ru0.ru_majflt + kids.ru_minflt + kids.ru_majflt),
+                  "reused", (json_int_t)served);
 send:
     if (sandbox_refused()) {
         /* Whatever the mesher made of the failed call, the geometry asked for it. */
@@ -300,6 +322,10 @@ send:
         a = worker_refused_answer(sandbox_refused());
     }
     char *s = a ? json_dumps(a, JSON_COMPACT | JSON_REAL_PRECISION(17)) : NULL;
+    int offer = s && reuse_offer(a, flags, served, limit > 0 ? (uint64_t)limit : 0);
+    mesh_free(&m);
+    json_decref(a);
+    json_decref(req);
     if (s) {
         /* The frame says the answer is whole: what this process does after it (its exit) is
          * no part of the answer. */
@@ -313,7 +339,17 @@ send:
         f.len = (uint32_t)strlen(s);
         f.maxrss_kb = self.ru_maxrss > kids.ru_maxrss ? self.ru_maxrss : kids.ru_maxrss;
         f.cpu_us = rusage_cpu_us(&self) + rusage_cpu_us(&kids);
-        if (io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0) {
+        f.reusable = (uint32_t)offer;
+        int sent = io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0;
+        free(s);
+        if (sent && offer) {
+            /* Off the answer's path: the model and options back as the load left them, then
+             * the ready byte the zygote waits for before it hands this child a request. */
+            uint8_t ready = adapter_ops.reuse_reset(handle) == 0 && !sandbox_refused();
+            if (io_write_all(fd, &ready, 1) == 0 && ready)
+                return 1;
+        }
+        if (sent) {
             if (flags & EVAL_LEARN)
                 prefault_learn_report(fd); /* after the answer: no part of the request's time */
             /* Answered: the zygote ends this process (or its parent-death signal does), so
@@ -321,9 +357,25 @@ send:
             while (flags & EVAL_AWAIT_END)
                 pause();
         }
+        _exit(0);
     }
     /* _exit: no atexit handlers, no stdio flush, no Gmsh or OpenCASCADE teardown. */
-    _exit(s ? 0 : 3);
+    _exit(3);
+}
+
+int worker_fresh_children;
+
+/* The request's reuse class (struct zygote_request): 0 unless the adapter declares its
+ * parameters reusable; never for one area of a model, which the child cuts the model down to.
+ * The memory limit is the one thing besides the request a child keeps from the first
+ * evaluation it serves (its RLIMIT_AS), so it is the class. */
+static uint64_t evaluation_reuse_class(const json_t *blob, uint64_t memory_limit)
+{
+    if (worker_fresh_children || !adapter_ops.reusable || !adapter_ops.reuse_reset ||
+        adapter_ops.program || json_object_get(blob, "area") ||
+        !adapter_ops.reusable(json_object_get(blob, "params")))
+        return 0;
+    return memory_limit + 1;
 }
 
 /* Sends one evaluation to the geometry's zygote and waits for the answer within the timeout.
@@ -337,11 +389,12 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
     char *blob = json_dumps(blob_json, JSON_COMPACT | JSON_REAL_PRECISION(17));
     if (!blob)
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "worker out of memory");
-    uint32_t len = (uint32_t)strlen(blob);
+    struct zygote_request head = {.len = (uint32_t)strlen(blob), .reuse = evaluation_reuse_class(
+                                      blob_json, memory_limit)};
     uint64_t base_vm, base_rss;
     worker_memory_of(g->zygote, &base_vm, &base_rss);
-    int bad = len > ZYGOTE_MAX_REQUEST || io_write_all(g->cmd_fd, &len, sizeof len) ||
-              io_write_all(g->cmd_fd, blob, len);
+    int bad = head.len > ZYGOTE_MAX_REQUEST || io_write_all(g->cmd_fd, &head, sizeof head) ||
+              io_write_all(g->cmd_fd, blob, head.len);
     free(blob);
     int32_t pid = 0;
     if (bad || io_read_exact(g->status_fd, &pid, sizeof pid)) {

@@ -77,12 +77,27 @@ struct zygote_report {
     uint32_t len;
 };
 
+/* What the worker sends the geometry's process for an evaluation, and that process its child:
+ * this, then `len` bytes of the evaluation blob. */
+struct zygote_request {
+    uint32_t len;
+    uint32_t pad;
+    /* 0: the evaluation runs in a fresh child. Else its reuse class: the adapter declares the
+     * request reusable (adapter.h) and the class stands for everything else a child keeps from
+     * one evaluation to the next (the memory limit), so requests of one class may share a
+     * child (worker_zygote.c, "a child that serves several requests"). */
+    uint64_t reuse;
+};
+
 /* What an evaluation child writes on its answer pipe: this, then `len` bytes of its answer.
  * A child that ends before the whole frame is written answered nothing. */
 struct eval_frame {
     int64_t maxrss_kb;
-    int64_t cpu_us;       /* its own CPU time and its waited-for processes' */
+    int64_t cpu_us;       /* its own CPU time and its waited-for processes', since it started */
     uint32_t len;
+    /* 1: it serves another request of its class: one byte follows the answer, 1 once it is
+     * ready for it (its model and options reset), 0 when it is not after all. */
+    uint32_t reusable;
 };
 
 /* ---- worker.c: small helpers ---- */
@@ -165,12 +180,19 @@ int evaluation_prepare(char *err, size_t errlen);
  * children share what it allocates): builds the filter evaluation_prepare installs. */
 void evaluation_filter_prepare(void);
 /* In the evaluation child: meshes, scores, answers on fd (struct eval_frame); a non-NULL
- * prepare_err is answered as the failure instead. Flags: */
+ * prepare_err is answered as the failure instead. `served` is how many evaluations this child
+ * answered before. Flags: */
 #define EVAL_LEARN 1     /* its pages follow the answer (prefault_learn_report) */
 #define EVAL_AWAIT_END 2 /* once answered it waits for the zygote's SIGKILL instead of exiting */
-/* Never returns. */
-void evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                      int flags) __attribute__((noreturn));
+#define EVAL_REUSE 4     /* the request has a reuse class: the child may offer to serve another */
+/* Returns 1 when it answered and is ready for another request of the class (it wrote the
+ * ready byte); else it never returns: it waits for its end (EVAL_AWAIT_END) or exits. */
+int evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
+                     int flags, unsigned served);
+/* An evaluation child serves at most this many requests before it is recycled. */
+#define EVAL_REUSE_MAX 64
+/* In the worker: disables reuse (every evaluation in a fresh child): --fresh-children. */
+extern int worker_fresh_children;
 /* User + system time of a struct rusage, in microseconds. */
 int64_t rusage_cpu_us(const struct rusage *ru);
 json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned timeout_ms,

@@ -45,10 +45,12 @@
  * buffer, hands it to the parked child, relays the answer through static buffers. Every
  * evaluation child of one geometry therefore starts from the very same memory image, whether
  * it was forked at the load or after any request, and the same request gives the same mesh
- * for as long as the geometry stays loaded. (Running several evaluations in one child would
- * not: a process that meshed once may mesh the same request differently.) A child meshes,
- * scores, writes its mesh in the geometry's folder, answers through a pipe and is ended by the
- * zygote; the worker moves the mesh where the request asked.
+ * for as long as the geometry stays loaded. (Running several evaluations in one child does
+ * not, in general: a process that meshed once may mesh the same request differently, as
+ * Gmsh's algorithms 7 and 9 do; only the settings an adapter declares reusable share a child,
+ * see "a child that serves several requests" below.) A child meshes, scores, writes its mesh
+ * in the geometry's folder, answers through a pipe and is ended by the zygote; the worker
+ * moves the mesh where the request asked.
  */
 
 struct zygote_load_report {
@@ -102,16 +104,35 @@ static int64_t children_cpu_us(void)
  * the zygote's SIGKILL instead of exiting on its own: no process is left behind or reparented.
  *
  * Not for an adapter that starts a program (exec): the zygote, as subreaper, waits for that
- * mesher after each evaluation to count its CPU time, which a parked child would block. */
+ * mesher after each evaluation to count its CPU time, which a parked child would block.
+ *
+ * ---- a child that serves several requests ----
+ *
+ * A fresh child pays the first touch of its pages again at every evaluation; a child that
+ * already meshed has them. So a request the adapter declares reusable (adapter.h: settings
+ * measured to mesh bit for bit as in a fresh child after any other requests of the set) may be
+ * served by the child that answered the previous one of its class (struct zygote_request), the
+ * "warm" child: after its answer it puts the model and options back (the adapter's
+ * reuse_reset) and writes a ready byte; the zygote keeps it and hands it the next request of
+ * that class once the byte came. Any other request goes to the spare as before, and the warm
+ * child waits. A child is not kept after a failure, a refusal of the sandbox, a learning
+ * evaluation, EVAL_REUSE_MAX requests or a peak memory well above the geometry's
+ * (worker_eval.c reuse_offer); a crash, a timeout or a kill ends it as any child; its sandbox
+ * is the one every child has. */
 struct parked {
     pid_t pid;
-    int req, ans; /* the request pipe's write end, the answer pipe's read end */
-    int learn;    /* it reports the pages it touched after its answer (worker_prefault.c) */
+    int req, ans;    /* the request pipe's write end, the answer pipe's read end */
+    int learn;       /* it reports the pages it touched after its answer (worker_prefault.c) */
+    int ready;       /* a warm child: its ready byte came */
+    uint64_t reuse;  /* a warm child: the class it serves */
+    int64_t cpu_us;  /* a warm child: its CPU time at the end of its last evaluation */
 };
-#define NO_CHILD ((struct parked){0, -1, -1, 0})
+#define NO_CHILD ((struct parked){0, -1, -1, 0, 0, 0, 0})
 static struct parked parked = NO_CHILD;
 /* A learning child that has answered: its pages are still to be read from its answer pipe. */
 static struct parked learner = NO_CHILD;
+/* The child kept to serve the next request of its class. */
+static struct parked warm = NO_CHILD;
 
 static void parked_close(struct parked *c)
 {
@@ -122,10 +143,29 @@ static void parked_close(struct parked *c)
     *c = NO_CHILD;
 }
 
+/* Children the zygote ended (answered ones) and has not reaped yet. */
+static int unreaped;
+
+/* Ends a child that is not waited for: reaped later (reap_ended). */
+static void child_end(struct parked *c)
+{
+    if (c->pid) {
+        kill(c->pid, SIGKILL);
+        unreaped++;
+    }
+    parked_close(c);
+}
+
+static void fd_close(int fd)
+{
+    if (fd >= 0)
+        close(fd);
+}
+
 /* Forks the next evaluation child, which waits for its request on a pipe. Returns 0,
- * ZYGOTE_THREADED or ZYGOTE_FORK_FAILED. `busy` (or -1) is the running evaluation's answer pipe,
- * which the new child does not keep. No allocation (see above). */
-static int park(void *handle, int cmd, int status, int busy)
+ * ZYGOTE_THREADED or ZYGOTE_FORK_FAILED. `busy` (or NULL) is the running evaluation's child,
+ * whose pipes the new child does not keep. No allocation (see above). */
+static int park(void *handle, int cmd, int status, const struct parked *busy)
 {
     /* The child runs the mesher without an exec: that is only sound in a process with one
      * thread (a mesher library that started threads at load would leave the child their
@@ -152,22 +192,30 @@ static int park(void *handle, int cmd, int status, int busy)
         close(an[0]);
         close(cmd);
         close(status);
-        if (busy >= 0)
-            close(busy);
-        if (learner.ans >= 0)
-            close(learner.ans);
+        if (busy) {
+            fd_close(busy->req);
+            fd_close(busy->ans);
+        }
+        fd_close(learner.req);
+        fd_close(learner.ans);
+        fd_close(warm.req);
+        fd_close(warm.ans);
         char err[512];
         int prep = evaluation_prepare(err, sizeof err);
         if (!learn)
             prefault_touch(rq[0]);
-        uint32_t len;
-        if (io_read_exact(rq[0], &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(rq[0], zygote_request, len))
-            raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
-        close(rq[0]);
-        /* (The exec adapter's child exits: the zygote waits for it, see zygote_main.) */
-        evaluation_child(handle, zygote_request, len, an[1], prep ? err : NULL,
-                         (adapter_ops.program ? 0 : EVAL_AWAIT_END) | (learn ? EVAL_LEARN : 0));
+        /* (The exec adapter's child exits after its answer: the zygote waits for it, see
+         * zygote_main.) Served requests past the first only in a warm child. */
+        for (unsigned served = 0;; served++) {
+            struct zygote_request head;
+            if (io_read_exact(rq[0], &head, sizeof head) || head.len > ZYGOTE_MAX_REQUEST ||
+                io_read_exact(rq[0], zygote_request, head.len))
+                raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
+            evaluation_child(handle, zygote_request, head.len, an[1], prep ? err : NULL,
+                             (adapter_ops.program ? 0 : EVAL_AWAIT_END) |
+                                 (learn ? EVAL_LEARN : 0) | (head.reuse ? EVAL_REUSE : 0),
+                             served);
+        }
     }
     close(rq[0]);
     close(an[1]);
@@ -176,17 +224,17 @@ static int park(void *handle, int cmd, int status, int busy)
         close(an[0]);
         return ZYGOTE_FORK_FAILED;
     }
-    parked = (struct parked){pid, rq[1], an[0], learn};
+    parked = (struct parked){pid, rq[1], an[0], learn, 0, 0, 0};
     return 0;
 }
 
-/* Reads the child's frame into zygote_answer. Returns 1 when the frame was whole. */
-static int read_frame(int fd, struct zygote_report *rep)
+/* Reads the child's frame into zygote_answer. Returns 1 when the frame was whole; *f is the
+ * frame. */
+static int read_frame(int fd, struct zygote_report *rep, struct eval_frame *f)
 {
-    struct eval_frame f;
-    if (io_read_exact(fd, &f, sizeof f) != 0)
+    if (io_read_exact(fd, f, sizeof *f) != 0)
         return 0;
-    size_t want = f.len, n = want < sizeof zygote_answer ? want : sizeof zygote_answer;
+    size_t want = f->len, n = want < sizeof zygote_answer ? want : sizeof zygote_answer;
     if (io_read_exact(fd, zygote_answer, n) != 0)
         return 0;
     for (size_t left = want - n; left > 0;) { /* too long: drained, reported truncated */
@@ -197,22 +245,21 @@ static int read_frame(int fd, struct zygote_report *rep)
         rep->truncated = 1;
     }
     rep->len = rep->truncated ? 0 : (uint32_t)n;
-    rep->maxrss_kb = f.maxrss_kb;
-    rep->cpu_us = f.cpu_us;
+    rep->maxrss_kb = f->maxrss_kb;
+    rep->cpu_us = f->cpu_us;
     return 1;
 }
 
-/* Children the zygote ended (answered ones) and has not reaped yet. */
-static int unreaped;
-
-/* Reaps the children that have ended (answered evaluations, a spare killed from outside)
- * without waiting. */
+/* Reaps the children that have ended (answered evaluations, a spare or a warm child killed
+ * from outside) without waiting. */
 static void reap_ended(void)
 {
     pid_t done;
     while ((done = waitpid(-1, NULL, WNOHANG)) > 0) {
         if (done == parked.pid)
             parked_close(&parked);
+        else if (done == warm.pid)
+            parked_close(&warm);
         else if (done == learner.pid)
             learner.pid = 0; /* died before its pages were read: its pipe says so */
         else if (unreaped > 0)
@@ -223,28 +270,49 @@ static void reap_ended(void)
 /* Ends the learning child that has answered (whose pages have come, or are not waited for). */
 static void learner_end(void)
 {
-    if (learner.pid) {
-        kill(learner.pid, SIGKILL);
-        unreaped++;
-    }
-    parked_close(&learner);
+    child_end(&learner);
 }
 
-/* Until the next request arrives: reads the learning child's pages when they come first, and
- * reaps the ended children as soon as their exit is through (polling for it: the zygote takes
- * no signals). */
+/* The warm child's ready byte, waited for at most `ms` (0: only if it is there). Returns 1
+ * when the child is ready; else it is ended, unless `ms` is 0 and the byte is not there yet. */
+static int warm_ready(int ms)
+{
+    if (warm.ready)
+        return 1;
+    struct pollfd p = {.fd = warm.ans, .events = POLLIN};
+    int n;
+    while ((n = poll(&p, 1, ms)) < 0 && errno == EINTR)
+        ;
+    if (n == 0 && ms == 0)
+        return 0; /* not yet */
+    uint8_t ready = 0;
+    if (n > 0 && io_read_exact(warm.ans, &ready, 1) == 0 && ready == 1) {
+        warm.ready = 1;
+        return 1;
+    }
+    child_end(&warm); /* it said no, died, or is stuck in its reset */
+    return 0;
+}
+
+/* Until the next request arrives: reads the learning child's pages and the warm child's
+ * ready byte when they come first, and reaps the ended children as soon as their exit is
+ * through (polling for it: the zygote takes no signals). */
 static void wait_request(int cmd)
 {
     for (;;) {
         reap_ended();
-        struct pollfd p[2] = {{.fd = cmd, .events = POLLIN}, {.fd = learner.ans, .events = POLLIN}};
-        int n = poll(p, 2, unreaped ? 10 : -1);
+        struct pollfd p[3] = {{.fd = cmd, .events = POLLIN},
+                              {.fd = learner.ans, .events = POLLIN},
+                              {.fd = warm.ready ? -1 : warm.ans, .events = POLLIN}};
+        int n = poll(p, 3, unreaped ? 10 : -1);
         if (n < 0 && errno != EINTR)
             return;
         if (n > 0 && p[1].revents) {
             prefault_learn_receive(learner.ans); /* a short report is only not learned */
             learner_end();
         }
+        if (n > 0 && p[2].revents)
+            warm_ready(0);
         if (n > 0 && p[0].revents)
             return;
     }
@@ -258,10 +326,30 @@ static void zygote_exit(void)
         kill(parked.pid, SIGKILL);
     if (learner.pid)
         kill(learner.pid, SIGKILL);
+    if (warm.pid)
+        kill(warm.pid, SIGKILL);
     while (waitpid(-1, NULL, 0) > 0 || errno == EINTR)
         ;
     _exit(0);
 }
+
+/* Hands the request in zygote_request to child c. Returns 0, or -1 when it died waiting
+ * (killed from outside): it is ended and reaped. */
+static int hand_over(struct parked *c, const struct zygote_request *head)
+{
+    if (io_write_all(c->req, head, sizeof *head) == 0 &&
+        io_write_all(c->req, zygote_request, head->len) == 0)
+        return 0;
+    kill(c->pid, SIGKILL);
+    while (waitpid(c->pid, NULL, 0) < 0 && errno == EINTR)
+        ;
+    parked_close(c);
+    return -1;
+}
+
+/* How long a request of the warm child's class waits for its ready byte (its reset) before
+ * the spare takes it. */
+#define WARM_READY_MS 1000
 
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
@@ -272,76 +360,82 @@ static void zygote_main(void *handle, int cmd, int status)
     if (ahead) {
         prefault_heap_reserve();
         prefault_init();
-        park(handle, cmd, status, -1); /* failure: tried again at the first request */
+        park(handle, cmd, status, NULL); /* failure: tried again at the first request */
     }
     for (;;) {
         wait_request(cmd);
-        uint32_t len;
-        if (io_read_exact(cmd, &len, sizeof len) || len > ZYGOTE_MAX_REQUEST ||
-            io_read_exact(cmd, zygote_request, len))
+        struct zygote_request head;
+        if (io_read_exact(cmd, &head, sizeof head) || head.len > ZYGOTE_MAX_REQUEST ||
+            io_read_exact(cmd, zygote_request, head.len))
             zygote_exit();
         int64_t cpu0 = children_cpu_us();
         struct parked cur = NO_CHILD;
         int32_t spid = 0;
+        if (head.reuse && warm.pid && warm.reuse == head.reuse && warm_ready(WARM_READY_MS)) {
+            cur = warm;
+            warm = NO_CHILD;
+            if (hand_over(&cur, &head) != 0)
+                cur = NO_CHILD; /* the spare takes it */
+        }
         for (int attempt = 0; attempt < 2 && !cur.pid; attempt++) {
-            spid = parked.pid ? 0 : park(handle, cmd, status, -1);
+            spid = parked.pid ? 0 : park(handle, cmd, status, NULL);
             if (spid != 0)
                 break;
             cur = parked;
             parked = NO_CHILD;
             if (cur.learn && learner.ans >= 0)
                 learner_end(); /* one learner at a time, and never waited for */
-            if (io_write_all(cur.req, &len, sizeof len) ||
-                io_write_all(cur.req, zygote_request, len)) {
-                /* It died parked (killed from outside): fork another, once. */
-                kill(cur.pid, SIGKILL);
-                while (waitpid(cur.pid, NULL, 0) < 0 && errno == EINTR)
-                    ;
-                parked_close(&cur);
-                spid = ZYGOTE_FORK_FAILED;
-            }
+            if (hand_over(&cur, &head) != 0)
+                spid = ZYGOTE_FORK_FAILED; /* it died parked: fork another, once */
         }
-        if (cur.pid) {
-            close(cur.req);
-            cur.req = -1;
+        if (cur.pid)
             spid = (int32_t)cur.pid;
-        }
         if (io_write_all(status, &spid, sizeof spid))
             _exit(0);
         if (!cur.pid) /* refused or not forked: the worker reads no report */
             continue;
-        if (ahead)
-            park(handle, cmd, status, cur.ans); /* failure: tried again at the next request */
+        if (ahead && !parked.pid)
+            park(handle, cmd, status, &cur); /* failure: tried again at the next request */
         struct zygote_report rep = {0, 0, 0, 0, 0};
-        int whole = read_frame(cur.ans, &rep);
+        struct eval_frame f;
+        memset(&f, 0, sizeof f);
+        int whole = read_frame(cur.ans, &rep, &f);
+        rep.cpu_us -= cur.cpu_us; /* a warm child's time before this request is not its */
         if (whole && ahead) {
             /* The answer is whole, and the child now only waits for its end (a learning one
-             * reports its pages first): the report goes now, the child is ended and reaped
-             * later (reap_ended), its exit beside the next evaluation. A zygote killed before
-             * that takes the child along (its parent-death signal). */
+             * reports its pages first, a warm one resets and says when it is ready): the
+             * report goes now, the child is ended and reaped later (reap_ended), its exit
+             * beside the next evaluation. A zygote killed before that takes the child along
+             * (its parent-death signal). */
             if (cur.learn) {
                 learner = cur;
+            } else if (f.reusable && head.reuse) {
+                child_end(&warm); /* one of another class: the newest is kept */
+                cur.ready = 0;
+                cur.reuse = head.reuse;
+                cur.cpu_us = f.cpu_us;
+                warm = cur;
             } else {
-                kill(cur.pid, SIGKILL);
-                unreaped++;
-                parked_close(&cur);
+                child_end(&cur);
             }
             if (io_write_all(status, &rep, sizeof rep) ||
                 io_write_all(status, zygote_answer, rep.len))
                 zygote_exit();
             continue;
         }
-        close(cur.ans);
+        int64_t base_cpu = cur.cpu_us;
+        pid_t pid = cur.pid;
+        parked_close(&cur);
         int st = 0;
         struct rusage ru;
         memset(&ru, 0, sizeof ru);
-        while (wait4(cur.pid, &st, 0, &ru) < 0 && errno == EINTR)
+        while (wait4(pid, &st, 0, &ru) < 0 && errno == EINTR)
             ;
         rep.wait_status = st;
         if (!whole) {
             rep.len = 0;
             rep.maxrss_kb = ru.ru_maxrss;
-            rep.cpu_us = rusage_cpu_us(&ru);
+            rep.cpu_us = rusage_cpu_us(&ru) - base_cpu;
         }
         if (!ahead) {
             /* The exec adapter's mesher, killed with its evaluation (process group, or

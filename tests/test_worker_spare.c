@@ -1,8 +1,10 @@
-/* test_worker_spare.c: the evaluation child forked ahead (adapters/worker_zygote.c) and the
- * pages it touches while parked (adapters/worker_prefault.c), through the real gmsh worker:
- * the same request gives the same mesh whichever child runs it (one forked at the load, the
- * learning ones, the ones that touched what was learned), a crash spoils nothing after it,
- * and no process outlives the worker or a dropped geometry. */
+/* test_worker_spare.c: the evaluation child forked ahead (adapters/worker_zygote.c), the
+ * pages it touches while parked (adapters/worker_prefault.c) and the child kept to serve the
+ * next reusable request, through the real gmsh worker: the same request gives the same mesh
+ * whichever child runs it (one forked at the load, the learning ones, the ones that touched
+ * what was learned, one that meshed other requests before), settings outside the reuse set
+ * always get a fresh child, a crash or a timeout spoils nothing after it, and no process
+ * outlives the worker or a dropped geometry. */
 #include <criterion/criterion.h>
 #include <dirent.h>
 #include <signal.h>
@@ -22,17 +24,37 @@ static void start(const char *opt, const char *value)
     cr_assert_eq(worker_client_start_binary(&wc, "meshtune-worker-gmsh", opt, value), 0);
 }
 
-static json_t *mesh(const char *path, const char *params_json)
+/* Meshes `path` with `params_json`; `extra_json` (NULL: none) adds fields to the request. */
+static json_t *mesh_with(const char *path, const char *params_json, const char *extra_json)
 {
     json_error_t je;
     json_t *params = json_loads(params_json, 0, &je);
     cr_assert(params, "bad test params: %s", je.text);
     json_t *req = json_pack("{s:s, s:i, s:{s:s}, s:o, s:{s:f}}", "op", "mesh", "id", 1,
                             "geometry", "path", path, "params", params, "metric", "size", 0.1);
+    if (extra_json) {
+        json_t *extra = json_loads(extra_json, 0, &je);
+        cr_assert(extra, "bad test request: %s", je.text);
+        json_object_update(req, extra);
+        json_decref(extra);
+    }
     json_t *a = worker_client_call(&wc, req);
     json_decref(req);
     cr_assert(a, "no answer from the worker");
     return a;
+}
+
+static json_t *mesh(const char *path, const char *params_json)
+{
+    return mesh_with(path, params_json, NULL);
+}
+
+/* How many evaluations the answering child had served before (adapters/PROTOCOL.md). */
+static long long reused(json_t *a)
+{
+    json_t *r = json_object_get(a, "reused");
+    cr_assert(json_is_integer(r), "the answer says nothing of its child: %s", answer_reason(a));
+    return json_integer_value(r);
 }
 
 /* Every algorithm whose meshes depend on heap addresses or state (1, 2, 9), in turn, many
@@ -69,6 +91,126 @@ Test(worker_spare, same_request_same_mesh_whichever_child_runs_it, .timeout = 24
             json_decref(a);
         }
     }
+    worker_client_stop(&wc);
+}
+
+/* The reuse set (adapters/gmsh.c gmsh_reusable: algorithms 1, 2, 5, 6) with the other
+ * settings varied, on a part meshed from its boundary, one whose sizes come from mesh size
+ * fields, and one of the optimizer's benchmark parts. */
+static const char *const reuse_geometries[] = {"data/fillet.geo", "tests/data/plate_fields.geo",
+                                               "bench/parts/holes.geo"};
+static const char *const reuse_requests[] = {
+    "{\"Mesh.Algorithm\": 1}",
+    "{\"Mesh.Algorithm\": 1, \"Mesh.RecombineAll\": true, \"Mesh.Smoothing\": 4}",
+    "{\"Mesh.Algorithm\": 2, \"Mesh.MeshSizeFactor\": 0.8}",
+    "{\"Mesh.Algorithm\": 2, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 0}",
+    "{\"Mesh.Algorithm\": 5, \"Mesh.MeshSizeFromCurvature\": 8}",
+    "{\"Mesh.Algorithm\": 5, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 3}",
+    "{\"Mesh.Algorithm\": 6, \"Mesh.MeshSizeExtendFromBoundary\": false}",
+    "{\"Mesh.Algorithm\": 6, \"Mesh.RecombineAll\": true, \"Mesh.Smoothing\": 0, "
+    "\"Mesh.MeshSizeFactor\": 1.3}",
+};
+/* Outside the set: always a fresh child, whatever ran before. */
+static const char *const fresh_requests[] = {
+    "{\"Mesh.Algorithm\": 9}",
+    "{\"Mesh.Algorithm\": 7, \"Mesh.MeshSizeFactor\": 1.5}",
+    "{\"Mesh.Algorithm\": 8}", /* crashes Gmsh 4.8.4 */
+};
+enum {
+    NGEO = sizeof reuse_geometries / sizeof reuse_geometries[0],
+    NREQ = sizeof reuse_requests / sizeof reuse_requests[0],
+    NFRESH = sizeof fresh_requests / sizeof fresh_requests[0],
+};
+
+/* The meshes fresh children give: a worker that never reuses a child. */
+static void fresh_meshes(char want[NGEO][NREQ][65])
+{
+    start("--fresh-children", NULL);
+    for (int g = 0; g < NGEO; g++)
+        for (int i = 0; i < NREQ; i++) {
+            json_t *a = mesh(reuse_geometries[g], reuse_requests[i]);
+            cr_assert_str_eq(answer_status(a), "ok", "%s %s: %s", reuse_geometries[g],
+                             reuse_requests[i], answer_reason(a));
+            cr_assert_eq(reused(a), 0, "--fresh-children reused a child");
+            const char *h = json_string_value(json_object_get(a, "mesh_sha256"));
+            cr_assert(h && strlen(h) == 64);
+            memcpy(want[g][i], h, 65);
+            json_decref(a);
+        }
+    cr_assert_eq(worker_client_stop(&wc), 0);
+}
+
+/* Every request of the reuse set gives, in a child that meshed other requests before (in an
+ * order of its own each round, with requests outside the set, crashes and other geometries
+ * in between), the mesh a fresh child gives it; requests outside the set and areas of a
+ * model always get a fresh child. */
+Test(worker_spare, reused_child_meshes_as_a_fresh_one, .timeout = 600)
+{
+    static char want[NGEO][NREQ][65];
+    fresh_meshes(want);
+    start(NULL, NULL);
+    unsigned rng = 12345, served = 0;
+    for (int round = 0; round < 4; round++) {
+        for (int k = 0; k < NGEO * NREQ; k++) {
+            rng = rng * 1103515245u + 12345u;
+            int pick = (int)((rng >> 8) % (NGEO * NREQ)), g = pick / NREQ, i = pick % NREQ;
+            json_t *a = mesh(reuse_geometries[g], reuse_requests[i]);
+            cr_assert_str_eq(answer_status(a), "ok", "%s %s: %s", reuse_geometries[g],
+                             reuse_requests[i], answer_reason(a));
+            long long n = reused(a);
+            served += n > 0;
+            cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_sha256")), want[g][i],
+                             "%s %s, round %d: another mesh in a child that served %lld "
+                             "before", reuse_geometries[g], reuse_requests[i], round, n);
+            json_decref(a);
+            if (k % 7 == 3) {
+                const char *other = fresh_requests[(k / 7 + round) % NFRESH];
+                a = mesh(reuse_geometries[g], other);
+                cr_expect(strcmp(answer_status(a), "ok") || reused(a) == 0,
+                          "%s got a child that meshed before", other);
+                json_decref(a);
+            }
+        }
+        /* One area of the fillet, with settings of the set: cut from the model in a child of
+         * its own. */
+        json_t *a = mesh_with("data/fillet.geo", reuse_requests[7],
+                              "{\"area\": {\"surface\": 1, \"curves\": []}}");
+        cr_assert_str_eq(answer_status(a), "ok", "area: %s", answer_reason(a));
+        cr_expect_eq(reused(a), 0, "an area of a model got a child that meshed before");
+        json_decref(a);
+    }
+    cr_expect_gt(served, NGEO * NREQ, "children were hardly reused (%u times)", served);
+    worker_client_stop(&wc);
+}
+
+/* A child that served requests is ended by a timeout like any other; the next request of the
+ * set gets a fresh child and the same mesh as before. */
+Test(worker_spare, a_reused_child_that_times_out_is_not_reused, .timeout = 240)
+{
+    start(NULL, NULL);
+    const char *req = reuse_requests[6];
+    char want[65] = "";
+    long long n = 0;
+    for (int i = 0; i < 8 && n < 2; i++) { /* past the learning children, into a warm one */
+        json_t *a = mesh("data/fillet.geo", req);
+        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+        n = reused(a);
+        if (!want[0])
+            memcpy(want, json_string_value(json_object_get(a, "mesh_sha256")), 65);
+        json_decref(a);
+    }
+    cr_assert_geq(n, 2, "no child served several requests");
+    /* A fine mesh that cannot finish in 1 ms, in the warm child. */
+    json_t *a = mesh_with("data/fillet.geo", "{\"Mesh.Algorithm\": 6, \"Mesh.MeshSizeFactor\": 0.05}",
+                          "{\"timeout_ms\": 1}");
+    cr_assert_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "timeout"), "%s", answer_reason(a));
+    json_decref(a);
+    a = mesh("data/fillet.geo", req);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_eq(reused(a), 0, "the child that timed out served again");
+    cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_sha256")), want);
+    json_decref(a);
     worker_client_stop(&wc);
 }
 
@@ -152,6 +294,48 @@ Test(worker_spare, nothing_outlives_a_killed_worker, .timeout = 60)
                  "outlived the killed worker");
     fclose(wc.to);
     fclose(wc.from);
+}
+
+/* Likewise the child kept to serve the next request (beside the parked one): killed with
+ * the worker, ended and reaped with a dropped geometry. */
+Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .timeout = 120)
+{
+    for (int killed = 0; killed < 2; killed++) {
+        start("--cache", "1");
+        long long n = 0;
+        for (int i = 0; i < 8 && n < 1; i++) {
+            json_t *a = mesh("data/fillet.geo", "{}");
+            cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+            n = reused(a);
+            json_decref(a);
+        }
+        cr_assert_geq(n, 1, "no child served several requests");
+        pid_t kids[8], zygote;
+        cr_assert_eq(children_of(wc.pid, kids, 8), 1);
+        zygote = kids[0];
+        int nk = 0;
+        for (int i = 0; i < 500 && nk != 2; i++) { /* the answered learner may still be there */
+            nk = children_of(zygote, kids, 8);
+            usleep(10000);
+        }
+        cr_assert_eq(nk, 2, "the geometry process should have its parked and its warm child");
+        if (killed) {
+            kill(wc.pid, SIGKILL);
+            int status;
+            cr_assert_eq(waitpid(wc.pid, &status, 0), wc.pid);
+            fclose(wc.to);
+            fclose(wc.from);
+        } else {
+            json_t *a = mesh("tests/data/plate_hole_occ.geo", "{}"); /* drops the fillet */
+            cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+            json_decref(a);
+            cr_expect_eq(state_of(zygote), 0, "the dropped geometry's process is still there");
+            cr_expect_eq(worker_client_stop(&wc), 0);
+        }
+        cr_expect_eq(still_alive(kids[0], kids[1]) + still_alive(zygote, 0), 0,
+                     "a child outlived the %s", killed ? "killed worker" : "dropped geometry");
+        cr_expect_eq(waitpid(-1, NULL, WNOHANG), -1, "a process was left to this one to reap");
+    }
 }
 
 /* A geometry dropped from the cache (--cache 1, another geometry asked for) ends its process,
