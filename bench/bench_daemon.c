@@ -6,7 +6,11 @@
  *      included, read from the SQLite file after the daemon stopped) divided by the number of
  *      workers, which is the least wall time N workers could take. overhead = wall / (sum / N)
  *      - 1, so idle workers (a generation narrower than the pool, the reference mesh that
- *      runs alone) count as overhead; target <= 5 %;
+ *      runs alone) count as overhead; target <= 5 %. The same job runs first on workers that
+ *      give every evaluation a fresh child (adapter "gmsh-fresh": the worker's
+ *      --fresh-children), then on the default ones, whose children serve several requests of
+ *      the settings that allow it (adapters/worker_zygote.c): both overheads, and the ratio of
+ *      the wall times, from the same run;
  *   2. the identical job resubmitted (every candidate a store hit): wall time < 1% of the first;
  *   3. job.get, then job.list, from 100 connections on one libuv loop, one request outstanding
  *      per connection, while another job runs (one that cannot end within the window): target
@@ -50,6 +54,7 @@
 #include "bench_result.h"
 
 #define GEOMETRY "data/fillet.geo"
+#define ADAPTER_FRESH "gmsh-fresh" /* the same worker with --fresh-children */
 #define SEED_MAIN 7
 #define SEED_LOAD 8      /* the job that runs while job.get is measured */
 #define NCONNS 100
@@ -136,8 +141,10 @@ static int daemon_start(const char *build, unsigned workers)
     if (!realpath(build, worker))
         die("%s: %s", build, strerror(errno));
     strncat(worker, "/meshtune-worker-gmsh", sizeof worker - strlen(worker) - 1);
-    json_t *reg = json_pack("{s:[{s:s, s:s, s:i}]}", "adapters", "name", "gmsh", "executable",
-                            worker, "instances", (int)workers);
+    json_t *reg = json_pack("{s:[{s:s, s:s, s:i}, {s:s, s:s, s:[s], s:i}]}", "adapters", "name",
+                            "gmsh", "executable", worker, "instances", (int)workers, "name",
+                            ADAPTER_FRESH, "executable", worker, "args", "--fresh-children",
+                            "instances", (int)workers);
     if (!reg || json_dump_file(reg, registry, 0) != 0)
         die("cannot write %s", registry);
     json_decref(reg);
@@ -275,11 +282,11 @@ static json_t *client_call(struct client *c, const char *method, json_t *params)
     }
 }
 
-static json_int_t job_submit(struct client *c, const char *geo, int seed)
+static json_int_t job_submit(struct client *c, const char *geo, const char *adapter, int seed)
 {
-    json_t *spec = json_pack("{s:s, s:{s:s, s:s}, s:{s:f}, s:{s:s}, s:i}", "project", "bench",
-                             "geometry", "format", "geo", "content", geo, "metric", "size", 0.1,
-                             "ga", "preset", "fast", "seed", seed);
+    json_t *spec = json_pack("{s:s, s:s, s:{s:s, s:s}, s:{s:f}, s:{s:s}, s:i}", "project",
+                             "bench", "adapter", adapter, "geometry", "format", "geo", "content",
+                             geo, "metric", "size", 0.1, "ga", "preset", "fast", "seed", seed);
     json_t *r = client_call(c, "job.submit", spec);
     json_int_t id = json_integer_value(json_object_get(r, "job"));
     json_decref(r);
@@ -336,14 +343,15 @@ struct job_run {
     double best_score;
 };
 
-static void job_run(struct client *c, const char *geo, int seed, struct job_run *out)
+static void job_run(struct client *c, const char *geo, const char *adapter, int seed,
+                    struct job_run *out)
 {
     json_t *r;
     double t0, cpu0;
     memset(out, 0, sizeof(*out));
     cpu0 = cpu_seconds(daemon_pid);
     t0 = now_ms();
-    out->id = job_submit(c, geo, seed);
+    out->id = job_submit(c, geo, adapter, seed);
     job_wait_done(c, out->id, out->state, sizeof out->state);
     out->wall_ms = now_ms() - t0;
     out->daemon_cpu_s = cpu_seconds(daemon_pid) - cpu0;
@@ -697,68 +705,93 @@ static void load_print(const char *what, const struct load_result *lr, double rp
            (double)lr->requests / lr->bench_cpu_s);
 }
 
-static void part_jobs(struct client *c, const char *geo, unsigned workers,
-                      struct job_run *first, struct job_run *again)
+struct jobs_runs {
+    struct job_run fresh, first, again;
+};
+
+static void part_jobs(struct client *c, const char *geo, struct jobs_runs *r)
 {
-    job_run(c, geo, SEED_MAIN, first);
-    job_run(c, geo, SEED_MAIN, again);
-    if (strcmp(first->state, "done") || strcmp(again->state, "done"))
-        die("jobs ended %s and %s, not done", first->state, again->state);
-    (void)workers;
+    job_run(c, geo, ADAPTER_FRESH, SEED_MAIN, &r->fresh);
+    job_run(c, geo, "gmsh", SEED_MAIN, &r->first);
+    job_run(c, geo, "gmsh", SEED_MAIN, &r->again);
+    if (strcmp(r->fresh.state, "done") || strcmp(r->first.state, "done") ||
+        strcmp(r->again.state, "done"))
+        die("jobs ended %s, %s and %s, not done", r->fresh.state, r->first.state,
+            r->again.state);
 }
 
-static void part_jobs_report(sqlite3 *db, unsigned workers, const struct job_run *first,
-                             const struct job_run *again)
+/* Prints one job's wall time against its meshing time; returns the overhead. */
+static double job_overhead_print(sqlite3 *db, unsigned workers, const struct job_run *run,
+                                 const char *what, struct meshing *mm)
 {
-    struct meshing mm, mm_again;
-    store_meshing(db, first->id, &mm);
-    store_meshing(db, again->id, &mm_again);
+    store_meshing(db, run->id, mm);
     /* The least wall time `workers` workers could take is the mesher's time divided among
      * them; anything above it (idle workers included) is overhead. */
-    double floor_ms = mm.mesh_ms / workers;
-    double overhead = first->wall_ms / floor_ms - 1;
-    double resub = again->wall_ms / first->wall_ms;
-    double busy = (mm.mesh_ms + mm.timeout_ms) / workers, rest = first->wall_ms - busy;
-    printf("job %lld: %lld meshes + %lld cached + %lld GA clones, %lld failures, "
+    double floor_ms = mm->mesh_ms / workers;
+    double overhead = run->wall_ms / floor_ms - 1;
+    double busy = (mm->mesh_ms + mm->timeout_ms) / workers, rest = run->wall_ms - busy;
+    printf("job %lld (%s): %lld meshes + %lld cached + %lld GA clones, %lld failures, "
            "%lld generations, best %.4f\n",
-           (long long)first->id, (long long)first->meshes, (long long)first->cached,
-           (long long)first->clones, (long long)first->failures, (long long)first->generations,
-           first->best_score);
+           (long long)run->id, what, (long long)run->meshes, (long long)run->cached,
+           (long long)run->clones, (long long)run->failures, (long long)run->generations,
+           run->best_score);
     printf("  store: %lld evaluations meshed by it (reference mesh included, %lld ok, %lld "
-           "without mesh_ms); sum mesh_ms %.1f ms\n",
-           mm.evals, mm.ok, mm.null_ms, mm.mesh_ms);
-    printf("  wall time submit -> job.done %.1f ms\n", first->wall_ms);
+           "without mesh_ms); sum mesh_ms %.1f ms (%.2f ms per evaluation)\n",
+           mm->evals, mm->ok, mm->null_ms, mm->mesh_ms, mm->mesh_ms / (double)mm->evals);
+    printf("  wall time submit -> job.done %.1f ms\n", run->wall_ms);
     printf("  overhead wall / (sum mesh_ms / %u workers) - 1 = %.2f%%; target <= %.0f%%: "
            "%.2fx of target, %s\n",
            workers, 100 * overhead, 100 * TARGET_OVERHEAD, overhead / TARGET_OVERHEAD,
            verdict(overhead <= TARGET_OVERHEAD));
     printf("  of which: %lld timed-out attempts = %.1f ms of mesher time stored as mesh_ms 0; "
            "%lld other failures; scoring (score_ms) %.1f ms\n",
-           mm.timeouts, mm.timeout_ms, mm.other_failures, mm.score_ms);
+           mm->timeouts, mm->timeout_ms, mm->other_failures, mm->score_ms);
     printf("  counting timed-out attempts as meshing: (wall - (mesh + timeouts) / N) / ((mesh + "
            "timeouts) / N) = %.2f%% (%.1f ms, %.2f ms per evaluation; %.2f%% of the ok meshes' "
            "time); %.2fx of target, %s\n",
-           100 * rest / busy, first->wall_ms - busy, (first->wall_ms - busy) / (double)mm.evals,
+           100 * rest / busy, run->wall_ms - busy, (run->wall_ms - busy) / (double)mm->evals,
            100 * rest / floor_ms, rest / busy / TARGET_OVERHEAD,
            verdict(rest / busy <= TARGET_OVERHEAD));
     printf("  daemon process CPU during the job %.1f ms (%.2f ms per evaluation); the rest of "
            "the gap is outside the daemon process (worker, evaluation child, pipes, CPU "
            "contention)\n",
-           1e3 * first->daemon_cpu_s, 1e3 * first->daemon_cpu_s / (double)mm.evals);
+           1e3 * run->daemon_cpu_s, 1e3 * run->daemon_cpu_s / (double)mm->evals);
+    return overhead;
+}
+
+static void part_jobs_report(sqlite3 *db, unsigned workers, const struct jobs_runs *r)
+{
+    struct meshing mm_fresh, mm, mm_again;
+    double fresh = job_overhead_print(db, workers, &r->fresh, "every evaluation in a fresh "
+                                      "child, --fresh-children", &mm_fresh);
+    double overhead = job_overhead_print(db, workers, &r->first, "the default workers: a child "
+                                         "serves several requests of algorithms 1, 2, 5, 6",
+                                         &mm);
+    printf("default against fresh children, same job: wall %.2fx (%.1f against %.1f ms), sum "
+           "of mesh_ms %.2fx, overhead %+.1f against %+.1f %%; the same best: %s\n",
+           r->first.wall_ms / r->fresh.wall_ms, r->first.wall_ms, r->fresh.wall_ms,
+           mm.mesh_ms / mm_fresh.mesh_ms, 100 * overhead, 100 * fresh,
+           r->first.best_score == r->fresh.best_score ? "yes" : "NO");
+    store_meshing(db, r->again.id, &mm_again);
+    double resub = r->again.wall_ms / r->first.wall_ms;
     printf("job %lld (identical resubmission): %lld meshes, %lld cached, %lld clones, "
            "best %.4f, %lld evaluations meshed by it in the store\n",
-           (long long)again->id, (long long)again->meshes, (long long)again->cached,
-           (long long)again->clones, again->best_score, mm_again.evals);
+           (long long)r->again.id, (long long)r->again.meshes, (long long)r->again.cached,
+           (long long)r->again.clones, r->again.best_score, mm_again.evals);
     printf("  wall time %.2f ms = %.3f%% of the original; target < %.0f%%: %.2fx of target, "
            "%s\n",
-           again->wall_ms, 100 * resub, 100 * TARGET_RESUBMIT, resub / TARGET_RESUBMIT,
-           verdict(resub < TARGET_RESUBMIT && again->meshes == 0));
+           r->again.wall_ms, 100 * resub, 100 * TARGET_RESUBMIT, resub / TARGET_RESUBMIT,
+           verdict(resub < TARGET_RESUBMIT && r->again.meshes == 0));
     char name[96];
     snprintf(name, sizeof name, "daemon overhead over the mesher, %u worker(s)", workers);
     bench_result(name, "<= 5 %", overhead <= TARGET_OVERHEAD ? BENCH_MET : BENCH_MISSED,
                  "%.1f %%", 100 * overhead);
+    snprintf(name, sizeof name, "  the same, fresh children, %u worker(s)", workers);
+    bench_result(name, NULL, BENCH_INFO, "%.1f %%", 100 * fresh);
+    bench_result("job wall time, default / fresh children", NULL, BENCH_INFO, "%.2fx",
+                 r->first.wall_ms / r->fresh.wall_ms);
     bench_result("identical resubmission / original", "< 1 %",
-                 resub < TARGET_RESUBMIT && again->meshes == 0 ? BENCH_MET : BENCH_MISSED,
+                 resub < TARGET_RESUBMIT && r->again.meshes == 0 ? BENCH_MET : BENCH_MISSED,
                  "%.2f %%", 100 * resub);
 }
 
@@ -853,7 +886,7 @@ int main(int argc, char **argv)
     const char *build = getenv("BUILD") && *getenv("BUILD") ? getenv("BUILD") : "build";
     char *geo = read_file(GEOMETRY), dbpath[128];
     struct client c;
-    struct job_run first, again;
+    struct jobs_runs runs;
     sqlite3 *db;
     int port, rc;
     json_t *r;
@@ -875,7 +908,7 @@ int main(int argc, char **argv)
     json_decref(r);
 
     if (do_jobs)
-        part_jobs(&c, geo, workers, &first, &again);
+        part_jobs(&c, geo, &runs);
     if (do_get)
         part_get(&c, port, geo);
     if (do_status)
@@ -887,7 +920,7 @@ int main(int argc, char **argv)
         snprintf(dbpath, sizeof dbpath, "%s/meshtuned.db", state_dir);
         if (sqlite3_open_v2(dbpath, &db, SQLITE_OPEN_READONLY, NULL) != SQLITE_OK)
             die("%s: %s", dbpath, sqlite3_errmsg(db));
-        part_jobs_report(db, workers, &first, &again);
+        part_jobs_report(db, workers, &runs);
         sqlite3_close(db);
     }
     printf("daemon stopped on SIGTERM with exit status %d%s\n", rc,

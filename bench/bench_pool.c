@@ -5,7 +5,10 @@
  * isolation's time goes (a fork of this loaded process: the fork call, the child's page
  * faults, its exit), the throughput of 2 workers against 1, and what the sandbox
  * (adapters/sandbox.h) costs: the same evaluations and geometry loads through a worker started
- * with --no-sandbox, a flag only this benchmark uses. `bench_pool --overhead` stops after the
+ * with --no-sandbox, a flag only this benchmark uses. Beside the default worker, whose children
+ * serve several requests of the settings that allow it (adapters/worker_zygote.c; these
+ * requests are Gmsh's defaults, algorithm 6), the same evaluations through a worker with
+ * --fresh-children, which gives each its own child. `bench_pool --overhead` stops after the
  * per-evaluation table.
  * Run from the repository root; $BUILD names the build folder (default "build").
  */
@@ -54,7 +57,8 @@ static double self_cpu_ms(void)
 }
 
 /* CPU ms used so far by this process's children and grandchildren (the workers and their
- * geometry processes, which count the evaluation children they reaped), from /proc: on a
+ * geometry processes, which count the evaluation children they reaped) and by the evaluation
+ * children still alive (the parked one, one serving several requests), from /proc: on a
  * loaded machine the wall clock mostly measures the other work, the CPU time does not. */
 static double tree_cpu_ms(pid_t pid, int depth)
 {
@@ -76,7 +80,7 @@ static double tree_cpu_ms(pid_t pid, int depth)
                       (double)sysconf(_SC_CLK_TCK);
         }
     }
-    if (depth >= 2)
+    if (depth >= 3)
         return ms;
     snprintf(path, sizeof path, "/proc/%d/task/%d/children", (int)pid, (int)pid);
     FILE *f = fopen(path, "r");
@@ -284,6 +288,7 @@ struct batch {
     double worker_ms;  /* sum of the workers' own mesh_ms + score_ms */
     double eval_cpu_ms; /* sum of the evaluations' own cpu_ms (from their request on) */
     double faults;     /* sum of their page_faults */
+    int reused;        /* how many were served by a child that served a request before */
     json_int_t nelems;
 };
 
@@ -302,6 +307,7 @@ static void on_done(const struct pool_result *r, void *data)
                     json_number_value(json_object_get(r->response, "score_ms"));
     b->eval_cpu_ms += json_number_value(json_object_get(r->response, "cpu_ms"));
     b->faults += (double)json_integer_value(json_object_get(r->response, "page_faults"));
+    b->reused += json_integer_value(json_object_get(r->response, "reused")) > 0;
     b->nelems =
         json_integer_value(json_object_get(json_object_get(r->response, "stats"), "elements"));
 }
@@ -337,6 +343,7 @@ static void run_batch(uv_loop_t *loop, struct pool *pool, const char *adapter, c
  * own mean meshing + scoring time. */
 static double pool_cpu_ms; /* CPU ms per evaluation of the last pool_measure, its processes' */
 static double pool_eval_cpu_ms, pool_faults; /* the evaluations' own, from their request on */
+static double pool_reused; /* the share of them served by a child that served one before */
 
 static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapter,
                            unsigned workers, const char *geo, double *worker_ms,
@@ -351,6 +358,7 @@ static double pool_measure(uv_loop_t *loop, struct pool *pool, const char *adapt
     *worker_ms = b.worker_ms / n;
     pool_eval_cpu_ms = b.eval_cpu_ms / n;
     pool_faults = b.faults / n;
+    pool_reused = (double)b.reused / n;
     *nelems = b.nelems;
     return ms;
 }
@@ -500,6 +508,9 @@ int main(int argc, char **argv)
     pool_init(&pool, &loop, NULL);
     add_adapter(&pool, "one", worker, 1);
     add_adapter(&pool, "two", worker, 2);
+    /* Every evaluation in a fresh child: what the default worker's reused children save. */
+    char *fresh_args[] = {"--fresh-children"};
+    add_adapter_args(&pool, "fresh", worker, 1, fresh_args, 1);
     struct batch b;
     /* The sandbox's cost: the same worker binary without it, warm and with every request
      * loading its geometry (--cache 1, two geometries in turn). */
@@ -512,6 +523,7 @@ int main(int argc, char **argv)
         run_batch(&loop, &pool, "one", geo[g], N_WARMUP, &b);
         run_batch(&loop, &pool, "two", geo[g], 2 * N_WARMUP, &b);
         run_batch(&loop, &pool, "open", geo[g], N_WARMUP, &b);
+        run_batch(&loop, &pool, "fresh", geo[g], N_WARMUP, &b);
     }
 
     double load[3] = {0, 0, 0};
@@ -540,14 +552,22 @@ int main(int argc, char **argv)
         size_t ne_in = 0;
         json_int_t ne1 = 0;
         double in = 1e9, p1 = 1e9, w, in_cpu = 1e9, p1_cpu = 1e9, ev_cpu = 1e9, faults = 0;
+        double fr = 1e9, fr_cpu = 1e9, fr_ev_cpu = 1e9, fr_faults = 0, reused = 0;
         for (int r = 0; r < N_ROUNDS; r++) {
             in = min2(in, inproc_measure(g, &ne_in));
             in_cpu = min2(in_cpu, inproc_cpu_ms);
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1));
             p1_cpu = min2(p1_cpu, pool_cpu_ms);
+            reused = pool_reused;
             if (pool_eval_cpu_ms < ev_cpu) {
                 ev_cpu = pool_eval_cpu_ms;
                 faults = pool_faults;
+            }
+            fr = min2(fr, pool_measure(&loop, &pool, "fresh", 1, geo[g], &w, &ne1));
+            fr_cpu = min2(fr_cpu, pool_cpu_ms);
+            if (pool_eval_cpu_ms < fr_ev_cpu) {
+                fr_ev_cpu = pool_eval_cpu_ms;
+                fr_faults = pool_faults;
             }
         }
         /* The fillet's target is relative, the small plate's absolute (its meshing is so short
@@ -557,6 +577,13 @@ int main(int argc, char **argv)
                "%8.2f %7.1f\n", geometries[g], ne_in, in, p1, p1 / in, p1 - in,
                g == 0 ? "<= 1.10x in-process" : "<= +2 ms over in-process", met ? "met" : "missed",
                in_cpu, p1_cpu, p1_cpu / in_cpu, p1_cpu - in_cpu, ev_cpu, faults);
+        printf("%-30s %8s %10s %10.2f %7.2fx %+10.2f %-26s %-7s %8s %8.2f %7.2fx %+8.2f "
+               "%8.2f %7.1f\n", "  the same, fresh children", "", "", fr, fr / in, fr - in,
+               "(--fresh-children)", "", "", fr_cpu, fr_cpu / in_cpu, fr_cpu - in_cpu, fr_ev_cpu,
+               fr_faults);
+        printf("  (%.0f %% of the default worker's evaluations were served by a child that had "
+               "served one before; the default worker against fresh children: %.2fx by the wall "
+               "clock, %.2fx in CPU)\n", 100 * reused, p1 / fr, p1_cpu / fr_cpu);
         double paced_cpu, paced = paced_measure(&loop, &pool, geo[g], &paced_cpu);
         printf("%-30s %8s %10s %10.2f %7.2fx %+10.2f %-26s %-7s %8s %8s %8s %8s %8.2f\n",
                "  the same, paced", "", "", paced, paced / in, paced - in, "(one at a time)",
@@ -565,6 +592,10 @@ int main(int argc, char **argv)
         if ((json_int_t)ne_in != ne1)
             printf("  (note: the worker's mesh has %lld elements, the in-process one %zu)\n",
                    (long long)ne1, ne_in);
+        char name[96];
+        snprintf(name, sizeof name, "evaluation, default worker / fresh children, %s (wall)",
+                 g == 0 ? "fillet" : "plate");
+        bench_result(name, NULL, BENCH_INFO, "%.2fx", p1 / fr);
         if (g == 0) {
             bench_result("evaluation through the worker / in-process, fillet (wall)",
                          "<= 1.10x", met ? BENCH_MET : BENCH_MISSED, "%.2fx", p1 / in);
@@ -621,9 +652,9 @@ int main(int argc, char **argv)
     printf("child faults = minor page faults in the child (copy-on-write and first touches); "
            "touched cpu = the evaluation's CPU in a child that first copied its heap and read "
            "one byte of every page it has mapped (not counted): what is left of the gap once no page is new to "
-           "the child's address space; 2nd cpu = a second evaluation in the same child (which "
-           "the worker never does: a process that meshed once may mesh the same request "
-           "differently)\n");
+           "the child's address space; 2nd cpu = a second evaluation in the same child (what "
+           "the default worker's reused children run at: a child serves several requests only "
+           "of the settings measured to mesh there as in a fresh child)\n");
     if (overhead_only) {
         pool_close(&pool, on_closed);
         uv_run(&loop, UV_RUN_DEFAULT);

@@ -412,6 +412,10 @@ static void worker_answer(struct pool_worker *w, const char *s, size_t len)
         json_object_set(resp, "id", req->caller_id);
     else
         json_object_del(resp, "id");
+    /* A request queued for the adapter starts first: the worker meshes it while the owner's
+     * callback stores and tells this answer (the scheduler keeps one queued per worker). */
+    if (pool_worker_idle(w))
+        w->cfg->owner->idle(w);
     /* `reason` points into resp, which lives until after the callback. */
     worker_finish(w, req, st, resp, reason);
     json_decref(resp);

@@ -90,14 +90,21 @@ char *sched_mesh_path(const struct sched_job *j, const char *what)
     return sched_strdup(buf);
 }
 
-/* Round robin among the jobs of the highest priority that have a candidate waiting and a free
- * worker of their adapter: the one dispatched least recently goes next. */
+/* Evaluations in flight per worker of an adapter: one runs, and one more waits in the pool's
+ * queue, which a worker that answers starts at once (daemon/pool_worker.c), before the daemon
+ * has stored and told the answer: what the daemon does between two evaluations is then beside
+ * the mesher, not between its meshes. (So a job of higher priority submitted now waits for
+ * at most one queued evaluation per worker.) */
+#define SCHED_AHEAD 2
+
+/* Round robin among the jobs of the highest priority that have a candidate waiting and room
+ * in flight on their adapter's workers: the one dispatched least recently goes next. */
 static struct sched_job *pick(struct sched *s, size_t *slot)
 {
     struct sched_job *j, *best = NULL;
     size_t sl, best_slot = 0;
     for (j = s->jobs; j; j = j->next) {
-        if (j->ad->inflight >= j->ad->workers || !job_has_waiting(j, &sl))
+        if (j->ad->inflight >= SCHED_AHEAD * j->ad->workers || !job_has_waiting(j, &sl))
             continue;
         if (!best || j->priority > best->priority ||
             (j->priority == best->priority && j->last_pick < best->last_pick)) {

@@ -769,7 +769,12 @@ Test(scheduler, a_first_generation_of_known_parameter_sets_completes_at_once, .t
         run_until(&w2.done);
     row = job_row(id);
     cr_expect_str_eq(row_state(row), "done", "%s: %s", json_string_value(json_object_get(row, "stop_reason")), json_string_value(json_object_get(row, "error")));
-    cr_expect_eq(requests(), before + 1, "meshed %zu: only the best again, for its mesh", requests() - before);
+    cr_expect_eq(requests(), before, "meshed %zu: its best's mesh is the first job's, found in "
+                 "the store", requests() - before);
+    char *msh;
+    size_t len;
+    cr_expect_eq(store_job_best_mesh(store, id, &msh, &len, err, sizeof err), 0, "%s", err);
+    free(msh);
     cr_expect_eq(json_integer_value(json_object_get(row, "observed")), 4);
     json_decref(row);
     stop();
@@ -784,7 +789,10 @@ Test(scheduler, history_clones_count_in_the_live_cached_counter)
     json_t *live;
     int64_t id;
 
+    /* The first job stores no mesh, so the second meshes its best again at its end. */
+    control_file("nomesh", "");
     run_one_var_first();
+    control_remove("nomesh");
     control_file("hold", ""); /* the second job's last request, its best's mesh, waits */
     id = submit(one_var_second);
     run_until_cond(holding, NULL);

@@ -8,6 +8,7 @@
 #   CONTROL/env-fail   holds a number N: the next N requests fail with cause "environment"
 #                      (the file counts down; shared by every worker instance)
 #   CONTROL/hold       while it exists a request is not answered; CONTROL/holding says so
+#   CONTROL/nomesh     while it exists no mesh file is written (the job then stores none)
 # Every request's parameters are appended to CONTROL/requests, one JSON line each.
 import json
 import os
@@ -58,7 +59,7 @@ for line in sys.stdin:
                           "reason": "evaluation killed by SIGKILL from outside"}), flush=True)
         continue
     out = req.get("output", {}).get("path")
-    if out:
+    if out and not os.path.exists(path("nomesh")):
         with open(out, "w") as f:
             f.write("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n")
     stats = dict(template)
