@@ -115,8 +115,12 @@ struct adapter_ops {
      * `params` (resolved, as mesh() gets them) may run in an evaluation child that already
      * meshed other requests for which this also holds, after reuse_reset: only for settings
      * measured to give there, bit for bit, the mesh a fresh child gives (adapters/PROTOCOL.md,
-     * "Process model and determinism"). Runs in the worker; an area request never reuses. */
-    int (*reusable)(const json_t *params);
+     * "Process model and determinism"). `facts` is what reuse_learn learnt of the geometry so
+     * far (0 at first). Runs in the worker; an area request never reuses. */
+    int (*reusable)(const json_t *params, unsigned facts);
+    /* With `reusable`, optional: what the successful answer of a fresh child to `params`
+     * teaches about the geometry; returns the new facts. Runs in the worker. */
+    unsigned (*reuse_learn)(const json_t *params, const json_t *answer, unsigned facts);
     /* With `reusable`: in such a child, after an evaluation and before the next, puts the
      * model and the mesher's options back as the load left them (the mesh cleared, every
      * option reset). Returns 0, or -1: the child is not reused. */

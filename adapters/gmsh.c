@@ -66,6 +66,11 @@ static const struct adapter_param gmsh_space[] = {
 
 static unsigned model_counter;
 
+/* Whether the model the load left had a mesh (a .geo may mesh while it loads): a fresh child
+ * meshes over it, which a child that cleared its last mesh could not do again. The geometry's
+ * process loads one model. */
+static int loaded_with_mesh;
+
 void gmsh_last_error(char *err, size_t errlen, const char *what)
 {
     char *msg = NULL;
@@ -197,6 +202,13 @@ static int gmsh_load(const char *path, void **handle, char *err, size_t errlen)
         snprintf(err, errlen, "the geometry has no surface to mesh");
         goto out;
     }
+    size_t *ntags = NULL, nn = 0, nc = 0, np = 0;
+    double *coord = NULL, *param = NULL;
+    gmshModelMeshGetNodes(&ntags, &nn, &coord, &nc, &param, &np, -1, -1, 0, 0, &ierr);
+    loaded_with_mesh = !ierr && nn > 0;
+    gmshFree(ntags);
+    gmshFree(coord);
+    gmshFree(param);
     *handle = strdup(name);
     rc = *handle ? 0 : -1;
     if (rc)
@@ -480,23 +492,48 @@ static int gmsh_mesh(void *handle, json_t *params, struct mesh *out, char *err, 
     return gmsh_convert(out, err, errlen);
 }
 
-/* Which requests an evaluation child may mesh after others (adapter.h: reusable): the 2D
- * algorithms whose mesh a child that meshed other requests of this set (its mesh cleared and
- * its options reset, gmsh_reuse_reset) was measured to give bit for bit as a fresh child does,
- * whatever the other settings (recombination, smoothing, sizes) and over the bundled parts,
- * the test geometries and Gmsh's own demos: 1 MeshAdapt, 2 Automatic, 5 Delaunay,
- * 6 Frontal-Delaunay. Not 7 (BAMG) nor 9 (packing of parallelograms), which mesh differently
- * once the process's heap has been used (addresses order their containers), nor 8. */
-static int gmsh_reusable(const json_t *params)
+/* Which requests an evaluation child may mesh after others (adapter.h: reusable): those a
+ * child that meshed other requests of the set (its mesh cleared and its options reset,
+ * gmsh_reuse_reset) was measured to mesh bit for bit as a fresh child does, over the bundled
+ * parts, the test geometries and Gmsh's own demos and tutorials: the 2D algorithms
+ * 1 MeshAdapt, 2 Automatic, 5 Delaunay and 6 Frontal-Delaunay, with any sizes, smoothing and
+ * simple recombination (RecombinationAlgorithm 0 or 2). Not 7 (BAMG) nor 9 (packing of
+ * parallelograms), which mesh differently once the process's heap has been used (addresses
+ * order their containers), nor 8; nor the Blossom recombination (1, 3) when it runs, which
+ * did on one of the demos (a thick solid's faces, with every one of the four algorithms): only
+ * with RecombineAll off on a geometry whose surfaces were seen not to recombine by themselves
+ * (a fresh child meshed it without quadrangles, GMSH_FACT_PLAIN). */
+#define GMSH_FACT_PLAIN 1      /* RecombineAll off gave no quadrangle */
+#define GMSH_FACT_RECOMBINES 2 /* RecombineAll off gave quadrangles: a .geo recombines */
+
+static int gmsh_reusable(const json_t *params, unsigned facts)
 {
     double a = json_number_value(json_object_get(params, "Mesh.Algorithm"));
-    return a == 1 || a == 2 || a == 5 || a == 6;
+    double ra = json_number_value(json_object_get(params, "Mesh.RecombinationAlgorithm"));
+    int all = json_number_value(json_object_get(params, "Mesh.RecombineAll")) != 0;
+    if (a != 1 && a != 2 && a != 5 && a != 6)
+        return 0;
+    if (ra == 0 || ra == 2)
+        return 1;
+    return !all && (facts & GMSH_FACT_PLAIN) && !(facts & GMSH_FACT_RECOMBINES);
+}
+
+static unsigned gmsh_reuse_learn(const json_t *params, const json_t *answer, unsigned facts)
+{
+    if (json_number_value(json_object_get(params, "Mesh.RecombineAll")) != 0)
+        return facts;
+    json_t *quads = json_object_get(json_object_get(answer, "stats"), "quads");
+    if (!json_is_integer(quads))
+        return facts;
+    return facts | (json_integer_value(quads) ? GMSH_FACT_RECOMBINES : GMSH_FACT_PLAIN);
 }
 
 static int gmsh_reuse_reset(void *handle)
 {
     int ierr = 0;
     char err[256];
+    if (loaded_with_mesh)
+        return -1;
     gmshModelSetCurrent(handle, &ierr);
     if (ierr)
         return -1;
@@ -561,6 +598,7 @@ const struct adapter_ops adapter_ops = {
     .inspect = gmsh_inspect,
     .restrict_area = gmsh_restrict_area,
     .reusable = gmsh_reusable,
+    .reuse_learn = gmsh_reuse_learn,
     .reuse_reset = gmsh_reuse_reset,
     /* The roles of the paper's SmartSize controls (section 3): ESIZE as the largest element
      * size relative to the job's target size S (67-150%), FAC, ANGL as elements per 2*pi of

@@ -369,11 +369,12 @@ int worker_fresh_children;
  * parameters reusable; never for one area of a model, which the child cuts the model down to.
  * The memory limit is the one thing besides the request a child keeps from the first
  * evaluation it serves (its RLIMIT_AS), so it is the class. */
-static uint64_t evaluation_reuse_class(const json_t *blob, uint64_t memory_limit)
+static uint64_t evaluation_reuse_class(const struct worker_geometry *g, const json_t *blob,
+                                       uint64_t memory_limit)
 {
     if (worker_fresh_children || !adapter_ops.reusable || !adapter_ops.reuse_reset ||
         adapter_ops.program || json_object_get(blob, "area") ||
-        !adapter_ops.reusable(json_object_get(blob, "params")))
+        !adapter_ops.reusable(json_object_get(blob, "params"), g->reuse_facts))
         return 0;
     return memory_limit + 1;
 }
@@ -389,8 +390,8 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
     char *blob = json_dumps(blob_json, JSON_COMPACT | JSON_REAL_PRECISION(17));
     if (!blob)
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "worker out of memory");
-    struct zygote_request head = {.len = (uint32_t)strlen(blob), .reuse = evaluation_reuse_class(
-                                      blob_json, memory_limit)};
+    struct zygote_request head = {.len = (uint32_t)strlen(blob),
+                                  .reuse = evaluation_reuse_class(g, blob_json, memory_limit)};
     uint64_t base_vm, base_rss;
     worker_memory_of(g->zygote, &base_vm, &base_rss);
     int bad = head.len > ZYGOTE_MAX_REQUEST || io_write_all(g->cmd_fd, &head, sizeof head) ||
@@ -494,5 +495,11 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
         }
     }
     free(buf);
+    /* What a fresh child's success says of the geometry, for the next requests' classes. */
+    if (adapter_ops.reuse_learn && answer &&
+        !strcmp(json_string_value(json_object_get(answer, "status")) ?: "", "ok") &&
+        json_integer_value(json_object_get(answer, "reused")) == 0)
+        g->reuse_facts = adapter_ops.reuse_learn(json_object_get(blob_json, "params"), answer,
+                                                 g->reuse_facts);
     return answer;
 }

@@ -42,6 +42,7 @@ struct worker_geometry {
     unsigned outputs;  /* names the meshes written in dir */
     pid_t zygote;      /* the geometry's process (worker_zygote.c) */
     char *inspection;  /* what the mesher saw at the load, JSON text (worker_inspect.c) */
+    unsigned reuse_facts; /* what the adapter learnt of it for reusing children (adapter.h) */
     int cmd_fd, status_fd;
 };
 

@@ -94,27 +94,30 @@ Test(worker_spare, same_request_same_mesh_whichever_child_runs_it, .timeout = 24
     worker_client_stop(&wc);
 }
 
-/* The reuse set (adapters/gmsh.c gmsh_reusable: algorithms 1, 2, 5, 6) with the other
- * settings varied, on a part meshed from its boundary, one whose sizes come from mesh size
- * fields, and one of the optimizer's benchmark parts. */
+/* The reuse set (adapters/gmsh.c gmsh_reusable: algorithms 1, 2, 5, 6; recombination simple,
+ * or Blossom left to surfaces that do not recombine) with the other settings varied, on a part
+ * meshed from its boundary, one whose sizes come from mesh size fields, and one of the
+ * optimizer's benchmark parts. */
 static const char *const reuse_geometries[] = {"data/fillet.geo", "tests/data/plate_fields.geo",
                                                "bench/parts/holes.geo"};
 static const char *const reuse_requests[] = {
     "{\"Mesh.Algorithm\": 1}",
-    "{\"Mesh.Algorithm\": 1, \"Mesh.RecombineAll\": true, \"Mesh.Smoothing\": 4}",
+    "{\"Mesh.Algorithm\": 1, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 0, "
+    "\"Mesh.Smoothing\": 4}",
     "{\"Mesh.Algorithm\": 2, \"Mesh.MeshSizeFactor\": 0.8}",
     "{\"Mesh.Algorithm\": 2, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 0}",
     "{\"Mesh.Algorithm\": 5, \"Mesh.MeshSizeFromCurvature\": 8}",
-    "{\"Mesh.Algorithm\": 5, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 3}",
+    "{\"Mesh.Algorithm\": 5, \"Mesh.RecombineAll\": true, \"Mesh.RecombinationAlgorithm\": 2}",
     "{\"Mesh.Algorithm\": 6, \"Mesh.MeshSizeExtendFromBoundary\": false}",
     "{\"Mesh.Algorithm\": 6, \"Mesh.RecombineAll\": true, \"Mesh.Smoothing\": 0, "
-    "\"Mesh.MeshSizeFactor\": 1.3}",
+    "\"Mesh.RecombinationAlgorithm\": 0, \"Mesh.MeshSizeFactor\": 1.3}",
 };
 /* Outside the set: always a fresh child, whatever ran before. */
 static const char *const fresh_requests[] = {
     "{\"Mesh.Algorithm\": 9}",
     "{\"Mesh.Algorithm\": 7, \"Mesh.MeshSizeFactor\": 1.5}",
     "{\"Mesh.Algorithm\": 8}", /* crashes Gmsh 4.8.4 */
+    "{\"Mesh.Algorithm\": 6, \"Mesh.RecombineAll\": true}", /* Blossom */
 };
 enum {
     NGEO = sizeof reuse_geometries / sizeof reuse_geometries[0],
@@ -180,6 +183,14 @@ Test(worker_spare, reused_child_meshes_as_a_fresh_one, .timeout = 600)
         json_decref(a);
     }
     cr_expect_gt(served, NGEO * NREQ, "children were hardly reused (%u times)", served);
+    /* A geometry meshed while it loads: each evaluation meshes over the load's mesh, in a
+     * fresh child. */
+    for (int i = 0; i < 6; i++) {
+        json_t *a = mesh("tests/data/plate_premeshed.geo", reuse_requests[2 * (i % 4)]);
+        cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+        cr_expect_eq(reused(a), 0, "a child that cleared the load's mesh served again");
+        json_decref(a);
+    }
     worker_client_stop(&wc);
 }
 
