@@ -354,8 +354,8 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
 {
     struct rpc_error e;
     for (int turns = 0; turns < 2; turns++) {
-        json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"matched\"}", grid(turns),
-                            0.5, &e);
+        json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", "
+                            "\"counts\": \"ceil\"}", grid(turns), 0.5, &e);
         cr_assert_not_null(s, "%s", e.message);
         /* one count per column of horizontals and per row of verticals: the fewest edges no
          * longer than S on the class's longest curve */
@@ -374,8 +374,8 @@ Test(jobspec_area, a_grid_of_rectangles_matches_opposite_sides)
         json_decref(s);
     }
     /* areas.size divides in S's place (the size a set meshes at): 1.2 / 0.25 */
-    json_t *z = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", \"size\": 0.25}",
-                        grid(1), 0.5, &e);
+    json_t *z = plan_at("{\"select\": \"each\", \"divisions\": \"matched\", \"size\": 0.25, "
+                        "\"counts\": \"ceil\"}", grid(1), 0.5, &e);
     cr_assert_not_null(z, "%s", e.message);
     cr_assert_eq(nodes_of(z, 3), 6);
     cr_assert_eq(nodes_of(z, 1), 6);
@@ -506,14 +506,19 @@ Test(jobspec_area, a_triangle_is_made_even_without_unmatching_its_neighbour)
     json_decref(s);
 }
 
+/* Area 401: bottom = curves 1 and 2 (straight on between them), right 3, top 4, left 5. */
+static json_t *two_curve_side(void)
+{
+    return topo_text("{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
+                     "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
+                     "\"groups\": {}}}");
+}
+
 Test(jobspec_area, a_side_of_two_curves_is_matched_by_its_opposite)
 {
-    /* area 401: bottom = curves 1 and 2 (straight on between them), right 3, top 4, left 5 */
     struct rpc_error e;
-    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", topo_text(
-        "{\"topology\": {\"curves\": [[1,0.6],[2,0.6],[3,1.0],[4,1.2],[5,1.0]], "
-        "\"surfaces\": [[401,[1,2,3,-4,-5]]], \"turns\": [[401,[0,90,90,90,90]]], "
-        "\"groups\": {}}}"), 0.5, &e);
+    json_t *s = plan_at("{\"select\": \"each\", \"divisions\": \"classes\"}", two_curve_side(),
+                        0.5, &e);
     cr_assert_not_null(s, "%s", e.message);
     cr_assert_eq(nodes_of(s, 1) + nodes_of(s, 2) - 2, nodes_of(s, 4) - 1, "bottom = top");
     cr_assert_eq(nodes_of(s, 4), 5);
@@ -523,4 +528,99 @@ Test(jobspec_area, a_side_of_two_curves_is_matched_by_its_opposite)
     cr_assert_eq(json_array_size(f), 2);
     cr_assert(has_tag(f, 3) && has_tag(f, 5));
     json_decref(s);
+}
+
+/* The side of each boundary entry of area i's "mapped", -1 when it has none. */
+static long mapped_side(const json_t *spec, size_t i, size_t entry)
+{
+    const json_t *m = json_object_get(area_entry(spec, i), "mapped");
+    return m ? (long)json_integer_value(json_array_get(m, entry)) : -1;
+}
+
+Test(jobspec_area, four_sided_areas_carry_their_sides_for_a_structured_grid)
+{
+    struct rpc_error e;
+    /* a side of two curves: its two entries are one side, the worker maps on four corners */
+    json_t *s = plan_at("{\"select\": \"each\"}", two_curve_side(), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert(json_is_true(json_object_get(json_object_get(s, "areas"), "mapped")));
+    cr_assert_eq(json_array_size(json_object_get(area_entry(s, 0), "mapped")), 5);
+    cr_assert_eq(mapped_side(s, 0, 0), mapped_side(s, 0, 1), "curves 1 and 2: one side");
+    for (size_t k = 1; k < 4; k++)
+        cr_assert_eq(mapped_side(s, 0, k + 1), (mapped_side(s, 0, 1) + (long)k) % 4);
+    /* the worker's request and the clone key carry them: another mesh than the free one */
+    json_t *child = jobspec_area_child(s, 0), *req = jobspec_area_request(child);
+    cr_assert(json_equal(json_object_get(req, "mapped"),
+                         json_object_get(area_entry(s, 0), "mapped")));
+    long long key = jobspec_area_key(child);
+    json_object_del(json_object_get(child, "area"), "mapped");
+    cr_assert_neq(jobspec_area_key(child), key);
+    json_decref(req);
+    json_decref(child);
+    json_decref(s);
+    /* "mapped": false, or an area that is not four-sided: the free mesher only */
+    s = plan_at("{\"select\": \"each\", \"mapped\": false}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (size_t i = 0; i < 4; i++)
+        cr_assert_null(json_object_get(area_entry(s, i), "mapped"));
+    json_decref(s);
+    s = plan_at("{\"select\": \"each\"}", grid(1), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (size_t i = 0; i < 4; i++)
+        cr_assert_eq(json_array_size(json_object_get(area_entry(s, i), "mapped")), 4);
+    json_decref(s);
+    s = plan_at("{\"select\": \"each\"}", topo_text(
+        "{\"topology\": {\"curves\": [[1,1.0],[2,1.0],[3,1.0]], \"surfaces\": [[7,[1,2,3]]], "
+        "\"turns\": [[7,[120,120,120]]], \"groups\": {}}}"), 0.5, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_assert_null(json_object_get(area_entry(s, 0), "mapped"));
+    json_decref(s);
+    json_t *bad = json_pack("{s:{s:s, s:i}}", "areas", "select", "each", "mapped", 1), *rest,
+           *ar;
+    cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
+    cr_assert_str_eq(e.field, "params.areas.mapped");
+    json_decref(bad);
+}
+
+Test(jobspec_area, grid_counts_trade_cell_shape_against_element_count)
+{
+    /* two thin strips sharing curve 3 (101: 4.0 x 0.3, 102: 4.0 x 0.2); the long curves 1, 3,
+     * 5 are one class, at S = 0.5 the fewest edges no longer than S are 8 of 0.5, but the
+     * cells are then 0.5 x 0.3 and 0.5 x 0.2 */
+    struct rpc_error e;
+    const char *topo = "{\"topology\": {\"curves\": [[1,4.0],[2,0.3],[3,4.0],[4,0.3],[5,4.0],"
+                       "[6,0.2],[7,0.2]], \"surfaces\": [[101,[1,2,-3,-4]],[102,[3,6,-5,-7]]], "
+                       "\"turns\": [[101,[90,90,90,90]],[102,[90,90,90,90]]], \"groups\": {}}}";
+    json_t *c = plan_at("{\"select\": \"each\", \"counts\": \"ceil\"}", topo_text(topo), 0.5,
+                        &e);
+    cr_assert_not_null(c, "%s", e.message);
+    cr_assert_eq(nodes_of(c, 1), 9);
+    cr_assert_eq(nodes_of(c, 2), 2);
+    cr_assert_eq(nodes_of(c, 6), 2);
+    json_t *g = plan_at("{\"select\": \"each\"}", topo_text(topo), 0.5, &e);
+    cr_assert_not_null(g, "%s", e.message);
+    cr_assert_str_eq(json_string_value(json_object_get(json_object_get(g, "areas"), "counts")),
+                     "grid");
+    /* more edges along the strip (never fewer than ceil's), one count for the whole class */
+    cr_assert_gt(nodes_of(g, 1), 9, "%ld", nodes_of(g, 1));
+    cr_assert_eq(nodes_of(g, 1), nodes_of(g, 3));
+    cr_assert_eq(nodes_of(g, 3), nodes_of(g, 5));
+    cr_assert_geq(nodes_of(g, 2), 2);
+    cr_assert_geq(nodes_of(g, 6), 2);
+    assert_opposites_equal(g);
+    cr_assert_eq(edges_of(g, 0) % 2, 0);
+    cr_assert_eq(edges_of(g, 1) % 2, 0);
+    json_decref(c);
+    json_decref(g);
+    /* a class given by the user stays as given */
+    g = plan_at("{\"select\": \"each\", \"curves\": {\"3\": 9}}", topo_text(topo), 0.5, &e);
+    cr_assert_not_null(g, "%s", e.message);
+    cr_assert_eq(nodes_of(g, 1), 9);
+    cr_assert_eq(nodes_of(g, 5), 9);
+    json_decref(g);
+    json_t *bad = json_pack("{s:{s:s, s:s}}", "areas", "select", "each", "counts", "round"),
+           *rest, *ar;
+    cr_assert_eq(jobspec_area_split(bad, &rest, &ar, &e), -1);
+    cr_assert_str_eq(e.field, "params.areas.counts");
+    json_decref(bad);
 }

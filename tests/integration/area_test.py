@@ -147,7 +147,9 @@ def case_each_area_optimized_and_assembled_conforming(d):
     topology = check["geometry"]["topology"]
     assert len(topology["surfaces"]) == 26 and len(topology["curves"]) == 67, \
         (len(topology["surfaces"]), len(topology["curves"]))
-    job, progress, done = run_area_job(c, area_spec())
+    # the free mesher on every area: a structured grid ("mapped", the default) is nearly the
+    # same mesh under any parameters, and this case shows each area's own parameters applied
+    job, progress, done = run_area_job(c, area_spec(areas={"select": "each", "mapped": False}))
     assert done["state"] == "done" and done["stop_reason"] == "areas_assembled", done
     # per-area progress in the watch: notifications of many areas, each naming its area
     seen = {p["area"]["surface"] for p in progress if "area" in p}
@@ -342,6 +344,11 @@ def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
     assert not tri, tri
     assert all(etype == 3 for etype, edim, _, _ in elems if edim == 2), \
         Counter(etype for etype, edim, _, _ in elems if edim == 2)
+    # matched sides are mapped: every area is the structured grid of its sides' counts
+    quads = Counter(etag for _, edim, etag, _ in elems if edim == 2)
+    for surface, b in topology["surfaces"]:
+        assert quads[surface] == lines[abs(b[0])] * lines[abs(b[1])], \
+            (surface, quads[surface], [lines[abs(t)] for t in b])
 
 
 def case_second_job_reuses_every_area(d):
