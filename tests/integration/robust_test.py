@@ -641,13 +641,15 @@ def case_sighup_reloads_the_registry(d):
 
 # ---- cases: the log ----
 
-def gmsh_job_log(d, extra):
+def gmsh_job_log(d, extra, seed):
     d.stop()
     d.extra = [a for a in d.extra if a != "--verbose"] + extra
     open(d.log, "w").close()
     d.start()
     c = d.client()
-    sub = c.result("job.submit", fillet_spec(ga={"preset": "fast", "overrides": {
+    # Another seed each time: an identical job would find everything in the store, its best's
+    # mesh included, and mesh nothing.
+    sub = c.result("job.submit", fillet_spec(seed=seed, ga={"preset": "fast", "overrides": {
         "initial_population": 4, "population": 4, "max_iterations": 6}}))
     _, done = c.wait_done(sub["job"], timeout=300)
     assert done["state"] == "done", done
@@ -656,9 +658,9 @@ def gmsh_job_log(d, extra):
 
 
 def case_gmsh_is_quiet_in_the_log_unless_verbose(d):
-    quiet = gmsh_job_log(d, [])
+    quiet = gmsh_job_log(d, [], 3)
     assert not [line for line in quiet if "Info" in line], quiet[:20]
-    loud = gmsh_job_log(d, ["--verbose"])
+    loud = gmsh_job_log(d, ["--verbose"], 4)
     assert any("Info" in line and "Meshing" in line for line in loud), loud[:20]
 
 
