@@ -687,6 +687,60 @@ Test(store, default_mesh_is_kept_and_shared_by_the_same_default_evaluation)
     store_close(s);
 }
 
+/* A best found in the store takes a stored mesh of that evaluation: another job's best or
+ * default mesh of it, else one of the same mesh hash on the geometry; none stored, none taken. */
+static void expect_best_mesh(struct store *s, int64_t job, const char *want)
+{
+    char *msh = NULL;
+    size_t len = 0;
+    cr_assert_eq(store_job_best_mesh(s, job, &msh, &len, err, sizeof(err)), 0, "%s", err);
+    cr_expect_str_eq(msh, want);
+    free(msh);
+}
+
+Test(store, a_best_takes_a_stored_mesh_of_its_evaluation_or_of_the_same_mesh)
+{
+    struct store *s = open_store();
+    json_t *state = json_pack("{s:i}", "generation", 1), *params;
+    char *msh = NULL;
+    size_t len = 0;
+    int64_t a = 0, b, c, d, e, ev[4];
+    put_geometry(s);
+    a = new_job(s, "p", 0);
+    for (int i = 0; i < 4; i++) {
+        params = params_of(0.1 * (i + 1), 6);
+        ev[i] = put_eval(s, params, 1, a);
+        json_decref(params);
+    }
+    b = new_job(s, "p", 0);
+    c = new_job(s, "p", 0);
+    d = new_job(s, "p", 0);
+    e = new_job(s, "p", 0);
+    cr_assert_eq(store_job_checkpoint(s, a, 1, state, ev[0], 1.0, err, sizeof(err)), 0, "%s",
+                 err);
+    cr_assert_eq(store_job_set_best_mesh(s, a, "MESH-A", 6, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_job_set_default_eval(s, d, ev[3], 2.0, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_job_set_default_mesh(s, d, "MESH-D", 6, err, sizeof(err)), 0, "%s", err);
+    /* The same evaluation: a's best mesh. */
+    cr_assert_eq(store_job_reuse_best_mesh(s, b, ev[0], err, sizeof(err)), 0, "%s", err);
+    expect_best_mesh(s, b, "MESH-A");
+    /* One nobody stored a mesh of: nothing taken. */
+    cr_expect_eq(store_job_reuse_best_mesh(s, c, ev[1], err, sizeof(err)), STORE_ENOTFOUND);
+    cr_expect_eq(store_job_best_mesh(s, c, &msh, &len, err, sizeof(err)), STORE_ENOTFOUND);
+    /* Other parameters that gave the same mesh as a's best: its mesh. */
+    raw_exec("UPDATE evaluations SET mesh_sha256 = '" "0123456789abcdef0123456789abcdef"
+             "0123456789abcdef0123456789abcdef' WHERE id IN (1, 3)");
+    cr_assert_eq(ev[0], 1);
+    cr_assert_eq(ev[2], 3);
+    cr_assert_eq(store_job_reuse_best_mesh(s, c, ev[2], err, sizeof(err)), 0, "%s", err);
+    expect_best_mesh(s, c, "MESH-A");
+    /* Another job's default mesh of it. */
+    cr_assert_eq(store_job_reuse_best_mesh(s, e, ev[3], err, sizeof(err)), 0, "%s", err);
+    expect_best_mesh(s, e, "MESH-D");
+    json_decref(state);
+    store_close(s);
+}
+
 Test(store, a_version_1_file_is_upgraded_with_the_default_mesh_column)
 {
     struct store *s = open_store();
