@@ -19,18 +19,6 @@
 #include <criterion/criterion.h>
 #include <jansson.h>
 
-#if defined(__SANITIZE_ADDRESS__)
-/* Under `make check` criterion's runner itself (not a test, not the worker) reports one 48-byte
- * calloc from inside libcriterion as leaked when this whole suite runs with --jobs 2; no subset
- * of it does. The suppression names libcriterion only, so a leak in this file still shows. The
- * worker process has its own suppression for netgen (adapters/nglib_shim.cpp). */
-const char *__lsan_default_suppressions(void);
-const char *__lsan_default_suppressions(void)
-{
-    return "leak:libcriterion.so\n";
-}
-#endif
-
 struct worker {
     pid_t pid;
     FILE *to, *from;
