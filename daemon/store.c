@@ -652,6 +652,9 @@ int store_open(const char *path, struct store **out, char *err, size_t errlen)
             goto fail;
         }
     }
+    rc = store_wal_start(s, err, errlen);
+    if (rc < 0)
+        goto fail;
     *out = s;
     return 0;
 
@@ -665,6 +668,7 @@ void store_close(struct store *s)
     int i;
     if (!s)
         return;
+    store_wal_stop(s);
     for (i = 0; i < ST_COUNT; i++)
         sqlite3_finalize(s->st[i]);
     /* sqlite3_close (not _v2): every statement is finalized above, so it cannot be left busy. */

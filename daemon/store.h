@@ -70,6 +70,11 @@ struct store;
 int store_open(const char *path, struct store **out, char *err, size_t errlen);
 /* Finalizes the statements and closes the connection; NULL is a no-op. */
 void store_close(struct store *s);
+/* The WAL's checkpoints run on a thread of the store's own, never inside a commit
+ * (daemon/store_wal.c). For tests: hold (1) or release (0) them, and the number run so far,
+ * waiting up to timeout_ms for it to pass `after`. */
+void store_wal_hold(struct store *s, int held);
+uint64_t store_wal_checkpoints(struct store *s, uint64_t after, unsigned timeout_ms);
 /* The schema version this build writes (PRAGMA user_version). */
 int store_schema_version(void);
 

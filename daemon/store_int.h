@@ -70,7 +70,16 @@ struct store {
     char *path;
     sqlite3_stmt *st[ST_COUNT];
     int tx_depth; /* 0: autocommit; 1: inside BEGIN IMMEDIATE; > 1: inside savepoints */
+    struct store_wal *wal; /* the checkpoint thread (store_wal.c) */
 };
+
+/* ---- store_wal.c: WAL checkpoints off the loop's commits ---- */
+
+/* Starts the checkpoint thread with its own connection and takes the loop connection's
+ * automatic checkpoint over. Returns 0 or a STORE_E* code with err. */
+int store_wal_start(struct store *s, char *err, size_t errlen);
+/* Ends the thread (a checkpoint it runs is finished first) and closes its connection. */
+void store_wal_stop(struct store *s);
 
 /* ---- store.c: messages, checks, binding, stepping ---- */
 

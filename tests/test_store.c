@@ -183,6 +183,39 @@ Test(store, fresh_file_gets_the_schema_in_wal_mode)
     cr_expect_eq(raw_int("SELECT 1 FROM pragma_journal_mode WHERE journal_mode = 'wal'"), 1);
 }
 
+static long file_size(const char *suffix);
+
+/* A commit that takes the WAL past SQLite's 1000-page threshold does not copy the WAL into the
+ * database file itself (with its fdatasync, on the daemon's loop): the store's checkpoint
+ * thread does, after the commit. Held, the database file stays as it was; released, the pages
+ * arrive. */
+Test(store, wal_checkpoint_runs_on_its_thread_never_inside_a_commit)
+{
+    struct store *s = open_store();
+    uint64_t before = store_wal_checkpoints(s, 0, 0);
+    long db0 = file_size("");
+    size_t n = 6u << 20; /* about 1500 pages */
+    char *big = malloc(n), hash[65];
+    cr_assert_not_null(big);
+    for (size_t i = 0; i < n; i++)
+        big[i] = (char)('a' + (i * 2654435761u >> 13) % 26);
+    sha256_hex(big, n, hash);
+    store_wal_hold(s, 1);
+    cr_assert_eq(store_tx_begin(s, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_geometry_put(s, hash, "geo", big, n, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(store_tx_commit(s, err, sizeof(err)), 0, "%s", err);
+    cr_expect_eq(file_size(""), db0, "the commit checkpointed (%ld -> %ld bytes)", db0,
+                 file_size(""));
+    cr_expect_gt(file_size("-wal"), (long)n, "the WAL holds the commit");
+    store_wal_hold(s, 0);
+    cr_expect_gt(store_wal_checkpoints(s, before, 10000), before, "no checkpoint within 10 s");
+    cr_expect_gt(file_size(""), (long)n, "the checkpoint copied the pages");
+    store_close(s);
+    /* Committed and checkpointed, readable by anyone. */
+    cr_expect_eq(raw_int("SELECT length(content) FROM geometries"), (int64_t)n);
+    free(big);
+}
+
 Test(store, reopen_keeps_data_and_does_not_migrate_again)
 {
     struct store *s = open_store();
