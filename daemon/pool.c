@@ -308,8 +308,27 @@ static void on_worker_idle(struct pool_worker *w)
     if (ad->pool->closing)
         return;
     struct pool_request *req;
-    while ((req = queue_pop(ad)) && adapter_send(ad, w, req) != 0)
-        ;
+    while (pool_worker_room(w) && (req = queue_pop(ad)))
+        adapter_send(ad, w, req); /* a failure is delivered later */
+}
+
+/* Back at the head of the adapter's queue: it was next, and it never ran. */
+static void on_worker_requeue(struct pool_worker *w, struct pool_request *req)
+{
+    struct pool_adapter *ad = w->data;
+    if (ad->pool->closing || ad->retired) {
+        request_finish(req, POOL_FAILED, NULL, ad->retired ? "adapter removed" : "pool closed");
+        return;
+    }
+    req->next = ad->queue_head;
+    ad->queue_head = req;
+    if (!ad->queue_tail)
+        ad->queue_tail = req;
+    ad->queued++;
+    for (unsigned i = 0; ad->queue_head && i < ad->nworkers; i++)
+        if (pool_worker_room(&ad->workers[i]))
+            on_worker_idle(&ad->workers[i]);
+    adapter_fail_queue_if_dead(ad);
 }
 
 static void on_worker_down(struct pool_worker *w, const char *start_error)
@@ -360,6 +379,7 @@ static void on_deliver_closed(uv_handle_t *h)
 static const struct pool_worker_owner pool_owner = {
     .finish = on_worker_finish,
     .idle = on_worker_idle,
+    .requeue = on_worker_requeue,
     .down = on_worker_down,
     .closed = on_worker_closed,
 };
@@ -413,8 +433,11 @@ int pool_retire(struct pool *pool, const char *name)
     ad->retired = 1;
     while ((req = queue_pop(ad)))
         defer_failure(pool, req, "adapter removed");
-    for (unsigned k = 0; k < ad->nworkers; k++)
+    for (unsigned k = 0; k < ad->nworkers; k++) {
+        if ((req = pool_worker_withdraw(&ad->workers[k])))
+            defer_failure(pool, req, "adapter removed");
         pool_worker_stop(&ad->workers[k]);
+    }
     return 0;
 }
 
@@ -520,11 +543,15 @@ int pool_submit(struct pool *pool, const char *adapter, json_t *request, pool_do
         req = NULL;
         goto out;
     }
-    for (unsigned i = 0; !ad->queue_head && i < ad->nworkers; i++) {
-        if (pool_worker_idle(&ad->workers[i])) {
-            adapter_send(ad, &ad->workers[i], req); /* a failure is delivered later */
-            req = NULL;
-            goto out;
+    /* An idle worker first; else one whose request in flight it can follow (daemon/
+     * pool_worker.c). */
+    for (int pass = 0; pass < 2; pass++) {
+        for (unsigned i = 0; !ad->queue_head && i < ad->nworkers; i++) {
+            if (pass ? pool_worker_room(&ad->workers[i]) : pool_worker_idle(&ad->workers[i])) {
+                adapter_send(ad, &ad->workers[i], req); /* a failure is delivered later */
+                req = NULL;
+                goto out;
+            }
         }
     }
     list_append(&ad->queue_head, &ad->queue_tail, req);
@@ -548,9 +575,13 @@ void pool_close(struct pool *pool, pool_close_cb *cb)
     /* Queued and deferred requests fail now; their callbacks see a closing pool. */
     for (size_t i = 0; i < pool->nadapters; i++) {
         struct pool_request *req;
-        while ((req = queue_pop(pool->adapters[i]))) {
-            snprintf(req->reason, sizeof req->reason, "pool closed");
-            list_append(&pool->deferred_head, &pool->deferred_tail, req);
+        struct pool_adapter *ad = pool->adapters[i];
+        for (unsigned k = 0; k <= ad->nworkers; k++) {
+            /* The adapter's queue, then what waits behind each worker's request. */
+            while ((req = k == 0 ? queue_pop(ad) : pool_worker_withdraw(&ad->workers[k - 1]))) {
+                snprintf(req->reason, sizeof req->reason, "pool closed");
+                list_append(&pool->deferred_head, &pool->deferred_tail, req);
+            }
         }
     }
     uv_timer_stop(&pool->deliver);

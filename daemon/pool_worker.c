@@ -112,6 +112,24 @@ static void worker_signal(struct pool_worker *w, int sig)
         uv_process_kill(&w->proc, sig);
 }
 
+/* The request queued behind the one in flight (pool_worker_send) never started: whatever
+ * ended the worker says nothing about it, so it goes back to the owner. */
+static void worker_unstarted(struct pool_worker *w, struct pool_request *req)
+{
+    if (!req)
+        return;
+    req->worker[0] = '\0';
+    w->cfg->owner->requeue(w, req);
+}
+
+/* The backstop for a worker that stops answering, armed for the request it works on: it
+ * allows for a geometry that loads first (the worker enforces both limits itself). */
+static void worker_arm_timeout(struct pool_worker *w)
+{
+    worker_timer(w, T_TIMEOUT, (uint64_t)w->cfg->timeout_ms + w->cfg->load_timeout_ms +
+                                   w->cfg->opt->timeout_grace_ms);
+}
+
 /* ---- the end of a life ---- */
 
 static void on_timer_closed(uv_handle_t *h)
@@ -193,12 +211,14 @@ static void worker_reap(struct pool_worker *w)
         w->unproductive = 0;
     else
         w->unproductive++;
-    struct pool_request *req = w->inflight;
-    w->inflight = NULL;
+    struct pool_request *req = w->inflight, *next = w->queued;
+    w->inflight = w->queued = NULL;
+    w->withdrawn = 0;
     w->state = W_REAPING;
     worker_close_handles(w);
     if (req)
         worker_finish(w, req, POOL_FAILED, NULL, reason);
+    worker_unstarted(w, next);
 }
 
 static void worker_maybe_reap(struct pool_worker *w)
@@ -256,11 +276,12 @@ static void on_exit_status(uv_process_t *proc, int64_t exit_status, int term_sig
  * request (or NULL), for the caller to fail once the worker has been signalled. */
 static struct pool_request *worker_condemn(struct pool_worker *w, const char *reason)
 {
-    struct pool_request *req = w->inflight;
-    w->inflight = NULL;
+    struct pool_request *req = w->inflight, *next = w->queued;
+    w->inflight = w->queued = NULL;
     w->discard = 1;
     snprintf(w->doom, sizeof w->doom, "%s", reason);
     w->state = W_STOPPING;
+    worker_unstarted(w, next);
     return req;
 }
 
@@ -369,12 +390,17 @@ static void worker_answer(struct pool_worker *w, const char *s, size_t len)
         return;
     }
     struct pool_request *req = w->inflight;
+    json_t *id = json_object_get(resp, "id");
+    if (w->withdrawn && json_is_integer(id) && (uint64_t)json_integer_value(id) == w->withdrawn) {
+        json_decref(resp); /* pool_worker_withdraw: nobody waits for it */
+        w->withdrawn = 0;
+        return;
+    }
     if (!req) {
         json_decref(resp);
         worker_garbage(w, "a line while no request was in flight");
         return;
     }
-    json_t *id = json_object_get(resp, "id");
     if (!json_is_integer(id) || (uint64_t)json_integer_value(id) != req->id) {
         char *got = id ? json_dumps(id, JSON_ENCODE_ANY | JSON_COMPACT) : NULL;
         json_decref(resp);
@@ -399,27 +425,32 @@ static void worker_answer(struct pool_worker *w, const char *s, size_t len)
         return;
     }
 
-    w->inflight = NULL;
+    /* The worker reads the request queued behind this one as it writes this answer: it is
+     * the one in flight now. */
+    w->inflight = w->queued;
+    w->queued = NULL;
     w->answered = 1;
     w->unproductive = 0;
     if (w->action == T_TIMEOUT) {
         uv_timer_stop(&w->timer);
         w->action = T_NONE;
     }
-    if (w->state == W_BUSY)
+    if (w->inflight && w->state == W_BUSY)
+        worker_arm_timeout(w);
+    else if (w->state == W_BUSY)
         w->state = W_IDLE;
     if (req->caller_id)
         json_object_set(resp, "id", req->caller_id);
     else
         json_object_del(resp, "id");
-    /* A request queued for the adapter starts first: the worker meshes it while the owner's
-     * callback stores and tells this answer (the scheduler keeps one queued per worker). */
-    if (pool_worker_idle(w))
+    /* The worker already meshes the request queued behind this one while the owner's callback
+     * stores and tells this answer; one more from the adapter's queue takes its place. */
+    if (pool_worker_room(w))
         w->cfg->owner->idle(w);
     /* `reason` points into resp, which lives until after the callback. */
     worker_finish(w, req, st, resp, reason);
     json_decref(resp);
-    if (pool_worker_idle(w))
+    if (pool_worker_room(w))
         w->cfg->owner->idle(w);
 }
 
@@ -557,27 +588,37 @@ void pool_worker_send(struct pool_worker *w, struct pool_request *req)
 {
     const struct pool_options *o = w->cfg->opt;
     snprintf(req->worker, sizeof req->worker, "%s", w->name);
-    w->inflight = req;
-    w->state = W_BUSY;
     w->requests++;
     w->requests_this_life++;
-    /* The worker enforces both of its limits itself; this is the backstop for a worker that
-     * stops answering, so it allows for a geometry that loads first. */
-    worker_timer(w, T_TIMEOUT, (uint64_t)w->cfg->timeout_ms + w->cfg->load_timeout_ms +
-                                   o->timeout_grace_ms);
+    if (w->inflight) {
+        /* Written behind the request in flight: the worker reads it the moment it has
+         * answered that one, without waiting for the daemon to read the answer and send. */
+        w->queued = req;
+    } else {
+        w->inflight = req;
+        w->state = W_BUSY;
+        worker_arm_timeout(w);
+    }
 
     struct worker_write *ww = malloc(sizeof *ww);
     int r = UV_ENOMEM;
-    if (ww) {
-        ww->buf = req->line;
+    /* A queued request keeps its line: it is sent again if this worker stops before it
+     * starts (worker_unstarted). */
+    int keep = w->queued == req;
+    if (ww && (ww->buf = keep ? malloc(req->len) : req->line) != NULL) {
+        if (keep)
+            memcpy(ww->buf, req->line, req->len);
         uv_buf_t b = uv_buf_init(ww->buf, (unsigned)req->len);
         r = uv_write(&ww->req, (uv_stream_t *)&w->in, &b, 1, on_write);
         if (r == 0) {
-            req->line = NULL; /* the write owns it now */
+            if (!keep)
+                req->line = NULL; /* the write owns it now */
             return;
         }
-        free(ww);
+        if (keep)
+            free(ww->buf);
     }
+    free(ww);
     /* Cannot talk to it: kill it, and its death fails the request (asynchronously, which
      * matters when we were called from pool_submit). */
     snprintf(w->doom, sizeof w->doom, "cannot write to worker: %s", uv_strerror(r));
@@ -607,7 +648,8 @@ static void worker_start(struct pool_worker *w)
     w->cluster[0] = '\0';
     w->cluster_rank = 0;
     w->ngeometries = 0; /* a new process has been sent nothing */
-    w->inflight = NULL;
+    w->inflight = w->queued = NULL;
+    w->withdrawn = 0;
 
     uv_pipe_init(loop, &w->in, 0);
     uv_pipe_init(loop, &w->out, 0);
@@ -671,6 +713,23 @@ void pool_worker_init(struct pool_worker *w, const char *name,
 int pool_worker_idle(const struct pool_worker *w)
 {
     return w->state == W_IDLE && !w->exited && !w->stopping;
+}
+
+int pool_worker_room(const struct pool_worker *w)
+{
+    return pool_worker_idle(w) || (w->state == W_BUSY && !w->queued && !w->exited &&
+                                   !w->stopping && !w->discard);
+}
+
+struct pool_request *pool_worker_withdraw(struct pool_worker *w)
+{
+    struct pool_request *req = w->queued;
+    if (!req)
+        return NULL;
+    w->queued = NULL;
+    w->withdrawn = req->id;
+    req->worker[0] = '\0';
+    return req;
 }
 
 int pool_worker_live(const struct pool_worker *w)

@@ -50,6 +50,9 @@ struct pool_worker_owner {
                    json_t *response, const char *reason);
     /* The worker can take a request (after a start, and after each answer). */
     void (*idle)(struct pool_worker *w);
+    /* `req` was queued behind the request in flight and never started: the worker stopped
+     * first. It is the owner's again, to send elsewhere or later. */
+    void (*requeue)(struct pool_worker *w, struct pool_request *req);
     /* The process is gone and its handles are closed; a restart follows unless stopping.
      * `start_error` is non-NULL when this life counts as a failed start ("cannot start worker:
      * ..."): the spawn failed, or the process died before it was given anything. */
@@ -103,6 +106,8 @@ struct pool_worker {
     char start_error[POOL_REASON]; /* this life failed to start; "" otherwise */
     unsigned unproductive; /* consecutive lives that ended without an answer */
     struct pool_request *inflight;
+    struct pool_request *queued; /* written behind `inflight`, which the worker answers first */
+    uint64_t withdrawn; /* the id of a queued request taken back: its answer is dropped */
     char doom[POOL_REASON]; /* why the pool is killing it, for the request still in flight */
     char *line;         /* stdout bytes not yet cut into lines; up to max_line + 1 */
     size_t line_len, line_cap;
@@ -127,9 +132,19 @@ int pool_worker_idle(const struct pool_worker *w);
 /* 1 when a process runs and is not being stopped (idle or busy). */
 int pool_worker_live(const struct pool_worker *w);
 
-/* Sends `req` (taking it) to an idle worker. Never calls an owner callback synchronously: if
- * the write fails the worker is killed and its death fails `req` later. */
+/* 1 when pool_worker_send() may be called: the worker is idle, or busy with nothing queued
+ * behind its request. */
+int pool_worker_room(const struct pool_worker *w);
+
+/* Sends `req` (taking it) to a worker with room: it runs at once on an idle worker, else it
+ * is queued in the worker's input behind the request in flight, which it follows as soon as
+ * the worker has answered. Never calls an owner callback synchronously: if the write fails
+ * the worker is killed and its death fails `req` later. */
 void pool_worker_send(struct pool_worker *w, struct pool_request *req);
+
+/* Takes back the request queued behind the one in flight (NULL if none), for the owner to
+ * fail: the worker still reads it (its line was written), and its answer is dropped. */
+struct pool_request *pool_worker_withdraw(struct pool_worker *w);
 
 /* Shutdown: stdin is closed so the worker can finish its request and exit, then SIGTERM and
  * SIGKILL to its group after kill_grace_ms each; no restart. `closed` follows once every

@@ -90,11 +90,11 @@ char *sched_mesh_path(const struct sched_job *j, const char *what)
     return sched_strdup(buf);
 }
 
-/* Evaluations in flight per worker of an adapter: one runs, and one more waits in the pool's
- * queue, which a worker that answers starts at once (daemon/pool_worker.c), before the daemon
- * has stored and told the answer: what the daemon does between two evaluations is then beside
- * the mesher, not between its meshes. (So a job of higher priority submitted now waits for
- * at most one queued evaluation per worker.) */
+/* Evaluations in flight per worker of an adapter: one runs, and one more waits in the worker's
+ * input behind it, which the worker reads the moment it has answered (daemon/pool_worker.c),
+ * before the daemon has even read the answer: what the daemon does between two evaluations
+ * (read, store, tell, send) is then beside the mesher, not between its meshes. (So a job of
+ * higher priority submitted now waits for at most one queued evaluation per worker.) */
 #define SCHED_AHEAD 2
 
 /* Round robin among the jobs of the highest priority that have a candidate waiting and room

@@ -343,6 +343,64 @@ Test(pool, two_workers_run_in_parallel)
     close_pool();
 }
 
+static int64_t realtime_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    return (int64_t)ts.tv_sec * 1000000000 + ts.tv_nsec;
+}
+
+/* A request submitted while the only worker is busy is written behind the one in flight: the
+ * worker starts it as soon as it has answered, without waiting for the pool to read that
+ * answer. Here the loop does not run at all meanwhile, and the second request still starts. */
+Test(pool, a_request_queued_behind_a_busy_worker_starts_without_the_pool)
+{
+    start_pool(NULL);
+    add_adapter("fake", fake_path, 1, 10000);
+    run_for(100); /* started */
+    struct outcome a = {0}, b = {0};
+    submit("fake", "slow", &a);
+    submit("fake", "slow", &b);
+    cr_assert_eq(info(0).requests, 2, "both are with the worker");
+    usleep(5000 * 1000); /* both 2-s requests fit, if the second needs no loop turn */
+    int64_t resumed = realtime_ns();
+    run_until(&a.done);
+    run_until(&b.done);
+    assert_ok(&a);
+    assert_ok(&b);
+    json_int_t a1 = json_integer_value(json_object_get(a.response, "t1"));
+    json_int_t b0 = json_integer_value(json_object_get(b.response, "t0"));
+    cr_assert(a1 > 0 && b0 >= a1, "the second after the first");
+    cr_assert_lt(b0, resumed, "the second started only once the loop ran again");
+    cr_assert_str_eq(a.worker, b.worker);
+    outcome_clear(&a);
+    outcome_clear(&b);
+    close_pool();
+}
+
+/* A worker that is killed (here at its request's timeout) never started the request queued
+ * behind it: that one goes back to the queue and runs on the restarted worker, it does not
+ * fail. */
+Test(pool, a_queued_request_outlives_the_worker_that_hung_before_it)
+{
+    struct pool_options opt = {.timeout_grace_ms = 200, .kill_grace_ms = 300};
+    start_pool(&opt);
+    add_adapter("fake", fake_path, 1, 300);
+    run_for(100);
+    struct outcome hang = {0}, next = {0};
+    submit("fake", "hang", &hang);
+    submit("fake", "echo", &next);
+    run_until(&hang.done);
+    cr_assert_str_eq(hang.reason, "timeout after 0.3 s");
+    run_until(&next.done);
+    assert_ok(&next);
+    cr_assert_eq(info(0).restarts, 1);
+    outcome_clear(&hang);
+    outcome_clear(&next);
+    close_pool();
+    assert_no_children();
+}
+
 /* A callback that submits the next request, and a last one that closes the pool. */
 struct chain {
     int left;
