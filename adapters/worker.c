@@ -302,6 +302,9 @@ int main(int argc, char **argv)
         return 2;
     }
     for (;;) {
+        /* While this worker waits for its next request (or meshes it, with the request in
+         * flight in the pipe): the next geometry's process starts ahead. */
+        zygote_spare_start(&w);
         ssize_t len = read_line(&w, line);
         if (len == -1)
             break;

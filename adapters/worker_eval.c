@@ -6,6 +6,8 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <inttypes.h>
+#include <math.h>
+#include <poll.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -194,8 +196,8 @@ static int reuse_offer(const json_t *answer, int flags, unsigned served, uint64_
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
  * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, with EVAL_LEARN,
  * the pages it touched; or, offering to serve another request, its ready byte). */
-int evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                     int flags, unsigned served)
+int evaluation_child(void *handle, const char *blob, size_t len, int fd, int answer_fd,
+                     uint32_t seq, const char *prepare_err, int flags, unsigned served)
 {
     char err[1024] = "";
     struct mesh m;
@@ -336,11 +338,24 @@ send:
         memset(&kids, 0, sizeof kids);
         getrusage(RUSAGE_SELF, &self);
         getrusage(RUSAGE_CHILDREN, &kids);
-        f.len = (uint32_t)strlen(s);
+        size_t n = strlen(s);
+        f.len = (uint32_t)n;
         f.maxrss_kb = self.ru_maxrss > kids.ru_maxrss ? self.ru_maxrss : kids.ru_maxrss;
         f.cpu_us = rusage_cpu_us(&self) + rusage_cpu_us(&kids);
         f.reusable = (uint32_t)offer;
-        int sent = io_write_all(fd, &f, sizeof f) == 0 && io_write_all(fd, s, f.len) == 0;
+        f.seq = seq;
+        /* The answer straight to the worker, the frame and its bytes in one write; then the
+         * note to the zygote. */
+        char *framed = malloc(sizeof f + n);
+        int sent = 0;
+        if (framed) {
+            memcpy(framed, &f, sizeof f);
+            memcpy(framed + sizeof f, s, n);
+            sent = io_write_all(answer_fd, framed, sizeof f + n) == 0;
+            free(framed);
+        }
+        f.len = 0;
+        sent = sent && io_write_all(fd, &f, sizeof f) == 0;
         free(s);
         if (sent && offer) {
             /* Off the answer's path: the model and options back as the load left them, then
@@ -379,6 +394,126 @@ static uint64_t evaluation_reuse_class(const struct worker_geometry *g, const js
     return memory_limit + 1;
 }
 
+/* Reads the zygote's next report about request `seq`, skipping stale ones (an earlier child
+ * that answered and died before it told the zygote so). Returns 0, or -1 when the zygote is
+ * gone. */
+static int zygote_next_report(struct worker_geometry *g, uint32_t seq, struct zygote_report *rep,
+                              double deadline)
+{
+    do {
+        if (worker_read_until(g->status_fd, rep, sizeof *rep, deadline) != 0)
+            return -1;
+    } while (rep->seq != seq);
+    return 0;
+}
+
+/* An answer frame (struct eval_frame) as it arrives on the non-blocking answer pipe. */
+struct answer_in {
+    struct eval_frame f;
+    size_t have;   /* bytes of the frame and its answer read so far */
+    char *buf;     /* the answer, once its length is known (NULL when it is too long) */
+    int whole, truncated;
+};
+
+/* Reads what the answer pipe holds. Returns 1 once a whole frame of request `seq` is in, 0 when
+ * more is to come, -1 when the pipe is closed (the zygote and its children are gone). */
+static int answer_read(int fd, uint32_t seq, struct answer_in *in)
+{
+    char scratch[65536];
+    while (!in->whole) {
+        char *dst;
+        size_t want;
+        if (in->have < sizeof in->f) {
+            dst = (char *)&in->f + in->have;
+            want = sizeof in->f - in->have;
+        } else {
+            size_t at = in->have - sizeof in->f;
+            if (at == 0 && !in->buf && !in->truncated) {
+                in->truncated = in->f.len > WORKER_MAX_ANSWER;
+                if (!in->truncated && !(in->buf = malloc((size_t)in->f.len + 1)))
+                    return -1;
+            }
+            want = in->f.len - at;
+            dst = in->truncated ? scratch : in->buf + at;
+            if (in->truncated && want > sizeof scratch)
+                want = sizeof scratch;
+        }
+        ssize_t k = want ? read(fd, dst, want) : 0;
+        if (want && k < 0 && errno == EINTR)
+            continue;
+        if (want && k < 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+            return 0;
+        if (want && k <= 0)
+            return -1;
+        in->have += (size_t)k;
+        if (in->have >= sizeof in->f && in->have - sizeof in->f == in->f.len &&
+            (in->buf || in->truncated)) {
+            if (in->f.seq == seq) {
+                in->whole = 1;
+            } else { /* not this request's: dropped (answer_drain keeps this from happening) */
+                free(in->buf);
+                memset(in, 0, sizeof *in);
+            }
+        }
+    }
+    return 1;
+}
+
+/* After the child ended (the zygote reaped it), everything it wrote is in the pipe: a whole
+ * frame counts, the rest of a cut one is dropped, so the next request starts on a clean pipe. */
+static void answer_drain(struct worker_geometry *g, uint32_t seq, struct answer_in *in)
+{
+    if (answer_read(g->answer_fd, seq, in) == 1)
+        return;
+    char scratch[4096];
+    while (read(g->answer_fd, scratch, sizeof scratch) > 0)
+        ;
+}
+
+/* Waits for the child's answer, or for the zygote's word that it ended without one, until
+ * the deadline (0: none). Returns 0 (*ended / *timed_out say which when there is no whole
+ * answer), or -1 when the zygote is gone. */
+static int answer_wait(struct worker_geometry *g, uint32_t seq, double deadline,
+                       struct answer_in *in, struct zygote_report *rep, int *ended,
+                       int *timed_out)
+{
+    for (;;) {
+        int left = -1;
+        if (deadline > 0) {
+            double d = deadline - worker_now_ms();
+            if (d <= 0) {
+                *timed_out = 1;
+                return 0;
+            }
+            left = (int)ceil(d);
+        }
+        struct pollfd p[2] = {{.fd = g->answer_fd, .events = POLLIN},
+                              {.fd = g->status_fd, .events = POLLIN}};
+        int n = poll(p, 2, left);
+        if (n < 0 && errno == EINTR)
+            continue;
+        if (n < 0)
+            return -1;
+        if (n == 0)
+            continue; /* the deadline check above ends it */
+        if (p[0].revents) {
+            int r = answer_read(g->answer_fd, seq, in);
+            if (r == 1)
+                return 0;
+            if (r < 0)
+                return -1;
+        }
+        if (p[1].revents) {
+            if (io_read_exact(g->status_fd, rep, sizeof *rep) != 0)
+                return -1;
+            if (rep->seq == seq) {
+                *ended = 1;
+                return 0;
+            }
+        }
+    }
+}
+
 /* Sends one evaluation to the geometry's zygote and waits for the answer within the timeout.
  * Returns the answer (new reference): the child's own, or a failed one saying why there is
  * none. Sets *zygote_lost when the geometry's process died and must be started again. */
@@ -390,19 +525,20 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
     char *blob = json_dumps(blob_json, JSON_COMPACT | JSON_REAL_PRECISION(17));
     if (!blob)
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "worker out of memory");
-    struct zygote_request head = {.len = (uint32_t)strlen(blob),
+    struct zygote_request head = {.len = (uint32_t)strlen(blob), .seq = ++g->seq,
                                   .reuse = evaluation_reuse_class(g, blob_json, memory_limit)};
     uint64_t base_vm, base_rss;
     worker_memory_of(g->zygote, &base_vm, &base_rss);
     int bad = head.len > ZYGOTE_MAX_REQUEST || io_write_all(g->cmd_fd, &head, sizeof head) ||
               io_write_all(g->cmd_fd, blob, head.len);
     free(blob);
-    int32_t pid = 0;
-    if (bad || io_read_exact(g->status_fd, &pid, sizeof pid)) {
+    struct zygote_report rep;
+    if (bad || zygote_next_report(g, head.seq, &rep, 0) != 0 || rep.kind != ZYGOTE_STARTED) {
         *zygote_lost = 1;
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT,
                             "the geometry's process died; it will be loaded again");
     }
+    int32_t pid = rep.pid;
     if (pid == ZYGOTE_THREADED)
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "the geometry's process has "
                                    "threads (a mesher library started them): it does not fork "
@@ -410,25 +546,44 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
     if (pid < 0)
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT, "worker cannot fork the evaluation");
 
-    struct zygote_report rep;
     double t0 = worker_now_ms();
     double deadline = timeout_ms ? t0 + timeout_ms : 0;
-    int rc = worker_read_until(g->status_fd, &rep, sizeof rep, deadline);
-    int timed_out = rc == -2;
+    struct answer_in in = {0};
+    int ended = 0, timed_out = 0;
+    memset(&rep, 0, sizeof rep);
+    /* The child's answer comes straight on the answer pipe; the zygote's status pipe speaks
+     * only when the child ended without one (or, for the exec adapter, after every answer). */
+    int lost = answer_wait(g, head.seq, deadline, &in, &rep, &ended, &timed_out);
     if (timed_out) {
         kill(-pid, SIGKILL);
         kill(pid, SIGKILL);
-        rc = io_read_exact(g->status_fd, &rep, sizeof rep);
+        lost = zygote_next_report(g, head.seq, &rep, 0) != 0;
+        ended = 1;
     }
+    if (!lost && ended)
+        answer_drain(g, head.seq, &in); /* the child is reaped: all it wrote is in the pipe */
+    else if (!lost && adapter_ops.program)
+        lost = zygote_next_report(g, head.seq, &rep, 0) != 0; /* its mesher's time */
     double wall_ms = worker_now_ms() - t0;
-    char *buf = rc == 0 ? malloc((size_t)rep.len + 1) : NULL;
-    if (rc != 0 || !buf || io_read_exact(g->status_fd, buf, rep.len)) {
-        free(buf);
+    if (lost || (ended && rep.kind != ZYGOTE_ENDED)) {
+        free(in.buf);
         *zygote_lost = 1;
         return worker_failed_cause(NULL, CAUSE_ENVIRONMENT,
                             "the geometry's process died; it will be loaded again");
     }
-    buf[rep.len] = '\0';
+    int whole = in.whole && !timed_out;
+    if (whole && !adapter_ops.program) {
+        rep.maxrss_kb = in.f.maxrss_kb;
+        rep.wait_status = 0;
+    } else if (whole) {
+        rep.wait_status = 0; /* answered; how its process ended is not the answer's */
+    }
+    char *buf = whole ? in.buf : NULL;
+    uint32_t len = whole && !in.truncated ? in.f.len : 0;
+    if (!buf) {
+        free(in.buf);
+        in.buf = NULL;
+    }
 
     /* Peak resident memory is the one trace a limit leaves when the mesher dies of it (an
      * allocation that fails inside a C++ library usually ends in abort() or a crash). */
@@ -449,7 +604,7 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
             json_object_set_new(answer, "cpu_ms", json_integer((json_int_t)cpu_ms));
             json_object_set_new(answer, "wall_ms", json_integer((json_int_t)wall_ms));
         }
-    } else if (rep.truncated) {
+    } else if (whole && in.truncated) {
         answer = worker_failed(NULL, "the evaluation's answer is too long");
     } else if (WIFSIGNALED(status)) {
         int sig = WTERMSIG(status);
@@ -473,7 +628,7 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
             cause = CAUSE_ENVIRONMENT;
         }
         answer = worker_failed_cause(NULL, cause, reason);
-    } else if (rep.len == 0) {
+    } else if (!whole) {
         if (near_limit)
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): mesher "
                      "exited with status %d", memory_limit >> 20, WEXITSTATUS(status));
@@ -483,7 +638,7 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
         answer = worker_failed(NULL, reason);
     } else {
         json_error_t je;
-        answer = json_loadb(buf, rep.len, 0, &je);
+        answer = json_loadb(buf, len, 0, &je);
         if (!answer) {
             answer = worker_failed(NULL, "the evaluation child answered garbage");
         } else if (near_limit && json_object_get(answer, "reason")) {

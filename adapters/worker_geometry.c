@@ -318,6 +318,7 @@ static void shipped_remove_all(struct worker *w)
 
 void worker_scratch_remove(struct worker *w)
 {
+    zygote_spare_stop();
     while (w->ncache)
         geometry_drop(w, w->ncache - 1);
     if (w->scratch[0]) {

@@ -44,6 +44,8 @@ struct worker_geometry {
     char *inspection;  /* what the mesher saw at the load, JSON text (worker_inspect.c) */
     unsigned reuse_facts; /* what the adapter learnt of it for reusing children (adapter.h) */
     int cmd_fd, status_fd;
+    int answer_fd;     /* the evaluation children's answers, straight from them (non-blocking) */
+    uint32_t seq;      /* numbers the requests sent to the zygote */
 };
 
 struct worker {
@@ -69,20 +71,27 @@ struct worker {
 #define ZYGOTE_FORK_FAILED -1
 #define ZYGOTE_THREADED -2 /* it has threads, so it does not fork (fork_guard.h) */
 
-/* What the zygote sends after each evaluation, then `len` bytes of the child's answer. */
+/* What the zygote sends the worker on its status pipe about request `seq`: that it started
+ * (its child's pid in `pid`, or one of the codes above), and, when the child answered nothing
+ * (it crashed, was killed at the timeout) or the adapter runs a mesher of its own (the exec
+ * adapter: its CPU time counts), that it ended. A report about an earlier request than the
+ * worker waits for (a child that answered and then died) is stale and skipped. */
+#define ZYGOTE_STARTED 1
+#define ZYGOTE_ENDED 2
 struct zygote_report {
-    int32_t wait_status;
-    int32_t truncated;
+    uint32_t seq;
+    int32_t kind;         /* ZYGOTE_STARTED or ZYGOTE_ENDED */
+    int32_t pid;          /* STARTED */
+    int32_t wait_status;  /* ENDED: */
     int64_t maxrss_kb;
     int64_t cpu_us;       /* the evaluation's CPU time, its own processes included */
-    uint32_t len;
 };
 
 /* What the worker sends the geometry's process for an evaluation, and that process its child:
  * this, then `len` bytes of the evaluation blob. */
 struct zygote_request {
     uint32_t len;
-    uint32_t pad;
+    uint32_t seq;         /* the worker's number for it, in every report and answer about it */
     /* 0: the evaluation runs in a fresh child. Else its reuse class: the adapter declares the
      * request reusable (adapter.h) and the class stands for everything else a child keeps from
      * one evaluation to the next (the memory limit), so requests of one class may share a
@@ -90,15 +99,20 @@ struct zygote_request {
     uint64_t reuse;
 };
 
-/* What an evaluation child writes on its answer pipe: this, then `len` bytes of its answer.
- * A child that ends before the whole frame is written answered nothing. */
+/* What an evaluation child writes straight to the worker (the geometry's answer pipe, which
+ * every child of the zygote inherits): this, then `len` bytes of its answer, in one write. A
+ * child that ends before the whole frame is written answered nothing. Then it writes the same
+ * frame with `len` 0 on its own pipe to the zygote, which tells the zygote it answered. */
 struct eval_frame {
     int64_t maxrss_kb;
     int64_t cpu_us;       /* its own CPU time and its waited-for processes', since it started */
     uint32_t len;
-    /* 1: it serves another request of its class: one byte follows the answer, 1 once it is
-     * ready for it (its model and options reset), 0 when it is not after all. */
+    /* 1: it serves another request of its class: one byte follows the frame on its pipe to
+     * the zygote, 1 once it is ready for it (its model and options reset), 0 when it is not
+     * after all. */
     uint32_t reusable;
+    uint32_t seq;         /* the request's (struct zygote_request) */
+    uint32_t pad;
 };
 
 /* ---- worker.c: small helpers ---- */
@@ -150,6 +164,12 @@ void worker_scratch_remove(struct worker *w);
 int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
                  char *err, size_t errlen, const char **cause);
 void zygote_stop(struct worker_geometry *g);
+/* The name (comm) of a geometry process once it has its geometry, and of its children. */
+#define GEOMETRY_PROCESS_NAME "mt-geometry"
+/* The geometry process started ahead (one per worker): started when there is none, ended at
+ * the worker's end. */
+void zygote_spare_start(struct worker *w);
+void zygote_spare_stop(void);
 /* main() of a worker started with --geometry-process. */
 int geometry_process_main(int argc, char **argv);
 /* The zygote's statm, opened before its sandbox; read by the evaluation children too. */
@@ -180,7 +200,8 @@ int evaluation_prepare(char *err, size_t errlen);
 /* In the geometry's process, once, after its sandbox and before its load (the evaluation
  * children share what it allocates): builds the filter evaluation_prepare installs. */
 void evaluation_filter_prepare(void);
-/* In the evaluation child: meshes, scores, answers on fd (struct eval_frame); a non-NULL
+/* In the evaluation child: meshes, scores, answers on answer_fd (struct eval_frame) and tells
+ * the zygote on fd; a non-NULL
  * prepare_err is answered as the failure instead. `served` is how many evaluations this child
  * answered before. Flags: */
 #define EVAL_LEARN 1     /* its pages follow the answer (prefault_learn_report) */
@@ -188,8 +209,8 @@ void evaluation_filter_prepare(void);
 #define EVAL_REUSE 4     /* the request has a reuse class: the child may offer to serve another */
 /* Returns 1 when it answered and is ready for another request of the class (it wrote the
  * ready byte); else it never returns: it waits for its end (EVAL_AWAIT_END) or exits. */
-int evaluation_child(void *handle, const char *blob, size_t len, int fd, const char *prepare_err,
-                     int flags, unsigned served);
+int evaluation_child(void *handle, const char *blob, size_t len, int fd, int answer_fd,
+                     uint32_t seq, const char *prepare_err, int flags, unsigned served);
 /* An evaluation child serves at most this many requests before it is recycled. */
 #define EVAL_REUSE_MAX 64
 /* In the worker: disables reuse (every evaluation in a fresh child): --fresh-children. */

@@ -66,8 +66,9 @@ struct zygote_load_report {
 /* The geometry's process's statm, opened before the sandbox; the evaluation children read it
  * too (it names the zygote, whose memory is theirs at the fork). */
 int zygote_statm = -1;
+/* The worker's end for the children's answers (struct eval_frame): inherited by every child. */
+static int zygote_answer_fd = -1;
 static char zygote_request[ZYGOTE_MAX_REQUEST];
-static char zygote_answer[WORKER_MAX_ANSWER];
 
 static int64_t children_cpu_us(void)
 {
@@ -211,7 +212,8 @@ static int park(void *handle, int cmd, int status, const struct parked *busy)
             if (io_read_exact(rq[0], &head, sizeof head) || head.len > ZYGOTE_MAX_REQUEST ||
                 io_read_exact(rq[0], zygote_request, head.len))
                 raise(SIGKILL); /* the zygote is gone: end as its parent-death signal would */
-            evaluation_child(handle, zygote_request, head.len, an[1], prep ? err : NULL,
+            evaluation_child(handle, zygote_request, head.len, an[1], zygote_answer_fd,
+                             head.seq, prep ? err : NULL,
                              (adapter_ops.program ? 0 : EVAL_AWAIT_END) |
                                  (learn ? EVAL_LEARN : 0) | (head.reuse ? EVAL_REUSE : 0),
                              served);
@@ -228,23 +230,12 @@ static int park(void *handle, int cmd, int status, const struct parked *busy)
     return 0;
 }
 
-/* Reads the child's frame into zygote_answer. Returns 1 when the frame was whole; *f is the
- * frame. */
+/* Reads the note a child writes once its answer is with the worker (struct eval_frame, no
+ * answer bytes). Returns 1 when it came whole; *f is the note. */
 static int read_frame(int fd, struct zygote_report *rep, struct eval_frame *f)
 {
     if (io_read_exact(fd, f, sizeof *f) != 0)
         return 0;
-    size_t want = f->len, n = want < sizeof zygote_answer ? want : sizeof zygote_answer;
-    if (io_read_exact(fd, zygote_answer, n) != 0)
-        return 0;
-    for (size_t left = want - n; left > 0;) { /* too long: drained, reported truncated */
-        size_t k = left < sizeof zygote_answer ? left : sizeof zygote_answer;
-        if (io_read_exact(fd, zygote_answer, k) != 0)
-            return 0;
-        left -= k;
-        rep->truncated = 1;
-    }
-    rep->len = rep->truncated ? 0 : (uint32_t)n;
     rep->maxrss_kb = f->maxrss_kb;
     rep->cpu_us = f->cpu_us;
     return 1;
@@ -371,6 +362,7 @@ static void zygote_main(void *handle, int cmd, int status)
         int64_t cpu0 = children_cpu_us();
         struct parked cur = NO_CHILD;
         int32_t spid = 0;
+        struct zygote_report rep = {head.seq, ZYGOTE_STARTED, 0, 0, 0, 0};
         if (head.reuse && warm.pid && warm.reuse == head.reuse && warm_ready(WARM_READY_MS)) {
             cur = warm;
             warm = NO_CHILD;
@@ -390,23 +382,24 @@ static void zygote_main(void *handle, int cmd, int status)
         }
         if (cur.pid)
             spid = (int32_t)cur.pid;
-        if (io_write_all(status, &spid, sizeof spid))
+        rep.pid = spid;
+        if (io_write_all(status, &rep, sizeof rep))
             _exit(0);
+        rep.kind = ZYGOTE_ENDED;
         if (!cur.pid) /* refused or not forked: the worker reads no report */
             continue;
         if (ahead && !parked.pid)
             park(handle, cmd, status, &cur); /* failure: tried again at the next request */
-        struct zygote_report rep = {0, 0, 0, 0, 0};
         struct eval_frame f;
         memset(&f, 0, sizeof f);
         int whole = read_frame(cur.ans, &rep, &f);
         rep.cpu_us -= cur.cpu_us; /* a warm child's time before this request is not its */
         if (whole && ahead) {
-            /* The answer is whole, and the child now only waits for its end (a learning one
-             * reports its pages first, a warm one resets and says when it is ready): the
-             * report goes now, the child is ended and reaped later (reap_ended), its exit
-             * beside the next evaluation. A zygote killed before that takes the child along
-             * (its parent-death signal). */
+            /* The answer is with the worker, and the child now only waits for its end (a
+             * learning one reports its pages first, a warm one resets and says when it is
+             * ready): nothing to report, the child is ended and reaped later (reap_ended), its
+             * exit beside the next evaluation. A zygote killed before that takes the child
+             * along (its parent-death signal). */
             if (cur.learn) {
                 learner = cur;
             } else if (f.reusable && head.reuse) {
@@ -418,9 +411,6 @@ static void zygote_main(void *handle, int cmd, int status)
             } else {
                 child_end(&cur);
             }
-            if (io_write_all(status, &rep, sizeof rep) ||
-                io_write_all(status, zygote_answer, rep.len))
-                zygote_exit();
             continue;
         }
         int64_t base_cpu = cur.cpu_us;
@@ -433,7 +423,6 @@ static void zygote_main(void *handle, int cmd, int status)
             ;
         rep.wait_status = st;
         if (!whole) {
-            rep.len = 0;
             rep.maxrss_kb = ru.ru_maxrss;
             rep.cpu_us = rusage_cpu_us(&ru) - base_cpu;
         }
@@ -447,7 +436,7 @@ static void zygote_main(void *handle, int cmd, int status)
             if (ru.ru_maxrss > rep.maxrss_kb)
                 rep.maxrss_kb = ru.ru_maxrss;
         }
-        if (io_write_all(status, &rep, sizeof rep) || io_write_all(status, zygote_answer, rep.len))
+        if (io_write_all(status, &rep, sizeof rep))
             _exit(0);
     }
 }
@@ -480,6 +469,8 @@ static void zygote_boot(struct worker *w, struct worker_geometry *g, uint64_t me
      * for a moment (PR_SET_PDEATHSIG then kills it); as subreaper the zygote inherits and
      * reaps it, so no zombie is left to a PID 1 that might never reap. */
     prctl(PR_SET_CHILD_SUBREAPER, 1);
+    /* Told from the spare geometry process in `ps` (which has no geometry yet). */
+    prctl(PR_SET_NAME, GEOMETRY_PROCESS_NAME);
     /* Temporary files of the mesher libraries (netgen's checked copy, the exec adapter's
      * folders, the Gmsh binary's $HOME/.gmsh-tmp that carries its -string options) go where
      * the sandbox lets them write. */
@@ -564,22 +555,20 @@ static double process_cpu_ms(pid_t pid)
 
 /* The geometry process's command line: this worker's own program run afresh (see "evaluation
  * processes": a new image, so the geometry's memory never depends on what the worker did
- * before). The protocol pipes stay open across the exec; everything else it needs is here.
- * Built before the fork, into `strings` (3 x 32 bytes), so that the child only execs. */
-static void geometry_argv(const struct worker *w, const struct worker_geometry *g,
-                          uint64_t memory_limit, int cmd, int status, char strings[3][32],
-                          char **argv)
+ * before). The protocol pipes stay open across the exec; everything else it needs is here, but
+ * for its geometry, which comes on its request pipe (struct geometry_assignment). Built before
+ * the fork, into `strings` (3 x 32 bytes), so that the child only execs. */
+static void geometry_argv(const struct worker *w, int cmd, int status, int answer,
+                          char strings[3][32], char **argv)
 {
     snprintf(strings[0], 32, "%d", cmd);
     snprintf(strings[1], 32, "%d", status);
-    snprintf(strings[2], 32, "%" PRIu64, memory_limit);
+    snprintf(strings[2], 32, "%d", answer);
     int n = 0;
     argv[n++] = w->adapter_argc > 0 ? w->adapter_argv[0] : "meshtune-worker";
     argv[n++] = "--geometry-process";
     argv[n++] = strings[0];
     argv[n++] = strings[1];
-    argv[n++] = g->dir;
-    argv[n++] = g->copy;
     argv[n++] = strings[2];
     argv[n++] = (char *)(w->user ? w->user : "");
     argv[n++] = sandbox_disabled ? "0" : "1";
@@ -591,14 +580,15 @@ static void geometry_argv(const struct worker *w, const struct worker_geometry *
 /* In the forked child, up to the exec: only async-signal-safe calls (signal-safety(7)), since
  * whatever the worker's libraries hold is a copy in an unknown state here. Never returns. */
 static void geometry_exec(pid_t parent, char **argv, const int *close_fds, size_t nclose,
-                          int cmd, int status)
+                          int cmd, int status, int answer)
 {
     if (fork_guard_parent_death(parent) != 0)
         _exit(0);
     signal(SIGPIPE, SIG_DFL);
     for (size_t i = 0; i < nclose; i++)
         close(close_fds[i]);
-    if (fcntl(cmd, F_SETFD, 0) == 0 && fcntl(status, F_SETFD, 0) == 0)
+    if (fcntl(cmd, F_SETFD, 0) == 0 && fcntl(status, F_SETFD, 0) == 0 &&
+        fcntl(answer, F_SETFD, 0) == 0)
         execv("/proc/self/exe", argv);
     /* The parent words the message (strerror is not async-signal-safe). */
     struct zygote_load_report *r = &zygote_load;
@@ -609,13 +599,36 @@ static void geometry_exec(pid_t parent, char **argv, const int *close_fds, size_
     _exit(0);
 }
 
-/* Starts the geometry's process and waits for its load, at most --load-timeout-ms. Returns 0,
- * or -1 with a message and *cause (a load failure is the geometry's; a fork failure is not). */
-int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
-                 char *err, size_t errlen, const char **cause)
+/* A geometry process started ahead: exec'd and its mesher initialised (the dynamic loading of
+ * the mesher's libraries and their start-up are most of a geometry process's start), waiting
+ * on its request pipe for the geometry it is to load. One per worker, started again as soon as
+ * one is taken, so that a job's first evaluation does not wait for it. */
+struct geometry_spare {
+    pid_t pid;
+    int cmd_fd, status_fd, answer_fd;
+};
+static struct geometry_spare spare;
+
+/* What a geometry process is sent once it has started: the geometry it loads. Fixed-size
+ * strings, read into a static buffer: its heap is the same whatever the names. */
+struct geometry_assignment {
+    char dir[PATH_MAX];
+    char copy[PATH_MAX];
+    uint64_t memory_limit;
+};
+
+static void spare_close(struct geometry_spare *sp)
 {
-    int cmd[2], st[2];
-    *cause = CAUSE_ENVIRONMENT;
+    close(sp->cmd_fd);
+    close(sp->status_fd);
+    close(sp->answer_fd);
+    sp->pid = 0;
+}
+
+/* Starts a geometry process (not yet given its geometry). Returns 0, or -1 with a message. */
+static int geometry_spawn(struct worker *w, struct geometry_spare *out, char *err, size_t errlen)
+{
+    int cmd[2], st[2], an[2];
     /* The child only execs (geometry_exec), but fork itself copies a process whose other
      * threads may hold any lock: the worker has none, and refuses to fork if it ever has. */
     if (fork_guard_single_threaded(err, errlen) != 0)
@@ -630,9 +643,17 @@ int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_li
         close(cmd[1]);
         return -1;
     }
+    if (pipe2(an, O_CLOEXEC) != 0 || fcntl(an[0], F_SETFL, O_NONBLOCK) != 0) {
+        snprintf(err, errlen, "worker cannot create a pipe: %s", strerror(errno));
+        close(cmd[0]);
+        close(cmd[1]);
+        close(st[0]);
+        close(st[1]);
+        return -1;
+    }
     char strings[3][32], *argv[GEOMETRY_ARGV_MAX + 12];
-    geometry_argv(w, g, memory_limit, cmd[0], st[1], strings, argv);
-    int close_fds[] = {cmd[1], st[0], fileno(w->in), fileno(w->out)};
+    geometry_argv(w, cmd[0], st[1], an[1], strings, argv);
+    int close_fds[] = {cmd[1], st[0], an[0], fileno(w->in), fileno(w->out)};
     pid_t parent = getpid();
     memset(&zygote_load, 0, sizeof zygote_load);
     fflush(NULL);
@@ -643,16 +664,63 @@ int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_li
         close(cmd[1]);
         close(st[0]);
         close(st[1]);
+        close(an[0]);
+        close(an[1]);
         return -1;
     }
     if (pid == 0)
         geometry_exec(parent, argv, close_fds, sizeof close_fds / sizeof close_fds[0], cmd[0],
-                      st[1]);
+                      st[1], an[1]);
     close(cmd[0]);
     close(st[1]);
+    close(an[1]);
+    *out = (struct geometry_spare){pid, cmd[1], st[0], an[0]};
+    return 0;
+}
+
+void zygote_spare_start(struct worker *w)
+{
+    char err[256];
+    if (!spare.pid && geometry_spawn(w, &spare, err, sizeof err) != 0)
+        spare.pid = 0; /* the next geometry starts its process itself */
+}
+
+void zygote_spare_stop(void)
+{
+    if (!spare.pid)
+        return;
+    pid_t pid = spare.pid;
+    spare_close(&spare); /* the end of its request pipe: it exits */
+    kill(pid, SIGKILL);
+    while (waitpid(pid, NULL, 0) < 0 && errno == EINTR)
+        ;
+}
+
+/* Starts the geometry's process (or takes the one started ahead), gives it the geometry and
+ * waits for its load, at most --load-timeout-ms. Returns 0, or -1 with a message and *cause
+ * (a load failure is the geometry's; a fork failure is not). */
+int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_limit,
+                 char *err, size_t errlen, const char **cause)
+{
+    *cause = CAUSE_ENVIRONMENT;
+    struct geometry_spare p = spare;
+    spare.pid = 0;
+    if (!p.pid && geometry_spawn(w, &p, err, errlen) != 0)
+        return -1;
+    pid_t pid = p.pid;
     g->zygote = pid;
-    g->cmd_fd = cmd[1];
-    g->status_fd = st[0];
+    g->cmd_fd = p.cmd_fd;
+    g->status_fd = p.status_fd;
+    g->answer_fd = p.answer_fd;
+    g->seq = 0;
+    static struct geometry_assignment as;
+    memset(&as, 0, sizeof as);
+    worker_copy_str(as.dir, sizeof as.dir, g->dir);
+    worker_copy_str(as.copy, sizeof as.copy, g->copy);
+    as.memory_limit = memory_limit;
+    /* A spare that died meanwhile has its end of the story on its status pipe, read below. */
+    (void)io_write_all(g->cmd_fd, &as, sizeof as);
+    memset(&zygote_load, 0, sizeof zygote_load);
 
     struct zygote_load_report *r = &zygote_load;
     /* Starting the geometry process (a fresh image and the mesher's initialisation) has a
@@ -692,6 +760,7 @@ int zygote_start(struct worker *w, struct worker_geometry *g, uint64_t memory_li
     g->zygote = 0;
     close(g->cmd_fd);
     close(g->status_fd);
+    close(g->answer_fd);
     uint64_t peak = (uint64_t)(rc == 0 ? r->maxrss_kb : ru.ru_maxrss) * 1024;
     uint64_t base = (uint64_t)phase.base_rss_kb * 1024;
     int near_limit = started && memory_limit && peak > base && peak - base >= memory_limit / 4;
@@ -746,6 +815,7 @@ void zygote_stop(struct worker_geometry *g)
     char c;
     worker_read_until(g->status_fd, &c, 1, worker_now_ms() + 1000);
     close(g->status_fd);
+    close(g->answer_fd);
     kill(g->zygote, SIGKILL);
     while (waitpid(g->zygote, NULL, 0) < 0 && errno == EINTR)
         ;
@@ -753,35 +823,34 @@ void zygote_stop(struct worker_geometry *g)
 }
 
 /* The geometry process's own entry (geometry_exec): argv is "--geometry-process" CMD_FD
- * STATUS_FD DIR COPY MEMORY_LIMIT USER SANDBOX then the adapter's arguments. Not a user-facing
- * mode: it only serves the pipes its worker handed it. */
+ * STATUS_FD ANSWER_FD USER SANDBOX then the adapter's arguments; its geometry (struct
+ * geometry_assignment) comes on CMD_FD once the mesher is initialised. Not a user-facing mode:
+ * it only serves the pipes its worker handed it. */
 int geometry_process_main(int argc, char **argv)
 {
-    if (argc < 9)
+    if (argc < 7)
         return 2;
     prefault_heap_start();
     int cmd = atoi(argv[2]), status = atoi(argv[3]);
-    uint64_t memory_limit = 0;
+    zygote_answer_fd = atoi(argv[4]);
+    /* The children keep it across their fork, a mesher they start (exec adapter) does not. */
+    fcntl(zygote_answer_fd, F_SETFD, FD_CLOEXEC);
     struct worker w;
     memset(&w, 0, sizeof w);
-    w.user = argv[7][0] ? argv[7] : NULL;
-    sandbox_disabled = strcmp(argv[8], "1") != 0;
-    struct worker_geometry g;
-    memset(&g, 0, sizeof g);
-    g.dir = argv[4];
-    g.copy = argv[5];
+    w.user = argv[5][0] ? argv[5] : NULL;
+    sandbox_disabled = strcmp(argv[6], "1") != 0;
     struct zygote_load_report *r = &zygote_load;
     char **rest = calloc((size_t)argc, sizeof *rest);
-    if (worker_parse_u64(argv[6], &memory_limit) != 0 || !rest) {
+    if (!rest) {
         r->rc = -1;
         r->environment = 1;
-        snprintf(r->message, sizeof r->message, "geometry process: bad arguments");
+        snprintf(r->message, sizeof r->message, "geometry process: out of memory");
         zygote_report_early(status, r);
         return 2;
     }
     int rest_argc = 0;
     rest[rest_argc++] = argv[0];
-    for (int i = 9; i < argc; i++)
+    for (int i = 7; i < argc; i++)
         rest[rest_argc++] = argv[i];
     signal(SIGPIPE, SIG_DFL);
     if (adapter_ops.init && adapter_ops.init(rest_argc, rest, r->message,
@@ -791,6 +860,15 @@ int geometry_process_main(int argc, char **argv)
         zygote_report_early(status, r);
         return 2;
     }
-    zygote_boot(&w, &g, memory_limit, cmd, status);
+    /* Started ahead: the geometry comes when one is needed (the end of the pipe: never). */
+    static struct geometry_assignment as;
+    if (io_read_exact(cmd, &as, sizeof as) != 0)
+        return 0;
+    as.dir[sizeof as.dir - 1] = as.copy[sizeof as.copy - 1] = '\0';
+    struct worker_geometry g;
+    memset(&g, 0, sizeof g);
+    g.dir = as.dir;
+    g.copy = as.copy;
+    zygote_boot(&w, &g, as.memory_limit, cmd, status);
     return 0;
 }

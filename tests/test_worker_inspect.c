@@ -56,6 +56,8 @@ static json_t *call(const char *fmt, const char *path)
 #define INSPECT "{\"op\": \"inspect\", \"id\": 5, \"geometry\": {\"path\": \"%s\"}}"
 
 /* The worker's children (its geometry processes), as pids into out; returns how many. */
+/* The processes whose parent is `parent`; of a worker, its geometry processes, leaving out
+ * the one started ahead, which has no geometry (adapters/worker_zygote.c names the others). */
 static size_t children(pid_t parent, pid_t *out, size_t max)
 {
     DIR *d = opendir("/proc");
@@ -74,7 +76,8 @@ static size_t children(pid_t parent, pid_t *out, size_t max)
         buf[k] = '\0';
         const char *p = strrchr(buf, ')');
         int ppid = 0;
-        if (p && sscanf(p + 2, "%*c %d", &ppid) == 1 && ppid == parent && n < max)
+        int named = strncmp(strchr(buf, '(') ? strchr(buf, '(') + 1 : "", "mt-geometry)", 12) == 0;
+        if (p && sscanf(p + 2, "%*c %d", &ppid) == 1 && ppid == parent && named && n < max)
             out[n++] = (pid_t)pid;
     }
     if (d)

@@ -239,6 +239,26 @@ static int children_of(pid_t pid, pid_t *out, int max)
     return n;
 }
 
+/* The worker's geometry processes, leaving out the one started ahead (named so once it has a
+ * geometry: adapters/worker_zygote.c); with `ahead`, only that one. */
+static int geometry_processes_of(pid_t worker, pid_t *out, int max, int ahead)
+{
+    pid_t kids[16];
+    int n = children_of(worker, kids, 16), k = 0;
+    for (int i = 0; i < n && k < max; i++) {
+        char path[64], comm[32] = "";
+        snprintf(path, sizeof path, "/proc/%d/comm", (int)kids[i]);
+        FILE *f = fopen(path, "r");
+        if (f && fgets(comm, sizeof comm, f))
+            comm[strcspn(comm, "\n")] = '\0';
+        if (f)
+            fclose(f);
+        if ((strcmp(comm, "mt-geometry") != 0) == ahead)
+            out[k++] = kids[i];
+    }
+    return k;
+}
+
 /* 'Z' for a zombie, 0 when the process is gone. */
 static char state_of(pid_t pid)
 {
@@ -259,7 +279,8 @@ static char state_of(pid_t pid)
 static void family(pid_t *zygote, pid_t *spare)
 {
     pid_t kids[8];
-    cr_assert_eq(children_of(wc.pid, kids, 8), 1, "the worker should have one geometry process");
+    cr_assert_eq(geometry_processes_of(wc.pid, kids, 8, 0), 1,
+                 "the worker should have one geometry process");
     *zygote = kids[0];
     int n = 0;
     for (int i = 0; i < 500; i++) {
@@ -290,19 +311,47 @@ static int still_alive(pid_t a, pid_t b)
     return alive;
 }
 
+/* The worker starts a geometry process ahead (its exec and the mesher's start-up are most of
+ * a load on a small geometry): the next geometry is loaded by that very process, and another
+ * one is started ahead for the geometry after it. */
+Test(worker_spare, the_next_geometry_takes_the_process_started_ahead, .timeout = 120)
+{
+    start(NULL, NULL);
+    pid_t ahead = 0, now[4], again = 0;
+    for (int i = 0; i < 1000 && geometry_processes_of(wc.pid, &ahead, 1, 1) < 1; i++)
+        usleep(10000);
+    cr_assert_gt(ahead, 0, "no geometry process started ahead of the first request");
+    json_t *a = mesh("data/fillet.geo", "{}");
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    json_decref(a);
+    cr_assert_eq(geometry_processes_of(wc.pid, now, 4, 0), 1);
+    cr_expect_eq(now[0], ahead, "the geometry was loaded by a process started for it");
+    for (int i = 0; i < 1000 && geometry_processes_of(wc.pid, &again, 1, 1) < 1; i++)
+        usleep(10000);
+    cr_expect(again > 0 && again != ahead, "no new geometry process started ahead");
+    cr_expect_eq(worker_client_stop(&wc), 0);
+    cr_expect_eq(still_alive(again, again), 0, "the geometry process started ahead outlived "
+                 "the worker");
+}
+
 Test(worker_spare, nothing_outlives_a_killed_worker, .timeout = 60)
 {
     start(NULL, NULL);
     json_t *a = mesh("data/fillet.geo", "{}");
     cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
     json_decref(a);
-    pid_t zygote, spare;
+    pid_t zygote, spare, ahead = 0;
     family(&zygote, &spare);
+    for (int i = 0; i < 500 && geometry_processes_of(wc.pid, &ahead, 1, 1) < 1; i++)
+        usleep(10000);
+    cr_assert_gt(ahead, 0, "no geometry process started ahead");
     kill(wc.pid, SIGKILL);
     int status;
     cr_assert_eq(waitpid(wc.pid, &status, 0), wc.pid);
     cr_expect_eq(still_alive(zygote, spare), 0, "the geometry process or its parked child "
                  "outlived the killed worker");
+    cr_expect_eq(still_alive(ahead, ahead), 0, "the geometry process started ahead outlived "
+                 "the killed worker");
     fclose(wc.to);
     fclose(wc.from);
 }
@@ -322,7 +371,7 @@ Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .t
         }
         cr_assert_geq(n, 1, "no child served several requests");
         pid_t kids[8], zygote;
-        cr_assert_eq(children_of(wc.pid, kids, 8), 1);
+        cr_assert_eq(geometry_processes_of(wc.pid, kids, 8, 0), 1);
         zygote = kids[0];
         int nk = 0;
         for (int i = 0; i < 500 && nk != 2; i++) { /* the answered learner may still be there */
@@ -330,6 +379,9 @@ Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .t
             usleep(10000);
         }
         cr_assert_eq(nk, 2, "the geometry process should have its parked and its warm child");
+        pid_t ahead = 0;
+        for (int i = 0; i < 500 && geometry_processes_of(wc.pid, &ahead, 1, 1) < 1; i++)
+            usleep(10000);
         if (killed) {
             kill(wc.pid, SIGKILL);
             int status;
@@ -343,7 +395,7 @@ Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .t
             cr_expect_eq(state_of(zygote), 0, "the dropped geometry's process is still there");
             cr_expect_eq(worker_client_stop(&wc), 0);
         }
-        cr_expect_eq(still_alive(kids[0], kids[1]) + still_alive(zygote, 0), 0,
+        cr_expect_eq(still_alive(kids[0], kids[1]) + still_alive(zygote, ahead), 0,
                      "a child outlived the %s", killed ? "killed worker" : "dropped geometry");
         cr_expect_eq(waitpid(-1, NULL, WNOHANG), -1, "a process was left to this one to reap");
     }
