@@ -554,11 +554,15 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
     /* The child's answer comes straight on the answer pipe; the zygote's status pipe speaks
      * only when the child ended without one (or, for the exec adapter, after every answer). */
     int lost = answer_wait(g, head.seq, deadline, &in, &rep, &ended, &timed_out);
-    if (timed_out) {
+    if (!lost && timed_out) {
         kill(-pid, SIGKILL);
         kill(pid, SIGKILL);
-        lost = zygote_next_report(g, head.seq, &rep, 0) != 0;
-        ended = 1;
+        /* Its end, or an answer that came whole at the last moment (then the zygote has
+         * nothing to report): either way the evaluation timed out. */
+        int again = 0;
+        lost = answer_wait(g, head.seq, 0, &in, &rep, &ended, &again) != 0;
+        if (!ended)
+            rep.cpu_us = in.f.cpu_us;
     }
     if (!lost && ended)
         answer_drain(g, head.seq, &in); /* the child is reaped: all it wrote is in the pipe */
