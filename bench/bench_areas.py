@@ -20,7 +20,12 @@ the global stage meshes at, a global set of the area job's own meshing work (BUD
 the whole model), each other divisions mode, the default without structured grids
 ("mapped": false) and with the plan's ceil(L / S) counts ("counts": "ceil"), and the share of
 four-curve areas whose opposite curves match. The target is better on at least 80 % of the
-areas and in total.
+areas and in total. What the counts could reach: every class's count swept over the range the
+plan chooses from, structured grids throughout, each area with its own best parameters (the
+share better than the per-curve global set at the count of each class that wins most of its
+areas), and what splitting a row's class would cost (each area free-meshed with one side two
+edges off its opposite, the best of a few parameter sets: how many stay better than that
+global set).
 
 (b) The area job's wall time with 1 and with 2 local workers, and with 2 workers as Slurm job
 steps (srun) on the single-node cluster scripts/slurm-local starts (root only; the row says
@@ -85,6 +90,10 @@ def run(d, s, timeout=3600):
 
 
 def area_scores_of(params, plan, rule, classes=(), counts=None, mapped=True):
+    return area_scores_each([params] * len(plan), plan, rule, classes, counts, mapped)
+
+
+def area_scores_each(params, plan, rule, classes=(), counts=None, mapped=True):
     """Each area of `plan` (spec.areas.list) meshed with `params` by the worker: its score.
     `rule`: "classes" (every curve divided by the set's own size, one count per class of
     `classes`, spec.areas.classes: the conforming model the set makes under the classes rule),
@@ -92,7 +101,8 @@ def area_scores_of(params, plan, rule, classes=(), counts=None, mapped=True):
     (the counts as listed, or as `counts`, {curve tag: nodes}, gives them). With `mapped` an
     area whose plan entry has sides ("mapped") and whose opposite sides match is meshed as a
     structured grid, as an area job meshes it; without, the free mesher meshes every area, as
-    Gmsh meshes the whole model under one parameter set."""
+    Gmsh meshes the whole model under one parameter set. area_scores_each: area i meshed
+    with params[i]."""
     reqs = []
     for i, a in enumerate(plan):
         tags = [t for t, _ in a["curves"]]
@@ -106,7 +116,7 @@ def area_scores_of(params, plan, rule, classes=(), counts=None, mapped=True):
             area["classes"] = [{"curves": c["curves"], "step": c["step"]} for c in classes
                                if set(c["curves"]) & set(tags)]
         reqs.append(json.dumps({"op": "mesh", "id": i, "geometry": {"path": BLADE},
-                                "params": params, "metric": METRIC, "area": area}))
+                                "params": params[i], "metric": METRIC, "area": area}))
     r = subprocess.run([WORKER], input="\n".join(reqs) + "\n", capture_output=True, text=True,
                        timeout=3600)
     out = {}
@@ -138,6 +148,74 @@ def matched_share(msh, topology):
     four = [b for _, b in topology["surfaces"] if len(b) == 4]
     ok = sum(1 for b in four if n[abs(b[0])] == n[abs(b[2])] and n[abs(b[1])] == n[abs(b[3])])
     return ok / len(four)
+
+
+def count_ceiling(rows, plan, classes, counts, lengths, glob):
+    """How many areas one count per class can make better than `glob` (the global set's
+    per-area scores), structured grids throughout: every class's count swept over the range
+    the plan chooses from (ceil(L / S) to twice it, L its longest curve), the other classes
+    at the area job's `counts`, the areas it bounds meshed mapped with their own best
+    parameters (rows: the area job's table). Per class the count that wins the most of its
+    areas (the lowest area-weighted sum among those), then all of those counts at once.
+    Returns (wins at the job's counts, wins at the best counts, [(class curves, job's count,
+    best count, wins of its areas at each)])."""
+    own = [r["params"] for r in rows]
+    curves_of = [set(t for t, _ in a["curves"]) for a in plan]
+    score = [r["score"] for r in rows]
+
+    def wins(idx, s):
+        return sum(1 for i in idx if s[i] < glob[i] - 1e-12)
+
+    best, report = dict(counts), []
+    for c in classes:
+        idx = [i for i, cs in enumerate(curves_of) if cs & set(c["curves"])]
+        now = counts[c["curves"][0]] - 1
+        lo = max(1, -(-max(lengths[t] for t in c["curves"]) // METRIC["size"]))
+        top = None
+        for edges in range(int(lo), 2 * int(lo) + 1):
+            trial = dict(counts)
+            trial.update({t: edges + 1 for t in c["curves"]})
+            sub = area_scores_each([own[i] for i in idx], [plan[i] for i in idx], "fixed",
+                                   counts=trial)
+            s = list(score)
+            for i, v in zip(idx, sub):
+                s[i] = v
+            key = (wins(idx, s), -sum(rows[i]["area"] * s[i] for i in idx))
+            if top is None or key > top[0]:
+                top = (key, edges)
+        best.update({t: top[1] + 1 for t in c["curves"]})
+        report.append((c["curves"], now, top[1], top[0][0]))
+    s = area_scores_each(own, plan, "fixed", counts=best)
+    return wins(range(len(plan)), score), wins(range(len(plan)), s), report
+
+
+def free_transitions(rows, plan, counts, glob, base):
+    """What splitting a row's class would cost: each four-sided area meshed by the free mesher
+    with one of its sides two edges off its opposite (so a row of strips could change its count
+    there, the boundary still even), the best of a few parameter sets (the 2D algorithms that
+    recombine best, smoothing on, the rest of `base`). Returns [(name, its score, the best such
+    score, the global set's)]."""
+    sets = [dict(base, **{"Mesh.Algorithm": alg, "Mesh.RecombineAll": 1,
+                          "Mesh.RecombinationAlgorithm": ra, "Mesh.Smoothing": 10})
+            for alg, ra in ((6, 1), (9, 1), (9, 0))]
+    who, params, entries = [], [], []
+    for i, a in enumerate(plan):
+        if 2 not in (a.get("mapped") or []):
+            continue
+        side = a["curves"][a["mapped"].index(2)][0]
+        for d in (-2, 2):
+            if counts[side] + d < 2:
+                continue
+            trial = dict(counts)
+            trial[side] += d
+            for p in sets:
+                who.append(i)
+                params.append(p)
+                entries.append(dict(a, curves=[[t, trial[t]] for t, _ in a["curves"]]))
+    best = {}
+    for i, v in zip(who, area_scores_each(params, entries, "fixed", mapped=False)):
+        best[i] = min(best.get(i, float("inf")), v)
+    return [(rows[i]["name"], rows[i]["score"], best[i], glob[i]) for i in sorted(best)]
 
 
 def slurm_start():
@@ -284,6 +362,23 @@ def main():
             "%s; global set under the per-curve rule" % label, r["areas"]["areas"], glob_curves)
         rows.append((label + " against the global set under the per-curve rule", share, same,
                      tot, tglob))
+    # what the counts could do: every class's count swept with structured grids throughout,
+    # and what a free-meshed strip would cost where a row's class were split
+    dres, dspec = areas_of[default]
+    table, dcounts = dres["areas"]["areas"], assembled_counts(dres["mesh"]["content"])
+    lengths = {t: length for t, length in topology["curves"]}
+    at_job, at_best, per_class = count_ceiling(table, dspec["list"], dspec.get("classes", []),
+                                               dcounts, lengths, glob_curves)
+    for curves, now, best, won in per_class:
+        print("class of curves %s: %d edges chosen, %d win the most of its areas (%d)"
+              % (",".join(map(str, curves)), now, best, won))
+    transitions = free_transitions(table, dspec["list"], dcounts, glob_curves, gp)
+    for name, own, free, gl in transitions:
+        print("%-12s structured %.4f, free with sides two edges apart %.4f, global %.4f"
+              % (name, own, free, gl))
+    ceiling = (at_job / len(table), at_best / len(table),
+               sum(1 for _, _, free, gl in transitions if free < gl - 1e-12),
+               len(transitions))
     share, same, tot, tglob = compare(
         "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
         "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
@@ -320,6 +415,12 @@ def main():
     print("global set: %s" % json.dumps(gp, sort_keys=True))
     for row in rows[:4] + rows[6:8]:
         report(*row)
+    print("RESULT\tareas: share better than the global set under the per-curve rule at the "
+          "best count of each class, structured grids throughout (the job's counts: %.2f)\t%.2f"
+          "\t-\tinfo" % ceiling[:2])
+    print("RESULT\tareas: areas still better than that global set when free-meshed with "
+          "sides two edges apart (what splitting a class would cost)\t%d of %d\t-\tinfo"
+          % ceiling[2:])
     for label, share, same, tot, tglob in rows[4:6] + rows[8:]:
         print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
               "info" % (label, share, same, tot, tglob))
