@@ -157,8 +157,8 @@ def count_ceiling(rows, plan, classes, counts, lengths, glob):
     at the area job's `counts`, the areas it bounds meshed mapped with their own best
     parameters (rows: the area job's table). Per class the count that wins the most of its
     areas (the lowest area-weighted sum among those), then all of those counts at once.
-    Returns (wins at the job's counts, wins at the best counts, [(class curves, job's count,
-    best count, wins of its areas at each)])."""
+    Returns (wins at the job's counts, wins at the best counts, the area-weighted total there,
+    [(class curves, job's count, best count, wins of its areas at each)])."""
     own = [r["params"] for r in rows]
     curves_of = [set(t for t, _ in a["curves"]) for a in plan]
     score = [r["score"] for r in rows]
@@ -186,7 +186,8 @@ def count_ceiling(rows, plan, classes, counts, lengths, glob):
         best.update({t: top[1] + 1 for t in c["curves"]})
         report.append((c["curves"], now, top[1], top[0][0]))
     s = area_scores_each(own, plan, "fixed", counts=best)
-    return wins(range(len(plan)), score), wins(range(len(plan)), s), report
+    total = sum(r["area"] * v for r, v in zip(rows, s)) / sum(r["area"] for r in rows)
+    return wins(range(len(plan)), score), wins(range(len(plan)), s), total, report
 
 
 def free_transitions(rows, plan, counts, glob, base):
@@ -367,7 +368,7 @@ def main():
     dres, dspec = areas_of[default]
     table, dcounts = dres["areas"]["areas"], assembled_counts(dres["mesh"]["content"])
     lengths = {t: length for t, length in topology["curves"]}
-    at_job, at_best, per_class = count_ceiling(table, dspec["list"], dspec.get("classes", []),
+    at_job, at_best, best_total, per_class = count_ceiling(table, dspec["list"], dspec.get("classes", []),
                                                dcounts, lengths, glob_curves)
     for curves, now, best, won in per_class:
         print("class of curves %s: %d edges chosen, %d win the most of its areas (%d)"
@@ -376,7 +377,7 @@ def main():
     for name, own, free, gl in transitions:
         print("%-12s structured %.4f, free with sides two edges apart %.4f, global %.4f"
               % (name, own, free, gl))
-    ceiling = (at_job / len(table), at_best / len(table),
+    ceiling = (at_job / len(table), at_best / len(table), best_total,
                sum(1 for _, _, free, gl in transitions if free < gl - 1e-12),
                len(transitions))
     share, same, tot, tglob = compare(
@@ -417,10 +418,10 @@ def main():
         report(*row)
     print("RESULT\tareas: share better than the global set under the per-curve rule at the "
           "best count of each class, structured grids throughout (the job's counts: %.2f)\t%.2f"
-          "\t-\tinfo" % ceiling[:2])
+          " (total %.4f)\t-\tinfo" % ceiling[:3])
     print("RESULT\tareas: areas still better than that global set when free-meshed with "
           "sides two edges apart (what splitting a class would cost)\t%d of %d\t-\tinfo"
-          % ceiling[2:])
+          % ceiling[3:])
     for label, share, same, tot, tglob in rows[4:6] + rows[8:]:
         print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
               "info" % (label, share, same, tot, tglob))
