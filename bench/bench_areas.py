@@ -368,8 +368,8 @@ def main():
     dres, dspec = areas_of[default]
     table, dcounts = dres["areas"]["areas"], assembled_counts(dres["mesh"]["content"])
     lengths = {t: length for t, length in topology["curves"]}
-    at_job, at_best, best_total, per_class = count_ceiling(table, dspec["list"], dspec.get("classes", []),
-                                               dcounts, lengths, glob_curves)
+    at_job, at_best, best_total, per_class = count_ceiling(
+        table, dspec["list"], dspec.get("classes", []), dcounts, lengths, glob_curves)
     for curves, now, best, won in per_class:
         print("class of curves %s: %d edges chosen, %d win the most of its areas (%d)"
               % (",".join(map(str, curves)), now, best, won))
