@@ -18,6 +18,7 @@
  */
 #include <pthread.h>
 #include <stdio.h>
+#include <unistd.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -36,6 +37,7 @@ struct store_wal {
     int wanted;        /* a commit took the WAL past the threshold */
     int stop;
     int held;          /* store_wal_hold: checkpoints wait (tests) */
+    pid_t owner;       /* the process whose thread it is: a forked child has no such thread */
     uint64_t done;     /* checkpoints run */
 };
 
@@ -113,6 +115,7 @@ int store_wal_start(struct store *s, char *err, size_t errlen)
         return store_fail(err, errlen, STORE_ENOMEM, "%s: cannot start the checkpoint thread",
                           s->path);
     }
+    w->owner = getpid();
     s->wal = w;
     /* Replaces the automatic checkpoint (sqlite3_wal_autocheckpoint is this hook). */
     sqlite3_wal_hook(s->db, on_commit, w);
@@ -125,6 +128,9 @@ void store_wal_stop(struct store *s)
     if (!w)
         return;
     sqlite3_wal_hook(s->db, NULL, NULL);
+    s->wal = NULL;
+    if (w->owner != getpid())
+        return; /* a forked child's copy: its thread, lock and condition are the parent's */
     pthread_mutex_lock(&w->lock);
     w->stop = 1;
     pthread_cond_signal(&w->wake);
@@ -134,7 +140,6 @@ void store_wal_stop(struct store *s)
     pthread_mutex_destroy(&w->lock);
     sqlite3_close(w->db);
     free(w);
-    s->wal = NULL;
 }
 
 void store_wal_hold(struct store *s, int held)
