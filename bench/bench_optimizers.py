@@ -55,6 +55,8 @@ PARTS = {
     "holes": 0.1,
     "sector": 0.1,
     "airfoil": 0.1,
+    "fork": 0.1,
+    "tee": 0.1,
 }
 
 
@@ -394,6 +396,13 @@ def main():
                     help="directory of finished Optuna runs (TPE, random) by part, seed, "
                     "space and metric: a rerun takes them from there and reruns only "
                     "meshtune ('' disables)")
+    ap.add_argument("--tpe-seeds", type=int,
+                    help="run Optuna's samplers on seeds 1 .. N only (default --seeds), e.g. "
+                    "to compare more meshtune seeds with the TPE runs already kept")
+    ap.add_argument("--budget-runs", action="store_true",
+                    help="run meshtune once per budget up to the short one, each budget's best "
+                    "from the run of that budget (for settings that depend on the budget, "
+                    "as the endgame does); else the budgets are cut from one run")
     ap.add_argument("--reuse", help="take the runs of a part and method found in this --json "
                     "file of an earlier run (same seeds and settings) instead of running them")
     args = ap.parse_args()
@@ -437,7 +446,18 @@ def main():
                 continue
             runs = []
             budget = top if m in long_methods else short
-            for seed in range(1, args.seeds + 1):
+            nseeds = args.tpe_seeds if m in ("tpe", "random") and args.tpe_seeds else args.seeds
+            if m == "meshtune" and args.budget_runs:
+                for b in budgets:
+                    if b < short:
+                        results[part][f"meshtune@{b}"] = [
+                            run_ga(ev, path, space, args.preset, seed, b,
+                                   json.loads(args.overrides))
+                            for seed in range(1, args.seeds + 1)]
+                        results[part][f"meshtune@{b}"] = [
+                            {"curve": r[0], "optimizer_s": r[1], "mesh_s": r[2]}
+                            for r in results[part][f"meshtune@{b}"]]
+            for seed in range(1, nseeds + 1):
                 ga_setup = None
                 if m == "meshtune":
                     ga_setup = [args.preset, json.loads(args.overrides), budget]
@@ -481,7 +501,7 @@ def main():
         r = results[part]
         med = {}
         for m in methods:
-            med[m] = {b: statistics.median(at(x["curve"], b) for x in r[m])
+            med[m] = {b: statistics.median(at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m]))
                       if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) else math.nan
                       for b in budgets}
             # wall time to the method's budget: optimizer plus meshing, as if run alone
@@ -499,7 +519,7 @@ def main():
         if "fast" in r and 50 in budgets:
             row["fast_spread"] = spread([at(x["curve"], 50) for x in r["fast"]])
         if "meshtune" in r and 50 in budgets:
-            row["spread50"] = spread([at(x["curve"], 50) for x in r["meshtune"]])
+            row["spread50"] = spread([at(x["curve"], 50) for x in r.get("meshtune@50", r["meshtune"])])
         for m in ("meshtune", "tpe"):
             if m in r:
                 row[m + "_s"] = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])

@@ -9,7 +9,9 @@
  *   "values": N}...], "preset": "guided", "overrides": {"max_iterations": 90, ...},
  *   "seed": 1, "designs": [[values...]...], "observations": [{"values", "score"|null}...]}
  *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP),
- *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best).
+ *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best),
+ *   "endgame" the share of the budget that refines the best meshes (0 off), "trust_region"
+ *   0 or 1.
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
  * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c,
@@ -100,6 +102,10 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->surrogate = x == 1 ? GA_SURROGATE_GP : GA_SURROGATE_PARZEN;
         else if (!strcmp(key, "acquisition"))
             c->acquisition = x == 1 ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
+        else if (!strcmp(key, "endgame"))
+            c->endgame = x;
+        else if (!strcmp(key, "trust_region"))
+            c->trust_region = x != 0;
         else
             die("overrides: unknown field", key);
     }

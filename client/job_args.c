@@ -42,6 +42,8 @@ static const struct {
     {"guided", 'i', 0, 10000, NULL},
     {"surrogate", 's', 0, 0, "parzen|gp"},
     {"acquisition", 's', 0, 0, "pool|climb"},
+    {"endgame", 'n', 0, 0.9, NULL},
+    {"trust_region", 'b', 0, 0, NULL},
 };
 
 int client_parse_ga(const char *cmd, const char *opt, const char *arg, json_t *overrides)
@@ -177,7 +179,9 @@ void client_submit_usage(FILE *f)
             "                tournament_size, clone_retries, guided (integers), crossover,\n"
             "                mutation, converge_tol (numbers), selection (roulette|tournament),\n"
             "                stratified (true|false), surrogate (parzen|gp: what ranks the\n"
-            "                guided candidates), acquisition (pool|climb: how the GP picks)\n"
+            "                guided candidates), acquisition (pool|climb: how the GP picks),\n"
+            "                endgame (0 .. 0.9: the share of the budget that refines the best\n"
+            "                meshes), trust_region (true|false: local picks stay near the best)\n"
             "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
             "                MINS:MAXS a length as fractions of the size S (0.67S:1.5S);\n"
             "                V1,V2,... a subset of a categorical's values. Without --var the\n"

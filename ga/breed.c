@@ -404,19 +404,58 @@ static void neighbour(struct ga *ga, const double *from, uint8_t *g, double *val
 static const double climb_steps[] = {0.02, 0.05, 0.12, 0.3};
 #define CLIMB_ROUNDS 10
 
-/* A local search of the GP's rank (its lower confidence bound) from design v (decoded, on the
- * gene grid), in place, with its chromosome in g: each round tries every move of one variable
- * (a real or integer up or down by each of climb_steps, a categorical or bool to each other
- * value), on the gene grid, skipping designs already evaluated or picked, and takes the move
- * that raises the rank most; it stops when none does. No random draws: a function of the fit
- * and the history. `w` is scratch for 2 * nvars values. Standard Bayesian optimization
- * maximizes its acquisition rather than ranking a fixed sample (SMAC's local search from the
- * best candidates, Hutter et al. 2011); in a space of a few mixed dimensions a pool of 100 is
+/* The rank of a design by the GP's lower confidence bound with weight kappa, higher is
+ * better: ga_gp_rank's with GA_GP_KAPPA. */
+static double lcb_rank(struct ga_gp *gp, const double *v, double kappa)
+{
+    double mean, sd;
+    if (kappa == GA_GP_KAPPA)
+        return ga_gp_rank(gp, v);
+    ga_gp_predict(gp, v, &mean, &sd);
+    return -(mean - kappa * sd);
+}
+
+/* Where a climb may go (climb): the bound's weight, and optionally a box around a center
+ * for the reals and integers (half-widths in fractions of each range, an integer at least
+ * 1), and whether the first round must move even when no move raises the rank (a climb
+ * that starts from an evaluated design). */
+struct climb_limits {
+    double kappa;
+    const double *center, *box; /* NULL: no box */
+    int force;
+};
+
+static int in_box(const struct ga *ga, const struct climb_limits *lim, const double *w)
+{
+    for (size_t k = 0; lim->center && k < ga->nvars; k++) {
+        const struct ga_var *var = &ga->vars[k];
+        if (discrete(var))
+            continue;
+        double half = lim->box[k] * (var->max - var->min);
+        if (var->type == GA_INT && half < 1)
+            half = 1;
+        if (fabs(w[k] - lim->center[k]) > half * (1 + 1e-9))
+            return 0;
+    }
+    return 1;
+}
+
+/* A local search of the GP's rank (a lower confidence bound) from design v (decoded, on
+ * the gene grid), in place, with its chromosome in g: each round tries every move of one
+ * variable (a real or integer up or down by each of climb_steps, a categorical or bool to
+ * each other value), on the gene grid, skipping designs already evaluated or picked and
+ * those outside the limits' box, and takes the move that raises the rank most; it stops
+ * when none does. No random draws: a function of the fit and the history. `w` is scratch
+ * for 2 * nvars values. Returns whether v moved. Standard Bayesian optimization maximizes
+ * its acquisition rather than ranking a fixed sample (SMAC's local search from the best
+ * candidates, Hutter et al. 2011); in a space of a few mixed dimensions a pool of 100 is
  * sparse. */
-static void climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double *w)
+static int climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double *w,
+                 const struct climb_limits *lim)
 {
     size_t nvars = ga->nvars, nsteps = sizeof climb_steps / sizeof climb_steps[0];
-    double *bw = w + nvars, cur = ga_gp_rank(gp, v);
+    double *bw = w + nvars, cur = lcb_rank(gp, v, lim->kappa);
+    int any = 0;
     for (int r = 0; r < CLIMB_ROUNDS; r++) {
         double bestr = cur;
         int moved = 0;
@@ -441,10 +480,11 @@ static void climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double
                 }
                 encode_values(ga, w, g);
                 ga_codec_decode_all(&ga->space, g, w);
-                if (ga_history_same(w, v, nvars) || known_here(ga, w))
+                if (ga_history_same(w, v, nvars) || known_here(ga, w) || !in_box(ga, lim, w))
                     continue;
-                double rk = ga_gp_rank(gp, w);
-                if (rk > bestr) { /* strict: ties keep the earlier move */
+                double rk = lcb_rank(gp, w, lim->kappa);
+                /* strict: ties keep the earlier move; a forced first round takes its best */
+                if (rk > bestr || (r == 0 && lim->force && !moved)) {
                     bestr = rk;
                     memcpy(bw, w, nvars * sizeof *bw);
                     moved = 1;
@@ -453,10 +493,66 @@ static void climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double
         }
         if (!moved)
             break;
+        any = 1;
         cur = bestr;
         memcpy(v, bw, nvars * sizeof *v);
     }
     encode_values(ga, v, g);
+    return any;
+}
+
+/* The endgame (cfg.endgame, ga/README.md): the weight of the uncertainty in its climbs, the
+ * box around each center (a share of each range) and how many distinct meshes it refines. */
+#define ENDGAME_KAPPA 1.0
+#define ENDGAME_BOX 0.15
+#define ENDGAME_CENTERS 3
+
+/* Whether this generation is bred in the endgame: the last cfg.endgame share of a budget. */
+static int in_endgame(const struct ga *ga)
+{
+    return ga->cfg.endgame > 0 && ga->cfg.max_iterations &&
+           (double)ga->meshes >= (1.0 - ga->cfg.endgame) * (double)ga->cfg.max_iterations;
+}
+
+/* Whether history entries a and b gave the very same mesh (both with a mesh hash). */
+static int same_mesh(const struct ga *ga, size_t a, size_t b)
+{
+    return ga->hhasmesh[a] && ga->hhasmesh[b] && !memcmp(&ga->hmesh[a * 32], &ga->hmesh[b * 32], 32);
+}
+
+#ifdef ENDGAME_BASINS
+static int same_basin(const struct ga *ga, size_t a, size_t b)
+{
+    for (size_t k = 0; k < ga->nvars; k++)
+        if (discrete(&ga->vars[k]) && ga->hvalues[a * ga->nvars + k] != ga->hvalues[b * ga->nvars + k])
+            return 0;
+    return 1;
+}
+#endif
+
+/* Up to k history indices of this job's best successful evaluations, lowest score first
+ * (the earliest on a tie, so out[0] is the incumbent), no two of the same mesh. */
+static size_t best_distinct(const struct ga *ga, size_t *out, size_t k)
+{
+    size_t n = 0;
+    while (n < k) {
+        size_t b = SIZE_MAX;
+        for (size_t h = 0; h < ga->nhist; h++) {
+            int skip = ga->hfailed[h] || ga->hprior[h];
+            for (size_t i = 0; i < n && !skip; i++)
+                skip = out[i] == h || same_mesh(ga, out[i], h)
+#ifdef ENDGAME_BASINS
+                       || same_basin(ga, out[i], h)
+#endif
+                    ;
+            if (!skip && (b == SIZE_MAX || ga->hscore[h] < ga->hscore[b]))
+                b = h;
+        }
+        if (b == SIZE_MAX)
+            break;
+        out[n++] = b;
+    }
+    return n;
 }
 
 /* The roles of a pool's candidates (guided_fill). */
@@ -531,7 +627,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     genes = malloc((npool + 1) * nbits);
     values = malloc((npool + 1) * nvars * sizeof *values);
     rank = malloc(npool * sizeof *rank);
-    work = malloc(2 * nvars * sizeof *work);
+    work = malloc(4 * nvars * sizeof *work); /* a climb's scratch, then two boxes */
     taken = calloc(npool, 1);
     role = calloc(npool + 1, 1);
     if (!genes || !values || !rank || !work || !taken || !role)
@@ -603,8 +699,44 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             taken[j] = ga_history_same(&values[i * nvars], v, nvars);
     }
     int exploring = ga->meshes < 2 * ga->cfg.initial_population;
+    /* The endgame's centers, and the boxes of its climbs and of the trust region. */
+    size_t centers[ENDGAME_CENTERS], ncenters = 0;
+    double *endbox = work + 2 * nvars, *trustbox = work + 3 * nvars;
+    if (climbing && inc && in_endgame(ga))
+        ncenters = best_distinct(ga, centers, ENDGAME_CENTERS);
+    for (size_t k = 0; climbing && k < nvars; k++) {
+        endbox[k] = ENDGAME_BOX;
+        trustbox[k] = gp.scale[k];
+    }
     for (size_t picked = 0; picked < want; picked++) {
         size_t best = SIZE_MAX;
+#ifdef ENDGAME_KEEP_GLOBAL
+        size_t keep = want >= 2;
+#else
+        size_t keep = 0;
+#endif
+        if (ncenters && picked >= keep) {
+            /* The endgame: even picks refine the incumbent, odd ones the next best distinct
+             * meshes in turn, each a forced climb from that evaluation kept near it. */
+            size_t r = picked - keep;
+            size_t c = r % 2 == 0 || ncenters == 1
+                           ? centers[0]
+                           : centers[1 + (r / 2) % (ncenters - 1)];
+            const double *cv = &ga->hvalues[c * nvars];
+            double *v = &values[npool * nvars];
+            uint8_t *g = &genes[npool * nbits];
+            struct climb_limits lim = {ENDGAME_KAPPA, cv, endbox, 1};
+            memcpy(v, cv, nvars * sizeof *v);
+            if (climb(ga, &gp, v, g, work, &lim) && !known_here(ga, v)) {
+                put_child(ga, g);
+                for (size_t j = 0; j < npool; j++)
+                    if (!taken[j] && ga_history_same(&values[j * nvars], v, nvars))
+                        taken[j] = 1;
+                ga_gp_believe(&gp, v);
+                continue;
+            }
+            /* nothing new near it: the pick as before the endgame */
+        }
         /* The last pick is taken among the uniform designs only: the model still chooses,
          * but away from where the good evaluations already are. Without it the picks clung
          * to the first basin found (one Gmsh algorithm, recombination off) and most seeds
@@ -639,8 +771,15 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         taken[best] = 1;
         /* The climbed acquisition: every pick but the explore one climbs the bound from the
          * candidate chosen, a global pick anywhere, a local one from its sweep or neighbour. */
-        if (climbing && !explore_pick && !known_here(ga, &values[best * nvars]))
-            climb(ga, &gp, &values[best * nvars], &genes[best * nbits], work);
+        if (climbing && !explore_pick && !known_here(ga, &values[best * nvars])) {
+            /* with the trust region a local pick stays within a length scale of the best */
+            struct climb_limits lim = {GA_GP_KAPPA, NULL, NULL, 0};
+            if (ga->cfg.trust_region && local_pick) {
+                lim.center = inc;
+                lim.box = trustbox;
+            }
+            climb(ga, &gp, &values[best * nvars], &genes[best * nbits], work, &lim);
+        }
         put_child(ga, &genes[best * nbits]);
         for (size_t j = 0; climbing && j < npool; j++) /* a climb may land on another one */
             if (!taken[j] && ga_history_same(&values[j * nvars], &values[best * nvars], nvars))

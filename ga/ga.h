@@ -111,6 +111,14 @@ struct ga_config {
      * GA_ACQUISITION_POOL (0: also what a state or job spec written before the setting
      * existed gets). Nothing without the GP. */
     enum ga_acquisition acquisition;
+    /* The endgame (ga/README.md, "The endgame"): the share of max_iterations, in [0, 0.9],
+     * at the end of the budget whose picks all refine the best few distinct meshes (a climb
+     * of the GP's mean - 1 sd kept near each). 0, also what a state or job spec written
+     * before the setting existed gets: off. Only with the climbed acquisition and a budget. */
+    double endgame;
+    /* Non-zero: the climb of a local pick keeps its reals and integers within one fitted
+     * length scale of the incumbent (a trust region). 0, also what older states get: off. */
+    int trust_region;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette

@@ -117,6 +117,8 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "surrogate", json_string(c->surrogate == GA_SURROGATE_GP ? "gp" : "parzen"), ok);
     set(o, "acquisition",
         json_string(c->acquisition == GA_ACQUISITION_CLIMB ? "climb" : "pool"), ok);
+    set(o, "endgame", json_real(c->endgame), ok);
+    set(o, "trust_region", json_boolean(c->trust_region), ok);
     return o;
 }
 
@@ -404,6 +406,15 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
     if ((k = get_setting(o, "acquisition", "pool", "climb", err, errlen)) < 0)
         return k;
     c->acquisition = k ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
+    /* States written before the endgame and the trust region existed: both off. */
+    c->endgame = 0;
+    c->trust_region = 0;
+    if (json_object_get(o, "endgame") &&
+        get_double(o, "endgame", &c->endgame, what, err, errlen) < 0)
+        return GA_EINVAL;
+    if (json_object_get(o, "trust_region") &&
+        get_bool(o, "trust_region", &c->trust_region, what, err, errlen) < 0)
+        return GA_EINVAL;
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)
         c->selection = GA_ROULETTE;

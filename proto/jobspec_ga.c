@@ -22,12 +22,13 @@ static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
-    "stratified", "clone_retries", "guided", "surrogate", "acquisition", NULL};
+    "stratified", "clone_retries", "guided", "surrogate", "acquisition", "endgame",
+    "trust_region", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
     return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
-                     "s:s, s:s}",
+                     "s:s, s:s, s:f, s:b}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -37,7 +38,8 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      (json_int_t)c->tournament_size, "stratified", c->stratified,
                      "clone_retries", (json_int_t)c->clone_retries, "guided",
                      (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate],
-                     "acquisition", acquisition_names[c->acquisition]);
+                     "acquisition", acquisition_names[c->acquisition], "endgame", c->endgame,
+                     "trust_region", c->trust_region);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -83,6 +85,7 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
     OV_INT(tournament_size, 1, 1000)
     OV_INT(clone_retries, 0, 100)
     OV_INT(guided, 0, 10000)
+    OV_NUM(endgame, 0, 0.9)
 #undef OV_INT
 #undef OV_NUM
     if ((rc = rpc_get_enum(ov, where, "selection", RPC_OPTIONAL, selection_names, &k, e)) < 0)
@@ -102,6 +105,10 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
         return NULL;
     if (rc == 0)
         c.acquisition = k ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
+    if ((rc = rpc_get_bool(ov, where, "trust_region", RPC_OPTIONAL, &k, e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.trust_region = k;
     if (!(out = ga_to_spec(preset_names[preset], &c)))
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
     return out;
@@ -172,5 +179,8 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     /* absent in specs stored before the climbed acquisition: the pool's ranking */
     const char *acq = json_string_value(json_object_get(g, "acquisition"));
     c->acquisition = acq && !strcmp(acq, "climb") ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
+    /* absent in specs stored before the endgame and the trust region: both off */
+    c->endgame = json_number_value(json_object_get(g, "endgame"));
+    c->trust_region = json_is_true(json_object_get(g, "trust_region"));
     return 0;
 }

@@ -1831,8 +1831,9 @@ static void assert_resumes_identically(struct ga *(*fresh)(uint64_t), uint64_t s
         }
         cr_assert_not_null(copy);
         json_t *st = ga_to_json(copy);
-        cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
-                                                           field)), value);
+        if (value) /* NULL: a setting that is not a string, checked by the caller */
+            cr_assert_str_eq(json_string_value(json_object_get(json_object_get(st, "config"),
+                                                               field)), value);
         json_decref(st);
         struct transcript a = {0}, b = {0};
         run_recorded(orig, fails_sometimes, &a);
@@ -1984,6 +1985,222 @@ Test(climb, a_state_without_the_setting_ranks_the_pool)
     cr_assert_null(ga_from_json(st, err, sizeof err));
     cr_assert(strstr(err, "acquisition") != NULL, "%s", err);
     json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}
+
+/* ---- the endgame and the trust region ---- */
+
+/* The guided preset with an endgame share and the trust region set. */
+static struct ga *make_endgame(uint64_t seed, double endgame, int trust_region)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.endgame = endgame;
+    cfg.trust_region = trust_region;
+    return make(NULL, seed, &cfg);
+}
+
+static struct ga *make_endgame_third(uint64_t seed)
+{
+    return make_endgame(seed, 0.33, 0);
+}
+
+static struct ga *make_trust(uint64_t seed)
+{
+    return make_endgame(seed, 0, 1);
+}
+
+/* Same seed, same run; the setting changes the run; the budget is met exactly; every
+ * candidate is in the space. Likewise for the trust region. */
+Test(endgame, runs_are_deterministic_and_the_settings_matter)
+{
+    struct ga *(*makers[])(uint64_t) = {make_endgame_third, make_trust};
+    for (size_t m = 0; m < 2; m++) {
+        struct transcript a = {0}, b = {0}, p = {0};
+        struct ga *x = makers[m](77), *y = makers[m](77), *plain = make_endgame(77, 0, 0);
+        run_recorded(y, bowl_with_holes, &b);
+        run_recorded(plain, bowl_with_holes, &p);
+        while (ga_done(x) == GA_RUNNING) {
+            const struct ga_candidate *c;
+            size_t n;
+            ga_ask(x, &c, &n);
+            assert_in_space(c, n);
+            for (size_t i = 0; i < n; i++) {
+                for (size_t k = 0; k < ga_nvars(x); k++)
+                    record(&a, c[i].values[k]);
+                record(&a, c[i].clone);
+            }
+            tell_generation(x, bowl_with_holes);
+        }
+        double best;
+        cr_assert_eq(ga_best(x, NULL, &best), 0);
+        record(&a, best);
+        record(&a, ga_done(x));
+        assert_same(&a, &b);
+        cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
+                  "setting %zu changed nothing", m);
+        struct ga_stats st;
+        ga_stats(x, &st);
+        cr_assert_eq(st.meshes, 90u);
+        cr_assert_lt(best, 1.0);
+        ga_free(x);
+        ga_free(y);
+        ga_free(plain);
+        free(a.v);
+        free(b.v);
+        free(p.v);
+    }
+}
+
+/* Before the last third of the budget the run is that without the endgame; from then on
+ * every new candidate lies near one of the three best evaluations so far (its size within
+ * 0.15 of the range, its smoothing within 1). */
+Test(endgame, the_last_third_refines_the_best_evaluations)
+{
+    struct transcript a = {0}, p = {0};
+    struct ga *ga = make_endgame(4242, 1.0 / 3, 0), *plain = make_endgame(4242, 0, 0);
+    double hv[200][4], hs[200];
+    size_t nh = 0, checked = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n;
+        struct ga_stats st;
+        ga_stats(ga, &st);
+        ga_ask(ga, &c, &n);
+        if (st.meshes < 60) {
+            for (size_t i = 0; i < n; i++)
+                for (size_t k = 0; k < 4; k++)
+                    record(&a, c[i].values[k]);
+        } else {
+            size_t top[3], ntop = 0;
+            for (; ntop < 3; ntop++) { /* the three lowest scores, the earliest on a tie */
+                size_t b = SIZE_MAX;
+                for (size_t h = 0; h < nh; h++) {
+                    int used = 0;
+                    for (size_t t = 0; t < ntop; t++)
+                        used |= top[t] == h;
+                    if (!used && hs[h] == hs[h] && (b == SIZE_MAX || hs[h] < hs[b]))
+                        b = h;
+                }
+                top[ntop] = b;
+            }
+            for (size_t i = 0; i < n; i++) {
+                if (c[i].clone)
+                    continue;
+                int near = 0;
+                for (size_t t = 0; t < 3; t++)
+                    near |= fabs(c[i].values[0] - hv[top[t]][0]) <= 0.15 * 0.6 + 1e-12 &&
+                            fabs(c[i].values[1] - hv[top[t]][1]) <= 1;
+                cr_assert(near, "candidate %zu of the endgame (size %g, smoothing %g) is far "
+                          "from the three best", i, c[i].values[0], c[i].values[1]);
+                checked++;
+            }
+        }
+        for (size_t i = 0; i < n; i++) {
+            if (c[i].clone)
+                continue;
+            int failed;
+            double s = bowl_with_holes(c[i].values, &failed);
+            cr_assert_lt(nh, 200u);
+            memcpy(hv[nh], c[i].values, sizeof hv[nh]);
+            hs[nh++] = failed ? NAN : s;
+        }
+        tell_generation(ga, bowl_with_holes);
+    }
+    cr_assert_geq(checked, 28u, "the endgame meshed %zu", checked);
+    /* the same first 60 meshes without the endgame */
+    for (size_t g = 0; p.n < a.n && ga_done(plain) == GA_RUNNING; g++) {
+        const struct ga_candidate *c;
+        size_t n;
+        ga_ask(plain, &c, &n);
+        for (size_t i = 0; i < n; i++)
+            for (size_t k = 0; k < 4; k++)
+                record(&p, c[i].values[k]);
+        tell_generation(plain, bowl_with_holes);
+    }
+    assert_same(&a, &p);
+    ga_free(ga);
+    ga_free(plain);
+    free(a.v);
+    free(p.v);
+}
+
+/* Without a budget there is no endgame: the run is the one without it. */
+Test(endgame, no_budget_no_endgame)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.max_iterations = 0;
+    cfg.max_generations = 25;
+    struct ga *plain = make(NULL, 99, &cfg);
+    cfg.endgame = 0.5;
+    struct ga *ga = make(NULL, 99, &cfg);
+    struct transcript a = {0}, b = {0};
+    run_recorded(ga, bowl_with_holes, &a);
+    run_recorded(plain, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    ga_free(ga);
+    ga_free(plain);
+    free(a.v);
+    free(b.v);
+}
+
+/* Serialized anywhere (before the endgame, at its start, inside it) and restored, the run
+ * continues with the same candidates; the state keeps both settings. */
+Test(endgame, resumed_run_continues_identically)
+{
+    assert_resumes_identically(make_endgame_third, 8642, 55, 90, 7, "endgame", NULL);
+    assert_resumes_identically(make_trust, 8642, 13, 90, 19, "trust_region", NULL);
+    struct ga *ga = make_endgame(1, 0.33, 1);
+    json_t *st = ga_to_json(ga);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_eq(json_real_value(json_object_get(config, "endgame")), 0.33);
+    cr_assert(json_is_true(json_object_get(config, "trust_region")));
+    json_decref(st);
+    ga_free(ga);
+}
+
+/* A state written before the settings existed has neither: it resumes with both off,
+ * exactly as it ran before; values out of range are refused, in a state and in ga_new. */
+Test(endgame, a_state_without_the_settings_runs_as_before)
+{
+    struct ga *orig = make_endgame(1357, 0, 0);
+    for (int g = 0; g < 5; g++)
+        tell_generation(orig, bowl_with_holes);
+    json_t *st = ga_to_json(orig);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_eq(json_real_value(json_object_get(config, "endgame")), 0);
+    cr_assert(json_is_false(json_object_get(config, "trust_region")));
+    json_object_del(config, "endgame");
+    json_object_del(config, "trust_region");
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_with_holes, &a);
+    run_recorded(old, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, "endgame", json_real(0.95));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "endgame") != NULL, "%s", err);
+    json_object_set_new(config, "endgame", json_string("late"));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "endgame") != NULL, "%s", err);
+    json_object_set_new(config, "endgame", json_real(0.2));
+    json_object_set_new(config, "trust_region", json_integer(1));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "trust_region") != NULL, "%s", err);
+    json_decref(st);
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.endgame = -0.1;
+    cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
+    cfg.endgame = NAN;
+    cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
+    cr_assert(strstr(err, "endgame") != NULL, "%s", err);
     free(a.v);
     free(b.v);
     ga_free(orig);

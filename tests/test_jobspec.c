@@ -682,6 +682,46 @@ Test(jobspec, acquisition_setting_reaches_the_ga)
     cr_expect(strstr(e.message, "acquisition") != NULL, "%s", e.message);
 }
 
+/* The endgame and the trust region are settings too: they resolve into the spec (the
+ * guided preset's values by default), reach the GA, a spec stored before they existed gets
+ * both off, and values out of range are refused. */
+Test(jobspec, endgame_and_trust_region_reach_the_ga)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    struct ga_config cfg, preset;
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"endgame\":0.25,"
+                          "\"trust_region\":true}}}",
+                          &js, &e, 0),
+                 0, "%s", e.message);
+    const json_t *ga = json_object_get(js.spec, "ga");
+    cr_expect_eq(json_number_value(json_object_get(ga, "endgame")), 0.25);
+    cr_expect(json_is_true(json_object_get(ga, "trust_region")));
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.endgame, 0.25);
+    cr_expect_eq(cfg.trust_region, 1);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO "}", &js, &e, 0), 0, "%s", e.message);
+    cr_assert_eq(ga_config_preset("guided", &preset), 0);
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.endgame, preset.endgame);
+    cr_expect_eq(cfg.trust_region, preset.trust_region);
+    json_object_del(json_object_get(js.spec, "ga"), "endgame");
+    json_object_del(json_object_get(js.spec, "ga"), "trust_region");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.endgame, 0);
+    cr_expect_eq(cfg.trust_region, 0);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"endgame\":0.95}}}", &js, &e,
+                          0),
+                 -1);
+    cr_expect(strstr(e.message, "endgame") != NULL, "%s", e.message);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"trust_region\":1}}}", &js, &e,
+                          0),
+                 -1);
+    cr_expect(strstr(e.message, "trust_region") != NULL, "%s", e.message);
+}
+
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
  * history a job learns from, clamped for a warm start. Variables: relative factor 0.5..2
  * (size 0.1), smoothing 0..10, algorithm [1, 5, 6], recombine. */
