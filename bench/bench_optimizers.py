@@ -397,8 +397,9 @@ def main():
                     "space and metric: a rerun takes them from there and reruns only "
                     "meshtune ('' disables)")
     ap.add_argument("--tpe-seeds", type=int,
-                    help="run Optuna's samplers on seeds 1 .. N only (default --seeds), e.g. "
-                    "to compare more meshtune seeds with the TPE runs already kept")
+                    help="take Optuna's samplers' runs of seeds 1 .. N from --run-cache, as "
+                    "long as they were kept, and run none (to compare more meshtune seeds, or "
+                    "variants, with the TPE runs already kept)")
     ap.add_argument("--budget-runs", action="store_true",
                     help="run meshtune once per budget up to the short one, each budget's best "
                     "from the run of that budget (for settings that depend on the budget, "
@@ -465,6 +466,10 @@ def main():
                     ga_setup = ["fast"]
                 key = run_key(m, seed, space, metric, args.timeout_ms, path, ga_setup)
                 cached = runs_cache.get(key)
+                if m in ("tpe", "random") and args.tpe_seeds:
+                    if cached:
+                        runs.append(dict(cached, curve=cached["curve"][:budget]))
+                    continue
                 if cached and (len(cached["curve"]) >= budget or m == "fast"):
                     # a longer run cut to this budget: its times scaled to the part kept
                     # (approximately: TPE's cost per trial grows with the trials)
@@ -501,8 +506,12 @@ def main():
         r = results[part]
         med = {}
         for m in methods:
-            med[m] = {b: statistics.median(at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m]))
-                      if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) else math.nan
+            # with --tpe-seeds, the kept runs long enough for the budget
+            med[m] = {b: statistics.median(at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m])
+                                           if len(x["curve"]) >= b or not args.tpe_seeds)
+                      if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) or
+                      (args.tpe_seeds and any(len(x["curve"]) >= b for x in r[m]))
+                      else math.nan
                       for b in budgets}
             # wall time to the method's budget: optimizer plus meshing, as if run alone
             secs = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])

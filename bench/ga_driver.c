@@ -11,7 +11,7 @@
  *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP),
  *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best),
  *   "endgame" the share of the budget that refines the best meshes (0 off), "trust_region"
- *   0 or 1.
+ *   0 or 1, "explore" 0 (uniform) or 1 (basins).
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
  * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c,
@@ -106,6 +106,8 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->endgame = x;
         else if (!strcmp(key, "trust_region"))
             c->trust_region = x != 0;
+        else if (!strcmp(key, "explore"))
+            c->explore = x == 1 ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
         else
             die("overrides: unknown field", key);
     }

@@ -520,18 +520,18 @@ static int same_mesh(const struct ga *ga, size_t a, size_t b)
     return ga->hhasmesh[a] && ga->hhasmesh[b] && !memcmp(&ga->hmesh[a * 32], &ga->hmesh[b * 32], 32);
 }
 
-#ifdef ENDGAME_BASINS
-static int same_basin(const struct ga *ga, size_t a, size_t b)
+/* Whether designs a and b have the same categorical and bool values: the same basin. */
+static int same_basin(const struct ga *ga, const double *a, const double *b)
 {
     for (size_t k = 0; k < ga->nvars; k++)
-        if (discrete(&ga->vars[k]) && ga->hvalues[a * ga->nvars + k] != ga->hvalues[b * ga->nvars + k])
+        if (discrete(&ga->vars[k]) && a[k] != b[k])
             return 0;
     return 1;
 }
-#endif
 
 /* Up to k history indices of this job's best successful evaluations, lowest score first
- * (the earliest on a tie, so out[0] is the incumbent), no two of the same mesh. */
+ * (the earliest on a tie, so out[0] is the incumbent), each the best of its basin and no two
+ * of the same mesh. */
 static size_t best_distinct(const struct ga *ga, size_t *out, size_t k)
 {
     size_t n = 0;
@@ -540,11 +540,8 @@ static size_t best_distinct(const struct ga *ga, size_t *out, size_t k)
         for (size_t h = 0; h < ga->nhist; h++) {
             int skip = ga->hfailed[h] || ga->hprior[h];
             for (size_t i = 0; i < n && !skip; i++)
-                skip = out[i] == h || same_mesh(ga, out[i], h)
-#ifdef ENDGAME_BASINS
-                       || same_basin(ga, out[i], h)
-#endif
-                    ;
+                skip = out[i] == h || same_mesh(ga, out[i], h) ||
+                       same_basin(ga, &ga->hvalues[out[i] * ga->nvars], &ga->hvalues[h * ga->nvars]);
             if (!skip && (b == SIZE_MAX || ga->hscore[h] < ga->hscore[b]))
                 b = h;
         }
@@ -553,6 +550,60 @@ static size_t best_distinct(const struct ga *ga, size_t *out, size_t k)
         out[n++] = b;
     }
     return n;
+}
+
+/* At most this many basins (combinations of categorical and bool values) are enumerated by
+ * the explore pick of cfg.explore GA_EXPLORE_BASINS; a larger space explores uniformly. */
+#define EXPLORE_BASINS_MAX 4096
+
+/* The explore pick among basins (cfg.explore GA_EXPLORE_BASINS, ga/README.md): every
+ * combination of categorical and bool values that no evaluation of this run (nor a candidate
+ * of this generation) has, at the incumbent's reals and integers, ranked by the GP's bound;
+ * the best into v and g. Returns 0 when every combination was tried or there are too many. */
+static int untried_basin(struct ga *ga, struct ga_gp *gp, const double *inc, double *v,
+                         uint8_t *g, double *w)
+{
+    size_t nvars = ga->nvars, ncomb = 1;
+    for (size_t k = 0; k < nvars; k++) {
+        if (!discrete(&ga->vars[k]))
+            continue;
+        ncomb *= ga->vars[k].type == GA_BOOL ? 2 : ga->vars[k].nvalues;
+        if (ncomb > EXPLORE_BASINS_MAX)
+            return 0;
+    }
+    double bestr = 0;
+    int found = 0;
+    for (size_t c = 0; c < ncomb; c++) {
+        size_t rest = c;
+        memcpy(w, inc, nvars * sizeof *w);
+        for (size_t k = 0; k < nvars; k++) {
+            if (!discrete(&ga->vars[k]))
+                continue;
+            size_t nv = ga->vars[k].type == GA_BOOL ? 2 : ga->vars[k].nvalues;
+            w[k] = (double)(rest % nv);
+            rest /= nv;
+        }
+        int tried = 0;
+        for (size_t h = 0; h < ga->nhist && !tried; h++)
+            tried = !ga->hprior[h] && same_basin(ga, &ga->hvalues[h * nvars], w);
+        for (size_t i = 0; i < ga->gen.n && !tried; i++)
+            tried = same_basin(ga, &ga->gen.values[i * nvars], w);
+        if (tried)
+            continue;
+        encode_values(ga, w, g);
+        ga_codec_decode_all(&ga->space, g, w);
+        if (known_here(ga, w))
+            continue;
+        double rk = ga_gp_rank(gp, w);
+        if (!found || rk > bestr) {
+            bestr = rk;
+            memcpy(v, w, nvars * sizeof *v);
+            found = 1;
+        }
+    }
+    if (found)
+        encode_values(ga, v, g);
+    return found;
 }
 
 /* The roles of a pool's candidates (guided_fill). */
@@ -710,18 +761,26 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     }
     for (size_t picked = 0; picked < want; picked++) {
         size_t best = SIZE_MAX;
-#ifdef ENDGAME_KEEP_GLOBAL
-        size_t keep = want >= 2;
-#else
-        size_t keep = 0;
-#endif
-        if (ncenters && picked >= keep) {
-            /* The endgame: even picks refine the incumbent, odd ones the next best distinct
-             * meshes in turn, each a forced climb from that evaluation kept near it. */
-            size_t r = picked - keep;
-            size_t c = r % 2 == 0 || ncenters == 1
+        if (ga->cfg.explore == GA_EXPLORE_BASINS && use_gp && inc && want >= 2 &&
+            picked == want - 1 && exploring) {
+            /* the explore pick in the basin the GP rates best of those not tried yet */
+            double *v = &values[npool * nvars];
+            uint8_t *g = &genes[npool * nbits];
+            if (untried_basin(ga, &gp, inc, v, g, work)) {
+                put_child(ga, g);
+                for (size_t j = 0; j < npool; j++)
+                    if (!taken[j] && ga_history_same(&values[j * nvars], v, nvars))
+                        taken[j] = 1;
+                ga_gp_believe(&gp, v);
+                continue;
+            }
+        }
+        if (ncenters) {
+            /* The endgame: even picks refine the incumbent, odd ones the best evaluations of
+             * the next best basins in turn, each a forced climb from there kept near it. */
+            size_t c = picked % 2 == 0 || ncenters == 1
                            ? centers[0]
-                           : centers[1 + (r / 2) % (ncenters - 1)];
+                           : centers[1 + (picked / 2) % (ncenters - 1)];
             const double *cv = &ga->hvalues[c * nvars];
             double *v = &values[npool * nvars];
             uint8_t *g = &genes[npool * nbits];

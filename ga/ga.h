@@ -83,6 +83,11 @@ enum ga_acquisition {
                           * best (ga/README.md) */
 };
 
+enum ga_explore {
+    GA_EXPLORE_UNIFORM, /* the explore pick among the pool's uniform designs */
+    GA_EXPLORE_BASINS   /* in the untried basin the GP rates best (ga/README.md) */
+};
+
 struct ga_config {
     size_t initial_population; /* size of generation 1 (>= 1) */
     size_t population;         /* parents kept and children bred per later generation (>= 1) */
@@ -112,10 +117,16 @@ struct ga_config {
      * existed gets). Nothing without the GP. */
     enum ga_acquisition acquisition;
     /* The endgame (ga/README.md, "The endgame"): the share of max_iterations, in [0, 0.9],
-     * at the end of the budget whose picks all refine the best few distinct meshes (a climb
-     * of the GP's mean - 1 sd kept near each). 0, also what a state or job spec written
+     * at the end of the budget whose picks all refine the best evaluations of the best few
+     * basins (a climb of the GP's mean - 1 sd kept near each). 0, also what a state or job spec written
      * before the setting existed gets: off. Only with the climbed acquisition and a budget. */
     double endgame;
+    /* Where the explore pick of a generation goes while exploring (the first
+     * 2 * initial_population meshes): GA_EXPLORE_BASINS, the best-rated combination of
+     * categorical and bool values no evaluation has yet, at the incumbent's reals and
+     * integers; GA_EXPLORE_UNIFORM (0, also what older states and specs get) the best of the
+     * pool's uniform designs. Only with the GP. */
+    enum ga_explore explore;
     /* Non-zero: the climb of a local pick keeps its reals and integers within one fitted
      * length scale of the incumbent (a trust region). 0, also what older states get: off. */
     int trust_region;

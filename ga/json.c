@@ -119,6 +119,7 @@ static json_t *config_json(const struct ga_config *c, int *ok)
         json_string(c->acquisition == GA_ACQUISITION_CLIMB ? "climb" : "pool"), ok);
     set(o, "endgame", json_real(c->endgame), ok);
     set(o, "trust_region", json_boolean(c->trust_region), ok);
+    set(o, "explore", json_string(c->explore == GA_EXPLORE_BASINS ? "basins" : "uniform"), ok);
     return o;
 }
 
@@ -406,7 +407,11 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
     if ((k = get_setting(o, "acquisition", "pool", "climb", err, errlen)) < 0)
         return k;
     c->acquisition = k ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
-    /* States written before the endgame and the trust region existed: both off. */
+    /* States written before the endgame, the trust region and the basins' explore pick
+     * existed: all three off. */
+    if ((k = get_setting(o, "explore", "uniform", "basins", err, errlen)) < 0)
+        return k;
+    c->explore = k ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
     c->endgame = 0;
     c->trust_region = 0;
     if (json_object_get(o, "endgame") &&

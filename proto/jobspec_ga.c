@@ -18,17 +18,19 @@ static const char *const selection_names[] = {"roulette", "tournament", NULL};
 static const char *const surrogate_names[] = {"parzen", "gp", NULL};
 /* enum ga_acquisition's values, in order */
 static const char *const acquisition_names[] = {"pool", "climb", NULL};
+/* enum ga_explore's values, in order */
+static const char *const explore_names[] = {"uniform", "basins", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
     "stratified", "clone_retries", "guided", "surrogate", "acquisition", "endgame",
-    "trust_region", NULL};
+    "trust_region", "explore", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
     return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
-                     "s:s, s:s, s:f, s:b}",
+                     "s:s, s:s, s:f, s:b, s:s}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -39,7 +41,7 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      "clone_retries", (json_int_t)c->clone_retries, "guided",
                      (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate],
                      "acquisition", acquisition_names[c->acquisition], "endgame", c->endgame,
-                     "trust_region", c->trust_region);
+                     "trust_region", c->trust_region, "explore", explore_names[c->explore]);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -109,6 +111,10 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
         return NULL;
     if (rc == 0)
         c.trust_region = k;
+    if ((rc = rpc_get_enum(ov, where, "explore", RPC_OPTIONAL, explore_names, &k, e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.explore = k ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
     if (!(out = ga_to_spec(preset_names[preset], &c)))
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
     return out;
@@ -179,8 +185,11 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     /* absent in specs stored before the climbed acquisition: the pool's ranking */
     const char *acq = json_string_value(json_object_get(g, "acquisition"));
     c->acquisition = acq && !strcmp(acq, "climb") ? GA_ACQUISITION_CLIMB : GA_ACQUISITION_POOL;
-    /* absent in specs stored before the endgame and the trust region: both off */
+    /* absent in specs stored before the endgame, the trust region and the basins' explore
+     * pick: all three off */
     c->endgame = json_number_value(json_object_get(g, "endgame"));
     c->trust_region = json_is_true(json_object_get(g, "trust_region"));
+    const char *exp = json_string_value(json_object_get(g, "explore"));
+    c->explore = exp && !strcmp(exp, "basins") ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
     return 0;
 }
