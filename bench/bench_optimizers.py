@@ -368,6 +368,10 @@ def at(curve, n):
     return curve[min(n, len(curve)) - 1]
 
 
+def median_or_nan(values):
+    return statistics.median(values) if values else math.nan
+
+
 def spread(values):
     med = statistics.median(values)
     return (max(values) - min(values)) / med if med else math.inf
@@ -507,16 +511,16 @@ def main():
         med = {}
         for m in methods:
             # with --tpe-seeds, the kept runs long enough for the budget
-            med[m] = {b: statistics.median(at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m])
-                                           if len(x["curve"]) >= b or not args.tpe_seeds)
+            med[m] = {b: median_or_nan([at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m])
+                                        if len(x["curve"]) >= b or not args.tpe_seeds])
                       if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) or
                       (args.tpe_seeds and any(len(x["curve"]) >= b for x in r[m]))
                       else math.nan
                       for b in budgets}
             # wall time to the method's budget: optimizer plus meshing, as if run alone
-            secs = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])
-            per = statistics.median((x["optimizer_s"] + x["mesh_s"]) / max(len(x["curve"]), 1)
-                                    for x in r[m])
+            secs = median_or_nan([x["optimizer_s"] + x["mesh_s"] for x in r[m]])
+            per = median_or_nan([(x["optimizer_s"] + x["mesh_s"]) / max(len(x["curve"]), 1)
+                                 for x in r[m]])
             print(f"{part:<10} {m:<9}" + "".join(f" {med[m][b]:9.4f}" for b in budgets) +
                   f" {secs:7.1f} {per:7.3f}")
         row = {"part": part, "default": r["default"]}
@@ -531,7 +535,7 @@ def main():
             row["spread50"] = spread([at(x["curve"], 50) for x in r.get("meshtune@50", r["meshtune"])])
         for m in ("meshtune", "tpe"):
             if m in r:
-                row[m + "_s"] = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])
+                row[m + "_s"] = median_or_nan([x["optimizer_s"] + x["mesh_s"] for x in r[m]])
         rows.append(row)
 
     def cell(row, k, fmt="{:.3f}"):

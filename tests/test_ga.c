@@ -2206,3 +2206,125 @@ Test(endgame, a_state_without_the_settings_runs_as_before)
     ga_free(orig);
     ga_free(old);
 }
+
+/* ---- the explore pick among basins ---- */
+
+/* 4 x 3 x 2 = 24 basins, more than generation 1 can try. */
+static const struct ga_var basins_vars[] = {
+    {"size", GA_REAL, 0.1, 0.7, 0, 0},
+    {"algorithm", GA_CATEGORICAL, 0, 0, 4, 0},
+    {"recombination", GA_CATEGORICAL, 0, 0, 3, 0},
+    {"recombine", GA_BOOL, 0, 0, 0, 0},
+};
+static const struct ga_space basins_space = {basins_vars, 4};
+
+/* Its best basin is one generation 1 rarely tries: algorithm 3, recombination 2, on. */
+static double basins_score(const double *v, int *failed)
+{
+    double d = (v[0] - 0.4) * 10;
+    *failed = 0;
+    return 0.5 + d * d + (v[1] == 3 ? 0 : 1) + (v[2] == 2 ? 0 : 0.7) + (v[3] ? 0 : 0.5);
+}
+
+static struct ga *make_basins(uint64_t seed, enum ga_explore explore)
+{
+    struct ga_config cfg;
+    char err[256] = "";
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.explore = explore;
+    struct ga *ga = ga_new(&basins_space, &cfg, seed, err, sizeof err);
+    cr_assert_not_null(ga, "ga_new: %s", err);
+    return ga;
+}
+
+static struct ga *make_explore_basins(uint64_t seed)
+{
+    return make_basins(seed, GA_EXPLORE_BASINS);
+}
+
+/* While exploring (the first 20 meshes) the last pick of a generation goes to a basin no
+ * evaluation has, at the incumbent's size; the run is deterministic and the setting changes
+ * it. */
+Test(explore, the_explore_pick_tries_a_new_basin_at_the_incumbents_sizes)
+{
+    for (uint64_t seed = 1; seed <= 4; seed++) {
+        struct ga *ga = make_basins(seed, GA_EXPLORE_BASINS);
+        double hv[40][4], hs[40];
+        size_t nh = 0, checked = 0;
+        while (ga_done(ga) == GA_RUNNING && nh < 30) {
+            const struct ga_candidate *c;
+            size_t n;
+            struct ga_stats st;
+            ga_stats(ga, &st);
+            ga_ask(ga, &c, &n);
+            if (st.generation > 1 && st.meshes < 20) {
+                size_t inc = 0;
+                for (size_t h = 1; h < nh; h++)
+                    if (hs[h] < hs[inc])
+                        inc = h;
+                const double *v = c[n - 1].values;
+                for (size_t h = 0; h < nh; h++)
+                    cr_assert(!(hv[h][1] == v[1] && hv[h][2] == v[2] && hv[h][3] == v[3]),
+                              "seed %llu: the explore pick repeats a basin",
+                              (unsigned long long)seed);
+                cr_assert_eq(v[0], hv[inc][0], "seed %llu: size %g, the incumbent's %g",
+                             (unsigned long long)seed, v[0], hv[inc][0]);
+                checked++;
+            }
+            for (size_t i = 0; i < n; i++) {
+                if (c[i].clone)
+                    continue;
+                int failed;
+                memcpy(hv[nh], c[i].values, sizeof hv[nh]);
+                hs[nh++] = basins_score(c[i].values, &failed);
+            }
+            tell_generation(ga, basins_score);
+        }
+        cr_assert_geq(checked, 2u);
+        ga_free(ga);
+    }
+    struct transcript a = {0}, b = {0}, u = {0};
+    struct ga *x = make_basins(5, GA_EXPLORE_BASINS), *y = make_basins(5, GA_EXPLORE_BASINS);
+    struct ga *uniform = make_basins(5, GA_EXPLORE_UNIFORM);
+    run_recorded(x, basins_score, &a);
+    run_recorded(y, basins_score, &b);
+    run_recorded(uniform, basins_score, &u);
+    assert_same(&a, &b);
+    cr_assert(a.n != u.n || memcmp(a.v, u.v, a.n * sizeof(double)) != 0,
+              "the explore setting changed nothing");
+    ga_free(x);
+    ga_free(y);
+    ga_free(uniform);
+    free(a.v);
+    free(b.v);
+    free(u.v);
+}
+
+/* Serialized and restored while exploring and after, the run continues identically; a state
+ * without "explore" (written before it existed) explores uniformly, as it ran; an unknown
+ * value is refused. */
+Test(explore, resumed_run_continues_and_old_states_explore_uniformly)
+{
+    assert_resumes_identically(make_explore_basins, 97531, 3, 40, 6, "explore", "basins");
+    struct ga *orig = make_basins(2468, GA_EXPLORE_UNIFORM);
+    tell_generation(orig, basins_score);
+    json_t *st = ga_to_json(orig);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_str_eq(json_string_value(json_object_get(config, "explore")), "uniform");
+    json_object_del(config, "explore");
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, basins_score, &a);
+    run_recorded(old, basins_score, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, "explore", json_string("everywhere"));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "explore") != NULL, "%s", err);
+    json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}
