@@ -26,7 +26,11 @@ runs are meshed again (and TPE at 400 is run once per part and seed).
 
 Usage: bench/bench_optimizers.py [--parts a,b] [--seeds 5] [--budgets 50,90,400]
        [--methods meshtune,fast,tpe,random] [--long tpe] [--workers N] [--max-edge 1.5]
-       [--metric JSON] [--json OUT]
+       [--metric JSON] [--json OUT] [--overrides JSON] [--tpe-seeds N] [--budget-runs]
+--tpe-seeds N compares meshtune's --seeds with the Optuna runs of seeds 1 .. N kept in
+--run-cache (none is run); --budget-runs runs meshtune once per budget, for settings whose
+course depends on the budget (the endgame). The parts fork and tee were drawn for validation
+only (ga/README.md).
 Only the --long methods run to the largest budget, the others to the next one (the targets
 compare meshtune at 90 with TPE at 400). Optuna comes from Debian's python3-optuna, hence
 /usr/bin/python3.
