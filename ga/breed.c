@@ -606,6 +606,19 @@ static int untried_basin(struct ga *ga, struct ga_gp *gp, const double *inc, dou
     return found;
 }
 
+/* A pick made outside the pool (the basins' explore pick, the endgame), decoded v with
+ * chromosome g: the generation's next candidate, the pool's candidates equal to it taken, and
+ * believed by the GP. */
+static void pick_spare(struct ga *ga, struct ga_gp *gp, const uint8_t *g, const double *v,
+                       const double *values, uint8_t *taken, size_t npool)
+{
+    put_child(ga, g);
+    for (size_t j = 0; j < npool; j++)
+        if (!taken[j] && ga_history_same(&values[j * ga->nvars], v, ga->nvars))
+            taken[j] = 1;
+    ga_gp_believe(gp, v);
+}
+
 /* The roles of a pool's candidates (guided_fill). */
 enum pool_role {
     ROLE_BRED,    /* a child of the parents as the paper breeds it */
@@ -767,11 +780,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             double *v = &values[npool * nvars];
             uint8_t *g = &genes[npool * nbits];
             if (untried_basin(ga, &gp, inc, v, g, work)) {
-                put_child(ga, g);
-                for (size_t j = 0; j < npool; j++)
-                    if (!taken[j] && ga_history_same(&values[j * nvars], v, nvars))
-                        taken[j] = 1;
-                ga_gp_believe(&gp, v);
+                pick_spare(ga, &gp, g, v, values, taken, npool);
                 continue;
             }
         }
@@ -787,11 +796,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             struct climb_limits lim = {ENDGAME_KAPPA, cv, endbox, 1};
             memcpy(v, cv, nvars * sizeof *v);
             if (climb(ga, &gp, v, g, work, &lim) && !known_here(ga, v)) {
-                put_child(ga, g);
-                for (size_t j = 0; j < npool; j++)
-                    if (!taken[j] && ga_history_same(&values[j * nvars], v, nvars))
-                        taken[j] = 1;
-                ga_gp_believe(&gp, v);
+                pick_spare(ga, &gp, g, v, values, taken, npool);
                 continue;
             }
             /* nothing new near it: the pick as before the endgame */

@@ -101,12 +101,17 @@ static void record(struct transcript *t, double x)
     t->v[t->n++] = x;
 }
 
-static void run_recorded(struct ga *ga, objective_fn *f, struct transcript *t)
+/* Runs ga to its end, recording every candidate, the best score and the stop; `check`, when
+ * not NULL, sees every generation first. Returns the best score. */
+static double run_recorded_check(struct ga *ga, objective_fn *f, struct transcript *t,
+                                 void (*check)(const struct ga_candidate *, size_t))
 {
     while (ga_done(ga) == GA_RUNNING) {
         const struct ga_candidate *c;
         size_t n;
         ga_ask(ga, &c, &n);
+        if (check)
+            check(c, n);
         for (size_t i = 0; i < n; i++) {
             for (size_t k = 0; k < ga_nvars(ga); k++)
                 record(t, c[i].values[k]);
@@ -118,6 +123,12 @@ static void run_recorded(struct ga *ga, objective_fn *f, struct transcript *t)
     cr_assert_eq(ga_best(ga, NULL, &best), 0);
     record(t, best);
     record(t, ga_done(ga));
+    return best;
+}
+
+static void run_recorded(struct ga *ga, objective_fn *f, struct transcript *t)
+{
+    run_recorded_check(ga, f, t, NULL);
 }
 
 static void assert_same(const struct transcript *a, const struct transcript *b)
@@ -1914,22 +1925,7 @@ Test(climb, runs_are_deterministic_and_stay_in_the_space)
     run_recorded(y, bowl_with_holes, &b);
     run_recorded(z, bowl_with_holes, &d);
     run_recorded(pool, bowl_with_holes, &p);
-    while (ga_done(x) == GA_RUNNING) { /* the transcript of run_recorded, checking bounds */
-        const struct ga_candidate *c;
-        size_t n;
-        ga_ask(x, &c, &n);
-        assert_in_space(c, n);
-        for (size_t i = 0; i < n; i++) {
-            for (size_t k = 0; k < ga_nvars(x); k++)
-                record(&a, c[i].values[k]);
-            record(&a, c[i].clone);
-        }
-        tell_generation(x, bowl_with_holes);
-    }
-    double best;
-    cr_assert_eq(ga_best(x, NULL, &best), 0);
-    record(&a, best);
-    record(&a, ga_done(x));
+    double best = run_recorded_check(x, bowl_with_holes, &a, assert_in_space);
     assert_same(&a, &b);
     cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0,
               "another seed must give another run");
@@ -1962,6 +1958,34 @@ Test(climb, resumed_run_climbs_to_the_same_candidates)
     assert_resumes_identically(make_climb, 2468, 5, 70, 16, "acquisition", "climb");
 }
 
+/* A state of orig (mid-run) with string setting `field` at `old_value` and then without it
+ * (as written before the setting existed) resumes exactly as orig runs on; with `bad` it is
+ * refused, naming the field. Frees orig. */
+static void assert_old_state_runs_as_before(struct ga *orig, objective_fn *f, const char *field,
+                                            const char *old_value, const char *bad)
+{
+    json_t *st = ga_to_json(orig);
+    cr_assert_not_null(st);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_str_eq(json_string_value(json_object_get(config, field)), old_value);
+    json_object_del(config, field);
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, f, &a);
+    run_recorded(old, f, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, field, json_string(bad));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, field) != NULL, "%s", err);
+    json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}
+
 /* A state written before the setting existed has no "acquisition": it resumes with the
  * pool's ranking, exactly as it ran before, and an unknown value is refused. */
 Test(climb, a_state_without_the_setting_ranks_the_pool)
@@ -1969,26 +1993,7 @@ Test(climb, a_state_without_the_setting_ranks_the_pool)
     struct ga *orig = make_acquired(1357, GA_ACQUISITION_POOL);
     for (int g = 0; g < 5; g++)
         tell_generation(orig, bowl_with_holes);
-    json_t *st = ga_to_json(orig);
-    cr_assert_not_null(st);
-    json_t *config = json_object_get(st, "config");
-    cr_assert_str_eq(json_string_value(json_object_get(config, "acquisition")), "pool");
-    json_object_del(config, "acquisition");
-    char err[256] = "";
-    struct ga *old = ga_from_json(st, err, sizeof err);
-    cr_assert_not_null(old, "%s", err);
-    struct transcript a = {0}, b = {0};
-    run_recorded(orig, bowl_with_holes, &a);
-    run_recorded(old, bowl_with_holes, &b);
-    assert_same(&a, &b);
-    json_object_set_new(config, "acquisition", json_string("gradient"));
-    cr_assert_null(ga_from_json(st, err, sizeof err));
-    cr_assert(strstr(err, "acquisition") != NULL, "%s", err);
-    json_decref(st);
-    free(a.v);
-    free(b.v);
-    ga_free(orig);
-    ga_free(old);
+    assert_old_state_runs_as_before(orig, bowl_with_holes, "acquisition", "pool", "gradient");
 }
 
 /* ---- the endgame and the trust region ---- */
@@ -2023,22 +2028,7 @@ Test(endgame, runs_are_deterministic_and_the_settings_matter)
         struct ga *x = makers[m](77), *y = makers[m](77), *plain = make_endgame(77, 0, 0);
         run_recorded(y, bowl_with_holes, &b);
         run_recorded(plain, bowl_with_holes, &p);
-        while (ga_done(x) == GA_RUNNING) {
-            const struct ga_candidate *c;
-            size_t n;
-            ga_ask(x, &c, &n);
-            assert_in_space(c, n);
-            for (size_t i = 0; i < n; i++) {
-                for (size_t k = 0; k < ga_nvars(x); k++)
-                    record(&a, c[i].values[k]);
-                record(&a, c[i].clone);
-            }
-            tell_generation(x, bowl_with_holes);
-        }
-        double best;
-        cr_assert_eq(ga_best(x, NULL, &best), 0);
-        record(&a, best);
-        record(&a, ga_done(x));
+        double best = run_recorded_check(x, bowl_with_holes, &a, assert_in_space);
         assert_same(&a, &b);
         cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
                   "setting %zu changed nothing", m);
@@ -2308,23 +2298,5 @@ Test(explore, resumed_run_continues_and_old_states_explore_uniformly)
     assert_resumes_identically(make_explore_basins, 97531, 3, 40, 6, "explore", "basins");
     struct ga *orig = make_basins(2468, GA_EXPLORE_UNIFORM);
     tell_generation(orig, basins_score);
-    json_t *st = ga_to_json(orig);
-    json_t *config = json_object_get(st, "config");
-    cr_assert_str_eq(json_string_value(json_object_get(config, "explore")), "uniform");
-    json_object_del(config, "explore");
-    char err[256] = "";
-    struct ga *old = ga_from_json(st, err, sizeof err);
-    cr_assert_not_null(old, "%s", err);
-    struct transcript a = {0}, b = {0};
-    run_recorded(orig, basins_score, &a);
-    run_recorded(old, basins_score, &b);
-    assert_same(&a, &b);
-    json_object_set_new(config, "explore", json_string("everywhere"));
-    cr_assert_null(ga_from_json(st, err, sizeof err));
-    cr_assert(strstr(err, "explore") != NULL, "%s", err);
-    json_decref(st);
-    free(a.v);
-    free(b.v);
-    ga_free(orig);
-    ga_free(old);
+    assert_old_state_runs_as_before(orig, basins_score, "explore", "uniform", "everywhere");
 }
