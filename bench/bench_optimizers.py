@@ -536,7 +536,8 @@ def main():
         if "fast" in r and 50 in budgets:
             row["fast_spread"] = spread([at(x["curve"], 50) for x in r["fast"]])
         if "meshtune" in r and 50 in budgets:
-            row["spread50"] = spread([at(x["curve"], 50) for x in r.get("meshtune@50", r["meshtune"])])
+            row["spread50"] = spread([at(x["curve"], 50)
+                                      for x in r.get("meshtune@50", r["meshtune"])])
         for m in ("meshtune", "tpe"):
             if m in r:
                 row[m + "_s"] = median_or_nan([x["optimizer_s"] + x["mesh_s"] for x in r[m]])

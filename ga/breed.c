@@ -502,7 +502,7 @@ static int climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double 
 }
 
 /* The endgame (cfg.endgame, ga/README.md): the weight of the uncertainty in its climbs, the
- * box around each center (a share of each range) and how many distinct meshes it refines. */
+ * box around each center (a share of each range) and how many basins it refines. */
 #define ENDGAME_KAPPA 1.0
 #define ENDGAME_BOX 0.15
 #define ENDGAME_CENTERS 3
@@ -517,7 +517,8 @@ static int in_endgame(const struct ga *ga)
 /* Whether history entries a and b gave the very same mesh (both with a mesh hash). */
 static int same_mesh(const struct ga *ga, size_t a, size_t b)
 {
-    return ga->hhasmesh[a] && ga->hhasmesh[b] && !memcmp(&ga->hmesh[a * 32], &ga->hmesh[b * 32], 32);
+    return ga->hhasmesh[a] && ga->hhasmesh[b] &&
+           !memcmp(&ga->hmesh[a * 32], &ga->hmesh[b * 32], 32);
 }
 
 /* Whether designs a and b have the same categorical and bool values: the same basin. */
@@ -538,10 +539,11 @@ static size_t best_distinct(const struct ga *ga, size_t *out, size_t k)
     while (n < k) {
         size_t b = SIZE_MAX;
         for (size_t h = 0; h < ga->nhist; h++) {
+            const double *v = &ga->hvalues[h * ga->nvars];
             int skip = ga->hfailed[h] || ga->hprior[h];
             for (size_t i = 0; i < n && !skip; i++)
                 skip = out[i] == h || same_mesh(ga, out[i], h) ||
-                       same_basin(ga, &ga->hvalues[out[i] * ga->nvars], &ga->hvalues[h * ga->nvars]);
+                       same_basin(ga, &ga->hvalues[out[i] * ga->nvars], v);
             if (!skip && (b == SIZE_MAX || ga->hscore[h] < ga->hscore[b]))
                 b = h;
         }

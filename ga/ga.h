@@ -116,10 +116,11 @@ struct ga_config {
      * GA_ACQUISITION_POOL (0: also what a state or job spec written before the setting
      * existed gets). Nothing without the GP. */
     enum ga_acquisition acquisition;
-    /* The endgame (ga/README.md, "The endgame"): the share of max_iterations, in [0, 0.9],
-     * at the end of the budget whose picks all refine the best evaluations of the best few
-     * basins (a climb of the GP's mean - 1 sd kept near each). 0, also what a state or job spec written
-     * before the setting existed gets: off. Only with the climbed acquisition and a budget. */
+    /* The endgame (ga/README.md, "Measured on Gmsh and not made the default"): the share of
+     * max_iterations, in [0, 0.9], at the end of the budget whose picks all refine the best
+     * evaluations of the best few basins (a climb of the GP's mean - 1 sd kept near each).
+     * 0, also what a state or job spec written before the setting existed gets: off. Only
+     * with the climbed acquisition and a budget. */
     double endgame;
     /* Where the explore pick of a generation goes while exploring (the first
      * 2 * initial_population meshes): GA_EXPLORE_BASINS, the best-rated combination of
