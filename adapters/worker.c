@@ -29,6 +29,7 @@
 
 #include <jansson.h>
 
+#include "../util/batch.h"
 #include "../util/file.h"
 #include "adapter.h"
 #include "fork_guard.h"
@@ -163,7 +164,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: meshtune-worker-%s [--timeout-ms N] [--memory-limit BYTES] "
             "[--load-timeout-ms N] [--user NAME] [--space JSON] [--max-line BYTES] [--cache N] "
-            "[--verbose] "
+            "[--verbose] [--batch NICE] "
             "[adapter options]\n"
             "Reads one JSON request per line on stdin, answers on stdout "
             "(adapters/PROTOCOL.md).\n", adapter_ops.name);
@@ -178,6 +179,7 @@ int main(int argc, char **argv)
     w.max_line = WORKER_DEFAULT_MAX_LINE;
     w.cache_max = WORKER_DEFAULT_CACHE;
     const char *space_overrides = NULL;
+    int batch_nice = 0, batch_pending = 0;
     char err[1024] = "";
     int rest_argc = 1;
     char **rest = calloc((size_t)argc + 1, sizeof *rest);
@@ -202,6 +204,14 @@ int main(int argc, char **argv)
             i++;
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
+        } else if (!strcmp(a, "--batch") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
+                   v >= 1 && v <= 19) {
+            /* The daemon's --worker-nice: this worker, its geometry processes, evaluation
+             * children and meshers are batch work, which the daemon's loop preempts. First,
+             * while the worker has one thread and no child. */
+            batch_nice = (int)v;
+            batch_pending = batch_process_enter(batch_nice);
+            i++;
         } else if (!strcmp(a, "--verbose")) {
             /* The daemon's --verbose: the mesher may log its progress. An environment variable
              * because the geometry processes and meshers this worker starts inherit it. */
@@ -231,7 +241,8 @@ int main(int argc, char **argv)
             space_overrides = argv[++i];
         } else if (!strcmp(a, "--timeout-ms") || !strcmp(a, "--memory-limit") ||
                    !strcmp(a, "--max-line") || !strcmp(a, "--cache") || !strcmp(a, "--space") ||
-                   !strcmp(a, "--load-timeout-ms") || !strcmp(a, "--user")) {
+                   !strcmp(a, "--load-timeout-ms") || !strcmp(a, "--user") ||
+                   !strcmp(a, "--batch")) {
             fprintf(stderr, "meshtune-worker-%s: %s needs a valid value\n", adapter_ops.name, a);
             return 2;
         } else {
@@ -313,6 +324,8 @@ int main(int argc, char **argv)
         } else if (len == 0) {
             continue;
         } else {
+            if (batch_pending) /* the kernel's limit on autogroup changes has passed by now */
+                batch_pending = batch_session_retry(batch_nice);
             answer = worker_handle_line(&w, line, (size_t)len);
         }
         if (!answer)

@@ -130,7 +130,7 @@ static char *read_file(const char *path)
 
 /* Starts $BUILD/meshtuned on 127.0.0.1:0 in the temporary state directory; returns its port. */
 /* Starts meshtuned with a registry that gives the gmsh adapter exactly `workers` instances. */
-static int daemon_start(const char *build, unsigned workers)
+static int daemon_start(const char *build, unsigned workers, const char *worker_nice)
 {
     char bin[512], port_file[128], log[128], registry[128], worker[512];
     double deadline;
@@ -156,7 +156,8 @@ static int daemon_start(const char *build, unsigned workers)
         if (!err || !freopen("/dev/null", "w", stdout))
             _exit(127);
         execl(bin, bin, "--state-dir", state_dir, "--listen", "127.0.0.1:0", "--port-file",
-              port_file, "--adapters", registry, (char *)NULL);
+              port_file, "--adapters", registry, worker_nice ? "--worker-nice" : (char *)NULL,
+              worker_nice, (char *)NULL);
         fprintf(stderr, "exec %s: %s\n", bin, strerror(errno));
         _exit(127);
     }
@@ -334,6 +335,35 @@ static double cpu_seconds(pid_t pid)
     return (double)(ut + stime) / (double)sysconf(_SC_CLK_TCK);
 }
 
+/* Time the process's main thread (the daemon's event loop) spent runnable but waiting for a
+ * CPU so far, from /proc/PID/schedstat (its second field, in ns); 0 if unreadable. */
+static double wait_seconds(pid_t pid)
+{
+    char path[64];
+    unsigned long long run = 0, wait = 0;
+    FILE *f;
+    snprintf(path, sizeof path, "/proc/%d/schedstat", (int)pid);
+    f = fopen(path, "r");
+    if (!f)
+        return 0;
+    if (fscanf(f, "%llu %llu", &run, &wait) != 2)
+        wait = 0;
+    fclose(f);
+    return (double)wait / 1e9;
+}
+
+/* The load average over the last minute, for the figures' context. */
+static double loadavg(void)
+{
+    double l = -1;
+    FILE *f = fopen("/proc/loadavg", "r");
+    if (f) {
+        if (fscanf(f, "%lf", &l) != 1)
+            l = -1;
+        fclose(f);
+    }
+    return l;
+}
 
 struct job_run {
     json_int_t id;
@@ -371,6 +401,7 @@ struct load_result {
     double rps, p50_ms, p99_ms, max_ms;
     size_t requests, errors;
     double daemon_cpu_s, bench_cpu_s, window_s;
+    double daemon_wait_s; /* the daemon's loop runnable, waiting for a CPU */
 };
 
 
@@ -395,7 +426,7 @@ struct load {
     int connected, closed;
     int running, stopping;
     uint64_t start, stop;
-    double daemon_cpu0, daemon_cpu1, bench_cpu0, bench_cpu1;
+    double daemon_cpu0, daemon_cpu1, bench_cpu0, bench_cpu1, daemon_wait0, daemon_wait1;
     uint64_t *lat_ns;   /* completed requests' latencies */
     size_t nlat, caplat;
     size_t errors;      /* responses that were not a result */
@@ -499,12 +530,14 @@ static void load_on_timer(uv_timer_t *t)
         ld->running = 1;
         ld->start = uv_hrtime();
         ld->daemon_cpu0 = cpu_seconds(daemon_pid);
+        ld->daemon_wait0 = wait_seconds(daemon_pid);
         ld->bench_cpu0 = cpu_seconds(getpid());
         uv_timer_start(&ld->timer, load_on_timer, (uint64_t)(ld->seconds * 1000), 0);
         return;
     }
     ld->stop = uv_hrtime();
     ld->daemon_cpu1 = cpu_seconds(daemon_pid);
+    ld->daemon_wait1 = wait_seconds(daemon_pid);
     ld->bench_cpu1 = cpu_seconds(getpid());
     ld->running = 0;
     ld->stopping = 1;
@@ -580,6 +613,7 @@ static void load_run(int port, const char *method, const json_int_t *jobs, size_
     out->rps = (double)ld->nlat / out->window_s;
     out->daemon_cpu_s = ld->daemon_cpu1 - ld->daemon_cpu0;
     out->bench_cpu_s = ld->bench_cpu1 - ld->bench_cpu0;
+    out->daemon_wait_s = ld->daemon_wait1 - ld->daemon_wait0;
     out->p50_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat / 2] / 1e6 : 0;
     out->p99_ms = ld->nlat ? (double)ld->lat_ns[(size_t)((double)ld->nlat * 0.99)] / 1e6 : 0;
     out->max_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat - 1] / 1e6 : 0;
@@ -640,8 +674,10 @@ static const char *verdict(int ok)
 
 static void usage_exit(void)
 {
-    fprintf(stderr, "usage: bench_daemon [--workers N] [--part jobs|get|status]   (N = 1..64 "
-                    "Gmsh workers, default 1; default: every part)\n");
+    fprintf(stderr, "usage: bench_daemon [--workers N] [--part jobs|get|status] "
+                    "[--worker-nice N]\n  (--workers: 1..64 Gmsh workers, default 1; --part: "
+                    "default every part; --worker-nice:\n  the daemon's, for a run against "
+                    "workers at its own priority, 0)\n");
     exit(2);
 }
 
@@ -703,6 +739,10 @@ static void load_print(const char *what, const struct load_result *lr, double rp
            1e6 * lr->daemon_cpu_s / (double)lr->requests, (double)lr->requests / lr->daemon_cpu_s,
            lr->bench_cpu_s, 1e6 * lr->bench_cpu_s / (double)lr->requests,
            (double)lr->requests / lr->bench_cpu_s);
+    printf("  the daemon's loop waited for a CPU %.2f s (%.0f%% of the window, %.1f us per "
+           "request)\n",
+           lr->daemon_wait_s, 100 * lr->daemon_wait_s / lr->window_s,
+           1e6 * lr->daemon_wait_s / (double)lr->requests);
 }
 
 struct jobs_runs {
@@ -799,6 +839,7 @@ static void part_get(struct client *c, int port, const char *geo)
 {
     struct load_result get, list, floor;
     char before[32], after[32];
+    double load0 = loadavg();
     json_int_t job = submit_endless(c, geo, "bench", SEED_LOAD);
     wait_running(c, job);
     load_run(port, "job.get", &job, 1, LOAD_SECONDS, &get);
@@ -808,8 +849,10 @@ static void part_get(struct client *c, int port, const char *geo)
     snprintf(before, sizeof before, "running");
     json_decref(client_call(c, "job.cancel", json_pack("{s:I}", "job", job)));
     printf("%d connections, one request outstanding on each, %d s per method, while job %lld "
-           "ran (state before: %s, after: %s); %ld cores\n",
-           NCONNS, LOAD_SECONDS, (long long)job, before, after, sysconf(_SC_NPROCESSORS_ONLN));
+           "ran (state before: %s, after: %s); %ld cores, load average %.2f before, %.2f "
+           "after\n",
+           NCONNS, LOAD_SECONDS, (long long)job, before, after, sysconf(_SC_NPROCESSORS_ONLN),
+           load0, loadavg());
     if (strcmp(after, "running"))
         die("the load job ended during the load (%s): the figures are not under a running job",
             after);
@@ -839,6 +882,7 @@ static void part_status(struct client *c, int port, const char *geo)
     struct load_result lr;
     size_t running = 0, live = 0;
     char st[32], project[16];
+    double load0 = loadavg();
     for (int i = 0; i < NJOBS_STATUS; i++) {
         snprintf(project, sizeof project, "status%d", i % 4); /* 16 jobs per project at most */
         jobs[i] = submit_endless(c, geo, project, 100 + i);
@@ -852,8 +896,9 @@ static void part_status(struct client *c, int port, const char *geo)
         json_decref(client_call(c, "job.cancel", json_pack("{s:I}", "job", jobs[i])));
     }
     printf("status under %d concurrent jobs (after the window: %zu running, %zu queued or "
-           "running): job.get of job i %% %d on connection i, %d connections, %d s\n",
-           NJOBS_STATUS, running, live, NJOBS_STATUS, NCONNS, LOAD_SECONDS);
+           "running): job.get of job i %% %d on connection i, %d connections, %d s; load "
+           "average %.2f before, %.2f after\n",
+           NJOBS_STATUS, running, live, NJOBS_STATUS, NCONNS, LOAD_SECONDS, load0, loadavg());
     if (live != NJOBS_STATUS)
         die("only %zu of the %d jobs were still live after the window", live, NJOBS_STATUS);
     load_print("job.get, 50 jobs", &lr, 0, TARGET_STATUS_P99_MS, 0);
@@ -865,7 +910,7 @@ static void part_status(struct client *c, int port, const char *geo)
 int main(int argc, char **argv)
 {
     unsigned workers = 1;
-    const char *part = NULL;
+    const char *part = NULL, *worker_nice = NULL;
     for (int i = 1; i < argc; i++) {
         char *end;
         if (!strcmp(argv[i], "--workers") && i + 1 < argc) {
@@ -873,6 +918,8 @@ int main(int argc, char **argv)
             if (*end || v < 1 || v > 64)
                 usage_exit();
             workers = (unsigned)v;
+        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc) {
+            worker_nice = argv[++i];
         } else if (!strcmp(argv[i], "--part") && i + 1 < argc) {
             part = argv[++i];
             if (strcmp(part, "jobs") && strcmp(part, "get") && strcmp(part, "status"))
@@ -897,14 +944,14 @@ int main(int argc, char **argv)
         die("mkdtemp: %s", strerror(errno));
     }
     signal(SIGPIPE, SIG_IGN);
-    port = daemon_start(build, workers);
+    port = daemon_start(build, workers, worker_nice);
     client_open(&c, port);
     r = client_call(&c, "server.info", NULL);
     printf("bench_daemon: meshtuned %s on 127.0.0.1:%d, %u Gmsh worker(s) (%lld workers of "
-           "every adapter), %s, fast preset, S = 0.1, seed %d\n",
+           "every adapter, --worker-nice %s), %s, fast preset, S = 0.1, seed %d\n",
            json_string_value(json_object_get(r, "version")), port, workers,
            (long long)json_integer_value(json_object_get(json_object_get(r, "workers"), "total")),
-           GEOMETRY, SEED_MAIN);
+           worker_nice ? worker_nice : "default", GEOMETRY, SEED_MAIN);
     json_decref(r);
 
     if (do_jobs)

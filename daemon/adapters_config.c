@@ -407,7 +407,7 @@ int adapters_config_load(struct adapters_config *cfg, const char *path, const ch
 
 char **adapters_config_argv(const struct adapter_entry *e)
 {
-    size_t n = e->nlauncher + 1 + e->nargs + 13 + 1;
+    size_t n = e->nlauncher + 1 + e->nargs + 15 + 1;
     char **argv = calloc(n, sizeof *argv);
     if (!argv)
         return NULL;
@@ -444,6 +444,11 @@ char **adapters_config_argv(const struct adapter_entry *e)
     }
     if (e->verbose && !(argv[k++] = strdup("--verbose")))
         goto nomem;
+    if (e->nice > 0) {
+        snprintf(num, sizeof num, "%d", e->nice);
+        if (!(argv[k++] = strdup("--batch")) || !(argv[k++] = strdup(num)))
+            goto nomem;
+    }
     if (e->space) {
         if (!(argv[k++] = strdup("--space")) ||
             !(argv[k++] = json_dumps(e->space, JSON_COMPACT)))

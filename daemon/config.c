@@ -76,6 +76,7 @@ void daemon_config_init(struct daemon_config *c)
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
+    c->worker_nice = DAEMON_WORKER_NICE;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -221,10 +222,17 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
         } else if (!strcmp(key, "limits")) {
             if (load_limits(&c->limits, v, path, err, errlen) < 0)
                 goto out;
+        } else if (!strcmp(key, "worker_nice")) {
+            if (!json_is_integer(v) || json_integer_value(v) < 0 ||
+                json_integer_value(v) > 19) {
+                snprintf(err, errlen, "%s: worker_nice: expected an integer 0..19", path);
+                goto out;
+            }
+            c->worker_nice = (int)json_integer_value(v);
         } else {
             snprintf(err, errlen,
                      "%s: %s: unknown field (listen, state_dir, database, adapters, worker_dir, "
-                     "geometry_dirs, token_file, limits)",
+                     "geometry_dirs, token_file, limits, worker_nice)",
                      path, key);
             goto out;
         }
@@ -240,12 +248,17 @@ static void usage(void)
     printf("usage: meshtuned [--config FILE] [--listen HOST:PORT|unix:PATH]... [--state-dir DIR]\n"
            "                 [--db FILE] [--adapters FILE] [--worker-dir DIR]\n"
            "                 [--geometry-dir DIR]... [--token-file FILE] [--port-file FILE]\n"
-           "                 [--verbose]\n"
+           "                 [--worker-nice N] [--verbose]\n"
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
+           "--worker-nice N: the mesher workers, with their geometry processes, evaluation\n"
+           "children and meshers, run as batch work (SCHED_BATCH, N steps nicer than the\n"
+           "daemon, their session's autogroup at nice N), so that a request never waits\n"
+           "for a CPU behind a mesh; 1..19, default %d; 0: at the daemon's own priority.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
-           "SIGHUP reloads the adapter registry (--adapters FILE).\n");
+           "SIGHUP reloads the adapter registry (--adapters FILE).\n",
+           DAEMON_WORKER_NICE);
 }
 
 int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err, size_t errlen)
@@ -278,6 +291,16 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
             return -1;
         }
         if (!strcmp(a, "--config")) {
+            i++;
+            continue;
+        } else if (!strcmp(a, "--worker-nice")) {
+            char *end;
+            long n = strtol(v, &end, 10);
+            if (!*v || *end || n < 0 || n > 19) {
+                snprintf(err, errlen, "--worker-nice: expected an integer 0..19, not \"%s\"", v);
+                return -1;
+            }
+            c->worker_nice = (int)n;
             i++;
             continue;
         } else if (!strcmp(a, "--listen")) {

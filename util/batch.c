@@ -2,8 +2,13 @@
 #define _GNU_SOURCE /* SCHED_BATCH */
 #include "batch.h"
 
+#include <errno.h>
+#include <fcntl.h>
 #include <pthread.h>
 #include <sched.h>
+#include <stdio.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 void batch_thread_enter(void)
 {
@@ -16,4 +21,35 @@ void batch_thread_enter(void)
         return;
     entered = 1;
     (void)pthread_setschedparam(pthread_self(), SCHED_BATCH, &sp);
+}
+
+int batch_session_retry(int nice)
+{
+    char s[16];
+    int n = snprintf(s, sizeof s, "%d\n", nice > 19 ? 19 : nice), rc = 0;
+    /* Only a session leader's autogroup is its own: another's would renice a terminal's or
+     * a launcher's whole session. */
+    if (getsid(0) != getpid())
+        return 0;
+    int fd = open("/proc/self/autogroup", O_WRONLY | O_CLOEXEC);
+    if (fd < 0)
+        return 0; /* no autogroups in this kernel: the process's own nice is what counts */
+    if (write(fd, s, (size_t)n) < 0 && errno == EAGAIN)
+        rc = 1;
+    close(fd);
+    return rc;
+}
+
+int batch_process_enter(int nice)
+{
+    struct sched_param sp = {0};
+    /* The policy keeps the nice value; both pass to children through fork and exec. */
+    (void)sched_setscheduler(0, SCHED_BATCH, &sp);
+    errno = 0;
+    int now = getpriority(PRIO_PROCESS, 0);
+    if (errno == 0) {
+        int to = now + nice;
+        (void)setpriority(PRIO_PROCESS, 0, to > 19 ? 19 : to);
+    }
+    return batch_session_retry(nice);
 }

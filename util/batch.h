@@ -1,6 +1,6 @@
-/* batch.h: marking a thread's work as batch work for the kernel's scheduler, so that a thread
- * pool's computation (breeding a generation) never preempts an event loop on a machine with no
- * idle core. Not a thread pool itself: libuv's is used.
+/* batch.h: marking work as batch work for the kernel's scheduler, so that computation (a thread
+ * pool breeding a generation, a mesher worker and every process it starts) never keeps an event
+ * loop off a CPU on a machine with no idle core. Not a thread pool itself: libuv's is used.
  */
 #ifndef UTIL_BATCH_H
 #define UTIL_BATCH_H
@@ -9,5 +9,20 @@
  * calls cost a thread-local read). A policy the system refuses is left as it was: the work
  * runs the same, only with the default wakeup behaviour. */
 void batch_thread_enter(void);
+
+/* Makes the calling process, and every process it forks or execs from then on, batch work:
+ * SCHED_BATCH (it does not preempt others on wakeup), `nice` steps nicer than it was (1..19,
+ * capped at 19), and, when the caller leads its own session, that session's autogroup at nice
+ * `nice` too: with autogroups (sched(7)) the kernel shares the CPUs between sessions first, so
+ * a process's own nice only weighs against its session's other processes. Call it while the
+ * process has one thread. Returns 0 when everything was applied or cannot be (the kernel has no
+ * autogroups, a policy refused: the work runs the same, at its old priority), or 1 when the
+ * kernel asked to wait before the autogroup's nice changes (it allows one change per 0.1 s to
+ * unprivileged callers): call batch_session_retry later. */
+int batch_process_enter(int nice);
+
+/* Sets the session's autogroup nice that batch_process_enter could not set yet; the same
+ * returns. */
+int batch_session_retry(int nice);
 
 #endif

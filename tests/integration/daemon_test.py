@@ -493,6 +493,79 @@ def case_regional_metrics_scored_and_keyed(d):
     assert "metric.regions[0].layers" in e["message"], e
 
 
+def process_tree(root):
+    """{pid: depth} of root's descendants (children at depth 1), from /proc."""
+    parent = {}
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            try:
+                stat = open("/proc/%s/stat" % name).read()
+            except OSError:
+                continue
+            parent[int(name)] = int(stat[stat.rindex(")") + 2:].split()[1])
+    depth, grew = {root: 0}, True
+    while grew:
+        grew = False
+        for pid, ppid in parent.items():
+            if pid not in depth and ppid in depth:
+                depth[pid] = depth[ppid] + 1
+                grew = True
+    del depth[root]
+    return depth
+
+
+def scheduling(pid):
+    """(policy, nice, the autogroup's nice or None) of a process."""
+    try:
+        ag = open("/proc/%d/autogroup" % pid).read().split()
+        ag_nice = int(ag[ag.index("nice") + 1])
+    except (OSError, ValueError):
+        ag_nice = None
+    return os.sched_getscheduler(pid), os.getpriority(os.PRIO_PROCESS, pid), ag_nice
+
+
+def meshing_tree(d):
+    """Starts a job and returns the daemon's process tree once an evaluation child (depth 3:
+    worker, geometry process, child) exists, with each process's scheduling; the job is
+    cancelled."""
+    c = d.client()
+    job = c.result("job.submit", fillet_spec(seed=21, ga={"preset": "slow"}))["job"]
+    deadline, tree = time.time() + 60, {}
+    while time.time() < deadline:
+        tree = process_tree(d.proc.pid)
+        if max(tree.values(), default=0) >= 3:
+            break
+        time.sleep(0.02)
+    got = {}
+    for pid, depth in tree.items():
+        try:
+            got[pid] = (depth,) + scheduling(pid)
+        except OSError:
+            pass  # an evaluation child that ended meanwhile
+    c.result("job.cancel", {"job": job})
+    assert max((g[0] for g in got.values()), default=0) >= 3, got
+    return got
+
+
+def case_workers_run_as_batch_work(d):
+    # By default every process under the daemon (workers, geometry processes, evaluation
+    # children) is batch work, 10 nicer, and the daemon's loop is not.
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    assert scheduling(d.proc.pid)[:2] == (os.SCHED_OTHER, mine), scheduling(d.proc.pid)
+    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
+        assert policy == os.SCHED_BATCH and nice == min(mine + 10, 19), (pid, depth, policy, nice)
+        # each worker leads a session of its own, whose autogroup it renices as well
+        assert ag_nice in (None, 10), (pid, depth, ag_nice)
+    assert scheduling(d.proc.pid)[:2] == (os.SCHED_OTHER, mine), scheduling(d.proc.pid)
+    # --worker-nice 0: at the daemon's own priority.
+    d.stop()
+    d.extra += ["--worker-nice", "0"]
+    d.start()
+    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
+        assert policy == os.SCHED_OTHER and nice == mine, (pid, depth, policy, nice)
+        assert ag_nice in (None, 0), (pid, depth, ag_nice)
+
+
 CASES = [
     case_full_job_and_identical_resubmission,
     case_other_project_and_weights_reuse_history,
@@ -504,6 +577,7 @@ CASES = [
     case_unix_socket_and_systemd_notify,
     case_cli_submit_watch_result,
     case_regional_metrics_scored_and_keyed,
+    case_workers_run_as_batch_work,
 ]
 
 
