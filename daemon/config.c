@@ -253,8 +253,9 @@ static void usage(void)
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
            "--worker-nice N: the mesher workers, with their geometry processes, evaluation\n"
            "children and meshers, run as batch work (SCHED_BATCH, N steps nicer than the\n"
-           "daemon, their session's autogroup at nice N), so that a request never waits\n"
-           "for a CPU behind a mesh; 1..19, default %d; 0: at the daemon's own priority.\n"
+           "daemon, their session's autogroup at nice N): a request takes a CPU from a\n"
+           "mesh at once, and on a machine shared with other work the workers yield to it\n"
+           "too; 1..19, default %d; 0: at the daemon's own priority.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
            "SIGHUP reloads the adapter registry (--adapters FILE).\n",
