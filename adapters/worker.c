@@ -164,7 +164,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: meshtune-worker-%s [--timeout-ms N] [--memory-limit BYTES] "
             "[--load-timeout-ms N] [--user NAME] [--space JSON] [--max-line BYTES] [--cache N] "
-            "[--verbose] [--batch NICE] "
+            "[--verbose] [--batch] [--nice N] "
             "[adapter options]\n"
             "Reads one JSON request per line on stdin, answers on stdout "
             "(adapters/PROTOCOL.md).\n", adapter_ops.name);
@@ -179,7 +179,7 @@ int main(int argc, char **argv)
     w.max_line = WORKER_DEFAULT_MAX_LINE;
     w.cache_max = WORKER_DEFAULT_CACHE;
     const char *space_overrides = NULL;
-    int batch_nice = 0, batch_pending = 0;
+    int batch = 0, batch_nice = 0, batch_pending;
     char err[1024] = "";
     int rest_argc = 1;
     char **rest = calloc((size_t)argc + 1, sizeof *rest);
@@ -204,13 +204,14 @@ int main(int argc, char **argv)
             i++;
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
-        } else if (!strcmp(a, "--batch") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
+        } else if (!strcmp(a, "--batch")) {
+            /* The daemon's --worker-policy batch (its default) and --worker-nice: this
+             * worker, its geometry processes, evaluation children and meshers are batch work
+             * (set after the arguments, while the worker has one thread and no child). */
+            batch = 1;
+        } else if (!strcmp(a, "--nice") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
                    v >= 1 && v <= 19) {
-            /* The daemon's --worker-nice: this worker, its geometry processes, evaluation
-             * children and meshers are batch work, which the daemon's loop preempts. First,
-             * while the worker has one thread and no child. */
             batch_nice = (int)v;
-            batch_pending = batch_process_enter(batch_nice);
             i++;
         } else if (!strcmp(a, "--verbose")) {
             /* The daemon's --verbose: the mesher may log its progress. An environment variable
@@ -242,13 +243,14 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--timeout-ms") || !strcmp(a, "--memory-limit") ||
                    !strcmp(a, "--max-line") || !strcmp(a, "--cache") || !strcmp(a, "--space") ||
                    !strcmp(a, "--load-timeout-ms") || !strcmp(a, "--user") ||
-                   !strcmp(a, "--batch")) {
+                   !strcmp(a, "--nice")) {
             fprintf(stderr, "meshtune-worker-%s: %s needs a valid value\n", adapter_ops.name, a);
             return 2;
         } else {
             rest[rest_argc++] = argv[i];
         }
     }
+    batch_pending = batch_process_enter(batch, batch_nice);
     signal(SIGPIPE, SIG_IGN);
     /* Whatever the worker inherited beyond stdio (a launcher's or a test harness's descriptors)
      * goes no further: its geometry processes and meshers get only what it hands them. */

@@ -130,7 +130,8 @@ static char *read_file(const char *path)
 
 /* Starts $BUILD/meshtuned on 127.0.0.1:0 in the temporary state directory; returns its port. */
 /* Starts meshtuned with a registry that gives the gmsh adapter exactly `workers` instances. */
-static int daemon_start(const char *build, unsigned workers, const char *worker_nice)
+static int daemon_start(const char *build, unsigned workers, const char *worker_policy,
+                        const char *worker_nice)
 {
     char bin[512], port_file[128], log[128], registry[128], worker[512];
     double deadline;
@@ -155,9 +156,18 @@ static int daemon_start(const char *build, unsigned workers, const char *worker_
         FILE *err = freopen(log, "a", stderr);
         if (!err || !freopen("/dev/null", "w", stdout))
             _exit(127);
-        execl(bin, bin, "--state-dir", state_dir, "--listen", "127.0.0.1:0", "--port-file",
-              port_file, "--adapters", registry, worker_nice ? "--worker-nice" : (char *)NULL,
-              worker_nice, (char *)NULL);
+        char *args[16] = {bin, "--state-dir", state_dir, "--listen", "127.0.0.1:0",
+                          "--port-file", port_file, "--adapters", registry};
+        int n = 9;
+        if (worker_policy) {
+            args[n++] = "--worker-policy";
+            args[n++] = (char *)worker_policy;
+        }
+        if (worker_nice) {
+            args[n++] = "--worker-nice";
+            args[n++] = (char *)worker_nice;
+        }
+        execv(bin, args);
         fprintf(stderr, "exec %s: %s\n", bin, strerror(errno));
         _exit(127);
     }
@@ -675,9 +685,9 @@ static const char *verdict(int ok)
 static void usage_exit(void)
 {
     fprintf(stderr, "usage: bench_daemon [--workers N] [--part jobs|get|status] "
-                    "[--worker-nice N]\n  (--workers: 1..64 Gmsh workers, default 1; --part: "
-                    "default every part; --worker-nice:\n  the daemon's, for a run against "
-                    "workers at its own priority, 0)\n");
+                    "[--worker-policy P] [--worker-nice N]\n  (--workers: 1..64 Gmsh workers, "
+                    "default 1; --part: default every part; --worker-policy,\n  --worker-nice: "
+                    "the daemon's, to compare the workers' priorities)\n");
     exit(2);
 }
 
@@ -910,7 +920,7 @@ static void part_status(struct client *c, int port, const char *geo)
 int main(int argc, char **argv)
 {
     unsigned workers = 1;
-    const char *part = NULL, *worker_nice = NULL;
+    const char *part = NULL, *worker_nice = NULL, *worker_policy = NULL;
     for (int i = 1; i < argc; i++) {
         char *end;
         if (!strcmp(argv[i], "--workers") && i + 1 < argc) {
@@ -920,6 +930,8 @@ int main(int argc, char **argv)
             workers = (unsigned)v;
         } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc) {
             worker_nice = argv[++i];
+        } else if (!strcmp(argv[i], "--worker-policy") && i + 1 < argc) {
+            worker_policy = argv[++i];
         } else if (!strcmp(argv[i], "--part") && i + 1 < argc) {
             part = argv[++i];
             if (strcmp(part, "jobs") && strcmp(part, "get") && strcmp(part, "status"))
@@ -944,14 +956,16 @@ int main(int argc, char **argv)
         die("mkdtemp: %s", strerror(errno));
     }
     signal(SIGPIPE, SIG_IGN);
-    port = daemon_start(build, workers, worker_nice);
+    port = daemon_start(build, workers, worker_policy, worker_nice);
     client_open(&c, port);
     r = client_call(&c, "server.info", NULL);
     printf("bench_daemon: meshtuned %s on 127.0.0.1:%d, %u Gmsh worker(s) (%lld workers of "
-           "every adapter, --worker-nice %s), %s, fast preset, S = 0.1, seed %d\n",
+           "every adapter; workers --worker-policy %s --worker-nice %s), %s, fast preset, "
+           "S = 0.1, seed %d\n",
            json_string_value(json_object_get(r, "version")), port, workers,
            (long long)json_integer_value(json_object_get(json_object_get(r, "workers"), "total")),
-           worker_nice ? worker_nice : "default", GEOMETRY, SEED_MAIN);
+           worker_policy ? worker_policy : "(default)", worker_nice ? worker_nice : "(default)",
+           GEOMETRY, SEED_MAIN);
     json_decref(r);
 
     if (do_jobs)

@@ -407,7 +407,7 @@ int adapters_config_load(struct adapters_config *cfg, const char *path, const ch
 
 char **adapters_config_argv(const struct adapter_entry *e)
 {
-    size_t n = e->nlauncher + 1 + e->nargs + 15 + 1;
+    size_t n = e->nlauncher + 1 + e->nargs + 16 + 1;
     char **argv = calloc(n, sizeof *argv);
     if (!argv)
         return NULL;
@@ -444,9 +444,11 @@ char **adapters_config_argv(const struct adapter_entry *e)
     }
     if (e->verbose && !(argv[k++] = strdup("--verbose")))
         goto nomem;
+    if (e->batch && !(argv[k++] = strdup("--batch")))
+        goto nomem;
     if (e->nice > 0) {
         snprintf(num, sizeof num, "%d", e->nice);
-        if (!(argv[k++] = strdup("--batch")) || !(argv[k++] = strdup(num)))
+        if (!(argv[k++] = strdup("--nice")) || !(argv[k++] = strdup(num)))
             goto nomem;
     }
     if (e->space) {

@@ -51,8 +51,9 @@ struct adapter_entry {
     int builtin;           /* 1 for the built-in entries (ADAPTERS_BUILTIN) */
     int verbose;           /* 1: the worker gets --verbose (the daemon's --verbose; set by the
                               daemon, not read from the file) */
-    int nice;              /* > 0: the worker gets --batch NICE (the daemon's --worker-nice;
-                              set by the daemon, not read from the file) */
+    int batch;             /* 1: the worker gets --batch (the daemon's --worker-policy) */
+    int nice;              /* > 0: the worker gets --nice NICE (the daemon's --worker-nice);
+                              both set by the daemon, not read from the file */
     char *error;           /* why the entry cannot be used ("unknown field \"x\""), or NULL;
                               an entry with an error has a name and nothing else the pool
                               needs, and adapters.list shows it with this message */
@@ -94,7 +95,8 @@ const struct adapter_entry *adapters_config_find(const struct adapters_config *c
 
 /* The full argv to start one worker of `e`: launcher prefix, executable, args, then the limit
  * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --load-timeout-ms N,
- * --user NAME, --max-line BYTES when it ships geometry, --verbose, --batch NICE, --space JSON).
+ * --user NAME, --max-line BYTES when it ships geometry, --verbose, --batch, --nice N,
+ * --space JSON).
  * Returns a new NULL-terminated array (free with adapters_config_argv_free) or NULL when out of
  * memory. */
 char **adapters_config_argv(const struct adapter_entry *e);

@@ -76,7 +76,7 @@ void daemon_config_init(struct daemon_config *c)
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
-    c->worker_nice = DAEMON_WORKER_NICE;
+    c->worker_batch = 1;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -222,6 +222,14 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
         } else if (!strcmp(key, "limits")) {
             if (load_limits(&c->limits, v, path, err, errlen) < 0)
                 goto out;
+        } else if (!strcmp(key, "worker_policy")) {
+            const char *pol = json_string_value(v);
+            if (!pol || (strcmp(pol, "batch") && strcmp(pol, "normal"))) {
+                snprintf(err, errlen, "%s: worker_policy: expected \"batch\" or \"normal\"",
+                         path);
+                goto out;
+            }
+            c->worker_batch = !strcmp(pol, "batch");
         } else if (!strcmp(key, "worker_nice")) {
             if (!json_is_integer(v) || json_integer_value(v) < 0 ||
                 json_integer_value(v) > 19) {
@@ -232,7 +240,7 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
         } else {
             snprintf(err, errlen,
                      "%s: %s: unknown field (listen, state_dir, database, adapters, worker_dir, "
-                     "geometry_dirs, token_file, limits, worker_nice)",
+                     "geometry_dirs, token_file, limits, worker_policy, worker_nice)",
                      path, key);
             goto out;
         }
@@ -248,18 +256,19 @@ static void usage(void)
     printf("usage: meshtuned [--config FILE] [--listen HOST:PORT|unix:PATH]... [--state-dir DIR]\n"
            "                 [--db FILE] [--adapters FILE] [--worker-dir DIR]\n"
            "                 [--geometry-dir DIR]... [--token-file FILE] [--port-file FILE]\n"
-           "                 [--worker-nice N] [--verbose]\n"
+           "                 [--worker-policy batch|normal] [--worker-nice N] [--verbose]\n"
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
-           "--worker-nice N: the mesher workers, with their geometry processes, evaluation\n"
-           "children and meshers, run as batch work (SCHED_BATCH, N steps nicer than the\n"
-           "daemon, their session's autogroup at nice N): a request takes a CPU from a\n"
-           "mesh at once, and on a machine shared with other work the workers yield to it\n"
-           "too; 1..19, default %d; 0: at the daemon's own priority.\n"
+           "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
+           "children and meshers, run under SCHED_BATCH (default: their wakeups never\n"
+           "preempt the daemon, their share of the CPUs is unchanged) or SCHED_OTHER.\n"
+           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon, and\n"
+           "their sessions' autogroups at nice N, for a dedicated server: a request then\n"
+           "takes a CPU from a mesh at once, but on a machine shared with other work the\n"
+           "workers yield to all of it too, and jobs run several times slower.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
-           "SIGHUP reloads the adapter registry (--adapters FILE).\n",
-           DAEMON_WORKER_NICE);
+           "SIGHUP reloads the adapter registry (--adapters FILE).\n");
 }
 
 int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err, size_t errlen)
@@ -292,6 +301,14 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
             return -1;
         }
         if (!strcmp(a, "--config")) {
+            i++;
+            continue;
+        } else if (!strcmp(a, "--worker-policy")) {
+            if (strcmp(v, "batch") && strcmp(v, "normal")) {
+                snprintf(err, errlen, "--worker-policy: batch or normal, not \"%s\"", v);
+                return -1;
+            }
+            c->worker_batch = !strcmp(v, "batch");
             i++;
             continue;
         } else if (!strcmp(a, "--worker-nice")) {

@@ -33,14 +33,14 @@ struct daemon_config {
     char *port_file; /* written with the bound TCP port once listening (tests, scripts) */
     struct daemon_limits limits;
     int verbose; /* --verbose: workers log their mesher's progress (adapter_entry.verbose) */
-    int worker_nice; /* --worker-nice: the workers run as batch work this much nicer (1..19),
-                      * 0 at the daemon's own priority (adapter_entry.nice) */
+    int worker_batch; /* --worker-policy batch (default) or normal (adapter_entry.batch) */
+    int worker_nice;  /* --worker-nice: the workers this much nicer (1..19), their sessions'
+                       * autogroups too; 0 (default) at the daemon's (adapter_entry.nice) */
 };
 
 /* Defaults: listen 127.0.0.1:7878, state dir /var/lib/meshtuned (or $STATE_DIRECTORY, which
- * systemd sets), database STATE_DIR/meshtuned.db, limits as in proto/PROTOCOL.md, workers as
- * batch work at nice DAEMON_WORKER_NICE. */
-#define DAEMON_WORKER_NICE 10
+ * systemd sets), database STATE_DIR/meshtuned.db, limits as in proto/PROTOCOL.md, workers
+ * under SCHED_BATCH at the daemon's nice. */
 void daemon_config_init(struct daemon_config *c);
 void daemon_config_free(struct daemon_config *c);
 

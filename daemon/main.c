@@ -241,6 +241,7 @@ static void adapter_start(struct daemon *d, struct adapter_entry *e, int startup
     json_t *op;
 
     e->verbose = d->cfg.verbose;
+    e->batch = d->cfg.worker_batch;
     e->nice = d->cfg.worker_nice;
     if (pool_add(&d->pool, e, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: adapter %s: %s\n", e->name, err);

@@ -36,19 +36,25 @@ Test(adapters_config, builtins_without_a_file)
     adapters_config_free(&cfg);
 }
 
-Test(adapters_config, the_daemons_worker_nice_reaches_the_worker)
+Test(adapters_config, the_daemons_worker_priority_reaches_the_worker)
 {
     struct adapters_config cfg;
     char err[512];
     cr_assert_eq(parse(NULL, &cfg, err, sizeof err), 0, "%s", err);
     struct adapter_entry *g = (struct adapter_entry *)adapters_config_find(&cfg, "gmsh");
-    g->nice = 10;
+    g->batch = 1; /* the daemon's default */
     char **argv = adapters_config_argv(g);
     cr_expect_str_eq(argv[7], "--batch");
-    cr_expect_str_eq(argv[8], "10");
-    cr_expect_null(argv[9]);
+    cr_expect_null(argv[8]);
     adapters_config_argv_free(argv);
-    g->nice = 0; /* --worker-nice 0: nothing asked of the worker */
+    g->nice = 10; /* --worker-nice 10 */
+    argv = adapters_config_argv(g);
+    cr_expect_str_eq(argv[7], "--batch");
+    cr_expect_str_eq(argv[8], "--nice");
+    cr_expect_str_eq(argv[9], "10");
+    cr_expect_null(argv[10]);
+    adapters_config_argv_free(argv);
+    g->batch = g->nice = 0; /* --worker-policy normal: nothing asked of the worker */
     argv = adapters_config_argv(g);
     cr_expect_null(argv[7]);
     adapters_config_argv_free(argv);

@@ -57,7 +57,7 @@ Test(batch, a_process_and_its_children_become_batch_work)
 {
     int before = nice_now(), want = before + 7 > 19 ? 19 : before + 7;
     cr_assert_eq(sched_getscheduler(0), SCHED_OTHER);
-    cr_expect_eq(batch_process_enter(7), 0); /* not a session leader: no autogroup to wait for */
+    cr_expect_eq(batch_process_enter(1, 7), 0); /* not a session leader: no autogroup */
     cr_expect_eq(sched_getscheduler(0), SCHED_BATCH);
     cr_expect_eq(nice_now(), want);
     pid_t pid = fork();
@@ -81,7 +81,7 @@ Test(batch, a_session_leaders_autogroup_is_reniced_and_no_one_elses)
     if (pid == 0) {
         /* A session of its own, as the daemon starts a worker; the kernel may ask it to
          * retry (one change per 0.1 s unless privileged). */
-        int rc = setsid() < 0 ? -1 : batch_process_enter(5);
+        int rc = setsid() < 0 ? -1 : batch_process_enter(0, 5);
         for (int i = 0; rc == 1 && i < 50; i++) {
             usleep(20000);
             rc = batch_session_retry(5);
@@ -95,4 +95,22 @@ Test(batch, a_session_leaders_autogroup_is_reniced_and_no_one_elses)
     cr_expect(WIFEXITED(status) && WEXITSTATUS(status) == 0);
     cr_expect_eq(n, 5, "the new session's autogroup is at nice %d", n);
     cr_expect_eq(autogroup_nice(), mine, "the caller's own session was reniced");
+}
+
+Test(batch, the_policy_alone_leaves_nice_and_autogroup_as_they_were)
+{
+    int before = nice_now(), ag = autogroup_nice();
+    pid_t pid = fork();
+    cr_assert_geq(pid, 0);
+    if (pid == 0) {
+        int ok = setsid() >= 0 && batch_process_enter(1, 0) == 0;
+        _exit(ok && sched_getscheduler(0) == SCHED_BATCH && nice_now() == before &&
+                      autogroup_nice() == (ag == -100 ? -100 : 0)
+                  ? 0
+                  : 1);
+    }
+    int status;
+    cr_assert_eq(waitpid(pid, &status, 0), pid);
+    cr_expect(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+    cr_expect_eq(sched_getscheduler(0), SCHED_OTHER, "the caller changed");
 }

@@ -40,11 +40,14 @@ int batch_session_retry(int nice)
     return rc;
 }
 
-int batch_process_enter(int nice)
+int batch_process_enter(int batch, int nice)
 {
     struct sched_param sp = {0};
     /* The policy keeps the nice value; both pass to children through fork and exec. */
-    (void)sched_setscheduler(0, SCHED_BATCH, &sp);
+    if (batch)
+        (void)sched_setscheduler(0, SCHED_BATCH, &sp);
+    if (nice <= 0)
+        return 0;
     errno = 0;
     int now = getpriority(PRIO_PROCESS, 0);
     if (errno == 0) {

@@ -10,16 +10,17 @@
  * runs the same, only with the default wakeup behaviour. */
 void batch_thread_enter(void);
 
-/* Makes the calling process, and every process it forks or execs from then on, batch work:
- * SCHED_BATCH (it does not preempt others on wakeup), `nice` steps nicer than it was (1..19,
- * capped at 19), and, when the caller leads its own session, that session's autogroup at nice
- * `nice` too: with autogroups (sched(7)) the kernel shares the CPUs between sessions first, so
- * a process's own nice only weighs against its session's other processes. Call it while the
- * process has one thread. Returns 0 when everything was applied or cannot be (the kernel has no
- * autogroups, a policy refused: the work runs the same, at its old priority), or 1 when the
- * kernel asked to wait before the autogroup's nice changes (it allows one change per 0.1 s to
- * unprivileged callers): call batch_session_retry later. */
-int batch_process_enter(int nice);
+/* Makes the calling process, and every process it forks or execs from then on, batch work.
+ * `batch`: SCHED_BATCH, so that its wakeups never preempt another process (its share of the
+ * CPUs against others is unchanged). `nice` > 0: also `nice` steps nicer than it was (capped at
+ * 19) and, when the caller leads its own session, that session's autogroup at nice `nice`: with
+ * autogroups (sched(7)) the kernel shares the CPUs between sessions first, so a process's own
+ * nice only weighs against its session's other processes, while the autogroup's weighs against
+ * every other session on the machine. Call it while the process has one thread. Returns 0 when
+ * everything was applied or cannot be (no autogroups, a policy refused: the work runs the same,
+ * at its old priority), or 1 when the kernel asked to wait before the autogroup's nice changes
+ * (it allows unprivileged callers one change per 0.1 s): call batch_session_retry later. */
+int batch_process_enter(int batch, int nice);
 
 /* Sets the session's autogroup nice that batch_process_enter could not set yet; the same
  * returns. */

@@ -549,22 +549,30 @@ def meshing_tree(d):
 
 def case_workers_run_as_batch_work(d):
     # By default every process under the daemon (workers, geometry processes, evaluation
-    # children) is batch work, 10 nicer, and the daemon's loop is not.
+    # children) is under SCHED_BATCH at the daemon's nice, its session's autogroup left as it
+    # was; the daemon's loop is not batch work.
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    assert scheduling(d.proc.pid)[:2] == (os.SCHED_OTHER, mine), scheduling(d.proc.pid)
+    normal = (os.SCHED_OTHER, mine)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
     for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert policy == os.SCHED_BATCH and nice == min(mine + 10, 19), (pid, depth, policy, nice)
-        # each worker leads a session of its own, whose autogroup it renices as well
-        assert ag_nice in (None, 10), (pid, depth, ag_nice)
-    assert scheduling(d.proc.pid)[:2] == (os.SCHED_OTHER, mine), scheduling(d.proc.pid)
-    # --worker-nice 0: at the daemon's own priority.
+        assert (policy, nice) == (os.SCHED_BATCH, mine), (pid, depth, policy, nice)
+        assert ag_nice in (None, 0), (pid, depth, ag_nice)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    # --worker-nice 10: also 10 nicer, and each worker's session (its own) at nice 10.
     d.stop()
-    d.extra += ["--worker-nice", "0"]
+    d.extra += ["--worker-nice", "10"]
     d.start()
     for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert policy == os.SCHED_OTHER and nice == mine, (pid, depth, policy, nice)
+        assert (policy, nice) == (os.SCHED_BATCH, min(mine + 10, 19)), (pid, depth, policy, nice)
+        assert ag_nice in (None, 10), (pid, depth, ag_nice)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    # --worker-policy normal: at the daemon's own priority.
+    d.stop()
+    d.extra = ["--worker-policy", "normal"]
+    d.start()
+    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
+        assert (policy, nice) == normal, (pid, depth, policy, nice)
         assert ag_nice in (None, 0), (pid, depth, ag_nice)
-
 
 CASES = [
     case_full_job_and_identical_resubmission,
