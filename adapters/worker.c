@@ -205,9 +205,9 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
         } else if (!strcmp(a, "--batch")) {
-            /* The daemon's --worker-policy batch (its default) and --worker-nice: this
-             * worker, its geometry processes, evaluation children and meshers are batch work
-             * (set after the arguments, while the worker has one thread and no child). */
+            /* --batch is the daemon's --worker-policy batch (its default), --nice its
+             * --worker-nice: this worker, its geometry processes, evaluation children and
+             * meshers become batch work (after the arguments, while it has one thread). */
             batch = 1;
         } else if (!strcmp(a, "--nice") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
                    v >= 1 && v <= 19) {
