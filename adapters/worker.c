@@ -164,7 +164,7 @@ static void usage(void)
 {
     fprintf(stderr, "usage: meshtune-worker-%s [--timeout-ms N] [--memory-limit BYTES] "
             "[--load-timeout-ms N] [--user NAME] [--space JSON] [--max-line BYTES] [--cache N] "
-            "[--verbose] [--batch] [--nice N] "
+            "[--verbose] [--batch|--idle] [--nice N] "
             "[adapter options]\n"
             "Reads one JSON request per line on stdin, answers on stdout "
             "(adapters/PROTOCOL.md).\n", adapter_ops.name);
@@ -204,11 +204,12 @@ int main(int argc, char **argv)
             i++;
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
-        } else if (!strcmp(a, "--batch")) {
-            /* --batch is the daemon's --worker-policy batch (its default), --nice its
-             * --worker-nice: this worker, its geometry processes, evaluation children and
-             * meshers become batch work (after the arguments, while it has one thread). */
-            batch = 1;
+        } else if (!strcmp(a, "--batch") || !strcmp(a, "--idle")) {
+            /* --batch and --idle are the daemon's --worker-policy batch (its default) and
+             * idle, --nice its --worker-nice: this worker, its geometry processes, evaluation
+             * children and meshers become batch work (after the arguments, while it has one
+             * thread). */
+            batch = a[2] == 'i' ? BATCH_POLICY_IDLE : BATCH_POLICY_BATCH;
         } else if (!strcmp(a, "--nice") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
                    v >= 1 && v <= 19) {
             batch_nice = (int)v;

@@ -8,6 +8,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "../util/batch.h"
+
 static void entry_free(struct adapter_entry *e)
 {
     free(e->name);
@@ -444,7 +446,8 @@ char **adapters_config_argv(const struct adapter_entry *e)
     }
     if (e->verbose && !(argv[k++] = strdup("--verbose")))
         goto nomem;
-    if (e->batch && !(argv[k++] = strdup("--batch")))
+    if (e->batch != BATCH_POLICY_NONE &&
+        !(argv[k++] = strdup(e->batch == BATCH_POLICY_IDLE ? "--idle" : "--batch")))
         goto nomem;
     if (e->nice > 0) {
         snprintf(num, sizeof num, "%d", e->nice);

@@ -51,7 +51,8 @@ struct adapter_entry {
     int builtin;           /* 1 for the built-in entries (ADAPTERS_BUILTIN) */
     int verbose;           /* 1: the worker gets --verbose (the daemon's --verbose; set by the
                               daemon, not read from the file) */
-    int batch;             /* 1: the worker gets --batch (the daemon's --worker-policy) */
+    int batch;             /* BATCH_POLICY_BATCH or _IDLE: the worker gets --batch or
+                              --idle (the daemon's --worker-policy) */
     int nice;              /* > 0: the worker gets --nice NICE (the daemon's --worker-nice);
                               both set by the daemon, not read from the file */
     char *error;           /* why the entry cannot be used ("unknown field \"x\""), or NULL;
@@ -95,7 +96,7 @@ const struct adapter_entry *adapters_config_find(const struct adapters_config *c
 
 /* The full argv to start one worker of `e`: launcher prefix, executable, args, then the limit
  * flags the worker understands (--timeout-ms N, --memory-limit BYTES, --load-timeout-ms N,
- * --user NAME, --max-line BYTES when it ships geometry, --verbose, --batch, --nice N,
+ * --user NAME, --max-line BYTES when it ships geometry, --verbose, --batch or --idle, --nice N,
  * --space JSON).
  * Returns a new NULL-terminated array (free with adapters_config_argv_free) or NULL when out of
  * memory. */

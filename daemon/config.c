@@ -9,6 +9,7 @@
 
 #include <jansson.h>
 
+#include "../util/batch.h"
 #include "../util/file.h"
 
 static char *xstrdup(const char *s)
@@ -71,12 +72,22 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
     return strv_push(v, n, s);
 }
 
+/* BATCH_POLICY_* for a --worker-policy value, -1 for none. */
+static int worker_policy(const char *v)
+{
+    return !v                     ? -1
+           : !strcmp(v, "batch")  ? BATCH_POLICY_BATCH
+           : !strcmp(v, "idle")   ? BATCH_POLICY_IDLE
+           : !strcmp(v, "normal") ? BATCH_POLICY_NONE
+                                  : -1;
+}
+
 void daemon_config_init(struct daemon_config *c)
 {
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
-    c->worker_batch = 1;
+    c->worker_batch = BATCH_POLICY_BATCH;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -223,13 +234,12 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
             if (load_limits(&c->limits, v, path, err, errlen) < 0)
                 goto out;
         } else if (!strcmp(key, "worker_policy")) {
-            const char *pol = json_string_value(v);
-            if (!pol || (strcmp(pol, "batch") && strcmp(pol, "normal"))) {
-                snprintf(err, errlen, "%s: worker_policy: expected \"batch\" or \"normal\"",
+            if ((c->worker_batch = worker_policy(json_string_value(v))) < 0) {
+                snprintf(err, errlen,
+                         "%s: worker_policy: expected \"batch\", \"idle\" or \"normal\"",
                          path);
                 goto out;
             }
-            c->worker_batch = !strcmp(pol, "batch");
         } else if (!strcmp(key, "worker_nice")) {
             if (!json_is_integer(v) || json_integer_value(v) < 0 ||
                 json_integer_value(v) > 19) {
@@ -256,12 +266,15 @@ static void usage(void)
     printf("usage: meshtuned [--config FILE] [--listen HOST:PORT|unix:PATH]... [--state-dir DIR]\n"
            "                 [--db FILE] [--adapters FILE] [--worker-dir DIR]\n"
            "                 [--geometry-dir DIR]... [--token-file FILE] [--port-file FILE]\n"
-           "                 [--worker-policy batch|normal] [--worker-nice N] [--verbose]\n"
+           "                 [--worker-policy batch|idle|normal] [--worker-nice N]\n"
+           "                 [--verbose]\n"
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
            "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
            "children and meshers, run under SCHED_BATCH (default: their wakeups never\n"
-           "preempt the daemon, their share of the CPUs is unchanged) or SCHED_OTHER.\n"
+           "preempt the daemon, their share of the CPUs is unchanged), SCHED_IDLE (any\n"
+           "process waking on their CPU preempts them, their share is unchanged) or\n"
+           "SCHED_OTHER (normal).\n"
            "--worker-nice N (1..19, default 0): also N steps nicer than the daemon, and\n"
            "their sessions' autogroups at nice N, for a dedicated server: a request then\n"
            "takes a CPU from a mesh at once, but on a machine shared with other work the\n"
@@ -304,11 +317,10 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
             i++;
             continue;
         } else if (!strcmp(a, "--worker-policy")) {
-            if (strcmp(v, "batch") && strcmp(v, "normal")) {
-                snprintf(err, errlen, "--worker-policy: batch or normal, not \"%s\"", v);
+            if ((c->worker_batch = worker_policy(v)) < 0) {
+                snprintf(err, errlen, "--worker-policy: batch, idle or normal, not \"%s\"", v);
                 return -1;
             }
-            c->worker_batch = !strcmp(v, "batch");
             i++;
             continue;
         } else if (!strcmp(a, "--worker-nice")) {

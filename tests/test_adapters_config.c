@@ -54,6 +54,12 @@ Test(adapters_config, the_daemons_worker_priority_reaches_the_worker)
     cr_expect_str_eq(argv[9], "10");
     cr_expect_null(argv[10]);
     adapters_config_argv_free(argv);
+    g->batch = 2; /* --worker-policy idle */
+    g->nice = 0;
+    argv = adapters_config_argv(g);
+    cr_expect_str_eq(argv[7], "--idle");
+    cr_expect_null(argv[8]);
+    adapters_config_argv_free(argv);
     g->batch = g->nice = 0; /* --worker-policy normal: nothing asked of the worker */
     argv = adapters_config_argv(g);
     cr_expect_null(argv[7]);

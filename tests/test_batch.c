@@ -57,7 +57,7 @@ Test(batch, a_process_and_its_children_become_batch_work)
 {
     int before = nice_now(), want = before + 7 > 19 ? 19 : before + 7;
     cr_assert_eq(sched_getscheduler(0), SCHED_OTHER);
-    cr_expect_eq(batch_process_enter(1, 7), 0); /* not a session leader: no autogroup */
+    cr_expect_eq(batch_process_enter(BATCH_POLICY_BATCH, 7), 0); /* not a session leader: no autogroup */
     cr_expect_eq(sched_getscheduler(0), SCHED_BATCH);
     cr_expect_eq(nice_now(), want);
     pid_t pid = fork();
@@ -81,7 +81,7 @@ Test(batch, a_session_leaders_autogroup_is_reniced_and_no_one_elses)
     if (pid == 0) {
         /* A session of its own, as the daemon starts a worker; the kernel may ask it to
          * retry (one change per 0.1 s unless privileged). */
-        int rc = setsid() < 0 ? -1 : batch_process_enter(0, 5);
+        int rc = setsid() < 0 ? -1 : batch_process_enter(BATCH_POLICY_NONE, 5);
         for (int i = 0; rc == 1 && i < 50; i++) {
             usleep(20000);
             rc = batch_session_retry(5);
@@ -103,7 +103,7 @@ Test(batch, the_policy_alone_leaves_nice_and_autogroup_as_they_were)
     pid_t pid = fork();
     cr_assert_geq(pid, 0);
     if (pid == 0) {
-        int ok = setsid() >= 0 && batch_process_enter(1, 0) == 0;
+        int ok = setsid() >= 0 && batch_process_enter(BATCH_POLICY_BATCH, 0) == 0;
         _exit(ok && sched_getscheduler(0) == SCHED_BATCH && nice_now() == before &&
                       autogroup_nice() == (ag == -100 ? -100 : 0)
                   ? 0
@@ -113,4 +113,12 @@ Test(batch, the_policy_alone_leaves_nice_and_autogroup_as_they_were)
     cr_assert_eq(waitpid(pid, &status, 0), pid);
     cr_expect(WIFEXITED(status) && WEXITSTATUS(status) == 0);
     cr_expect_eq(sched_getscheduler(0), SCHED_OTHER, "the caller changed");
+}
+
+Test(batch, the_idle_policy)
+{
+    int before = nice_now();
+    cr_expect_eq(batch_process_enter(BATCH_POLICY_IDLE, 0), 0);
+    cr_expect_eq(sched_getscheduler(0), SCHED_IDLE);
+    cr_expect_eq(nice_now(), before);
 }

@@ -44,8 +44,8 @@ int batch_process_enter(int batch, int nice)
 {
     struct sched_param sp = {0};
     /* The policy keeps the nice value; both pass to children through fork and exec. */
-    if (batch)
-        (void)sched_setscheduler(0, SCHED_BATCH, &sp);
+    if (batch != BATCH_POLICY_NONE)
+        (void)sched_setscheduler(0, batch == BATCH_POLICY_IDLE ? SCHED_IDLE : SCHED_BATCH, &sp);
     if (nice <= 0)
         return 0;
     errno = 0;

@@ -566,6 +566,14 @@ def case_workers_run_as_batch_work(d):
         assert (policy, nice) == (os.SCHED_BATCH, min(mine + 10, 19)), (pid, depth, policy, nice)
         assert ag_nice in (None, 10), (pid, depth, ag_nice)
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    # --worker-policy idle: SCHED_IDLE, nice and autogroup as they were.
+    d.stop()
+    d.extra = ["--worker-policy", "idle"]
+    d.start()
+    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
+        assert (policy, nice) == (os.SCHED_IDLE, mine), (pid, depth, policy, nice)
+        assert ag_nice in (None, 0), (pid, depth, ag_nice)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
     # --worker-policy normal: at the daemon's own priority.
     d.stop()
     d.extra = ["--worker-policy", "normal"]
