@@ -547,40 +547,33 @@ def meshing_tree(d):
     return got
 
 
+def expect_workers(d, extra, policy, nice, ag_nice):
+    """Restarts d with `extra` (None: as it is) and checks every process under it while a job
+    meshes: the scheduling policy, the nice and the autogroup's nice (where the kernel has
+    autogroups); the daemon itself stays under SCHED_OTHER at the caller's nice."""
+    if extra is not None:
+        d.stop()
+        d.extra = list(extra)
+        d.start()
+    normal = (os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    for pid, got in meshing_tree(d).items():
+        assert got[1:3] == (policy, nice) and got[3] in (None, ag_nice), (pid, got)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+
+
 def case_workers_run_as_batch_work(d):
     # By default every process under the daemon (workers, geometry processes, evaluation
     # children) is under SCHED_BATCH at the daemon's nice, its session's autogroup left as it
     # was; the daemon's loop is not batch work.
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    normal = (os.SCHED_OTHER, mine)
-    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
-    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert (policy, nice) == (os.SCHED_BATCH, mine), (pid, depth, policy, nice)
-        assert ag_nice in (None, 0), (pid, depth, ag_nice)
-    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    expect_workers(d, None, os.SCHED_BATCH, mine, 0)
     # --worker-nice 10: also 10 nicer, and each worker's session (its own) at nice 10.
-    d.stop()
-    d.extra += ["--worker-nice", "10"]
-    d.start()
-    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert (policy, nice) == (os.SCHED_BATCH, min(mine + 10, 19)), (pid, depth, policy, nice)
-        assert ag_nice in (None, 10), (pid, depth, ag_nice)
-    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    expect_workers(d, ["--worker-nice", "10"], os.SCHED_BATCH, min(mine + 10, 19), 10)
     # --worker-policy idle: SCHED_IDLE, nice and autogroup as they were.
-    d.stop()
-    d.extra = ["--worker-policy", "idle"]
-    d.start()
-    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert (policy, nice) == (os.SCHED_IDLE, mine), (pid, depth, policy, nice)
-        assert ag_nice in (None, 0), (pid, depth, ag_nice)
-    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, 0)
     # --worker-policy normal: at the daemon's own priority.
-    d.stop()
-    d.extra = ["--worker-policy", "normal"]
-    d.start()
-    for pid, (depth, policy, nice, ag_nice) in meshing_tree(d).items():
-        assert (policy, nice) == normal, (pid, depth, policy, nice)
-        assert ag_nice in (None, 0), (pid, depth, ag_nice)
+    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine, 0)
 
 CASES = [
     case_full_job_and_identical_resubmission,
