@@ -205,10 +205,10 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
         } else if (!strcmp(a, "--batch") || !strcmp(a, "--idle")) {
-            /* --batch and --idle are the daemon's --worker-policy batch (its default) and
-             * idle, --nice its --worker-nice: this worker, its geometry processes, evaluation
-             * children and meshers become batch work (after the arguments, while it has one
-             * thread). */
+            /* --batch and --idle are the daemon's --worker-policy batch and idle (its
+             * default, normal, passes neither), --nice its --worker-nice: this worker, its
+             * geometry processes, evaluation children and meshers become batch work (after
+             * the arguments, while it has one thread). */
             batch = a[2] == 'i' ? BATCH_POLICY_IDLE : BATCH_POLICY_BATCH;
         } else if (!strcmp(a, "--nice") && has_value && !worker_parse_u64(argv[i + 1], &v) &&
                    v >= 1 && v <= 19) {

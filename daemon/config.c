@@ -87,7 +87,7 @@ void daemon_config_init(struct daemon_config *c)
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
-    c->worker_batch = BATCH_POLICY_BATCH;
+    c->worker_batch = BATCH_POLICY_NONE;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -271,10 +271,10 @@ static void usage(void)
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
            "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
-           "children and meshers, run under SCHED_BATCH (default: their wakeups never\n"
-           "preempt the daemon, their share of the CPUs is unchanged), SCHED_IDLE (any\n"
-           "process waking on their CPU preempts them, their share is unchanged) or\n"
-           "SCHED_OTHER (normal).\n"
+           "children and meshers, run under SCHED_OTHER (normal, the default), SCHED_BATCH\n"
+           "(their wakeups never preempt the daemon, their share of the CPUs is unchanged)\n"
+           "or SCHED_IDLE (any process waking on their CPU preempts them, their share is\n"
+           "unchanged). Neither measured better for status requests than normal (README).\n"
            "--worker-nice N (1..19, default 0): also N steps nicer than the daemon, and\n"
            "their sessions' autogroups at nice N, for a dedicated server: a request then\n"
            "takes a CPU from a mesh at once, but on a machine shared with other work the\n"

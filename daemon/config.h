@@ -33,8 +33,8 @@ struct daemon_config {
     char *port_file; /* written with the bound TCP port once listening (tests, scripts) */
     struct daemon_limits limits;
     int verbose; /* --verbose: workers log their mesher's progress (adapter_entry.verbose) */
-    int worker_batch; /* --worker-policy: BATCH_POLICY_BATCH (default), _IDLE or _NONE
-                       * for normal (adapter_entry.batch) */
+    int worker_batch; /* --worker-policy: BATCH_POLICY_NONE (default:
+                       * normal), _BATCH or _IDLE (adapter_entry.batch) */
     int worker_nice;  /* --worker-nice: the workers this much nicer (1..19), their sessions'
                        * autogroups too; 0 (default) at the daemon's (adapter_entry.nice) */
 };

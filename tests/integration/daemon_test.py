@@ -564,16 +564,20 @@ def expect_workers(d, extra, policy, nice, ag_nice):
 
 def case_workers_run_as_batch_work(d):
     # By default every process under the daemon (workers, geometry processes, evaluation
-    # children) is under SCHED_BATCH at the daemon's nice, its session's autogroup left as it
-    # was; the daemon's loop is not batch work.
+    # children) runs as the daemon does: SCHED_OTHER at its nice, autogroups left as they were.
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    expect_workers(d, None, os.SCHED_BATCH, mine, 0)
-    # --worker-nice 10: also 10 nicer, and each worker's session (its own) at nice 10.
-    expect_workers(d, ["--worker-nice", "10"], os.SCHED_BATCH, min(mine + 10, 19), 10)
+    expect_workers(d, None, os.SCHED_OTHER, mine, 0)
+    # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
+    # the daemon's loop is not batch work.
+    expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine, 0)
+    # --worker-policy batch --worker-nice 10: also 10 nicer, and each worker's session (its
+    # own) at nice 10.
+    expect_workers(d, ["--worker-policy", "batch", "--worker-nice", "10"], os.SCHED_BATCH,
+                   min(mine + 10, 19), 10)
     # --worker-policy idle: SCHED_IDLE, nice and autogroup as they were.
     expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, 0)
-    # --worker-policy normal: at the daemon's own priority.
-    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine, 0)
+    # --worker-nice 5 alone: SCHED_OTHER, 5 nicer, each worker's session at nice 5.
+    expect_workers(d, ["--worker-nice", "5"], os.SCHED_OTHER, min(mine + 5, 19), 5)
 
 CASES = [
     case_full_job_and_identical_resubmission,
