@@ -493,6 +493,92 @@ def case_regional_metrics_scored_and_keyed(d):
     assert "metric.regions[0].layers" in e["message"], e
 
 
+def process_tree(root):
+    """{pid: depth} of root's descendants (children at depth 1), from /proc."""
+    parent = {}
+    for name in os.listdir("/proc"):
+        if name.isdigit():
+            try:
+                stat = open("/proc/%s/stat" % name).read()
+            except OSError:
+                continue
+            parent[int(name)] = int(stat[stat.rindex(")") + 2:].split()[1])
+    depth, grew = {root: 0}, True
+    while grew:
+        grew = False
+        for pid, ppid in parent.items():
+            if pid not in depth and ppid in depth:
+                depth[pid] = depth[ppid] + 1
+                grew = True
+    del depth[root]
+    return depth
+
+
+def scheduling(pid):
+    """(policy, nice, the autogroup's nice or None) of a process."""
+    try:
+        ag = open("/proc/%d/autogroup" % pid).read().split()
+        ag_nice = int(ag[ag.index("nice") + 1])
+    except (OSError, ValueError):
+        ag_nice = None
+    return os.sched_getscheduler(pid), os.getpriority(os.PRIO_PROCESS, pid), ag_nice
+
+
+def meshing_tree(d):
+    """Starts a job and returns the daemon's process tree once an evaluation child (depth 3:
+    worker, geometry process, child) exists, with each process's scheduling; the job is
+    cancelled."""
+    c = d.client()
+    job = c.result("job.submit", fillet_spec(seed=21, ga={"preset": "slow"}))["job"]
+    deadline, tree = time.time() + 60, {}
+    while time.time() < deadline:
+        tree = process_tree(d.proc.pid)
+        if max(tree.values(), default=0) >= 3:
+            break
+        time.sleep(0.02)
+    got = {}
+    for pid, depth in tree.items():
+        try:
+            got[pid] = (depth,) + scheduling(pid)
+        except OSError:
+            pass  # an evaluation child that ended meanwhile
+    c.result("job.cancel", {"job": job})
+    assert max((g[0] for g in got.values()), default=0) >= 3, got
+    return got
+
+
+def expect_workers(d, extra, policy, nice, ag_nice):
+    """Restarts d with `extra` (None: as it is) and checks every process under it while a job
+    meshes: the scheduling policy, the nice and the autogroup's nice (where the kernel has
+    autogroups); the daemon itself stays under SCHED_OTHER at the caller's nice."""
+    if extra is not None:
+        d.stop()
+        d.extra = list(extra)
+        d.start()
+    normal = (os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    for pid, got in meshing_tree(d).items():
+        assert got[1:3] == (policy, nice) and got[3] in (None, ag_nice), (pid, got)
+    assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+
+
+def case_workers_run_as_batch_work(d):
+    # By default every process under the daemon (workers, geometry processes, evaluation
+    # children) runs as the daemon does: SCHED_OTHER at its nice, autogroups left as they were.
+    mine = os.getpriority(os.PRIO_PROCESS, 0)
+    expect_workers(d, None, os.SCHED_OTHER, mine, 0)
+    # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
+    # the daemon's loop is not batch work.
+    expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine, 0)
+    # --worker-policy batch --worker-nice 10: also 10 nicer, and each worker's session (its
+    # own) at nice 10.
+    expect_workers(d, ["--worker-policy", "batch", "--worker-nice", "10"], os.SCHED_BATCH,
+                   min(mine + 10, 19), 10)
+    # --worker-policy idle: SCHED_IDLE, nice and autogroup as they were.
+    expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, 0)
+    # --worker-nice 5 alone: SCHED_OTHER, 5 nicer, each worker's session at nice 5.
+    expect_workers(d, ["--worker-nice", "5"], os.SCHED_OTHER, min(mine + 5, 19), 5)
+
 CASES = [
     case_full_job_and_identical_resubmission,
     case_other_project_and_weights_reuse_history,
@@ -504,6 +590,7 @@ CASES = [
     case_unix_socket_and_systemd_notify,
     case_cli_submit_watch_result,
     case_regional_metrics_scored_and_keyed,
+    case_workers_run_as_batch_work,
 ]
 
 
