@@ -26,7 +26,11 @@ runs are meshed again (and TPE at 400 is run once per part and seed).
 
 Usage: bench/bench_optimizers.py [--parts a,b] [--seeds 5] [--budgets 50,90,400]
        [--methods meshtune,fast,tpe,random] [--long tpe] [--workers N] [--max-edge 1.5]
-       [--metric JSON] [--json OUT]
+       [--metric JSON] [--json OUT] [--overrides JSON] [--tpe-seeds N] [--budget-runs]
+--tpe-seeds N compares meshtune's --seeds with the Optuna runs of seeds 1 .. N kept in
+--run-cache (none is run); --budget-runs runs meshtune once per budget, for settings whose
+course depends on the budget (the endgame). The parts fork and tee were drawn for validation
+only (ga/README.md).
 Only the --long methods run to the largest budget, the others to the next one (the targets
 compare meshtune at 90 with TPE at 400). Optuna comes from Debian's python3-optuna, hence
 /usr/bin/python3.
@@ -55,6 +59,8 @@ PARTS = {
     "holes": 0.1,
     "sector": 0.1,
     "airfoil": 0.1,
+    "fork": 0.1,
+    "tee": 0.1,
 }
 
 
@@ -366,6 +372,10 @@ def at(curve, n):
     return curve[min(n, len(curve)) - 1]
 
 
+def median_or_nan(values):
+    return statistics.median(values) if values else math.nan
+
+
 def spread(values):
     med = statistics.median(values)
     return (max(values) - min(values)) / med if med else math.inf
@@ -394,6 +404,14 @@ def main():
                     help="directory of finished Optuna runs (TPE, random) by part, seed, "
                     "space and metric: a rerun takes them from there and reruns only "
                     "meshtune ('' disables)")
+    ap.add_argument("--tpe-seeds", type=int,
+                    help="take Optuna's samplers' runs of seeds 1 .. N from --run-cache, as "
+                    "long as they were kept, and run none (to compare more meshtune seeds, or "
+                    "variants, with the TPE runs already kept)")
+    ap.add_argument("--budget-runs", action="store_true",
+                    help="run meshtune once per budget up to the short one, each budget's best "
+                    "from the run of that budget (for settings that depend on the budget, "
+                    "as the endgame does); else the budgets are cut from one run")
     ap.add_argument("--reuse", help="take the runs of a part and method found in this --json "
                     "file of an earlier run (same seeds and settings) instead of running them")
     args = ap.parse_args()
@@ -437,7 +455,18 @@ def main():
                 continue
             runs = []
             budget = top if m in long_methods else short
-            for seed in range(1, args.seeds + 1):
+            nseeds = args.tpe_seeds if m in ("tpe", "random") and args.tpe_seeds else args.seeds
+            if m == "meshtune" and args.budget_runs:
+                for b in budgets:
+                    if b < short:
+                        results[part][f"meshtune@{b}"] = [
+                            run_ga(ev, path, space, args.preset, seed, b,
+                                   json.loads(args.overrides))
+                            for seed in range(1, args.seeds + 1)]
+                        results[part][f"meshtune@{b}"] = [
+                            {"curve": r[0], "optimizer_s": r[1], "mesh_s": r[2]}
+                            for r in results[part][f"meshtune@{b}"]]
+            for seed in range(1, nseeds + 1):
                 ga_setup = None
                 if m == "meshtune":
                     ga_setup = [args.preset, json.loads(args.overrides), budget]
@@ -445,6 +474,10 @@ def main():
                     ga_setup = ["fast"]
                 key = run_key(m, seed, space, metric, args.timeout_ms, path, ga_setup)
                 cached = runs_cache.get(key)
+                if m in ("tpe", "random") and args.tpe_seeds:
+                    if cached:
+                        runs.append(dict(cached, curve=cached["curve"][:budget]))
+                    continue
                 if cached and (len(cached["curve"]) >= budget or m == "fast"):
                     # a longer run cut to this budget: its times scaled to the part kept
                     # (approximately: TPE's cost per trial grows with the trials)
@@ -481,13 +514,17 @@ def main():
         r = results[part]
         med = {}
         for m in methods:
-            med[m] = {b: statistics.median(at(x["curve"], b) for x in r[m])
-                      if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) else math.nan
+            # with --tpe-seeds, the kept runs long enough for the budget
+            med[m] = {b: median_or_nan([at(x["curve"], b) for x in r.get(f"{m}@{b}", r[m])
+                                        if len(x["curve"]) >= b or not args.tpe_seeds])
+                      if all(len(x["curve"]) >= b or m == "fast" for x in r[m]) or
+                      (args.tpe_seeds and any(len(x["curve"]) >= b for x in r[m]))
+                      else math.nan
                       for b in budgets}
             # wall time to the method's budget: optimizer plus meshing, as if run alone
-            secs = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])
-            per = statistics.median((x["optimizer_s"] + x["mesh_s"]) / max(len(x["curve"]), 1)
-                                    for x in r[m])
+            secs = median_or_nan([x["optimizer_s"] + x["mesh_s"] for x in r[m]])
+            per = median_or_nan([(x["optimizer_s"] + x["mesh_s"]) / max(len(x["curve"]), 1)
+                                 for x in r[m]])
             print(f"{part:<10} {m:<9}" + "".join(f" {med[m][b]:9.4f}" for b in budgets) +
                   f" {secs:7.1f} {per:7.3f}")
         row = {"part": part, "default": r["default"]}
@@ -499,10 +536,11 @@ def main():
         if "fast" in r and 50 in budgets:
             row["fast_spread"] = spread([at(x["curve"], 50) for x in r["fast"]])
         if "meshtune" in r and 50 in budgets:
-            row["spread50"] = spread([at(x["curve"], 50) for x in r["meshtune"]])
+            row["spread50"] = spread([at(x["curve"], 50)
+                                      for x in r.get("meshtune@50", r["meshtune"])])
         for m in ("meshtune", "tpe"):
             if m in r:
-                row[m + "_s"] = statistics.median(x["optimizer_s"] + x["mesh_s"] for x in r[m])
+                row[m + "_s"] = median_or_nan([x["optimizer_s"] + x["mesh_s"] for x in r[m]])
         rows.append(row)
 
     def cell(row, k, fmt="{:.3f}"):
