@@ -9,6 +9,7 @@
 
 #include <jansson.h>
 
+#include "../util/batch.h"
 #include "../util/file.h"
 
 static char *xstrdup(const char *s)
@@ -71,11 +72,22 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
     return strv_push(v, n, s);
 }
 
+/* BATCH_POLICY_* for a --worker-policy value, -1 for none. */
+static int worker_policy(const char *v)
+{
+    return !v                     ? -1
+           : !strcmp(v, "batch")  ? BATCH_POLICY_BATCH
+           : !strcmp(v, "idle")   ? BATCH_POLICY_IDLE
+           : !strcmp(v, "normal") ? BATCH_POLICY_NONE
+                                  : -1;
+}
+
 void daemon_config_init(struct daemon_config *c)
 {
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
+    c->worker_batch = BATCH_POLICY_NONE;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -221,10 +233,24 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
         } else if (!strcmp(key, "limits")) {
             if (load_limits(&c->limits, v, path, err, errlen) < 0)
                 goto out;
+        } else if (!strcmp(key, "worker_policy")) {
+            if ((c->worker_batch = worker_policy(json_string_value(v))) < 0) {
+                snprintf(err, errlen,
+                         "%s: worker_policy: expected \"batch\", \"idle\" or \"normal\"",
+                         path);
+                goto out;
+            }
+        } else if (!strcmp(key, "worker_nice")) {
+            if (!json_is_integer(v) || json_integer_value(v) < 0 ||
+                json_integer_value(v) > 19) {
+                snprintf(err, errlen, "%s: worker_nice: expected an integer 0..19", path);
+                goto out;
+            }
+            c->worker_nice = (int)json_integer_value(v);
         } else {
             snprintf(err, errlen,
                      "%s: %s: unknown field (listen, state_dir, database, adapters, worker_dir, "
-                     "geometry_dirs, token_file, limits)",
+                     "geometry_dirs, token_file, limits, worker_policy, worker_nice)",
                      path, key);
             goto out;
         }
@@ -240,9 +266,19 @@ static void usage(void)
     printf("usage: meshtuned [--config FILE] [--listen HOST:PORT|unix:PATH]... [--state-dir DIR]\n"
            "                 [--db FILE] [--adapters FILE] [--worker-dir DIR]\n"
            "                 [--geometry-dir DIR]... [--token-file FILE] [--port-file FILE]\n"
+           "                 [--worker-policy batch|idle|normal] [--worker-nice N]\n"
            "                 [--verbose]\n"
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
+           "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
+           "children and meshers, run under SCHED_OTHER (normal, the default), SCHED_BATCH\n"
+           "(their wakeups never preempt the daemon, their share of the CPUs is unchanged)\n"
+           "or SCHED_IDLE (any process waking on their CPU preempts them, their share is\n"
+           "unchanged). Neither measured better for status requests than normal (README).\n"
+           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon, and\n"
+           "their sessions' autogroups at nice N, for a dedicated server: a request then\n"
+           "takes a CPU from a mesh at once, but on a machine shared with other work the\n"
+           "workers yield to all of it too, and jobs run several times slower.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
            "SIGHUP reloads the adapter registry (--adapters FILE).\n");
@@ -278,6 +314,23 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
             return -1;
         }
         if (!strcmp(a, "--config")) {
+            i++;
+            continue;
+        } else if (!strcmp(a, "--worker-policy")) {
+            if ((c->worker_batch = worker_policy(v)) < 0) {
+                snprintf(err, errlen, "--worker-policy: batch, idle or normal, not \"%s\"", v);
+                return -1;
+            }
+            i++;
+            continue;
+        } else if (!strcmp(a, "--worker-nice")) {
+            char *end;
+            long n = strtol(v, &end, 10);
+            if (!*v || *end || n < 0 || n > 19) {
+                snprintf(err, errlen, "--worker-nice: expected an integer 0..19, not \"%s\"", v);
+                return -1;
+            }
+            c->worker_nice = (int)n;
             i++;
             continue;
         } else if (!strcmp(a, "--listen")) {
