@@ -103,7 +103,22 @@ def fake_describe():
             "limits": {"timeout_ms": 30000, "memory_limit": 0, "max_line": 1048576}}
 
 
+def die_with_the_daemon():
+    """A real worker ends at its input's end or its own time limits, but a fake one held by its
+    plan ("hang", "hold") reads nothing: without this it would outlive a daemon the test killed
+    with SIGKILL, and the test run, forever."""
+    try:
+        import ctypes
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() == 1:  # the daemon died before the request took effect
+        os._exit(1)
+
+
 def fake_worker():
+    die_with_the_daemon()
     for line in sys.stdin:
         req = json.loads(line)
         if req.get("op") == "describe":
