@@ -358,13 +358,14 @@ struct conn_line *conn_reserve(struct conn *c)
 
 static void conn_feed(struct conn *c, const char *data, size_t n);
 
-/* A reserved answer is in: the requests read meanwhile run, and reading goes on, unless one
- * of them holds the connection again. Not from inside conn_feed, whose loop goes on itself. */
-static void conn_unhold(struct conn *c)
+/* The input kept in c->pending runs, and reading goes on unless the connection is held again
+ * or yields the loop again. Not from inside conn_feed, whose loop goes on itself. */
+static void conn_resume(struct conn *c)
 {
     char *pending = c->pending;
-    if (--c->held > 0 || c->closing || c->feeding)
+    if (c->held || c->closing || c->feeding)
         return;
+    c->deferred = 0;
     c->pending = NULL;
     if (pending)
         conn_feed(c, pending, c->npending);
@@ -372,11 +373,36 @@ static void conn_unhold(struct conn *c)
     if (!c->pending)
         c->npending = 0;
     conn_account(c);
-    if (!c->held && !c->closing && c->read_stopped) {
+    if (!c->held && !c->deferred && !c->closing && c->read_stopped) {
         c->read_stopped = 0;
         if (uv_read_start(&c->h.stream, on_alloc, on_read) < 0)
             conn_close(c);
     }
+}
+
+/* A reserved answer is in: the requests read meanwhile run (conn_resume). */
+static void conn_unhold(struct conn *c)
+{
+    if (--c->held > 0)
+        return;
+    conn_resume(c);
+}
+
+/* The loop's turn for the connections that yielded it: each runs its next share. */
+static void on_resume_idle(uv_idle_t *h)
+{
+    struct server *s = h->data;
+    struct conn *c, *next;
+    int again = 0;
+    for (c = s->conns; c; c = next) {
+        next = c->next; /* a connection closed here is freed later, in its close callback */
+        if (!c->deferred)
+            continue;
+        conn_resume(c);
+        again |= c->deferred;
+    }
+    if (!again)
+        uv_idle_stop(&s->resume_idle);
 }
 
 void conn_reserved_send(struct conn_line *l, const json_t *id, char *line, size_t len)
@@ -558,11 +584,31 @@ static void handle_line(struct conn *c, const char *line, size_t len)
         conn_linger(c);
 }
 
+/* Keeps data[0..n) in c->pending, to be fed later (conn_resume), and stops reading; -1 (the
+ * connection closed) when out of memory. */
+static int conn_keep(struct conn *c, const char *data, size_t n)
+{
+    if (!(c->pending = malloc(n))) {
+        fprintf(stderr, "meshtuned: closing a connection: out of memory for its input\n");
+        conn_close(c);
+        return -1;
+    }
+    memcpy(c->pending, data, n);
+    c->npending = n;
+    if (!c->read_stopped && uv_read_stop(&c->h.stream) == 0)
+        c->read_stopped = 1;
+    return 0;
+}
+
 /* Handles the requests in `data`, in order. While an answer the connection's requests wait
- * for is reserved (conn_reserve), what is left is kept in c->pending and reading stops. */
+ * for is reserved (conn_reserve), what is left is kept in c->pending and reading stops; so it
+ * is when the requests handled have taken their share of the loop (CONN_FEED_NS), and the
+ * rest runs on the loop's next turn (on_resume_idle). */
 static void conn_feed(struct conn *c, const char *data, size_t n)
 {
     const struct daemon_limits *lim = &c->srv->cfg->limits;
+    uint64_t start = uv_hrtime();
+    unsigned lines = 0;
     size_t off = 0;
 
     c->feeding = 1;
@@ -571,16 +617,15 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
         size_t linelen, used, before = c->framer.line.cap;
         int r;
         if (c->held) {
-            if (!(c->pending = malloc(n - off))) {
-                fprintf(stderr, "meshtuned: closing a connection: out of memory for its "
-                        "input\n");
-                conn_close(c);
-                break;
+            conn_keep(c, data + off, n - off);
+            break;
+        }
+        if (lines > 0 && (lines >= CONN_FEED_LINES || uv_hrtime() - start >= CONN_FEED_NS)) {
+            if (conn_keep(c, data + off, n - off) == 0) {
+                c->deferred = 1;
+                if (uv_idle_start(&c->srv->resume_idle, on_resume_idle) < 0)
+                    conn_close(c); /* nothing would feed it again */
             }
-            memcpy(c->pending, data + off, n - off);
-            c->npending = n - off;
-            if (!c->read_stopped && uv_read_stop(&c->h.stream) == 0)
-                c->read_stopped = 1;
             break;
         }
         r = rpc_framer_next(&c->framer, data + off, n - off, &used, &line, &linelen);
@@ -597,6 +642,7 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
         }
         if (r == RPC_FRAME_LINE) {
             handle_line(c, line, linelen);
+            lines++;
         } else if (r == RPC_FRAME_TOO_LONG) {
             char msg[128];
             size_t k = 0;

@@ -66,29 +66,27 @@ static int m_auth(struct methods *m, struct conn *c, const json_t *p, json_t **r
     return 0;
 }
 
-/* How many jobs are in each state (new reference), or NULL with e set. */
+/* How many jobs are in each state (new reference), or NULL with e set: one query, whatever
+ * the number of jobs (a request any client may repeat must not cost the loop more). */
 static json_t *job_counts(struct methods *m, struct rpc_error *e)
 {
     static const char *const states[] = {"queued", "running", "done", "failed", "cancelled"};
-    json_t *o = json_object();
+    enum { NSTATES = sizeof(states) / sizeof(states[0]) };
+    int64_t counts[NSTATES];
+    char err[256] = "";
+    json_t *o;
     size_t i;
-    if (!o)
+    if (store_job_counts(m->store, states, NSTATES, counts, err, sizeof err) != 0) {
+        methods_store_error(e, "counting jobs", err);
+        return NULL;
+    }
+    if (!(o = json_object()))
         return methods_oom(e), NULL;
-    for (i = 0; i < sizeof(states) / sizeof(states[0]); i++) {
-        json_t *arr = NULL;
-        char err[256] = "";
-        if (store_job_list(m->store, NULL, states[i], &arr, err, sizeof err) != 0) {
-            methods_store_error(e, "counting jobs", err);
-            json_decref(o);
-            return NULL;
-        }
-        if (json_object_set_new(o, states[i], json_integer((json_int_t)json_array_size(arr))) <
-            0) {
-            json_decref(arr);
+    for (i = 0; i < NSTATES; i++) {
+        if (json_object_set_new(o, states[i], json_integer((json_int_t)counts[i])) < 0) {
             json_decref(o);
             return methods_oom(e), NULL;
         }
-        json_decref(arr);
     }
     return o;
 }

@@ -19,11 +19,17 @@
 #define LISTEN_BACKLOG 128
 
 static void linger_timer_closed(uv_handle_t *h);
+static void resume_idle_closed(uv_handle_t *h);
 
 static void maybe_closed(struct server *s)
 {
     if (!s->closing || s->open_handles != 0 || s->nconns != 0)
         return;
+    if (s->resume_idle_open) {
+        if (!uv_is_closing((uv_handle_t *)&s->resume_idle))
+            uv_close((uv_handle_t *)&s->resume_idle, resume_idle_closed);
+        return;
+    }
     if (s->linger_timer_open) {
         /* The timer goes last; its close callback comes back here. */
         if (!uv_is_closing((uv_handle_t *)&s->linger_timer))
@@ -35,6 +41,13 @@ static void maybe_closed(struct server *s)
         s->closed_cb = NULL;
         cb(s->closed_data);
     }
+}
+
+static void resume_idle_closed(uv_handle_t *h)
+{
+    struct server *s = h->data;
+    s->resume_idle_open = 0;
+    maybe_closed(s);
 }
 
 static void linger_timer_closed(uv_handle_t *h)
@@ -244,6 +257,12 @@ int server_start(struct server **out, uv_loop_t *loop, const struct daemon_confi
     s->linger_timer_open = 1;
     s->listeners = calloc(cfg->nlisten ? cfg->nlisten : 1, sizeof(*s->listeners));
     *out = s;
+    if ((rc = uv_idle_init(loop, &s->resume_idle)) < 0) {
+        snprintf(err, errlen, "idle handle: %s", uv_strerror(rc));
+        return rc; /* the caller closes the server (the timer is open) */
+    }
+    s->resume_idle.data = s;
+    s->resume_idle_open = 1;
     if (!s->listeners) {
         snprintf(err, errlen, "out of memory");
         return UV_ENOMEM; /* the caller closes the server (the timer is open) */

@@ -9,6 +9,11 @@
 
 /* How long a connection the server ends on its own account lingers (conn.c, at the top). */
 #define LINGER_MS 2000
+/* A read's requests run for at most this long, or this many of them, before the connection
+ * yields the loop: the rest waits in its `pending` for the loop's next turn, after the other
+ * connections' reads, so that a client pipelining costly requests cannot starve the others. */
+#define CONN_FEED_NS 2000000
+#define CONN_FEED_LINES 256
 /* Lines handed to one uv_write: what queued up while the previous write was in flight. */
 #define CONN_WRITE_BATCH 64
 
@@ -69,6 +74,7 @@ struct conn {
     /* Reserved answers its later requests wait for, and the input read meanwhile (reading
      * stops while held: the peer's own socket buffers what it sends next). */
     int held, read_stopped, feeding;
+    int deferred;          /* yielded the loop (CONN_FEED_NS): `pending` resumes next turn */
     char *pending;
     size_t npending;
     struct conn *prev, *next;
@@ -88,6 +94,8 @@ struct server {
     int closing;
     uv_timer_t linger_timer; /* closes lingering connections past their deadline */
     int linger_timer_open;
+    uv_idle_t resume_idle;   /* runs the input of deferred connections (conn.c) */
+    int resume_idle_open;
     void (*closed_cb)(void *data);
     void *closed_data;
     /* The one read buffer (conn.c's on_alloc): a read is handled before the next begins and

@@ -253,6 +253,10 @@ uint64_t store_changes(const struct store *s);
  * reference. */
 int store_job_list(struct store *s, const char *project, const char *state, json_t **array,
                    char *err, size_t errlen);
+/* counts[i] = how many jobs are in states[i] (n of them), all of the store's, counted by one
+ * query (store_count.c). */
+int store_job_counts(struct store *s, const char *const *states, size_t n, int64_t *counts,
+                     char *err, size_t errlen);
 /* The job's trajectory in seq order (new reference): objects with seq, generation, eval_id,
  * clone (bool), score (or null), and the evaluation's clone_key, status ("ok"/"failed"), reason
  * (or null), params (object), stats (object, or null when failed), mesh_ms, score_ms.

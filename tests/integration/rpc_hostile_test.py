@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Hostile clients of the daemon's JSON-RPC port: requests that cost the daemon more than they
+cost the client, sent as fast as a client can. Whatever one connection sends, the daemon keeps
+answering the others (README, "Safety"), and what it reports stays true.
+
+Prints one line per case and "rpc_hostile: N passed, M failed" (scripts/run-tests adds it up).
+Usage: rpc_hostile_test.py [CASE...]   (BUILD selects the build directory, default "build")
+"""
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from daemon_test import SQUARE, Daemon, run_cases  # noqa: E402
+
+# More jobs than one page of the store's lists (STORE_LIST_MAX, daemon/store.h).
+MANY_JOBS = 12000
+
+# A client of its own (another process, so that it takes no time from the one that measures)
+# that pipelines one request as fast as the daemon takes it and reads every answer.
+FLOOD = r"""
+import socket, sys, threading, time
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])))
+line = sys.argv[2].encode() + b"\n"
+end = time.time() + float(sys.argv[3])
+def drain():
+    try:
+        while s.recv(1 << 20):
+            pass
+    except OSError:
+        pass
+threading.Thread(target=drain, daemon=True).start()
+try:
+    while time.time() < end:
+        s.sendall(line * 1000)
+except OSError:
+    pass
+"""
+
+
+def store_many_jobs(d):
+    """One real job (submitted and cancelled), then MANY_JOBS copies of its row written into
+    the store while the daemon is stopped; the daemon is started again on it."""
+    c = d.client()
+    spec = {"project": "many", "geometry": {"path": SQUARE, "format": "geo"},
+            "metric": {"size": 0.1},
+            "variables": [{"name": "Mesh.MeshSizeFactor", "min": 0.5, "max": 2.0}],
+            "ga": {"preset": "fast", "overrides": {"max_iterations": 2}}}
+    d.stop()
+    d.extra = ["--geometry-dir", os.path.dirname(SQUARE)]
+    d.start()
+    c = d.client()
+    job = c.result("job.submit", spec)["job"]
+    c.call("job.cancel", {"job": job})
+    deadline = time.time() + 120
+    while c.result("job.get", {"job": job})["state"] not in ("cancelled", "done", "failed"):
+        assert time.time() < deadline, "the job did not end"
+        time.sleep(0.1)
+    c.close()
+    d.stop()
+    db = sqlite3.connect(os.path.join(d.state, "meshtuned.db"))
+    cols = [r[1] for r in db.execute("PRAGMA table_info(jobs)") if r[1] != "id"]
+    state = db.execute("SELECT state FROM jobs WHERE id = ?", (job,)).fetchone()[0]
+    db.execute("WITH RECURSIVE n(i) AS (SELECT 1 UNION ALL SELECT i + 1 FROM n WHERE i < ?) "
+               "INSERT INTO jobs (%s) SELECT %s FROM jobs, n WHERE jobs.id = ?"
+               % (", ".join(cols), ", ".join("jobs." + k for k in cols)), (MANY_JOBS, job))
+    db.commit()
+    db.close()
+    d.start()
+    return state
+
+
+def flood(d, line, seconds):
+    return subprocess.Popen([sys.executable, "-c", FLOOD, str(d.port), line, str(seconds)])
+
+
+def answer_times(d, method, params, n):
+    c = d.client()
+    times = []
+    for _ in range(n):
+        t = time.time()
+        r = c.call(method, params)
+        times.append(time.time() - t)
+        assert "result" in r or "error" in r, r
+    c.close()
+    return sorted(times)
+
+
+def case_server_info_counts_every_job(d):
+    state = store_many_jobs(d)
+    jobs = d.client().result("server.info")["jobs"]
+    assert jobs[state] == MANY_JOBS + 1, jobs
+    assert sum(jobs.values()) == MANY_JOBS + 1, jobs
+
+
+def case_a_pipelining_connection_does_not_stall_the_others(d):
+    """One connection pipelines server.info (a request that reads the store) as fast as it
+    can; another connection's job.get is still answered at once. A bound, not a speed
+    assertion: before, each of its answers waited 10-25 s behind the flood."""
+    store_many_jobs(d)
+    line = json.dumps({"jsonrpc": "2.0", "id": 1, "method": "server.info"})
+    f = flood(d, line, 30)
+    try:
+        time.sleep(1)
+        times = answer_times(d, "job.get", {"job": 1}, 15)
+    finally:
+        f.send_signal(signal.SIGKILL)
+        f.wait()
+    median = times[len(times) // 2]
+    assert median < 1.0, "job.get waited %.1f s (median; max %.1f s) behind the flood" % (
+        median, times[-1])
+    assert d.proc.poll() is None, "the daemon died"
+
+
+def case_pipelining_connections_share_the_loop(d):
+    """Two connections pipeline adapters.list (a few milliseconds of the daemon's time each)
+    as fast as they can: a 64 KiB read of them is over a thousand requests, yet another
+    connection waits for a share of the loop, not for every request read. A bound, not a
+    speed assertion: before, its job.get waited about 0.4 s (median) and up to 1 s."""
+    line = json.dumps({"jsonrpc": "2.0", "id": 1, "method": "adapters.list"})
+    floods = [flood(d, line, 30) for _ in range(2)]
+    try:
+        time.sleep(1)
+        times = answer_times(d, "job.get", {"job": 1}, 30)
+    finally:
+        for f in floods:
+            f.send_signal(signal.SIGKILL)
+            f.wait()
+    median = times[len(times) // 2]
+    assert median < 0.15, "job.get waited %.2f s (median; max %.2f s) behind the floods" % (
+        median, times[-1])
+
+
+CASES = [case_server_info_counts_every_job,
+         case_a_pipelining_connection_does_not_stall_the_others,
+         case_pipelining_connections_share_the_loop]
+
+
+def main():
+    return run_cases("rpc_hostile", CASES, sys.argv[1:])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
