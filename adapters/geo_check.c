@@ -65,6 +65,9 @@ static const struct geo_refusal geo_refused[] = {
     {"Remesh", "runs a meshing step outside the adapter's limits"},
     {"RelocateMesh", "runs a meshing step outside the adapter's limits"},
     {"CreateTopology", "runs a meshing step outside the adapter's limits"},
+    /* Size field types (Field[n] = ...): these two reach outside the model when meshed. */
+    {"ExternalProcess", "as a size field runs a program"},
+    {"Structured", "as a size field reads another file (its FileName)"},
 };
 
 /* The commands that read another file by name. Outside a bundle they are refused ("reads

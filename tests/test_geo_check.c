@@ -91,6 +91,11 @@ static const struct geo_case geo_cases[] = {
     {"single quotes", "SystemCall 'touch x';", "SystemCall"},
     {"setnumber", "SetNumber(\"Solver/x\", 1);", "SetNumber writes ONELAB"},
     {"printf to a built name", "Printf(\"x\") > Sprintf(\"f%g\", 1);", "Printf output"},
+    {"external process field",
+     "Field[1] = ExternalProcess;\nField[1].CommandLine = \"sh -c 'touch p'\";\n",
+     "line 1: ExternalProcess as a size field runs a program"},
+    {"structured field", "Field[2] = Structured;\nField[2].FileName = \"/etc/passwd\";\n",
+     "line 1: Structured as a size field reads another file"},
 
     /* Gmsh's raw scans. Every case with a SystemCall ran it in Gmsh 4.8.4 (checked with a
      * Printf in its place); the others are refused as unfollowable, not as exploits. */
