@@ -143,6 +143,8 @@ static int tok_is_assign(const struct geo_token *t, const struct geo_token *next
 enum brace_kind { BRACE_OTHER, BRACE_BOOL_OBJECT, BRACE_BOOL_TOOL };
 
 #define GEO_MAX_DEPTH 256
+/* The characters all raw scans may read together, whatever the script's size (geo_check). */
+#define GEO_RAW_MAX ((size_t)64 << 20)
 /* Look-ahead window: option assignments such as General.Color.Background = ... need 6. */
 #define GEO_WINDOW 8
 
@@ -642,8 +644,10 @@ int geo_check_bundle(const char *text, size_t len, const char *const *names, siz
     s.nnames = nnames;
     s.reads = reads;
     /* Every block's scan reads at most the rest of the file; 64 passes over it cover ordinary
-     * nesting and keep a file of a million nested Ifs from taking hours. */
-    s.raw_budget = len < SIZE_MAX / 64 ? 64 * len + 65536 : SIZE_MAX;
+     * nesting and keep a file of a million nested Ifs from taking hours. The daemon checks on
+     * its loop, so the passes are also bounded in all (GEO_RAW_MAX): a large script of
+     * unclosed blocks costs it a fraction of a second, not seconds. */
+    s.raw_budget = (len < GEO_RAW_MAX / 64 ? 64 * len : GEO_RAW_MAX) + 65536;
     s.lx = (struct geo_lexer){text, text, text + len, 1, NULL, NULL, err, errlen};
     int rc = geo_map(&s, inside);
     if (rc == 0)

@@ -242,6 +242,24 @@ Test(geo_check, deep_nesting_is_bounded)
     free(text);
 }
 
+/* That work is bounded in all, not only per byte: in 8 MiB of false Ifs each scans about 8
+ * MiB, and the 64 MiB the scans may read together run out within the first ten (64 passes
+ * over the file, 512 MiB, took the daemon's loop seconds). */
+Test(geo_check, raw_scans_are_bounded_in_all)
+{
+    size_t n = (8u << 20) / 7, len = n * 7;
+    char *text = malloc(len + 1), err[512] = "";
+    cr_assert(text);
+    for (size_t i = 0; i < n; i++)
+        memcpy(text + 7 * i, "If (0)\n", 7);
+    text[len] = 0;
+    cr_assert_eq(geo_check(text, len, err, sizeof err), GEO_CHECK_REFUSED);
+    int line = 0;
+    cr_assert_eq(sscanf(err, "line %d:", &line), 1, "%s", err);
+    cr_expect(line <= 10 && strstr(err, "blocks nest too deeply"), "%s", err);
+    free(text);
+}
+
 /* The look-aheads for a condition's ')' and a Call's ';' share that bound. */
 Test(geo_check, unclosed_lookaheads_are_bounded)
 {
