@@ -85,18 +85,17 @@ static void submit_created(struct methods *m, struct submit_call *sc, struct rpc
 #define SUBMIT_MAX_ELEMENTS 1e8
 #define SUBMIT_MAX_SIZE_DIAGONALS 10.0
 
-/* Refuses (-32602 on params.metric.size) a target size the loaded geometry (the worker's
- * inspection, borrowed) cannot take. Returns 0, or -1 with e set. */
-static int submit_size_check(const json_t *spec, const json_t *inspection, struct rpc_error *e)
+/* Refuses (-32602 on `field`) a target size `s` the loaded geometry (the worker's inspection,
+ * borrowed) cannot take. Returns 0, or -1 with e set. */
+static int size_fits(double s, const char *field, const json_t *inspection, struct rpc_error *e)
 {
-    const json_t *size = json_object_get(json_object_get(spec, "metric"), "size");
     const json_t *bbox = json_object_get(inspection, "bbox");
-    double b[6], d[3], t, area, count, diag, s = json_number_value(size);
+    double b[6], d[3], t, area, count, diag;
     int dim = (int)json_integer_value(json_object_get(inspection, "dimension"));
     char box[160];
     size_t i;
 
-    if (!json_is_number(size) || !(s > 0) || json_array_size(bbox) != 6)
+    if (!(s > 0) || json_array_size(bbox) != 6)
         return 0;
     for (i = 0; i < 6; i++)
         if (!json_is_number(json_array_get(bbox, i)) ||
@@ -120,17 +119,30 @@ static int submit_size_check(const json_t *spec, const json_t *inspection, struc
         char many[32] = "more than 1e+300"; /* 1e-300 squared is no number */
         if (isfinite(count))
             snprintf(many, sizeof many, "about %.3g", count);
-        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.metric.size",
-                             "params.metric.size: %g over the bounding box %s makes %s "
-                             "elements, more than the limit of %g",
-                             s, box, many, SUBMIT_MAX_ELEMENTS);
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: %g over the bounding box %s makes %s elements, more than the "
+                             "limit of %g", field, s, box, many, SUBMIT_MAX_ELEMENTS);
     }
     if (diag > 0 && s > SUBMIT_MAX_SIZE_DIAGONALS * diag)
-        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.metric.size",
-                             "params.metric.size: %g is larger than the limit of %g times the "
-                             "bounding box's diagonal (%g, bounding box %s): no element can be "
-                             "that large (a unit mistake?)",
-                             s, SUBMIT_MAX_SIZE_DIAGONALS, diag, box);
+        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
+                             "%s: %g is larger than the limit of %g times the bounding box's "
+                             "diagonal (%g, bounding box %s): no element can be that large (a "
+                             "unit mistake?)", field, s, SUBMIT_MAX_SIZE_DIAGONALS, diag, box);
+    return 0;
+}
+
+/* metric.size and an area job's areas.size (the size its curves are divided by) through
+ * size_fits. Returns 0, or -1 with e set. */
+static int submit_size_check(const json_t *spec, const json_t *inspection, struct rpc_error *e)
+{
+    const json_t *size = json_object_get(json_object_get(spec, "metric"), "size");
+    const json_t *asize = json_object_get(json_object_get(spec, "areas"), "size");
+    if (json_is_number(size) &&
+        size_fits(json_number_value(size), "params.metric.size", inspection, e) < 0)
+        return -1;
+    if (json_is_number(asize) &&
+        size_fits(json_number_value(asize), "params.areas.size", inspection, e) < 0)
+        return -1;
     return 0;
 }
 

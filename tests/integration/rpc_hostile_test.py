@@ -135,9 +135,29 @@ def case_pipelining_connections_share_the_loop(d):
         median, times[-1])
 
 
+def case_an_area_size_the_model_cannot_take_is_refused_at_submission(d):
+    """areas.size divides every curve of an area job as metric.size would: one that makes
+    more than 1e8 elements over the model is refused as metric.size is, naming the field.
+    Before, 1e-320 was accepted and every area meshed its curves at the most nodes a curve
+    may have, each evaluation timing out and retried as an accident."""
+    c = d.client()
+    geo = {"format": "geo", "content": open(SQUARE).read()}
+    for size, what in ((1e-320, "elements, more than the limit of 1e+08"),
+                       (1e-5, "elements, more than the limit of 1e+08"),
+                       (1e6, "times the bounding box's diagonal")):
+        e = c.error("job.submit", {"geometry": geo, "metric": {"size": 0.3},
+                                   "areas": {"select": "each", "size": size}})
+        assert e["code"] == -32602 and e["message"].startswith("params.areas.size: ") and \
+            what in e["message"], e
+        assert e["data"]["field"] == "params.areas.size", e
+    jobs = c.result("server.info")["jobs"]
+    assert sum(jobs.values()) == 0, jobs
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
-         case_pipelining_connections_share_the_loop]
+         case_pipelining_connections_share_the_loop,
+         case_an_area_size_the_model_cannot_take_is_refused_at_submission]
 
 
 def main():
