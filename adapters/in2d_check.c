@@ -322,6 +322,47 @@ static int parse_material(struct in2d *g, char **tok, int ntok, const char *path
     return 0;
 }
 
+/* The smallest -maxh= allowed, as a share of the geometry's extent (its bounding box's
+ * diagonal): a square of side D meshed at D / 1e4 is already 1e8 elements, the most a job's
+ * size may ask for (proto/PROTOCOL.md, job.submit's metric.size), and a smaller one only
+ * makes every evaluation run into its timeout or memory limit. */
+#define IN2D_MIN_MAXH 1e-4
+
+static int maxh_too_small(double maxh, double diag)
+{
+    return maxh > 0 && maxh < IN2D_MIN_MAXH * diag;
+}
+
+/* Every -maxh= of points, segments and materials against the geometry's extent. */
+static int in2d_check_sizes(const struct in2d *g, const char *path, char *err, size_t errlen)
+{
+    double x0 = g->points[1].x, x1 = x0, y0 = g->points[1].y, y1 = y0, diag;
+    static const char why[] = "is below %g times the geometry's extent (%g, its bounding "
+                              "box's diagonal): more than 1e8 elements";
+    char what[48] = "";
+    double bad = 0;
+    for (int p = 2; p <= g->npoints; p++) {
+        const struct in2d_point *q = &g->points[p];
+        x0 = q->x < x0 ? q->x : x0, x1 = q->x > x1 ? q->x : x1;
+        y0 = q->y < y0 ? q->y : y0, y1 = q->y > y1 ? q->y : y1;
+    }
+    diag = hypot(x1 - x0, y1 - y0);
+    for (int p = 1; p <= g->npoints && !bad; p++)
+        if (maxh_too_small(g->points[p].maxh, diag))
+            snprintf(what, sizeof what, "point %d", p), bad = g->points[p].maxh;
+    for (int i = 0; i < g->nsegments && !bad; i++)
+        if (maxh_too_small(g->segments[i].maxh, diag))
+            snprintf(what, sizeof what, "segment %d", i + 1), bad = g->segments[i].maxh;
+    for (int d = 1; g->has_materials && d <= g->ndomains && !bad; d++)
+        if (maxh_too_small(g->materials[d].maxh, diag))
+            snprintf(what, sizeof what, "domain %d", d), bad = g->materials[d].maxh;
+    if (!bad)
+        return 0;
+    char msg[200];
+    snprintf(msg, sizeof msg, why, IN2D_MIN_MAXH, diag);
+    return in2d_fail(err, errlen, path, 0, "%s: -maxh=%g %s", what, bad, msg);
+}
+
 /* The boundary of each domain, walked with the domain on its left, must be closed (every point
  * is entered as often as it is left) and enclose a positive area (counter-clockwise outer
  * boundaries, clockwise holes). The area uses each spline's control polygon, which has the same
@@ -509,6 +550,8 @@ static int in2d_parse(const char *path, struct in2d *g, char *err, size_t errlen
             goto out;
         }
     rc = in2d_check_boundaries(g, path, err, errlen);
+    if (rc == 0)
+        rc = in2d_check_sizes(g, path, err, errlen);
 out:
     fclose(f);
     if (rc < 0)

@@ -53,6 +53,15 @@ static const struct in2d_case in2d_cases[] = {
      "1 0 2 4 1\n", "point 3 is missing"},
     {"point option", HEAD "points\n1 0 0 -hpref\n", "unsupported option '-hpref'"},
     {"bad maxh", HEAD "points\n1 0 0 -maxh=-1\n", "needs a positive number"},
+    {"tiny point maxh", HEAD "points\n1 0 0 -maxh=1e-300\n2 1 0\n3 1 1\nsegments\n"
+     "1 0 2 1 2\n1 0 2 2 3\n1 0 2 3 1\n",
+     "point 1: -maxh=1e-300 is below 0.0001 times the geometry's extent (1.41421"},
+    {"tiny segment maxh", HEAD SQUARE_POINTS "segments\n1 0 2 1 2\n1 0 2 2 3 -maxh=1e-5\n"
+     "1 0 2 3 4\n1 0 2 4 1\n", "segment 2: -maxh=1e-05 is below"},
+    {"tiny domain maxh", HEAD SQUARE_POINTS SQUARE_SEGMENTS "materials\n1 m -maxh=1e-9\n",
+     "domain 1: -maxh=1e-09 is below"},
+    {"small maxh that fits", HEAD SQUARE_POINTS SQUARE_SEGMENTS "materials\n1 m -maxh=0.001\n",
+     NULL},
     {"undefined point", HEAD SQUARE_POINTS "segments\n1 0 2 1 9\n",
      "line 9: segment 1 references point 9, which is not defined"},
     {"circle type", HEAD SQUARE_POINTS "segments\n1 0 4 1 2 3\n", "type '4' is not supported"},
