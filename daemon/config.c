@@ -98,6 +98,7 @@ void daemon_config_init(struct daemon_config *c)
     /* Not max_connections x (max_line + max_output), 20 GiB: a few clients at their limits
      * fit, and the next one is told why it is refused instead of the daemon being killed. */
     c->limits.max_memory = (size_t)1 << 30;
+    c->limits.auth_timeout_ms = 10000;
 }
 
 void daemon_config_free(struct daemon_config *c)
@@ -165,6 +166,7 @@ static int load_limits(struct daemon_limits *l, json_t *o, const char *path, cha
         {"max_watches", offsetof(struct daemon_limits, max_watches), 1, 10000},
         {"max_output", offsetof(struct daemon_limits, max_output), 4096, (json_int_t)1 << 34},
         {"max_memory", offsetof(struct daemon_limits, max_memory), 65536, (json_int_t)1 << 40},
+        {"auth_timeout_ms", offsetof(struct daemon_limits, auth_timeout_ms), 100, 3600000},
     };
     const char *key;
     json_t *v;

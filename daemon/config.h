@@ -17,6 +17,8 @@ struct daemon_limits {
     size_t max_output;         /* unread output bytes per connection before it is closed */
     size_t max_memory;         /* bytes all connections together may hold (framer buffers,
                                 * queued output): the one that would pass it is refused */
+    size_t auth_timeout_ms;    /* on a listener that needs a token: how long a connection may
+                                * go without authenticating before it is closed */
 };
 
 struct daemon_config {

@@ -474,29 +474,74 @@ void **conn_user(struct conn *c)
 
 /* ---- lingering ---- */
 
-/* Closes lingering connections whose deadline passed; rearms the server's timer. */
-static void conn_linger_timer(uv_timer_t *t)
+static void conn_deadlines(uv_timer_t *t);
+
+/* Has the server's timer fire at `at` (uv_now) at the latest. */
+static void conn_timer_at(struct server *s, uint64_t at)
 {
-    struct server *s = t->data;
-    uint64_t now = uv_now(s->loop), next = 0;
-    struct conn *c, *nc;
-    for (c = s->conns; c; c = nc) {
-        nc = c->next;
-        if (!c->lingering || c->closing)
-            continue;
-        if (now >= c->linger_until)
-            conn_close(c);
-        else if (!next || c->linger_until < next)
-            next = c->linger_until;
-    }
-    if (next && uv_timer_start(&s->linger_timer, conn_linger_timer, next - now, 0) < 0) {
+    uint64_t now = uv_now(s->loop);
+    if (!s->linger_timer_open)
+        return;
+    if (uv_is_active((uv_handle_t *)&s->linger_timer) && s->timer_due <= at)
+        return;
+    s->timer_due = at;
+    if (uv_timer_start(&s->linger_timer, conn_deadlines, at > now ? at - now : 0, 0) < 0) {
         /* Without the timer nothing would end them: end them now. */
+        struct conn *c, *nc;
         for (c = s->conns; c; c = nc) {
             nc = c->next;
-            if (c->lingering)
+            if (c->lingering || (c->auth_until && !c->authed))
                 conn_close(c);
         }
     }
+}
+
+/* A connection that needed a token and sent none in time: one -32001 line, then it ends. */
+static void conn_auth_expired(struct conn *c)
+{
+    char msg[160];
+    size_t n = 0;
+    char *line;
+    snprintf(msg, sizeof msg, "unauthorized: no auth request within %zu ms of connecting "
+             "(limits.auth_timeout_ms); closing the connection",
+             c->srv->cfg->limits.auth_timeout_ms);
+    c->auth_until = 0;
+    fprintf(stderr, "meshtuned: closing a connection: %s\n", msg);
+    line = rpc_error_line(NULL, RPC_UNAUTHORIZED, msg, NULL, &n);
+    conn_send_last(c, line, n);
+}
+
+/* The server's deadlines: closes lingering connections whose time is up, refuses those that
+ * did not authenticate in time; rearms the timer for the next deadline. */
+static void conn_deadlines(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    uint64_t now = uv_now(s->loop), next = 0, at;
+    struct conn *c, *nc;
+    for (c = s->conns; c; c = nc) {
+        nc = c->next;
+        if (c->closing)
+            continue;
+        if (!c->lingering && !c->ended && c->auth_until && !c->authed && now >= c->auth_until)
+            conn_auth_expired(c);
+        if (c->closing)
+            continue;
+        if (c->lingering) {
+            if (now >= c->linger_until) {
+                conn_close(c);
+                continue;
+            }
+            at = c->linger_until;
+        } else if (c->auth_until && !c->authed && !c->ended) {
+            at = c->auth_until;
+        } else {
+            continue;
+        }
+        if (!next || at < next)
+            next = at;
+    }
+    if (next)
+        conn_timer_at(s, next);
 }
 
 static void on_shutdown(uv_shutdown_t *req, int status)
@@ -521,9 +566,7 @@ static void conn_linger(struct conn *c)
         conn_close(c);
         return;
     }
-    if (!uv_is_active((uv_handle_t *)&s->linger_timer) &&
-        uv_timer_start(&s->linger_timer, conn_linger_timer, LINGER_MS, 0) < 0)
-        conn_close(c);
+    conn_timer_at(s, c->linger_until);
 }
 
 /* ---- input ---- */
@@ -729,6 +772,12 @@ int conn_accept(struct listener *l, uv_stream_t *server_stream)
     if ((rc = uv_read_start(&c->h.stream, on_alloc, on_read)) < 0) {
         fprintf(stderr, "meshtuned: reading a connection: %s\n", uv_strerror(rc));
         conn_close(c);
+        return 0;
+    }
+    if (c->needs_auth) {
+        /* Without the token a connection may not hold its slot for long (conn_deadlines). */
+        c->auth_until = uv_now(s->loop) + lim->auth_timeout_ms;
+        conn_timer_at(s, c->auth_until);
     }
     return 0;
 }

@@ -121,7 +121,7 @@ static int m_server_info(struct methods *m, struct conn *c, const json_t *p, jso
     /* "o" steals names, jobs and the stats also when json_pack fails. */
     *res = json_pack(
         "{s:s, s:s, s:i, s:f, s:o, s:o, s:{s:I, s:I}, s:o, s:{s:I, s:I, s:I, s:I, s:I, s:I, s:I,"
-        " s:I}, s:b}",
+        " s:I, s:I}, s:b}",
         "name", "meshtuned", "version", MESHTUNED_VERSION, "protocol", 1, "uptime_s",
         (double)(uv_now(m->loop) - m->started_ms) / 1000.0, "adapters", names, "jobs", jobs,
         "workers", "total", (json_int_t)total, "busy", (json_int_t)busy, "scheduler",
@@ -130,6 +130,7 @@ static int m_server_info(struct methods *m, struct conn *c, const json_t *p, jso
         "max_queued_jobs", (json_int_t)l->max_queued_jobs, "max_jobs_per_project",
         (json_int_t)l->max_jobs_per_project, "max_watches", (json_int_t)l->max_watches,
         "max_output", (json_int_t)l->max_output, "max_memory", (json_int_t)l->max_memory,
+        "auth_timeout_ms", (json_int_t)l->auth_timeout_ms,
         "shutting_down", m->shutting_down);
     return *res ? 0 : methods_oom(e);
 }

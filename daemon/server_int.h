@@ -60,6 +60,7 @@ struct conn {
     int ended;             /* its last line is queued (conn_send_last): nothing may follow */
     int lingering;         /* shut down after its last line; reads are discarded */
     uint64_t linger_until; /* uv_now deadline of a lingering connection */
+    uint64_t auth_until;   /* uv_now deadline to authenticate by (needs_auth), 0: none */
     uv_shutdown_t shutdown_req;
     /* Output, in order: `queue` waits for the write in flight (`inflight`, `ninflight` lines
      * handed to write_req) to finish. */
@@ -92,7 +93,9 @@ struct server {
     size_t mem;            /* sum of every connection's mem */
     int port;
     int closing;
-    uv_timer_t linger_timer; /* closes lingering connections past their deadline */
+    uv_timer_t linger_timer; /* closes lingering connections past their deadline, and
+                              * refuses those that did not authenticate in time */
+    uint64_t timer_due;      /* uv_now when linger_timer fires, while it is active */
     int linger_timer_open;
     uv_idle_t resume_idle;   /* runs the input of deferred connections (conn.c) */
     int resume_idle_open;

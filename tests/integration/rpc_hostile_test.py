@@ -154,10 +154,48 @@ def case_an_area_size_the_model_cannot_take_is_refused_at_submission(d):
     assert sum(jobs.values()) == 0, jobs
 
 
+def case_an_unauthenticated_connection_is_closed_after_the_auth_timeout(d):
+    """On a listener that needs a token, a connection that does not authenticate within
+    limits.auth_timeout_ms gets one -32001 line and is closed, so that idle connections of
+    someone without the token cannot hold every connection slot (max_connections) for good.
+    An authenticated connection may stay idle as long as it likes."""
+    token = os.path.join(d.state, "token")
+    with open(token, "w") as f:
+        f.write("s3cret-token-for-tests-0123456789\n")
+    cfg = os.path.join(d.state, "meshtuned.json")
+    with open(cfg, "w") as f:
+        json.dump({"limits": {"auth_timeout_ms": 500, "max_connections": 8}}, f)
+    d.stop()
+    d.listen = "0.0.0.0:0"
+    d.extra = ["--token-file", token, "--config", cfg]
+    d.start()
+    good = d.client()
+    assert good.result("auth", {"token": "s3cret-token-for-tests-0123456789"})["authenticated"]
+    idle = [d.client() for _ in range(7)]  # every other slot
+    t = time.time()
+    for c in idle:
+        m = c.read()
+        assert m["error"]["code"] == -32001 and "auth_timeout_ms" in m["error"]["message"], m
+        try:
+            extra = c.read()
+            raise AssertionError("the connection stays open: %s" % extra)
+        except (EOFError, ConnectionError):
+            pass
+        c.close()
+    assert time.time() - t < 30, "closed after %.1f s" % (time.time() - t)
+    # The slots are free again, and the authenticated connection was left alone.
+    time.sleep(0.5)  # the daemon hears of the closes
+    late = d.client()
+    assert late.result("auth", {"token": "s3cret-token-for-tests-0123456789"})["authenticated"]
+    assert late.result("server.info")["name"] == "meshtuned"
+    assert good.result("server.info")["limits"]["auth_timeout_ms"] == 500
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
-         case_an_area_size_the_model_cannot_take_is_refused_at_submission]
+         case_an_area_size_the_model_cannot_take_is_refused_at_submission,
+         case_an_unauthenticated_connection_is_closed_after_the_auth_timeout]
 
 
 def main():
