@@ -441,6 +441,50 @@ def case_exec_adapter_mesher_runs_no_other_program(s):
         w.stop()
 
 
+def external_process_field(s):
+    # A size field whose value comes from a program: Gmsh starts it when it meshes.
+    return "%sField[1] = ExternalProcess;\nField[1].CommandLine = \"sh -c '%s'\";\n" \
+        "Background Field = 1;\n" % (SQUARE_GEO, "touch " + s.marker("extproc"))
+
+
+def case_external_process_field_is_refused_and_stopped(s):
+    """Field[n] = ExternalProcess runs its CommandLine when Gmsh meshes (confirmed with plain
+    `gmsh -2`): the submit check refuses it naming the field, and the worker, which runs no
+    check, has the sandbox stop it."""
+    path = s.write("extproc", external_process_field(s))
+    if GMSH:
+        try:
+            subprocess.run([GMSH, "-2", path, "-o", os.path.join(s.dir, "x.msh")], cwd=s.dir,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=5,
+                           env=ENV)
+        except subprocess.TimeoutExpired:
+            pass  # Gmsh waits for the program's answers; the effect is what counts
+        assert wait_for(lambda: os.path.exists(s.marker("extproc")), 10), \
+            "gmsh -2 did not create %s" % s.marker("extproc")
+        os.unlink(s.marker("extproc"))
+        s.kill_processes()
+    w = Worker()
+    try:
+        a = w.mesh(path)
+        assert a["status"] == "failed" and "sandbox" in a.get("reason", ""), a
+        assert not os.path.exists(s.marker("extproc")), a
+        assert w.mesh(SQUARE)["status"] == "ok"
+    finally:
+        w.stop()
+    d = Daemon()
+    try:
+        d.start()
+        e = d.client().error("job.submit", {"geometry": {"format": "geo",
+                                                          "content": external_process_field(s)},
+                                             "metric": {"size": 0.1}})
+        assert e["code"] == -32005 and "ExternalProcess as a size field runs a program" in \
+            e["message"], e
+    finally:
+        d.cleanup()
+    assert not os.path.exists(s.marker("extproc"))
+    assert not s.processes(), s.processes()
+
+
 CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometry_process_along,
          case_exec_adapter_mesher_runs_no_other_program,
          case_plain_gmsh_really_does_it, case_worker_refuses_every_effect,
@@ -448,7 +492,8 @@ CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometr
          case_deep_nesting_does_not_poison_the_next_geometry,
          case_endless_loop_fails_at_the_load_limit,
          case_recursive_macro_fails_at_the_memory_limit,
-         case_daemon_submit_of_check_bypasses]
+         case_daemon_submit_of_check_bypasses,
+         case_external_process_field_is_refused_and_stopped]
 
 
 def main():
