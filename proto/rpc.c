@@ -202,6 +202,33 @@ static int id_is_valid(const json_t *id)
     return json_is_string(id) || json_is_integer(id) || json_is_null(id);
 }
 
+/* The most JSON values a request may hold. The largest requests are a geometry (one string)
+ * with at most 64 files, 32 variables, 200 areas and a curve count per curve; jansson spends
+ * about 130 bytes on an empty array, so a 16 MiB line of them would be a 700 MB tree. */
+#define RPC_MAX_VALUES 100000
+
+/* Whether the text holds more than RPC_MAX_VALUES values, counted before parsing as the
+ * brackets, commas and colons outside strings (each opens a value, or separates one). */
+static int too_many_values(const char *p, size_t len)
+{
+    size_t n = 0, i;
+    int in_string = 0;
+    for (i = 0; i < len; i++) {
+        char c = p[i];
+        if (in_string) {
+            if (c == '\\')
+                i++;
+            else if (c == '"')
+                in_string = 0;
+        } else if (c == '"') {
+            in_string = 1;
+        } else if ((c == '[' || c == '{' || c == ',' || c == ':') && ++n > RPC_MAX_VALUES) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
                        struct rpc_error *e)
 {
@@ -210,6 +237,10 @@ int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
     json_t *v, *id;
 
     memset(req, 0, sizeof *req);
+    if (too_many_values(line, len))
+        return rpc_error_set(e, RPC_INVALID_REQUEST, NULL, "request: more than %d JSON values "
+                             "(array elements, object members); no request needs that many",
+                             RPC_MAX_VALUES);
     req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
     if (!req->root)
         return rpc_error_set(e, RPC_PARSE_ERROR, NULL, "parse error at line %d, column %d: %s",

@@ -191,11 +191,37 @@ def case_an_unauthenticated_connection_is_closed_after_the_auth_timeout(d):
     assert good.result("server.info")["limits"]["auth_timeout_ms"] == 500
 
 
+def peak_rss_kb(pid):
+    for line in open("/proc/%d/status" % pid):
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+    return 0
+
+
+def case_a_request_of_millions_of_json_values_is_refused_before_parsing(d):
+    """A request line within max_line (16 MiB) of four million empty arrays made jansson
+    build a tree of about 550 MB and held the loop 4.5 s. No request needs more than a few
+    thousand JSON values: past 100000 the line is refused unparsed, and the daemon's memory
+    stays small."""
+    c = d.client()
+    before = peak_rss_kb(d.proc.pid)
+    for unit in (b"[]", b"{}", b"0", b'"a"'):
+        line = (b'{"jsonrpc":"2.0","id":7,"method":"job.submit","params":{"variables":[' +
+                b",".join([unit] * 3000000) + b"]}}\n")
+        c.send_raw(line)
+        m = c.read()
+        assert m["error"]["code"] == -32600 and "100000 JSON values" in m["error"]["message"], m
+    grown = peak_rss_kb(d.proc.pid) - before
+    assert grown < 150000, "the daemon's peak memory grew by %d kB" % grown
+    assert c.result("server.info")["name"] == "meshtuned"
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
          case_an_area_size_the_model_cannot_take_is_refused_at_submission,
-         case_an_unauthenticated_connection_is_closed_after_the_auth_timeout]
+         case_an_unauthenticated_connection_is_closed_after_the_auth_timeout,
+         case_a_request_of_millions_of_json_values_is_refused_before_parsing]
 
 
 def main():
