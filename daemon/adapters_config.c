@@ -122,6 +122,18 @@ static struct adapter_entry *append(struct adapters_config *cfg)
 #endif
 static const char *const builtin_names[] = {ADAPTERS_BUILTIN};
 
+/* ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT for an adapter of `instances` workers. */
+static uint64_t default_memory_limit(unsigned instances)
+{
+    long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGESIZE);
+    uint64_t share;
+    if (pages <= 0 || page <= 0 || instances == 0)
+        return ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT;
+    share = (uint64_t)pages * (uint64_t)page / 2 / instances;
+    return share < ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT ? share
+                                                        : ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT;
+}
+
 static int add_builtin(struct adapters_config *cfg, const char *name, const char *dir)
 {
     struct adapter_entry *e = append(cfg);
@@ -137,6 +149,7 @@ static int add_builtin(struct adapters_config *cfg, const char *name, const char
     e->instances = cpus < 1 ? 1 : cpus > 64 ? 64 : (unsigned)cpus;
     e->timeout_ms = ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS;
     e->load_timeout_ms = ADAPTERS_CONFIG_DEFAULT_LOAD_TIMEOUT_MS;
+    e->memory_limit = default_memory_limit(e->instances);
     e->user = strdup(ADAPTERS_CONFIG_DEFAULT_USER);
     e->builtin = 1;
     return e->name && e->executable && e->user ? 0 : -ENOMEM;
@@ -285,8 +298,8 @@ static int parse_entry(struct adapter_entry *e, json_t *j, const char *base_dir,
         e->instances = (unsigned)json_integer_value(inst);
     if (to)
         e->timeout_ms = (unsigned)json_integer_value(to);
-    if (mem)
-        e->memory_limit = (uint64_t)json_integer_value(mem);
+    e->memory_limit = mem ? (uint64_t)json_integer_value(mem)
+                          : default_memory_limit(e->instances);
     if (space)
         e->space = json_incref(space);
     return 0;

@@ -17,6 +17,11 @@
 #define ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS 30000
 /* How long a worker lets a geometry load (its own process, adapters/PROTOCOL.md). */
 #define ADAPTERS_CONFIG_DEFAULT_LOAD_TIMEOUT_MS 5000
+/* The memory an evaluation or a geometry load may add to its process when the adapter's entry
+ * gives no "memory_limit" (0 there: none): 2 GiB, or less so that all of the adapter's
+ * instances together take at most half the machine's memory. Without one, a six-line .geo
+ * whose macro doubles a string could take all of it within the load's time. */
+#define ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT ((uint64_t)2 << 30)
 /* Who the worker's geometry processes become when the worker runs as root. */
 #define ADAPTERS_CONFIG_DEFAULT_USER "nobody"
 /* What the pool adds to an adapter's timeout before it kills the worker itself: the worker

@@ -1,5 +1,6 @@
 /* test_adapters_config.c: daemon/adapters_config.c — built-ins, the file format, errors. */
 #include <criterion/criterion.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "../daemon/adapters_config.h"
@@ -27,11 +28,17 @@ Test(adapters_config, builtins_without_a_file)
     cr_expect_str_eq(argv[0], "/opt/mt/bin/meshtune-worker-gmsh");
     cr_expect_str_eq(argv[1], "--timeout-ms");
     cr_expect_str_eq(argv[2], "30000");
-    cr_expect_str_eq(argv[3], "--load-timeout-ms");
-    cr_expect_str_eq(argv[4], "5000");
-    cr_expect_str_eq(argv[5], "--user");
-    cr_expect_str_eq(argv[6], "nobody");
-    cr_expect_null(argv[7]);
+    /* A memory limit by default: 2 GiB, or the instances' share of half the memory. */
+    char mem[32];
+    cr_expect(g->memory_limit > 0 && g->memory_limit <= ADAPTERS_CONFIG_DEFAULT_MEMORY_LIMIT);
+    snprintf(mem, sizeof mem, "%llu", (unsigned long long)g->memory_limit);
+    cr_expect_str_eq(argv[3], "--memory-limit");
+    cr_expect_str_eq(argv[4], mem);
+    cr_expect_str_eq(argv[5], "--load-timeout-ms");
+    cr_expect_str_eq(argv[6], "5000");
+    cr_expect_str_eq(argv[7], "--user");
+    cr_expect_str_eq(argv[8], "nobody");
+    cr_expect_null(argv[9]);
     adapters_config_argv_free(argv);
     adapters_config_free(&cfg);
 }
@@ -44,25 +51,25 @@ Test(adapters_config, the_daemons_worker_priority_reaches_the_worker)
     struct adapter_entry *g = (struct adapter_entry *)adapters_config_find(&cfg, "gmsh");
     g->batch = 1; /* the daemon's default */
     char **argv = adapters_config_argv(g);
-    cr_expect_str_eq(argv[7], "--batch");
-    cr_expect_null(argv[8]);
+    cr_expect_str_eq(argv[9], "--batch");
+    cr_expect_null(argv[10]);
     adapters_config_argv_free(argv);
     g->nice = 10; /* --worker-nice 10 */
     argv = adapters_config_argv(g);
-    cr_expect_str_eq(argv[7], "--batch");
-    cr_expect_str_eq(argv[8], "--nice");
-    cr_expect_str_eq(argv[9], "10");
-    cr_expect_null(argv[10]);
+    cr_expect_str_eq(argv[9], "--batch");
+    cr_expect_str_eq(argv[10], "--nice");
+    cr_expect_str_eq(argv[11], "10");
+    cr_expect_null(argv[12]);
     adapters_config_argv_free(argv);
     g->batch = 2; /* --worker-policy idle */
     g->nice = 0;
     argv = adapters_config_argv(g);
-    cr_expect_str_eq(argv[7], "--idle");
-    cr_expect_null(argv[8]);
+    cr_expect_str_eq(argv[9], "--idle");
+    cr_expect_null(argv[10]);
     adapters_config_argv_free(argv);
     g->batch = g->nice = 0; /* --worker-policy normal: nothing asked of the worker */
     argv = adapters_config_argv(g);
-    cr_expect_null(argv[7]);
+    cr_expect_null(argv[9]);
     adapters_config_argv_free(argv);
     adapters_config_free(&cfg);
 }
@@ -94,8 +101,26 @@ Test(adapters_config, entries_and_argv)
     cr_expect_str_eq(argv[1], "n3");
     cr_expect_str_eq(argv[3], "--config");
     cr_expect_str_eq(argv[6], "600000");
+    cr_expect_str_eq(argv[7], "--memory-limit"); /* the default, no "memory_limit" given */
     adapters_config_argv_free(argv);
     cr_expect_eq(cfg.n, 3);
+    adapters_config_free(&cfg);
+}
+
+/* "memory_limit": 0 says no limit at all; the default is one. */
+Test(adapters_config, memory_limit_zero_is_none)
+{
+    struct adapters_config cfg;
+    char err[512];
+    cr_assert_eq(parse("{\"adapters\": [{\"name\": \"gmsh\", \"executable\": \"/usr/bin/w\", "
+                       "\"memory_limit\": 0}]}", &cfg, err, sizeof err), 0, "%s", err);
+    const struct adapter_entry *g = adapters_config_find(&cfg, "gmsh");
+    cr_assert(g);
+    cr_expect_eq(g->memory_limit, 0);
+    char **argv = adapters_config_argv(g);
+    for (int i = 0; argv[i]; i++)
+        cr_expect_str_neq(argv[i], "--memory-limit");
+    adapters_config_argv_free(argv);
     adapters_config_free(&cfg);
 }
 

@@ -485,6 +485,36 @@ def case_external_process_field_is_refused_and_stopped(s):
     assert not s.processes(), s.processes()
 
 
+def case_the_default_daemon_gives_its_workers_a_memory_limit(s):
+    """A script the check cannot judge may still allocate without bound: a macro that doubles
+    a string and calls itself passes the check (it is ordinary syntax) and, without a memory
+    limit, takes the machine's memory within its load time (case_recursive_macro_fails_at_the_
+    memory_limit shows the limit stopping it). So a daemon with no registry starts its workers
+    with one: 2 GiB, or less, so that all of them take at most half the memory."""
+    d = Daemon()
+    try:
+        d.start()
+        seen = {}
+        def started():
+            for k in descendants(d.proc.pid):
+                try:
+                    argv = open("/proc/%d/cmdline" % k, "rb").read().split(b"\0")
+                except OSError:
+                    continue
+                if argv and os.path.basename(argv[0]).startswith(b"meshtune-worker-") and \
+                        b"--geometry-process" not in argv:
+                    seen[k] = argv
+            return bool(seen)
+        assert wait_for(started, 60), "no workers under the daemon"
+        total = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        for k, argv in seen.items():
+            assert b"--memory-limit" in argv, argv
+            limit = int(argv[argv.index(b"--memory-limit") + 1])
+            assert 0 < limit <= 2 << 30 and limit <= total // 2, argv
+    finally:
+        d.cleanup()
+
+
 CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometry_process_along,
          case_exec_adapter_mesher_runs_no_other_program,
          case_plain_gmsh_really_does_it, case_worker_refuses_every_effect,
@@ -493,7 +523,8 @@ CASES = [case_geometry_process_is_confined, case_killed_worker_takes_its_geometr
          case_endless_loop_fails_at_the_load_limit,
          case_recursive_macro_fails_at_the_memory_limit,
          case_daemon_submit_of_check_bypasses,
-         case_external_process_field_is_refused_and_stopped]
+         case_external_process_field_is_refused_and_stopped,
+         case_the_default_daemon_gives_its_workers_a_memory_limit]
 
 
 def main():
