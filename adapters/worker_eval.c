@@ -295,7 +295,14 @@ int evaluation_child(void *handle, const char *blob, size_t len, int fd, int ans
         goto send;
     }
     double t2 = worker_now_ms();
-    if (output && msh_write_file(output, &m, binary, err, sizeof err) != 0) {
+    /* output.if_below (adapters/PROTOCOL.md): a mesh scoring at or above it is not written,
+     * which a caller that keeps only a new best would remove unread. The margin writes a mesh
+     * a rounding away from the bound rather than miss one. */
+    json_t *below = json_object_get(req, "write_below");
+    int write = output && (!json_is_number(below) ||
+                           sc.total < json_number_value(below) +
+                                          1e-12 * (1 + fabs(json_number_value(below))));
+    if (write && msh_write_file(output, &m, binary, err, sizeof err) != 0) {
         /* A full disk or a failing one is the machine's state, not the parameters'. */
         int e = errno;
         char reason[1200];
@@ -317,6 +324,8 @@ int evaluation_child(void *handle, const char *blob, size_t len, int fd, int ans
                   "page_faults", (json_int_t)(ru1.ru_minflt - ru0.ru_minflt + ru1.ru_majflt -
                                               ru0.ru_majflt + kids.ru_minflt + kids.ru_majflt),
                   "reused", (json_int_t)served);
+    if (a && output && !write)
+        json_object_set_new(a, "mesh_written", json_false());
 send:
     if (sandbox_refused()) {
         /* Whatever the mesher made of the failed call, the geometry asked for it. */

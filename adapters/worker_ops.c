@@ -189,6 +189,8 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     else if (out && (!json_is_object(out) || !output || !*output ||
                      (bin && !json_is_boolean(bin))))
         bad = "output: expected {\"path\": ..., \"binary\": false}";
+    else if (json_object_get(out, "if_below") && !json_is_number(json_object_get(out, "if_below")))
+        bad = "output.if_below: expected a number (the score a mesh must be below to be written)";
     if (bad) {
         json_decref(params);
         return worker_failed(id, bad);
@@ -202,6 +204,11 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     json_t *blob = json_pack("{s:O, s:o, s:I, s:b}", "params", params, "metric",
                              metric_settings_to_json(&settings), "memory_limit",
                              (json_int_t)memory_limit, "binary", json_is_true(bin));
+    if (blob && json_is_number(json_object_get(out, "if_below")) &&
+        json_object_set(blob, "write_below", json_object_get(out, "if_below")) < 0) {
+        json_decref(blob);
+        blob = NULL;
+    }
     /* The evaluation child writes its mesh in the geometry's folder, the only place its
      * sandbox lets it write; the worker then moves it to output.path, or with output.inline
      * sends it back in the answer ("mesh_base64"; the caller writes it where it asked,
@@ -248,7 +255,9 @@ static json_t *op_mesh(struct worker *w, json_t *req, const json_t *id)
     }
     json_decref(blob);
     const char *st = json_string_value(json_object_get(answer, "status"));
-    if (answer && output && st && !strcmp(st, "ok")) {
+    /* Scored at or above output.if_below: the child wrote nothing, and the answer says so. */
+    int written = !json_is_false(json_object_get(answer, "mesh_written"));
+    if (answer && output && st && !strcmp(st, "ok") && written) {
         char *bytes = NULL, *b64 = NULL;
         size_t n = 0;
         int e = 0;

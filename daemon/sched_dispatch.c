@@ -43,10 +43,29 @@ static int job_has_waiting(const struct sched_job *j, size_t *slot)
     return 0;
 }
 
+/* Whether the worker may leave slot's mesh unwritten unless it scores below *below: a GA
+ * candidate's mesh is kept only as a new best (sched_slot_tell: strictly below j->best_score),
+ * and best_score only falls, so a mesh scoring at or above the best when it was sent is never
+ * read. Most are not, and writing them was the largest piece of an evaluation beyond the
+ * mesher. Always written: the reference (kept for `meshtune compare`), the final re-mesh of a
+ * cached best, and every candidate while there is no best yet. Any other evaluation's mesh a
+ * user asks for is meshed again then (methods_mesh.c: same request, same mesh), and a best
+ * whose mesh did not come (a worker whose score disagreed) is meshed again at the job's end
+ * like a cached best (sched_finish.c). A worker that ignores if_below writes every mesh, as
+ * before. */
+static int write_below_of(const struct sched_job *j, size_t slot, double *below)
+{
+    if (slot == SLOT_DEFAULT || slot == SLOT_BEST || !isfinite(j->best_score))
+        return 0;
+    *below = j->best_score;
+    return 1;
+}
+
 int sched_dispatch(struct sched_job *j, size_t slot, json_t *params, char *out_path)
 {
     struct eval_ctx *ctx = calloc(1, sizeof(*ctx));
     json_t *req;
+    double below;
     if (!ctx) {
         free(out_path);
         return SCHED_ENOMEM;
@@ -54,18 +73,15 @@ int sched_dispatch(struct sched_job *j, size_t slot, json_t *params, char *out_p
     ctx->job = j;
     ctx->slot = slot;
     ctx->out_path = out_path;
-    req = json_pack("{s:s, s:{s:s, s:s}, s:O, s:{s:o, s:o}, s:{s:s, s:b}}", "op", "mesh",
-                    "geometry", "path", j->geometry_path, "sha256", j->hash, "params", params,
-                    "metric", "size", j->metric.size > 0 ? json_real(j->metric.size) : json_null(),
-                    "max_edge", j->metric.max_edge > 0 ? json_real(j->metric.max_edge)
-                                                       : json_null(),
-                    "output", "path", out_path, "binary", 0);
+    /* The job's whole metric (the regional metrics' definitions included, which the worker
+     * measures with the mesh): the worker's score is then the job's, which write_below needs. */
+    req = json_pack("{s:s, s:{s:s, s:s}, s:O, s:o, s:{s:s, s:b}}", "op", "mesh", "geometry",
+                    "path", j->geometry_path, "sha256", j->hash, "params", params, "metric",
+                    metric_settings_to_json(&j->metric), "output", "path", out_path, "binary", 0);
     if (req && j->timeout_ms)
         json_object_set_new(req, "timeout_ms", json_integer(j->timeout_ms));
-    /* The worker measures the regional metrics with the mesh, so it needs their definitions. */
-    if (req && j->metric.nregions)
-        json_object_set_new(json_object_get(req, "metric"), "regions",
-                            metric_regions_to_json(&j->metric));
+    if (req && write_below_of(j, slot, &below))
+        json_object_set_new(json_object_get(req, "output"), "if_below", json_real(below));
     /* An area of an area job: the worker meshes that surface alone (sched_area.c). */
     if (req && json_object_get(j->spec, "area"))
         json_object_set_new(req, "area", jobspec_area_request(j->spec));
@@ -252,6 +268,10 @@ static void on_result(const struct pool_result *r, void *data)
                                          sizeof err) != 0) {
             ok = 0;
             reason = err;
+        }
+        if (ok && json_is_false(json_object_get(r->response, "mesh_written"))) {
+            free(ctx->out_path); /* scored at or above the best: no file (write_below_of) */
+            ctx->out_path = NULL;
         }
         if (!reason)
             reason = "failed";

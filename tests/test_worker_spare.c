@@ -425,3 +425,55 @@ Test(worker_spare, a_dropped_geometry_reaps_its_parked_child, .timeout = 60)
     cr_expect_eq(state_of(spare2), 0);
     cr_expect_eq(waitpid(-1, NULL, WNOHANG), -1, "a process was left to this one to reap");
 }
+
+/* output.if_below (adapters/PROTOCOL.md): a mesh that scores above the bound is not written
+ * (the daemon keeps only a new best), the answer says so and is otherwise the same; one below
+ * it is written as before. */
+Test(worker_spare, a_mesh_scoring_above_if_below_is_not_written, .timeout = 120)
+{
+    start(NULL, NULL);
+    char path[] = "/tmp/mt-spare-below-XXXXXX";
+    int fd = mkstemp(path);
+    cr_assert(fd >= 0);
+    close(fd);
+    const char *params = "{\"Mesh.Algorithm\": 6}";
+    char extra[256];
+    snprintf(extra, sizeof extra, "{\"output\": {\"path\": \"%s\"}}", path);
+    json_t *a = mesh_with("data/fillet.geo", params, extra);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    double total = json_number_value(json_object_get(json_object_get(a, "score"), "total"));
+    char want[65];
+    snprintf(want, sizeof want, "%s", json_string_value(json_object_get(a, "mesh_sha256")));
+    cr_expect(!json_object_get(a, "mesh_written"));
+    cr_expect(access(path, F_OK) == 0);
+    json_decref(a);
+    /* A bound just under its score: the same mesh, not written. */
+    unlink(path);
+    snprintf(extra, sizeof extra, "{\"output\": {\"path\": \"%s\", \"if_below\": %.17g}}",
+             path, total - 1e-6 * (1 + total));
+    a = mesh_with("data/fillet.geo", params, extra);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_sha256")), want);
+    cr_expect(access(path, F_OK) != 0, "a mesh above the bound was written");
+    cr_expect(json_is_false(json_object_get(a, "mesh_written")));
+    cr_expect(!json_object_get(a, "mesh_file"));
+    json_decref(a);
+    /* Below the bound: written, and the answer names the file. */
+    unlink(path);
+    snprintf(extra, sizeof extra, "{\"output\": {\"path\": \"%s\", \"if_below\": %.17g}}", path,
+             total + 1);
+    a = mesh_with("data/fillet.geo", params, extra);
+    cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+    cr_expect(access(path, F_OK) == 0, "a mesh below the bound was not written");
+    cr_expect_str_eq(json_string_value(json_object_get(a, "mesh_file")), path);
+    cr_expect(!json_object_get(a, "mesh_written"));
+    json_decref(a);
+    /* Not a number: refused. */
+    snprintf(extra, sizeof extra, "{\"output\": {\"path\": \"%s\", \"if_below\": \"low\"}}", path);
+    a = mesh_with("data/fillet.geo", params, extra);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "if_below"), "%s", answer_reason(a));
+    json_decref(a);
+    unlink(path);
+    worker_client_stop(&wc);
+}
