@@ -209,6 +209,7 @@ void methods_free(struct methods *m)
 {
     methods_job_cache_free(m->cache);
     m->cache = NULL;
+    methods_loaded_free(m);
 }
 
 void methods_handlers(struct methods *m, struct server_handlers *h)

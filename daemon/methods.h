@@ -30,6 +30,7 @@ struct methods {
     int shutting_down;
     struct methods_cache *cache; /* owned: job.get's serialized summaries (methods_free) */
     struct inspect_call *loading; /* geometries a worker is loading (methods_geometry.c) */
+    struct methods_loaded *loaded; /* owned: geometries loaded before (methods_geometry.c) */
 };
 
 /* Fills *h with the dispatch callback and the connection-closed hook (which drops a closed

@@ -77,11 +77,75 @@ void methods_reply_error(struct methods_reply *r, const struct rpc_error *e)
 
 /* ---- loading a geometry in its adapter's worker ---- */
 
+/* What a worker saw of the geometries it loaded, by adapter and the bytes' hash: a later load
+ * of the very same bytes by the same adapter (an identical resubmission, a check before a
+ * submit) takes it instead of a round trip to a worker, which on a loaded machine was the
+ * largest wait of a resubmission that meshes nothing. Sound because a load is a function of
+ * the bytes: each is a fresh geometry process of the same worker program and mesher (the
+ * registry does not change while the daemon runs), so what loaded once loads again and is
+ * seen the same. Only loads that succeeded are kept (a refusal may have been the machine's, a
+ * load that timed out), and the oldest goes first past LOADED_MAX. */
+#define LOADED_MAX 64
+struct methods_loaded {
+    size_t n, next;
+    struct loaded_geometry {
+        char *adapter;
+        char hash[65];
+        json_t *inspection;
+    } e[LOADED_MAX];
+};
+
+static const json_t *loaded_find(const struct methods *m, const char *adapter,
+                                 const char *hash)
+{
+    size_t i;
+    for (i = 0; m->loaded && i < m->loaded->n; i++)
+        if (!strcmp(m->loaded->e[i].hash, hash) && !strcmp(m->loaded->e[i].adapter, adapter))
+            return m->loaded->e[i].inspection;
+    return NULL;
+}
+
+/* Out of memory: not remembered, the next load asks a worker again. */
+static void loaded_add(struct methods *m, const char *adapter, const char *hash,
+                       const json_t *inspection)
+{
+    struct loaded_geometry *g;
+    char *name;
+    if (loaded_find(m, adapter, hash) ||
+        (!m->loaded && !(m->loaded = calloc(1, sizeof(*m->loaded)))))
+        return;
+    if (!(name = strdup(adapter)))
+        return;
+    g = &m->loaded->e[m->loaded->next];
+    if (m->loaded->n == LOADED_MAX) {
+        free(g->adapter);
+        json_decref(g->inspection);
+    } else {
+        m->loaded->n++;
+    }
+    m->loaded->next = (m->loaded->next + 1) % LOADED_MAX;
+    g->adapter = name;
+    memcpy(g->hash, hash, sizeof g->hash);
+    g->inspection = json_deep_copy(inspection);
+}
+
+void methods_loaded_free(struct methods *m)
+{
+    size_t i;
+    for (i = 0; m->loaded && i < m->loaded->n; i++) {
+        free(m->loaded->e[i].adapter);
+        json_decref(m->loaded->e[i].inspection);
+    }
+    free(m->loaded);
+    m->loaded = NULL;
+}
+
 struct inspect_call {
     struct inspect_call *next; /* in m->loading while its worker loads the file */
     struct methods *m;
     methods_inspect_cb *cb;
     void *data;
+    char *adapter;
     char hash[65];
     char *name;
     char *path; /* a check's copy of the geometry, removed once loaded; NULL for a submit's */
@@ -116,6 +180,7 @@ static void inspect_finish(struct inspect_call *ic, const json_t *inspection,
     ic->cb(ic->m, ic->data, inspection, e);
     free(ic->path);
     free(ic->name);
+    free(ic->adapter);
     free(ic);
 }
 
@@ -130,7 +195,10 @@ static void on_inspected(const struct pool_result *r, void *data)
 
     if (r->status == POOL_OK) {
         const json_t *g = json_object_get(r->response, "geometry");
-        inspect_finish(ic, what && !strcmp(what, "ok") && json_is_object(g) ? g : NULL, NULL);
+        int seen = what && !strcmp(what, "ok") && json_is_object(g);
+        if (seen && ic->adapter)
+            loaded_add(ic->m, ic->adapter, ic->hash, g);
+        inspect_finish(ic, seen ? g : NULL, NULL);
         return;
     }
     eval_reason_rename(r->reason ? r->reason : "failed", ic->hash, name, reason, sizeof reason);
@@ -163,6 +231,7 @@ static void inspect_start(struct methods *m, const char *adapter, const char *fo
     struct inspect_call *ic = calloc(1, sizeof(*ic));
     char path[4096], err[1024] = "";
     struct rpc_error e;
+    const json_t *seen;
     json_t *req;
 
     if (!ic || (name && !(ic->name = strdup(name)))) {
@@ -193,6 +262,11 @@ static void inspect_start(struct methods *m, const char *adapter, const char *fo
         inspect_finish(ic, NULL, &e);
         return;
     }
+    if ((seen = loaded_find(m, adapter, ic->hash))) {
+        inspect_finish(ic, seen, NULL);
+        return;
+    }
+    ic->adapter = strdup(adapter); /* NULL: the load is not remembered */
     ic->next = m->loading;
     m->loading = ic;
     req = json_pack("{s:s, s:{s:s, s:s}}", "op", "inspect", "geometry", "path", path, "sha256",

@@ -128,6 +128,8 @@ typedef void methods_inspect_cb(struct methods *m, void *data, const json_t *ins
 void methods_inspect(struct methods *m, const char *adapter, const char *format,
                      const void *bytes, size_t len, const char *name, methods_inspect_cb *cb,
                      void *data);
+/* Forgets the loads methods_inspect remembers (methods_free). */
+void methods_loaded_free(struct methods *m);
 /* methods_sweep.c: a mesh (MSH 4.1 text, borrowed) as an answer's mesh object in format
  * `fmt` (0 msh, 1 vtu): {format, version, content}; for a job whose spec (borrowed, may be
  * NULL) has a "sweep", the volume swept from it, with "swept": true. New reference, or NULL

@@ -85,6 +85,10 @@ def fake_worker():
         elif req.get("op") == "inspect" and os.environ.get("FAKE_INSPECT") == "hang":
             while True:
                 time.sleep(1)
+        elif req.get("op") == "inspect" and os.environ.get("FAKE_INSPECT", "").startswith("/"):
+            with open(os.environ["FAKE_INSPECT"], "a") as f:  # a log of the loads asked
+                f.write(req["geometry"]["sha256"] + "\n")
+            a = {"status": "ok", "inspect": "ok", "geometry": {"dimension": 2}}
         else:
             a = {"status": "failed", "reason": "bad request: unknown op"}
         a["id"] = req.get("id")
@@ -191,6 +195,23 @@ def case_a_worker_that_dies_or_hangs_loading_is_an_environment_error(d):
         assert said in e["message"], (behaviour, e)
         assert time.time() - t0 < 60, "bounded by the load timeout and the pool's grace"
         assert job_count(c) == 0
+        d.extra = [x for x in d.extra if x != "--adapters" and not x.endswith("adapters.json")]
+
+
+def case_the_same_bytes_are_loaded_once(d):
+    """A submit of bytes the adapter loaded before takes what its worker saw then: no second
+    load (an identical resubmission waits for no worker); other bytes are loaded."""
+    log = os.path.join(d.state, "inspects.log")
+    c = fake_daemon(d, log)
+    try:
+        for _ in range(3):
+            c.result("job.submit", FAKE_SPEC)
+        other = dict(FAKE_SPEC, geometry={"format": "geo", "content": "// another one\n"})
+        c.result("job.submit", other)
+        with open(log) as f:
+            loads = f.read().split()
+        assert len(loads) == 2 and loads[0] != loads[1], loads
+    finally:
         d.extra = [x for x in d.extra if x != "--adapters" and not x.endswith("adapters.json")]
 
 
@@ -315,6 +336,7 @@ def case_the_reference_mesh_counts_as_a_mesh(d):
 CASES = [case_unloadable_geometry_is_refused_at_submit_naming_the_users_file,
          case_good_geometry_is_accepted_and_check_reports_what_gmsh_sees,
          case_a_worker_that_dies_or_hangs_loading_is_an_environment_error,
+         case_the_same_bytes_are_loaded_once,
          case_requests_after_a_waiting_submit_run_after_it,
          case_meshtune_check_exit_codes,
          case_a_size_the_geometry_cannot_take_is_refused_at_submit,
