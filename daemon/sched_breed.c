@@ -66,7 +66,12 @@ static void breed_done(uv_work_t *req, int status)
 
     j->breeding = 0;
     s->breeding--;
-    if (status != UV_ECANCELED)
+    /* A generation boundary's checkpoint waits for the pump below to have dispatched the new
+     * generation: the workers start on it first (sched_pump writes it before anything of the
+     * new generation is told, so the store sees the same order). */
+    if (status != UV_ECANCELED && j->breed_boundary && !s->closing)
+        j->checkpoint_due = 1;
+    else if (status != UV_ECANCELED)
         breed_checkpoint(j);
     if (s->closing) {
         if (s->inflight == 0)

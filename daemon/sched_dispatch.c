@@ -163,6 +163,23 @@ void sched_pump(struct sched *s)
         }
     } while (s->repump);
     s->pumping = 0;
+    /* The checkpoints of generations bred since (sched_breed.c), now that their first
+     * candidates are with the workers. A job bred again meanwhile (a generation all found in
+     * the store) is checkpointed when that breed returns; a finished one was by its end; a
+     * paused one writes it before it resumes. */
+    for (j = s->jobs; j; j = j->next) {
+        char err[256];
+        if (!j->checkpoint_due || j->breeding)
+            continue;
+        j->checkpoint_due = 0;
+        if (j->finished)
+            continue;
+        if (j->paused || sched_checkpoint(j, err, sizeof err) != 0) {
+            j->checkpoint_pending = 1;
+            if (!j->paused)
+                sched_job_pause(j, "cannot checkpoint the job", err);
+        }
+    }
     /* Finished jobs leave once nothing of theirs is in flight. */
     for (pp = &s->jobs; *pp;) {
         j = *pp;

@@ -132,6 +132,7 @@ struct sched_job {
      * the job neither advances nor ends until the work has returned. */
     int breeding;
     int breed_boundary;     /* the breed completes a generation: checkpointed once bred */
+    int checkpoint_due;     /* ... by the pump, once the bred generation is dispatched */
     struct ga_stats breed_stats;
     uv_work_t breed_req;
 
