@@ -114,10 +114,16 @@ static int64_t children_cpu_us(void)
  * measured to mesh bit for bit as in a fresh child after any other requests of the set) may be
  * served by the child that answered the previous one of its class (struct zygote_request), the
  * "warm" child: after its answer it puts the model and options back (the adapter's
- * reuse_reset) and writes a ready byte; the zygote keeps it and hands it the next request of
+ * reuse_reset) and writes a ready byte; the zygote keeps it and hands it a later request of
  * that class once the byte came. Any other request goes to the spare as before, and the warm
- * child waits. A child is not kept after a failure, a refusal of the sandbox, a learning
- * evaluation, EVAL_REUSE_MAX requests or a peak memory well above the geometry's
+ * child waits. Two warm children serve a class in turn (WARM_MAX), so that the reset of the
+ * one that just answered runs beside the next evaluation instead of before it (the daemon
+ * queues the next request behind the one in flight, so it comes the moment the answer has
+ * gone): a request goes to a warm child of its class that is ready, else, while the class has
+ * only one, to the spare (which then becomes the second: one fresh child's first touch, once),
+ * else to the first of the two to be ready. A child is not kept after a failure, a refusal of
+ * the sandbox, a learning evaluation, EVAL_REUSE_MAX requests or a peak memory well above the
+ * geometry's
  * (worker_eval.c reuse_offer); a crash, a timeout or a kill ends it as any child; its sandbox
  * is the one every child has. */
 struct parked {
@@ -132,8 +138,9 @@ struct parked {
 static struct parked parked = NO_CHILD;
 /* A learning child that has answered: its pages are still to be read from its answer pipe. */
 static struct parked learner = NO_CHILD;
-/* The child kept to serve the next request of its class. */
-static struct parked warm = NO_CHILD;
+/* The children kept to serve later requests of their class. */
+#define WARM_MAX 2
+static struct parked warm[WARM_MAX] = {NO_CHILD, NO_CHILD};
 
 static void parked_close(struct parked *c)
 {
@@ -199,8 +206,10 @@ static int park(void *handle, int cmd, int status, const struct parked *busy)
         }
         fd_close(learner.req);
         fd_close(learner.ans);
-        fd_close(warm.req);
-        fd_close(warm.ans);
+        for (int i = 0; i < WARM_MAX; i++) {
+            fd_close(warm[i].req);
+            fd_close(warm[i].ans);
+        }
         char err[512];
         int prep = evaluation_prepare(err, sizeof err);
         if (!learn)
@@ -249,8 +258,10 @@ static void reap_ended(void)
     while ((done = waitpid(-1, NULL, WNOHANG)) > 0) {
         if (done == parked.pid)
             parked_close(&parked);
-        else if (done == warm.pid)
-            parked_close(&warm);
+        else if (done == warm[0].pid)
+            parked_close(&warm[0]);
+        else if (done == warm[1].pid)
+            parked_close(&warm[1]);
         else if (done == learner.pid)
             learner.pid = 0; /* died before its pages were read: its pipe says so */
         else if (unreaped > 0)
@@ -264,46 +275,102 @@ static void learner_end(void)
     child_end(&learner);
 }
 
-/* The warm child's ready byte, waited for at most `ms` (0: only if it is there). Returns 1
- * when the child is ready; else it is ended, unless `ms` is 0 and the byte is not there yet. */
-static int warm_ready(int ms)
+/* Reads warm child w's ready byte once poll says something came. Returns 1 when the child is
+ * ready; else it is ended (it said no, or died). */
+static int warm_read_ready(struct parked *w)
 {
-    if (warm.ready)
-        return 1;
-    struct pollfd p = {.fd = warm.ans, .events = POLLIN};
-    int n;
-    while ((n = poll(&p, 1, ms)) < 0 && errno == EINTR)
-        ;
-    if (n == 0 && ms == 0)
-        return 0; /* not yet */
     uint8_t ready = 0;
-    if (n > 0 && io_read_exact(warm.ans, &ready, 1) == 0 && ready == 1) {
-        warm.ready = 1;
+    if (io_read_exact(w->ans, &ready, 1) == 0 && ready == 1) {
+        w->ready = 1;
         return 1;
     }
-    child_end(&warm); /* it said no, died, or is stuck in its reset */
+    child_end(w);
     return 0;
 }
 
-/* Until the next request arrives: reads the learning child's pages and the warm child's
- * ready byte when they come first, and reaps the ended children as soon as their exit is
+/* How long a request of a warm child's class waits for a ready byte (a reset) before the
+ * spare takes it. */
+#define WARM_READY_MS 1000
+
+/* The warm child that serves a request of class `reuse`, taken out of warm[] (NO_CHILD: the
+ * spare serves it; see "a child that serves several requests"). */
+static struct parked warm_take(uint64_t reuse)
+{
+    struct pollfd p[WARM_MAX];
+    int mine = 0, i, n;
+    for (i = 0; i < WARM_MAX; i++) {
+        p[i] = (struct pollfd){.fd = -1, .events = POLLIN};
+        if (!warm[i].pid || warm[i].reuse != reuse)
+            continue;
+        mine++;
+        if (!warm[i].ready)
+            p[i].fd = warm[i].ans;
+    }
+    for (int waited = 0; mine > 0; waited = 1) {
+        /* A ready one of its class; else the spare while the class has one warm child (the
+         * other is being made); else the first of the two to be ready. */
+        for (i = 0; i < WARM_MAX; i++)
+            if (warm[i].pid && warm[i].reuse == reuse && warm[i].ready) {
+                struct parked c = warm[i];
+                warm[i] = NO_CHILD;
+                return c;
+            }
+        if (waited || (mine < WARM_MAX && parked.pid))
+            return NO_CHILD;
+        while ((n = poll(p, WARM_MAX, WARM_READY_MS)) < 0 && errno == EINTR)
+            ;
+        for (i = 0; i < WARM_MAX; i++) {
+            if (p[i].fd < 0 || (n > 0 && !p[i].revents))
+                continue;
+            if (n == 0)
+                child_end(&warm[i]); /* stuck in its reset */
+            else
+                warm_read_ready(&warm[i]);
+        }
+    }
+    return NO_CHILD;
+}
+
+/* Keeps child c, which answered a request of class `reuse` and offers to serve another: in a
+ * free place, else in place of a child of another class, else of the other one of its class
+ * (the newest is kept). */
+static void warm_keep(struct parked c, uint64_t reuse)
+{
+    int at = 0;
+    for (int i = WARM_MAX - 1; i >= 0; i--)
+        if (!warm[i].pid)
+            at = i;
+    if (warm[at].pid)
+        for (int i = 0; i < WARM_MAX; i++)
+            if (warm[i].reuse != reuse)
+                at = i;
+    child_end(&warm[at]);
+    c.ready = 0;
+    c.reuse = reuse;
+    warm[at] = c;
+}
+
+/* Until the next request arrives: reads the learning child's pages and the warm children's
+ * ready bytes when they come first, and reaps the ended children as soon as their exit is
  * through (polling for it: the zygote takes no signals). */
 static void wait_request(int cmd)
 {
     for (;;) {
         reap_ended();
-        struct pollfd p[3] = {{.fd = cmd, .events = POLLIN},
-                              {.fd = learner.ans, .events = POLLIN},
-                              {.fd = warm.ready ? -1 : warm.ans, .events = POLLIN}};
-        int n = poll(p, 3, unreaped ? 10 : -1);
+        struct pollfd p[2 + WARM_MAX] = {{.fd = cmd, .events = POLLIN},
+                                         {.fd = learner.ans, .events = POLLIN}};
+        for (int i = 0; i < WARM_MAX; i++)
+            p[2 + i] = (struct pollfd){.fd = warm[i].ready ? -1 : warm[i].ans, .events = POLLIN};
+        int n = poll(p, 2 + WARM_MAX, unreaped ? 10 : -1);
         if (n < 0 && errno != EINTR)
             return;
         if (n > 0 && p[1].revents) {
             prefault_learn_receive(learner.ans); /* a short report is only not learned */
             learner_end();
         }
-        if (n > 0 && p[2].revents)
-            warm_ready(0);
+        for (int i = 0; i < WARM_MAX; i++)
+            if (n > 0 && p[2 + i].revents)
+                warm_read_ready(&warm[i]);
         if (n > 0 && p[0].revents)
             return;
     }
@@ -317,8 +384,9 @@ static void zygote_exit(void)
         kill(parked.pid, SIGKILL);
     if (learner.pid)
         kill(learner.pid, SIGKILL);
-    if (warm.pid)
-        kill(warm.pid, SIGKILL);
+    for (int i = 0; i < WARM_MAX; i++)
+        if (warm[i].pid)
+            kill(warm[i].pid, SIGKILL);
     while (waitpid(-1, NULL, 0) > 0 || errno == EINTR)
         ;
     _exit(0);
@@ -337,10 +405,6 @@ static int hand_over(struct parked *c, const struct zygote_request *head)
     parked_close(c);
     return -1;
 }
-
-/* How long a request of the warm child's class waits for its ready byte (its reset) before
- * the spare takes it. */
-#define WARM_READY_MS 1000
 
 /* The zygote's loop: static buffers only (see above). Never returns. */
 static void zygote_main(void *handle, int cmd, int status)
@@ -363,12 +427,8 @@ static void zygote_main(void *handle, int cmd, int status)
         struct parked cur = NO_CHILD;
         int32_t spid = 0;
         struct zygote_report rep = {head.seq, ZYGOTE_STARTED, 0, 0, 0, 0};
-        if (head.reuse && warm.pid && warm.reuse == head.reuse && warm_ready(WARM_READY_MS)) {
-            cur = warm;
-            warm = NO_CHILD;
-            if (hand_over(&cur, &head) != 0)
-                cur = NO_CHILD; /* the spare takes it */
-        }
+        if (head.reuse && (cur = warm_take(head.reuse)).pid && hand_over(&cur, &head) != 0)
+            cur = NO_CHILD; /* the spare takes it */
         for (int attempt = 0; attempt < 2 && !cur.pid; attempt++) {
             spid = parked.pid ? 0 : park(handle, cmd, status, NULL);
             if (spid != 0)
@@ -403,11 +463,8 @@ static void zygote_main(void *handle, int cmd, int status)
             if (cur.learn) {
                 learner = cur;
             } else if (f.reusable && head.reuse) {
-                child_end(&warm); /* one of another class: the newest is kept */
-                cur.ready = 0;
-                cur.reuse = head.reuse;
                 cur.cpu_us = f.cpu_us;
-                warm = cur;
+                warm_keep(cur, head.reuse);
             } else {
                 child_end(&cur);
             }

@@ -209,6 +209,9 @@ Test(worker_spare, a_reused_child_that_times_out_is_not_reused, .timeout = 240)
         if (!want[0])
             memcpy(want, json_string_value(json_object_get(a, "mesh_sha256")), 65);
         json_decref(a);
+        /* Time for its reset: the next request finds it ready, so the class keeps one warm
+         * child (a second one comes only for a request that finds the first resetting). */
+        usleep(100000);
     }
     cr_assert_geq(n, 2, "no child served several requests");
     /* A fine mesh that cannot finish in 1 ms, in the warm child. */
@@ -374,11 +377,15 @@ Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .t
         cr_assert_eq(geometry_processes_of(wc.pid, kids, 8, 0), 1);
         zygote = kids[0];
         int nk = 0;
-        for (int i = 0; i < 500 && nk != 2; i++) { /* the answered learner may still be there */
+        /* The answered learner may still be there; the warm children are one or two. */
+        for (int i = 0; i < 500 && nk != 2 && nk != 3; i++) {
             nk = children_of(zygote, kids, 8);
             usleep(10000);
         }
-        cr_assert_eq(nk, 2, "the geometry process should have its parked and its warm child");
+        cr_assert(nk == 2 || nk == 3, "the geometry process should have its parked child and "
+                  "one or two warm ones, not %d children", nk);
+        if (nk == 2)
+            kids[2] = kids[1];
         pid_t ahead = 0;
         for (int i = 0; i < 500 && geometry_processes_of(wc.pid, &ahead, 1, 1) < 1; i++)
             usleep(10000);
@@ -395,7 +402,8 @@ Test(worker_spare, nothing_outlives_the_worker_or_geometry_of_a_reused_child, .t
             cr_expect_eq(state_of(zygote), 0, "the dropped geometry's process is still there");
             cr_expect_eq(worker_client_stop(&wc), 0);
         }
-        cr_expect_eq(still_alive(kids[0], kids[1]) + still_alive(zygote, ahead), 0,
+        cr_expect_eq(still_alive(kids[0], kids[1]) + still_alive(kids[2], zygote) +
+                         still_alive(ahead, ahead), 0,
                      "a child outlived the %s", killed ? "killed worker" : "dropped geometry");
         cr_expect_eq(waitpid(-1, NULL, WNOHANG), -1, "a process was left to this one to reap");
     }
@@ -475,5 +483,47 @@ Test(worker_spare, a_mesh_scoring_above_if_below_is_not_written, .timeout = 120)
     cr_expect(strstr(answer_reason(a), "if_below"), "%s", answer_reason(a));
     json_decref(a);
     unlink(path);
+    worker_client_stop(&wc);
+}
+
+/* Requests that come back to back, as the daemon sends them (the next one queued behind the one
+ * in flight): the child that just answered is still resetting when the next comes, so a
+ * second warm child serves the class in turn (adapters/worker_zygote.c, WARM_MAX), and every
+ * mesh is the one a fresh child makes. */
+Test(worker_spare, back_to_back_requests_are_served_by_two_warm_children, .timeout = 240)
+{
+    start(NULL, NULL);
+    const char *req = "{\"op\": \"mesh\", \"geometry\": {\"path\": \"data/fillet.geo\"}, "
+                      "\"params\": {\"Mesh.Algorithm\": 6}, \"metric\": {\"size\": 0.1}}";
+    char want[65] = "";
+    long long most = 0;
+    for (int round = 0; round < 12; round++) {
+        /* Two at a time: the second is in the worker's input as it answers the first. */
+        worker_client_send_raw(&wc, req);
+        worker_client_send_raw(&wc, req);
+        for (int k = 0; k < 2; k++) {
+            json_t *a = worker_client_read(&wc);
+            cr_assert(a, "no answer from the worker");
+            cr_assert_str_eq(answer_status(a), "ok", "%s", answer_reason(a));
+            const char *h = json_string_value(json_object_get(a, "mesh_sha256"));
+            if (!want[0])
+                snprintf(want, sizeof want, "%s", h);
+            cr_expect_str_eq(h, want, "round %d: another mesh in a child that served %lld "
+                             "before", round, reused(a));
+            if (reused(a) > most)
+                most = reused(a);
+            json_decref(a);
+        }
+    }
+    cr_assert_geq(most, 2, "no child served several requests");
+    pid_t kids[8], zygote;
+    cr_assert_eq(geometry_processes_of(wc.pid, &zygote, 1, 0), 1);
+    int nk = 0;
+    for (int i = 0; i < 300 && nk != 3; i++) { /* the parked child and two warm ones */
+        nk = children_of(zygote, kids, 8);
+        usleep(10000);
+    }
+    cr_expect_eq(nk, 3, "the geometry process has %d children, not its parked and two warm "
+                 "ones", nk);
     worker_client_stop(&wc);
 }
