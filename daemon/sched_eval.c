@@ -513,38 +513,128 @@ int sched_slot_lookup(struct sched_job *j, struct slot *sl, struct store_eval *e
     return 0;
 }
 
-/* Looks every new candidate of the current generation up in the store; tells the hits. */
+/* A candidate of the current generation found in the store (job_lookups). */
+struct lookup_hit {
+    size_t slot;
+    struct store_eval e;
+    int mine;     /* this job meshed it (before a restart) */
+    int recorded; /* its trajectory row is written already */
+};
+
+/* Writes the trajectory rows of the hits that have none, in one transaction, numbered from
+ * j->seq on in slot order, as the tells one by one would number them. Returns 0, or the
+ * store's code with err: then none is written. */
+static int hits_record(struct sched_job *j, const struct lookup_hit *h, size_t n, char *err,
+                       size_t errlen)
+{
+    struct store *st = j->s->store;
+    int64_t seq = j->seq;
+    int rc = store_tx_begin(st, err, errlen);
+    if (rc != 0)
+        return rc;
+    for (size_t k = 0; rc == 0 && k < n; k++) {
+        struct metric_score sc;
+        unsigned gen = j->study ? (unsigned)h[k].slot + 1 : j->slots_generation;
+        if (h[k].recorded)
+            continue;
+        if (h[k].e.status == STORE_EVAL_OK)
+            metric_score(&h[k].e.stats, &j->metric, &sc);
+        rc = store_job_eval_add(st, j->id, seq++, (int)gen, h[k].e.id, !h[k].mine,
+                                h[k].e.status == STORE_EVAL_OK ? sc.total : NAN, err, errlen);
+    }
+    if (rc != 0) {
+        store_tx_rollback(st);
+        return rc;
+    }
+    return store_tx_commit(st, err, errlen); /* rolls back when it fails */
+}
+
+/* Looks every new candidate of the current generation up in the store and tells the hits in
+ * slot order. Their trajectory rows are written first, all in one transaction (an identical
+ * resubmission is nothing but hits: one commit a generation instead of one a candidate), so
+ * the GA is still told nothing the store does not hold. */
 static void job_lookups(struct sched_job *j)
 {
-    size_t i;
-    for (i = 0; i < j->nslots; i++) {
+    struct lookup_hit *hits = j->nslots ? calloc(j->nslots, sizeof(*hits)) : NULL;
+    size_t i, n = 0, k;
+    char err[512];
+    int failed = -1; /* a slot that cannot be keyed: told as a failure after the hits */
+
+    if (!hits && j->nslots) {
+        /* Out of memory: the next advance looks again. */
+        sched_job_pause(j, "cannot look up the generation", "out of memory");
+        return;
+    }
+    for (i = 0; i < j->nslots && failed < 0; i++) {
         struct slot *sl = &j->slots[i];
-        struct store_eval e;
-        char err[512];
+        struct lookup_hit *h = &hits[n];
         if (sl->state != SLOT_LOOKUP)
             continue;
         if (!sl->params && sched_slot_resolve(j, sl, err, sizeof err) != 0) {
-            /* A value the space refuses cannot be meshed: a failure, not a crash. */
-            sched_slot_tell(j, i, -1, NULL, err, 1, 1, NULL, NULL);
-            return; /* slots may have been reloaded */
+            failed = (int)i; /* a value the space refuses cannot be meshed: a failure */
+            break;
         }
-        if (sched_slot_lookup(j, sl, &e) == 0) {
-            int mine = sched_own(j, e.id);
-            /* The seeded defaults are the reference: its trajectory row (generation 0) is
-             * theirs too, so one mesh is one row. Not in a study: each grid point has a row
-             * of its own (generation i + 1), also the point at the defaults (a categorical
-             * axis always holds one), and sched_slot_tell knows which are written. */
-            int seen = !j->study && (sched_seen(j, e.id) || e.id == j->default_eval);
-            if (e.status == STORE_EVAL_OK)
-                sched_slot_tell(j, i, e.id, &e.stats, NULL, mine, seen, NULL,
-                                e.mesh_sha256[0] ? e.mesh_sha256 : NULL);
-            else
-                sched_slot_tell(j, i, e.id, NULL, e.reason, mine, seen, NULL, NULL);
-            store_eval_clear(&e);
-            return; /* the tell may have completed the generation */
+        if (sched_slot_lookup(j, sl, &h->e) != 0) {
+            store_eval_clear(&h->e);
+            sl->state = SLOT_WAITING;
+            continue;
         }
-        sl->state = SLOT_WAITING;
+        h->slot = i;
+        h->mine = sched_own(j, h->e.id);
+        /* The seeded defaults are the reference: its trajectory row (generation 0) is theirs
+         * too, so one mesh is one row. Not in a study: each grid point has a row of its own
+         * (generation i + 1), also the point at the defaults (a categorical axis always holds
+         * one). */
+        h->recorded = j->study ? j->study->recorded[i]
+                               : sched_seen(j, h->e.id) || h->e.id == j->default_eval;
+        /* Nor twice in one generation, as the tell of the first would have made it seen. */
+        for (k = 0; !j->study && k < n; k++)
+            h->recorded |= hits[k].e.id == h->e.id;
+        n++;
     }
+    if (n && hits_record(j, hits, n, err, sizeof err) != 0) {
+        /* Looked up again once the job resumes (the evaluations themselves are stored). */
+        sched_job_pause(j, "cannot record the job's trajectory", err);
+        failed = -1;
+        k = 0;
+        goto out;
+    }
+    for (k = 0; k < n; k++) {
+        struct lookup_hit *h = &hits[k];
+        if (!h->recorded) {
+            j->seq++;
+            sched_row_count(j, !h->mine);
+        }
+        if (h->e.status == STORE_EVAL_OK)
+            sched_slot_tell(j, h->slot, h->e.id, &h->e.stats, NULL, h->mine, 1, NULL,
+                            h->e.mesh_sha256[0] ? h->e.mesh_sha256 : NULL);
+        else
+            sched_slot_tell(j, h->slot, h->e.id, NULL, h->e.reason, h->mine, 1, NULL, NULL);
+        store_eval_clear(&h->e);
+        if (!j->nslots || j->breeding || j->paused || j->finished) {
+            /* The tell completed the generation or ended the job: the slots are gone. (Only
+             * the last untold slot's tell does: the GA stops between generations, the budget
+             * once the slots within it are told.) Rows written for any left stay the job's,
+             * counted as a resumed job counts them. */
+            failed = -1;
+            for (k++; k < n; k++) {
+                if (!hits[k].recorded) {
+                    j->seq++;
+                    sched_row_count(j, !hits[k].mine);
+                }
+                sched_seen_add(j, hits[k].e.id);
+                store_eval_clear(&hits[k].e);
+            }
+            break;
+        }
+    }
+    k = n;
+out:
+    for (; k < n; k++)
+        store_eval_clear(&hits[k].e);
+    free(hits);
+    if (failed >= 0)
+        sched_slot_tell(j, (size_t)failed, -1, NULL, err, 1, 1, NULL, NULL);
 }
 
 /* Brings a job forward as far as it goes without a worker: loads generations, answers clones,
