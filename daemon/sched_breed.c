@@ -13,10 +13,11 @@
  * needed for that: one through its JSON state would cost the loop some 0.3 ms at 90
  * evaluations, fifty times the hop.
  *
- * Every breed goes to the pool, also the paper presets' (7 us a generation) and the Parzen
- * ranking's (about 0.4 ms): the hop costs the loop 4-10 us (bench/bench_breed), about a paper
- * breed, microseconds a generation either way, and one path keeps the rules above true for
- * every job. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
+ * Every model-guided breed goes to the pool, also the Parzen ranking's (about 0.4 ms): the hop
+ * costs the loop 4-10 us (bench/bench_breed). The paper presets' breeds (7 us a generation)
+ * do not (breed_cheap): the loop's own cost is the same, but the hop also waits for the
+ * thread to be scheduled, which on a loaded machine took milliseconds with the job's workers
+ * idle. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
  */
 #include "scheduler.h"
 
@@ -81,13 +82,23 @@ static void breed_done(uv_work_t *req, int status)
     sched_pump(s);
 }
 
+/* Whether j's breeds are the paper's algorithm (no model-guided pool: "guided" 0 in its GA
+ * settings), microseconds each: less than the hop to a thread and back, which on a loaded
+ * machine waited milliseconds for the thread to get a CPU while the job's workers sat idle at
+ * its generation boundary. Those are bred on the loop. */
+static int breed_cheap(const struct sched_job *j)
+{
+    const json_t *guided = json_object_get(json_object_get(j->spec, "ga"), "guided");
+    return !j->study && json_is_integer(guided) && json_integer_value(guided) == 0;
+}
+
 void sched_breed(struct sched_job *j, int boundary)
 {
     struct sched *s = j->s;
     int rc;
 
     j->breed_boundary = boundary;
-    if (!s->test.breed_inline) {
+    if (!s->test.breed_inline && !breed_cheap(j)) {
         sched_job_stats(j, &j->breed_stats); /* before j->breeding: from the GA itself */
         j->breed_req.data = j;
         rc = uv_queue_work(s->loop, &j->breed_req, breed_work, breed_done);
@@ -101,7 +112,13 @@ void sched_breed(struct sched_job *j, int boundary)
                 uv_strerror(rc));
     }
     (void)ga_breed_next(j->ga);
-    breed_checkpoint(j);
+    /* As breed_done: the checkpoint once the pump that follows has dispatched the generation
+     * (every caller pumps next). Not for a test comparing the two ways of breeding, which
+     * checkpoints where the tell used to. */
+    if (boundary && !s->closing && !s->test.breed_inline)
+        j->checkpoint_due = 1;
+    else
+        breed_checkpoint(j);
 }
 
 void sched_breed_close(struct sched *s)
