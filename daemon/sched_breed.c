@@ -14,10 +14,10 @@
  * evaluations, fifty times the hop.
  *
  * Every model-guided breed goes to the pool, also the Parzen ranking's (about 0.4 ms): the hop
- * costs the loop 4-10 us (bench/bench_breed). The paper presets' breeds (7 us a generation)
- * do not (breed_cheap): the loop's own cost is the same, but the hop also waits for the
- * thread to be scheduled, which on a loaded machine took milliseconds with the job's workers
- * idle. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
+ * costs the loop 4-10 us (bench/bench_breed). The paper presets' breeds at generation
+ * boundaries (7 us a generation) do not (breed_cheap): the loop's own cost is the same, but
+ * the hop also waits for the thread to be scheduled, which on a loaded machine took
+ * milliseconds with the job's workers idle. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
  */
 #include "scheduler.h"
 
@@ -82,14 +82,16 @@ static void breed_done(uv_work_t *req, int status)
     sched_pump(s);
 }
 
-/* Whether j's breeds are the paper's algorithm (no model-guided pool: "guided" 0 in its GA
- * settings), microseconds each: less than the hop to a thread and back, which on a loaded
- * machine waited milliseconds for the thread to get a CPU while the job's workers sat idle at
- * its generation boundary. Those are bred on the loop. */
-static int breed_cheap(const struct sched_job *j)
+/* Whether a breed at a generation boundary of j is the paper's algorithm (no model-guided
+ * pool: "guided" 0 in its GA settings), microseconds: less than the hop to a thread and back,
+ * which on a loaded machine waited milliseconds for the thread to get a CPU while the job's
+ * workers sat idle. Those are bred on the loop. Generation 1's breed still goes to the pool,
+ * as every breed of a job that has not started did (a job resumed or submitted is not
+ * brought forward inside the call that makes it). */
+static int breed_cheap(const struct sched_job *j, int boundary)
 {
     const json_t *guided = json_object_get(json_object_get(j->spec, "ga"), "guided");
-    return !j->study && json_is_integer(guided) && json_integer_value(guided) == 0;
+    return boundary && !j->study && json_is_integer(guided) && json_integer_value(guided) == 0;
 }
 
 void sched_breed(struct sched_job *j, int boundary)
@@ -98,7 +100,7 @@ void sched_breed(struct sched_job *j, int boundary)
     int rc;
 
     j->breed_boundary = boundary;
-    if (!s->test.breed_inline && !breed_cheap(j)) {
+    if (!s->test.breed_inline && !breed_cheap(j, boundary)) {
         sched_job_stats(j, &j->breed_stats); /* before j->breeding: from the GA itself */
         j->breed_req.data = j;
         rc = uv_queue_work(s->loop, &j->breed_req, breed_work, breed_done);
