@@ -81,10 +81,11 @@ void methods_reply_error(struct methods_reply *r, const struct rpc_error *e)
  * of the very same bytes by the same adapter (an identical resubmission, a check before a
  * submit) takes it instead of a round trip to a worker, which on a loaded machine was the
  * largest wait of a resubmission that meshes nothing. Sound because a load is a function of
- * the bytes: each is a fresh geometry process of the same worker program and mesher (the
- * registry does not change while the daemon runs), so what loaded once loads again and is
- * seen the same. Only loads that succeeded are kept (a refusal may have been the machine's, a
- * load that timed out), and the oldest goes first past LOADED_MAX. */
+ * the bytes: each is a fresh geometry process of the same worker program and mesher (an
+ * adapter whose worker answered keeps its workers until the daemon restarts, a registry
+ * reload included: daemon/main.c), so what loaded once loads again and is seen the same.
+ * Only loads that succeeded are kept (a refusal may have been the machine's, a load that
+ * timed out), and the oldest goes first past LOADED_MAX. */
 #define LOADED_MAX 64
 struct methods_loaded {
     size_t n, next;

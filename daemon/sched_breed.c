@@ -17,7 +17,8 @@
  * costs the loop 4-10 us (bench/bench_breed). The paper presets' breeds at generation
  * boundaries (7 us a generation) do not (breed_cheap): the loop's own cost is the same, but
  * the hop also waits for the thread to be scheduled, which on a loaded machine took
- * milliseconds with the job's workers idle. The first breed of the daemon's life also starts libuv's threads (a few ms, once).
+ * milliseconds with the job's workers idle. The first breed of the daemon's life also starts
+ * libuv's threads (a few ms, once).
  */
 #include "scheduler.h"
 
@@ -85,9 +86,9 @@ static void breed_done(uv_work_t *req, int status)
 /* Whether a breed at a generation boundary of j is the paper's algorithm (no model-guided
  * pool: "guided" 0 in its GA settings), microseconds: less than the hop to a thread and back,
  * which on a loaded machine waited milliseconds for the thread to get a CPU while the job's
- * workers sat idle. Those are bred on the loop. Generation 1's breed still goes to the pool,
- * as every breed of a job that has not started did (a job resumed or submitted is not
- * brought forward inside the call that makes it). */
+ * workers sat idle. Those are bred on the loop. Generation 1's (boundary 0) still goes to the
+ * pool, so that a job submitted or resumed is not brought forward inside the call that makes
+ * it (a watcher added right after that call sees everything it does). */
 static int breed_cheap(const struct sched_job *j, int boundary)
 {
     const json_t *guided = json_object_get(json_object_get(j->spec, "ga"), "guided");
