@@ -366,6 +366,15 @@ static void conn_resume(struct conn *c)
     if (c->held || c->closing || c->feeding)
         return;
     c->deferred = 0;
+    if (c->ended) {
+        /* Its last line is queued (shutting down, a limit): what it sent is discarded, and
+         * reading is the linger's (conn_linger). */
+        free(pending);
+        c->pending = NULL;
+        c->npending = 0;
+        conn_account(c);
+        return;
+    }
     c->pending = NULL;
     if (pending)
         conn_feed(c, pending, c->npending);

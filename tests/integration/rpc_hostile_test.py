@@ -216,12 +216,31 @@ def case_a_request_of_millions_of_json_values_is_refused_before_parsing(d):
     assert c.result("server.info")["name"] == "meshtuned"
 
 
+def case_a_pipelining_connection_hears_of_the_shutdown(d):
+    """A connection whose pipelined requests wait for their turn when the daemon stops still
+    gets the -32006 line after the answers it was owed, then the end of the connection."""
+    c = d.client()
+    line = (json.dumps({"jsonrpc": "2.0", "id": 1, "method": "adapters.list"}) + "\n").encode()
+    c.send_raw(line * 3000)
+    c.read()  # its requests are being served
+    d.proc.send_signal(signal.SIGTERM)
+    last = None
+    try:
+        while True:
+            last = c.read()
+    except (EOFError, ConnectionError):
+        pass
+    assert last and last.get("error", {}).get("code") == -32006 and last["id"] is None, last
+    assert d.proc.wait(60) == 0
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
          case_an_area_size_the_model_cannot_take_is_refused_at_submission,
          case_an_unauthenticated_connection_is_closed_after_the_auth_timeout,
-         case_a_request_of_millions_of_json_values_is_refused_before_parsing]
+         case_a_request_of_millions_of_json_values_is_refused_before_parsing,
+         case_a_pipelining_connection_hears_of_the_shutdown]
 
 
 def main():
