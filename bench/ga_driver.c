@@ -11,7 +11,8 @@
  *   Overrides are numbers: a ga_config field each, "surrogate" 0 (Parzen) or 1 (the GP),
  *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best),
  *   "endgame" the share of the budget that refines the best meshes (0 off), "trust_region"
- *   0 or 1, "explore" 0 (uniform) or 1 (basins).
+ *   0 or 1, "explore" 0 (uniform) or 1 (basins), "sweep" 0 (climbed) or 1 (held at the
+ *   incumbent's reals and integers), "inert" 0 or 1 (predicted clones not meshed).
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
  * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c,
@@ -108,6 +109,10 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->trust_region = x != 0;
         else if (!strcmp(key, "explore"))
             c->explore = x == 1 ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
+        else if (!strcmp(key, "sweep"))
+            c->sweep = x == 1 ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
+        else if (!strcmp(key, "inert"))
+            c->inert = x != 0;
         else
             die("overrides: unknown field", key);
     }

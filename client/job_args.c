@@ -45,6 +45,8 @@ static const struct {
     {"endgame", 'n', 0, 0.9, NULL},
     {"trust_region", 'b', 0, 0, NULL},
     {"explore", 's', 0, 0, "uniform|basins"},
+    {"sweep", 's', 0, 0, "climb|hold"},
+    {"inert", 'b', 0, 0, NULL},
 };
 
 int client_parse_ga(const char *cmd, const char *opt, const char *arg, json_t *overrides)
@@ -183,7 +185,9 @@ void client_submit_usage(FILE *f)
             "                guided candidates), acquisition (pool|climb: how the GP picks),\n"
             "                endgame (0 .. 0.9: the share of the budget that refines the best\n"
             "                meshes), trust_region (true|false: local picks stay near the best),\n"
-            "                explore (uniform|basins: where the early explore pick goes)\n"
+            "                explore (uniform|basins: where the early explore pick goes),\n"
+            "                sweep (climb|hold: the incumbent's sweep at its sizes or climbed),\n"
+            "                inert (true|false: skip candidates predicted to repeat a mesh)\n"
             "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
             "                MINS:MAXS a length as fractions of the size S (0.67S:1.5S);\n"
             "                V1,V2,... a subset of a categorical's values. Without --var the\n"

@@ -415,6 +415,17 @@ static double lcb_rank(struct ga_gp *gp, const double *v, double kappa)
     return -(mean - kappa * sd);
 }
 
+/* The inert-clone prediction (cfg.inert): pairs of this run's evaluations that gave the same
+ * mesh and differ only in categoricals and bools, each as the history index of its first and
+ * which variables differ (nvars bytes per pair). */
+struct inert {
+    size_t *first;
+    uint8_t *mask;
+    size_t n;
+};
+
+static int inert_clone(const struct ga *ga, const double *v, const struct inert *in);
+
 /* Where a climb may go (climb): the bound's weight, and optionally a box around a center
  * for the reals and integers (half-widths in fractions of each range, an integer at least
  * 1), and whether the first round must move even when no move raises the rank (a climb
@@ -423,6 +434,7 @@ struct climb_limits {
     double kappa;
     const double *center, *box; /* NULL: no box */
     int force;
+    const struct inert *inert;  /* designs predicted to repeat a mesh are skipped; or NULL */
 };
 
 static int in_box(const struct ga *ga, const struct climb_limits *lim, const double *w)
@@ -480,7 +492,8 @@ static int climb(struct ga *ga, struct ga_gp *gp, double *v, uint8_t *g, double 
                 }
                 encode_values(ga, w, g);
                 ga_codec_decode_all(&ga->space, g, w);
-                if (ga_history_same(w, v, nvars) || known_here(ga, w) || !in_box(ga, lim, w))
+                if (ga_history_same(w, v, nvars) || known_here(ga, w) || !in_box(ga, lim, w) ||
+                    (lim->inert && inert_clone(ga, w, lim->inert)))
                     continue;
                 double rk = lcb_rank(gp, w, lim->kappa);
                 /* strict: ties keep the earlier move; a forced first round takes its best */
@@ -642,6 +655,73 @@ static enum pool_role slot_role(size_t j, int from_parents)
     return r == ROLE_BRED && !from_parents ? ROLE_UNIFORM : r;
 }
 
+/* Collects in (cfg.inert) the pairs of this run's evaluations that gave the same mesh and
+ * differ only in categoricals and bools. Returns 0 or GA_ENOMEM. */
+static int inert_pairs(const struct ga *ga, struct inert *in)
+{
+    size_t cap = 0, nvars = ga->nvars;
+    for (size_t a = 0; a < ga->nhist; a++) {
+        if (ga->hfailed[a] || !ga->hhasmesh[a])
+            continue;
+        for (size_t b = a + 1; b < ga->nhist; b++) {
+            if (ga->hfailed[b] || !same_mesh(ga, a, b))
+                continue;
+            const double *va = &ga->hvalues[a * nvars], *vb = &ga->hvalues[b * nvars];
+            int only_discrete = 1;
+            for (size_t k = 0; k < nvars && only_discrete; k++)
+                only_discrete = va[k] == vb[k] || discrete(&ga->vars[k]);
+            if (!only_discrete)
+                continue;
+            if (in->n == cap) {
+                size_t ncap = cap ? 2 * cap : 8;
+                size_t *f = realloc(in->first, ncap * sizeof *f);
+                if (!f)
+                    return GA_ENOMEM;
+                in->first = f;
+                uint8_t *m = realloc(in->mask, ncap * nvars);
+                if (!m)
+                    return GA_ENOMEM;
+                in->mask = m;
+                cap = ncap;
+            }
+            in->first[in->n] = a;
+            for (size_t k = 0; k < nvars; k++)
+                in->mask[in->n * nvars + k] = va[k] != vb[k];
+            in->n++;
+        }
+    }
+    return 0;
+}
+
+/* Whether design v is predicted to repeat a mesh already made (cfg.inert): for one of the
+ * pairs, v has the pair's categoricals and bools wherever the two agree, and differs from
+ * one of this run's evaluations, or a candidate of the generation being built, only in
+ * variables on which the pair differs. */
+static int inert_clone(const struct ga *ga, const double *v, const struct inert *in)
+{
+    size_t nvars = ga->nvars;
+    for (size_t p = 0; p < in->n; p++) {
+        const double *va = &ga->hvalues[in->first[p] * nvars];
+        const uint8_t *m = &in->mask[p * nvars];
+        int context = 1;
+        for (size_t k = 0; k < nvars && context; k++)
+            context = m[k] || !discrete(&ga->vars[k]) || v[k] == va[k];
+        if (!context)
+            continue;
+        for (size_t h = 0; h < ga->nhist + ga->gen.n; h++) {
+            int hist = h < ga->nhist;
+            const double *vs = hist ? &ga->hvalues[h * nvars]
+                                    : &ga->gen.values[(h - ga->nhist) * nvars];
+            int near = !hist || !ga->hprior[h];
+            for (size_t k = 0; k < nvars && near; k++)
+                near = m[k] || vs[k] == v[k];
+            if (near)
+                return 1;
+        }
+    }
+    return 0;
+}
+
 /* Beyond the paper: model-guided breeding (ga/README.md). Fills `want` more individuals of
  * the current generation out of a pool of about guided * want candidates of several roles
  * (slot_role), plus every design one categorical or bool away from the incumbent best. A
@@ -654,8 +734,11 @@ static enum pool_role slot_role(size_t j, int from_parents)
  * - the last pick of a generation (of 2 or more) is among the uniform designs only while
  *   fewer than 2 * initial_population meshes were made, then local like the second;
  * - the second (of 3 or more) is local: a categorical sweep of the incumbent while one is
- *   left, else a neighbour of it;
+ *   left (with cfg.sweep GA_SWEEP_HOLD the one the GP's mean rates best, meshed at the
+ *   incumbent's reals and integers, not climbed), else a neighbour of it;
  * - every other pick is among the whole pool.
+ * With cfg.inert a candidate predicted to repeat a mesh of this run (inert_clone) is not
+ * picked, nor climbed onto.
  * Returns 0, GA_ENOENT when no evaluation succeeded yet (nothing to learn from: the caller
  * breeds as the paper does) or GA_ENOMEM. Both are decided before any random draw, so the
  * run stays reproducible. */
@@ -667,6 +750,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     size_t nbred = (size_t)ga->cfg.guided * want, nbits = ga->nbits, nvars = ga->nvars;
     size_t nsweep = 0, npool;
     uint8_t *genes = NULL, *taken = NULL, *role = NULL;
+    struct inert inert = {NULL, NULL, 0};
     double *values = NULL, *rank = NULL, *work = NULL, *fitness = ga->scratch;
     const double *inc = ga->best != SIZE_MAX ? &ga->hvalues[ga->best * nvars] : NULL;
     int rc;
@@ -698,6 +782,9 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     role = calloc(npool + 1, 1);
     if (!genes || !values || !rank || !work || !taken || !role)
         goto out;
+    if (ga->cfg.inert && inert_pairs(ga, &inert) < 0)
+        goto out;
+    const struct inert *predict = inert.n ? &inert : NULL;
 
     if (from_parents && ga->cfg.selection == GA_ROULETTE)
         ga_ops_fitness(ga->parents.score, ga->parents.failed, ga->parents.n, fitness);
@@ -763,8 +850,11 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             taken[j] = ga_history_same(&ga->gen.values[i * nvars], v, nvars);
         for (size_t i = 0; i < j && !taken[j]; i++)
             taken[j] = ga_history_same(&values[i * nvars], v, nvars);
+        if (!taken[j] && predict)
+            taken[j] = inert_clone(ga, v, predict);
     }
     int exploring = ga->meshes < 2 * ga->cfg.initial_population;
+    int hold = climbing && ga->cfg.sweep == GA_SWEEP_HOLD;
     /* The endgame's centers, and the boxes of its climbs and of the trust region. */
     size_t centers[ENDGAME_CENTERS], ncenters = 0;
     double *endbox = work + 2 * nvars, *trustbox = work + 3 * nvars;
@@ -795,7 +885,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             const double *cv = &ga->hvalues[c * nvars];
             double *v = &values[npool * nvars];
             uint8_t *g = &genes[npool * nbits];
-            struct climb_limits lim = {ENDGAME_KAPPA, cv, endbox, 1};
+            struct climb_limits lim = {ENDGAME_KAPPA, cv, endbox, 1, predict};
             memcpy(v, cv, nvars * sizeof *v);
             if (climb(ga, &gp, v, g, work, &lim) && !known_here(ga, v)) {
                 pick_spare(ga, &gp, g, v, values, taken, npool);
@@ -813,6 +903,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         int last = want >= 2 && picked == want - 1;
         int local_pick = inc && ((want >= 3 && picked == 1) || (last && !exploring));
         int explore_pick = last && !local_pick;
+        int hold_pick = hold && local_pick;
         for (int pass = 0; pass < 3 && best == SIZE_MAX; pass++) {
             for (size_t j = 0; j < npool; j++) {
                 if (taken[j])
@@ -823,8 +914,12 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
                     continue;
                 if (pass == 1 && !(local_pick && role[j] == ROLE_LOCAL))
                     continue;
-                rank[j] = use_gp ? ga_gp_rank(&gp, &values[j * nvars])
-                                 : ga_model_rank(&model, &values[j * nvars]);
+                /* a held sweep compares basins at the incumbent's sizes by the mean */
+                if (hold_pick && pass == 0)
+                    rank[j] = lcb_rank(&gp, &values[j * nvars], 0);
+                else
+                    rank[j] = use_gp ? ga_gp_rank(&gp, &values[j * nvars])
+                                     : ga_model_rank(&model, &values[j * nvars]);
                 if (best == SIZE_MAX || rank[j] > rank[best])
                     best = j; /* strict >: ties keep the earlier candidate */
             }
@@ -837,9 +932,10 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
         taken[best] = 1;
         /* The climbed acquisition: every pick but the explore one climbs the bound from the
          * candidate chosen, a global pick anywhere, a local one from its sweep or neighbour. */
-        if (climbing && !explore_pick && !known_here(ga, &values[best * nvars])) {
+        if (climbing && !explore_pick && !(hold && role[best] == ROLE_SWEEP) &&
+            !known_here(ga, &values[best * nvars])) {
             /* with the trust region a local pick stays within a length scale of the best */
-            struct climb_limits lim = {GA_GP_KAPPA, NULL, NULL, 0};
+            struct climb_limits lim = {GA_GP_KAPPA, NULL, NULL, 0, predict};
             if (ga->cfg.trust_region && local_pick) {
                 lim.center = inc;
                 lim.box = trustbox;
@@ -863,6 +959,8 @@ out:
     free(work);
     free(taken);
     free(role);
+    free(inert.first);
+    free(inert.mask);
     ga_model_free(&model);
     if (use_gp)
         ga_gp_free(&gp);

@@ -88,6 +88,13 @@ enum ga_explore {
     GA_EXPLORE_BASINS   /* in the untried basin the GP rates best (ga/README.md) */
 };
 
+enum ga_sweep {
+    GA_SWEEP_CLIMB, /* a design of the incumbent's sweep, once picked, is climbed as any pick */
+    GA_SWEEP_HOLD   /* the sweep keeps the incumbent's reals and integers: a local pick takes
+                     * the sweep design the GP's posterior mean rates best, and no sweep
+                     * design is climbed (ga/README.md) */
+};
+
 struct ga_config {
     size_t initial_population; /* size of generation 1 (>= 1) */
     size_t population;         /* parents kept and children bred per later generation (>= 1) */
@@ -131,6 +138,18 @@ struct ga_config {
     /* Non-zero: the climb of a local pick keeps its reals and integers within one fitted
      * length scale of the incumbent (a trust region). 0, also what older states get: off. */
     int trust_region;
+    /* How the incumbent's categorical sweep is meshed: GA_SWEEP_CLIMB (0, the guided
+     * preset's, also what a state or job spec written before the setting existed gets)
+     * climbs its designs as any pick; GA_SWEEP_HOLD compares the other categorical and bool
+     * values at the incumbent's reals and integers (measured and not made the default,
+     * ga/README.md). Only with the climbed acquisition. */
+    enum ga_sweep sweep;
+    /* Non-zero: a candidate predicted to give a mesh already made is not meshed. Two
+     * evaluations of this run that gave the same mesh and differ only in some categoricals
+     * and bools make those inert where the other categoricals and bools are as theirs, so a
+     * candidate that differs from an evaluation only in inert ones is such a clone. 0, also
+     * what a state or job spec written before the setting existed gets: off. */
+    int inert;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette

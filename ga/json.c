@@ -120,6 +120,8 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "endgame", json_real(c->endgame), ok);
     set(o, "trust_region", json_boolean(c->trust_region), ok);
     set(o, "explore", json_string(c->explore == GA_EXPLORE_BASINS ? "basins" : "uniform"), ok);
+    set(o, "sweep", json_string(c->sweep == GA_SWEEP_HOLD ? "hold" : "climb"), ok);
+    set(o, "inert", json_boolean(c->inert), ok);
     return o;
 }
 
@@ -419,6 +421,14 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
         return GA_EINVAL;
     if (json_object_get(o, "trust_region") &&
         get_bool(o, "trust_region", &c->trust_region, what, err, errlen) < 0)
+        return GA_EINVAL;
+    /* States written before the held sweep and the inert-clone prediction: the climbed
+     * sweep, no prediction, as those runs bred. */
+    if ((k = get_setting(o, "sweep", "climb", "hold", err, errlen)) < 0)
+        return k;
+    c->sweep = k ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
+    c->inert = 0;
+    if (json_object_get(o, "inert") && get_bool(o, "inert", &c->inert, what, err, errlen) < 0)
         return GA_EINVAL;
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)

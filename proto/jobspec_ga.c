@@ -20,17 +20,19 @@ static const char *const surrogate_names[] = {"parzen", "gp", NULL};
 static const char *const acquisition_names[] = {"pool", "climb", NULL};
 /* enum ga_explore's values, in order */
 static const char *const explore_names[] = {"uniform", "basins", NULL};
+/* enum ga_sweep's values, in order */
+static const char *const sweep_names[] = {"climb", "hold", NULL};
 static const char *const ga_fields[] = {"preset", "overrides", NULL};
 static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
     "stratified", "clone_retries", "guided", "surrogate", "acquisition", "endgame",
-    "trust_region", "explore", NULL};
+    "trust_region", "explore", "sweep", "inert", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
     return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
-                     "s:s, s:s, s:f, s:b, s:s}",
+                     "s:s, s:s, s:f, s:b, s:s, s:s, s:b}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -41,7 +43,8 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      "clone_retries", (json_int_t)c->clone_retries, "guided",
                      (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate],
                      "acquisition", acquisition_names[c->acquisition], "endgame", c->endgame,
-                     "trust_region", c->trust_region, "explore", explore_names[c->explore]);
+                     "trust_region", c->trust_region, "explore", explore_names[c->explore],
+                     "sweep", sweep_names[c->sweep], "inert", c->inert);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -115,6 +118,14 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
         return NULL;
     if (rc == 0)
         c.explore = k ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
+    if ((rc = rpc_get_enum(ov, where, "sweep", RPC_OPTIONAL, sweep_names, &k, e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.sweep = k ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
+    if ((rc = rpc_get_bool(ov, where, "inert", RPC_OPTIONAL, &k, e)) < 0)
+        return NULL;
+    if (rc == 0)
+        c.inert = k;
     if (!(out = ga_to_spec(preset_names[preset], &c)))
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
     return out;
@@ -191,5 +202,10 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     c->trust_region = json_is_true(json_object_get(g, "trust_region"));
     const char *exp = json_string_value(json_object_get(g, "explore"));
     c->explore = exp && !strcmp(exp, "basins") ? GA_EXPLORE_BASINS : GA_EXPLORE_UNIFORM;
+    /* absent in specs stored before the held sweep and the inert-clone prediction: the
+     * climbed sweep, no prediction */
+    const char *sw = json_string_value(json_object_get(g, "sweep"));
+    c->sweep = sw && !strcmp(sw, "hold") ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
+    c->inert = json_is_true(json_object_get(g, "inert"));
     return 0;
 }

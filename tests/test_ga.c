@@ -2300,3 +2300,235 @@ Test(explore, resumed_run_continues_and_old_states_explore_uniformly)
     tell_generation(orig, basins_score);
     assert_old_state_runs_as_before(orig, basins_score, "explore", "uniform", "everywhere");
 }
+
+/* ---- the held sweep and the inert-clone prediction ---- */
+
+/* The guided preset with the sweep held or climbed and the inert-clone prediction set. */
+static struct ga *make_sweep(uint64_t seed, enum ga_sweep sweep, int inert)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.sweep = sweep;
+    cfg.inert = inert;
+    return make(NULL, seed, &cfg);
+}
+
+static struct ga *make_sweep_held(uint64_t seed)
+{
+    return make_sweep(seed, GA_SWEEP_HOLD, 0);
+}
+
+/* How many of a run's new candidates are the incumbent at its exact size and smoothing with
+ * one categorical or bool changed. */
+static size_t count_sweeps(struct ga *ga, objective_fn *f)
+{
+    size_t sweeps = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n;
+        double inc[4];
+        int have = ga_best(ga, inc, NULL) == 0;
+        ga_ask(ga, &c, &n);
+        for (size_t i = 0; have && i < n; i++) {
+            const double *v = c[i].values;
+            if (!c[i].clone && v[0] == inc[0] && v[1] == inc[1] &&
+                (v[2] != inc[2]) + (v[3] != inc[3]) == 1)
+                sweeps++;
+        }
+        tell_generation(ga, f);
+    }
+    return sweeps;
+}
+
+/* Held, the sweep compares the other categorical and bool values at the incumbent's size
+ * and smoothing: a run meshes many such designs, a climbed sweep almost none; the same seed
+ * gives the same run. */
+Test(sweep, a_held_sweep_compares_basins_at_the_incumbents_sizes)
+{
+    struct ga *held = make_sweep(31, GA_SWEEP_HOLD, 0);
+    struct ga *climbed = make_sweep(31, GA_SWEEP_CLIMB, 0);
+    size_t h = count_sweeps(held, bowl_with_holes), c = count_sweeps(climbed, bowl_with_holes);
+    cr_assert_geq(h, 8u, "a held sweep meshed %zu designs of the sweep", h);
+    cr_assert_gt(h, 2 * c, "held %zu, climbed %zu", h, c);
+    ga_free(held);
+    ga_free(climbed);
+    struct transcript a = {0}, b = {0};
+    struct ga *x = make_sweep_held(8), *y = make_sweep_held(8);
+    run_recorded(x, bowl_with_holes, &a);
+    run_recorded(y, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    ga_free(x);
+    ga_free(y);
+    free(a.v);
+    free(b.v);
+}
+
+/* Serialized and restored mid-run, a held sweep continues identically; a state without
+ * "sweep" (written before it existed) climbs it, as it ran; an unknown value is refused. */
+Test(sweep, resumed_run_continues_and_old_states_climb_the_sweep)
+{
+    assert_resumes_identically(make_sweep_held, 2357, 5, 60, 11, "sweep", "hold");
+    struct ga *orig = make_sweep(1357, GA_SWEEP_CLIMB, 0);
+    for (int g = 0; g < 5; g++)
+        tell_generation(orig, bowl_with_holes);
+    assert_old_state_runs_as_before(orig, bowl_with_holes, "sweep", "climb", "stroll");
+    struct ga_config cfg;
+    char err[256] = "";
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.sweep = (enum ga_sweep)7;
+    cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
+    cr_assert(strstr(err, "sweep") != NULL, "%s", err);
+}
+
+/* The mesh of bowl_with_holes' designs where, without recombination, the algorithm makes no
+ * difference (as Gmsh's recombination algorithm without recombination): a hash of the size,
+ * the smoothing, the recombination and, with it only, the algorithm. */
+static void inert_mesh(const double *v, char sha[65])
+{
+    uint64_t h = 1469598103934665603u;
+    double key[4] = {v[0], v[1], v[3] ? v[2] : -1, v[3]};
+    const unsigned char *p = (const unsigned char *)key;
+    for (size_t i = 0; i < sizeof key; i++)
+        h = (h ^ p[i]) * 1099511628211u;
+    for (int q = 0; q < 4; q++)
+        snprintf(sha + 16 * q, 17, "%016llx", (unsigned long long)(h + (uint64_t)q));
+}
+
+/* A score that is a function of inert_mesh's mesh: bowl()'s size and smoothing terms, and the
+ * algorithm counting only with recombination (3 best, the others worse than none). */
+static double inert_score(const double *v)
+{
+    double d = (v[0] - 0.4) * 10;
+    return 0.5 + d * d + 0.1 * fabs(v[1] - 7) + (v[3] ? (v[2] == 3 ? 0 : 1) : 0.4);
+}
+
+/* Runs ga to its end told inert_mesh's hashes; returns how many meshes repeated an earlier
+ * one and, in *late, how many of those were made after the run had seen a repeat without
+ * recombination (which the prediction should then avoid). Records every candidate in t. */
+static size_t run_inert(struct ga *ga, struct transcript *t, size_t *late)
+{
+    char seen[200][65];
+    double sv[200][4];
+    size_t nseen = 0, repeats = 0;
+    int learnt = 0;
+    *late = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n, last = 0;
+        char err[256];
+        ga_ask(ga, &c, &n);
+        for (size_t i = 0; i < n; i++) {
+            for (size_t k = 0; k < 4; k++)
+                record(t, c[i].values[k]);
+            record(t, c[i].clone);
+            if (!c[i].clone && !c[i].told)
+                last = i;
+        }
+        for (size_t i = 0; i <= last && i < n; i++) {
+            if (c[i].clone || c[i].told)
+                continue;
+            char sha[65];
+            int failed = 0;
+            double s = inert_score(c[i].values);
+            inert_mesh(c[i].values, sha);
+            int again = 0;
+            for (size_t j = 0; j < nseen && !failed; j++)
+                if (!strcmp(seen[j], sha)) {
+                    again = 1;
+                    /* differing only in the algorithm, without recombination */
+                    if (learnt)
+                        (*late)++;
+                    else if (!c[i].values[3] && sv[j][2] != c[i].values[2])
+                        learnt = 1;
+                }
+            repeats += again;
+            cr_assert_lt(nseen, 200u);
+            memcpy(seen[nseen], sha, sizeof seen[nseen]);
+            memcpy(sv[nseen++], c[i].values, sizeof sv[0]);
+            cr_assert_eq(ga_tell_mesh(ga, i, s, failed, 0, sha, err, sizeof err), 0, "%s", err);
+        }
+    }
+    return repeats;
+}
+
+/* With the prediction a run that has seen two designs differing only in the algorithm give
+ * the same mesh without recombination meshes no more such repeats, and fewer repeats over
+ * all than without it; the same seed gives the same run, and a resumed state continues it. */
+Test(inert, a_seen_repeat_is_not_meshed_again)
+{
+    size_t with = 0, without = 0;
+    for (uint64_t seed = 1; seed <= 6; seed++) {
+        struct transcript a = {0}, b = {0};
+        size_t late_on, late_off;
+        struct ga *on = make_sweep(seed, GA_SWEEP_HOLD, 1);
+        struct ga *off = make_sweep(seed, GA_SWEEP_HOLD, 0);
+        with += run_inert(on, &a, &late_on);
+        without += run_inert(off, &b, &late_off);
+        cr_assert_eq(late_on, 0u, "seed %llu: %zu repeats after one was seen",
+                     (unsigned long long)seed, late_on);
+        ga_free(on);
+        ga_free(off);
+        free(a.v);
+        free(b.v);
+    }
+    cr_assert_lt(with, without, "repeats %zu with the prediction, %zu without", with, without);
+
+    struct transcript a = {0}, b = {0};
+    size_t late;
+    struct ga *x = make_sweep(3, GA_SWEEP_HOLD, 1), *y = NULL;
+    /* 30 meshes told, then a copy through the JSON state runs on beside the original */
+    for (int g = 0; g < 6; g++) {
+        const struct ga_candidate *c;
+        size_t n, last = 0;
+        ga_ask(x, &c, &n);
+        for (size_t i = 0; i < n; i++)
+            if (!c[i].clone && !c[i].told)
+                last = i;
+        for (size_t i = 0; i <= last && i < n; i++) {
+            if (c[i].clone || c[i].told)
+                continue;
+            char sha[65];
+            inert_mesh(c[i].values, sha);
+            cr_assert_eq(ga_tell_mesh(x, i, inert_score(c[i].values), 0, 0, sha, NULL, 0), 0);
+        }
+    }
+    y = reload(x);
+    json_t *st = ga_to_json(y);
+    cr_assert(json_is_true(json_object_get(json_object_get(st, "config"), "inert")));
+    json_decref(st);
+    run_inert(x, &a, &late);
+    run_inert(y, &b, &late);
+    assert_same(&a, &b);
+    ga_free(x);
+    ga_free(y);
+    free(a.v);
+    free(b.v);
+}
+
+/* A state without "inert" (written before it existed) resumes without the prediction, as it
+ * ran; a value that is not a bool is refused. */
+Test(inert, a_state_without_the_setting_runs_as_before)
+{
+    struct ga *orig = make_sweep(1357, GA_SWEEP_CLIMB, 0);
+    for (int g = 0; g < 5; g++)
+        tell_generation(orig, bowl_with_holes);
+    json_t *st = ga_to_json(orig);
+    json_t *config = json_object_get(st, "config");
+    cr_assert(json_is_false(json_object_get(config, "inert")));
+    json_object_del(config, "inert");
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_with_holes, &a);
+    run_recorded(old, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, "inert", json_integer(1));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "inert") != NULL, "%s", err);
+    json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}

@@ -722,6 +722,39 @@ Test(jobspec, endgame_and_trust_region_reach_the_ga)
     cr_expect(strstr(e.message, "trust_region") != NULL, "%s", e.message);
 }
 
+/* The held sweep and the inert-clone prediction are settings too: they resolve into the
+ * spec, reach the GA, a spec stored before they existed gets the climbed sweep and no
+ * prediction, and values of the wrong kind are refused. */
+Test(jobspec, sweep_and_inert_reach_the_ga)
+{
+    struct jobspec js;
+    struct rpc_error e;
+    struct ga_config cfg;
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"sweep\":\"hold\","
+                          "\"inert\":true}}}",
+                          &js, &e, 0),
+                 0, "%s", e.message);
+    const json_t *ga = json_object_get(js.spec, "ga");
+    cr_expect_str_eq(json_string_value(json_object_get(ga, "sweep")), "hold");
+    cr_expect(json_is_true(json_object_get(ga, "inert")));
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.sweep, GA_SWEEP_HOLD);
+    cr_expect_eq(cfg.inert, 1);
+    json_object_del(json_object_get(js.spec, "ga"), "sweep");
+    json_object_del(json_object_get(js.spec, "ga"), "inert");
+    cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
+    cr_expect_eq(cfg.sweep, GA_SWEEP_CLIMB);
+    cr_expect_eq(cfg.inert, 0);
+    jobspec_free(&js);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"sweep\":\"fixed\"}}}", &js,
+                          &e, 0),
+                 -1);
+    cr_expect(strstr(e.message, "sweep") != NULL, "%s", e.message);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"inert\":1}}}", &js, &e, 0),
+                 -1);
+    cr_expect(strstr(e.message, "inert") != NULL, "%s", e.message);
+}
+
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
  * history a job learns from, clamped for a warm start. Variables: relative factor 0.5..2
  * (size 0.1), smoothing 0..10, algorithm [1, 5, 6], recombine. */
