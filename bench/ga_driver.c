@@ -12,7 +12,8 @@
  *   "acquisition" 0 (the GP ranks the pool) or 1 (it climbs from the pool's best),
  *   "endgame" the share of the budget that refines the best meshes (0 off), "trust_region"
  *   0 or 1, "explore" 0 (uniform) or 1 (basins), "sweep" 0 (climbed) or 1 (held at the
- *   incumbent's reals and integers), "inert" 0 or 1 (predicted clones not meshed).
+ *   incumbent's reals and integers), "inert" 0 or 1 (predicted clones not meshed),
+ *   "global_box" the global picks' box around the best evaluations (0 off).
  * stdout, per generation: {"ask": [{"index": i, "values": [...]}...]} (new candidates only);
  * stdin answers {"tell": [{"index": i, "score": x|null, "mesh_sha256": "..."|null}...]}.
  * At the end: {"done": STOP, "best": [...], "score": x, "meshes": n, "clones": c,
@@ -113,6 +114,8 @@ static void override_config(struct ga_config *c, const json_t *ov)
             c->sweep = x == 1 ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
         else if (!strcmp(key, "inert"))
             c->inert = x != 0;
+        else if (!strcmp(key, "global_box"))
+            c->global_box = x;
         else
             die("overrides: unknown field", key);
     }

@@ -47,6 +47,7 @@ static const struct {
     {"explore", 's', 0, 0, "uniform|basins"},
     {"sweep", 's', 0, 0, "climb|hold"},
     {"inert", 'b', 0, 0, NULL},
+    {"global_box", 'n', 0, 1, NULL},
 };
 
 int client_parse_ga(const char *cmd, const char *opt, const char *arg, json_t *overrides)
@@ -187,7 +188,8 @@ void client_submit_usage(FILE *f)
             "                meshes), trust_region (true|false: local picks stay near the best),\n"
             "                explore (uniform|basins: where the early explore pick goes),\n"
             "                sweep (climb|hold: the incumbent's sweep at its sizes or climbed),\n"
-            "                inert (true|false: skip candidates predicted to repeat a mesh)\n"
+            "                inert (true|false: skip candidates predicted to repeat a mesh),\n"
+            "                global_box (0 .. 1: global picks stay near the best sizes)\n"
             "  --var         tune NAME (repeat); NAME alone: the adapter's whole range;\n"
             "                MINS:MAXS a length as fractions of the size S (0.67S:1.5S);\n"
             "                V1,V2,... a subset of a categorical's values. Without --var the\n"

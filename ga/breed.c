@@ -722,6 +722,54 @@ static int inert_clone(const struct ga *ga, const double *v, const struct inert 
     return 0;
 }
 
+/* The global picks' box (cfg.global_box): the range of the reals and integers of the run's
+ * GOOD_BOX_N best evaluations, widened by cfg.global_box of each range on both sides. */
+#define GOOD_BOX_N 5
+
+/* Moves design v (chromosome g) into the global picks' box, its reals and integers clipped to
+ * it and put back on the gene grid, and writes the box into box[0 .. 2 * nvars) as centers,
+ * then half-widths in fractions of each range (climb_limits). Returns 0 when the run has no
+ * successful evaluation of its own yet (no box). */
+static int good_box(const struct ga *ga, double *v, uint8_t *g, double *box)
+{
+    size_t nvars = ga->nvars, top[GOOD_BOX_N], nt = 0;
+    for (; nt < GOOD_BOX_N; nt++) {
+        size_t b = SIZE_MAX;
+        for (size_t h = 0; h < ga->nhist; h++) {
+            int used = ga->hfailed[h] || ga->hprior[h];
+            for (size_t t = 0; t < nt && !used; t++)
+                used = top[t] == h;
+            if (!used && (b == SIZE_MAX || ga->hscore[h] < ga->hscore[b]))
+                b = h; /* strict <: the earliest on a tie */
+        }
+        if (b == SIZE_MAX)
+            break;
+        top[nt] = b;
+    }
+    if (!nt)
+        return 0;
+    for (size_t k = 0; k < nvars; k++) {
+        const struct ga_var *var = &ga->vars[k];
+        double span = var->max - var->min, lo = INFINITY, hi = -INFINITY;
+        for (size_t t = 0; t < nt; t++) {
+            double x = ga->hvalues[top[t] * nvars + k];
+            lo = x < lo ? x : lo;
+            hi = x > hi ? x : hi;
+        }
+        lo -= ga->cfg.global_box * span;
+        hi += ga->cfg.global_box * span;
+        box[k] = (lo + hi) / 2;
+        box[nvars + k] = span > 0 ? (hi - lo) / 2 / span : 0;
+        if (!discrete(var) && v[k] < lo)
+            v[k] = lo < var->min ? var->min : lo;
+        if (!discrete(var) && v[k] > hi)
+            v[k] = hi > var->max ? var->max : hi;
+    }
+    encode_values(ga, v, g);
+    ga_codec_decode_all(&ga->space, g, v);
+    return 1;
+}
+
 /* Beyond the paper: model-guided breeding (ga/README.md). Fills `want` more individuals of
  * the current generation out of a pool of about guided * want candidates of several roles
  * (slot_role), plus every design one categorical or bool away from the incumbent best. A
@@ -777,7 +825,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     genes = malloc((npool + 1) * nbits);
     values = malloc((npool + 1) * nvars * sizeof *values);
     rank = malloc(npool * sizeof *rank);
-    work = malloc(4 * nvars * sizeof *work); /* a climb's scratch, then two boxes */
+    work = malloc(6 * nvars * sizeof *work); /* a climb's scratch, then three boxes */
     taken = calloc(npool, 1);
     role = calloc(npool + 1, 1);
     if (!genes || !values || !rank || !work || !taken || !role)
@@ -857,7 +905,7 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
     int hold = climbing && ga->cfg.sweep == GA_SWEEP_HOLD;
     /* The endgame's centers, and the boxes of its climbs and of the trust region. */
     size_t centers[ENDGAME_CENTERS], ncenters = 0;
-    double *endbox = work + 2 * nvars, *trustbox = work + 3 * nvars;
+    double *endbox = work + 2 * nvars, *trustbox = work + 3 * nvars, *goodbox = work + 4 * nvars;
     if (climbing && inc && in_endgame(ga))
         ncenters = best_distinct(ga, centers, ENDGAME_CENTERS);
     for (size_t k = 0; climbing && k < nvars; k++) {
@@ -939,6 +987,11 @@ static int guided_fill(struct ga *ga, size_t want, int from_parents)
             if (ga->cfg.trust_region && local_pick) {
                 lim.center = inc;
                 lim.box = trustbox;
+            }
+            if (ga->cfg.global_box > 0 && !local_pick && ga->nhist >= GOOD_BOX_N &&
+                good_box(ga, &values[best * nvars], &genes[best * nbits], goodbox)) {
+                lim.center = goodbox;
+                lim.box = goodbox + nvars;
             }
             climb(ga, &gp, &values[best * nvars], &genes[best * nbits], work, &lim);
         }

@@ -173,6 +173,9 @@ static int check_config(const struct ga_config *c, char *err, size_t errlen)
         return ga_error(err, errlen, GA_EINVAL, "unknown acquisition %d", (int)c->acquisition);
     if (c->explore != GA_EXPLORE_UNIFORM && c->explore != GA_EXPLORE_BASINS)
         return ga_error(err, errlen, GA_EINVAL, "unknown explore %d", (int)c->explore);
+    if (!(c->global_box >= 0 && c->global_box <= 1))
+        return ga_error(err, errlen, GA_EINVAL, "global_box share %g is not in [0, 1]",
+                        c->global_box);
     if (c->sweep != GA_SWEEP_CLIMB && c->sweep != GA_SWEEP_HOLD)
         return ga_error(err, errlen, GA_EINVAL, "unknown sweep %d", (int)c->sweep);
     if (!(c->endgame >= 0 && c->endgame <= 0.9))

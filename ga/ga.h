@@ -150,6 +150,12 @@ struct ga_config {
      * candidate that differs from an evaluation only in inert ones is such a clone. 0, also
      * what a state or job spec written before the setting existed gets: off. */
     int inert;
+    /* Non-zero: the climb of each global pick (not the local nor the explore one) starts
+     * clipped into, and stays within, the box of the reals and integers of the run's five
+     * best evaluations, widened by this share of each range on both sides; categoricals and
+     * bools stay free. In [0, 1]; 0, also what a state or job spec written before the setting
+     * existed gets: off. */
+    double global_box;
 };
 
 /* Fills cfg with the paper's "fast", "medium" or "slow" settings (Table 1), roulette

@@ -122,6 +122,7 @@ static json_t *config_json(const struct ga_config *c, int *ok)
     set(o, "explore", json_string(c->explore == GA_EXPLORE_BASINS ? "basins" : "uniform"), ok);
     set(o, "sweep", json_string(c->sweep == GA_SWEEP_HOLD ? "hold" : "climb"), ok);
     set(o, "inert", json_boolean(c->inert), ok);
+    set(o, "global_box", json_real(c->global_box), ok);
     return o;
 }
 
@@ -429,6 +430,11 @@ static int read_config(const json_t *o, struct ga_config *c, char *err, size_t e
     c->sweep = k ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
     c->inert = 0;
     if (json_object_get(o, "inert") && get_bool(o, "inert", &c->inert, what, err, errlen) < 0)
+        return GA_EINVAL;
+    /* and before the global picks' box: none */
+    c->global_box = 0;
+    if (json_object_get(o, "global_box") &&
+        get_double(o, "global_box", &c->global_box, what, err, errlen) < 0)
         return GA_EINVAL;
     sel = json_string_value(json_object_get(o, "selection"));
     if (sel && strcmp(sel, "roulette") == 0)

@@ -27,12 +27,12 @@ static const char *const override_fields[] = {
     "initial_population", "population", "max_generations", "crossover", "mutation",
     "converge_n", "converge_tol", "max_iterations", "selection", "tournament_size",
     "stratified", "clone_retries", "guided", "surrogate", "acquisition", "endgame",
-    "trust_region", "explore", "sweep", "inert", NULL};
+    "trust_region", "explore", "sweep", "inert", "global_box", NULL};
 
 static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
 {
     return json_pack("{s:s, s:I, s:I, s:I, s:f, s:f, s:I, s:f, s:I, s:s, s:I, s:b, s:I, s:I, "
-                     "s:s, s:s, s:f, s:b, s:s, s:s, s:b}",
+                     "s:s, s:s, s:f, s:b, s:s, s:s, s:b, s:f}",
                      "preset", preset, "initial_population", (json_int_t)c->initial_population,
                      "population", (json_int_t)c->population, "max_generations",
                      (json_int_t)c->max_generations, "crossover", c->crossover, "mutation",
@@ -44,7 +44,8 @@ static json_t *ga_to_spec(const char *preset, const struct ga_config *c)
                      (json_int_t)c->guided, "surrogate", surrogate_names[c->surrogate],
                      "acquisition", acquisition_names[c->acquisition], "endgame", c->endgame,
                      "trust_region", c->trust_region, "explore", explore_names[c->explore],
-                     "sweep", sweep_names[c->sweep], "inert", c->inert);
+                     "sweep", sweep_names[c->sweep], "inert", c->inert, "global_box",
+                     c->global_box);
 }
 
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
@@ -91,6 +92,7 @@ json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e)
     OV_INT(clone_retries, 0, 100)
     OV_INT(guided, 0, 10000)
     OV_NUM(endgame, 0, 0.9)
+    OV_NUM(global_box, 0, 1)
 #undef OV_INT
 #undef OV_NUM
     if ((rc = rpc_get_enum(ov, where, "selection", RPC_OPTIONAL, selection_names, &k, e)) < 0)
@@ -207,5 +209,7 @@ int jobspec_ga_config(const json_t *spec, struct ga_config *c)
     const char *sw = json_string_value(json_object_get(g, "sweep"));
     c->sweep = sw && !strcmp(sw, "hold") ? GA_SWEEP_HOLD : GA_SWEEP_CLIMB;
     c->inert = json_is_true(json_object_get(g, "inert"));
+    /* absent in specs stored before the global picks' box: none */
+    c->global_box = json_number_value(json_object_get(g, "global_box"));
     return 0;
 }

@@ -2532,3 +2532,126 @@ Test(inert, a_state_without_the_setting_runs_as_before)
     ga_free(orig);
     ga_free(old);
 }
+
+/* ---- the global picks' box ---- */
+
+static struct ga *make_boxed(uint64_t seed)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.global_box = 0.1;
+    return make(NULL, seed, &cfg);
+}
+
+/* From generation 2 on, the global picks (the first and third of a generation of 4) lie in
+ * the box of the five best evaluations so far, widened by 0.1 of each range (an integer by at
+ * least 1, a size by up to one step of its gene); the run is that seed's every time and
+ * differs from the run without the box. */
+Test(global_box, global_picks_stay_near_the_best_evaluations)
+{
+    struct ga *ga = make_boxed(606);
+    double hv[200][4], hs[200];
+    size_t nh = 0, checked = 0;
+    while (ga_done(ga) == GA_RUNNING) {
+        const struct ga_candidate *c;
+        size_t n;
+        struct ga_stats st;
+        ga_stats(ga, &st);
+        ga_ask(ga, &c, &n);
+        if (st.generation >= 2) {
+            double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+            int used[200] = {0};
+            for (size_t t = 0; t < 5; t++) { /* the five lowest scores, the earliest on a tie */
+                size_t b = SIZE_MAX;
+                for (size_t h = 0; h < nh; h++)
+                    if (!used[h] && hs[h] == hs[h] && (b == SIZE_MAX || hs[h] < hs[b]))
+                        b = h;
+                cr_assert_neq(b, SIZE_MAX);
+                used[b] = 1;
+                for (int k = 0; k < 2; k++) {
+                    lo[k] = fmin(lo[k], hv[b][k]);
+                    hi[k] = fmax(hi[k], hv[b][k]);
+                }
+            }
+            /* 0.1 of the size's range 0.6, and a clipped start is put back on the gene grid
+             * (steps of 0.6 / 255) */
+            double slo = lo[0] - 0.06 - 0.6 / 255, shi = hi[0] + 0.06 + 0.6 / 255;
+            double mid = (lo[1] + hi[1]) / 2, half = fmax((hi[1] - lo[1]) / 2 + 1, 1);
+            for (size_t i = 0; i < n && i <= 2; i += 2) {
+                if (c[i].clone)
+                    continue;
+                cr_assert(c[i].values[0] >= slo - 1e-9 && c[i].values[0] <= shi + 1e-9,
+                          "generation %u pick %zu: size %g outside [%g, %g]", st.generation, i,
+                          c[i].values[0], slo, shi);
+                cr_assert_leq(fabs(c[i].values[1] - mid), half + 1e-9,
+                              "generation %u pick %zu: smoothing %g", st.generation, i,
+                              c[i].values[1]);
+                checked++;
+            }
+        }
+        for (size_t i = 0; i < n; i++) {
+            if (c[i].clone)
+                continue;
+            int failed;
+            double s = bowl_with_holes(c[i].values, &failed);
+            cr_assert_lt(nh, 200u);
+            memcpy(hv[nh], c[i].values, sizeof hv[nh]);
+            hs[nh++] = failed ? NAN : s;
+        }
+        tell_generation(ga, bowl_with_holes);
+    }
+    cr_assert_geq(checked, 30u, "checked %zu picks", checked);
+    ga_free(ga);
+    struct transcript a = {0}, b = {0}, p = {0};
+    struct ga *x = make_boxed(12), *y = make_boxed(12);
+    struct ga *plain = make_sweep(12, GA_SWEEP_CLIMB, 0);
+    run_recorded(x, bowl_with_holes, &a);
+    run_recorded(y, bowl_with_holes, &b);
+    run_recorded(plain, bowl_with_holes, &p);
+    assert_same(&a, &b);
+    cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
+              "the box changed nothing");
+    ga_free(x);
+    ga_free(y);
+    ga_free(plain);
+    free(a.v);
+    free(b.v);
+    free(p.v);
+}
+
+/* Serialized and restored mid-run, a boxed run continues identically and the state keeps the
+ * setting; a state without "global_box" (written before it existed) has no box and runs as
+ * before; shares outside [0, 1] are refused, in a state and in ga_new. */
+Test(global_box, resumed_run_continues_and_old_states_have_no_box)
+{
+    assert_resumes_identically(make_boxed, 4242, 9, 70, 17, "global_box", NULL);
+    struct ga *orig = make_sweep(1357, GA_SWEEP_CLIMB, 0);
+    for (int g = 0; g < 5; g++)
+        tell_generation(orig, bowl_with_holes);
+    json_t *st = ga_to_json(orig);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_eq(json_real_value(json_object_get(config, "global_box")), 0);
+    json_object_del(config, "global_box");
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_with_holes, &a);
+    run_recorded(old, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, "global_box", json_real(1.5));
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, "global_box") != NULL, "%s", err);
+    json_decref(st);
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    cfg.global_box = -0.1;
+    cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
+    cfg.global_box = NAN;
+    cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
+    cr_assert(strstr(err, "global_box") != NULL, "%s", err);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}

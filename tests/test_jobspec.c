@@ -722,16 +722,16 @@ Test(jobspec, endgame_and_trust_region_reach_the_ga)
     cr_expect(strstr(e.message, "trust_region") != NULL, "%s", e.message);
 }
 
-/* The held sweep and the inert-clone prediction are settings too: they resolve into the
- * spec, reach the GA, a spec stored before they existed gets the climbed sweep and no
- * prediction, and values of the wrong kind are refused. */
-Test(jobspec, sweep_and_inert_reach_the_ga)
+/* The held sweep, the inert-clone prediction and the global picks' box are settings too:
+ * they resolve into the spec, reach the GA, a spec stored before they existed gets the
+ * climbed sweep, no prediction and no box, and values of the wrong kind are refused. */
+Test(jobspec, sweep_inert_and_global_box_reach_the_ga)
 {
     struct jobspec js;
     struct rpc_error e;
     struct ga_config cfg;
     cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"sweep\":\"hold\","
-                          "\"inert\":true}}}",
+                          "\"inert\":true,\"global_box\":0.1}}}",
                           &js, &e, 0),
                  0, "%s", e.message);
     const json_t *ga = json_object_get(js.spec, "ga");
@@ -740,11 +740,14 @@ Test(jobspec, sweep_and_inert_reach_the_ga)
     cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
     cr_expect_eq(cfg.sweep, GA_SWEEP_HOLD);
     cr_expect_eq(cfg.inert, 1);
+    cr_expect_eq(cfg.global_box, 0.1);
     json_object_del(json_object_get(js.spec, "ga"), "sweep");
     json_object_del(json_object_get(js.spec, "ga"), "inert");
+    json_object_del(json_object_get(js.spec, "ga"), "global_box");
     cr_assert_eq(jobspec_ga_config(js.spec, &cfg), 0);
     cr_expect_eq(cfg.sweep, GA_SWEEP_CLIMB);
     cr_expect_eq(cfg.inert, 0);
+    cr_expect_eq(cfg.global_box, 0);
     jobspec_free(&js);
     cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"sweep\":\"fixed\"}}}", &js,
                           &e, 0),
@@ -753,6 +756,10 @@ Test(jobspec, sweep_and_inert_reach_the_ga)
     cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"inert\":1}}}", &js, &e, 0),
                  -1);
     cr_expect(strstr(e.message, "inert") != NULL, "%s", e.message);
+    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"global_box\":1.5}}}", &js, &e,
+                          0),
+                 -1);
+    cr_expect(strstr(e.message, "global_box") != NULL, "%s", e.message);
 }
 
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the

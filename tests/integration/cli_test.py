@@ -44,7 +44,8 @@ def case_submit_options_reach_the_normalized_spec(d):
               "crossover": 0.7, "converge_n": 0, "max_generations": 5, "mutation": 0.05,
               "converge_tol": 0.001, "clone_retries": 2, "guided": 3, "surrogate": "gp",
               "acquisition": "climb", "endgame": 0.25, "trust_region": True,
-              "explore": "basins", "sweep": "hold", "inert": True}
+              "explore": "basins", "sweep": "hold", "inert": True,
+              "global_box": 0.1}
     ga_args = []
     for k, v in ga_set.items():
         ga_args += ["--ga", "%s=%s" % (k, json.dumps(v).strip('"'))]
