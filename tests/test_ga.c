@@ -2045,6 +2045,39 @@ Test(endgame, runs_are_deterministic_and_the_settings_matter)
     }
 }
 
+/* The k lowest successful scores of hs[0 .. nh) into top, the earliest on a tie. */
+static void lowest_scores(const double *hs, size_t nh, size_t *top, size_t k)
+{
+    for (size_t t = 0; t < k; t++) {
+        size_t b = SIZE_MAX;
+        for (size_t h = 0; h < nh; h++) {
+            int used = 0;
+            for (size_t u = 0; u < t; u++)
+                used |= top[u] == h;
+            if (!used && hs[h] == hs[h] && (b == SIZE_MAX || hs[h] < hs[b]))
+                b = h;
+        }
+        cr_assert_neq(b, SIZE_MAX);
+        top[t] = b;
+    }
+}
+
+/* Scores the new candidates of a generation with bowl_with_holes into hv and hs (NAN for a
+ * failure), as the GA's history will hold them once told. */
+static void score_new(const struct ga_candidate *c, size_t n, double hv[][4], double *hs,
+                      size_t *nh)
+{
+    for (size_t i = 0; i < n; i++) {
+        if (c[i].clone)
+            continue;
+        int failed;
+        double s = bowl_with_holes(c[i].values, &failed);
+        cr_assert_lt(*nh, 200u);
+        memcpy(hv[*nh], c[i].values, sizeof hv[*nh]);
+        hs[(*nh)++] = failed ? NAN : s;
+    }
+}
+
 /* Before the last third of the budget the run is that without the endgame; from then on
  * every new candidate lies near one of the three best evaluations so far (its size within
  * 0.15 of the range, its smoothing within 1). */
@@ -2065,18 +2098,8 @@ Test(endgame, the_last_third_refines_the_best_evaluations)
                 for (size_t k = 0; k < 4; k++)
                     record(&a, c[i].values[k]);
         } else {
-            size_t top[3], ntop = 0;
-            for (; ntop < 3; ntop++) { /* the three lowest scores, the earliest on a tie */
-                size_t b = SIZE_MAX;
-                for (size_t h = 0; h < nh; h++) {
-                    int used = 0;
-                    for (size_t t = 0; t < ntop; t++)
-                        used |= top[t] == h;
-                    if (!used && hs[h] == hs[h] && (b == SIZE_MAX || hs[h] < hs[b]))
-                        b = h;
-                }
-                top[ntop] = b;
-            }
+            size_t top[3];
+            lowest_scores(hs, nh, top, 3);
             for (size_t i = 0; i < n; i++) {
                 if (c[i].clone)
                     continue;
@@ -2089,15 +2112,7 @@ Test(endgame, the_last_third_refines_the_best_evaluations)
                 checked++;
             }
         }
-        for (size_t i = 0; i < n; i++) {
-            if (c[i].clone)
-                continue;
-            int failed;
-            double s = bowl_with_holes(c[i].values, &failed);
-            cr_assert_lt(nh, 200u);
-            memcpy(hv[nh], c[i].values, sizeof hv[nh]);
-            hs[nh++] = failed ? NAN : s;
-        }
+        score_new(c, n, hv, hs, &nh);
         tell_generation(ga, bowl_with_holes);
     }
     cr_assert_geq(checked, 28u, "the endgame meshed %zu", checked);
@@ -2560,19 +2575,13 @@ Test(global_box, global_picks_stay_near_the_best_evaluations)
         ga_ask(ga, &c, &n);
         if (st.generation >= 2) {
             double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
-            int used[200] = {0};
-            for (size_t t = 0; t < 5; t++) { /* the five lowest scores, the earliest on a tie */
-                size_t b = SIZE_MAX;
-                for (size_t h = 0; h < nh; h++)
-                    if (!used[h] && hs[h] == hs[h] && (b == SIZE_MAX || hs[h] < hs[b]))
-                        b = h;
-                cr_assert_neq(b, SIZE_MAX);
-                used[b] = 1;
+            size_t top[5];
+            lowest_scores(hs, nh, top, 5);
+            for (size_t t = 0; t < 5; t++)
                 for (int k = 0; k < 2; k++) {
-                    lo[k] = fmin(lo[k], hv[b][k]);
-                    hi[k] = fmax(hi[k], hv[b][k]);
+                    lo[k] = fmin(lo[k], hv[top[t]][k]);
+                    hi[k] = fmax(hi[k], hv[top[t]][k]);
                 }
-            }
             /* 0.1 of the size's range 0.6, and a clipped start is put back on the gene grid
              * (steps of 0.6 / 255) */
             double slo = lo[0] - 0.06 - 0.6 / 255, shi = hi[0] + 0.06 + 0.6 / 255;
@@ -2589,15 +2598,7 @@ Test(global_box, global_picks_stay_near_the_best_evaluations)
                 checked++;
             }
         }
-        for (size_t i = 0; i < n; i++) {
-            if (c[i].clone)
-                continue;
-            int failed;
-            double s = bowl_with_holes(c[i].values, &failed);
-            cr_assert_lt(nh, 200u);
-            memcpy(hv[nh], c[i].values, sizeof hv[nh]);
-            hs[nh++] = failed ? NAN : s;
-        }
+        score_new(c, n, hv, hs, &nh);
         tell_generation(ga, bowl_with_holes);
     }
     cr_assert_geq(checked, 30u, "checked %zu picks", checked);

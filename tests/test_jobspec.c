@@ -749,17 +749,15 @@ Test(jobspec, sweep_inert_and_global_box_reach_the_ga)
     cr_expect_eq(cfg.inert, 0);
     cr_expect_eq(cfg.global_box, 0);
     jobspec_free(&js);
-    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"sweep\":\"fixed\"}}}", &js,
-                          &e, 0),
-                 -1);
-    cr_expect(strstr(e.message, "sweep") != NULL, "%s", e.message);
-    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"inert\":1}}}", &js, &e, 0),
-                 -1);
-    cr_expect(strstr(e.message, "inert") != NULL, "%s", e.message);
-    cr_assert_eq(validate("{" GEO ",\"ga\":{\"overrides\":{\"global_box\":1.5}}}", &js, &e,
-                          0),
-                 -1);
-    cr_expect(strstr(e.message, "global_box") != NULL, "%s", e.message);
+    static const char *const bad[][2] = {{"\"sweep\":\"fixed\"", "sweep"},
+                                         {"\"inert\":1", "inert"},
+                                         {"\"global_box\":1.5", "global_box"}};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        char spec[512];
+        snprintf(spec, sizeof spec, "{%s,\"ga\":{\"overrides\":{%s}}}", GEO, bad[i][0]);
+        cr_assert_eq(validate(spec, &js, &e, 0), -1, "%s", bad[i][0]);
+        cr_expect(strstr(e.message, bad[i][1]) != NULL, "%s", e.message);
+    }
 }
 
 /* Decoding stored (absolute, resolved) parameters into a job's GA values: strict for the
