@@ -2520,6 +2520,32 @@ Test(inert, a_seen_repeat_is_not_meshed_again)
     free(b.v);
 }
 
+/* A state of orig (mid-run) without the non-string setting `field` (as written before it
+ * existed) resumes exactly as orig runs on; with `bad` (stolen) it is refused, naming the
+ * field. Frees orig. */
+static void assert_old_state_without(struct ga *orig, const char *field, json_t *bad)
+{
+    json_t *st = ga_to_json(orig);
+    json_t *config = json_object_get(st, "config");
+    cr_assert_not_null(json_object_get(config, field));
+    json_object_del(config, field);
+    char err[256] = "";
+    struct ga *old = ga_from_json(st, err, sizeof err);
+    cr_assert_not_null(old, "%s", err);
+    struct transcript a = {0}, b = {0};
+    run_recorded(orig, bowl_with_holes, &a);
+    run_recorded(old, bowl_with_holes, &b);
+    assert_same(&a, &b);
+    json_object_set_new(config, field, bad);
+    cr_assert_null(ga_from_json(st, err, sizeof err));
+    cr_assert(strstr(err, field) != NULL, "%s", err);
+    json_decref(st);
+    free(a.v);
+    free(b.v);
+    ga_free(orig);
+    ga_free(old);
+}
+
 /* A state without "inert" (written before it existed) resumes without the prediction, as it
  * ran; a value that is not a bool is refused. */
 Test(inert, a_state_without_the_setting_runs_as_before)
@@ -2528,24 +2554,9 @@ Test(inert, a_state_without_the_setting_runs_as_before)
     for (int g = 0; g < 5; g++)
         tell_generation(orig, bowl_with_holes);
     json_t *st = ga_to_json(orig);
-    json_t *config = json_object_get(st, "config");
-    cr_assert(json_is_false(json_object_get(config, "inert")));
-    json_object_del(config, "inert");
-    char err[256] = "";
-    struct ga *old = ga_from_json(st, err, sizeof err);
-    cr_assert_not_null(old, "%s", err);
-    struct transcript a = {0}, b = {0};
-    run_recorded(orig, bowl_with_holes, &a);
-    run_recorded(old, bowl_with_holes, &b);
-    assert_same(&a, &b);
-    json_object_set_new(config, "inert", json_integer(1));
-    cr_assert_null(ga_from_json(st, err, sizeof err));
-    cr_assert(strstr(err, "inert") != NULL, "%s", err);
+    cr_assert(json_is_false(json_object_get(json_object_get(st, "config"), "inert")));
     json_decref(st);
-    free(a.v);
-    free(b.v);
-    ga_free(orig);
-    ga_free(old);
+    assert_old_state_without(orig, "inert", json_integer(1));
 }
 
 /* ---- the global picks' box ---- */
@@ -2630,20 +2641,10 @@ Test(global_box, resumed_run_continues_and_old_states_have_no_box)
     for (int g = 0; g < 5; g++)
         tell_generation(orig, bowl_with_holes);
     json_t *st = ga_to_json(orig);
-    json_t *config = json_object_get(st, "config");
-    cr_assert_eq(json_real_value(json_object_get(config, "global_box")), 0);
-    json_object_del(config, "global_box");
-    char err[256] = "";
-    struct ga *old = ga_from_json(st, err, sizeof err);
-    cr_assert_not_null(old, "%s", err);
-    struct transcript a = {0}, b = {0};
-    run_recorded(orig, bowl_with_holes, &a);
-    run_recorded(old, bowl_with_holes, &b);
-    assert_same(&a, &b);
-    json_object_set_new(config, "global_box", json_real(1.5));
-    cr_assert_null(ga_from_json(st, err, sizeof err));
-    cr_assert(strstr(err, "global_box") != NULL, "%s", err);
+    cr_assert_eq(json_real_value(json_object_get(json_object_get(st, "config"), "global_box")), 0);
     json_decref(st);
+    assert_old_state_without(orig, "global_box", json_real(1.5));
+    char err[256] = "";
     struct ga_config cfg;
     cr_assert_eq(ga_config_preset("guided", &cfg), 0);
     cfg.global_box = -0.1;
@@ -2651,8 +2652,4 @@ Test(global_box, resumed_run_continues_and_old_states_have_no_box)
     cfg.global_box = NAN;
     cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
     cr_assert(strstr(err, "global_box") != NULL, "%s", err);
-    free(a.v);
-    free(b.v);
-    ga_free(orig);
-    ga_free(old);
 }
