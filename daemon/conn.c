@@ -358,13 +358,23 @@ struct conn_line *conn_reserve(struct conn *c)
 
 static void conn_feed(struct conn *c, const char *data, size_t n);
 
-/* A reserved answer is in: the requests read meanwhile run, and reading goes on, unless one
- * of them holds the connection again. Not from inside conn_feed, whose loop goes on itself. */
-static void conn_unhold(struct conn *c)
+/* The input kept in c->pending runs, and reading goes on unless the connection is held again
+ * or yields the loop again. Not from inside conn_feed, whose loop goes on itself. */
+static void conn_resume(struct conn *c)
 {
     char *pending = c->pending;
-    if (--c->held > 0 || c->closing || c->feeding)
+    if (c->held || c->closing || c->feeding)
         return;
+    c->deferred = 0;
+    if (c->ended) {
+        /* Its last line is queued (shutting down, a limit): what it sent is discarded, and
+         * reading is the linger's (conn_linger). */
+        free(pending);
+        c->pending = NULL;
+        c->npending = 0;
+        conn_account(c);
+        return;
+    }
     c->pending = NULL;
     if (pending)
         conn_feed(c, pending, c->npending);
@@ -372,11 +382,36 @@ static void conn_unhold(struct conn *c)
     if (!c->pending)
         c->npending = 0;
     conn_account(c);
-    if (!c->held && !c->closing && c->read_stopped) {
+    if (!c->held && !c->deferred && !c->closing && c->read_stopped) {
         c->read_stopped = 0;
         if (uv_read_start(&c->h.stream, on_alloc, on_read) < 0)
             conn_close(c);
     }
+}
+
+/* A reserved answer is in: the requests read meanwhile run (conn_resume). */
+static void conn_unhold(struct conn *c)
+{
+    if (--c->held > 0)
+        return;
+    conn_resume(c);
+}
+
+/* The loop's turn for the connections that yielded it: each runs its next share. */
+static void on_resume_idle(uv_idle_t *h)
+{
+    struct server *s = h->data;
+    struct conn *c, *next;
+    int again = 0;
+    for (c = s->conns; c; c = next) {
+        next = c->next; /* a connection closed here is freed later, in its close callback */
+        if (!c->deferred)
+            continue;
+        conn_resume(c);
+        again |= c->deferred;
+    }
+    if (!again)
+        uv_idle_stop(&s->resume_idle);
 }
 
 void conn_reserved_send(struct conn_line *l, const json_t *id, char *line, size_t len)
@@ -448,29 +483,74 @@ void **conn_user(struct conn *c)
 
 /* ---- lingering ---- */
 
-/* Closes lingering connections whose deadline passed; rearms the server's timer. */
-static void conn_linger_timer(uv_timer_t *t)
+static void conn_deadlines(uv_timer_t *t);
+
+/* Has the server's timer fire at `at` (uv_now) at the latest. */
+static void conn_timer_at(struct server *s, uint64_t at)
 {
-    struct server *s = t->data;
-    uint64_t now = uv_now(s->loop), next = 0;
-    struct conn *c, *nc;
-    for (c = s->conns; c; c = nc) {
-        nc = c->next;
-        if (!c->lingering || c->closing)
-            continue;
-        if (now >= c->linger_until)
-            conn_close(c);
-        else if (!next || c->linger_until < next)
-            next = c->linger_until;
-    }
-    if (next && uv_timer_start(&s->linger_timer, conn_linger_timer, next - now, 0) < 0) {
+    uint64_t now = uv_now(s->loop);
+    if (!s->linger_timer_open)
+        return;
+    if (uv_is_active((uv_handle_t *)&s->linger_timer) && s->timer_due <= at)
+        return;
+    s->timer_due = at;
+    if (uv_timer_start(&s->linger_timer, conn_deadlines, at > now ? at - now : 0, 0) < 0) {
         /* Without the timer nothing would end them: end them now. */
+        struct conn *c, *nc;
         for (c = s->conns; c; c = nc) {
             nc = c->next;
-            if (c->lingering)
+            if (c->lingering || (c->auth_until && !c->authed))
                 conn_close(c);
         }
     }
+}
+
+/* A connection that needed a token and sent none in time: one -32001 line, then it ends. */
+static void conn_auth_expired(struct conn *c)
+{
+    char msg[160];
+    size_t n = 0;
+    char *line;
+    snprintf(msg, sizeof msg, "unauthorized: no auth request within %zu ms of connecting "
+             "(limits.auth_timeout_ms); closing the connection",
+             c->srv->cfg->limits.auth_timeout_ms);
+    c->auth_until = 0;
+    fprintf(stderr, "meshtuned: closing a connection: %s\n", msg);
+    line = rpc_error_line(NULL, RPC_UNAUTHORIZED, msg, NULL, &n);
+    conn_send_last(c, line, n);
+}
+
+/* The server's deadlines: closes lingering connections whose time is up, refuses those that
+ * did not authenticate in time; rearms the timer for the next deadline. */
+static void conn_deadlines(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    uint64_t now = uv_now(s->loop), next = 0, at;
+    struct conn *c, *nc;
+    for (c = s->conns; c; c = nc) {
+        nc = c->next;
+        if (c->closing)
+            continue;
+        if (!c->lingering && !c->ended && c->auth_until && !c->authed && now >= c->auth_until)
+            conn_auth_expired(c);
+        if (c->closing)
+            continue;
+        if (c->lingering) {
+            if (now >= c->linger_until) {
+                conn_close(c);
+                continue;
+            }
+            at = c->linger_until;
+        } else if (c->auth_until && !c->authed && !c->ended) {
+            at = c->auth_until;
+        } else {
+            continue;
+        }
+        if (!next || at < next)
+            next = at;
+    }
+    if (next)
+        conn_timer_at(s, next);
 }
 
 static void on_shutdown(uv_shutdown_t *req, int status)
@@ -495,9 +575,7 @@ static void conn_linger(struct conn *c)
         conn_close(c);
         return;
     }
-    if (!uv_is_active((uv_handle_t *)&s->linger_timer) &&
-        uv_timer_start(&s->linger_timer, conn_linger_timer, LINGER_MS, 0) < 0)
-        conn_close(c);
+    conn_timer_at(s, c->linger_until);
 }
 
 /* ---- input ---- */
@@ -558,11 +636,31 @@ static void handle_line(struct conn *c, const char *line, size_t len)
         conn_linger(c);
 }
 
+/* Keeps data[0..n) in c->pending, to be fed later (conn_resume), and stops reading; -1 (the
+ * connection closed) when out of memory. */
+static int conn_keep(struct conn *c, const char *data, size_t n)
+{
+    if (!(c->pending = malloc(n))) {
+        fprintf(stderr, "meshtuned: closing a connection: out of memory for its input\n");
+        conn_close(c);
+        return -1;
+    }
+    memcpy(c->pending, data, n);
+    c->npending = n;
+    if (!c->read_stopped && uv_read_stop(&c->h.stream) == 0)
+        c->read_stopped = 1;
+    return 0;
+}
+
 /* Handles the requests in `data`, in order. While an answer the connection's requests wait
- * for is reserved (conn_reserve), what is left is kept in c->pending and reading stops. */
+ * for is reserved (conn_reserve), what is left is kept in c->pending and reading stops; so it
+ * is when the requests handled have taken their share of the loop (CONN_FEED_NS), and the
+ * rest runs on the loop's next turn (on_resume_idle). */
 static void conn_feed(struct conn *c, const char *data, size_t n)
 {
     const struct daemon_limits *lim = &c->srv->cfg->limits;
+    uint64_t start = uv_hrtime();
+    unsigned lines = 0;
     size_t off = 0;
 
     c->feeding = 1;
@@ -571,16 +669,15 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
         size_t linelen, used, before = c->framer.line.cap;
         int r;
         if (c->held) {
-            if (!(c->pending = malloc(n - off))) {
-                fprintf(stderr, "meshtuned: closing a connection: out of memory for its "
-                        "input\n");
-                conn_close(c);
-                break;
+            conn_keep(c, data + off, n - off);
+            break;
+        }
+        if (lines > 0 && (lines >= CONN_FEED_LINES || uv_hrtime() - start >= CONN_FEED_NS)) {
+            if (conn_keep(c, data + off, n - off) == 0) {
+                c->deferred = 1;
+                if (uv_idle_start(&c->srv->resume_idle, on_resume_idle) < 0)
+                    conn_close(c); /* nothing would feed it again */
             }
-            memcpy(c->pending, data + off, n - off);
-            c->npending = n - off;
-            if (!c->read_stopped && uv_read_stop(&c->h.stream) == 0)
-                c->read_stopped = 1;
             break;
         }
         r = rpc_framer_next(&c->framer, data + off, n - off, &used, &line, &linelen);
@@ -597,6 +694,7 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
         }
         if (r == RPC_FRAME_LINE) {
             handle_line(c, line, linelen);
+            lines++;
         } else if (r == RPC_FRAME_TOO_LONG) {
             char msg[128];
             size_t k = 0;
@@ -683,6 +781,12 @@ int conn_accept(struct listener *l, uv_stream_t *server_stream)
     if ((rc = uv_read_start(&c->h.stream, on_alloc, on_read)) < 0) {
         fprintf(stderr, "meshtuned: reading a connection: %s\n", uv_strerror(rc));
         conn_close(c);
+        return 0;
+    }
+    if (c->needs_auth) {
+        /* Without the token a connection may not hold its slot for long (conn_deadlines). */
+        c->auth_until = uv_now(s->loop) + lim->auth_timeout_ms;
+        conn_timer_at(s, c->auth_until);
     }
     return 0;
 }

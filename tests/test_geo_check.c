@@ -91,6 +91,11 @@ static const struct geo_case geo_cases[] = {
     {"single quotes", "SystemCall 'touch x';", "SystemCall"},
     {"setnumber", "SetNumber(\"Solver/x\", 1);", "SetNumber writes ONELAB"},
     {"printf to a built name", "Printf(\"x\") > Sprintf(\"f%g\", 1);", "Printf output"},
+    {"external process field",
+     "Field[1] = ExternalProcess;\nField[1].CommandLine = \"sh -c 'touch p'\";\n",
+     "line 1: ExternalProcess as a size field runs a program"},
+    {"structured field", "Field[2] = Structured;\nField[2].FileName = \"/etc/passwd\";\n",
+     "line 1: Structured as a size field reads another file"},
 
     /* Gmsh's raw scans. Every case with a SystemCall ran it in Gmsh 4.8.4 (checked with a
      * Printf in its place); the others are refused as unfollowable, not as exploits. */
@@ -234,6 +239,24 @@ Test(geo_check, deep_nesting_is_bounded)
         memcpy(text + 7 * i, "If (0)\n", 7);
     text[len] = 0;
     expect_refused(text, len, "blocks nest too deeply");
+    free(text);
+}
+
+/* That work is bounded in all, not only per byte: in 8 MiB of false Ifs each scans about 8
+ * MiB, and the 64 MiB the scans may read together run out within the first ten (64 passes
+ * over the file, 512 MiB, took the daemon's loop seconds). */
+Test(geo_check, raw_scans_are_bounded_in_all)
+{
+    size_t n = (8u << 20) / 7, len = n * 7;
+    char *text = malloc(len + 1), err[512] = "";
+    cr_assert(text);
+    for (size_t i = 0; i < n; i++)
+        memcpy(text + 7 * i, "If (0)\n", 7);
+    text[len] = 0;
+    cr_assert_eq(geo_check(text, len, err, sizeof err), GEO_CHECK_REFUSED);
+    int line = 0;
+    cr_assert_eq(sscanf(err, "line %d:", &line), 1, "%s", err);
+    cr_expect(line <= 10 && strstr(err, "blocks nest too deeply"), "%s", err);
     free(text);
 }
 
