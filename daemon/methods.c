@@ -173,20 +173,28 @@ int methods_dispatch(void *data, struct conn *c, const struct rpc_request *req)
         return 0;
     }
     if (t->text) {
-        struct buf text = BUF_INIT;
-        char *line = NULL;
+        /* The result is written into its answer's line, between the envelope's two halves:
+         * one buffer, no copy. */
+        struct buf line = BUF_INIT;
+        char *out;
         size_t n = 0;
-        if (t->text(m, c, params, &text, &e) < 0) {
-            buf_free(&text);
+        if (buf_reserve(&line, 1024) < 0 || rpc_result_begin(&line, req->id) < 0) {
+            buf_free(&line);
+            return -1;
+        }
+        if (t->text(m, c, params, &line, &e) < 0) {
+            buf_free(&line);
             return answer_error(c, req, &e);
         }
-        if (req->has_id)
-            line = rpc_result_line_text(req->id, text.data, text.len, &n);
-        buf_free(&text);
-        if (req->has_id && !line)
+        if (!req->has_id) {
+            buf_free(&line);
+            return 0;
+        }
+        if (rpc_result_end(&line) < 0 || !(out = buf_detach(&line, &n))) {
+            buf_free(&line);
             return -1;
-        if (line)
-            conn_send_answer(c, req->id, line, n);
+        }
+        conn_send_answer(c, req->id, out, n);
         return 0;
     }
     if (t->fn(m, c, params, &res, &e) < 0) {

@@ -38,7 +38,8 @@ enum {
 };
 
 /* A handler that answers with its result already serialized (compact JSON appended to
- * `result`), e.g. from a cache; otherwise as method_fn. */
+ * `result`, which holds the answer's line so far: append only), e.g. from a cache; otherwise
+ * as method_fn. */
 typedef int method_text_fn(struct methods *m, struct conn *c, const json_t *params,
                            struct buf *result, struct rpc_error *e);
 

@@ -162,6 +162,43 @@ json_t *sched_job_progress(const struct sched *s, int64_t id)
     return NULL;
 }
 
+/* progress_json's state string, as a number for sched_live. */
+static int64_t progress_state(const struct sched_job *j)
+{
+    return j->finished ? 3 : j->paused ? 2 : j->started ? 1 : 0;
+}
+
+int sched_job_live(const struct sched *s, int64_t id, struct sched_live *v)
+{
+    const struct sched_job *j;
+    struct ga_stats gs;
+    for (j = s->jobs; j; j = j->next)
+        if (j->id == id && !j->finished)
+            break;
+    if (!j)
+        return 0;
+    if (j->paused || j->area)
+        return SCHED_EINVAL;
+    sched_job_stats(j, &gs);
+    memset(v, 0, sizeof(*v)); /* `same` is compared as bytes */
+    /* Every field of progress_json's object but the constants of the job (its id, project,
+     * spec limits, study size) and the clock, in the same values. */
+    v->same.state = progress_state(j);
+    v->same.generation = (int)gs.generation;
+    v->same.evaluations = j->seq;
+    v->same.meshes = (int64_t)j->meshed;
+    v->same.cached = (int64_t)j->cached;
+    v->same.clones = (int64_t)gs.clones;
+    v->same.failures = (int64_t)gs.failures;
+    v->same.observed = (int64_t)j->observed;
+    v->same.notes = j->notes;
+    v->same.best_score = j->best_score;
+    v->same.default_score = j->default_score;
+    v->elapsed_s = (double)(sched_now_ms(j->s) - j->started_ms) / 1000.0;
+    v->inflight = (int64_t)j->inflight;
+    return 1;
+}
+
 json_t *sched_stats(const struct sched *s)
 {
     const struct sched_job *j;

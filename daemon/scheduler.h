@@ -117,6 +117,24 @@ int sched_cancel(struct sched *s, int64_t id, char *err, size_t errlen);
 /* Live progress of an active job (new reference), or NULL if it is not active. */
 json_t *sched_job_progress(const struct sched *s, int64_t id);
 
+/* sched_job_progress's object as plain values, for a caller that keeps the object serialized
+ * (job.get): two views whose `same` parts are equal bytes come with objects equal in every
+ * field but the clock fields elapsed_s and inflight, which the view holds as the object has
+ * them. Cheap: nothing is allocated. */
+struct sched_live {
+    struct {
+        int64_t state, generation, evaluations, meshes, cached, clones, failures, observed,
+            notes;
+        double best_score, default_score; /* compared as bytes: NaN equals itself */
+    } same;
+    double elapsed_s;
+    int64_t inflight;
+};
+/* 1 with *v set for an active job; 0 when the job is not active (sched_job_progress returns
+ * NULL); SCHED_EINVAL when its object holds what a view does not (a paused job's reason, an
+ * area job's counts of its areas): read sched_job_progress then. */
+int sched_job_live(const struct sched *s, int64_t id, struct sched_live *v);
+
 /* Subscribes to the events of an active job. Returns SCHED_ENOTFOUND if it is not active (the
  * caller then reads the store). *w identifies the watch for sched_unwatch. */
 int sched_watch(struct sched *s, int64_t id, sched_event_cb *cb, void *data,

@@ -197,6 +197,151 @@ int rpc_framer_next(struct rpc_framer *f, const char *data, size_t len, size_t *
 
 /* ---- requests ---- */
 
+/* ---- the common request, without jansson's parser ----
+ *
+ * Nearly every request is a flat object of short ASCII strings and integers, such as
+ * {"jsonrpc":"2.0","id":7,"method":"job.get","params":{"job":3}}, and jansson's parser, which
+ * reads a byte at a time through callbacks, costs more than everything else the daemon does
+ * for a job.get from its cache. request_fast reads exactly that shape and builds the tree
+ * json_loadb would build of it, members in the same order. Anything else (an escape, a byte
+ * outside printable ASCII in a string, a real, an array, an object nested deeper than params, a
+ * duplicate key, anything malformed) it leaves to json_loadb, whose answers and messages are
+ * the protocol's: what is accepted here is a subset of what jansson accepts, with the same
+ * meaning (tests/test_rpc.c compares the two over mutated lines). */
+
+struct scan {
+    const char *p, *end;
+};
+
+static void scan_space(struct scan *s)
+{
+    while (s->p < s->end && (*s->p == ' ' || *s->p == '\t' || *s->p == '\n' || *s->p == '\r'))
+        s->p++;
+}
+
+/* A string of printable ASCII without escapes: [*str, *str + *len). 0, or -1. */
+static int scan_string(struct scan *s, const char **str, size_t *len)
+{
+    const char *q;
+    if (s->p >= s->end || *s->p != '"')
+        return -1;
+    for (q = s->p + 1; q < s->end && *q != '"'; q++)
+        if (*q < 0x20 || *q > 0x7e || *q == '\\')
+            return -1;
+    if (q >= s->end)
+        return -1;
+    *str = s->p + 1;
+    *len = (size_t)(q - *str);
+    s->p = q + 1;
+    return 0;
+}
+
+/* Whether the scalar that ended at s->p is followed by what may follow a value. */
+static int scan_delimited(const struct scan *s)
+{
+    return s->p >= s->end || strchr(" \t\n\r,}", *s->p);
+}
+
+/* An integer of at most 18 digits (no leading zero, no fraction, no exponent: those are
+ * jansson's), a string of scan_string's kind, true, false or null. New reference, or NULL. */
+static json_t *scan_scalar(struct scan *s)
+{
+    const char *str;
+    size_t len;
+    if (s->p >= s->end)
+        return NULL;
+    if (*s->p == '"')
+        return scan_string(s, &str, &len) == 0 ? json_stringn_nocheck(str, len) : NULL;
+    if (*s->p == '-' || (*s->p >= '0' && *s->p <= '9')) {
+        int neg = *s->p == '-';
+        json_int_t v = 0;
+        const char *d = s->p + neg, *q = d;
+        while (q < s->end && *q >= '0' && *q <= '9' && q - d < 18)
+            v = v * 10 + (*q++ - '0');
+        if (q == d || (*d == '0' && q - d > 1))
+            return NULL;
+        s->p = q;
+        if (!scan_delimited(s))
+            return NULL; /* a fraction, an exponent, a 19th digit */
+        return json_integer(neg ? -v : v);
+    }
+    static const struct {
+        const char *word;
+        size_t len;
+    } words[] = {{"true", 4}, {"false", 5}, {"null", 4}};
+    for (size_t i = 0; i < 3; i++)
+        if ((size_t)(s->end - s->p) >= words[i].len &&
+            !memcmp(s->p, words[i].word, words[i].len)) {
+            s->p += words[i].len;
+            if (!scan_delimited(s))
+                return NULL;
+            return i == 0 ? json_true() : i == 1 ? json_false() : json_null();
+        }
+    return NULL;
+}
+
+/* An object of scalars, whose values may be objects of scalars themselves at depth 0 (params).
+ * New reference, or NULL. */
+static json_t *scan_object(struct scan *s, int depth)
+{
+    json_t *o;
+    if (s->p >= s->end || *s->p != '{' || !(o = json_object()))
+        return NULL;
+    s->p++;
+    scan_space(s);
+    if (s->p < s->end && *s->p == '}') {
+        s->p++;
+        return o;
+    }
+    for (;;) {
+        const char *key;
+        size_t klen;
+        json_t *v;
+        if (scan_string(s, &key, &klen) < 0)
+            break;
+        scan_space(s);
+        if (s->p >= s->end || *s->p != ':')
+            break;
+        s->p++;
+        scan_space(s);
+        v = depth == 0 && s->p < s->end && *s->p == '{' ? scan_object(s, 1) : scan_scalar(s);
+        /* A duplicate is jansson's to refuse, with its message. */
+        if (!v || json_object_getn(o, key, klen) ||
+            json_object_setn_new_nocheck(o, key, klen, v) < 0) {
+            json_decref(v);
+            break;
+        }
+        scan_space(s);
+        if (s->p < s->end && *s->p == ',') {
+            s->p++;
+            scan_space(s);
+            continue;
+        }
+        if (s->p < s->end && *s->p == '}') {
+            s->p++;
+            return o;
+        }
+        break;
+    }
+    json_decref(o);
+    return NULL;
+}
+
+/* The line's tree when it has the common shape (new reference), else NULL. */
+static json_t *request_fast(const char *line, size_t len)
+{
+    struct scan s = {line, line + len};
+    json_t *root;
+    scan_space(&s);
+    root = scan_object(&s, 0);
+    scan_space(&s);
+    if (root && s.p != s.end) {
+        json_decref(root);
+        return NULL;
+    }
+    return root;
+}
+
 static int id_is_valid(const json_t *id)
 {
     return json_is_string(id) || json_is_integer(id) || json_is_null(id);
@@ -210,7 +355,9 @@ int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
     json_t *v, *id;
 
     memset(req, 0, sizeof *req);
-    req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    req->root = request_fast(line, len);
+    if (!req->root)
+        req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
     if (!req->root)
         return rpc_error_set(e, RPC_PARSE_ERROR, NULL, "parse error at line %d, column %d: %s",
                              jerr.line, jerr.column, jerr.text);
@@ -401,21 +548,55 @@ char *rpc_request_line(const json_t *id, const char *method, json_t *params, siz
     return method_line(id, id != NULL, method, params, len);
 }
 
+int rpc_buf_json(struct buf *out, const json_t *v)
+{
+    const size_t flags = JSON_COMPACT | JSON_ENCODE_ANY;
+    size_t room, n;
+    if (buf_reserve(out, 64) < 0)
+        return -1;
+    room = out->cap - out->len - 1;
+    n = json_dumpb(v, out->data + out->len, room, flags);
+    if (n == 0)
+        return -1;
+    if (n > room) { /* a long string: once more with room for it */
+        if (buf_reserve(out, n + 1) < 0)
+            return -1;
+        if (json_dumpb(v, out->data + out->len, n, flags) != n)
+            return -1;
+    }
+    buf_added(out, n);
+    return 0;
+}
+
+int rpc_result_begin(struct buf *line, const json_t *id)
+{
+    size_t len = line->len;
+    if (buf_puts(line, "{\"jsonrpc\":\"2.0\",\"id\":") < 0 ||
+        (id ? rpc_buf_json(line, id) : buf_puts(line, "null")) < 0 ||
+        buf_puts(line, ",\"result\":") < 0) {
+        line->len = len;
+        if (line->data)
+            line->data[len] = '\0';
+        return -1;
+    }
+    return 0;
+}
+
+int rpc_result_end(struct buf *line)
+{
+    return buf_puts(line, "}\n") < 0 ? -1 : 0;
+}
+
 char *rpc_result_line_text(const json_t *id, const char *result, size_t rlen, size_t *len)
 {
     struct buf b = BUF_INIT;
-    char *idtext = id ? json_dumps(id, JSON_COMPACT | JSON_ENCODE_ANY) : NULL;
-    char *line;
-    if ((id && !idtext) || buf_puts(&b, "{\"jsonrpc\":\"2.0\",\"id\":") < 0 ||
-        buf_puts(&b, idtext ? idtext : "null") < 0 || buf_puts(&b, ",\"result\":") < 0 ||
-        buf_append(&b, result, rlen) < 0 || buf_puts(&b, "}\n") < 0) {
-        free(idtext);
+    /* One allocation: the envelope around a result is short. */
+    if (buf_reserve(&b, rlen + 64) < 0 || rpc_result_begin(&b, id) < 0 ||
+        buf_append(&b, result, rlen) < 0 || rpc_result_end(&b) < 0) {
         buf_free(&b);
         return NULL;
     }
-    free(idtext);
-    line = buf_detach(&b, len);
-    return line;
+    return buf_detach(&b, len);
 }
 
 /* ---- reading params ---- */
@@ -459,32 +640,41 @@ int rpc_check_fields(const json_t *obj, const char *where, const char *const *kn
     return 0;
 }
 
-/* Shared lookup: 0 with *v set, RPC_ABSENT, or -1 for a missing required field. */
+/* Shared lookup: 0 with *v set, RPC_ABSENT, or -1 for a missing required field. The field's
+ * name ("params.job") is formatted only for a message: a request that is right needs none. */
 static int lookup(const json_t *obj, const char *where, const char *key, int optional,
-                  json_t **v, char *field, size_t fieldlen, struct rpc_error *e)
+                  json_t **v, struct rpc_error *e)
 {
-    field_name(field, fieldlen, where, key);
     *v = json_object_get(obj, key);
     if (!*v || json_is_null(*v)) {
+        char field[RPC_FIELD_MAX];
         if (optional)
             return RPC_ABSENT;
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: missing", field);
     }
     return 0;
 }
 
+/* -32602 "WHERE.KEY: <what>" for a field of the wrong kind; returns -1. */
+static int wrong(struct rpc_error *e, const char *where, const char *key, const char *what)
+{
+    char field[RPC_FIELD_MAX];
+    field_name(field, sizeof field, where, key);
+    return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: %s", field, what);
+}
+
 int rpc_get_string(const json_t *obj, const char *where, const char *key, int optional,
                    const char **out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_string(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a string", field);
+        return wrong(e, where, key, "expected a string");
     if (json_string_length(v) == 0)
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: must not be empty", field);
+        return wrong(e, where, key, "must not be empty");
     *out = json_string_value(v);
     return 0;
 }
@@ -495,17 +685,19 @@ int rpc_get_int(const json_t *obj, const char *where, const char *key, int optio
     char field[RPC_FIELD_MAX];
     json_t *v;
     json_int_t x;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_integer(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an integer", field);
+        return wrong(e, where, key, "expected an integer");
     x = json_integer_value(v);
-    if (x < min || x > max)
+    if (x < min || x > max) {
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field,
                              "%s: expected an integer %" JSON_INTEGER_FORMAT
                              "..%" JSON_INTEGER_FORMAT ", got %" JSON_INTEGER_FORMAT,
                              field, min, max, x);
+    }
     *out = x;
     return 0;
 }
@@ -516,14 +708,16 @@ int rpc_get_number(const json_t *obj, const char *where, const char *key, int op
     char field[RPC_FIELD_MAX];
     json_t *v;
     double x;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_number(v) || !isfinite(x = json_number_value(v)))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a number", field);
-    if (x < min || x > max)
+        return wrong(e, where, key, "expected a number");
+    if (x < min || x > max) {
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field,
                              "%s: expected a number in [%g, %g], got %g", field, min, max, x);
+    }
     *out = x;
     return 0;
 }
@@ -531,14 +725,12 @@ int rpc_get_number(const json_t *obj, const char *where, const char *key, int op
 int rpc_get_bool(const json_t *obj, const char *where, const char *key, int optional,
                  int *out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_boolean(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected true or false",
-                             field);
+        return wrong(e, where, key, "expected true or false");
     *out = json_is_true(v);
     return 0;
 }
@@ -565,13 +757,12 @@ int rpc_get_enum(const json_t *obj, const char *where, const char *key, int opti
 int rpc_get_object(const json_t *obj, const char *where, const char *key, int optional,
                    const json_t **out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_object(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an object", field);
+        return wrong(e, where, key, "expected an object");
     *out = v;
     return 0;
 }
@@ -579,14 +770,12 @@ int rpc_get_object(const json_t *obj, const char *where, const char *key, int op
 int rpc_get_job(const json_t *obj, const char *where, int optional, json_int_t *out,
                 struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, "job", optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, "job", optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_integer(v) || json_integer_value(v) < 1)
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
-                             "%s: expected a job id (an integer >= 1)", field);
+        return wrong(e, where, "job", "expected a job id (an integer >= 1)");
     *out = json_integer_value(v);
     return 0;
 }

@@ -135,6 +135,16 @@ char *rpc_error_line(const json_t *id, int code, const char *message, json_t *da
 /* As rpc_result_line with the result already serialized (`result`, `rlen` bytes of compact
  * JSON, borrowed; the caller vouches for it): for answers made from a cache. */
 char *rpc_result_line_text(const json_t *id, const char *result, size_t rlen, size_t *len);
+/* A result serialized straight into its line: rpc_result_begin appends
+ * {"jsonrpc":"2.0","id":ID,"result": to `line` (id borrowed, NULL: null), the caller appends
+ * the result's compact JSON, rpc_result_end closes the line ("}\n"). The line is then what
+ * rpc_result_line makes of the same result. 0, or -1 when out of memory (`line` as it was, for
+ * rpc_result_begin). */
+int rpc_result_begin(struct buf *line, const json_t *id);
+int rpc_result_end(struct buf *line);
+/* Appends `v` (borrowed) as compact JSON text, as json_dumps writes it, without a string of
+ * its own. 0, or -1 when out of memory or v cannot be encoded. */
+int rpc_buf_json(struct buf *out, const json_t *v);
 /* From an rpc_error: data is {"field": e->field} when e->field is set. */
 char *rpc_error_line_from(const json_t *id, const struct rpc_error *e, size_t *len);
 char *rpc_notification_line(const char *method, json_t *params, size_t *len);

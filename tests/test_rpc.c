@@ -422,3 +422,76 @@ Test(rpc, a_message_cut_inside_a_character_is_still_answered)
     cr_expect(strstr(line, "mesher said ?? here") != NULL, "%s", line);
     free(line);
 }
+
+/* rpc_request_decode reads the common request without jansson's parser (proto/rpc.c): for
+ * every line, what it decodes must be what json_loadb makes of it, member for member and in
+ * the same order, and a line jansson refuses must get jansson's parse error. Compared over
+ * requests of the common shape and every one-byte change of them. */
+static void decode_same_as_jansson(const char *line, size_t len)
+{
+    struct rpc_request req;
+    struct rpc_error e = {0};
+    json_error_t je;
+    json_t *ref = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &je);
+    int rc = rpc_request_decode(line, len, &req, &e);
+    if (!ref) {
+        char msg[RPC_MESSAGE_MAX];
+        snprintf(msg, sizeof msg, "parse error at line %d, column %d: %s", je.line, je.column,
+                 je.text);
+        cr_assert_eq(rc, -1, "decoded what jansson refuses: %.*s", (int)len, line);
+        cr_assert_eq(e.code, RPC_PARSE_ERROR, "%.*s: %s", (int)len, line, e.message);
+        cr_assert_str_eq(e.message, msg, "%.*s", (int)len, line);
+        cr_assert_null(req.root);
+    } else {
+        char *a = json_dumps(ref, JSON_COMPACT | JSON_ENCODE_ANY);
+        char *b = req.root ? json_dumps(req.root, JSON_COMPACT | JSON_ENCODE_ANY) : NULL;
+        cr_assert_not_null(b, "refused what jansson reads: %.*s (%s)", (int)len, line,
+                           e.message);
+        cr_assert_str_eq(b, a, "%.*s", (int)len, line);
+        free(a);
+        free(b);
+        json_decref(ref);
+    }
+    rpc_request_free(&req);
+}
+
+Test(rpc, decode_reads_every_line_as_jansson_does)
+{
+    static const char *const lines[] = {
+        "{\"jsonrpc\":\"2.0\",\"id\":7,\"method\":\"job.get\",\"params\":{\"job\":3}}",
+        "{\"jsonrpc\": \"2.0\", \"id\": \"a-b\", \"method\": \"job.list\", \"params\": "
+        "{\"project\": \"p1\", \"state\": \"running\", \"limit\": 10}}",
+        " {\"method\":\"x\",\"params\":{},\"id\":-12,\"jsonrpc\":\"2.0\"}\t",
+        "{\"jsonrpc\":\"2.0\",\"id\":null,\"method\":\"job.watch\",\"params\":{\"a\":true,"
+        "\"b\":false,\"c\":null,\"\":0}}",
+        "{\"jsonrpc\":\"2.0\",\"id\":123456789012345678,\"method\":\"m\"}",
+        "{\"id\":9223372036854775807,\"jsonrpc\":\"2.0\",\"method\":\"m\"}",
+        "{}",
+        "{\"params\":{\"x\":{\"y\":1}},\"id\":1}",
+    };
+    static const char alphabet[] = "\"\\{}[],: \t0123-.eE+xtfn\x80\x7f\x01";
+    for (size_t i = 0; i < sizeof lines / sizeof lines[0]; i++) {
+        const char *l = lines[i];
+        size_t n = strlen(l);
+        char buf[512];
+        decode_same_as_jansson(l, n);
+        for (size_t pos = 0; pos <= n; pos++) {
+            if (pos < n) { /* deleted */
+                memcpy(buf, l, pos);
+                memcpy(buf + pos, l + pos + 1, n - pos - 1);
+                decode_same_as_jansson(buf, n - 1);
+            }
+            for (size_t k = 0; k < sizeof alphabet; k++) { /* the NUL too */
+                if (pos < n) { /* replaced */
+                    memcpy(buf, l, n);
+                    buf[pos] = alphabet[k];
+                    decode_same_as_jansson(buf, n);
+                }
+                memcpy(buf, l, pos); /* inserted */
+                buf[pos] = alphabet[k];
+                memcpy(buf + pos + 1, l + pos, n - pos);
+                decode_same_as_jansson(buf, n + 1);
+            }
+        }
+    }
+}
