@@ -296,3 +296,79 @@ Test(methods, history_out_of_memory_is_an_error)
     json_decref(m[1]);
     close(fd);
 }
+
+/* job.get's progress as proto/PROTOCOL.md orders it, from the scheduler's live object. */
+static json_t *expected_progress(const json_t *live)
+{
+    static const char *const fields[] = {
+        "generation", "max_generations", "evaluations", "meshes", "max_iterations", "clones",
+        "cached", "failures", "best_score", "default_score", "elapsed_s", "observed",
+        "inflight", "study_points", NULL};
+    json_t *o = json_object();
+    for (size_t i = 0; fields[i]; i++)
+        if (json_object_get(live, fields[i]))
+            json_object_set(o, fields[i], json_object_get(live, fields[i]));
+    if (!json_object_get(o, "max_generations"))
+        json_object_set_new(o, "max_generations", json_null());
+    return o;
+}
+
+/* job.get keeps a running job's live part as text and writes only its clock fields per
+ * request (daemon/methods_job.c): every answer, the first after an evaluation changed the job
+ * and the ones after it in the same turn of the loop, says what the scheduler's live object
+ * says at that moment, byte for byte. The answers are made in the turn that reads them and no
+ * turn runs before the live object is read here (client_read), so even the clock must agree. */
+Test(methods, job_get_from_kept_text_is_the_live_progress)
+{
+    json_t *m[3];
+    int fd = client_connect(), compared = 0, changes = 0;
+    char last[4096] = "";
+    client_send(fd, SUBMIT);
+    client_read(fd, m, 1);
+    cr_assert_not_null(json_object_get(m[0], "result"), "%s", json_dumps(m[0], 0));
+    json_decref(m[0]);
+    uint64_t deadline = uv_hrtime() + 60 * (uint64_t)1000000000;
+    while (uv_hrtime() < deadline) {
+        json_t *live, *want;
+        client_send(fd, "{\"jsonrpc\":\"2.0\",\"id\":2,\"method\":\"job.get\",\"params\":{\"job\":1}}\n"
+                        "{\"jsonrpc\":\"2.0\",\"id\":3,\"method\":\"job.get\",\"params\":{\"job\":1}}\n"
+                        "{\"jsonrpc\":\"2.0\",\"id\":4,\"method\":\"job.get\",\"params\":{\"job\":1}}\n");
+        client_read(fd, m, 3);
+        live = sched_job_progress(t.sched, 1);
+        if (!live) { /* ended */
+            for (int i = 0; i < 3; i++)
+                json_decref(m[i]);
+            break;
+        }
+        want = expected_progress(live);
+        char *ws = json_dumps(want, JSON_COMPACT);
+        for (int i = 0; i < 3; i++) {
+            json_t *r = json_object_get(m[i], "result");
+            char *got = json_dumps(json_object_get(r, "progress"), JSON_COMPACT);
+            cr_assert_not_null(got, "%s", json_dumps(m[i], 0));
+            cr_assert_str_eq(got, ws, "answer %d", i);
+            cr_assert(json_equal(json_object_get(r, "state"), json_object_get(live, "state")));
+            cr_assert(json_equal(json_object_get(r, "best_score"),
+                                 json_object_get(live, "best_score")));
+            free(got);
+            json_decref(m[i]);
+        }
+        /* Without the clock: how often the job changed between the rounds. */
+        json_object_del(want, "elapsed_s");
+        json_object_del(want, "inflight");
+        free(ws);
+        ws = json_dumps(want, JSON_COMPACT);
+        changes += strcmp(ws, last) != 0;
+        snprintf(last, sizeof last, "%s", ws);
+        free(ws);
+        json_decref(want);
+        json_decref(live);
+        compared++;
+        for (int k = 0; k < 10; k++)
+            uv_run(&t.loop, UV_RUN_NOWAIT);
+        usleep(1000);
+    }
+    cr_assert_gt(compared, 0, "job 1 was never running");
+    cr_assert_gt(changes, 1, "the job never changed while it ran");
+    close(fd);
+}
