@@ -418,6 +418,46 @@ void rpc_request_free(struct rpc_request *req)
 
 /* ---- building lines ---- */
 
+/* An integer as jansson writes it ("%lld"), without printf. Returns its length. */
+static size_t int_text(char *out, json_int_t v)
+{
+    char tmp[24];
+    size_t n = 0, i = 0;
+    unsigned long long u = v < 0 ? 0ULL - (unsigned long long)v : (unsigned long long)v;
+    do
+        tmp[n++] = (char)('0' + u % 10);
+    while (u /= 10);
+    if (v < 0)
+        out[i++] = '-';
+    while (n)
+        out[i++] = tmp[--n];
+    return i;
+}
+
+int rpc_buf_json(struct buf *out, const json_t *v)
+{
+    const size_t flags = JSON_COMPACT | JSON_ENCODE_ANY;
+    size_t room, n;
+    if (buf_reserve(out, 64) < 0)
+        return -1;
+    if (json_is_integer(v)) { /* an id, a count: the common case, printf's cost for nothing */
+        buf_added(out, int_text(out->data + out->len, json_integer_value(v)));
+        return 0;
+    }
+    room = out->cap - out->len - 1;
+    n = json_dumpb(v, out->data + out->len, room, flags);
+    if (n == 0)
+        return -1;
+    if (n > room) { /* a long string: once more with room for it */
+        if (buf_reserve(out, n + 1) < 0)
+            return -1;
+        if (json_dumpb(v, out->data + out->len, n, flags) != n)
+            return -1;
+    }
+    buf_added(out, n);
+    return 0;
+}
+
 /* Steals msg. Compact JSON never contains a raw LF (strings escape it), so appending one is
  * the whole framing. */
 static char *dump_line(json_t *msg, size_t *len)
@@ -490,9 +530,43 @@ static json_t *message_string(const char *message)
     return s;
 }
 
+/* Whether a message goes into a JSON string as it is: printable ASCII, nothing to escape. */
+static int message_plain(const char *m)
+{
+    for (; *m; m++)
+        if (*m < 0x20 || *m > 0x7e || *m == '"' || *m == '\\')
+            return 0;
+    return 1;
+}
+
+/* rpc_error_line for a plain message, written as text: the same line jansson would make
+ * (members in the order the objects are built below), without building the objects. */
+static char *error_line_text(const json_t *id, int code, const char *message, json_t *data,
+                             size_t *len)
+{
+    struct buf b = BUF_INIT;
+    char *line = NULL;
+    if (buf_reserve(&b, strlen(message) + 96) == 0 &&
+        buf_puts(&b, "{\"jsonrpc\":\"2.0\",\"id\":") == 0 &&
+        (id ? rpc_buf_json(&b, id) : buf_puts(&b, "null")) == 0 &&
+        buf_puts(&b, ",\"error\":{\"code\":") == 0 && buf_reserve(&b, 24) == 0) {
+        buf_added(&b, int_text(b.data + b.len, code));
+        if (buf_puts(&b, ",\"message\":\"") == 0 && buf_puts(&b, message) == 0 &&
+            buf_puts(&b, "\"") == 0 &&
+            (!data || (buf_puts(&b, ",\"data\":") == 0 && rpc_buf_json(&b, data) == 0)) &&
+            buf_puts(&b, "}}\n") == 0)
+            line = buf_detach(&b, len);
+    }
+    buf_free(&b);
+    json_decref(data);
+    return line;
+}
+
 char *rpc_error_line(const json_t *id, int code, const char *message, json_t *data,
                      size_t *len)
 {
+    if (message && message_plain(message))
+        return error_line_text(id, code, message, data, len);
     json_t *m = envelope(id, 1);
     json_t *err = json_pack("{s:i, s:o}", "code", code, "message", message_string(message));
     if (!m || !err || json_object_set_new(m, "error", err) < 0) {
@@ -548,25 +622,6 @@ char *rpc_request_line(const json_t *id, const char *method, json_t *params, siz
     return method_line(id, id != NULL, method, params, len);
 }
 
-int rpc_buf_json(struct buf *out, const json_t *v)
-{
-    const size_t flags = JSON_COMPACT | JSON_ENCODE_ANY;
-    size_t room, n;
-    if (buf_reserve(out, 64) < 0)
-        return -1;
-    room = out->cap - out->len - 1;
-    n = json_dumpb(v, out->data + out->len, room, flags);
-    if (n == 0)
-        return -1;
-    if (n > room) { /* a long string: once more with room for it */
-        if (buf_reserve(out, n + 1) < 0)
-            return -1;
-        if (json_dumpb(v, out->data + out->len, n, flags) != n)
-            return -1;
-    }
-    buf_added(out, n);
-    return 0;
-}
 
 int rpc_result_begin(struct buf *line, const json_t *id)
 {

@@ -495,3 +495,43 @@ Test(rpc, decode_reads_every_line_as_jansson_does)
         }
     }
 }
+
+/* An error line is written as text when its message needs no escaping (proto/rpc.c): the
+ * same bytes as the line built of jansson objects, whatever the id, message and data. */
+Test(rpc, error_line_is_what_jansson_writes)
+{
+    static const char *const ids[] = {NULL, "7", "-3", "\"abc\"", "\"a\\\"b\"", "null"};
+    static const char *const messages[] = {
+        "method 'x': unknown method", "", "a \"quoted\" one", "back\\slash", "tab\there",
+        "na\xc3\xafve", "ctl\x01", "/slash/",
+        "a long one: xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx"
+        "xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx"};
+    static const char *const datas[] = {NULL, "{\"field\":\"params.job\"}",
+                                        "{\"limit\":\"max_line\",\"max\":1024,\"size\":7}"};
+    for (size_t i = 0; i < sizeof ids / sizeof ids[0]; i++)
+        for (size_t k = 0; k < sizeof messages / sizeof messages[0]; k++)
+            for (size_t d = 0; d < sizeof datas / sizeof datas[0]; d++) {
+                json_t *id = ids[i] ? json_loads(ids[i], JSON_DECODE_ANY, NULL) : NULL;
+                json_t *data = datas[d] ? json_loads(datas[d], 0, NULL) : NULL;
+                json_t *ref = json_pack("{s:s, s:O?, s:{s:i, s:s}}", "jsonrpc", "2.0", "id", id,
+                                        "error", "code", RPC_INVALID_PARAMS - (int)k, "message",
+                                        messages[k]);
+                size_t n = 0;
+                char *want, *got;
+                cr_assert_not_null(ref);
+                if (data)
+                    json_object_set(json_object_get(ref, "error"), "data", data);
+                want = json_dumps(ref, JSON_COMPACT);
+                got = rpc_error_line(id, RPC_INVALID_PARAMS - (int)k, messages[k],
+                                     json_incref(data), &n);
+                cr_assert_not_null(got);
+                cr_expect_eq(n, strlen(want) + 1);
+                cr_expect(n > 0 && got[n - 1] == '\n');
+                cr_expect(!strncmp(got, want, strlen(want)), "%s\nagainst\n%s", got, want);
+                free(want);
+                free(got);
+                json_decref(ref);
+                json_decref(data);
+                json_decref(id);
+            }
+}
