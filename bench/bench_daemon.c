@@ -14,12 +14,26 @@
  *   2. the identical job resubmitted (every candidate a store hit): wall time < 1% of the first;
  *   3. job.get, then job.list, from 100 connections on one libuv loop, one request outstanding
  *      per connection, while another job runs (one that cannot end within the window): target
- *      >= 20,000 requests/s with p99 < 5 ms each. Beside them, the same load asking for a
- *      method the daemon does not know (parse, dispatch, an error line, the write: the floor
- *      any request costs), and this benchmark's own CPU per request: on a shared 2-core
- *      machine the load generator competes with the daemon, so its ceiling is printed too;
+ *      >= 20,000 requests/s with p99 < 5 ms each, i.e. a rate and the latency at that rate.
+ *      Each method is loaded twice. First in a closed loop (every connection sends its next
+ *      request when its answer arrives): that gives the most the daemon answers per second,
+ *      the rate target's figure, but its latency only says how deep the queue is at
+ *      saturation: 100 requests are always outstanding, so by Little's law the mean latency
+ *      is 100 / rate (38 k/s: 2.6 ms) whatever the daemon does; it is printed as info. Then in
+ *      an open loop at the target rate (wrk2's way: requests due on a fixed schedule, 20,000/s
+ *      spread over the 100 connections, each latency counted from the request's due time, so
+ *      a request that waits for its connection's previous answer counts that wait and a
+ *      stalled daemon is not hidden by the requests it held back): its p99 is the latency
+ *      target's figure, printed with the rate the sends achieved and their lateness against
+ *      the schedule (the load generator's own, and the waits for a busy connection). Beside
+ *      them, the same closed load asking for a method the daemon does not know (parse,
+ *      dispatch, an error line, the write: the floor any request costs), and this benchmark's
+ *      own CPU per request: on a shared 2-core machine the load generator competes with the
+ *      daemon, so its ceiling is printed too;
  *   4. status under 50 concurrent jobs (queued or running, in 4 projects): job.get of one of
- *      them per request from 100 connections: p99 < 20 ms.
+ *      them per request from 100 connections: p99 < 20 ms, in the closed loop (the target
+ *      names no rate; a queue of 100 at saturation is the harder case), and, printed as info,
+ *      in the open loop at 20,000/s.
  * `--part jobs|get|status` runs only one of (1, 2), (3), (4).
  * A timed-out attempt is stored with mesh_ms 0 though the mesher ran for the whole timeout, so
  * (1) is also printed counting those attempts at their timeout; (1) and (3) also print the
@@ -61,6 +75,7 @@
 #define SEED_LOAD 8      /* the job that runs while job.get is measured */
 #define NCONNS 100
 #define LOAD_SECONDS 5
+#define TICK_NS 200000 /* the open loop's send granularity (see open_tick) */
 #define JOB_TIMEOUT_S 900
 
 #define TARGET_OVERHEAD 0.05
@@ -657,8 +672,6 @@ static void open_tick(uv_poll_t *p, int status, int events)
     (void)events;
     if (status < 0)
         die("timerfd poll: %s", uv_strerror(status));
-    if (read(ld->tfd, &expirations, sizeof expirations) < 0 && errno != EAGAIN)
-        die("timerfd read: %s", strerror(errno));
     while (ld->due_k < ld->ntotal && due_ns(ld, ld->due_k) <= now) {
         struct load_conn *lc = &ld->conns[ld->due_k % NCONNS];
         if (ld->due_k == ld->nwarm)
@@ -667,8 +680,16 @@ static void open_tick(uv_poll_t *p, int status, int events)
             open_send(lc, 0);
         ld->due_k++;
     }
-    if (ld->due_k < ld->ntotal)
-        tick_arm(ld, due_ns(ld, ld->due_k));
+    /* Setting the timer again clears its expirations (the fd is no longer readable): one
+     * system call per tick fewer than reading them. Ticks come at most every TICK_NS: the
+     * requests due meanwhile go out together at the next (their lateness counted), and the
+     * generator does not spend a wake-up per request, of the CPU it shares with the daemon. */
+    if (ld->due_k < ld->ntotal) {
+        uint64_t next = due_ns(ld, ld->due_k);
+        tick_arm(ld, next > now + TICK_NS ? next : now + TICK_NS);
+    }
+    else if (read(ld->tfd, &expirations, sizeof expirations) < 0 && errno != EAGAIN)
+        die("timerfd read: %s", strerror(errno));
 }
 
 static void open_finish(struct load *ld, uint64_t now)
@@ -1151,7 +1172,7 @@ static void part_get(struct client *c, int port, const char *geo)
 static void part_status(struct client *c, int port, const char *geo)
 {
     json_int_t jobs[NJOBS_STATUS];
-    struct load_result lr;
+    struct load_result lr, at;
     size_t running = 0, live = 0;
     char st[32], project[16];
     double load0 = loadavg();
@@ -1161,6 +1182,7 @@ static void part_status(struct client *c, int port, const char *geo)
     }
     wait_running(c, jobs[0]);
     load_run(port, "job.get", jobs, NJOBS_STATUS, LOAD_SECONDS, 0, &lr);
+    load_run(port, "job.get", jobs, NJOBS_STATUS, LOAD_SECONDS, TARGET_RPS, &at);
     for (int i = 0; i < NJOBS_STATUS; i++) {
         job_state(c, jobs[i], st, sizeof st);
         running += !strcmp(st, "running");
@@ -1173,10 +1195,15 @@ static void part_status(struct client *c, int port, const char *geo)
            NJOBS_STATUS, running, live, NJOBS_STATUS, NCONNS, LOAD_SECONDS, load0, loadavg());
     if (live != NJOBS_STATUS)
         die("only %zu of the %d jobs were still live after the window", live, NJOBS_STATUS);
-    load_print("job.get, 50 jobs", &lr, 0, TARGET_STATUS_P99_MS, 0);
+    load_print("job.get, 50 jobs, saturation", &lr, 0, TARGET_STATUS_P99_MS, 0);
+    load_print("job.get, 50 jobs, at 20000/s", &at, 0, TARGET_STATUS_P99_MS, 0);
+    /* The closed loop's p99 stays the figure: a queue of 100 at saturation is the harder of
+     * the two, and the target names no rate. */
     bench_result("status p99, 50 concurrent jobs", "< 20 ms",
-                 lr.p99_ms < TARGET_STATUS_P99_MS && lr.errors == 0 ? BENCH_MET : BENCH_MISSED,
-                 "%.2f ms", lr.p99_ms);
+                 p99_met(&lr, TARGET_STATUS_P99_MS) ? BENCH_MET : BENCH_MISSED, "%.2f ms",
+                 lr.p99_ms);
+    bench_result("  status p99 at 20000/s, 50 concurrent jobs", NULL, BENCH_INFO, "%.2f ms",
+                 at.p99_ms);
 }
 
 int main(int argc, char **argv)
