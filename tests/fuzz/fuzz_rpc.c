@@ -64,6 +64,26 @@ static void check_spec(const struct jobspec *js)
     free(line);
 }
 
+/* rpc_request_decode reads the common request shape without jansson's parser (proto/rpc.c):
+ * what it decodes must be jansson's tree, member for member and in order, and what jansson
+ * refuses it must refuse. */
+static void check_same_as_jansson(const char *line, size_t len, const struct rpc_request *req)
+{
+    json_t *ref = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, NULL);
+    char *a, *b;
+    if (!ref != !req->root)
+        abort();
+    if (!ref)
+        return;
+    a = json_dumps(ref, JSON_COMPACT | JSON_ENCODE_ANY);
+    b = json_dumps(req->root, JSON_COMPACT | JSON_ENCODE_ANY);
+    if (!a || !b || strcmp(a, b))
+        abort();
+    free(a);
+    free(b);
+    json_decref(ref);
+}
+
 static void handle_line(const char *line, size_t len)
 {
     static const char *const dirs[] = {"/nonexistent-meshtune-fuzz", "/proc/self/../"};
@@ -72,7 +92,9 @@ static void handle_line(const char *line, size_t len)
     struct rpc_error e = {0};
     struct jobspec js;
 
-    if (rpc_request_decode(line, len, &req, &e) < 0) {
+    int rc = rpc_request_decode(line, len, &req, &e);
+    check_same_as_jansson(line, len, &req);
+    if (rc < 0) {
         check_answerable(req.id, &e);
         rpc_request_free(&req);
         return;
