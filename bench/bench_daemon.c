@@ -431,10 +431,11 @@ static void job_run(struct client *c, const char *geo, const char *adapter, int 
  * connections at 38 k/s: 2.6 ms), and its p99 is the depth of the queue at saturation.
  *
  * Open loop (rate > 0, as wrk2 does): request k is due at t0 + k / rate, on connection
- * k % NCONNS, and goes out when it is due (a timerfd wakes the loop at the next due time; a
- * libuv timer has only milliseconds). Its latency counts from when it was due, not from when
- * it went out: a request due while its connection still waits for the previous answer goes
- * out when that answer arrives, and its latency includes the wait. Otherwise a daemon that
+ * k % NCONNS, and goes out when it is due (a timerfd wakes the loop at the next due time, at
+ * most every TICK_NS; a libuv timer has only milliseconds). Its latency counts from when it was
+ * due, not from when it went out: a request due while its connection still waits for the
+ * previous answer goes out when that answer arrives, and its latency includes the wait.
+ * Otherwise a daemon that
  * stalls for 50 ms would delay the requests that should have gone out meanwhile and be timed
  * only on the one it stalled on ("coordinated omission"). The run ends when every scheduled
  * request is answered; the rate the sends achieved and their lateness against the schedule are
