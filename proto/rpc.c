@@ -239,7 +239,7 @@ static int scan_string(struct scan *s, const char **str, size_t *len)
 /* Whether the scalar that ended at s->p is followed by what may follow a value. */
 static int scan_delimited(const struct scan *s)
 {
-    return s->p >= s->end || strchr(" \t\n\r,}", *s->p);
+    return s->p >= s->end || (*s->p && strchr(" \t\n\r,}", *s->p));
 }
 
 /* An integer of at most 18 digits (no leading zero, no fraction, no exponent: those are
