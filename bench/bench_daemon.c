@@ -987,7 +987,7 @@ static void load_print(const char *what, const struct load_result *lr, double rp
         printf("  open loop at %.0f requests/s, latency from each request's due time: sent at "
                "%.0f/s (%.3fx of the schedule, %s), answered at %.0f/s\n", lr->rate,
                lr->sent_rps, lr->sent_rps / lr->rate,
-               schedule_held(lr) ? "held" : "NOT HELD", lr->rps);
+               schedule_held(lr) ? "its rate held" : "its rate NOT HELD", lr->rps);
         printf("  sends late against the schedule: p50 %.3f ms, p99 %.3f ms, max %.2f ms; %zu "
                "requests (%.2f%%) were due while their connection still waited for its "
                "previous answer (that wait counted); the others' p99 %.3f ms (the load "
