@@ -78,9 +78,9 @@ int methods_copy_fields(json_t *dst, const json_t *src, const struct methods_fie
 /* ---- dispatch ---- */
 
 static const struct method *const families[] = {
-    methods_server_table, methods_job_table,     methods_result_table,
-    methods_watch_table,  methods_history_table, methods_geometry_table,
-    methods_mesh_table,
+    methods_server_table, methods_job_table,     methods_status_table,
+    methods_result_table, methods_watch_table,   methods_history_table,
+    methods_geometry_table, methods_mesh_table,
 };
 
 static const struct method *method_find(const char *name)

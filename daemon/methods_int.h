@@ -1,6 +1,7 @@
 /* methods_int.h: what the method families share — private to daemon/methods*.c, whose public
  * face is methods.h. One file per family: methods_server.c (auth, server.info, adapters.list),
- * methods_job.c (job.submit/get/list/cancel), methods_result.c (job.result, job.trajectory),
+ * methods_job.c (job.submit/cancel, the summaries), methods_status.c (job.get/list, from a
+ * cache), methods_result.c (job.result, job.trajectory),
  * methods_watch.c (job.watch/unwatch and a connection's watches), methods_history.c
  * (history.query), methods_mesh.c (job.mesh); methods.c dispatches.
  *
@@ -62,6 +63,7 @@ struct method {
 /* Each family's table, ended by a {NULL} row. */
 extern const struct method methods_server_table[];
 extern const struct method methods_job_table[];
+extern const struct method methods_status_table[];
 extern const struct method methods_result_table[];
 extern const struct method methods_watch_table[];
 extern const struct method methods_history_table[];
@@ -105,7 +107,10 @@ json_t *methods_job_progress(struct methods *m, int64_t id, const json_t *job);
 /* The public part of the scheduler's live progress (sched_job_progress), as job.get's
  * progress. New reference; NULL when out of memory. */
 json_t *methods_progress_public(const json_t *live);
-/* methods_job.c: releases job.get's cache. */
+/* methods_job.c: the fields of job.get's progress, in the protocol's order, as the live
+ * progress names them. */
+extern const struct methods_field methods_progress_fields[];
+/* methods_status.c: releases job.get's cache. */
 void methods_job_cache_free(struct methods_cache *cache);
 /* methods_geometry.c: deferred answers (method_later_fn). A reply for request `req` of `c`
  * (NULL when out of memory or the connection is ending), holding its place in the
