@@ -145,6 +145,13 @@ $(BUILD)/bench/bench_pool: bench/bench_pool.c $(BUILD)/adapters/gmsh.o $(LIBS_PR
 	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(BUILD)/adapters/gmsh.o $(LIBS_PROJECT) \
 	    $(LIBS_GMSH) $(LIBS_SYSTEM)
 
+# bench_daemon's load generator is a module of its own (bench/daemon_load.c).
+$(BUILD)/bench/bench_daemon: bench/bench_daemon.c bench/daemon_load.c bench/daemon_load.h \
+                             $(LIBS_PROJECT)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ bench/bench_daemon.c bench/daemon_load.c \
+	    $(LIBS_PROJECT) $(LIBS_GMSH) $(LIBS_SYSTEM)
+
 $(BUILD)/bench/%: bench/%.c $(LIBS_PROJECT)
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS_ALL) $(LDFLAGS_ALL) -o $@ $< $(LIBS_PROJECT) $(LIBS_GMSH) $(LIBS_SYSTEM)
