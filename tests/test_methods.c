@@ -39,6 +39,9 @@ static struct {
     struct server *srv;
     const char *starve; /* the method whose allocations all fail */
     int closed;
+    /* While `snapping`: job 1's live progress as each job.get was answered, in order. */
+    int snapping, nsnap;
+    json_t *snap[8];
 } t;
 
 static int test_dispatch(void *data, struct conn *c, const struct rpc_request *req)
@@ -47,6 +50,8 @@ static int test_dispatch(void *data, struct conn *c, const struct rpc_request *r
     fail_callocs = starve ? INT_MAX : 0;
     rc = methods_dispatch(data, c, req);
     fail_callocs = 0;
+    if (t.snapping && !strcmp(req->method, "job.get") && t.nsnap < 8)
+        t.snap[t.nsnap++] = sched_job_progress(t.sched, 1);
     return rc;
 }
 
@@ -314,10 +319,9 @@ static json_t *expected_progress(const json_t *live)
 }
 
 /* job.get keeps a running job's live part as text and writes only its clock fields per
- * request (daemon/methods_job.c): every answer, the first after an evaluation changed the job
- * and the ones after it in the same turn of the loop, says what the scheduler's live object
- * says at that moment, byte for byte. The answers are made in the turn that reads them and no
- * turn runs before the live object is read here (client_read), so even the clock must agree. */
+ * request (daemon/methods_status.c): every answer, the first after an evaluation changed the
+ * job and the ones after it in the same turn of the loop, says what the scheduler's live object
+ * said as the answer was made (test_dispatch keeps it), byte for byte, the clock included. */
 Test(methods, job_get_from_kept_text_is_the_live_progress)
 {
     json_t *m[3];
@@ -333,25 +337,38 @@ Test(methods, job_get_from_kept_text_is_the_live_progress)
         client_send(fd, "{\"jsonrpc\":\"2.0\",\"id\":2,\"method\":\"job.get\",\"params\":{\"job\":1}}\n"
                         "{\"jsonrpc\":\"2.0\",\"id\":3,\"method\":\"job.get\",\"params\":{\"job\":1}}\n"
                         "{\"jsonrpc\":\"2.0\",\"id\":4,\"method\":\"job.get\",\"params\":{\"job\":1}}\n");
+        t.nsnap = 0;
+        t.snapping = 1;
         client_read(fd, m, 3);
-        live = sched_job_progress(t.sched, 1);
-        if (!live) { /* ended */
-            for (int i = 0; i < 3; i++)
+        t.snapping = 0;
+        cr_assert_eq(t.nsnap, 3);
+        live = t.snap[2];
+        if (!t.snap[0] || !live) { /* ended */
+            for (int i = 0; i < 3; i++) {
+                json_decref(t.snap[i]);
                 json_decref(m[i]);
+            }
             break;
         }
-        want = expected_progress(live);
-        char *ws = json_dumps(want, JSON_COMPACT);
+        char *ws = NULL;
         for (int i = 0; i < 3; i++) {
             json_t *r = json_object_get(m[i], "result");
             char *got = json_dumps(json_object_get(r, "progress"), JSON_COMPACT);
+            cr_assert_not_null(t.snap[i], "job 1 ended between two answers of one read");
+            want = expected_progress(t.snap[i]);
+            free(ws);
+            ws = json_dumps(want, JSON_COMPACT);
             cr_assert_not_null(got, "%s", json_dumps(m[i], 0));
             cr_assert_str_eq(got, ws, "answer %d", i);
-            cr_assert(json_equal(json_object_get(r, "state"), json_object_get(live, "state")));
+            cr_assert(json_equal(json_object_get(r, "state"), json_object_get(t.snap[i], "state")));
             cr_assert(json_equal(json_object_get(r, "best_score"),
-                                 json_object_get(live, "best_score")));
+                                 json_object_get(t.snap[i], "best_score")));
             free(got);
             json_decref(m[i]);
+            if (i < 2) {
+                json_decref(want);
+                json_decref(t.snap[i]);
+            }
         }
         /* Without the clock: how often the job changed between the rounds. */
         json_object_del(want, "elapsed_s");
