@@ -14,12 +14,26 @@
  *   2. the identical job resubmitted (every candidate a store hit): wall time < 1% of the first;
  *   3. job.get, then job.list, from 100 connections on one libuv loop, one request outstanding
  *      per connection, while another job runs (one that cannot end within the window): target
- *      >= 20,000 requests/s with p99 < 5 ms each. Beside them, the same load asking for a
- *      method the daemon does not know (parse, dispatch, an error line, the write: the floor
- *      any request costs), and this benchmark's own CPU per request: on a shared 2-core
- *      machine the load generator competes with the daemon, so its ceiling is printed too;
+ *      >= 20,000 requests/s with p99 < 5 ms each, i.e. a rate and the latency at that rate.
+ *      Each method is loaded twice. First in a closed loop (every connection sends its next
+ *      request when its answer arrives): that gives the most the daemon answers per second,
+ *      the rate target's figure, but its latency only says how deep the queue is at
+ *      saturation: 100 requests are always outstanding, so by Little's law the mean latency
+ *      is 100 / rate (38 k/s: 2.6 ms) whatever the daemon does; it is printed as info. Then in
+ *      an open loop at the target rate (wrk2's way: requests due on a fixed schedule, 20,000/s
+ *      spread over the 100 connections, each latency counted from the request's due time, so
+ *      a request that waits for its connection's previous answer counts that wait and a
+ *      stalled daemon is not hidden by the requests it held back): its p99 is the latency
+ *      target's figure, printed with the rate the sends achieved and their lateness against
+ *      the schedule (the load generator's own, and the waits for a busy connection). Beside
+ *      them, the same closed load asking for a method the daemon does not know (parse,
+ *      dispatch, an error line, the write: the floor any request costs), and this benchmark's
+ *      own CPU per request: on a shared 2-core machine the load generator competes with the
+ *      daemon, so its ceiling is printed too;
  *   4. status under 50 concurrent jobs (queued or running, in 4 projects): job.get of one of
- *      them per request from 100 connections: p99 < 20 ms.
+ *      them per request from 100 connections: p99 < 20 ms, in the closed loop (the target
+ *      names no rate; a queue of 100 at saturation is the harder case), and, printed as info,
+ *      in the open loop at 20,000/s.
  * `--part jobs|get|status` runs only one of (1, 2), (3), (4).
  * A timed-out attempt is stored with mesh_ms 0 though the mesher ran for the whole timeout, so
  * (1) is also printed counting those attempts at their timeout; (1) and (3) also print the
@@ -42,6 +56,7 @@
 #include <netinet/tcp.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <jansson.h>
@@ -52,12 +67,12 @@
 #include "../util/file.h"
 #include "../util/io.h"
 #include "bench_result.h"
+#include "daemon_load.h"
 
 #define GEOMETRY "data/fillet.geo"
 #define ADAPTER_FRESH "gmsh-fresh" /* the same worker with --fresh-children */
 #define SEED_MAIN 7
 #define SEED_LOAD 8      /* the job that runs while job.get is measured */
-#define NCONNS 100
 #define LOAD_SECONDS 5
 #define JOB_TIMEOUT_S 900
 
@@ -114,6 +129,16 @@ static void die(const char *fmt, ...)
     }
     cleanup();
     exit(1);
+}
+
+void bench_die(const char *fmt, ...)
+{
+    char msg[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    die("%s", msg);
 }
 
 static char *read_file(const char *path)
@@ -324,44 +349,6 @@ static void job_wait_done(struct client *c, json_int_t job, char *state, size_t 
     die("job %lld did not finish within %d s", (long long)job, JOB_TIMEOUT_S);
 }
 
-/* CPU time (user + system) a process has used so far, from /proc/PID/stat; 0 if unreadable. */
-static double cpu_seconds(pid_t pid)
-{
-    char path[64], buf[1024], *p;
-    unsigned long long ut = 0, stime = 0;
-    FILE *f;
-    size_t n;
-    snprintf(path, sizeof path, "/proc/%d/stat", (int)pid);
-    f = fopen(path, "r");
-    if (!f)
-        return 0;
-    n = fread(buf, 1, sizeof buf - 1, f);
-    fclose(f);
-    buf[n] = 0;
-    p = strrchr(buf, ')'); /* the command name may hold spaces */
-    if (!p || sscanf(p + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %llu %llu", &ut,
-                     &stime) != 2)
-        return 0;
-    return (double)(ut + stime) / (double)sysconf(_SC_CLK_TCK);
-}
-
-/* Time the process's main thread (the daemon's event loop) spent runnable but waiting for a
- * CPU so far, from /proc/PID/schedstat (its second field, in ns); 0 if unreadable. */
-static double wait_seconds(pid_t pid)
-{
-    char path[64];
-    unsigned long long run = 0, wait = 0;
-    FILE *f;
-    snprintf(path, sizeof path, "/proc/%d/schedstat", (int)pid);
-    f = fopen(path, "r");
-    if (!f)
-        return 0;
-    if (fscanf(f, "%llu %llu", &run, &wait) != 2)
-        wait = 0;
-    fclose(f);
-    return (double)wait / 1e9;
-}
-
 /* The load average over the last minute, for the figures' context. */
 static double loadavg(void)
 {
@@ -389,12 +376,12 @@ static void job_run(struct client *c, const char *geo, const char *adapter, int 
     json_t *r;
     double t0, cpu0;
     memset(out, 0, sizeof(*out));
-    cpu0 = cpu_seconds(daemon_pid);
+    cpu0 = load_cpu_seconds(daemon_pid);
     t0 = now_ms();
     out->id = job_submit(c, geo, adapter, seed);
     job_wait_done(c, out->id, out->state, sizeof out->state);
     out->wall_ms = now_ms() - t0;
-    out->daemon_cpu_s = cpu_seconds(daemon_pid) - cpu0;
+    out->daemon_cpu_s = load_cpu_seconds(daemon_pid) - cpu0;
     r = client_call(c, "job.result", json_pack("{s:I}", "job", out->id));
     out->meshes = json_integer_value(json_object_get(r, "meshes"));
     out->cached = json_integer_value(json_object_get(r, "cached"));
@@ -403,232 +390,6 @@ static void job_run(struct client *c, const char *geo, const char *adapter, int 
     out->generations = json_integer_value(json_object_get(r, "generations"));
     out->best_score = json_number_value(json_object_get(json_object_get(r, "best"), "score"));
     json_decref(r);
-}
-
-/* ---- job.get load: NCONNS connections on one libuv loop, closed loop ---- */
-
-struct load_result {
-    double rps, p50_ms, p99_ms, max_ms;
-    size_t requests, errors;
-    double daemon_cpu_s, bench_cpu_s, window_s;
-    double daemon_wait_s; /* the daemon's loop runnable, waiting for a CPU */
-};
-
-
-struct load;
-
-struct load_conn {
-    uv_tcp_t tcp;
-    uv_connect_t connect;
-    uv_write_t write;
-    struct load *ld;
-    char req[128];
-    size_t reqlen;
-    uint64_t sent_at;   /* uv_hrtime of the outstanding request; 0 when none */
-    char head[48];      /* the first bytes of the response being read */
-    size_t headlen;
-};
-
-struct load {
-    uv_loop_t *loop;
-    uv_timer_t timer;
-    struct load_conn conns[NCONNS];
-    int connected, closed;
-    int running, stopping;
-    uint64_t start, stop;
-    double daemon_cpu0, daemon_cpu1, bench_cpu0, bench_cpu1, daemon_wait0, daemon_wait1;
-    uint64_t *lat_ns;   /* completed requests' latencies */
-    size_t nlat, caplat;
-    size_t errors;      /* responses that were not a result */
-    size_t bytes;
-    double seconds;     /* the measured window */
-};
-
-static void load_send(struct load_conn *lc);
-
-static void load_on_close(uv_handle_t *h)
-{
-    struct load_conn *lc = h->data;
-    lc->ld->closed++;
-}
-
-static void load_on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf)
-{
-    static char slab[1 << 17]; /* one loop, reads are consumed before the next alloc */
-    (void)h;
-    (void)suggested;
-    buf->base = slab;
-    buf->len = sizeof slab;
-}
-
-static void load_on_read(uv_stream_t *s, ssize_t nread, const uv_buf_t *buf)
-{
-    struct load_conn *lc = s->data;
-    struct load *ld = lc->ld;
-    char *nl;
-    if (nread < 0) {
-        die("job.get connection closed by the daemon: %s", uv_strerror((int)nread));
-    }
-    if (nread == 0)
-        return;
-    ld->bytes += (size_t)nread;
-    if (lc->headlen < sizeof lc->head - 1) {
-        size_t take = sizeof lc->head - 1 - lc->headlen;
-        if (take > (size_t)nread)
-            take = (size_t)nread;
-        memcpy(lc->head + lc->headlen, buf->base, take);
-        lc->headlen += take;
-        lc->head[lc->headlen] = 0;
-    }
-    /* One request outstanding: the response's newline is the last byte the daemon sends. */
-    nl = memchr(buf->base, '\n', (size_t)nread);
-    if (!nl)
-        return;
-    if (nl != buf->base + nread - 1)
-        die("job.get: bytes after the response line (a notification on a plain connection?)");
-    {
-        uint64_t t = uv_hrtime();
-        if (ld->running && lc->sent_at >= ld->start) {
-            if (!strstr(lc->head, "\"result\""))
-                ld->errors++;
-            if (ld->nlat == ld->caplat) {
-                ld->caplat = ld->caplat ? ld->caplat * 2 : 1 << 16;
-                ld->lat_ns = realloc(ld->lat_ns, ld->caplat * sizeof(*ld->lat_ns));
-                if (!ld->lat_ns)
-                    die("out of memory");
-            }
-            ld->lat_ns[ld->nlat++] = t - lc->sent_at;
-        }
-    }
-    lc->sent_at = 0;
-    lc->headlen = 0;
-    if (ld->stopping) {
-        uv_close((uv_handle_t *)&lc->tcp, load_on_close);
-        return;
-    }
-    load_send(lc);
-}
-
-static void load_on_write(uv_write_t *w, int status)
-{
-    if (status < 0)
-        die("job.get write: %s", uv_strerror(status));
-    (void)w;
-}
-
-/* A request goes out in one try_write when the socket takes it (always, for a line this
- * short): a uv_write would add a callback and an epoll_ctl per request to the generator. */
-static void load_send(struct load_conn *lc)
-{
-    uv_buf_t b = uv_buf_init(lc->req, (unsigned)lc->reqlen);
-    int n;
-    lc->sent_at = uv_hrtime();
-    n = uv_try_write((uv_stream_t *)&lc->tcp, &b, 1);
-    if (n == (int)lc->reqlen)
-        return;
-    if (n > 0)
-        b = uv_buf_init(lc->req + n, (unsigned)(lc->reqlen - (size_t)n));
-    if (uv_write(&lc->write, (uv_stream_t *)&lc->tcp, &b, 1, load_on_write) < 0)
-        die("uv_write failed");
-}
-
-static void load_on_timer(uv_timer_t *t)
-{
-    struct load *ld = t->data;
-    int i;
-    if (!ld->running) { /* warm-up over: measure from now */
-        ld->running = 1;
-        ld->start = uv_hrtime();
-        ld->daemon_cpu0 = cpu_seconds(daemon_pid);
-        ld->daemon_wait0 = wait_seconds(daemon_pid);
-        ld->bench_cpu0 = cpu_seconds(getpid());
-        uv_timer_start(&ld->timer, load_on_timer, (uint64_t)(ld->seconds * 1000), 0);
-        return;
-    }
-    ld->stop = uv_hrtime();
-    ld->daemon_cpu1 = cpu_seconds(daemon_pid);
-    ld->daemon_wait1 = wait_seconds(daemon_pid);
-    ld->bench_cpu1 = cpu_seconds(getpid());
-    ld->running = 0;
-    ld->stopping = 1;
-    for (i = 0; i < NCONNS; i++)
-        if (!ld->conns[i].sent_at && !uv_is_closing((uv_handle_t *)&ld->conns[i].tcp))
-            uv_close((uv_handle_t *)&ld->conns[i].tcp, load_on_close);
-    uv_close((uv_handle_t *)&ld->timer, NULL);
-}
-
-static void load_on_connect(uv_connect_t *req, int status)
-{
-    struct load_conn *lc = req->data;
-    struct load *ld = lc->ld;
-    if (status < 0)
-        die("job.get connect: %s", uv_strerror(status));
-    uv_tcp_nodelay(&lc->tcp, 1);
-    if (uv_read_start((uv_stream_t *)&lc->tcp, load_on_alloc, load_on_read) < 0)
-        die("uv_read_start failed");
-    if (++ld->connected == NCONNS) {
-        int i;
-        /* All connected: every connection starts its loop; 0.5 s of warm-up first. */
-        for (i = 0; i < NCONNS; i++)
-            load_send(&ld->conns[i]);
-        uv_timer_start(&ld->timer, load_on_timer, 500, 0);
-    }
-}
-
-static int cmp_u64(const void *a, const void *b)
-{
-    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
-    return (x > y) - (x < y);
-}
-
-/* Connection i asks `method` about jobs[i % njobs] ({"job": id}; njobs 0: no params) in a
- * closed loop for `seconds` after a warm-up. */
-static void load_run(int port, const char *method, const json_int_t *jobs, size_t njobs,
-                     double seconds, struct load_result *out)
-{
-    struct load *ld = calloc(1, sizeof(*ld));
-    struct sockaddr_in a;
-    int i;
-    if (!ld)
-        die("out of memory");
-    ld->seconds = seconds;
-    ld->loop = uv_default_loop();
-    uv_ip4_addr("127.0.0.1", port, &a);
-    uv_timer_init(ld->loop, &ld->timer);
-    ld->timer.data = ld;
-    for (i = 0; i < NCONNS; i++) {
-        struct load_conn *lc = &ld->conns[i];
-        lc->ld = ld;
-        if (njobs)
-            lc->reqlen = (size_t)snprintf(lc->req, sizeof lc->req,
-                                          "{\"jsonrpc\":\"2.0\",\"id\":%d,\"method\":\"%s\","
-                                          "\"params\":{\"job\":%lld}}\n",
-                                          i + 1, method, (long long)jobs[(size_t)i % njobs]);
-        else
-            lc->reqlen = (size_t)snprintf(lc->req, sizeof lc->req,
-                                          "{\"jsonrpc\":\"2.0\",\"id\":%d,\"method\":\"%s\"}\n",
-                                          i + 1, method);
-        uv_tcp_init(ld->loop, &lc->tcp);
-        lc->tcp.data = lc;
-        lc->connect.data = lc;
-        if (uv_tcp_connect(&lc->connect, &lc->tcp, (const struct sockaddr *)&a,
-                           load_on_connect) < 0)
-            die("uv_tcp_connect failed");
-    }
-    uv_run(ld->loop, UV_RUN_DEFAULT);
-    qsort(ld->lat_ns, ld->nlat, sizeof(*ld->lat_ns), cmp_u64);
-    out->requests = ld->nlat;
-    out->errors = ld->errors;
-    out->window_s = (double)(ld->stop - ld->start) / 1e9;
-    out->rps = (double)ld->nlat / out->window_s;
-    out->daemon_cpu_s = ld->daemon_cpu1 - ld->daemon_cpu0;
-    out->bench_cpu_s = ld->bench_cpu1 - ld->bench_cpu0;
-    out->daemon_wait_s = ld->daemon_wait1 - ld->daemon_wait0;
-    out->p50_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat / 2] / 1e6 : 0;
-    out->p99_ms = ld->nlat ? (double)ld->lat_ns[(size_t)((double)ld->nlat * 0.99)] / 1e6 : 0;
-    out->max_ms = ld->nlat ? (double)ld->lat_ns[ld->nlat - 1] / 1e6 : 0;
-    free(ld->lat_ns);
-    free(ld);
 }
 
 /* ---- the store, read after the daemon stopped ---- */
@@ -726,6 +487,19 @@ static void wait_running(struct client *c, json_int_t job)
     }
 }
 
+/* Whether an open-loop run went out on its schedule (within 1 %): otherwise its latencies
+ * are not those of the rate asked for. */
+static int schedule_held(const struct load_result *lr)
+{
+    return lr->sent_rps >= 0.99 * lr->rate;
+}
+
+/* Whether a run meets a p99 target: an open-loop one only at its rate, without errors. */
+static int p99_met(const struct load_result *lr, double p99_target)
+{
+    return lr->p99_ms < p99_target && lr->errors == 0 && (!lr->rate || schedule_held(lr));
+}
+
 /* Prints one load's figures; rate target 0: none (a floor, printed for context). */
 static void load_print(const char *what, const struct load_result *lr, double rps_target,
                        double p99_target, int expect_errors)
@@ -733,15 +507,32 @@ static void load_print(const char *what, const struct load_result *lr, double rp
     int ok_errors = expect_errors ? lr->errors == lr->requests : lr->errors == 0;
     printf("%s: %zu requests in %.2f s, %zu error answers%s\n", what, lr->requests,
            lr->window_s, lr->errors, expect_errors ? " (expected: all)" : "");
-    printf("  %.0f requests/s", lr->rps);
-    if (rps_target > 0)
-        printf("; target >= %.0f: %.2fx of target, %s", rps_target, lr->rps / rps_target,
-               verdict(lr->rps >= rps_target && ok_errors));
-    printf("\n  latency p50 %.2f ms, p99 %.2f ms, max %.2f ms", lr->p50_ms, lr->p99_ms,
+    if (lr->rate > 0) {
+        printf("  open loop at %.0f requests/s, latency from each request's due time: sent at "
+               "%.0f/s (%.3fx of the schedule, %s), answered at %.0f/s\n", lr->rate,
+               lr->sent_rps, lr->sent_rps / lr->rate,
+               schedule_held(lr) ? "its rate held" : "its rate NOT HELD", lr->rps);
+        printf("  sends late against the schedule: p50 %.3f ms, p99 %.3f ms, max %.2f ms; %zu "
+               "requests (%.2f%%) were due while their connection still waited for its "
+               "previous answer (that wait counted); the others' p99 %.3f ms (the load "
+               "generator's own lateness)\n",
+               lr->late_p50_ms, lr->late_p99_ms, lr->late_max_ms, lr->held,
+               100.0 * (double)lr->held / (double)lr->requests, lr->gen_late_p99_ms);
+    } else {
+        printf("  closed loop, %d connections: %.0f requests/s", LOAD_CONNS, lr->rps);
+        if (rps_target > 0)
+            printf("; target >= %.0f: %.2fx of target, %s", rps_target, lr->rps / rps_target,
+                   verdict(lr->rps >= rps_target && ok_errors));
+        printf("\n");
+    }
+    printf("  latency p50 %.2f ms, p99 %.2f ms, max %.2f ms", lr->p50_ms, lr->p99_ms,
            lr->max_ms);
     if (p99_target > 0)
         printf("; p99 target < %.0f ms: %.2fx of target, %s", p99_target,
-               lr->p99_ms / p99_target, verdict(lr->p99_ms < p99_target));
+               lr->p99_ms / p99_target, verdict(p99_met(lr, p99_target)));
+    else if (!lr->rate)
+        printf(" (a closed loop's mean is %d connections / rate = %.2f ms: its latency is its "
+               "queue)", LOAD_CONNS, 1e3 * LOAD_CONNS / lr->rps);
     printf("\n  CPU: daemon %.2f s (%.0f%% of a core, %.1f us per request, so ~%.0f/s on a free "
            "core); this load generator %.2f s (%.1f us per request: its own ceiling ~%.0f/s on "
            "a free core)\n",
@@ -845,43 +636,60 @@ static void part_jobs_report(sqlite3 *db, unsigned workers, const struct jobs_ru
                  "%.2f %%", 100 * resub);
 }
 
+/* One method's two loads (the closed loop's saturation, the open loop at the target rate)
+ * printed, with their RESULT lines. */
+static void get_report(const char *method, const struct load_result *sat,
+                       const struct load_result *at)
+{
+    char what[96], name[96];
+    snprintf(what, sizeof what, "%s, saturation", method);
+    load_print(what, sat, TARGET_RPS, 0, 0);
+    snprintf(what, sizeof what, "%s, at the target rate", method);
+    load_print(what, at, 0, TARGET_P99_MS, 0);
+    snprintf(name, sizeof name, "%s rate, 100 connections, job running", method);
+    bench_result(name, ">= 20000/s", sat->rps >= TARGET_RPS && sat->errors == 0 ? BENCH_MET
+                                                                                : BENCH_MISSED,
+                 "%.0f/s", sat->rps);
+    snprintf(name, sizeof name, "%s p99 at 20000/s, 100 connections, job running", method);
+    bench_result(name, "< 5 ms", p99_met(at, TARGET_P99_MS) ? BENCH_MET : BENCH_MISSED,
+                 "%.2f ms", at->p99_ms);
+    snprintf(name, sizeof name, "  %s p99 at saturation (closed loop, %.0f/s)", method,
+             sat->rps);
+    bench_result(name, NULL, BENCH_INFO, "%.2f ms", sat->p99_ms);
+}
+
 static void part_get(struct client *c, int port, const char *geo)
 {
-    struct load_result get, list, floor;
+    struct load_result get, list, floor, get_at, list_at;
     char before[32], after[32];
     double load0 = loadavg();
     json_int_t job = submit_endless(c, geo, "bench", SEED_LOAD);
     wait_running(c, job);
-    load_run(port, "job.get", &job, 1, LOAD_SECONDS, &get);
-    load_run(port, "job.list", NULL, 0, LOAD_SECONDS, &list);
-    load_run(port, "bench.no_such_method", NULL, 0, LOAD_SECONDS, &floor);
+    load_run(port, daemon_pid, "job.get", &job, 1, LOAD_SECONDS, 0, &get);
+    load_run(port, daemon_pid, "job.get", &job, 1, LOAD_SECONDS, TARGET_RPS, &get_at);
+    load_run(port, daemon_pid, "job.list", NULL, 0, LOAD_SECONDS, 0, &list);
+    load_run(port, daemon_pid, "job.list", NULL, 0, LOAD_SECONDS, TARGET_RPS, &list_at);
+    load_run(port, daemon_pid, "bench.no_such_method", NULL, 0, LOAD_SECONDS, 0, &floor);
     job_state(c, job, after, sizeof after);
     snprintf(before, sizeof before, "running");
     json_decref(client_call(c, "job.cancel", json_pack("{s:I}", "job", job)));
-    printf("%d connections, one request outstanding on each, %d s per method, while job %lld "
-           "ran (state before: %s, after: %s); %ld cores, load average %.2f before, %.2f "
-           "after\n",
-           NCONNS, LOAD_SECONDS, (long long)job, before, after, sysconf(_SC_NPROCESSORS_ONLN),
+    printf("%d connections, %d s per load, while job %lld ran (state before: %s, after: %s); "
+           "%ld cores, load average %.2f before, %.2f after\n",
+           LOAD_CONNS, LOAD_SECONDS, (long long)job, before, after, sysconf(_SC_NPROCESSORS_ONLN),
            load0, loadavg());
     if (strcmp(after, "running"))
         die("the load job ended during the load (%s): the figures are not under a running job",
             after);
-    load_print("job.get", &get, TARGET_RPS, TARGET_P99_MS, 0);
-    load_print("job.list", &list, TARGET_RPS, TARGET_P99_MS, 0);
+    get_report("job.get", &get, &get_at);
+    get_report("job.list", &list, &list_at);
     load_print("an unknown method (the floor of any request: parse, dispatch, error line, "
                "write)", &floor, 0, 0, 1);
-    bench_result("job.get rate, 100 connections, job running", ">= 20000/s",
-                 get.rps >= TARGET_RPS && get.errors == 0 ? BENCH_MET : BENCH_MISSED, "%.0f/s",
-                 get.rps);
-    bench_result("job.get p99, 100 connections, job running", "< 5 ms",
-                 get.p99_ms < TARGET_P99_MS ? BENCH_MET : BENCH_MISSED, "%.2f ms", get.p99_ms);
-    bench_result("job.list rate, 100 connections, job running", ">= 20000/s",
-                 list.rps >= TARGET_RPS && list.errors == 0 ? BENCH_MET : BENCH_MISSED, "%.0f/s",
-                 list.rps);
-    bench_result("job.list p99, 100 connections, job running", "< 5 ms",
-                 list.p99_ms < TARGET_P99_MS ? BENCH_MET : BENCH_MISSED, "%.2f ms", list.p99_ms);
-    bench_result("job.get daemon CPU per request", NULL, BENCH_INFO, "%.1f us",
+    bench_result("job.get daemon CPU per request (saturation)", NULL, BENCH_INFO, "%.1f us",
                  1e6 * get.daemon_cpu_s / (double)get.requests);
+    bench_result("job.get daemon CPU per request at 20000/s", NULL, BENCH_INFO, "%.1f us",
+                 1e6 * get_at.daemon_cpu_s / (double)get_at.requests);
+    bench_result("unknown method daemon CPU per request (the floor)", NULL, BENCH_INFO,
+                 "%.1f us", 1e6 * floor.daemon_cpu_s / (double)floor.requests);
     bench_result("load generator alone, ceiling on a free core", NULL, BENCH_INFO, "%.0f/s",
                  (double)get.requests / get.bench_cpu_s);
 }
@@ -889,7 +697,7 @@ static void part_get(struct client *c, int port, const char *geo)
 static void part_status(struct client *c, int port, const char *geo)
 {
     json_int_t jobs[NJOBS_STATUS];
-    struct load_result lr;
+    struct load_result lr, at;
     size_t running = 0, live = 0;
     char st[32], project[16];
     double load0 = loadavg();
@@ -898,7 +706,8 @@ static void part_status(struct client *c, int port, const char *geo)
         jobs[i] = submit_endless(c, geo, project, 100 + i);
     }
     wait_running(c, jobs[0]);
-    load_run(port, "job.get", jobs, NJOBS_STATUS, LOAD_SECONDS, &lr);
+    load_run(port, daemon_pid, "job.get", jobs, NJOBS_STATUS, LOAD_SECONDS, 0, &lr);
+    load_run(port, daemon_pid, "job.get", jobs, NJOBS_STATUS, LOAD_SECONDS, TARGET_RPS, &at);
     for (int i = 0; i < NJOBS_STATUS; i++) {
         job_state(c, jobs[i], st, sizeof st);
         running += !strcmp(st, "running");
@@ -908,13 +717,18 @@ static void part_status(struct client *c, int port, const char *geo)
     printf("status under %d concurrent jobs (after the window: %zu running, %zu queued or "
            "running): job.get of job i %% %d on connection i, %d connections, %d s; load "
            "average %.2f before, %.2f after\n",
-           NJOBS_STATUS, running, live, NJOBS_STATUS, NCONNS, LOAD_SECONDS, load0, loadavg());
+           NJOBS_STATUS, running, live, NJOBS_STATUS, LOAD_CONNS, LOAD_SECONDS, load0, loadavg());
     if (live != NJOBS_STATUS)
         die("only %zu of the %d jobs were still live after the window", live, NJOBS_STATUS);
-    load_print("job.get, 50 jobs", &lr, 0, TARGET_STATUS_P99_MS, 0);
+    load_print("job.get, 50 jobs, saturation", &lr, 0, TARGET_STATUS_P99_MS, 0);
+    load_print("job.get, 50 jobs, at 20000/s", &at, 0, TARGET_STATUS_P99_MS, 0);
+    /* The closed loop's p99 stays the figure: a queue of 100 at saturation is the harder of
+     * the two, and the target names no rate. */
     bench_result("status p99, 50 concurrent jobs", "< 20 ms",
-                 lr.p99_ms < TARGET_STATUS_P99_MS && lr.errors == 0 ? BENCH_MET : BENCH_MISSED,
-                 "%.2f ms", lr.p99_ms);
+                 p99_met(&lr, TARGET_STATUS_P99_MS) ? BENCH_MET : BENCH_MISSED, "%.2f ms",
+                 lr.p99_ms);
+    bench_result("  status p99 at 20000/s, 50 concurrent jobs", NULL, BENCH_INFO, "%.2f ms",
+                 at.p99_ms);
 }
 
 int main(int argc, char **argv)

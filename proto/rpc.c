@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "../util/utf8.h"
+#include "rpc_scan.h"
 
 const char *rpc_code_name(int code)
 {
@@ -241,7 +242,11 @@ int rpc_request_decode(const char *line, size_t len, struct rpc_request *req,
         return rpc_error_set(e, RPC_INVALID_REQUEST, NULL, "request: more than %d JSON values "
                              "(array elements, object members); no request needs that many",
                              RPC_MAX_VALUES);
-    req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    /* The common shape without jansson's parser (proto/rpc_scan.h), the same tree; the rest,
+     * and every refusal's message, jansson's. */
+    req->root = rpc_scan_request(line, len);
+    if (!req->root)
+        req->root = json_loadb(line, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
     if (!req->root)
         return rpc_error_set(e, RPC_PARSE_ERROR, NULL, "parse error at line %d, column %d: %s",
                              jerr.line, jerr.column, jerr.text);
@@ -301,6 +306,46 @@ void rpc_request_free(struct rpc_request *req)
 }
 
 /* ---- building lines ---- */
+
+/* An integer as jansson writes it ("%lld"), without printf. Returns its length. */
+static size_t int_text(char *out, json_int_t v)
+{
+    char tmp[24];
+    size_t n = 0, i = 0;
+    unsigned long long u = v < 0 ? 0ULL - (unsigned long long)v : (unsigned long long)v;
+    do
+        tmp[n++] = (char)('0' + u % 10);
+    while (u /= 10);
+    if (v < 0)
+        out[i++] = '-';
+    while (n)
+        out[i++] = tmp[--n];
+    return i;
+}
+
+int rpc_buf_json(struct buf *out, const json_t *v)
+{
+    const size_t flags = JSON_COMPACT | JSON_ENCODE_ANY;
+    size_t room, n;
+    if (buf_reserve(out, 64) < 0)
+        return -1;
+    if (json_is_integer(v)) { /* an id, a count: the common case, printf's cost for nothing */
+        buf_added(out, int_text(out->data + out->len, json_integer_value(v)));
+        return 0;
+    }
+    room = out->cap - out->len - 1;
+    n = json_dumpb(v, out->data + out->len, room, flags);
+    if (n == 0)
+        return -1;
+    if (n > room) { /* a long string: once more with room for it */
+        if (buf_reserve(out, n + 1) < 0)
+            return -1;
+        if (json_dumpb(v, out->data + out->len, n, flags) != n)
+            return -1;
+    }
+    buf_added(out, n);
+    return 0;
+}
 
 /* Steals msg. Compact JSON never contains a raw LF (strings escape it), so appending one is
  * the whole framing. */
@@ -374,9 +419,43 @@ static json_t *message_string(const char *message)
     return s;
 }
 
+/* Whether a message goes into a JSON string as it is: printable ASCII, nothing to escape. */
+static int message_plain(const char *m)
+{
+    for (; *m; m++)
+        if (*m < 0x20 || *m > 0x7e || *m == '"' || *m == '\\')
+            return 0;
+    return 1;
+}
+
+/* rpc_error_line for a plain message, written as text: the same line jansson would make
+ * (members in the order the objects are built below), without building the objects. */
+static char *error_line_text(const json_t *id, int code, const char *message, json_t *data,
+                             size_t *len)
+{
+    struct buf b = BUF_INIT;
+    char *line = NULL;
+    if (buf_reserve(&b, strlen(message) + 96) == 0 &&
+        buf_puts(&b, "{\"jsonrpc\":\"2.0\",\"id\":") == 0 &&
+        (id ? rpc_buf_json(&b, id) : buf_puts(&b, "null")) == 0 &&
+        buf_puts(&b, ",\"error\":{\"code\":") == 0 && buf_reserve(&b, 24) == 0) {
+        buf_added(&b, int_text(b.data + b.len, code));
+        if (buf_puts(&b, ",\"message\":\"") == 0 && buf_puts(&b, message) == 0 &&
+            buf_puts(&b, "\"") == 0 &&
+            (!data || (buf_puts(&b, ",\"data\":") == 0 && rpc_buf_json(&b, data) == 0)) &&
+            buf_puts(&b, "}}\n") == 0)
+            line = buf_detach(&b, len);
+    }
+    buf_free(&b);
+    json_decref(data);
+    return line;
+}
+
 char *rpc_error_line(const json_t *id, int code, const char *message, json_t *data,
                      size_t *len)
 {
+    if (message && message_plain(message))
+        return error_line_text(id, code, message, data, len);
     json_t *m = envelope(id, 1);
     json_t *err = json_pack("{s:i, s:o}", "code", code, "message", message_string(message));
     if (!m || !err || json_object_set_new(m, "error", err) < 0) {
@@ -432,21 +511,36 @@ char *rpc_request_line(const json_t *id, const char *method, json_t *params, siz
     return method_line(id, id != NULL, method, params, len);
 }
 
+
+int rpc_result_begin(struct buf *line, const json_t *id)
+{
+    size_t len = line->len;
+    if (buf_puts(line, "{\"jsonrpc\":\"2.0\",\"id\":") < 0 ||
+        (id ? rpc_buf_json(line, id) : buf_puts(line, "null")) < 0 ||
+        buf_puts(line, ",\"result\":") < 0) {
+        line->len = len;
+        if (line->data)
+            line->data[len] = '\0';
+        return -1;
+    }
+    return 0;
+}
+
+int rpc_result_end(struct buf *line)
+{
+    return buf_puts(line, "}\n") < 0 ? -1 : 0;
+}
+
 char *rpc_result_line_text(const json_t *id, const char *result, size_t rlen, size_t *len)
 {
     struct buf b = BUF_INIT;
-    char *idtext = id ? json_dumps(id, JSON_COMPACT | JSON_ENCODE_ANY) : NULL;
-    char *line;
-    if ((id && !idtext) || buf_puts(&b, "{\"jsonrpc\":\"2.0\",\"id\":") < 0 ||
-        buf_puts(&b, idtext ? idtext : "null") < 0 || buf_puts(&b, ",\"result\":") < 0 ||
-        buf_append(&b, result, rlen) < 0 || buf_puts(&b, "}\n") < 0) {
-        free(idtext);
+    /* One allocation: the envelope around a result is short. */
+    if (buf_reserve(&b, rlen + 64) < 0 || rpc_result_begin(&b, id) < 0 ||
+        buf_append(&b, result, rlen) < 0 || rpc_result_end(&b) < 0) {
         buf_free(&b);
         return NULL;
     }
-    free(idtext);
-    line = buf_detach(&b, len);
-    return line;
+    return buf_detach(&b, len);
 }
 
 /* ---- reading params ---- */
@@ -490,32 +584,41 @@ int rpc_check_fields(const json_t *obj, const char *where, const char *const *kn
     return 0;
 }
 
-/* Shared lookup: 0 with *v set, RPC_ABSENT, or -1 for a missing required field. */
+/* Shared lookup: 0 with *v set, RPC_ABSENT, or -1 for a missing required field. The field's
+ * name ("params.job") is formatted only for a message: a request that is right needs none. */
 static int lookup(const json_t *obj, const char *where, const char *key, int optional,
-                  json_t **v, char *field, size_t fieldlen, struct rpc_error *e)
+                  json_t **v, struct rpc_error *e)
 {
-    field_name(field, fieldlen, where, key);
     *v = json_object_get(obj, key);
     if (!*v || json_is_null(*v)) {
+        char field[RPC_FIELD_MAX];
         if (optional)
             return RPC_ABSENT;
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: missing", field);
     }
     return 0;
 }
 
+/* -32602 "WHERE.KEY: <what>" for a field of the wrong kind; returns -1. */
+static int wrong(struct rpc_error *e, const char *where, const char *key, const char *what)
+{
+    char field[RPC_FIELD_MAX];
+    field_name(field, sizeof field, where, key);
+    return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: %s", field, what);
+}
+
 int rpc_get_string(const json_t *obj, const char *where, const char *key, int optional,
                    const char **out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_string(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a string", field);
+        return wrong(e, where, key, "expected a string");
     if (json_string_length(v) == 0)
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: must not be empty", field);
+        return wrong(e, where, key, "must not be empty");
     *out = json_string_value(v);
     return 0;
 }
@@ -526,17 +629,19 @@ int rpc_get_int(const json_t *obj, const char *where, const char *key, int optio
     char field[RPC_FIELD_MAX];
     json_t *v;
     json_int_t x;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_integer(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an integer", field);
+        return wrong(e, where, key, "expected an integer");
     x = json_integer_value(v);
-    if (x < min || x > max)
+    if (x < min || x > max) {
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field,
                              "%s: expected an integer %" JSON_INTEGER_FORMAT
                              "..%" JSON_INTEGER_FORMAT ", got %" JSON_INTEGER_FORMAT,
                              field, min, max, x);
+    }
     *out = x;
     return 0;
 }
@@ -547,14 +652,16 @@ int rpc_get_number(const json_t *obj, const char *where, const char *key, int op
     char field[RPC_FIELD_MAX];
     json_t *v;
     double x;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_number(v) || !isfinite(x = json_number_value(v)))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected a number", field);
-    if (x < min || x > max)
+        return wrong(e, where, key, "expected a number");
+    if (x < min || x > max) {
+        field_name(field, sizeof field, where, key);
         return rpc_error_set(e, RPC_INVALID_PARAMS, field,
                              "%s: expected a number in [%g, %g], got %g", field, min, max, x);
+    }
     *out = x;
     return 0;
 }
@@ -562,14 +669,12 @@ int rpc_get_number(const json_t *obj, const char *where, const char *key, int op
 int rpc_get_bool(const json_t *obj, const char *where, const char *key, int optional,
                  int *out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_boolean(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected true or false",
-                             field);
+        return wrong(e, where, key, "expected true or false");
     *out = json_is_true(v);
     return 0;
 }
@@ -596,13 +701,12 @@ int rpc_get_enum(const json_t *obj, const char *where, const char *key, int opti
 int rpc_get_object(const json_t *obj, const char *where, const char *key, int optional,
                    const json_t **out, struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, key, optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, key, optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_object(v))
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field, "%s: expected an object", field);
+        return wrong(e, where, key, "expected an object");
     *out = v;
     return 0;
 }
@@ -610,14 +714,12 @@ int rpc_get_object(const json_t *obj, const char *where, const char *key, int op
 int rpc_get_job(const json_t *obj, const char *where, int optional, json_int_t *out,
                 struct rpc_error *e)
 {
-    char field[RPC_FIELD_MAX];
     json_t *v;
-    int rc = lookup(obj, where, "job", optional, &v, field, sizeof field, e);
+    int rc = lookup(obj, where, "job", optional, &v, e);
     if (rc)
         return rc;
     if (!json_is_integer(v) || json_integer_value(v) < 1)
-        return rpc_error_set(e, RPC_INVALID_PARAMS, field,
-                             "%s: expected a job id (an integer >= 1)", field);
+        return wrong(e, where, "job", "expected a job id (an integer >= 1)");
     *out = json_integer_value(v);
     return 0;
 }
