@@ -917,10 +917,13 @@ int geometry_process_main(int argc, char **argv)
         zygote_report_early(status, r);
         return 2;
     }
-    /* Started ahead: the geometry comes when one is needed (the end of the pipe: never). */
+    /* Started ahead: the geometry comes when one is needed. The end of the pipe comes only
+     * from a worker that stops this process or dies, and either also kills it
+     * (zygote_spare_stop, PR_SET_PDEATHSIG); end that way at once, so that a process ending on
+     * its own under a dead worker always means one that was left running. */
     static struct geometry_assignment as;
     if (io_read_exact(cmd, &as, sizeof as) != 0)
-        return 0;
+        raise(SIGKILL);
     as.dir[sizeof as.dir - 1] = as.copy[sizeof as.copy - 1] = '\0';
     struct worker_geometry g;
     memset(&g, 0, sizeof g);
