@@ -139,6 +139,23 @@ static void assert_same(const struct transcript *a, const struct transcript *b)
                      "transcripts differ at %zu: %.17g vs %.17g", i, a->v[i], b->v[i]);
 }
 
+/* Runs x and y (the same settings and seed) and other on f: x and y must make the same run and
+ * other another one (`what` says what other changes). The GAs stay the caller's. */
+static void assert_repeatable_and_changed_by(struct ga *x, struct ga *y, struct ga *other,
+                                             objective_fn *f, const char *what)
+{
+    struct transcript a = {0}, b = {0}, o = {0};
+    run_recorded(x, f, &a);
+    run_recorded(y, f, &b);
+    run_recorded(other, f, &o);
+    assert_same(&a, &b);
+    cr_assert(a.n != o.n || memcmp(a.v, o.v, a.n * sizeof(double)) != 0, "%s changed nothing",
+              what);
+    free(a.v);
+    free(b.v);
+    free(o.v);
+}
+
 /* ---- codec ---- */
 
 Test(codec, real_range_ends_are_exact)
@@ -897,20 +914,11 @@ Test(seed, designs_lead_the_first_generation_exactly)
 
 Test(state, same_seed_same_run)
 {
-    struct transcript a = {0}, b = {0}, d = {0};
     struct ga *x = make("slow", 77, NULL), *y = make("slow", 77, NULL), *z = make("slow", 78, NULL);
-    run_recorded(x, bowl_ok, &a);
-    run_recorded(y, bowl_ok, &b);
-    run_recorded(z, bowl_ok, &d);
-    assert_same(&a, &b);
-    cr_assert(a.n != d.n || memcmp(a.v, d.v, a.n * sizeof(double)) != 0,
-              "another seed must give another run");
+    assert_repeatable_and_changed_by(x, y, z, bowl_ok, "another seed");
     ga_free(x);
     ga_free(y);
     ga_free(z);
-    free(a.v);
-    free(b.v);
-    free(d.v);
 }
 
 static struct ga *reload(const struct ga *ga)
@@ -2288,21 +2296,12 @@ Test(explore, the_explore_pick_tries_a_new_basin_at_the_incumbents_sizes)
         cr_assert_geq(checked, 2u);
         ga_free(ga);
     }
-    struct transcript a = {0}, b = {0}, u = {0};
     struct ga *x = make_basins(5, GA_EXPLORE_BASINS), *y = make_basins(5, GA_EXPLORE_BASINS);
     struct ga *uniform = make_basins(5, GA_EXPLORE_UNIFORM);
-    run_recorded(x, basins_score, &a);
-    run_recorded(y, basins_score, &b);
-    run_recorded(uniform, basins_score, &u);
-    assert_same(&a, &b);
-    cr_assert(a.n != u.n || memcmp(a.v, u.v, a.n * sizeof(double)) != 0,
-              "the explore setting changed nothing");
+    assert_repeatable_and_changed_by(x, y, uniform, basins_score, "the explore setting");
     ga_free(x);
     ga_free(y);
     ga_free(uniform);
-    free(a.v);
-    free(b.v);
-    free(u.v);
 }
 
 /* Serialized and restored while exploring and after, the run continues identically; a state
@@ -2614,21 +2613,12 @@ Test(global_box, global_picks_stay_near_the_best_evaluations)
     }
     cr_assert_geq(checked, 30u, "checked %zu picks", checked);
     ga_free(ga);
-    struct transcript a = {0}, b = {0}, p = {0};
     struct ga *x = make_boxed(12), *y = make_boxed(12);
     struct ga *plain = make_sweep(12, GA_SWEEP_CLIMB, 0);
-    run_recorded(x, bowl_with_holes, &a);
-    run_recorded(y, bowl_with_holes, &b);
-    run_recorded(plain, bowl_with_holes, &p);
-    assert_same(&a, &b);
-    cr_assert(a.n != p.n || memcmp(a.v, p.v, a.n * sizeof(double)) != 0,
-              "the box changed nothing");
+    assert_repeatable_and_changed_by(x, y, plain, bowl_with_holes, "the box");
     ga_free(x);
     ga_free(y);
     ga_free(plain);
-    free(a.v);
-    free(b.v);
-    free(p.v);
 }
 
 /* Serialized and restored mid-run, a boxed run continues identically and the state keeps the
