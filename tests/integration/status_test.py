@@ -71,7 +71,7 @@ def case_job_list_agrees_with_job_get_under_many_connections(d):
         jobs.append(c.result("job.submit", dict(spec, seed=seed))["job"])
         assert [j["job"] for j in c.result("job.list")["jobs"]] == jobs[::-1]
     socks = [socket.create_connection(("127.0.0.1", d.port), timeout=120) for _ in range(24)]
-    states, rounds, deadline = set(), 0, time.time() + 300
+    states, rounds, same_turn, deadline = set(), 0, 0, time.time() + 300
     try:
         while time.time() < deadline:
             for i, s in enumerate(socks):
@@ -88,7 +88,16 @@ def case_job_list_agrees_with_job_get_under_many_connections(d):
                 assert "spec" in got and all("spec" not in j for j in listed.values())
                 # updated_at aside: job.get makes a running job's summary again when its
                 # progress moves, not at each of the store's writes (a checkpoint's time).
-                for k in set(SHARED + ("started_at", "finished_at")) - {"updated_at"}:
+                keys = set(SHARED + ("started_at", "finished_at")) - {"updated_at"}
+                # A connection's pipelined requests may be served in separate turns of the
+                # loop (PROTOCOL.md): answers of different turns (their clocks differ) may
+                # see the job move between them, so only what never moves is compared.
+                clock = [(a.get("progress") or {}).get("elapsed_s") for a in (listed[job], got)]
+                if clock[0] == clock[1]:
+                    same_turn += 1
+                else:
+                    keys = {"job", "project", "adapter", "priority", "created_at"}
+                for k in keys:
                     assert listed[job].get(k) == got.get(k), (k, listed[job].get(k), got.get(k))
                 states.add(got["state"])
             rounds += 1
@@ -98,6 +107,7 @@ def case_job_list_agrees_with_job_get_under_many_connections(d):
         for s in socks:
             s.close()
     assert "running" in states and rounds > 1, (states, rounds)
+    assert same_turn > rounds * len(socks) // 2, (same_turn, rounds)
     assert c.result("job.list", {"state": "running"})["jobs"] == []
     done = c.result("job.list", {"state": "done", "limit": 2})["jobs"]
     assert [j["job"] for j in done] == sorted(jobs, reverse=True)[:2], done
