@@ -131,6 +131,14 @@ static void run_recorded(struct ga *ga, objective_fn *f, struct transcript *t)
     run_recorded_check(ga, f, t, NULL);
 }
 
+/* The guided preset's configuration, for a test to change one setting of. */
+static struct ga_config guided_config(void)
+{
+    struct ga_config cfg;
+    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    return cfg;
+}
+
 static void assert_same(const struct transcript *a, const struct transcript *b)
 {
     cr_assert_eq(a->n, b->n, "transcripts differ in length: %zu vs %zu", a->n, b->n);
@@ -1303,8 +1311,7 @@ static double bowl_with_holes(const double *v, int *failed)
 /* The guided preset with the GP's picks found one way or the other. */
 static struct ga *make_acquired(uint64_t seed, enum ga_acquisition acquisition)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.acquisition = acquisition;
     return make(NULL, seed, &cfg);
 }
@@ -1777,8 +1784,7 @@ Test(gp, failures_and_believed_picks_lower_the_rank)
 
 static struct ga *make_ranked(uint64_t seed, enum ga_surrogate surrogate)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.surrogate = surrogate;
     return make(NULL, seed, &cfg);
 }
@@ -2009,8 +2015,7 @@ Test(climb, a_state_without_the_setting_ranks_the_pool)
 /* The guided preset with an endgame share and the trust region set. */
 static struct ga *make_endgame(uint64_t seed, double endgame, int trust_region)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.endgame = endgame;
     cfg.trust_region = trust_region;
     return make(NULL, seed, &cfg);
@@ -2144,8 +2149,7 @@ Test(endgame, the_last_third_refines_the_best_evaluations)
 /* Without a budget there is no endgame: the run is the one without it. */
 Test(endgame, no_budget_no_endgame)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.max_iterations = 0;
     cfg.max_generations = 25;
     struct ga *plain = make(NULL, 99, &cfg);
@@ -2207,8 +2211,7 @@ Test(endgame, a_state_without_the_settings_runs_as_before)
     cr_assert_null(ga_from_json(st, err, sizeof err));
     cr_assert(strstr(err, "trust_region") != NULL, "%s", err);
     json_decref(st);
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.endgame = -0.1;
     cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
     cfg.endgame = NAN;
@@ -2241,9 +2244,8 @@ static double basins_score(const double *v, int *failed)
 
 static struct ga *make_basins(uint64_t seed, enum ga_explore explore)
 {
-    struct ga_config cfg;
+    struct ga_config cfg = guided_config();
     char err[256] = "";
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
     cfg.explore = explore;
     struct ga *ga = ga_new(&basins_space, &cfg, seed, err, sizeof err);
     cr_assert_not_null(ga, "ga_new: %s", err);
@@ -2320,8 +2322,7 @@ Test(explore, resumed_run_continues_and_old_states_explore_uniformly)
 /* The guided preset with the sweep held or climbed and the inert-clone prediction set. */
 static struct ga *make_sweep(uint64_t seed, enum ga_sweep sweep, int inert)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.sweep = sweep;
     cfg.inert = inert;
     return make(NULL, seed, &cfg);
@@ -2386,9 +2387,8 @@ Test(sweep, resumed_run_continues_and_old_states_climb_the_sweep)
     for (int g = 0; g < 5; g++)
         tell_generation(orig, bowl_with_holes);
     assert_old_state_runs_as_before(orig, bowl_with_holes, "sweep", "climb", "stroll");
-    struct ga_config cfg;
+    struct ga_config cfg = guided_config();
     char err[256] = "";
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
     cfg.sweep = (enum ga_sweep)7;
     cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
     cr_assert(strstr(err, "sweep") != NULL, "%s", err);
@@ -2562,8 +2562,7 @@ Test(inert, a_state_without_the_setting_runs_as_before)
 
 static struct ga *make_boxed(uint64_t seed)
 {
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.global_box = 0.1;
     return make(NULL, seed, &cfg);
 }
@@ -2635,8 +2634,7 @@ Test(global_box, resumed_run_continues_and_old_states_have_no_box)
     json_decref(st);
     assert_old_state_without(orig, "global_box", json_real(1.5));
     char err[256] = "";
-    struct ga_config cfg;
-    cr_assert_eq(ga_config_preset("guided", &cfg), 0);
+    struct ga_config cfg = guided_config();
     cfg.global_box = -0.1;
     cr_assert_null(ga_new(&mixed, &cfg, 1, err, sizeof err));
     cfg.global_box = NAN;
