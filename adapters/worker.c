@@ -186,6 +186,11 @@ int main(int argc, char **argv)
     if (!rest)
         return 2;
     rest[0] = argv[0];
+    /* A process group of its own before anything else, so that the daemon's kill(-pid) reaches
+     * every process this worker starts (pool_worker.c). Not a session: the daemon's session is
+     * where the workers' scheduling policy weighs against its loop. Started as a session leader
+     * (a launcher's step), the worker leads its group already and the call fails harmlessly. */
+    (void)setpgid(0, 0);
     for (int i = 1; i < argc; i++) {
         uint64_t v;
         const char *a = argv[i];
@@ -205,8 +210,8 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--user") && has_value && argv[i + 1][0]) {
             w.user = argv[++i];
         } else if (!strcmp(a, "--batch") || !strcmp(a, "--idle")) {
-            /* --batch and --idle are the daemon's --worker-policy batch and idle (its
-             * default, normal, passes neither), --nice its --worker-nice: this worker, its
+            /* --batch and --idle are the daemon's --worker-policy batch and idle (idle its
+             * default; normal passes neither), --nice its --worker-nice: this worker, its
              * geometry processes, evaluation children and meshers become batch work (after
              * the arguments, while it has one thread). */
             batch = a[2] == 'i' ? BATCH_POLICY_IDLE : BATCH_POLICY_BATCH;

@@ -103,7 +103,8 @@ static void worker_finish(struct pool_worker *w, struct pool_request *req,
 }
 
 /* Signals the worker's whole process group: a meshing child the worker forked must not outlive
- * it. The group id is the pid because workers start in their own session. */
+ * it. The group id is the pid: a worker makes its own group first thing (or starts in its own
+ * session, own_session); until then it has no child, and the process alone is signalled. */
 static void worker_signal(struct pool_worker *w, int sig)
 {
     if (w->pid <= 0 || w->exited)
@@ -665,9 +666,13 @@ static void worker_start(struct pool_worker *w)
         .exit_cb = on_exit_status,
         .file = w->cfg->argv[0],
         .args = (char **)w->cfg->argv,
-        /* Own session: pid == group id, so one kill(-pid) reaches the worker's children, and a
-         * Ctrl-C meant for the daemon's terminal does not reach the workers behind its back. */
-        .flags = UV_PROCESS_DETACHED,
+        /* A worker makes its own process group (pid == group id, so one kill(-pid) reaches its
+         * children, and a Ctrl-C meant for the daemon's terminal does not reach them behind
+         * its back) but stays in the daemon's session: the kernel shares the CPUs between
+         * sessions first (autogroups), so only inside one session do the workers' scheduling
+         * policy (config.c: SCHED_IDLE by default) and nice weigh against the daemon's loop.
+         * A launcher, which makes no group of its own, gets a session for the same kill. */
+        .flags = w->cfg->own_session ? UV_PROCESS_DETACHED : 0,
         .stdio_count = 3,
         .stdio = stdio,
     };

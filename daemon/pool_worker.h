@@ -68,6 +68,10 @@ struct pool_worker_config {
     char *const *argv;              /* NULL-terminated; argv[0] is the program */
     unsigned timeout_ms;
     unsigned load_timeout_ms;       /* a request may also wait for its geometry's load */
+    /* 1: the program starts in a session of its own (a launcher such as srun, which does not
+     * make its own process group); 0: it stays in the daemon's session and makes its own
+     * process group first thing, as meshtune-worker-* do (adapters/PROTOCOL.md). */
+    int own_session;
     const struct pool_worker_owner *owner;
 };
 

@@ -3,6 +3,10 @@
 # model of adapters/worker.c). It speaks the line protocol just enough: each request's "op"
 # picks a behaviour; "echo" answers properly. Arguments (--timeout-ms ...) are ignored.
 # FAKE_WORKER_STARTUP=exit makes it die before reading anything.
+# Like a real worker (adapters/PROTOCOL.md), it makes its own process group first, so that the
+# pool's kill of the group reaches the sleeps it leaves behind.
+[ -n "${FAKE_WORKER_GROUP:-}" ] ||
+    FAKE_WORKER_GROUP=1 exec perl -e 'setpgrp(0, 0); exec @ARGV or die "exec: $!"' "$0" "$@"
 [ "${FAKE_WORKER_STARTUP:-}" = exit ] && { echo "fake-worker: refusing to start" >&2; exit 7; }
 while IFS= read -r line; do
     id=$(printf '%s\n' "$line" | sed -n 's/.*"id":\([0-9]*\).*/\1/p')
