@@ -26,6 +26,7 @@
 
 #include "../adapters/adapter.h"
 #include "../adapters/space.h"
+#include "../daemon/config.h"
 #include "../daemon/pool.h"
 #include "../mesh/mesh.h"
 #include "../mesh/metric.h"
@@ -391,12 +392,16 @@ static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
     return ms[N_EVALS / 4];
 }
 
+/* --worker-policy and --worker-nice: the daemon's defaults unless given (what a job's
+ * evaluations get). */
+static int worker_policy = DAEMON_WORKER_POLICY_DEFAULT, worker_nice;
+
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
                              unsigned instances, char **args, size_t nargs)
 {
     struct adapter_entry e = {.name = (char *)name, .executable = (char *)worker,
                               .instances = instances, .timeout_ms = 30000, .args = args,
-                              .nargs = nargs};
+                              .nargs = nargs, .batch = worker_policy, .nice = worker_nice};
     char err[256];
     if (pool_add(pool, &e, err, sizeof err) != 0) {
         fprintf(stderr, "bench_pool: %s\n", err);
@@ -482,8 +487,25 @@ static double machine_ceiling(void)
 
 int main(int argc, char **argv)
 {
-    int overhead_only = argc > 1 && !strcmp(argv[1], "--overhead");
-    const char *build = getenv("BUILD");
+    int overhead_only = 0;
+    const char *build = getenv("BUILD"), *policy = "the daemon's default";
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--overhead")) {
+            overhead_only = 1;
+        } else if (!strcmp(argv[i], "--worker-policy") && i + 1 < argc &&
+                   daemon_config_worker_policy(argv[i + 1]) >= 0) {
+            policy = argv[++i];
+            worker_policy = daemon_config_worker_policy(policy);
+        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc && atoi(argv[i + 1]) >= 0 &&
+                   atoi(argv[i + 1]) <= 19) {
+            worker_nice = atoi(argv[++i]);
+        } else {
+            fprintf(stderr, "usage: bench_pool [--overhead] [--worker-policy idle|batch|normal] "
+                            "[--worker-nice N]\n  (the workers' scheduling, as the daemon's "
+                            "options; by default the daemon's defaults)\n");
+            return 2;
+        }
+    }
     char rel[PATH_MAX], worker[PATH_MAX], geo[2][PATH_MAX];
     snprintf(rel, sizeof rel, "%s/meshtune-worker-gmsh", build && *build ? build : "build");
     if (!realpath(rel, worker)) {
@@ -544,7 +566,8 @@ int main(int argc, char **argv)
            "%.3f ms\n", rt);
     printf("%d evaluations per measurement after %d warm-up ones, in-process and through the "
            "worker in turn; in-process = the gmsh adapter's mesh + convert + score here, no "
-           "pool; worker = 1 worker through the pool\n", N_EVALS, N_WARMUP);
+           "pool; worker = 1 worker through the pool, in this process's session, "
+           "worker policy: %s, worker nice %d\n", N_EVALS, N_WARMUP, policy, worker_nice);
     printf("%-30s %8s %10s %10s %8s %10s %-26s %-7s %8s %8s %8s %8s %8s %7s\n", "geometry",
            "elements", "in-proc ms", "worker ms", "ratio", "over ms", "target", "", "in cpu",
            "wk cpu", "ratio", "over", "eval cpu", "faults");

@@ -72,8 +72,7 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
     return strv_push(v, n, s);
 }
 
-/* BATCH_POLICY_* for a --worker-policy value, -1 for none. */
-static int worker_policy(const char *v)
+int daemon_config_worker_policy(const char *v)
 {
     return !v                     ? -1
            : !strcmp(v, "batch")  ? BATCH_POLICY_BATCH
@@ -87,7 +86,7 @@ void daemon_config_init(struct daemon_config *c)
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
-    c->worker_batch = BATCH_POLICY_NONE;
+    c->worker_batch = DAEMON_WORKER_POLICY_DEFAULT;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -236,7 +235,7 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
             if (load_limits(&c->limits, v, path, err, errlen) < 0)
                 goto out;
         } else if (!strcmp(key, "worker_policy")) {
-            if ((c->worker_batch = worker_policy(json_string_value(v))) < 0) {
+            if ((c->worker_batch = daemon_config_worker_policy(json_string_value(v))) < 0) {
                 snprintf(err, errlen,
                          "%s: worker_policy: expected \"batch\", \"idle\" or \"normal\"",
                          path);
@@ -273,14 +272,12 @@ static void usage(void)
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
            "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
-           "children and meshers, run under SCHED_OTHER (normal, the default), SCHED_BATCH\n"
-           "(their wakeups never preempt the daemon, their share of the CPUs is unchanged)\n"
-           "or SCHED_IDLE (any process waking on their CPU preempts them, their share is\n"
-           "unchanged). Neither measured better for status requests than normal (README).\n"
-           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon, and\n"
-           "their sessions' autogroups at nice N, for a dedicated server: a request then\n"
-           "takes a CPU from a mesh at once, but on a machine shared with other work the\n"
-           "workers yield to all of it too, and jobs run several times slower.\n"
+           "children and meshers, run in the daemon's session under SCHED_IDLE (idle, the\n"
+           "default: the daemon's loop, its threads and anything else in its session take\n"
+           "a CPU from a mesh at once; against other sessions the daemon and its workers\n"
+           "share the CPUs as one session), SCHED_BATCH (batch: their wakeups never preempt\n"
+           "the daemon) or SCHED_OTHER (normal: as the daemon). README says what each cost.\n"
+           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
            "SIGHUP reloads the adapter registry (--adapters FILE).\n");
@@ -319,7 +316,7 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
             i++;
             continue;
         } else if (!strcmp(a, "--worker-policy")) {
-            if ((c->worker_batch = worker_policy(v)) < 0) {
+            if ((c->worker_batch = daemon_config_worker_policy(v)) < 0) {
                 snprintf(err, errlen, "--worker-policy: batch, idle or normal, not \"%s\"", v);
                 return -1;
             }

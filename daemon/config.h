@@ -7,6 +7,12 @@
 
 #include <stddef.h>
 
+#include "../util/batch.h"
+
+/* The workers' scheduling policy when --worker-policy is not given (README "Workers yield to
+ * the daemon"); bench/bench_pool.c measures the workers under it too. */
+#define DAEMON_WORKER_POLICY_DEFAULT BATCH_POLICY_IDLE
+
 struct daemon_limits {
     size_t max_line;           /* bytes per request line (= request size) */
     size_t max_geometry;       /* decoded geometry bytes */
@@ -35,16 +41,20 @@ struct daemon_config {
     char *port_file; /* written with the bound TCP port once listening (tests, scripts) */
     struct daemon_limits limits;
     int verbose; /* --verbose: workers log their mesher's progress (adapter_entry.verbose) */
-    int worker_batch; /* --worker-policy: BATCH_POLICY_NONE (default:
-                       * normal), _BATCH or _IDLE (adapter_entry.batch) */
-    int worker_nice;  /* --worker-nice: the workers this much nicer (1..19), their sessions'
-                       * autogroups too; 0 (default) at the daemon's (adapter_entry.nice) */
+    int worker_batch; /* --worker-policy: BATCH_POLICY_IDLE (default), _BATCH or
+                       * _NONE (normal) (adapter_entry.batch) */
+    int worker_nice;  /* --worker-nice: the workers this much nicer (1..19); 0 (default) at
+                       * the daemon's (adapter_entry.nice) */
 };
 
 /* Defaults: listen 127.0.0.1:7878, state dir /var/lib/meshtuned (or $STATE_DIRECTORY, which
  * systemd sets), database STATE_DIR/meshtuned.db, limits as in proto/PROTOCOL.md, workers
  * under SCHED_BATCH at the daemon's nice. */
 void daemon_config_init(struct daemon_config *c);
+
+/* BATCH_POLICY_* for a --worker-policy value ("idle", "batch", "normal"), -1 for anything
+ * else (NULL too). */
+int daemon_config_worker_policy(const char *name);
 void daemon_config_free(struct daemon_config *c);
 
 /* Reads a JSON config file over the current values. Unknown fields, wrong types and bad

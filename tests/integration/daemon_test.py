@@ -539,7 +539,7 @@ def meshing_tree(d):
     got = {}
     for pid, depth in tree.items():
         try:
-            got[pid] = (depth,) + scheduling(pid)
+            got[pid] = (depth,) + scheduling(pid) + (os.getsid(pid), os.getpgid(pid))
         except OSError:
             pass  # an evaluation child that ended meanwhile
     c.result("job.cancel", {"job": job})
@@ -547,37 +547,46 @@ def meshing_tree(d):
     return got
 
 
-def expect_workers(d, extra, policy, nice, ag_nice):
+def expect_workers(d, extra, policy, nice):
     """Restarts d with `extra` (None: as it is) and checks every process under it while a job
-    meshes: the scheduling policy, the nice and the autogroup's nice (where the kernel has
-    autogroups); the daemon itself stays under SCHED_OTHER at the caller's nice."""
+    meshes: the scheduling policy and the nice; all in the daemon's session, with the daemon's
+    autogroup (where the kernel has autogroups: a session of their own would share the CPUs
+    with the daemon's loop as another session, whatever their policy), each worker leading a
+    process group of its own (the daemon's kill reaches all it started) that its geometry
+    processes stay in. The daemon itself stays under SCHED_OTHER at the caller's nice."""
     if extra is not None:
         d.stop()
         d.extra = list(extra)
         d.start()
     normal = (os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
-    for pid, got in meshing_tree(d).items():
-        assert got[1:3] == (policy, nice) and got[3] in (None, ag_nice), (pid, got)
+    ag, sid = scheduling(d.proc.pid)[2], os.getsid(d.proc.pid)
+    tree = meshing_tree(d)
+    for pid, got in tree.items():
+        depth, pol, ni, ag_nice, s, pg = got
+        assert (pol, ni) == (policy, nice) and ag_nice == ag and s == sid, (pid, got)
+        assert depth > 1 or pg == pid, ("a worker leads its own process group", pid, got)
+        if depth == 2:
+            worker = [p for p, g in tree.items() if g[0] == 1 and g[5] == pg]
+            assert worker, ("a geometry process stays in its worker's group", pid, got)
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
 
 
-def case_workers_run_as_batch_work(d):
+def case_workers_yield_to_the_daemon(d):
     # By default every process under the daemon (workers, geometry processes, evaluation
-    # children) runs as the daemon does: SCHED_OTHER at its nice, autogroups left as they were.
+    # children) runs under SCHED_IDLE at the daemon's nice, in the daemon's session.
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    expect_workers(d, None, os.SCHED_OTHER, mine, 0)
+    expect_workers(d, None, os.SCHED_IDLE, mine)
     # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
     # the daemon's loop is not batch work.
-    expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine, 0)
-    # --worker-policy batch --worker-nice 10: also 10 nicer, and each worker's session (its
-    # own) at nice 10.
+    expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine)
+    # --worker-policy batch --worker-nice 10: also 10 nicer.
     expect_workers(d, ["--worker-policy", "batch", "--worker-nice", "10"], os.SCHED_BATCH,
-                   min(mine + 10, 19), 10)
-    # --worker-policy idle: SCHED_IDLE, nice and autogroup as they were.
-    expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, 0)
-    # --worker-nice 5 alone: SCHED_OTHER, 5 nicer, each worker's session at nice 5.
-    expect_workers(d, ["--worker-nice", "5"], os.SCHED_OTHER, min(mine + 5, 19), 5)
+                   min(mine + 10, 19))
+    # --worker-policy normal: as the daemon.
+    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine)
+    # --worker-nice 5 alone: the default policy, 5 nicer.
+    expect_workers(d, ["--worker-nice", "5"], os.SCHED_IDLE, min(mine + 5, 19))
 
 CASES = [
     case_full_job_and_identical_resubmission,
@@ -590,7 +599,7 @@ CASES = [
     case_unix_socket_and_systemd_notify,
     case_cli_submit_watch_result,
     case_regional_metrics_scored_and_keyed,
-    case_workers_run_as_batch_work,
+    case_workers_yield_to_the_daemon,
 ]
 
 
