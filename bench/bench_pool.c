@@ -454,14 +454,18 @@ static double min2(double a, double b)
 }
 
 /* What the machine gives two processes right now: the same CPU-bound loop in 1 child, then in 2
- * at once. A speed-up of 2 workers can only be read against this ceiling. */
-static double spin_ms(int procs)
+ * at once. A speed-up of 2 workers can only be read against this ceiling. `as_workers`: the
+ * loops under the workers' policy and nice, which decide how much of a shared machine's CPUs
+ * they get (under SCHED_IDLE, less whenever anything else runs); 0: as this process. */
+static double spin_ms(int procs, int as_workers)
 {
     pid_t pids[2];
     double t0 = now_ms();
     for (int p = 0; p < procs && p < 2; p++) {
         if ((pids[p] = fork()) == 0) {
             volatile double x = 0;
+            if (as_workers)
+                (void)batch_process_enter(worker_policy, worker_nice);
             for (long i = 0; i < 200000000L; i++)
                 x += (double)i * 1e-9;
             _exit(x > 0 ? 0 : 1);
@@ -479,8 +483,8 @@ static double machine_ceiling(void)
 {
     double one = 1e9, two = 1e9;
     for (int r = 0; r < N_ROUNDS; r++) {
-        one = min2(one, spin_ms(1));
-        two = min2(two, spin_ms(2));
+        one = min2(one, spin_ms(1, 0));
+        two = min2(two, spin_ms(2, 0));
     }
     return 2.0 * one / two;
 }
@@ -688,23 +692,27 @@ int main(int argc, char **argv)
      * the speed-up min(pool-1) / min(pool-2) against 2 min(spin 1) / min(spin 2). */
     getloadavg(load, 3);
     printf("\n2 workers against 1, best of %d rounds, beside the machine's 2-process ceiling "
-           "measured in the same rounds (load average %.2f):\n%-30s %10s %10s %9s %9s %12s "
-           "%10s %10s\n", N_ROUNDS, load[0], "geometry", "pool-1 ms", "pool-2 ms", "speed-up",
-           "ceiling", "of ceiling", "cpu/eval 1", "cpu/eval 2");
+           "measured in the same rounds (load average %.2f), its loops under the workers' "
+           "policy (%s, nice %d; as this process: \"normal ceiling\"):\n%-30s %10s %10s %9s "
+           "%9s %12s %10s %10s %15s\n", N_ROUNDS, load[0], policy, worker_nice, "geometry",
+           "pool-1 ms", "pool-2 ms", "speed-up", "ceiling", "of ceiling", "cpu/eval 1",
+           "cpu/eval 2", "normal ceiling");
     for (int g = 0; g < 2; g++) {
         json_int_t ne;
-        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w, c1 = 1e9, c2 = 1e9;
+        double p1 = 1e9, p2 = 1e9, s1 = 1e9, s2 = 1e9, w, c1 = 1e9, c2 = 1e9, n1 = 1e9, n2 = 1e9;
         for (int r = 0; r < N_ROUNDS; r++) {
-            s1 = min2(s1, spin_ms(1));
-            s2 = min2(s2, spin_ms(2));
+            s1 = min2(s1, spin_ms(1, 1));
+            s2 = min2(s2, spin_ms(2, 1));
+            n1 = min2(n1, spin_ms(1, 0));
+            n2 = min2(n2, spin_ms(2, 0));
             p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
             c1 = min2(c1, pool_cpu_ms);
             p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w, &ne));
             c2 = min2(c2, pool_cpu_ms);
         }
         double c = 2.0 * s1 / s2, of = (p1 / p2) / c;
-        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx %10.2f %10.2f\n", geometries[g], p1,
-               p2, p1 / p2, c, of, c1, c2);
+        printf("%-30s %10.2f %10.2f %8.2fx %8.2fx %11.2fx %10.2f %10.2f %14.2fx\n",
+               geometries[g], p1, p2, p1 / p2, c, of, c1, c2, 2.0 * n1 / n2);
         if (g == 0)
             bench_result("2 workers / 1, fillet, against the 2-process ceiling", ">= 0.95x",
                          of >= 0.95 ? BENCH_MET : BENCH_MISSED, "%.2fx (%.2fx, ceiling %.2fx)",
