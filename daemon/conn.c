@@ -5,8 +5,11 @@
  * Lifetime rules, libuv style: a connection is freed only in its close callback, never from
  * inside one of its own callbacks; a request handler that wants the connection gone marks it
  * (conn_close_after_write) and it is closed once its output is flushed. Every buffer a peer can
- * grow is bounded: the framer holds at most max_line bytes, output that a peer does not read is
- * capped at max_output, and all connections together at max_memory.
+ * grow is bounded: the framer holds at most max_line bytes, and all connections together at
+ * max_memory. A peer that does not read its answers is slowed down, not closed: past half of
+ * max_output its requests are no longer read (CONN_OUTPUT_HIGH), which bounds what its answers
+ * hold; events it did not ask for by a request (job.watch) are not held back, so a connection
+ * whose output would pass max_output because of them is closed.
  *
  * Output keeps its order: lines queue behind the one write in flight and go out together in
  * the next (at most CONN_WRITE_BATCH lines per uv_write).
@@ -33,6 +36,7 @@ static void conn_flush(struct conn *c);
 static void conn_linger(struct conn *c);
 static void on_alloc(uv_handle_t *h, size_t suggested, uv_buf_t *buf);
 static void on_read(uv_stream_t *stream, ssize_t nread, const uv_buf_t *buf);
+static void on_resume_idle(uv_idle_t *h);
 
 /* What the connection holds now, against limits.max_memory (the read buffer is transient). */
 static void conn_account(struct conn *c)
@@ -106,6 +110,29 @@ static void conn_close(struct conn *c)
 
 /* ---- output ---- */
 
+/* The connection's input runs on the loop's next turn (on_resume_idle), as that of one that
+ * yielded the loop. */
+static void conn_defer(struct conn *c)
+{
+    c->deferred = 1;
+    if (uv_idle_start(&c->srv->resume_idle, on_resume_idle) < 0)
+        conn_close(c); /* nothing would feed it again */
+}
+
+/* Output went out: a connection that stopped reading over CONN_OUTPUT_HIGH reads again once
+ * its client has read it down to CONN_OUTPUT_LOW. Its requests run on the loop's next turn,
+ * not here, inside a flush or a write callback. One that waits for a reserved answer is
+ * resumed by that answer (conn_unhold). */
+static void output_drained(struct conn *c)
+{
+    if (!c->output_paused || c->closing ||
+        c->unsent > CONN_OUTPUT_LOW(c->srv->cfg->limits.max_output))
+        return;
+    c->output_paused = 0;
+    if (!c->held)
+        conn_defer(c);
+}
+
 /* The write in flight is over (written, failed or never started): its lines go. */
 static void inflight_release(struct conn *c)
 {
@@ -118,6 +145,7 @@ static void inflight_release(struct conn *c)
     c->ninflight = 0;
     c->writing = 0;
     conn_account(c);
+    output_drained(c);
 }
 
 static void on_write(uv_write_t *req, int status)
@@ -142,6 +170,7 @@ static void lines_written(struct conn *c, struct conn_line **lines, size_t n)
         free(lines[i]);
     }
     conn_account(c);
+    output_drained(c);
 }
 
 /* Writes what queued up, unless a write is in flight. The socket is offered the lines at once
@@ -285,16 +314,19 @@ static void refuse_memory(struct conn *c)
     conn_refuse(c, "max_memory", c->srv->cfg->limits.max_memory, msg);
 }
 
-/* Whether `len` more bytes may be queued. If not, the connection has been dealt with (closed,
- * or refused over max_memory) and 0 is returned. */
-static int conn_may_queue(struct conn *c, size_t len)
+/* Whether `len` more bytes may be queued: an answer to a request, or a line the client did
+ * not ask for by a request (a job.watch event). If not, the connection has been dealt with
+ * (closed, or refused over max_memory) and 0 is returned. */
+static int conn_may_queue(struct conn *c, size_t len, int answer)
 {
     if (c->closing || c->lingering || c->ended)
         return 0;
-    if (c->unsent + len > c->srv->cfg->limits.max_output) {
-        /* A peer that stopped reading must not grow the daemon without bound. */
+    if (!answer && c->unsent + len > c->srv->cfg->limits.max_output) {
+        /* Answers are bounded by reading no more requests (CONN_OUTPUT_HIGH); events are not,
+         * and a watcher that stopped reading must not grow the daemon without bound. */
         fprintf(stderr, "meshtuned: closing a connection that does not read its output "
-                        "(%zu bytes queued)\n", c->unsent);
+                        "(%zu bytes queued, limits.max_output %zu)\n", c->unsent,
+                c->srv->cfg->limits.max_output);
         conn_close(c);
         return 0;
     }
@@ -305,15 +337,20 @@ static int conn_may_queue(struct conn *c, size_t len)
     return 1;
 }
 
-void conn_send(struct conn *c, char *line, size_t len)
+static void conn_put(struct conn *c, char *line, size_t len, int answer)
 {
     if (!line)
         return;
-    if (!conn_may_queue(c, len)) {
+    if (!conn_may_queue(c, len, answer)) {
         free(line);
         return;
     }
     conn_queue(c, line, len);
+}
+
+void conn_send(struct conn *c, char *line, size_t len)
+{
+    conn_put(c, line, len, 0);
 }
 
 /* An answer larger than max_output becomes the -32002 error answer to the same id (*line
@@ -337,7 +374,7 @@ void conn_send_answer(struct conn *c, const json_t *id, char *line, size_t len)
         conn_close(c); /* the client would wait forever for its answer */
         return;
     }
-    conn_send(c, line, len);
+    conn_put(c, line, len, 1);
 }
 
 struct conn_line *conn_reserve(struct conn *c)
@@ -366,6 +403,8 @@ static void conn_resume(struct conn *c)
     if (c->held || c->closing || c->feeding)
         return;
     c->deferred = 0;
+    if (c->output_paused)
+        return; /* output_drained defers it again */
     if (c->ended) {
         /* Its last line is queued (shutting down, a limit): what it sent is discarded, and
          * reading is the linger's (conn_linger). */
@@ -382,7 +421,7 @@ static void conn_resume(struct conn *c)
     if (!c->pending)
         c->npending = 0;
     conn_account(c);
-    if (!c->held && !c->deferred && !c->closing && c->read_stopped) {
+    if (!c->held && !c->deferred && !c->output_paused && !c->closing && c->read_stopped) {
         c->read_stopped = 0;
         if (uv_read_start(&c->h.stream, on_alloc, on_read) < 0)
             conn_close(c);
@@ -425,7 +464,7 @@ void conn_reserved_send(struct conn_line *l, const json_t *id, char *line, size_
         return;
     }
     ok = answer_fit(c, id, &line, &len) == 0 && line;
-    if (ok && (ok = conn_may_queue(c, len))) {
+    if (ok && (ok = conn_may_queue(c, len, 1))) {
         int holds = l->holds; /* a write the socket takes at once frees l */
         l->buf = line;
         l->len = len;
@@ -627,7 +666,7 @@ static void handle_line(struct conn *c, const char *line, size_t len)
         rpc_error_set(&e, RPC_INTERNAL_ERROR, NULL, "out of memory");
         out = rpc_error_line_from(req.id, &e, &outlen);
         if (out)
-            conn_send(c, out, outlen);
+            conn_put(c, out, outlen, 1);
         else
             conn_close(c);
     }
@@ -672,12 +711,16 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
             conn_keep(c, data + off, n - off);
             break;
         }
+        if (c->unsent >= CONN_OUTPUT_HIGH(lim->max_output)) {
+            /* Its client reads its answers slower than it asks: no more requests until it
+             * has read them (output_drained), and meanwhile the others are served. */
+            if (conn_keep(c, data + off, n - off) == 0)
+                c->output_paused = 1;
+            break;
+        }
         if (lines > 0 && (lines >= CONN_FEED_LINES || uv_hrtime() - start >= CONN_FEED_NS)) {
-            if (conn_keep(c, data + off, n - off) == 0) {
-                c->deferred = 1;
-                if (uv_idle_start(&c->srv->resume_idle, on_resume_idle) < 0)
-                    conn_close(c); /* nothing would feed it again */
-            }
+            if (conn_keep(c, data + off, n - off) == 0)
+                conn_defer(c);
             break;
         }
         r = rpc_framer_next(&c->framer, data + off, n - off, &used, &line, &linelen);
@@ -705,7 +748,7 @@ static void conn_feed(struct conn *c, const char *data, size_t n)
                 conn_close(c); /* its client would wait for an answer that never comes */
                 break;
             }
-            conn_send(c, out, k);
+            conn_put(c, out, k, 1);
         } else if (used == 0) {
             break;
         }

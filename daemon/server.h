@@ -67,12 +67,15 @@ size_t server_memory(const struct server *s);
 
 /* ---- what the methods may do with a connection (conn.c) ---- */
 
-/* Queues one complete line (stolen: a malloc'd buffer from the rpc_*_line builders; NULL is
- * ignored). Lines are written in the order they were queued. A connection whose unread output
- * would pass limits.max_output is closed; one that would take the daemon past
- * limits.max_memory gets one -32002 line and is closed. */
+/* Queues one complete line that is not an answer, e.g. a job.watch event (stolen: a malloc'd
+ * buffer from the rpc_*_line builders; NULL is ignored). Lines are written in the order they
+ * were queued. A connection whose unread output would pass limits.max_output is closed (its
+ * requests are paused past half of it, but events keep coming); one that would take the
+ * daemon past limits.max_memory gets one -32002 line and is closed. */
 void conn_send(struct conn *c, char *line, size_t len);
-/* As conn_send for the answer to request `id` (borrowed): an answer larger than
+/* As conn_send for the answer to request `id` (borrowed), except that unread output never
+ * closes the connection: past half of limits.max_output the connection stops reading requests
+ * until its client has read its answers, which bounds them. An answer larger than
  * limits.max_output can never be delivered, so the client gets a -32002 error answer to the
  * same id (data.limit "max_output", data.max, data.size) instead. */
 void conn_send_answer(struct conn *c, const json_t *id, char *line, size_t len);

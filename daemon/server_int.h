@@ -14,6 +14,13 @@
  * connections' reads, so that a client pipelining costly requests cannot starve the others. */
 #define CONN_FEED_NS 2000000
 #define CONN_FEED_LINES 256
+/* A connection whose unsent output reaches CONN_OUTPUT_HIGH(max_output) stops reading its
+ * requests (a slow reader is slowed down, not closed) until its client has read it down to
+ * CONN_OUTPUT_LOW(max_output): its own socket buffers what it sends meanwhile. The answer that
+ * crosses the mark is still queued, so its unsent output stays under half of max_output plus
+ * one answer (at most max_output, answer_fit). */
+#define CONN_OUTPUT_HIGH(max_output) ((max_output) / 2)
+#define CONN_OUTPUT_LOW(max_output) ((max_output) / 4)
 /* Lines handed to one uv_write: what queued up while the previous write was in flight. */
 #define CONN_WRITE_BATCH 64
 
@@ -76,6 +83,7 @@ struct conn {
      * stops while held: the peer's own socket buffers what it sends next). */
     int held, read_stopped, feeding;
     int deferred;          /* yielded the loop (CONN_FEED_NS): `pending` resumes next turn */
+    int output_paused;     /* stopped reading over CONN_OUTPUT_HIGH until its output drains */
     char *pending;
     size_t npending;
     struct conn *prev, *next;

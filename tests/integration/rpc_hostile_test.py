@@ -12,6 +12,7 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -234,13 +235,52 @@ def case_a_pipelining_connection_hears_of_the_shutdown(d):
     assert d.proc.wait(60) == 0
 
 
+def restart_with_limits(d, **limits):
+    """Restarts the daemon with a config file giving these limits."""
+    cfg = os.path.join(d.state, "meshtuned.json")
+    with open(cfg, "w") as f:
+        json.dump({"limits": limits}, f)
+    d.stop()
+    d.extra = d.extra + ["--config", cfg]
+    d.start()
+
+
+def case_a_slow_reader_is_paused_not_closed(d):
+    """A client pipelines requests whose answers together are many times limits.max_output
+    and reads none of them for a while: the daemon stops reading its requests instead of
+    closing it, and once it reads, every answer arrives, in order, none an error. Meanwhile
+    another connection is answered at once. Before, the connection was closed as one that
+    does not read its output."""
+    restart_with_limits(d, max_output=65536)
+    slow = d.client()
+    one = len(json.dumps(slow.result("adapters.list")))
+    n = (32 << 20) // one + 1  # far more than max_output and the sockets' buffers together
+    reqs = b"".join((json.dumps({"jsonrpc": "2.0", "id": i, "method": "adapters.list"}) +
+                     "\n").encode() for i in range(1, n + 1))
+    before = peak_rss_kb(d.proc.pid)
+    sender = threading.Thread(target=slow.send_raw, args=(reqs,), daemon=True)
+    sender.start()
+    time.sleep(2)  # the daemon's buffers and ours are full; it has stopped reading
+    times = answer_times(d, "server.info", None, 10)
+    assert times[len(times) // 2] < 1.0, "server.info waited %.2f s (median)" % times[5]
+    for i in range(1, n + 1):
+        m = slow.read()
+        assert m.get("id") == i and "result" in m, "answer %d: %s" % (i, str(m)[:300])
+    sender.join(30)
+    assert not sender.is_alive(), "the requests were not all read"
+    grown = peak_rss_kb(d.proc.pid) - before
+    assert grown < 16000, "the daemon's peak memory grew by %d kB: it holds the answers" % grown
+    assert slow.result("server.info")["limits"]["max_output"] == 65536
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
          case_an_area_size_the_model_cannot_take_is_refused_at_submission,
          case_an_unauthenticated_connection_is_closed_after_the_auth_timeout,
          case_a_request_of_millions_of_json_values_is_refused_before_parsing,
-         case_a_pipelining_connection_hears_of_the_shutdown]
+         case_a_pipelining_connection_hears_of_the_shutdown,
+         case_a_slow_reader_is_paused_not_closed]
 
 
 def main():
