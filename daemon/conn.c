@@ -515,6 +515,11 @@ void conn_close_after_write(struct conn *c)
     c->close_after_write = 1;
 }
 
+void conn_set_watching(struct conn *c, int watching)
+{
+    c->watching = watching;
+}
+
 void **conn_user(struct conn *c)
 {
     return &c->user;
@@ -652,6 +657,7 @@ static void handle_line(struct conn *c, const char *line, size_t len)
     char *out;
 
     memset(&e, 0, sizeof(e));
+    c->active_at = uv_now(c->srv->loop);
     if (rpc_request_decode(line, len, &req, &e) != 0) {
         out = rpc_error_line_from(req.has_id ? req.id : NULL, &e, &outlen);
         conn_send_answer(c, req.has_id ? req.id : NULL, out, outlen);
@@ -809,11 +815,27 @@ int conn_accept(struct listener *l, uv_stream_t *server_stream)
         conn_close(c);
         return rc == UV_ENOMEM ? UV_EIO : rc; /* not for the refuse handle: it was taken */
     }
-    if (s->nconns > lim->max_connections) {
-        char msg[96];
-        snprintf(msg, sizeof msg, "too many connections (limit %zu)", lim->max_connections);
-        conn_refuse(c, "max_connections", lim->max_connections, msg);
+    c->active_at = uv_now(s->loop);
+    if (s->nconns > 2 * lim->max_connections) {
+        /* As many again are ending (told why, lingering): a client connecting in a loop
+         * gets no line and no linger, which would let it hold file descriptors without
+         * bound. */
+        fprintf(stderr, "meshtuned: closing a connection at once: %zu connections are open or "
+                        "ending (limits.max_connections %zu)\n", s->nconns - 1,
+                lim->max_connections);
+        conn_close(c);
         return 0;
+    }
+    slots_identify(c, l->is_tcp);
+    if (slots_taken(s, c) >= lim->max_connections) {
+        char msg[320];
+        struct conn *v = slots_victim(s, c, msg, sizeof msg);
+        if (!v) {
+            snprintf(msg, sizeof msg, "too many connections (limit %zu)", lim->max_connections);
+            conn_refuse(c, "max_connections", lim->max_connections, msg);
+            return 0;
+        }
+        conn_refuse(v, "max_connections", lim->max_connections, msg);
     }
     if (s->mem > lim->max_memory) {
         refuse_memory(c);

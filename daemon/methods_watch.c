@@ -38,6 +38,7 @@ static void watch_remove(struct conn_state *cs, struct conn_watch *w)
         if (*p == w) {
             *p = w->next;
             cs->nwatches--;
+            conn_set_watching(w->conn, cs->nwatches > 0);
             free(w);
             return;
         }
@@ -163,6 +164,7 @@ static int m_job_watch(struct methods *m, struct conn *c, const json_t *p, json_
         w->next = cs->watches;
         cs->watches = w;
         cs->nwatches++;
+        conn_set_watching(c, 1);
         return 0;
     }
     free(w);

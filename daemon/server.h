@@ -96,6 +96,9 @@ int conn_needs_auth(const struct conn *c);
 void conn_set_authenticated(struct conn *c);
 /* Closes the connection after what is queued has been written. */
 void conn_close_after_write(struct conn *c);
+/* Whether the connection has job.watch subscriptions: a watching connection waits for events,
+ * it is not idle, and a newcomer does not take its slot for being idle (server_slots.c). */
+void conn_set_watching(struct conn *c, int watching);
 /* Per-connection storage for the dispatch callback's owner (e.g. its watches); released by it
  * in its conn_closed callback. */
 void **conn_user(struct conn *c);

@@ -84,6 +84,10 @@ struct conn {
     int held, read_stopped, feeding;
     int deferred;          /* yielded the loop (CONN_FEED_NS): `pending` resumes next turn */
     int output_paused;     /* stopped reading over CONN_OUTPUT_HIGH until its output drains */
+    /* For the choice of whose slot a newcomer takes (server_slots.c). */
+    uint64_t active_at;    /* uv_now of its last request, or of its accept */
+    int watching;          /* it has job.watch subscriptions (conn_set_watching) */
+    char peer[64];         /* its client: "uid 1000", "192.0.2.7" (slots_identify) */
     char *pending;
     size_t npending;
     struct conn *prev, *next;
@@ -126,6 +130,18 @@ int conn_accept(struct listener *l, uv_stream_t *server_stream);
 /* Queues `line` (stolen) past every limit as the connection's last one and ends it after
  * (conn_linger). */
 void conn_send_last(struct conn *c, char *line, size_t len);
+
+/* server_slots.c, for conn.c */
+
+/* Names the client of accepted connection `c` in c->peer: its uid on a Unix socket or on
+ * loopback TCP, its address otherwise. */
+void slots_identify(struct conn *c, int is_tcp);
+/* Live connections (not ending) but `except`. */
+size_t slots_taken(const struct server *s, const struct conn *except);
+/* The connection that gives its slot to newcomer `nc` when max_connections are taken (the
+ * policy is at the top of server_slots.c), with the reason it is told in why; NULL: none,
+ * the newcomer is refused. */
+struct conn *slots_victim(struct server *s, struct conn *nc, char *why, size_t whylen);
 
 /* server.c, for conn.c: a connection's close callback ran. */
 void server_conn_gone(struct server *s, struct conn *c);

@@ -273,6 +273,94 @@ def case_a_slow_reader_is_paused_not_closed(d):
     assert slow.result("server.info")["limits"]["max_output"] == 65536
 
 
+def expect_slot_lost(c, what):
+    """c reads one -32002 line (id null, data.limit max_connections) whose message says
+    `what`, then the end of its connection."""
+    m = c.read()
+    e = m.get("error", {})
+    assert e.get("code") == -32002 and m["id"] is None and what in e["message"] and \
+        e["data"]["limit"] == "max_connections" and e["data"]["max"] == 4, m
+    try:
+        extra = c.read()
+        raise AssertionError("the connection stays open: %s" % extra)
+    except (EOFError, ConnectionError):
+        pass
+
+
+def case_an_idle_connection_gives_its_slot_to_a_new_one(d):
+    """With every slot (limits.max_connections) taken, a new connection takes the slot of the
+    connection idle the longest, which is told why before it is closed; one that is not idle
+    (a request less than 5 s ago) keeps its slot, and when none is idle the newcomer is
+    refused as before. Before, one local process's idle connections kept everyone out."""
+    restart_with_limits(d, max_connections=4)
+    held = [d.client() for _ in range(4)]
+    time.sleep(5.5)
+    for c in held[1:]:
+        assert c.result("server.info")["name"] == "meshtuned"
+    late = d.client()
+    assert late.result("server.info")["limits"]["max_connections"] == 4
+    expect_slot_lost(held[0], "this connection was idle for 5 s and gives its slot")
+    for c in held[1:]:
+        assert c.result("server.info")["name"] == "meshtuned"
+    refused = d.client()
+    m = refused.read()
+    assert m["error"]["code"] == -32002 and "too many connections" in m["error"]["message"], m
+
+
+# Connections of another user (nobody): N of them, each busy (a request every second), until
+# its standard input closes; then each prints what it read last.
+OTHER_USER = r"""
+import encodings.idna, json, os, socket, sys, time  # idna: not readable once nobody
+os.setgid(65534)
+os.setuid(65534)
+conns = [socket.create_connection(("127.0.0.1", int(sys.argv[1]))) for _ in range(int(sys.argv[2]))]
+print("ready", flush=True)
+os.set_blocking(0, False)
+while not sys.stdin.buffer.read(1) == b"":
+    for s in conns:
+        try:
+            s.sendall(b'{"jsonrpc":"2.0","id":1,"method":"server.info"}\n')
+        except OSError:
+            pass
+    time.sleep(1)
+for s in conns:
+    s.settimeout(1)
+    data = b""
+    try:
+        while True:
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+        print(json.dumps({"closed": True, "last": data.splitlines()[-1].decode()}), flush=True)
+    except OSError:
+        print(json.dumps({"closed": False}), flush=True)
+"""
+
+
+def case_a_client_holding_more_than_half_the_slots_gives_way(d):
+    """One user's connections, busy (not idle), take every slot: another user's new
+    connection takes the slot of one of them, which is told why, and the rest of the first
+    user's connections stay."""
+    restart_with_limits(d, max_connections=4)
+    other = subprocess.Popen([sys.executable, "-c", OTHER_USER, str(d.port), "4"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "ready"
+        time.sleep(0.5)
+        mine = d.client()
+        assert mine.result("server.info")["name"] == "meshtuned"
+    finally:
+        other.stdin.close()
+    ends = [json.loads(other.stdout.readline()) for _ in range(4)]
+    other.wait(30)
+    lost = [e for e in ends if e["closed"]]
+    assert len(lost) == 1, ends
+    e = json.loads(lost[0]["last"])["error"]
+    assert e["code"] == -32002 and "uid 65534" in e["message"] and \
+        "gives its slot to another client's new one" in e["message"], e
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
@@ -280,7 +368,9 @@ CASES = [case_server_info_counts_every_job,
          case_an_unauthenticated_connection_is_closed_after_the_auth_timeout,
          case_a_request_of_millions_of_json_values_is_refused_before_parsing,
          case_a_pipelining_connection_hears_of_the_shutdown,
-         case_a_slow_reader_is_paused_not_closed]
+         case_a_slow_reader_is_paused_not_closed,
+         case_an_idle_connection_gives_its_slot_to_a_new_one,
+         case_a_client_holding_more_than_half_the_slots_gives_way]
 
 
 def main():
