@@ -12,6 +12,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 #include <sys/types.h>
 #include <sys/wait.h>
@@ -193,6 +194,141 @@ static int reuse_offer(const json_t *answer, int flags, unsigned served, uint64_
     return peak <= rss + room;
 }
 
+/* ---- an evaluation child that runs out of memory under its limit ----
+ *
+ * A mesher that cannot allocate under the child's RLIMIT_AS mostly dies of it: Gmsh and
+ * OpenCASCADE let std::bad_alloc end in abort(), C code dereferences the NULL that malloc gave
+ * it. The peak resident memory the worker sees afterwards (evaluation_run) misses an
+ * allocation refused whole, which touched nothing, and a crash says nothing of why. So the
+ * child tells: a failed operator new is recorded by a new-handler, and a crash (SIGABRT,
+ * SIGSEGV, SIGBUS) after one, or while less than an eighth of the limit is left, is answered
+ * from the signal handler as out of memory, naming the limit. The answer is built before the
+ * mesher runs: a signal handler must not allocate. */
+static volatile sig_atomic_t oom_seen, oom_armed;
+static struct {
+    int answer_fd, fd, flags;
+    uint32_t seq;
+    uint64_t limit;
+    size_t len;
+    char answer[512];
+} oom;
+
+/* std::set_new_handler, by its mangled name (this file is C): the C++ runtime is loaded
+ * whenever a C++ mesher is (Gmsh, Netgen); weak, so that a worker without it still links and
+ * only lacks the handler. */
+typedef void new_handler_fn(void);
+extern new_handler_fn *_ZSt15set_new_handlerPFvvE(new_handler_fn *h) __attribute__((weak));
+
+static void on_new_failed(void)
+{
+    oom_seen = 1;
+    /* Uninstalled, operator new throws std::bad_alloc as it would without a handler; one that
+     * returned would be called again for the same allocation, forever. */
+    _ZSt15set_new_handlerPFvvE(NULL);
+}
+
+/* Whether the process is within an eighth of its RLIMIT_AS: the limit counts every mapping,
+ * even one never touched, so a refused PROT_NONE mapping of that size says so. */
+static int address_space_short(void)
+{
+    size_t probe = (size_t)(oom.limit / 8);
+    void *p = mmap(NULL, probe, PROT_NONE, MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
+    if (p == MAP_FAILED)
+        return errno == ENOMEM;
+    munmap(p, probe);
+    return 0;
+}
+
+/* The answer of evaluation_child's `send:`, written with system calls only. */
+static void on_crash(int sig)
+{
+    int saved = errno;
+    if (oom_armed && (oom_seen || address_space_short())) {
+        struct eval_frame f;
+        struct rusage self;
+        memset(&f, 0, sizeof f);
+        memset(&self, 0, sizeof self);
+        getrusage(RUSAGE_SELF, &self);
+        f.len = (uint32_t)oom.len;
+        f.maxrss_kb = self.ru_maxrss;
+        f.cpu_us = rusage_cpu_us(&self);
+        f.seq = oom.seq;
+        if (io_write_all(oom.answer_fd, &f, sizeof f) == 0 &&
+            io_write_all(oom.answer_fd, oom.answer, oom.len) == 0) {
+            f.len = 0;
+            if (io_write_all(oom.fd, &f, sizeof f) == 0)
+                while (oom.flags & EVAL_AWAIT_END)
+                    pause();
+            _exit(0);
+        }
+    }
+    errno = saved;
+    raise(sig); /* SA_RESETHAND: the default action, once the handler returns */
+}
+
+/* "2 GiB", "300 MiB". */
+static void limit_name(uint64_t limit, char *out, size_t outlen)
+{
+    if (limit >= (1u << 30) && limit % (1u << 30) == 0)
+        snprintf(out, outlen, "%" PRIu64 " GiB", limit >> 30);
+    else
+        snprintf(out, outlen, "%" PRIu64 " MiB", limit >> 20);
+}
+
+/* The reason an evaluation that ran out of memory under `limit` fails with. */
+static void oom_reason(uint64_t limit, char *out, size_t outlen)
+{
+    char name[32];
+    limit_name(limit, name, sizeof name);
+    snprintf(out, outlen, "memory limit exceeded (%" PRIu64 " MiB): out of memory: the mesher "
+             "could not allocate within the worker's memory limit of %s (the adapter's "
+             "memory_limit)",
+             limit >> 20, name);
+}
+
+/* Before the mesher runs, with the limit set: the new-handler, the crash handlers on a stack
+ * of their own (a crash may be a stack overflow), and the answer they would send. */
+static void oom_arm(uint64_t limit, int answer_fd, int fd, uint32_t seq, int flags)
+{
+    static char stack[1 << 16];
+    static int installed;
+    char reason[300];
+    json_t *a;
+    char *line;
+
+    oom_seen = 0;
+    oom_armed = 0;
+    oom_reason(limit, reason, sizeof reason);
+    a = worker_failed_cause(NULL, CAUSE_PARAMETERS, reason);
+    line = a ? json_dumps(a, JSON_COMPACT) : NULL;
+    json_decref(a);
+    if (!line || strlen(line) >= sizeof oom.answer) {
+        free(line);
+        return;
+    }
+    oom.len = strlen(line);
+    memcpy(oom.answer, line, oom.len);
+    free(line);
+    oom.answer_fd = answer_fd;
+    oom.fd = fd;
+    oom.seq = seq;
+    oom.flags = flags;
+    oom.limit = limit;
+    if (_ZSt15set_new_handlerPFvvE)
+        _ZSt15set_new_handlerPFvvE(on_new_failed);
+    if (!installed) {
+        stack_t ss = {.ss_sp = stack, .ss_size = sizeof stack};
+        struct sigaction sa;
+        memset(&sa, 0, sizeof sa);
+        sa.sa_handler = on_crash;
+        sa.sa_flags = SA_ONSTACK | SA_RESETHAND;
+        sigemptyset(&sa.sa_mask);
+        installed = sigaltstack(&ss, NULL) == 0 && sigaction(SIGABRT, &sa, NULL) == 0 &&
+                    sigaction(SIGSEGV, &sa, NULL) == 0 && sigaction(SIGBUS, &sa, NULL) == 0;
+    }
+    oom_armed = installed;
+}
+
 /* Runs in the evaluation child: decode the request blob, mesh, measure, score, write the mesh
  * file; the answer goes to `fd` as one struct eval_frame and its bytes (then, with EVAL_LEARN,
  * the pages it touched; or, offering to serve another request, its ready byte). */
@@ -228,6 +364,7 @@ int evaluation_child(void *handle, const char *blob, size_t len, int fd, int ans
         worker_memory_of_fd(zygote_statm, &vm, &rss);
         struct rlimit rl = {vm + (uint64_t)limit, vm + (uint64_t)limit};
         setrlimit(RLIMIT_AS, &rl);
+        oom_arm((uint64_t)limit, answer_fd, fd, seq, flags);
     }
     if (!req || metric_settings_from_json(json_object_get(req, "metric"), &settings, err,
                                           sizeof err) != 0) {
@@ -327,6 +464,15 @@ int evaluation_child(void *handle, const char *blob, size_t len, int fd, int ans
     if (a && output && !write)
         json_object_set_new(a, "mesh_written", json_false());
 send:
+    /* From here on a crash is no longer the mesher's: the answer is on its way. */
+    oom_armed = 0;
+    if (oom_seen && a && strcmp(json_string_value(json_object_get(a, "status")) ?: "", "ok")) {
+        /* The mesher caught std::bad_alloc and failed with a message of its own. */
+        char reason[300];
+        oom_reason((uint64_t)limit, reason, sizeof reason);
+        json_decref(a);
+        a = worker_failed_cause(NULL, CAUSE_PARAMETERS, reason);
+    }
     if (sandbox_refused()) {
         /* Whatever the mesher made of the failed call, the geometry asked for it. */
         json_decref(a);
@@ -654,7 +800,10 @@ json_t *evaluation_run(struct worker_geometry *g, json_t *blob_json, unsigned ti
         answer = json_loadb(buf, len, 0, &je);
         if (!answer) {
             answer = worker_failed(NULL, "the evaluation child answered garbage");
-        } else if (near_limit && json_object_get(answer, "reason")) {
+        } else if (near_limit && json_object_get(answer, "reason") &&
+                   strncmp(json_string_value(json_object_get(answer, "reason")) ?: "",
+                           "memory limit exceeded", 21) != 0) {
+            /* (Not twice: the child says so itself when it knows, oom_reason.) */
             snprintf(reason, sizeof reason, "memory limit exceeded (%" PRIu64 " MiB): %s",
                      memory_limit >> 20, json_string_value(json_object_get(answer, "reason")));
             utf8_scrub(reason); /* the quoted reason may have been cut inside a character */

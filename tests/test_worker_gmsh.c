@@ -286,6 +286,29 @@ Test(worker_gmsh, memory_limit_fails_the_evaluation)
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect(strstr(answer_reason(a), "memory limit exceeded (64 MiB)") != NULL, "reason: %s",
               answer_reason(a));
+    const char *once = strstr(answer_reason(a), "memory limit exceeded");
+    cr_expect(once && !strstr(once + 1, "memory limit exceeded"), "said twice: %s",
+              answer_reason(a));
+    json_decref(a);
+    json_decref(req);
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    json_decref(b);
+}
+
+/* An allocation refused whole leaves no trace in the peak resident memory: the child itself
+ * says it ran out of memory, naming the limit, rather than "mesher crashed: SIGABRT". */
+Test(worker_gmsh, an_allocation_refused_under_the_limit_is_out_of_memory)
+{
+    json_t *req = mesh_request("tests/data/huge_curve.geo", NULL, 0.1);
+    json_object_set_new(req, "memory_limit", json_integer(256 << 20));
+    json_object_set_new(req, "timeout_ms", json_integer(600000));
+    json_t *a = worker_client_call(&wc, req);
+    cr_expect_str_eq(answer_status(a), "failed");
+    cr_expect(strstr(answer_reason(a), "out of memory: the mesher could not allocate within "
+                                       "the worker's memory limit of 256 MiB") != NULL,
+              "reason: %s", answer_reason(a));
+    cr_expect_str_eq(json_string_value(json_object_get(a, "cause")), "parameters");
     json_decref(a);
     json_decref(req);
     json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
