@@ -1,7 +1,8 @@
 /* test_server.c: daemon/server.c and daemon/conn.c on a real loop and real loopback sockets,
  * with a dispatch callback of the test's own (the server knows nothing of the methods):
  * accepting after an allocation failure, answers in order, the too-large answer, the memory
- * budget over all connections, and the -32006 line at shutdown. */
+ * budget over all connections, whose slot a newcomer takes when every one is taken, and the
+ * -32006 line at shutdown. */
 #include <criterion/criterion.h>
 #include <arpa/inet.h>
 #include <errno.h>
@@ -78,6 +79,8 @@ static int echo_dispatch(void *data, struct conn *c, const struct rpc_request *r
     char *line;
     if (!strcmp(req->method, "later"))
         return answer_later(f, c, req);
+    if (!strcmp(req->method, "watch"))
+        conn_set_watching(c, 1); /* as job.watch does: the connection waits for events */
     if (!strcmp(req->method, "big")) {
         char *s = malloc(big_answer + 1);
         cr_assert_not_null(s);
@@ -388,6 +391,62 @@ Test(server, the_connection_over_the_memory_budget_is_refused)
                  server_memory(f.srv));
     close(other);
     free(blob);
+    fixture_stop(&f);
+}
+
+static void two_connections(struct daemon_limits *l)
+{
+    l->max_connections = 2;
+}
+
+/* Turns the loop for `ms` milliseconds. */
+static void run_for(struct fixture *f, uint64_t ms)
+{
+    uv_update_time(&f->loop);
+    uint64_t end = uv_now(&f->loop) + ms;
+    while (uv_now(&f->loop) < end) {
+        uv_run(&f->loop, UV_RUN_NOWAIT);
+        poll(NULL, 0, 5);
+        uv_update_time(&f->loop);
+    }
+}
+
+/* With every slot taken, a newcomer takes the slot of the connection idle the longest, but
+ * not of one that watches a job (it waits for events, it is not idle): the watcher, idle
+ * longer, keeps its slot. When no connection is idle the newcomer is refused. */
+Test(server, a_newcomer_takes_the_slot_of_an_idle_connection_not_of_a_watcher)
+{
+    struct fixture f;
+    char buf[4096];
+    int watcher, idle, late, refused;
+    fixture_start(&f, two_connections);
+    watcher = client_connect(&f);
+    client_line(watcher, "{\"jsonrpc\":\"2.0\",\"id\":1,\"method\":\"watch\"}\n");
+    cr_assert_gt(client_read(&f, watcher, buf, sizeof buf, 1), 0);
+    run_for(&f, 100);
+    idle = client_connect(&f);
+    client_line(idle, "{\"jsonrpc\":\"2.0\",\"id\":2,\"method\":\"ping\"}\n");
+    cr_assert_gt(client_read(&f, idle, buf, sizeof buf, 1), 0);
+    run_for(&f, 5200);
+    late = client_connect(&f);
+    cr_assert_gt(client_read(&f, idle, buf, sizeof buf, 1), 0, "no line for the idle one");
+    expect_limit_error(buf, -1, "max_connections");
+    cr_expect(strstr(buf, "was idle for 5 s and gives its slot") != NULL, "%s", buf);
+    cr_expect_eq(client_read(&f, idle, buf, sizeof buf, 1), -1, "it must be closed");
+    client_line(late, "{\"jsonrpc\":\"2.0\",\"id\":3,\"method\":\"ping\"}\n");
+    cr_assert_gt(client_read(&f, late, buf, sizeof buf, 1), 0);
+    cr_expect(strstr(buf, "\"id\":3") != NULL, "%s", buf);
+    client_line(watcher, "{\"jsonrpc\":\"2.0\",\"id\":4,\"method\":\"ping\"}\n");
+    cr_assert_gt(client_read(&f, watcher, buf, sizeof buf, 1), 0);
+    cr_expect(strstr(buf, "\"id\":4") != NULL, "%s", buf);
+    refused = client_connect(&f);
+    cr_assert_gt(client_read(&f, refused, buf, sizeof buf, 1), 0);
+    expect_limit_error(buf, -1, "max_connections");
+    cr_expect(strstr(buf, "too many connections (limit 2)") != NULL, "%s", buf);
+    close(idle);
+    close(refused);
+    close(late);
+    close(watcher);
     fixture_stop(&f);
 }
 
