@@ -19,6 +19,12 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <unistd.h>
+
+#include <linux/inet_diag.h>
+#include <linux/netlink.h>
+#include <linux/sock_diag.h>
+#include <netinet/in.h>
 
 #include "config.h"
 
@@ -26,50 +32,61 @@
  * that a client between two requests of a conversation keeps its connection. */
 #define SLOT_IDLE_MS 5000
 
-/* The local endpoint of a loopback TCP connection's client as the kernel prints it in
- * /proc/net/tcp{,6}: "0100007F:D431" (the address's bytes as 32-bit words, the port). */
-static void proc_net_addr(const struct sockaddr *sa, char *out, size_t outlen)
+/* An endpoint's address and port as sock_diag names them (network byte order). */
+static void diag_endpoint(const struct sockaddr *sa, __be16 *port, __be32 addr[4])
 {
     if (sa->sa_family == AF_INET) {
         const struct sockaddr_in *in = (const struct sockaddr_in *)sa;
-        snprintf(out, outlen, "%08X:%04X", (unsigned)in->sin_addr.s_addr, ntohs(in->sin_port));
+        *port = in->sin_port;
+        memcpy(addr, &in->sin_addr, 4);
     } else {
         const struct sockaddr_in6 *in6 = (const struct sockaddr_in6 *)sa;
-        uint32_t w[4];
-        memcpy(w, &in6->sin6_addr, sizeof w);
-        snprintf(out, outlen, "%08X%08X%08X%08X:%04X", (unsigned)w[0], (unsigned)w[1],
-                 (unsigned)w[2], (unsigned)w[3], ntohs(in6->sin6_port));
+        *port = in6->sin6_port;
+        memcpy(addr, &in6->sin6_addr, 16);
     }
 }
 
-/* The uid owning the client end (`peer`, its address seen from here; `self` ours) of a
- * loopback connection, from the kernel's socket table; -1 when not found. A socket of the
- * same host is listed there with its owner, whoever reads the table. */
+/* The uid owning the client end of a loopback connection (`peer`, its address seen from here;
+ * `self` ours), asked of the kernel's socket table (sock_diag) by its exact addresses: one
+ * hash lookup, however many sockets the host has. -1 when it does not say. */
 static long loopback_uid(const struct sockaddr *peer, const struct sockaddr *self)
 {
-    char want_local[48], want_remote[48], line[512];
-    const char *table = peer->sa_family == AF_INET ? "/proc/net/tcp" : "/proc/net/tcp6";
+    struct {
+        struct nlmsghdr h;
+        struct inet_diag_req_v2 r;
+    } req;
+    union {
+        struct nlmsghdr h;
+        char buf[1024];
+    } ans;
+    struct sockaddr_nl kernel = {.nl_family = AF_NETLINK};
     long uid = -1;
-    FILE *f;
+    ssize_t n;
+    int fd;
 
-    proc_net_addr(peer, want_local, sizeof want_local);
-    proc_net_addr(self, want_remote, sizeof want_remote);
-    if (!(f = fopen(table, "r")))
+    memset(&req, 0, sizeof req);
+    req.h.nlmsg_len = sizeof req;
+    req.h.nlmsg_type = SOCK_DIAG_BY_FAMILY;
+    req.h.nlmsg_flags = NLM_F_REQUEST; /* not a dump: the one socket */
+    req.r.sdiag_family = (uint8_t)peer->sa_family;
+    req.r.sdiag_protocol = IPPROTO_TCP;
+    req.r.idiag_states = ~0u;
+    /* The client's socket: its source is our peer, its destination us. */
+    diag_endpoint(peer, &req.r.id.idiag_sport, req.r.id.idiag_src);
+    diag_endpoint(self, &req.r.id.idiag_dport, req.r.id.idiag_dst);
+    req.r.id.idiag_cookie[0] = req.r.id.idiag_cookie[1] = INET_DIAG_NOCOOKIE;
+    if ((fd = socket(AF_NETLINK, SOCK_DGRAM | SOCK_CLOEXEC, NETLINK_SOCK_DIAG)) < 0)
         return -1;
-    while (uid < 0 && fgets(line, sizeof line, f)) {
-        char local[48], remote[48];
-        unsigned state;
-        long u;
-        /* "  sl  local_address rem_address   st tx_queue:rx_queue tr:tm->when retrnsmt uid" */
-        if (sscanf(line, " %*u: %47s %47s %x %*s %*s %*s %ld", local, remote, &state, &u) == 4 &&
-            !strcmp(local, want_local) && !strcmp(remote, want_remote))
-            uid = u;
-    }
-    fclose(f);
+    if (sendto(fd, &req, sizeof req, 0, (struct sockaddr *)&kernel, sizeof kernel) ==
+            (ssize_t)sizeof req &&
+        (n = recv(fd, &ans, sizeof ans, 0)) >= (ssize_t)NLMSG_LENGTH(sizeof(struct inet_diag_msg)) &&
+        ans.h.nlmsg_type == SOCK_DIAG_BY_FAMILY)
+        uid = (long)((struct inet_diag_msg *)NLMSG_DATA(&ans.h))->idiag_uid;
+    close(fd);
     return uid;
 }
 
-/* An IPv4 client of an IPv6 socket is named as IPv4, as its own socket is (/proc/net/tcp). */
+/* An IPv4 client of an IPv6 socket is named as IPv4: its own socket is an IPv4 one. */
 static void unmap_v4(struct sockaddr_storage *ss)
 {
     struct sockaddr_in6 *in6 = (struct sockaddr_in6 *)ss;
