@@ -145,7 +145,8 @@ void slots_identify(struct conn *c, int is_tcp)
 static int conn_is_idle(const struct conn *c)
 {
     return !c->held && !c->pending && !c->deferred && !c->output_paused && !c->unsent &&
-           !c->writing && !c->queue && !c->watching && c->framer.line.len == 0;
+           !c->writing && !c->queue && !c->watching &&
+           (c->framer.line.len == 0 || c->framer.returned); /* returned: a line handled */
 }
 
 static int conn_is_live(const struct conn *c)

@@ -275,14 +275,30 @@ Test(worker_gmsh, timeout_kills_the_evaluation_not_the_worker)
     json_decref(b);
 }
 
-/* The outcome is the memory limit however slow the machine is (a sanitizer build under load
- * took over a minute to get there): the timeout is only a backstop. */
-Test(worker_gmsh, memory_limit_fails_the_evaluation)
+/* The worker goes on meshing after an evaluation that failed. */
+static void expect_the_worker_goes_on(void)
 {
-    json_t *req = mesh_request("data/fillet.geo", "{\"Mesh.MeshSizeMax\": 0.002}", 0.1);
-    json_object_set_new(req, "memory_limit", json_integer(64 << 20));
+    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
+    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
+    json_decref(b);
+}
+
+/* The answer to meshing `path` with `params` under a memory limit of `mib` MiB. The outcome is
+ * the memory limit however slow the machine is (a sanitizer build under load took over a
+ * minute to get there): the timeout is only a backstop. */
+static json_t *call_under_memory_limit(const char *path, const char *params, int mib)
+{
+    json_t *req = mesh_request(path, params, 0.1);
+    json_object_set_new(req, "memory_limit", json_integer((json_int_t)mib << 20));
     json_object_set_new(req, "timeout_ms", json_integer(600000));
     json_t *a = worker_client_call(&wc, req);
+    json_decref(req);
+    return a;
+}
+
+Test(worker_gmsh, memory_limit_fails_the_evaluation)
+{
+    json_t *a = call_under_memory_limit("data/fillet.geo", "{\"Mesh.MeshSizeMax\": 0.002}", 64);
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect(strstr(answer_reason(a), "memory limit exceeded (64 MiB)") != NULL, "reason: %s",
               answer_reason(a));
@@ -290,30 +306,21 @@ Test(worker_gmsh, memory_limit_fails_the_evaluation)
     cr_expect(once && !strstr(once + 1, "memory limit exceeded"), "said twice: %s",
               answer_reason(a));
     json_decref(a);
-    json_decref(req);
-    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
-    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
-    json_decref(b);
+    expect_the_worker_goes_on();
 }
 
 /* An allocation refused whole leaves no trace in the peak resident memory: the child itself
  * says it ran out of memory, naming the limit, rather than "mesher crashed: SIGABRT". */
 Test(worker_gmsh, an_allocation_refused_under_the_limit_is_out_of_memory)
 {
-    json_t *req = mesh_request("tests/data/huge_curve.geo", NULL, 0.1);
-    json_object_set_new(req, "memory_limit", json_integer(256 << 20));
-    json_object_set_new(req, "timeout_ms", json_integer(600000));
-    json_t *a = worker_client_call(&wc, req);
+    json_t *a = call_under_memory_limit("tests/data/huge_curve.geo", NULL, 256);
     cr_expect_str_eq(answer_status(a), "failed");
     cr_expect(strstr(answer_reason(a), "out of memory: the mesher could not allocate within "
                                        "the worker's memory limit of 256 MiB") != NULL,
               "reason: %s", answer_reason(a));
     cr_expect_str_eq(json_string_value(json_object_get(a, "cause")), "parameters");
     json_decref(a);
-    json_decref(req);
-    json_t *b = mesh_call("data/fillet.geo", NULL, 0.1);
-    cr_expect_str_eq(answer_status(b), "ok", "%s", answer_reason(b));
-    json_decref(b);
+    expect_the_worker_goes_on();
 }
 
 static const char *cause_of(json_t *a)
