@@ -309,9 +309,18 @@ Test(worker_gmsh, memory_limit_fails_the_evaluation)
     expect_the_worker_goes_on();
 }
 
+/* Under AddressSanitizer its allocator stands in for the C++ runtime's operator new and ends
+ * the process itself when an allocation fails ("exited with status 1"): the path the next test
+ * checks is not there. */
+#ifdef __SANITIZE_ADDRESS__
+#define UNDER_ASAN 1
+#else
+#define UNDER_ASAN 0
+#endif
+
 /* An allocation refused whole leaves no trace in the peak resident memory: the child itself
  * says it ran out of memory, naming the limit, rather than "mesher crashed: SIGABRT". */
-Test(worker_gmsh, an_allocation_refused_under_the_limit_is_out_of_memory)
+Test(worker_gmsh, an_allocation_refused_under_the_limit_is_out_of_memory, .disabled = UNDER_ASAN)
 {
     json_t *a = call_under_memory_limit("tests/data/huge_curve.geo", NULL, 256);
     cr_expect_str_eq(answer_status(a), "failed");

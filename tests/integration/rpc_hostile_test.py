@@ -16,7 +16,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import SQUARE, Daemon, run_cases  # noqa: E402
+from daemon_test import ENV, SQUARE, Daemon, run_cases  # noqa: E402
 
 # More jobs than one page of the store's lists (STORE_LIST_MAX, daemon/store.h).
 MANY_JOBS = 12000
@@ -251,7 +251,16 @@ def case_a_slow_reader_is_paused_not_closed(d):
     closing it, and once it reads, every answer arrives, in order, none an error. Meanwhile
     another connection is answered at once. Before, the connection was closed as one that
     does not read its output."""
-    restart_with_limits(d, max_output=65536)
+    # Under AddressSanitizer freed memory is held back (its quarantine) and would count.
+    asan = ENV.get("ASAN_OPTIONS")
+    ENV["ASAN_OPTIONS"] = (asan + ":" if asan else "") + "quarantine_size_mb=0"
+    try:
+        restart_with_limits(d, max_output=65536)
+    finally:
+        if asan is None:
+            del ENV["ASAN_OPTIONS"]
+        else:
+            ENV["ASAN_OPTIONS"] = asan
     slow = d.client()
     one = len(json.dumps(slow.result("adapters.list")))
     n = (32 << 20) // one + 1  # far more than max_output and the sockets' buffers together
