@@ -174,8 +174,9 @@ struct conn *slots_victim(struct server *s, struct conn *nc, char *why, size_t w
 {
     const size_t max = s->cfg->limits.max_connections;
     uint64_t now = uv_now(s->loop);
-    struct conn *c, *best = NULL, *hog = NULL;
-    size_t hog_n = 0;
+    struct conn *c, *best = NULL;
+    const char *hog = NULL; /* borrowed from one of its connections */
+    size_t votes = 0, hog_n;
     int nc_unauthed = nc->needs_auth && !nc->authed;
 
     /* The connection idle the longest, SLOT_IDLE_MS at least. */
@@ -195,22 +196,27 @@ struct conn *slots_victim(struct server *s, struct conn *nc, char *why, size_t w
     }
     if (nc_unauthed)
         return NULL;
-    /* No one is idle: the client holding the most slots, past half of them, gives one up. */
+    /* No one is idle: a client holding more than half of the slots gives one up. Such a client
+     * is the majority of the live connections (max_connections of them when this is called),
+     * which one pass finds (a majority vote) and a second counts: linear in the connections,
+     * however many limits.max_connections allows. */
     for (c = s->conns; c; c = c->next) {
-        size_t n;
-        if (c == nc || !conn_is_live(c) || !strcmp(c->peer, nc->peer) ||
-            (hog && !strcmp(c->peer, hog->peer)))
+        if (c == nc || !conn_is_live(c))
             continue;
-        if ((n = peer_count(s, nc, c->peer)) > hog_n) {
-            hog = c;
-            hog_n = n;
+        if (!votes) {
+            hog = c->peer;
+            votes = 1;
+        } else if (!strcmp(c->peer, hog)) {
+            votes++;
+        } else {
+            votes--;
         }
     }
-    if (!hog || hog_n <= max / 2)
+    if (!hog || !strcmp(hog, nc->peer) || (hog_n = peer_count(s, nc, hog)) <= max / 2)
         return NULL;
     /* Its connection idle the longest, one with nothing in flight first. */
     for (c = s->conns; c; c = c->next) {
-        if (c == nc || !conn_is_live(c) || strcmp(c->peer, hog->peer))
+        if (c == nc || !conn_is_live(c) || strcmp(c->peer, hog))
             continue;
         if (!best || (conn_is_idle(c) && !conn_is_idle(best)) ||
             (conn_is_idle(c) == conn_is_idle(best) && c->active_at < best->active_at))
