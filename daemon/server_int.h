@@ -14,6 +14,13 @@
  * connections' reads, so that a client pipelining costly requests cannot starve the others. */
 #define CONN_FEED_NS 2000000
 #define CONN_FEED_LINES 256
+/* A connection whose unsent output reaches CONN_OUTPUT_HIGH(max_output) stops reading its
+ * requests (a slow reader is slowed down, not closed) until its client has read it down to
+ * CONN_OUTPUT_LOW(max_output): its own socket buffers what it sends meanwhile. The answer that
+ * crosses the mark is still queued, so its unsent output stays under half of max_output plus
+ * one answer (at most max_output, answer_fit). */
+#define CONN_OUTPUT_HIGH(max_output) ((max_output) / 2)
+#define CONN_OUTPUT_LOW(max_output) ((max_output) / 4)
 /* Lines handed to one uv_write: what queued up while the previous write was in flight. */
 #define CONN_WRITE_BATCH 64
 
@@ -76,6 +83,11 @@ struct conn {
      * stops while held: the peer's own socket buffers what it sends next). */
     int held, read_stopped, feeding;
     int deferred;          /* yielded the loop (CONN_FEED_NS): `pending` resumes next turn */
+    int output_paused;     /* stopped reading over CONN_OUTPUT_HIGH until its output drains */
+    /* For the choice of whose slot a newcomer takes (server_slots.c). */
+    uint64_t active_at;    /* uv_now of its last request, or of its accept */
+    int watching;          /* it has job.watch subscriptions (conn_set_watching) */
+    char peer[64];         /* its client: "uid 1000", "192.0.2.7" (slots_identify) */
     char *pending;
     size_t npending;
     struct conn *prev, *next;
@@ -118,6 +130,18 @@ int conn_accept(struct listener *l, uv_stream_t *server_stream);
 /* Queues `line` (stolen) past every limit as the connection's last one and ends it after
  * (conn_linger). */
 void conn_send_last(struct conn *c, char *line, size_t len);
+
+/* server_slots.c, for conn.c */
+
+/* Names the client of accepted connection `c` in c->peer: its uid on a Unix socket or on
+ * loopback TCP, its address otherwise. */
+void slots_identify(struct conn *c, int is_tcp);
+/* Live connections (not ending) but `except`. */
+size_t slots_taken(const struct server *s, const struct conn *except);
+/* The connection that gives its slot to newcomer `nc` when max_connections are taken (the
+ * policy is at the top of server_slots.c), with the reason it is told in why; NULL: none,
+ * the newcomer is refused. */
+struct conn *slots_victim(struct server *s, struct conn *nc, char *why, size_t whylen);
 
 /* server.c, for conn.c: a connection's close callback ran. */
 void server_conn_gone(struct server *s, struct conn *c);

@@ -12,10 +12,11 @@ import signal
 import sqlite3
 import subprocess
 import sys
+import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from daemon_test import SQUARE, Daemon, run_cases  # noqa: E402
+from daemon_test import ENV, SQUARE, Daemon, run_cases  # noqa: E402
 
 # More jobs than one page of the store's lists (STORE_LIST_MAX, daemon/store.h).
 MANY_JOBS = 12000
@@ -234,13 +235,151 @@ def case_a_pipelining_connection_hears_of_the_shutdown(d):
     assert d.proc.wait(60) == 0
 
 
+def restart_with_limits(d, **limits):
+    """Restarts the daemon with a config file giving these limits."""
+    cfg = os.path.join(d.state, "meshtuned.json")
+    with open(cfg, "w") as f:
+        json.dump({"limits": limits}, f)
+    d.stop()
+    d.extra = d.extra + ["--config", cfg]
+    d.start()
+
+
+def case_a_slow_reader_is_paused_not_closed(d):
+    """A client pipelines requests whose answers together are many times limits.max_output
+    and reads none of them for a while: the daemon stops reading its requests instead of
+    closing it, and once it reads, every answer arrives, in order, none an error. Meanwhile
+    another connection is answered at once. Before, the connection was closed as one that
+    does not read its output."""
+    # Under AddressSanitizer freed memory is held back (its quarantine) and would count.
+    asan = ENV.get("ASAN_OPTIONS")
+    ENV["ASAN_OPTIONS"] = (asan + ":" if asan else "") + "quarantine_size_mb=0"
+    try:
+        restart_with_limits(d, max_output=65536)
+    finally:
+        if asan is None:
+            del ENV["ASAN_OPTIONS"]
+        else:
+            ENV["ASAN_OPTIONS"] = asan
+    slow = d.client()
+    one = len(json.dumps(slow.result("adapters.list")))
+    n = (32 << 20) // one + 1  # far more than max_output and the sockets' buffers together
+    reqs = b"".join((json.dumps({"jsonrpc": "2.0", "id": i, "method": "adapters.list"}) +
+                     "\n").encode() for i in range(1, n + 1))
+    before = peak_rss_kb(d.proc.pid)
+    sender = threading.Thread(target=slow.send_raw, args=(reqs,), daemon=True)
+    sender.start()
+    time.sleep(2)  # the daemon's buffers and ours are full; it has stopped reading
+    times = answer_times(d, "server.info", None, 10)
+    assert times[len(times) // 2] < 1.0, "server.info waited %.2f s (median)" % times[5]
+    for i in range(1, n + 1):
+        m = slow.read()
+        assert m.get("id") == i and "result" in m, "answer %d: %s" % (i, str(m)[:300])
+    sender.join(30)
+    assert not sender.is_alive(), "the requests were not all read"
+    grown = peak_rss_kb(d.proc.pid) - before
+    assert grown < 16000, "the daemon's peak memory grew by %d kB: it holds the answers" % grown
+    assert slow.result("server.info")["limits"]["max_output"] == 65536
+
+
+def expect_slot_lost(c, what):
+    """c reads one -32002 line (id null, data.limit max_connections) whose message says
+    `what`, then the end of its connection."""
+    m = c.read()
+    e = m.get("error", {})
+    assert e.get("code") == -32002 and m["id"] is None and what in e["message"] and \
+        e["data"]["limit"] == "max_connections" and e["data"]["max"] == 4, m
+    try:
+        extra = c.read()
+        raise AssertionError("the connection stays open: %s" % extra)
+    except (EOFError, ConnectionError):
+        pass
+
+
+def case_an_idle_connection_gives_its_slot_to_a_new_one(d):
+    """With every slot (limits.max_connections) taken, a new connection takes the slot of the
+    connection idle the longest, which is told why before it is closed; one that is not idle
+    (a request less than 5 s ago) keeps its slot, and when none is idle the newcomer is
+    refused as before. Before, one local process's idle connections kept everyone out."""
+    restart_with_limits(d, max_connections=4)
+    held = [d.client() for _ in range(4)]
+    time.sleep(5.5)
+    for c in held[1:]:
+        assert c.result("server.info")["name"] == "meshtuned"
+    late = d.client()
+    assert late.result("server.info")["limits"]["max_connections"] == 4
+    expect_slot_lost(held[0], "this connection was idle for 5 s and gives its slot")
+    for c in held[1:]:
+        assert c.result("server.info")["name"] == "meshtuned"
+    refused = d.client()
+    m = refused.read()
+    assert m["error"]["code"] == -32002 and "too many connections" in m["error"]["message"], m
+
+
+# Connections of another user (nobody): N of them, each busy (a request every second), until
+# its standard input closes; then each prints what it read last.
+OTHER_USER = r"""
+import encodings.idna, json, os, socket, sys, time  # idna: not readable once nobody
+os.setgid(65534)
+os.setuid(65534)
+conns = [socket.create_connection(("127.0.0.1", int(sys.argv[1]))) for _ in range(int(sys.argv[2]))]
+print("ready", flush=True)
+os.set_blocking(0, False)
+while not sys.stdin.buffer.read(1) == b"":
+    for s in conns:
+        try:
+            s.sendall(b'{"jsonrpc":"2.0","id":1,"method":"server.info"}\n')
+        except OSError:
+            pass
+    time.sleep(1)
+for s in conns:
+    s.settimeout(1)
+    data = b""
+    try:
+        while True:
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            data += chunk
+        print(json.dumps({"closed": True, "last": data.splitlines()[-1].decode()}), flush=True)
+    except OSError:
+        print(json.dumps({"closed": False}), flush=True)
+"""
+
+
+def case_a_client_holding_more_than_half_the_slots_gives_way(d):
+    """One user's connections, busy (not idle), take every slot: another user's new
+    connection takes the slot of one of them, which is told why, and the rest of the first
+    user's connections stay."""
+    restart_with_limits(d, max_connections=4)
+    other = subprocess.Popen([sys.executable, "-c", OTHER_USER, str(d.port), "4"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "ready"
+        time.sleep(0.5)
+        mine = d.client()
+        assert mine.result("server.info")["name"] == "meshtuned"
+    finally:
+        other.stdin.close()
+    ends = [json.loads(other.stdout.readline()) for _ in range(4)]
+    other.wait(30)
+    lost = [e for e in ends if e["closed"]]
+    assert len(lost) == 1, ends
+    e = json.loads(lost[0]["last"])["error"]
+    assert e["code"] == -32002 and "uid 65534" in e["message"] and \
+        "gives its slot to another client's new one" in e["message"], e
+
+
 CASES = [case_server_info_counts_every_job,
          case_a_pipelining_connection_does_not_stall_the_others,
          case_pipelining_connections_share_the_loop,
          case_an_area_size_the_model_cannot_take_is_refused_at_submission,
          case_an_unauthenticated_connection_is_closed_after_the_auth_timeout,
          case_a_request_of_millions_of_json_values_is_refused_before_parsing,
-         case_a_pipelining_connection_hears_of_the_shutdown]
+         case_a_pipelining_connection_hears_of_the_shutdown,
+         case_a_slow_reader_is_paused_not_closed,
+         case_an_idle_connection_gives_its_slot_to_a_new_one,
+         case_a_client_holding_more_than_half_the_slots_gives_way]
 
 
 def main():
