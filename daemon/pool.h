@@ -4,8 +4,10 @@
  * It knows nothing of jobs, sockets or SQLite; what a request means is the worker's business
  * (adapters/PROTOCOL.md).
  *
- * Process lifetime, in short: each worker is started in its own session (setsid), so the worker
- * and every child it forks form one process group that the pool signals as a whole. A worker's
+ * Process lifetime, in short: each worker makes its own process group at start (a launcher is
+ * started in a session of its own), so the worker and every child it forks form one process
+ * group that the pool signals as a whole; the workers stay in the daemon's session, where their
+ * scheduling policy weighs against its loop. A worker's
  * death is handled only after both its exit status and EOF on its stdout and stderr have been
  * seen (libuv may report the exit first), so an answer written just before dying is never lost.
  */

@@ -1,7 +1,7 @@
 /* pool_worker.c: the life of one worker process (see pool_worker.h). Not the queue, not the
  * adapters: the owner (pool.c) decides what to send, this file decides what became of it.
  *
- * A life: worker_start() spawns the process (own session, so pid == process group id) and opens
+ * A life: worker_start() spawns the process (its own process group, so pid == group id) and opens
  * four handles (process, stdin, stdout, stderr). It ends when exit status *and* EOF on stdout and
  * stderr have all been seen (or the drain timer gives up on EOF): worker_reap() fails whatever
  * was still in flight, closes the four handles, and when the last close callback has run
