@@ -178,6 +178,10 @@ static int daemon_start(const char *build, unsigned workers, const char *worker_
     if (daemon_pid < 0)
         die("fork: %s", strerror(errno));
     if (daemon_pid == 0) {
+        /* A session of its own, as systemd starts the daemon (systemd/meshtuned.service): its
+         * workers' default scheduling depends on it (daemon/config.h), and a service is what
+         * these figures are for. */
+        (void)setsid();
         FILE *err = freopen(log, "a", stderr);
         if (!err || !freopen("/dev/null", "w", stdout))
             _exit(127);

@@ -392,9 +392,9 @@ static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
     return ms[N_EVALS / 4];
 }
 
-/* --worker-policy and --worker-nice: the daemon's defaults unless given (what a job's
- * evaluations get). */
-static int worker_policy = DAEMON_WORKER_POLICY_DEFAULT, worker_nice;
+/* --worker-policy and --worker-nice: unless given, those of a daemon that leads its own session
+ * (systemd's), whose workers stay in its session as they stay in this process's here. */
+static int worker_policy = DAEMON_WORKER_POLICY_ALONE, worker_nice;
 
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
                              unsigned instances, char **args, size_t nargs)
@@ -492,7 +492,7 @@ static double machine_ceiling(void)
 int main(int argc, char **argv)
 {
     int overhead_only = 0;
-    const char *build = getenv("BUILD"), *policy = "the daemon's default";
+    const char *build = getenv("BUILD"), *policy = "the default of a daemon leading its session";
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--overhead")) {
             overhead_only = 1;

@@ -60,6 +60,8 @@ struct adapter_entry {
                               --idle (the daemon's --worker-policy) */
     int nice;              /* > 0: the worker gets --nice NICE (the daemon's --worker-nice);
                               both set by the daemon, not read from the file */
+    int own_sessions;      /* 1: each worker starts in a session of its own (the daemon
+                              shares its session with other work, config.h); set by the daemon */
     char *error;           /* why the entry cannot be used ("unknown field \"x\""), or NULL;
                               an entry with an error has a name and nothing else the pool
                               needs, and adapters.list shows it with this message */

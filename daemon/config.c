@@ -86,7 +86,7 @@ void daemon_config_init(struct daemon_config *c)
     const char *sd = getenv("STATE_DIRECTORY");
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
-    c->worker_batch = DAEMON_WORKER_POLICY_DEFAULT;
+    c->worker_batch = DAEMON_WORKER_POLICY_AUTO;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -272,11 +272,13 @@ static void usage(void)
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
            "--worker-policy: the mesher workers, with their geometry processes, evaluation\n"
-           "children and meshers, run in the daemon's session under SCHED_IDLE (idle, the\n"
-           "default: the daemon's loop, its threads and anything else in its session take\n"
-           "a CPU from a mesh at once; against other sessions the daemon and its workers\n"
-           "share the CPUs as one session), SCHED_BATCH (batch: their wakeups never preempt\n"
-           "the daemon) or SCHED_OTHER (normal: as the daemon). README says what each cost.\n"
+           "children and meshers, run under SCHED_IDLE (idle: the daemon's loop and anything\n"
+           "else in the daemon's session take a CPU from a mesh at once), SCHED_BATCH (batch:\n"
+           "their wakeups never preempt the daemon) or SCHED_OTHER (normal: as the daemon).\n"
+           "By default idle, in the daemon's session, when the daemon leads a session of its\n"
+           "own (systemd, setsid); otherwise normal, each worker in a session of its own, so\n"
+           "that other work in the daemon's session and the meshing do not starve each\n"
+           "other. README says what each costs.\n"
            "--worker-nice N (1..19, default 0): also N steps nicer than the daemon.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"

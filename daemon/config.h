@@ -9,9 +9,14 @@
 
 #include "../util/batch.h"
 
-/* The workers' scheduling policy when --worker-policy is not given (README "Workers yield to
- * the daemon"); bench/bench_pool.c measures the workers under it too. */
-#define DAEMON_WORKER_POLICY_DEFAULT BATCH_POLICY_IDLE
+/* --worker-policy not given (README "Workers yield to the daemon"): a daemon that leads a
+ * session of its own (systemd starts it so) keeps its workers in that session under
+ * DAEMON_WORKER_POLICY_ALONE, so its loop always comes first; a daemon that shares its session
+ * with other work (a shell's, a script's) starts each worker in a session of its own under
+ * SCHED_OTHER, so that neither that work nor the meshing starves the other.
+ * bench/bench_pool.c measures the workers as the first. */
+#define DAEMON_WORKER_POLICY_AUTO (-1)
+#define DAEMON_WORKER_POLICY_ALONE BATCH_POLICY_IDLE
 
 struct daemon_limits {
     size_t max_line;           /* bytes per request line (= request size) */
@@ -41,8 +46,8 @@ struct daemon_config {
     char *port_file; /* written with the bound TCP port once listening (tests, scripts) */
     struct daemon_limits limits;
     int verbose; /* --verbose: workers log their mesher's progress (adapter_entry.verbose) */
-    int worker_batch; /* --worker-policy: BATCH_POLICY_IDLE (default), _BATCH or
-                       * _NONE (normal) (adapter_entry.batch) */
+    int worker_batch; /* --worker-policy: BATCH_POLICY_IDLE, _BATCH or _NONE (normal)
+                       * (adapter_entry.batch); DAEMON_WORKER_POLICY_AUTO by default */
     int worker_nice;  /* --worker-nice: the workers this much nicer (1..19); 0 (default) at
                        * the daemon's (adapter_entry.nice) */
 };

@@ -481,7 +481,7 @@ int pool_add(struct pool *pool, const struct adapter_entry *e, char *err, size_t
         .argv = ad->argv,
         .timeout_ms = e->timeout_ms ? e->timeout_ms : ADAPTERS_CONFIG_DEFAULT_TIMEOUT_MS,
         .load_timeout_ms = e->load_timeout_ms,
-        .own_session = e->nlauncher > 0,
+        .own_session = e->nlauncher > 0 || e->own_sessions,
         .owner = &pool_owner,
     };
     pool->adapters[pool->nadapters++] = ad;

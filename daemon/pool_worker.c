@@ -668,10 +668,11 @@ static void worker_start(struct pool_worker *w)
         .args = (char **)w->cfg->argv,
         /* A worker makes its own process group (pid == group id, so one kill(-pid) reaches its
          * children, and a Ctrl-C meant for the daemon's terminal does not reach them behind
-         * its back) but stays in the daemon's session: the kernel shares the CPUs between
+         * its back) and stays in the daemon's session: the kernel shares the CPUs between
          * sessions first (autogroups), so only inside one session do the workers' scheduling
-         * policy (config.c: SCHED_IDLE by default) and nice weigh against the daemon's loop.
-         * A launcher, which makes no group of its own, gets a session for the same kill. */
+         * policy and nice weigh against the daemon's loop. A launcher, which makes no group
+         * of its own, gets a session for the same kill, and so does every worker of a daemon
+         * whose session holds other work too (config.h). */
         .flags = w->cfg->own_session ? UV_PROCESS_DETACHED : 0,
         .stdio_count = 3,
         .stdio = stdio,

@@ -69,8 +69,9 @@ struct pool_worker_config {
     unsigned timeout_ms;
     unsigned load_timeout_ms;       /* a request may also wait for its geometry's load */
     /* 1: the program starts in a session of its own (a launcher such as srun, which does not
-     * make its own process group); 0: it stays in the daemon's session and makes its own
-     * process group first thing, as meshtune-worker-* do (adapters/PROTOCOL.md). */
+     * make its own process group, or any worker of a daemon that shares its session with other
+     * work, config.h); 0: it stays in the daemon's session and makes its own process group
+     * first thing, as meshtune-worker-* do (adapters/PROTOCOL.md). */
     int own_session;
     const struct pool_worker_owner *owner;
 };

@@ -42,14 +42,15 @@ class Daemon:
         # Outside the state directory when that may be full (robust_test's full disk).
         self.port_file = port_file or os.path.join(self.state, "port")
 
-    def start(self, timeout=30):
+    def start(self, timeout=30, own_session=False):
         port_file = self.port_file
         if os.path.exists(port_file):
             os.unlink(port_file)
         args = [MESHTUNED, "--state-dir", self.state, "--listen", self.listen,
                 "--port-file", port_file] + self.extra
         self.proc = subprocess.Popen(args, stdout=subprocess.DEVNULL,
-                                     stderr=open(self.log, "ab"), env=ENV)
+                                     stderr=open(self.log, "ab"), env=ENV,
+                                     start_new_session=own_session)
         deadline = time.time() + timeout
         while time.time() < deadline:
             if self.proc.poll() is not None:
@@ -547,46 +548,62 @@ def meshing_tree(d):
     return got
 
 
-def expect_workers(d, extra, policy, nice):
-    """Restarts d with `extra` (None: as it is) and checks every process under it while a job
-    meshes: the scheduling policy and the nice; all in the daemon's session, with the daemon's
-    autogroup (where the kernel has autogroups: a session of their own would share the CPUs
-    with the daemon's loop as another session, whatever their policy), each worker leading a
-    process group of its own (the daemon's kill reaches all it started) that its geometry
-    processes stay in. The daemon itself stays under SCHED_OTHER at the caller's nice."""
-    if extra is not None:
+def expect_workers(d, extra, policy, nice, own_session=False):
+    """Restarts d with `extra` (None: as it is), in a session of its own if `own_session`, and
+    checks every process under it while a job meshes: the scheduling policy and the nice; each
+    worker leading a process group of its own (the daemon's kill reaches all it started) that
+    its geometry processes stay in; and the session: the daemon's own, with its autogroup
+    (where the kernel has autogroups, a session of their own would share the CPUs with the
+    daemon's loop as another session, whatever their policy), when the daemon leads it, or
+    each worker's own when the daemon shares its session with other work (this test's). The
+    daemon itself stays under SCHED_OTHER at the caller's nice."""
+    if extra is not None or own_session:
         d.stop()
-        d.extra = list(extra)
-        d.start()
+        if extra is not None:
+            d.extra = list(extra)
+        d.start(own_session=own_session)
     normal = (os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
     ag, sid = scheduling(d.proc.pid)[2], os.getsid(d.proc.pid)
+    assert (sid == d.proc.pid) == own_session, (sid, d.proc.pid)
     tree = meshing_tree(d)
     for pid, got in tree.items():
         depth, pol, ni, ag_nice, s, pg = got
-        assert (pol, ni) == (policy, nice) and ag_nice == ag and s == sid, (pid, got)
+        assert (pol, ni) == (policy, nice), (pid, got)
         assert depth > 1 or pg == pid, ("a worker leads its own process group", pid, got)
         if depth == 2:
             worker = [p for p, g in tree.items() if g[0] == 1 and g[5] == pg]
             assert worker, ("a geometry process stays in its worker's group", pid, got)
+        if own_session:
+            assert s == sid and ag_nice == ag, ("in the daemon's session", pid, got)
+        else:
+            assert s != sid, ("each worker in a session of its own", pid, got)
+            assert depth > 1 or s == pid, ("a worker leads its session", pid, got)
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
+    if own_session:
+        d.stop()
+        d.start()
 
 
 def case_workers_yield_to_the_daemon(d):
-    # By default every process under the daemon (workers, geometry processes, evaluation
-    # children) runs under SCHED_IDLE at the daemon's nice, in the daemon's session.
+    # A daemon that shares its session with other work (this test's) starts every worker in a
+    # session of its own, and by default every process under it (workers, geometry processes,
+    # evaluation children) runs as the daemon does: SCHED_OTHER at its nice.
     mine = os.getpriority(os.PRIO_PROCESS, 0)
-    expect_workers(d, None, os.SCHED_IDLE, mine)
+    expect_workers(d, None, os.SCHED_OTHER, mine)
+    # A daemon leading a session of its own (as systemd starts it) keeps its workers in it,
+    # under SCHED_IDLE by default: its loop takes a CPU from a mesh at once.
+    expect_workers(d, None, os.SCHED_IDLE, mine, own_session=True)
     # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
     # the daemon's loop is not batch work.
     expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine)
     # --worker-policy batch --worker-nice 10: also 10 nicer.
     expect_workers(d, ["--worker-policy", "batch", "--worker-nice", "10"], os.SCHED_BATCH,
                    min(mine + 10, 19))
-    # --worker-policy normal: as the daemon.
-    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine)
+    # --worker-policy normal in a session of its own: as the daemon, in its session.
+    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine, own_session=True)
     # --worker-nice 5 alone: the default policy, 5 nicer.
-    expect_workers(d, ["--worker-nice", "5"], os.SCHED_IDLE, min(mine + 5, 19))
+    expect_workers(d, ["--worker-nice", "5"], os.SCHED_OTHER, min(mine + 5, 19))
 
 CASES = [
     case_full_job_and_identical_resubmission,
