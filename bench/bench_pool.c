@@ -500,13 +500,14 @@ int main(int argc, char **argv)
                    daemon_config_worker_policy(argv[i + 1]) >= 0) {
             policy = argv[++i];
             worker_policy = daemon_config_worker_policy(policy);
-        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc && atoi(argv[i + 1]) >= 0 &&
-                   atoi(argv[i + 1]) <= 19) {
+        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc &&
+                   strspn(argv[i + 1], "0123456789") == strlen(argv[i + 1]) &&
+                   argv[i + 1][0] && strlen(argv[i + 1]) <= 2 && atoi(argv[i + 1]) <= 19) {
             worker_nice = atoi(argv[++i]);
         } else {
             fprintf(stderr, "usage: bench_pool [--overhead] [--worker-policy idle|batch|normal] "
                             "[--worker-nice N]\n  (the workers' scheduling, as the daemon's "
-                            "options; by default the daemon's defaults)\n");
+                            "options; by default those of a daemon leading its session)\n");
             return 2;
         }
     }

@@ -72,6 +72,15 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
     return strv_push(v, n, s);
 }
 
+void daemon_config_workers(const struct daemon_config *c, int leads_session, int *policy,
+                           int *own_sessions)
+{
+    *own_sessions = !leads_session;
+    *policy = c->worker_batch != DAEMON_WORKER_POLICY_AUTO ? c->worker_batch
+              : leads_session                              ? DAEMON_WORKER_POLICY_ALONE
+                                                           : BATCH_POLICY_NONE;
+}
+
 int daemon_config_worker_policy(const char *v)
 {
     return !v                     ? -1

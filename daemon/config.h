@@ -60,6 +60,12 @@ void daemon_config_init(struct daemon_config *c);
 /* BATCH_POLICY_* for a --worker-policy value ("idle", "batch", "normal"), -1 for anything
  * else (NULL too). */
 int daemon_config_worker_policy(const char *name);
+
+/* How the workers run (the rule above DAEMON_WORKER_POLICY_AUTO): their BATCH_POLICY_* in
+ * *policy, and in *own_sessions 1 when each starts in a session of its own, for a daemon that
+ * leads its own session (`leads_session`) or not. */
+void daemon_config_workers(const struct daemon_config *c, int leads_session, int *policy,
+                           int *own_sessions);
 void daemon_config_free(struct daemon_config *c);
 
 /* Reads a JSON config file over the current values. Unknown fields, wrong types and bad

@@ -240,13 +240,8 @@ static void adapter_start(struct daemon *d, struct adapter_entry *e, int startup
     struct describe *req;
     json_t *op;
 
-    /* Whose session the workers share decides how their policy weighs (config.h). */
-    int alone = getsid(0) == getpid();
     e->verbose = d->cfg.verbose;
-    e->own_sessions = !alone;
-    e->batch = d->cfg.worker_batch != DAEMON_WORKER_POLICY_AUTO ? d->cfg.worker_batch
-               : alone                                          ? DAEMON_WORKER_POLICY_ALONE
-                                                                : BATCH_POLICY_NONE;
+    daemon_config_workers(&d->cfg, getsid(0) == getpid(), &e->batch, &e->own_sessions);
     e->nice = d->cfg.worker_nice;
     if (pool_add(&d->pool, e, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: adapter %s: %s\n", e->name, err);
