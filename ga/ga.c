@@ -231,6 +231,7 @@ void ga_free(struct ga *ga)
     free(ga->hprior);
     free(ga->hmesh);
     free(ga->hhasmesh);
+    free(ga->changed);
     free(ga->table);
     free(ga->order);
     free(ga->scratch);

@@ -310,4 +310,37 @@ json_t *ga_to_json(const struct ga *ga);
  * continues exactly as the original would have: same candidates, same results. */
 struct ga *ga_from_json(const json_t *state, char *err, size_t errlen);
 
+/* ---- the state in parts, for a caller that saves it often ----
+ * The history is the only part of the state that grows with the run (the rest is bounded by
+ * the space and the population), and it is append-only but for one change: an observation
+ * (ga_observe) that a candidate repeats loses its "observed" flag. A caller that checkpoints
+ * at every generation stores the entries apart and writes each one once: ga_to_json_head is
+ * the state without them ("history_length" says how many it has), ga_history_json one entry
+ * as ga_to_json writes it, ga_history_changes the entries written before that have changed.
+ * ga_from_json_history reads the parts back into the GA ga_from_json would give. */
+
+/* ga_to_json without the "history" entries, with their number as "history_length". */
+json_t *ga_to_json_head(const struct ga *ga);
+
+/* The number of history entries (what "history_length" of the head says). */
+size_t ga_history_length(const struct ga *ga);
+
+/* History entry h (< ga_history_length) as an element of ga_to_json's "history": a new
+ * reference, NULL on ENOMEM or when there is no such entry. */
+json_t *ga_history_json(const struct ga *ga, size_t h);
+
+/* The indices of the history entries that changed since the GA was made (ga_new or a read
+ * from JSON), in the order they changed, each at most once: *n of them, borrowed, valid until
+ * the next ga_* call that tells or breeds. An entry of index >= what the caller last saved
+ * needs no rewrite: it is saved whole. Allocates nothing (room is kept as entries are added). */
+const size_t *ga_history_changes(const struct ga *ga, size_t *n);
+
+/* A GA from a head (ga_to_json_head) and its entries, `history` an array of exactly
+ * "history_length" elements of ga_history_json (both borrowed); with `history` NULL or empty,
+ * also from a whole state (ga_to_json), so states saved before the history was stored apart
+ * still read. A missing, extra or malformed entry is an error with a message, never a
+ * shortened history. */
+struct ga *ga_from_json_history(const json_t *state, const json_t *history, char *err,
+                                size_t errlen);
+
 #endif

@@ -52,6 +52,11 @@ struct ga {
     size_t *table;                  /* tablecap slots of history indices, SIZE_MAX free */
     size_t tablecap;
     size_t best;                    /* history index, SIZE_MAX when none */
+    /* The history indices whose entry changed since the GA was made or read, in order: an
+     * observation adopted (ga_history_changes). Room for every prior entry is reserved as it
+     * is added, so an adoption never allocates. Not part of the state. */
+    size_t *changed;
+    size_t nchanged, changedcap;
 
     size_t meshes, external, clones, failures;
     size_t observed;                /* ga_observe calls kept */

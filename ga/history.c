@@ -124,6 +124,7 @@ void ga_history_adopt(struct ga *ga, size_t h)
         return;
     ga->hprior[h] = 0;
     ga->priors--;
+    ga->changed[ga->nchanged++] = h; /* room reserved when it was added */
     if (ga->hfailed[h])
         ga->failures++;
     else
@@ -136,6 +137,15 @@ int ga_history_add(struct ga *ga, const double *values, double score, int failed
     int rc = history_reserve(ga);
     if (rc < 0)
         return rc;
+    /* Every prior entry may be adopted once: the change log has room for all of them. */
+    if (prior && ga->nchanged + ga->priors + 1 > ga->changedcap) {
+        size_t cap = ga->changedcap ? 2 * ga->changedcap : 64;
+        size_t *c = realloc(ga->changed, cap * sizeof *c);
+        if (!c)
+            return GA_ENOMEM;
+        ga->changed = c;
+        ga->changedcap = cap;
+    }
     size_t h = ga->nhist++;
     memcpy(&ga->hvalues[h * ga->nvars], values, ga->nvars * sizeof *values);
     ga->hscore[h] = failed ? 0 : score;

@@ -147,7 +147,32 @@ static json_t *group_json(const struct ga *ga, const struct ga_group *g, int *ok
     return arr;
 }
 
-json_t *ga_to_json(const struct ga *ga)
+/* History entry h: values, score (null when failed), and external, observed, mesh only when
+ * they hold. */
+static json_t *entry_json(const struct ga *ga, size_t h, int *ok)
+{
+    json_t *o = json_object();
+    if (!o) {
+        *ok = 0;
+        return NULL;
+    }
+    set(o, "values", values_json(&ga->hvalues[h * ga->nvars], ga->nvars, ok), ok);
+    set(o, "score", score_json(ga->hscore[h], ga->hfailed[h]), ok);
+    if (ga->hexternal[h])
+        set(o, "external", json_true(), ok);
+    if (ga->hprior[h])
+        set(o, "observed", json_true(), ok);
+    if (ga->hhasmesh[h]) {
+        char mesh[65];
+        for (size_t i = 0; i < 32; i++)
+            snprintf(&mesh[2 * i], 3, "%02x", ga->hmesh[h * 32 + i]);
+        set(o, "mesh", json_string(mesh), ok);
+    }
+    return o;
+}
+
+/* The state; with_history 0 leaves the entries out and says how many there are. */
+static json_t *state_json(const struct ga *ga, int with_history)
 {
     json_t *root = json_object(), *arr;
     char hex[17];
@@ -204,34 +229,52 @@ json_t *ga_to_json(const struct ga *ga)
     }
     set(root, "candidates", arr, &ok);
 
-    arr = json_array();
-    for (size_t h = 0; arr && h < ga->nhist; h++) {
-        json_t *o = json_object();
-        if (!o) {
-            ok = 0;
-            break;
-        }
-        set(o, "values", values_json(&ga->hvalues[h * ga->nvars], ga->nvars, &ok), &ok);
-        set(o, "score", score_json(ga->hscore[h], ga->hfailed[h]), &ok);
-        if (ga->hexternal[h])
-            set(o, "external", json_true(), &ok);
-        if (ga->hprior[h])
-            set(o, "observed", json_true(), &ok);
-        if (ga->hhasmesh[h]) {
-            char mesh[65];
-            for (size_t i = 0; i < 32; i++)
-                snprintf(&mesh[2 * i], 3, "%02x", ga->hmesh[h * 32 + i]);
-            set(o, "mesh", json_string(mesh), &ok);
-        }
-        append(arr, o, &ok);
+    if (with_history) {
+        arr = json_array();
+        for (size_t h = 0; arr && h < ga->nhist; h++)
+            append(arr, entry_json(ga, h, &ok), &ok);
+        set(root, "history", arr, &ok);
+    } else {
+        set(root, "history_length", json_integer((json_int_t)ga->nhist), &ok);
     }
-    set(root, "history", arr, &ok);
 
     if (!ok) {
         json_decref(root);
         return NULL;
     }
     return root;
+}
+
+json_t *ga_to_json(const struct ga *ga)
+{
+    return state_json(ga, 1);
+}
+
+json_t *ga_to_json_head(const struct ga *ga)
+{
+    return state_json(ga, 0);
+}
+
+json_t *ga_history_json(const struct ga *ga, size_t h)
+{
+    int ok = 1;
+    json_t *o = h < ga->nhist ? entry_json(ga, h, &ok) : NULL;
+    if (!ok) {
+        json_decref(o);
+        return NULL;
+    }
+    return o;
+}
+
+size_t ga_history_length(const struct ga *ga)
+{
+    return ga->nhist;
+}
+
+const size_t *ga_history_changes(const struct ga *ga, size_t *n)
+{
+    *n = ga->nchanged;
+    return ga->changed;
 }
 
 /* ---- reading ---- */
@@ -589,13 +632,56 @@ out:
     return rc;
 }
 
+/* The entries to read: the state's own "history", or, for a state written by
+ * ga_to_json_head, `history`, which must hold exactly "history_length" entries. */
+static const json_t *history_of(const json_t *state, const json_t *history, char *err,
+                                size_t errlen)
+{
+    const json_t *own = json_object_get(state, "history");
+    const json_t *len = json_object_get(state, "history_length");
+    size_t given = json_array_size(history);
+    if (history && !json_is_array(history)) {
+        ga_error(err, errlen, GA_EINVAL, "the history given apart must be an array");
+        return NULL;
+    }
+    if (!len) {
+        if (!json_is_array(own))
+            ga_error(err, errlen, GA_EINVAL, "\"history\" must be an array");
+        else if (given > 0)
+            ga_error(err, errlen, GA_EINVAL, "a state with its \"history\" inline takes no "
+                     "entries apart (%zu given)", given);
+        else
+            return own;
+        return NULL;
+    }
+    if (own) {
+        ga_error(err, errlen, GA_EINVAL, "a state has \"history\" or \"history_length\", "
+                 "not both");
+        return NULL;
+    }
+    if (!json_is_integer(len) || json_integer_value(len) < 0 ||
+        (uint64_t)json_integer_value(len) != given) {
+        ga_error(err, errlen, GA_EINVAL, "the state's history has %" JSON_INTEGER_FORMAT
+                 " entries, %zu were given", json_is_integer(len) ? json_integer_value(len) : -1,
+                 given);
+        return NULL;
+    }
+    return history;
+}
+
 struct ga *ga_from_json(const json_t *state, char *err, size_t errlen)
+{
+    return ga_from_json_history(state, NULL, err, errlen);
+}
+
+struct ga *ga_from_json_history(const json_t *state, const json_t *history, char *err,
+                                size_t errlen)
 {
     struct ga_var *vars = NULL;
     struct ga_space space;
     struct ga_config cfg;
     struct ga *ga = NULL;
-    const json_t *v, *seeds;
+    const json_t *v, *seeds, *entries;
     const char *s;
     size_t nvars = 0, n;
     int started = 0, k;
@@ -676,7 +762,8 @@ struct ga *ga_from_json(const json_t *state, char *err, size_t errlen)
         ga->nseeds++;
     }
 
-    if (read_history(ga, json_object_get(state, "history"), err, errlen) < 0 ||
+    if (!(entries = history_of(state, history, err, errlen)) ||
+        read_history(ga, entries, err, errlen) < 0 ||
         read_group(ga, json_object_get(state, "parents"), &ga->parents, "parents", err,
                    errlen) < 0 ||
         read_candidates(ga, json_object_get(state, "candidates"), err, errlen) < 0)

@@ -929,6 +929,53 @@ Test(state, same_seed_same_run)
     ga_free(z);
 }
 
+/* Text through JSON and back (a new reference). */
+static json_t *through_text(json_t *v)
+{
+    char *text = json_dumps(v, JSON_COMPACT);
+    json_error_t jerr;
+    cr_assert_not_null(text);
+    json_decref(v);
+    v = json_loads(text, 0, &jerr);
+    free(text);
+    cr_assert_not_null(v, "%s", jerr.text);
+    return v;
+}
+
+/* The history entries from..to-1 as ga_history_json gives them (a new array). */
+static json_t *history_entries(const struct ga *ga, size_t from, size_t to)
+{
+    json_t *arr = json_array();
+    cr_assert_not_null(arr);
+    for (size_t h = from; h < to; h++) {
+        json_t *e = ga_history_json(ga, h);
+        cr_assert_not_null(e, "entry %zu", h);
+        cr_assert_eq(json_array_append_new(arr, e), 0);
+    }
+    return arr;
+}
+
+/* A copy of ga read back from its head and its entries, each through JSON text. */
+static struct ga *reload_parts(const struct ga *ga)
+{
+    char err[256] = "";
+    json_t *head = ga_to_json_head(ga);
+    cr_assert_not_null(head);
+    cr_assert_null(json_object_get(head, "history"), "the head holds no entries");
+    cr_assert_eq(json_integer_value(json_object_get(head, "history_length")),
+                 (json_int_t)ga_history_length(ga));
+    head = through_text(head);
+    json_t *entries = through_text(history_entries(ga, 0, ga_history_length(ga)));
+    struct ga *copy = ga_from_json_history(head, entries, err, sizeof err);
+    cr_assert_not_null(copy, "ga_from_json_history: %s", err);
+    size_t n;
+    ga_history_changes(copy, &n);
+    cr_assert_eq(n, 0u, "a GA read back has changed nothing yet");
+    json_decref(head);
+    json_decref(entries);
+    return copy;
+}
+
 static struct ga *reload(const struct ga *ga)
 {
     char err[256] = "";
@@ -939,16 +986,24 @@ static struct ga *reload(const struct ga *ga)
     json_error_t jerr;
     json_t *back = json_loads(text, 0, &jerr);
     cr_assert_not_null(back, "%s", jerr.text);
-    struct ga *copy = ga_from_json(back, err, sizeof err);
-    cr_assert_not_null(copy, "ga_from_json: %s", err);
+    struct ga *whole = ga_from_json(back, err, sizeof err);
+    cr_assert_not_null(whole, "ga_from_json: %s", err);
     /* the reloaded state serializes to the same text */
-    json_t *again = ga_to_json(copy);
+    json_t *again = ga_to_json(whole);
     char *text2 = json_dumps(again, JSON_COMPACT);
     cr_assert_str_eq(text, text2);
-    free(text);
     free(text2);
     json_decref(again);
     json_decref(back);
+    ga_free(whole);
+    /* ...and so does the state read back from its parts, which is what the run goes on from */
+    struct ga *copy = reload_parts(ga);
+    again = ga_to_json(copy);
+    text2 = json_dumps(again, JSON_COMPACT);
+    cr_assert_str_eq(text, text2, "the state in parts reads back as another state");
+    free(text);
+    free(text2);
+    json_decref(again);
     return copy;
 }
 
@@ -1103,6 +1158,113 @@ Test(state, bad_states_are_rejected_with_a_message)
     cr_assert_not_null(bad, "%s", err);
     ga_free(bad);
     ga_free(ga);
+}
+
+/* A head with fewer or more entries than it counts, or entries beside a whole state, is an
+ * error naming the count, never a shorter or longer history. */
+Test(state, a_head_with_entries_missing_or_extra_is_refused)
+{
+    char err[256];
+    struct ga *ga = make("fast", 12, NULL);
+    tell_generation(ga, bowl_ok);
+    tell_generation(ga, bowl_ok);
+    size_t n = ga_history_length(ga);
+    cr_assert_gt(n, 20u);
+    json_t *head = ga_to_json_head(ga), *whole = ga_to_json(ga);
+    json_t *all = history_entries(ga, 0, n), *shrunk = history_entries(ga, 0, n - 1);
+    json_t *more = history_entries(ga, 0, n);
+    cr_assert_eq(json_array_append_new(more, ga_history_json(ga, 0)), 0);
+
+    struct ga *back = ga_from_json_history(head, all, err, sizeof err);
+    cr_assert_not_null(back, "%s", err);
+    ga_free(back);
+    err[0] = '\0';
+    cr_assert_null(ga_from_json_history(head, shrunk, err, sizeof err));
+    cr_assert_not_null(strstr(err, "entries"), "%s", err);
+    cr_assert_null(ga_from_json_history(head, more, err, sizeof err));
+    cr_assert_null(ga_from_json_history(head, NULL, err, sizeof err), "entries not given");
+    cr_assert_null(ga_from_json(head, err, sizeof err));
+    cr_assert_null(ga_from_json_history(whole, all, err, sizeof err), "entries twice");
+    cr_assert_null(ga_history_json(ga, n), "no entry past the end");
+    /* a whole state, as states were saved before their entries were stored apart */
+    back = ga_from_json_history(whole, NULL, err, sizeof err);
+    cr_assert_not_null(back, "%s", err);
+    ga_free(back);
+    json_t *none = json_array();
+    back = ga_from_json_history(whole, none, err, sizeof err);
+    cr_assert_not_null(back, "%s", err);
+    ga_free(back);
+    json_decref(none);
+    json_decref(head);
+    json_decref(whole);
+    json_decref(all);
+    json_decref(shrunk);
+    json_decref(more);
+    ga_free(ga);
+}
+
+/* What a checkpointing caller does at every generation boundary: append the entries it has
+ * not saved, rewrite the saved ones that changed. The saved entries are then always the
+ * whole state's history, an observation a candidate repeated included, and what each
+ * boundary writes does not grow with the run. */
+static void save_parts(const struct ga *ga, json_t *saved, size_t *changes_saved,
+                       size_t *written)
+{
+    size_t n = ga_history_length(ga), nc, have = json_array_size(saved);
+    const size_t *ch = ga_history_changes(ga, &nc);
+    *written = 0;
+    cr_assert_geq(n, have, "the history shrank");
+    for (size_t c = *changes_saved; c < nc; c++) {
+        if (ch[c] >= have)
+            continue;
+        cr_assert_eq(json_array_set_new(saved, ch[c], ga_history_json(ga, ch[c])), 0);
+        ++*written;
+    }
+    *changes_saved = nc;
+    for (size_t h = have; h < n; h++) {
+        cr_assert_eq(json_array_append_new(saved, ga_history_json(ga, h)), 0);
+        ++*written;
+    }
+}
+
+Test(state, entries_saved_as_they_come_are_the_whole_history)
+{
+    static const char *names[] = {"fast", "guided"};
+    for (int p = 0; p < 2; p++) {
+        struct ga *ga = make(names[p], 4321, NULL);
+        double seen[4] = {0.4, 7, 3, 1}, bad[4] = {0.1, 0, 0, 0}, other[4] = {0.2, 3, 1, 0};
+        cr_assert_eq(ga_observe(ga, seen, 0.6, 0, NULL, 0), 0);
+        cr_assert_eq(ga_observe(ga, bad, 0, 1, NULL, 0), 0);
+        cr_assert_eq(ga_observe(ga, other, 2.5, 0, NULL, 0), 0);
+        /* generation 1 repeats two observations: they become this run's own */
+        cr_assert_eq(ga_seed_design(ga, seen, NULL, 0), 0);
+        cr_assert_eq(ga_seed_design(ga, bad, NULL, 0), 0);
+        json_t *saved = json_array();
+        size_t changes_saved = 0, written, most = 0, gens = 0, changed;
+        save_parts(ga, saved, &changes_saved, &written); /* before the first ask */
+        cr_assert_eq(written, 3u);
+        while (ga_done(ga) == GA_RUNNING) {
+            tell_generation(ga, bowl_ok);
+            save_parts(ga, saved, &changes_saved, &written);
+            if (written > most)
+                most = written;
+            gens++;
+        }
+        ga_history_changes(ga, &changed);
+        cr_assert_eq(changed, 2u, "%s: the two repeated observations changed", names[p]);
+        json_t *whole = ga_to_json(ga);
+        cr_assert(json_equal(saved, json_object_get(whole, "history")),
+                  "%s: the saved entries are not the history", names[p]);
+        cr_assert_gt(gens, 2u);
+        struct ga_config cfg;
+        ga_config_preset(names[p], &cfg);
+        size_t gen_max = cfg.initial_population > cfg.population ? cfg.initial_population
+                                                                 : cfg.population;
+        cr_assert_leq(most, gen_max + 2, "%s: a boundary wrote %zu entries", names[p], most);
+        json_decref(whole);
+        json_decref(saved);
+        ga_free(ga);
+    }
 }
 
 /* ---- beyond the paper ---- */
