@@ -31,7 +31,7 @@ static const char schema_sql[] =
  * ... which each take version i to i + 1. To change the schema: edit sql/schema.sql, append the
  * delta (ALTER TABLE ...) that takes the previous version there, bump SCHEMA_VERSION. Version 1 is
  * the first, so there is nothing to upgrade from yet. */
-#define SCHEMA_VERSION 5
+#define SCHEMA_VERSION 6
 static const char *const upgrades[SCHEMA_VERSION] = {
     NULL, /* [0] unused: version 0 is "fresh" and gets schema.sql */
     /* [1] -> 2: the default mesh, for `meshtune compare` (pictures). */
@@ -48,6 +48,13 @@ static const char *const upgrades[SCHEMA_VERSION] = {
     "ALTER TABLE jobs ADD COLUMN started TEXT;"
     "ALTER TABLE jobs ADD COLUMN finished TEXT;"
     "ALTER TABLE jobs ADD COLUMN ga_clones INTEGER NOT NULL DEFAULT 0",
+    /* [5] -> 6: a checkpoint's history entries as rows of their own (store_job_checkpoint);
+     * the checkpoints already stored hold theirs inline, with no rows, and still read. */
+    "ALTER TABLE jobs ADD COLUMN checkpoint_history INTEGER NOT NULL DEFAULT 0"
+    " CHECK (checkpoint_history >= 0);"
+    "CREATE TABLE job_ga_history (job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,"
+    " seq INTEGER NOT NULL CHECK (seq >= 0), entry TEXT NOT NULL,"
+    " PRIMARY KEY (job_id, seq)) WITHOUT ROWID",
 };
 
 /* PRAGMA application_id: "MSHT", so a meshtune database is told from any other SQLite file. */
@@ -74,7 +81,7 @@ static const char *const upgrades[SCHEMA_VERSION] = {
     "SELECT j.id, j.project, j.state, j.priority, j.spec, j.geometry_hash, j.adapter, " ck ", "  \
     "j.generation, j.best_eval, j.best_score, j.default_eval, j.default_score, j.stop_reason, "  \
     "j.error, j.created, j.updated, length(j.best_mesh), j.evaluations, j.clones, j.failures, " \
-    "j.history_before, j.observed, j.started, j.finished, j.ga_clones "                                                            \
+    "j.history_before, j.observed, j.started, j.finished, j.ga_clones, j.checkpoint_history " \
     "FROM jobs j "
 
 /* One evaluation as struct store_eval reads it (eval_read), in this order. */
@@ -147,7 +154,11 @@ static const char *const stmt_sql[ST_COUNT] = {
     /* ga_clones from the state itself (ga_to_json's "clones"; a study's has none). */
     [ST_JOB_CHECKPOINT] = "UPDATE jobs SET checkpoint = ?2, generation = ?3, best_eval = ?4,"
                           " best_score = ?5, ga_clones = coalesce(json_extract(?2, '$.clones'), 0),"
-                          " updated = " SQL_NOW " WHERE id = ?1",
+                          " checkpoint_history = ?6, updated = " SQL_NOW " WHERE id = ?1",
+    [ST_JOB_HISTORY_STORED] = "SELECT checkpoint_history FROM jobs WHERE id = ?1",
+    [ST_JOB_HISTORY_ADD] = "INSERT INTO job_ga_history(job_id, seq, entry) VALUES (?1, ?2, ?3)",
+    [ST_JOB_HISTORY_SET] = "UPDATE job_ga_history SET entry = ?3 WHERE job_id = ?1 AND seq = ?2",
+    [ST_JOB_HISTORY] = "SELECT seq, entry FROM job_ga_history WHERE job_id = ?1 ORDER BY seq",
     [ST_JOB_EVAL_ADD] = "INSERT INTO job_evals(job_id, seq, generation, eval_id, clone, score)"
                         " VALUES (?1, ?2, ?3, ?4, ?5, ?6) ON CONFLICT(job_id, seq) DO NOTHING",
     [ST_JOB_EVAL_AT] = "SELECT eval_id FROM job_evals WHERE job_id = ?1 AND seq = ?2",

@@ -182,6 +182,26 @@ int store_job_set_state(struct store *s, int64_t id, const char *state, const ch
  * (best_eval 0 and best_score NAN: none yet), in one transaction. `ga_state` is borrowed. */
 int store_job_checkpoint(struct store *s, int64_t id, int generation, const json_t *ga_state,
                          int64_t best_eval, double best_score, char *err, size_t errlen);
+
+/* The part of a checkpoint that grows with the job, its history entries (JSON objects, opaque
+ * to the store: ga_history_json's), stored as rows of their own so that each checkpoint writes
+ * what changed since the one before. Everything is borrowed. */
+struct store_history {
+    int64_t first;              /* the number of entries the job's checkpoint has now: the seq
+                                 * of appended[0] */
+    const json_t *appended;     /* array: the entries first, first + 1, ... (NULL: none) */
+    const json_t *changed;      /* array: entries below `first` that changed (NULL: none) */
+    const int64_t *changed_seq; /* their seqs, as many as `changed` has */
+};
+/* store_job_checkpoint with the entries new or changed since the job's last checkpoint, all in
+ * the one transaction: the row then counts first + (appended) entries. A `first` other than the
+ * count stored (a history that shrank, or a gap) is STORE_ECONFLICT and writes nothing, so
+ * the entries stored are always exactly the checkpoint's. NULL `history`: the entries stay as
+ * they are (what store_job_checkpoint does). */
+int store_job_checkpoint_history(struct store *s, int64_t id, int generation,
+                                 const json_t *ga_state, const struct store_history *history,
+                                 int64_t best_eval, double best_score, char *err,
+                                 size_t errlen);
 /* Appends row `seq` (0, 1, ...) of the job's trajectory: candidate of `generation` evaluated as
  * `eval_id`, from the cache if `clone`, scoring `score` under the job's weights (NAN when the
  * evaluation failed). Adding the same (seq, eval_id) again is a no-op that keeps the first row
@@ -218,7 +238,9 @@ int store_job_set_observed(struct store *s, int64_t id, int64_t observed, char *
                            size_t errlen);
 
 /* The job as an object (new reference): id, project, state, priority, spec (object),
- * geometry_hash, adapter, checkpoint (object or null), generation, best_eval, best_score,
+ * geometry_hash, adapter, checkpoint (object or null) and checkpoint_history (the array of its
+ * stored history entries in seq order, empty for a checkpoint that holds its own, as those
+ * written before schema version 6 do; STORE_ECORRUPT when one is missing), generation, best_eval, best_score,
  * default_eval, default_score, stop_reason, error, created, updated (null where unset),
  * history_before (evaluations with a lower id are what it may learn from; null for a job from
  * before schema version 4), observed (how many of them its optimizer was told),

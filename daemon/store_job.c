@@ -110,12 +110,87 @@ out:
     return rc;
 }
 
-int store_job_checkpoint(struct store *s, int64_t id, int generation, const json_t *ga_state,
-                         int64_t best_eval, double best_score, char *err, size_t errlen)
+/* Entry `seq` of job id's checkpoint history written with statement `which` (add or set);
+ * `changed` is set to whether a row was written. */
+static int history_put(struct store *s, int which, int64_t id, int64_t seq, const json_t *entry,
+                       int *changed, char *err, size_t errlen)
+{
+    sqlite3_stmt *st = s->st[which];
+    char what[64], *text = NULL;
+    int b = SQLITE_OK, rc;
+
+    snprintf(what, sizeof what, "checkpoint: job %lld: history entry %lld", (long long)id,
+             (long long)seq);
+    if (!json_is_object(entry))
+        return store_fail(err, errlen, STORE_EINVAL, "%s: not an object", what);
+    if ((rc = store_dump_json(entry, 0, &text, what, err, errlen)) < 0)
+        return rc;
+    store_bind_int64(st, &b, 1, id);
+    store_bind_int64(st, &b, 2, seq);
+    store_bind_text(st, &b, 3, text);
+    rc = b == SQLITE_OK ? sqlite3_step(st) : b;
+    store_reset(st);
+    free(text);
+    if ((rc & 0xff) == SQLITE_CONSTRAINT)
+        return store_fail(err, errlen, STORE_ECONFLICT, "%s: stored already", what);
+    if (rc != SQLITE_DONE)
+        return store_db_fail(s, rc, err, errlen, what);
+    *changed = sqlite3_changes(s->db) > 0;
+    return 0;
+}
+
+/* Writes h's entries in the open transaction after checking them against the `stored`
+ * entries the job's checkpoint has; *total is the count after. */
+static int history_write(struct store *s, int64_t id, int64_t stored,
+                         const struct store_history *h, int64_t *total, char *err,
+                         size_t errlen)
+{
+    size_t n = h ? json_array_size(h->appended) : 0, nc = h ? json_array_size(h->changed) : 0;
+    int64_t first = h ? h->first : stored;
+    int changed, rc;
+
+    if (first < stored)
+        return store_fail(err, errlen, STORE_ECONFLICT, "checkpoint: job %lld: the history "
+                          "shrank: the checkpoint has %lld entries, %lld are stored and given "
+                          "from %lld on", (long long)id, (long long)stored, (long long)stored,
+                          (long long)first);
+    if (first > stored)
+        return store_fail(err, errlen, STORE_ECONFLICT, "checkpoint: job %lld: a gap in the "
+                          "history: %lld entries are stored, the new ones start at %lld",
+                          (long long)id, (long long)stored, (long long)first);
+    if (nc && !h->changed_seq)
+        return store_fail(err, errlen, STORE_EINVAL, "checkpoint: changed entries without "
+                          "their seqs");
+    for (size_t k = 0; k < nc; k++) {
+        if (h->changed_seq[k] < 0 || h->changed_seq[k] >= first)
+            return store_fail(err, errlen, STORE_EINVAL, "checkpoint: job %lld: changed entry "
+                              "%lld is not one of the %lld stored", (long long)id,
+                              (long long)h->changed_seq[k], (long long)first);
+        if ((rc = history_put(s, ST_JOB_HISTORY_SET, id, h->changed_seq[k],
+                              json_array_get(h->changed, k), &changed, err, errlen)) < 0)
+            return rc;
+        if (!changed)
+            return store_fail(err, errlen, STORE_ECORRUPT, "checkpoint: job %lld: history "
+                              "entry %lld is counted but not stored", (long long)id,
+                              (long long)h->changed_seq[k]);
+    }
+    for (size_t k = 0; k < n; k++)
+        if ((rc = history_put(s, ST_JOB_HISTORY_ADD, id, first + (int64_t)k,
+                              json_array_get(h->appended, k), &changed, err, errlen)) < 0)
+            return rc;
+    *total = first + (int64_t)n;
+    return 0;
+}
+
+int store_job_checkpoint_history(struct store *s, int64_t id, int generation,
+                                 const json_t *ga_state, const struct store_history *history,
+                                 int64_t best_eval, double best_score, char *err,
+                                 size_t errlen)
 {
     sqlite3_stmt *st = s->st[ST_JOB_CHECKPOINT];
     int b = SQLITE_OK;
     char *text = NULL;
+    int64_t stored = 0, total = 0;
     int rc;
 
     if (generation < 0)
@@ -123,18 +198,50 @@ int store_job_checkpoint(struct store *s, int64_t id, int generation, const json
                           generation);
     if (!json_is_object(ga_state))
         return store_fail(err, errlen, STORE_EINVAL, "checkpoint: the GA state is not an object");
+    if (history && ((history->appended && !json_is_array(history->appended)) ||
+                    (history->changed && !json_is_array(history->changed))))
+        return store_fail(err, errlen, STORE_EINVAL, "checkpoint: history entries must be "
+                          "arrays");
     /* Key order kept as written (no JSON_SORT_KEYS): the state is the GA's, verbatim. jansson
      * prints reals with 17 significant digits, so every double comes back bit for bit. */
     if ((rc = store_dump_json(ga_state, 0, &text, "checkpoint", err, errlen)) < 0)
         return rc;
-    store_bind_int64(st, &b, 1, id);
-    store_bind_text(st, &b, 2, text);
-    store_bind_int(st, &b, 3, generation);
-    store_bind_id(st, &b, 4, best_eval);
-    store_bind_real(st, &b, 5, best_score);
-    rc = update_job(s, st, b, id, "checkpoint", err, errlen);
+    if ((rc = store_tx_begin(s, err, errlen)) < 0)
+        goto out;
+    /* The entries stored, as the job row counts them, decide where the new ones go. */
+    sqlite3_stmt *q = s->st[ST_JOB_HISTORY_STORED];
+    store_bind_int64(q, &b, 1, id);
+    rc = b == SQLITE_OK ? sqlite3_step(q) : b;
+    if (rc == SQLITE_ROW)
+        stored = sqlite3_column_int64(q, 0), rc = 0;
+    else if (rc == SQLITE_DONE)
+        rc = store_fail(err, errlen, STORE_ENOTFOUND, "checkpoint: job %lld: no such job",
+                        (long long)id);
+    else
+        rc = store_db_fail(s, rc, err, errlen, "checkpoint");
+    store_reset(q);
+    if (rc == 0)
+        rc = history_write(s, id, stored, history, &total, err, errlen);
+    if (rc == 0) {
+        store_bind_int64(st, &b, 1, id);
+        store_bind_text(st, &b, 2, text);
+        store_bind_int(st, &b, 3, generation);
+        store_bind_id(st, &b, 4, best_eval);
+        store_bind_real(st, &b, 5, best_score);
+        store_bind_int64(st, &b, 6, total);
+        rc = update_job(s, st, b, id, "checkpoint", err, errlen);
+    }
+    rc = store_tx_end(s, rc, err, errlen);
+out:
     free(text);
     return rc;
+}
+
+int store_job_checkpoint(struct store *s, int64_t id, int generation, const json_t *ga_state,
+                         int64_t best_eval, double best_score, char *err, size_t errlen)
+{
+    return store_job_checkpoint_history(s, id, generation, ga_state, NULL, best_eval,
+                                        best_score, err, errlen);
 }
 
 int store_job_eval_add(struct store *s, int64_t job_id, int64_t seq, int generation,
@@ -281,6 +388,68 @@ static json_t *build_job(struct store *s, struct store_row *r, sqlite3_stmt *st)
     return store_job_from_row(r, st, 0);
 }
 
+/* The checkpoint's history entries of a job read with its checkpoint, into job as
+ * "checkpoint_history": exactly the `count` rows seq 0 .. count-1, each a JSON object, or
+ * STORE_ECORRUPT naming what is missing. Runs while the job's own query may still be
+ * stepping (one connection: the same snapshot). */
+static int checkpoint_history(struct store *s, int64_t id, int64_t count, json_t *job,
+                              struct store_row *r)
+{
+    sqlite3_stmt *st = s->st[ST_JOB_HISTORY];
+    json_t *arr = json_array();
+    int64_t next = 0;
+    int b = SQLITE_OK, rc;
+
+    if (!arr)
+        return r->rc = store_fail(r->err, r->errlen, STORE_ENOMEM, "%s: out of memory",
+                                  r->what);
+    store_bind_int64(st, &b, 1, id);
+    if (b != SQLITE_OK) {
+        json_decref(arr);
+        return r->rc = store_bound(s, st, b, r->err, r->errlen, r->what);
+    }
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW && r->rc == 0) {
+        int64_t seq = sqlite3_column_int64(st, 0);
+        if (seq != next || next >= count) {
+            store_fail(r->err, r->errlen, STORE_ECORRUPT, "%s: checkpoint history: entry %lld "
+                       "where %lld of %lld was due", r->what, (long long)seq, (long long)next,
+                       (long long)count);
+            r->rc = STORE_ECORRUPT;
+            break;
+        }
+        json_t *e = store_col_json(r, st, 1, "checkpoint history entry");
+        if (e && json_array_append_new(arr, e) < 0)
+            store_row_fail(r, STORE_ENOMEM, "%s: out of memory", "checkpoint history");
+        next++;
+    }
+    if (r->rc == 0 && rc != SQLITE_ROW && rc != SQLITE_DONE)
+        r->rc = store_db_fail(s, rc, r->err, r->errlen, r->what);
+    store_reset(st);
+    if (r->rc == 0 && next != count) {
+        store_fail(r->err, r->errlen, STORE_ECORRUPT, "%s: checkpoint history: %lld of its %lld "
+                   "entries are stored", r->what, (long long)next, (long long)count);
+        r->rc = STORE_ECORRUPT;
+    }
+    if (r->rc) {
+        json_decref(arr);
+        return r->rc;
+    }
+    store_row_put(r, job, "checkpoint_history", arr);
+    return r->rc;
+}
+
+/* A job row read with its checkpoint: the object with "checkpoint_history" too. */
+static json_t *job_with_checkpoint(struct store *s, struct store_row *r, sqlite3_stmt *st)
+{
+    json_t *job = store_job_from_row(r, st, 1);
+    if (job && checkpoint_history(s, sqlite3_column_int64(st, JC_ID),
+                                  sqlite3_column_int64(st, JC_CHECKPOINT_HISTORY), job, r) < 0) {
+        json_decref(job);
+        return NULL;
+    }
+    return job;
+}
+
 static int job_get(struct store *s, int64_t id, int with_checkpoint, json_t **job, char *err,
                    size_t errlen)
 {
@@ -296,7 +465,9 @@ static int job_get(struct store *s, int64_t id, int with_checkpoint, json_t **jo
     store_bind_int64(st, &b, 1, id);
     rc = b == SQLITE_OK ? sqlite3_step(st) : b;
     if (rc == SQLITE_ROW)
-        *job = store_job_from_row(&r, st, with_checkpoint), rc = r.rc;
+        *job = with_checkpoint ? job_with_checkpoint(s, &r, st)
+                               : store_job_from_row(&r, st, 0),
+        rc = r.rc;
     else if (rc == SQLITE_DONE)
         rc = store_fail(err, errlen, STORE_ENOTFOUND, "%s: no such job", what);
     else
@@ -458,7 +629,7 @@ int store_job_evals(struct store *s, int64_t job_id, json_t **array, char *err, 
  * still stepping; both are statements of one connection, so they read the same snapshot. */
 static json_t *build_unfinished(struct store *s, struct store_row *r, sqlite3_stmt *st)
 {
-    json_t *job = store_job_from_row(r, st, 1), *evals = NULL;
+    json_t *job = job_with_checkpoint(s, r, st), *evals = NULL;
     if (!job)
         return NULL;
     r->rc = job_evals(s, sqlite3_column_int64(st, JC_ID), &evals, r->err, r->errlen);

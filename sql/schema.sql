@@ -1,4 +1,4 @@
--- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 5).
+-- sql/schema.sql: the current schema of meshtuned's SQLite database (schema version 6).
 --
 -- One source of truth: the Makefile embeds this file in daemon/store.c, which runs it on a fresh
 -- database. An existing database at an older version is brought here by the ordered deltas in
@@ -47,8 +47,10 @@ CREATE TABLE evaluations (
 CREATE INDEX evaluations_by_geometry ON evaluations(geometry_hash, adapter, id);
 
 -- Optimization jobs. spec is the normalized job specification as the daemon accepted it (what a
--- resumed job is rebuilt from); checkpoint is the GA state (ga_to_json) after the last complete
--- generation, written together with generation/best_eval/best_score in one transaction.
+-- resumed job is rebuilt from); checkpoint is the GA state after the last complete generation,
+-- written together with generation/best_eval/best_score in one transaction: the state without
+-- its history (ga_to_json_head), whose entries are rows of job_ga_history, or, as checkpoints
+-- were written before schema version 6, the whole state (ga_to_json) with no rows.
 CREATE TABLE jobs (
     id            INTEGER PRIMARY KEY,
     project       TEXT NOT NULL,
@@ -84,6 +86,8 @@ CREATE TABLE jobs (
     started       TEXT,
     finished      TEXT,
     ga_clones     INTEGER NOT NULL DEFAULT 0,
+    -- How many job_ga_history rows the checkpoint has (its "history_length").
+    checkpoint_history INTEGER NOT NULL DEFAULT 0 CHECK (checkpoint_history >= 0),
     created       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now')),
     updated       TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
 );
@@ -104,3 +108,15 @@ CREATE TABLE job_evals (
 ) WITHOUT ROWID;
 -- history.query counts how many job rows used each evaluation.
 CREATE INDEX job_evals_by_eval ON job_evals(eval_id);
+
+-- The history entries of each job's checkpoint (ga_history_json: one parameter set the GA was
+-- told, its score, flags and mesh hash), seq 0, 1, ... in the GA's order. The history grows with
+-- the job and changes only by appending (and by an observation losing its flag once repeated),
+-- so a checkpoint appends the entries new since the one before, in the same transaction,
+-- instead of rewriting them all: what a checkpoint costs is what changed, not the job's age.
+CREATE TABLE job_ga_history (
+    job_id INTEGER NOT NULL REFERENCES jobs(id) ON DELETE CASCADE,
+    seq    INTEGER NOT NULL CHECK (seq >= 0),
+    entry  TEXT NOT NULL,                           -- compact JSON object
+    PRIMARY KEY (job_id, seq)
+) WITHOUT ROWID;

@@ -168,6 +168,9 @@ static void key_of(const json_t *params, char key[65])
                  err);
 }
 
+/* What takes a fresh file back to schema version 5: no checkpoint history rows. */
+#define UNDO_VERSION_6 "DROP TABLE job_ga_history; ALTER TABLE jobs DROP COLUMN checkpoint_history; "
+
 /* ---- opening, versions, refusals ---- */
 
 Test(store, fresh_file_gets_the_schema_in_wal_mode)
@@ -783,7 +786,8 @@ Test(store, a_version_1_file_is_upgraded_with_the_default_mesh_column)
     put_geometry(s);
     id = new_job(s, "p", 0);
     store_close(s);
-    raw_exec("ALTER TABLE jobs DROP COLUMN started; ALTER TABLE jobs DROP COLUMN finished;"
+    raw_exec(UNDO_VERSION_6 "ALTER TABLE jobs DROP COLUMN started;"
+             " ALTER TABLE jobs DROP COLUMN finished;"
              " ALTER TABLE jobs DROP COLUMN ga_clones;"
              " ALTER TABLE jobs DROP COLUMN default_mesh; ALTER TABLE jobs DROP COLUMN observed;"
              " ALTER TABLE jobs DROP COLUMN history_before;"
@@ -1073,6 +1077,166 @@ Test(store, unfinished_jobs_are_listed_after_reopen)
     store_close(s);
 }
 
+/* ---- checkpoint history ---- */
+
+/* History entry `seq` as a GA writes one (the store takes any object). */
+static json_t *entry_of(int seq, double score)
+{
+    json_t *e = json_pack("{s:[f, i], s:f}", "values", seq / 10.0, seq, "score", score);
+    cr_assert_not_null(e);
+    return e;
+}
+
+static json_t *entries_of(int from, int to)
+{
+    json_t *arr = json_array();
+    for (int k = from; k < to; k++)
+        cr_assert_eq(json_array_append_new(arr, entry_of(k, k * 0.5)), 0);
+    return arr;
+}
+
+static json_t *checkpoint_entries(struct store *s, int64_t id)
+{
+    json_t *job = NULL, *h;
+    cr_assert_eq(store_job_get(s, id, &job, err, sizeof(err)), 0, "%s", err);
+    h = json_incref(json_object_get(job, "checkpoint_history"));
+    json_decref(job);
+    cr_assert(json_is_array(h));
+    return h;
+}
+
+/* Each checkpoint writes the job row, the entries new since the one before and the ones that
+ * changed: as many rows at the hundredth checkpoint as at the first, however long the
+ * history has grown, and the entries read back are the whole history in order. */
+Test(store, a_checkpoint_writes_only_the_history_entries_new_or_changed_since_the_last)
+{
+    struct store *s = open_store();
+    json_t *head = json_pack("{s:s, s:i}", "format", "a GA state", "history_length", 0);
+    json_t *all = json_array(), *got;
+    int64_t id, changed_seq = 3;
+    put_geometry(s);
+    id = new_job(s, "p", 0);
+    for (int c = 0; c < 100; c++) {
+        json_t *appended = entries_of(5 * c, 5 * c + 5), *changed = json_array();
+        struct store_history h = {5 * c, appended, NULL, NULL};
+        uint64_t before = store_changes(s);
+        for (size_t k = 0; k < 5; k++)
+            json_array_append(all, json_array_get(appended, k));
+        if (c == 50) { /* entry 3 changes (an observation a candidate repeated) */
+            json_array_append_new(changed, entry_of(3, -1));
+            json_array_set_new(all, 3, entry_of(3, -1));
+            h.changed = changed;
+            h.changed_seq = &changed_seq;
+        }
+        json_object_set_new(head, "history_length", json_integer(5 * c + 5));
+        cr_assert_eq(store_job_checkpoint_history(s, id, c + 1, head, &h, 0, NAN, err,
+                                                  sizeof(err)),
+                     0, "%s", err);
+        cr_assert_eq(store_changes(s) - before, 1u + 5u + (c == 50), "checkpoint %d wrote %llu rows",
+                     c, (unsigned long long)(store_changes(s) - before));
+        json_decref(appended);
+        json_decref(changed);
+    }
+    got = checkpoint_entries(s, id);
+    cr_expect(json_equal(got, all), "the entries read back are not the history");
+    cr_expect_eq(raw_int("SELECT checkpoint_history FROM jobs"), 500);
+    cr_expect_lt(raw_int("SELECT length(checkpoint) FROM jobs"), 100, "the row holds the head");
+    json_decref(got);
+    /* the entries come with the checkpoint to a resume too */
+    cr_assert_eq(store_jobs_unfinished(s, &got, err, sizeof(err)), 0, "%s", err);
+    cr_expect(json_equal(json_object_get(json_array_get(got, 0), "checkpoint_history"), all));
+    json_decref(got);
+    json_decref(all);
+    json_decref(head);
+    store_close(s);
+}
+
+/* New entries that do not start where the stored ones end (a history that shrank, or a gap)
+ * and a changed entry that is not stored are refused, and nothing of that checkpoint is
+ * written; rows missing from the file are corruption, not a shorter history. */
+Test(store, a_history_that_shrank_or_has_a_gap_is_refused_and_writes_nothing)
+{
+    struct store *s = open_store();
+    json_t *head = json_pack("{s:s}", "format", "a GA state"), *four = entries_of(0, 4);
+    json_t *two = entries_of(4, 6), *job = NULL, *list = NULL;
+    struct store_history h = {0, four, NULL, NULL};
+    int64_t id, seq = 9;
+    put_geometry(s);
+    id = new_job(s, "p", 0);
+    store_job_set_state(s, id, "running", NULL, NULL, err, sizeof(err));
+    cr_assert_eq(store_job_checkpoint_history(s, id, 1, head, &h, 0, NAN, err, sizeof(err)), 0,
+                 "%s", err);
+    uint64_t before = store_changes(s);
+    h = (struct store_history){2, two, NULL, NULL};
+    cr_expect_eq(store_job_checkpoint_history(s, id, 2, head, &h, 0, NAN, err, sizeof(err)),
+                 STORE_ECONFLICT);
+    cr_expect(strstr(err, "shrank"), "%s", err);
+    h.first = 6;
+    cr_expect_eq(store_job_checkpoint_history(s, id, 2, head, &h, 0, NAN, err, sizeof(err)),
+                 STORE_ECONFLICT);
+    cr_expect(strstr(err, "gap"), "%s", err);
+    h = (struct store_history){4, two, two, &seq};
+    cr_expect_eq(store_job_checkpoint_history(s, id, 2, head, &h, 0, NAN, err, sizeof(err)),
+                 STORE_EINVAL, "changed entry 9 of 4");
+    cr_expect_eq(store_changes(s), before, "a refused checkpoint wrote something");
+    cr_expect_eq(raw_int("SELECT generation FROM jobs"), 1);
+    cr_expect_eq(raw_int("SELECT count(*) FROM job_ga_history"), 4);
+    /* a checkpoint without entries keeps the stored ones */
+    cr_assert_eq(store_job_checkpoint(s, id, 2, head, 0, NAN, err, sizeof(err)), 0, "%s", err);
+    json_t *got = checkpoint_entries(s, id);
+    cr_expect(json_equal(got, four));
+    json_decref(got);
+    store_close(s);
+
+    raw_exec("DELETE FROM job_ga_history WHERE seq = 2");
+    s = open_store();
+    cr_expect_eq(store_job_get(s, id, &job, err, sizeof(err)), STORE_ECORRUPT);
+    cr_expect(strstr(err, "checkpoint history"), "%s", err);
+    cr_expect_null(job);
+    cr_expect_eq(store_jobs_unfinished(s, &list, err, sizeof(err)), STORE_ECORRUPT);
+    cr_expect_null(list);
+    json_decref(head);
+    json_decref(four);
+    json_decref(two);
+    store_close(s);
+}
+
+/* Schema version 6: a version-5 file keeps its checkpoints, which hold their history inline:
+ * they read back unchanged with no entries apart, and the next checkpoint stores them. */
+Test(store, a_version_5_file_keeps_its_checkpoints_with_the_history_inline)
+{
+    struct store *s = open_store();
+    json_t *whole = json_pack("{s:s, s:[{s:[i], s:f}]}", "format", "a GA state", "history",
+                              "values", 1, "score", 0.5);
+    json_t *job = NULL, *e = entries_of(0, 3);
+    int64_t id;
+    put_geometry(s);
+    id = new_job(s, "p", 0);
+    store_close(s);
+    raw_exec(UNDO_VERSION_6 "PRAGMA user_version = 5;");
+    { /* a checkpoint as the version before wrote it: the whole state in the row */
+        char *text = json_dumps(whole, JSON_COMPACT), sql[512];
+        snprintf(sql, sizeof sql, "UPDATE jobs SET checkpoint = '%s', generation = 3", text);
+        raw_exec(sql);
+        free(text);
+    }
+    s = open_store();
+    cr_expect_eq(raw_int("PRAGMA user_version"), store_schema_version());
+    cr_assert_eq(store_job_get(s, id, &job, err, sizeof(err)), 0, "%s", err);
+    cr_expect(json_equal(json_object_get(job, "checkpoint"), whole));
+    cr_expect_eq(json_array_size(json_object_get(job, "checkpoint_history")), 0);
+    json_decref(job);
+    struct store_history h = {0, e, NULL, NULL};
+    cr_assert_eq(store_job_checkpoint_history(s, id, 4, whole, &h, 0, NAN, err, sizeof(err)), 0,
+                 "%s", err);
+    json_t *got = checkpoint_entries(s, id);
+    cr_expect(json_equal(got, e));
+    json_decref(got);
+    json_decref(e);
+    json_decref(whole);
+    store_close(s);
+}
+
 /* ---- transactions ---- */
 
 Test(store, a_group_rolled_back_leaves_nothing_and_a_failed_call_inside_undoes_only_itself)
@@ -1270,7 +1434,8 @@ Test(store, version_2_file_gains_mesh_identity_and_history_columns)
     int64_t id;
     put_geometry(s);
     store_close(s);
-    raw_exec("ALTER TABLE jobs DROP COLUMN started; ALTER TABLE jobs DROP COLUMN finished;"
+    raw_exec(UNDO_VERSION_6 "ALTER TABLE jobs DROP COLUMN started;"
+             " ALTER TABLE jobs DROP COLUMN finished;"
              " ALTER TABLE jobs DROP COLUMN ga_clones;"
              " ALTER TABLE jobs DROP COLUMN observed; ALTER TABLE jobs DROP COLUMN history_before;"
              " ALTER TABLE evaluations DROP COLUMN mesh_sha256; PRAGMA user_version = 2;");
@@ -1609,7 +1774,8 @@ Test(store, a_job_records_when_it_ran_and_its_ga_clones)
     put_geometry(s);
     id = new_job(s, "p", 0);
     store_close(s);
-    raw_exec("ALTER TABLE jobs DROP COLUMN started; ALTER TABLE jobs DROP COLUMN finished;"
+    raw_exec(UNDO_VERSION_6 "ALTER TABLE jobs DROP COLUMN started;"
+             " ALTER TABLE jobs DROP COLUMN finished;"
              " ALTER TABLE jobs DROP COLUMN ga_clones; PRAGMA user_version = 4;");
     s = open_store();
     cr_expect_eq(raw_int("PRAGMA user_version"), store_schema_version());
