@@ -28,6 +28,38 @@
 #include "eval_cause.h"
 #include "sched_int.h"
 
+/* The GA's history entries the store's checkpoint lacks: those from j->ckpt_history on, and
+ * the stored ones changed since the last checkpoint (an observation a candidate repeated). A
+ * checkpoint writes them with the head (ga_to_json_head), so what it costs is what changed
+ * since the one before, not the job's age: a job with a large budget writes the same few
+ * hundred bytes at its hundredth generation as at its first. 0 or SCHED_ENOMEM. */
+static int history_delta(struct sched_job *j, struct store_history *h, int64_t **seqs)
+{
+    size_t n = ga_history_length(j->ga), nc, k = 0;
+    const size_t *ch = ga_history_changes(j->ga, &nc);
+    json_t *appended = json_array(), *changed = json_array();
+    int ok = appended && changed;
+
+    *seqs = nc > j->ckpt_changes ? malloc((nc - j->ckpt_changes) * sizeof **seqs) : NULL;
+    ok = ok && (*seqs || nc <= j->ckpt_changes);
+    for (size_t c = j->ckpt_changes; ok && c < nc; c++)
+        if (ch[c] < j->ckpt_history) {
+            (*seqs)[k++] = (int64_t)ch[c];
+            ok = json_array_append_new(changed, ga_history_json(j->ga, ch[c])) == 0;
+        }
+    for (size_t e = j->ckpt_history; ok && e < n; e++)
+        ok = json_array_append_new(appended, ga_history_json(j->ga, e)) == 0;
+    *h = (struct store_history){(int64_t)j->ckpt_history, appended, changed, *seqs};
+    if (!ok) {
+        json_decref(appended);
+        json_decref(changed);
+        free(*seqs);
+        *seqs = NULL;
+        return SCHED_ENOMEM;
+    }
+    return 0;
+}
+
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
 {
     /* The GA is the thread's while it is bred (sched_breed.c), and holds no checkpointable
@@ -36,20 +68,33 @@ int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
     /* A study's "checkpoint" only records how far it got (and its best): resuming needs
      * nothing but the spec and the store. */
     json_t *state = j->study ? json_pack("{s:I}", "study_points_told", (json_int_t)j->study->told)
-                             : ga_to_json(j->ga);
+                             : ga_to_json_head(j->ga);
+    struct store_history h = {0, NULL, NULL, NULL};
+    int64_t *seqs = NULL;
     struct ga_stats gs;
     int rc;
     sched_job_stats(j, &gs);
-    if (!state) {
+    if (!state || (!j->study && history_delta(j, &h, &seqs) != 0)) {
         snprintf(err, errlen, "out of memory");
         rc = SCHED_ENOMEM;
     } else {
-        rc = store_job_checkpoint(j->s->store, j->id, (int)gs.generation, state,
-                                  j->best_eval < 0 ? 0 : j->best_eval,
-                                  isfinite(j->best_score) ? j->best_score : NAN, err, errlen);
+        rc = store_job_checkpoint_history(j->s->store, j->id, (int)gs.generation, state,
+                                          j->study ? NULL : &h,
+                                          j->best_eval < 0 ? 0 : j->best_eval,
+                                          isfinite(j->best_score) ? j->best_score : NAN, err,
+                                          errlen);
+        if (rc == 0 && !j->study) {
+            /* Only a commit moves what the store holds: a refused write is written whole next
+             * time. */
+            j->ckpt_history = ga_history_length(j->ga);
+            ga_history_changes(j->ga, &j->ckpt_changes);
+        }
     }
     if (rc < 0)
         fprintf(stderr, "meshtuned: job %" PRId64 ": checkpoint failed: %s\n", j->id, err);
+    json_decref((json_t *)h.appended);
+    json_decref((json_t *)h.changed);
+    free(seqs);
     json_decref(state);
     return rc;
 }

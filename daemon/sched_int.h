@@ -118,6 +118,9 @@ struct sched_job {
     char paused_reason[512];
     uint64_t resume_at;     /* paused: when the next attempt to resume is due */
     int checkpoint_pending; /* the last checkpoint write failed: written before resuming */
+    /* What the store's checkpoint holds of the GA's history (sched_checkpoint): its first
+     * ckpt_history entries, and the first ckpt_changes of ga_history_changes rewritten. */
+    size_t ckpt_history, ckpt_changes;
     int geometry_pending;   /* resumed without room for its geometry file: written first */
     int observed_pending;   /* the count of observed evaluations is not stored yet */
 

@@ -333,12 +333,13 @@ int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen)
     return rc;
 }
 
-/* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it;
+/* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it and
+ * `history`, the entries the store keeps apart (empty for a checkpoint that holds its own);
  * otherwise a new GA is seeded with the mesher's defaults. `unread`: resuming, and the store
  * could not be read for the geometry's bytes (they are stored: the job waits for them). */
 static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *state,
-                     const void *geometry, size_t len, int unread, struct sched_job **out,
-                     char *err, size_t errlen)
+                     const json_t *history, const void *geometry, size_t len, int unread,
+                     struct sched_job **out, char *err, size_t errlen)
 {
     struct sched_job *j = calloc(1, sizeof(*j));
     struct ga_var gv[JOBSPEC_MAX_VARIABLES];
@@ -415,11 +416,14 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
             goto fail;
         }
     } else if (state) {
-        j->ga = ga_from_json(state, err, errlen);
+        j->ga = ga_from_json_history(state, history, err, errlen);
         if (!j->ga) {
             rc = SCHED_EINVAL;
             goto fail;
         }
+        /* The store holds these entries already; a checkpoint with its history inline has
+         * none apart, and the next checkpoint stores them all. */
+        j->ckpt_history = json_array_size(history);
     } else {
         double x[JOBSPEC_MAX_VARIABLES];
         space.vars = gv;
@@ -522,7 +526,7 @@ int sched_job_create(struct sched *s, json_t *spec, const void *geometry, size_t
     }
     /* Validate everything before the job exists in the store: a job row is only ever created
      * for a spec that can run. */
-    if ((rc = job_build(s, 0, stored, NULL, geometry, len, 0, &j, err, errlen)) < 0) {
+    if ((rc = job_build(s, 0, stored, NULL, NULL, geometry, len, 0, &j, err, errlen)) < 0) {
         json_decref(stored);
         return rc;
     }
@@ -584,7 +588,8 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
         if (unread)
             fprintf(stderr, "meshtuned: job %" PRId64 ": cannot read its geometry: %s\n", id,
                     gerr);
-        if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL, geo, glen, unread, &j, jerr,
+        if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL,
+                      json_object_get(row, "checkpoint_history"), geo, glen, unread, &j, jerr,
                       sizeof jerr) != 0) {
             char serr[256];
             free(geo);

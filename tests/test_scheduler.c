@@ -329,8 +329,13 @@ static void note_checkpoint(struct watch *w)
     if (!w->track_checkpoints)
         return;
     cr_assert_eq(store_job_get(store, w->id, &row, err, sizeof err), 0, "%s", err);
-    text = json_dumps(json_object_get(row, "checkpoint"),
-                      JSON_COMPACT | JSON_SORT_KEYS | JSON_ENCODE_ANY);
+    /* the head and the history entries stored apart: the whole state */
+    json_object_del(row, "updated");
+    json_t *state = json_pack("{s:O, s:O}", "checkpoint", json_object_get(row, "checkpoint"),
+                              "history", json_object_get(row, "checkpoint_history"));
+    cr_assert_not_null(state);
+    text = json_dumps(state, JSON_COMPACT | JSON_SORT_KEYS | JSON_ENCODE_ANY);
+    json_decref(state);
     json_decref(row);
     cr_assert_not_null(text);
     if (w->last_checkpoint && !strcmp(text, w->last_checkpoint)) {
