@@ -19,6 +19,7 @@
 #include <stdatomic.h>
 
 #include <criterion/criterion.h>
+#include <sqlite3.h>
 
 #include "../daemon/sched_int.h" /* sizeof(struct slot), for the refused allocation below */
 #include "../daemon/scheduler.h"
@@ -67,6 +68,16 @@ struct watch {
     int64_t id;               /* track_checkpoints: the job whose checkpoints are kept */
     int track_checkpoints;    /* keep every distinct checkpoint the store held, in order */
     char *checkpoints, *last_checkpoint;
+    /* track_bytes: what each checkpoint of job `id` wrote (its row's GA state and the history
+     * rows new since the one before), as the store holds it at each event */
+    int track_bytes;
+    int64_t seen_generation;   /* the generation of the last checkpoint seen */
+    int64_t seen_rows;         /* the history rows it had */
+    int64_t first_bytes;       /* written by the first checkpoint past generation 1 */
+    int64_t late_bytes;        /* the most written by one at generation 20 or later */
+    int64_t late_history;      /* the GA's history entries at the last checkpoint */
+    int64_t most_appended;     /* the most entries one checkpoint past generation 1 added */
+    int checkpoints_seen;
 };
 
 /* Breeding as start() sets it up for the next scheduler (sched_int.h's test hooks). */
@@ -283,6 +294,9 @@ static struct jobspec make_spec(const char *params_json)
 static const char job_params[] = "{\"adapter\": \"fake\", " GEOMETRY ", " VARIABLES ", " GA(18)
                                  ", \"seed\": 7}";
 
+static const char job_params_other_seed[] = "{\"adapter\": \"fake\", " GEOMETRY ", " VARIABLES
+                                           ", " GA(18) ", \"seed\": 8}";
+
 static int64_t submit(const char *params_json)
 {
     struct jobspec js = make_spec(params_json);
@@ -350,11 +364,58 @@ static void note_checkpoint(struct watch *w)
     w->last_checkpoint = text;
 }
 
+static int64_t sql_int(const char *sql, int64_t a, int64_t b)
+{
+    sqlite3_stmt *st;
+    int64_t v = -1;
+    cr_assert_eq(sqlite3_prepare_v2(store->db, sql, -1, &st, NULL), SQLITE_OK, "%s: %s", sql,
+                 sqlite3_errmsg(store->db));
+    sqlite3_bind_int64(st, 1, a);
+    sqlite3_bind_int64(st, 2, b);
+    if (sqlite3_step(st) == SQLITE_ROW)
+        v = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    return v;
+}
+
+/* Notes what the checkpoint written since the last event cost in bytes: its GA state and the
+ * history rows it appended. */
+static void note_checkpoint_bytes(struct watch *w)
+{
+    int64_t gen, rows, hist, bytes;
+    if (!w->track_bytes)
+        return;
+    gen = sql_int("SELECT generation FROM jobs WHERE id = ?1 AND checkpoint IS NOT NULL", w->id, 0);
+    if (gen < 0 || gen == w->seen_generation)
+        return;
+    rows = sql_int("SELECT count(*) FROM job_ga_history WHERE job_id = ?1", w->id, 0);
+    /* the GA's history, however it is stored: counted in the head, or inline */
+    hist = sql_int("SELECT coalesce(json_extract(checkpoint, '$.history_length'),"
+                   " json_array_length(checkpoint, '$.history')) FROM jobs WHERE id = ?1",
+                   w->id, 0);
+    bytes = sql_int("SELECT length(checkpoint) FROM jobs WHERE id = ?1", w->id, 0) +
+            sql_int("SELECT coalesce(sum(length(entry)), 0) FROM job_ga_history"
+                    " WHERE job_id = ?1 AND seq >= ?2", w->id, w->seen_rows);
+    if (w->seen_generation >= 1) {
+        if (!w->first_bytes)
+            w->first_bytes = bytes;
+        if (hist - w->late_history > w->most_appended)
+            w->most_appended = hist - w->late_history;
+    }
+    if (gen >= 20 && bytes > w->late_bytes)
+        w->late_bytes = bytes;
+    w->seen_generation = gen;
+    w->seen_rows = rows;
+    w->late_history = hist;
+    w->checkpoints_seen++;
+}
+
 static void on_event(const char *method, json_t *event, void *data)
 {
     struct watch *w = data;
     if (strcmp(method, "job.state"))
         note_checkpoint(w);
+    note_checkpoint_bytes(w);
     if (!strcmp(method, "job.progress")) {
         w->progress++;
         w->meshes = json_integer_value(json_object_get(event, "meshes"));
@@ -627,8 +688,9 @@ Test(scheduler, a_result_after_cancel_is_stored_as_a_fact_and_the_job_stays_canc
 /* Submits a job on `workers` workers, shuts down once hold_at progress notes in (an evaluation
  * then held in its worker, so in flight: the shutdown's, never stored), and resumes it; w2
  * watches the resumed run to its end. Returns the job's id; the scheduler is left running. */
-static int64_t run_interrupted(int64_t (*submit_job)(void), unsigned workers, size_t hold_at,
-                               struct watch *w2)
+static int64_t run_interrupted_then(int64_t (*submit_job)(void), unsigned workers,
+                                    size_t hold_at, void (*between)(int64_t id),
+                                    struct watch *w2)
 {
     struct watch w = {0};
     int64_t id;
@@ -641,12 +703,20 @@ static int64_t run_interrupted(int64_t (*submit_job)(void), unsigned workers, si
     stop();
     control_remove("hold");
     control_remove("holding");
+    if (between)
+        between(id);
 
     start(workers, 3);
     cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
     watch(id, w2);
     run_until(&w2->done);
     return id;
+}
+
+static int64_t run_interrupted(int64_t (*submit_job)(void), unsigned workers, size_t hold_at,
+                               struct watch *w2)
+{
+    return run_interrupted_then(submit_job, workers, hold_at, NULL, w2);
 }
 
 Test(scheduler, shutdown_with_evaluations_in_flight_then_resume_gives_the_same_result)
@@ -664,6 +734,160 @@ Test(scheduler, shutdown_with_evaluations_in_flight_then_resume_gives_the_same_r
     /* a few evaluations in, the next one is held in the worker */
     id = run_interrupted(submit_ga_job, 2, 5, &w2);
     expect_same(&w2, id, &ref);
+    stop();
+}
+
+/* Rewrites job id's stored checkpoint as a daemon of schema version 5 wrote it: the whole GA
+ * state in the row (its history inline), no history rows. */
+static void inline_the_history(int64_t id)
+{
+    struct store *s;
+    json_t *row = NULL, *state;
+    char *text;
+    sqlite3_stmt *st;
+    cr_assert_eq(store_open(db_path, &s, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(store_job_get(s, id, &row, err, sizeof err), 0, "%s", err);
+    state = json_object_get(row, "checkpoint");
+    cr_assert(json_is_object(state), "no checkpoint to rewrite");
+    cr_assert_gt(json_array_size(json_object_get(row, "checkpoint_history")), 6u);
+    cr_assert_eq(json_integer_value(json_object_get(state, "history_length")),
+                 (json_int_t)json_array_size(json_object_get(row, "checkpoint_history")));
+    json_object_del(state, "history_length");
+    json_object_set(state, "history", json_object_get(row, "checkpoint_history"));
+    text = json_dumps(state, JSON_COMPACT);
+    cr_assert_not_null(text);
+    cr_assert_eq(sqlite3_prepare_v2(s->db, "UPDATE jobs SET checkpoint = ?1, "
+                                    "checkpoint_history = 0 WHERE id = ?2", -1, &st, NULL),
+                 SQLITE_OK);
+    sqlite3_bind_text(st, 1, text, -1, SQLITE_STATIC);
+    sqlite3_bind_int64(st, 2, id);
+    cr_assert_eq(sqlite3_step(st), SQLITE_DONE);
+    sqlite3_finalize(st);
+    cr_assert_eq(sqlite3_exec(s->db, "DELETE FROM job_ga_history", NULL, NULL, NULL), SQLITE_OK);
+    free(text);
+    json_decref(row);
+    store_close(s);
+}
+
+/* A checkpoint written before the history was stored apart (schema version 5: the whole state
+ * in the job row) resumes as one written now: the same course and result as the run never
+ * interrupted, and the next checkpoint stores its entries as rows. */
+Test(scheduler, a_checkpoint_with_its_history_inline_resumes_to_the_same_result)
+{
+    struct outcome ref;
+    struct watch w2 = {0};
+    json_t *row = NULL;
+    int64_t id;
+
+    use_db("reference.db");
+    run_through(submit_ga_job, &ref);
+    cr_assert_str_eq(ref.state, "done");
+    control_remove("requests");
+
+    use_db("meshtune.db");
+    id = run_interrupted_then(submit_ga_job, 2, 11, inline_the_history, &w2);
+    expect_same(&w2, id, &ref);
+    cr_assert_eq(store_job_get(store, id, &row, err, sizeof err), 0, "%s", err);
+    cr_expect_null(json_object_get(json_object_get(row, "checkpoint"), "history"));
+    cr_expect_eq(json_integer_value(json_object_get(json_object_get(row, "checkpoint"),
+                                                    "history_length")),
+                 (json_int_t)json_array_size(json_object_get(row, "checkpoint_history")));
+    cr_expect_gt(json_array_size(json_object_get(row, "checkpoint_history")), 6u);
+    json_decref(row);
+    stop();
+}
+
+/* A second job of the same geometry learns from the first's evaluations (observations in its
+ * history, one of them repeated by its seeded defaults). Interrupted twice, it resumes from
+ * its stored entries to the result of the run never interrupted. */
+static int64_t submit_two_jobs(void)
+{
+    struct watch w = {0};
+    int64_t first = submit(job_params);
+    watch(first, &w);
+    run_until(&w.done);
+    return submit(job_params_other_seed);
+}
+
+/* Shuts down once the job watched by w holds an evaluation in its worker. */
+static void stop_when_holding(struct watch *w)
+{
+    run_until_cond(holding, &w->done);
+    cr_assert_eq(w->done, 0);
+    stop();
+    control_remove("hold");
+    control_remove("holding");
+}
+
+Test(scheduler, a_job_that_learnt_from_another_resumes_twice_to_the_same_result)
+{
+    struct outcome ref;
+    struct watch w1 = {0}, w2 = {0}, w3 = {0};
+    json_t *row = NULL, *entries, *e;
+    size_t observed = 0, k;
+    int64_t id;
+
+    use_db("reference.db");
+    run_through(submit_two_jobs, &ref);
+    cr_assert_str_eq(ref.state, "done");
+    control_remove("requests");
+
+    use_db("meshtune.db");
+    start(2, 3);
+    id = submit_two_jobs();
+    w1.hold_at = 4;
+    watch(id, &w1);
+    stop_when_holding(&w1);
+    start(2, 3);
+    /* the first interruption's checkpoint holds the observations as rows */
+    cr_assert_eq(store_job_get(store, id, &row, err, sizeof err), 0, "%s", err);
+    entries = json_object_get(row, "checkpoint_history");
+    json_array_foreach(entries, k, e)
+        observed += json_is_true(json_object_get(e, "observed"));
+    cr_expect_gt(observed, 0u, "no observation among %zu entries", json_array_size(entries));
+    json_decref(row);
+    cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
+    w2.hold_at = 6;
+    watch(id, &w2);
+    stop_when_holding(&w2);
+    start(2, 3);
+    cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
+    watch(id, &w3);
+    run_until(&w3.done);
+    expect_same(&w3, id, &ref);
+    stop();
+}
+
+/* A long job's checkpoints: each writes the GA state's head and the few history entries the
+ * generation added, so the bytes one writes at generation 40 are those it wrote at
+ * generation 2, however long the history has grown (a checkpoint holding the whole history
+ * writes ten times as many there). */
+#define LONG_GA "\"ga\": {\"preset\": \"fast\", \"overrides\": {\"initial_population\": 6," \
+                " \"population\": 4, \"max_generations\": 45, \"max_iterations\": 500," \
+                " \"converge_n\": 0, \"mutation\": 0.2, \"clone_retries\": 50}}"
+static const char long_job_params[] = "{\"adapter\": \"fake\", " GEOMETRY ", " VARIABLES ", "
+                                      LONG_GA ", \"seed\": 11}";
+
+Test(scheduler, a_checkpoint_writes_as_many_bytes_at_generation_40_as_at_generation_2)
+{
+    struct watch w = {0};
+    start(2, 3);
+    w.id = submit(long_job_params);
+    w.track_bytes = 1;
+    watch(w.id, &w);
+    run_until(&w.done);
+    cr_assert_str_eq(w.state, "done", "%s", w.error);
+    cr_assert_str_eq(w.stop_reason, "max_generations");
+    cr_assert_geq(w.seen_generation, 40);
+    cr_assert_gt(w.checkpoints_seen, 20, "%d checkpoints seen", w.checkpoints_seen);
+    cr_assert_gt(w.late_history, 120, "a long history: %lld entries",
+                 (long long)w.late_history);
+    cr_assert_gt(w.first_bytes, 0);
+    cr_expect_leq(w.most_appended, 8, "a checkpoint appended %lld entries",
+                  (long long)w.most_appended);
+    cr_expect_leq(w.late_bytes, w.first_bytes + w.first_bytes / 4,
+                  "%lld bytes written at generation >= 20, %lld at generation 2",
+                  (long long)w.late_bytes, (long long)w.first_bytes);
     stop();
 }
 
