@@ -662,9 +662,10 @@ def run_cases(suite, cases, names=()):
                     lambda d: "\n--- daemon log ---\n" + d.tail())
 
 
-def kill9_during(d, c, job, progress):
+def kill9_during(d, c, job, progress, between=None):
     """Watches `job` until `progress` job.progress notifications arrived, then kills the daemon
-    with SIGKILL and starts it again on the same state. Returns a new client."""
+    with SIGKILL and starts it again on the same state (calling between() while it is down).
+    Returns a new client."""
     c.result("job.watch", {"job": job})
     seen = 0
     while seen < progress:
@@ -672,6 +673,8 @@ def kill9_during(d, c, job, progress):
         if m.get("method") == "job.progress":
             seen += 1
     d.stop(signal.SIGKILL)
+    if between:
+        between()
     d.start()
     return d.client()
 

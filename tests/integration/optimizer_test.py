@@ -9,6 +9,7 @@ Usage: optimizer_test.py [CASE...]   (BUILD selects the build directory, default
 """
 import json
 import os
+import sqlite3
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -204,11 +205,80 @@ def case_kill9_resume_with_history_same_result(d):
     assert "resumed" in d.tail()
 
 
+def stored_checkpoint(d, job):
+    """The job's checkpoint as the store holds it: the GA state's row, the history length it
+    counts, and the history entries stored apart, in order."""
+    db = sqlite3.connect(os.path.join(d.state, "meshtuned.db"))
+    try:
+        head, n = db.execute("SELECT checkpoint, checkpoint_history FROM jobs WHERE id = ?",
+                             (job,)).fetchone()
+        rows = db.execute("SELECT seq, entry FROM job_ga_history WHERE job_id = ? ORDER BY seq",
+                          (job,)).fetchall()
+    finally:
+        db.close()
+    assert [seq for seq, _ in rows] == list(range(len(rows))), "a gap in the stored history"
+    return (json.loads(head) if head else None), n, [json.loads(e) for _, e in rows]
+
+
+def inline_the_history(d, job):
+    """Rewrites the stopped daemon's checkpoint of `job` as one written before the history was
+    stored apart: the whole GA state in the job row, no history rows."""
+    head, n, entries = stored_checkpoint(d, job)
+    assert head and n == len(entries) == head["history_length"], (n, len(entries))
+    del head["history_length"]
+    head["history"] = entries
+    db = sqlite3.connect(os.path.join(d.state, "meshtuned.db"))
+    try:
+        db.execute("UPDATE jobs SET checkpoint = ?, checkpoint_history = 0 WHERE id = ?",
+                   (json.dumps(head, separators=(",", ":")), job))
+        db.execute("DELETE FROM job_ga_history WHERE job_id = ?", (job,))
+        db.commit()
+    finally:
+        db.close()
+
+
+def case_kill9_thrice_and_an_inline_checkpoint_resume_to_the_same_result(d):
+    """A job that learnt from the history, killed with SIGKILL three times after checkpoints,
+    the last time restarted from its checkpoint rewritten with the history inline (as
+    checkpoints were stored before the history had rows of its own), ends as the same job
+    uninterrupted.
+    Its checkpoint row holds the GA state without the history, whose entries, observations
+    included, are rows counted by the row."""
+    ref_d = Daemon().start()
+    try:
+        run_to_end(ref_d, spec())
+        ref = run_to_end(ref_d, spec(seed=9))
+    finally:
+        ref_d.cleanup()
+    run_to_end(d, spec())
+    c = d.client()
+    job = c.result("job.submit", spec(seed=9))["job"]
+    c = kill9_during(d, c, job, 13)  # into generation 2: generation 1 is checkpointed
+    head, n, entries = stored_checkpoint(d, job)
+    assert head is not None and "history" not in head, head
+    assert head["history_length"] == n == len(entries) >= 10, (n, len(entries))
+    assert any(e.get("observed") for e in entries), "no observation among the entries"
+    c = kill9_during(d, c, job, 5)
+    assert c.result("job.get", {"job": job})["state"] != "done"
+    c = kill9_during(d, c, job, 3, between=lambda: inline_the_history(d, job))
+    assert d.tail().count("resumed (from its last checkpoint)") == 3, d.tail()
+    if c.result("job.get", {"job": job})["state"] != "done":
+        c.wait_done(job)
+    res = c.result("job.result", {"job": job})
+    assert res["best"]["params"] == ref["best"]["params"], (res["best"], ref["best"])
+    assert abs(res["best"]["score"] - ref["best"]["score"]) < 1e-12
+    assert res["meshes"] == ref["meshes"], (res["meshes"], ref["meshes"])
+    head, n, entries = stored_checkpoint(d, job)
+    assert "history" not in head and head["history_length"] == n == len(entries), n
+    assert "resumed" in d.tail()
+
+
 CASES = [
     case_max_iterations_exact_and_defaults_meshed_once,
     case_second_job_observes_the_first,
     case_warm_start_seeds_the_first_generation,
     case_kill9_resume_with_history_same_result,
+    case_kill9_thrice_and_an_inline_checkpoint_resume_to_the_same_result,
 ]
 
 
