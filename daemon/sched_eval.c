@@ -28,36 +28,40 @@
 #include "eval_cause.h"
 #include "sched_int.h"
 
-/* The GA's history entries the store's checkpoint lacks: those from j->ckpt_history on, and
- * the stored ones changed since the last checkpoint (an observation a candidate repeated). A
- * checkpoint writes them with the head (ga_to_json_head), so what it costs is what changed
- * since the one before, not the job's age: a job with a large budget writes the same few
- * hundred bytes at its hundredth generation as at its first. 0 or SCHED_ENOMEM. */
-static int history_delta(struct sched_job *j, struct store_history *h, int64_t **seqs)
+int sched_history_delta(const struct ga *ga, size_t saved, size_t changes_saved,
+                        struct store_history *h, int64_t **seqs)
 {
-    size_t n = ga_history_length(j->ga), nc, k = 0;
-    const size_t *ch = ga_history_changes(j->ga, &nc);
+    size_t n = ga_history_length(ga), nc, k = 0;
+    const size_t *ch = ga_history_changes(ga, &nc);
     json_t *appended = json_array(), *changed = json_array();
     int ok = appended && changed;
 
-    *seqs = nc > j->ckpt_changes ? malloc((nc - j->ckpt_changes) * sizeof **seqs) : NULL;
-    ok = ok && (*seqs || nc <= j->ckpt_changes);
-    for (size_t c = j->ckpt_changes; ok && c < nc; c++)
-        if (ch[c] < j->ckpt_history) {
+    *seqs = nc > changes_saved ? malloc((nc - changes_saved) * sizeof **seqs) : NULL;
+    ok = ok && (*seqs || nc <= changes_saved);
+    for (size_t c = changes_saved; ok && c < nc; c++)
+        if (ch[c] < saved) {
             (*seqs)[k++] = (int64_t)ch[c];
-            ok = json_array_append_new(changed, ga_history_json(j->ga, ch[c])) == 0;
+            ok = json_array_append_new(changed, ga_history_json(ga, ch[c])) == 0;
         }
-    for (size_t e = j->ckpt_history; ok && e < n; e++)
-        ok = json_array_append_new(appended, ga_history_json(j->ga, e)) == 0;
-    *h = (struct store_history){(int64_t)j->ckpt_history, appended, changed, *seqs};
+    for (size_t e = saved; ok && e < n; e++)
+        ok = json_array_append_new(appended, ga_history_json(ga, e)) == 0;
+    *h = (struct store_history){(int64_t)saved, appended, changed, *seqs};
     if (!ok) {
         json_decref(appended);
         json_decref(changed);
         free(*seqs);
         *seqs = NULL;
+        *h = (struct store_history){0, NULL, NULL, NULL};
         return SCHED_ENOMEM;
     }
     return 0;
+}
+
+void sched_history_delta_free(struct store_history *h, int64_t *seqs)
+{
+    json_decref((json_t *)h->appended);
+    json_decref((json_t *)h->changed);
+    free(seqs);
 }
 
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
@@ -74,7 +78,8 @@ int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
     struct ga_stats gs;
     int rc;
     sched_job_stats(j, &gs);
-    if (!state || (!j->study && history_delta(j, &h, &seqs) != 0)) {
+    if (!state || (!j->study && sched_history_delta(j->ga, j->ckpt_history, j->ckpt_changes,
+                                                    &h, &seqs) != 0)) {
         snprintf(err, errlen, "out of memory");
         rc = SCHED_ENOMEM;
     } else {
@@ -92,9 +97,7 @@ int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
     }
     if (rc < 0)
         fprintf(stderr, "meshtuned: job %" PRId64 ": checkpoint failed: %s\n", j->id, err);
-    json_decref((json_t *)h.appended);
-    json_decref((json_t *)h.changed);
-    free(seqs);
+    sched_history_delta_free(&h, seqs);
     json_decref(state);
     return rc;
 }

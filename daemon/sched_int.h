@@ -193,6 +193,14 @@ struct eval_ctx {
 /* Writes j's GA state (a study: how far it got) and best to the store. 0, or a negative code
  * with err (logged). */
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen);
+/* What a checkpoint of `ga` writes of its history when the store holds its first `saved`
+ * entries and the first `changes_saved` of ga_history_changes: the entries from `saved` on,
+ * and the stored ones changed since (an observation a candidate repeated), so that a
+ * checkpoint costs what changed since the one before, not the job's age. *seqs backs
+ * h->changed_seq; free both with sched_history_delta_free. 0 or SCHED_ENOMEM. */
+int sched_history_delta(const struct ga *ga, size_t saved, size_t changes_saved,
+                        struct store_history *h, int64_t **seqs);
+void sched_history_delta_free(struct store_history *h, int64_t *seqs);
 void sched_emit(struct sched_job *j, const char *method, json_t *event);
 /* Completes a job.progress note (`event`: job, seq, generation, params, status, score, clone,
  * best_score; stolen) with the job's counters and `reason` (NULL: null) and sends it. */
