@@ -18,22 +18,9 @@
 
 #include "../ga/ga.h"
 #include "../util/batch.h"
+#include "bench_objective.h"
 #include "bench_result.h"
 
-static const struct ga_var vars[] = {
-    {"size", GA_REAL, 0.2, 2.0, 0, 0},     {"factor", GA_REAL, 0.5, 2.0, 0, 0},
-    {"curvature", GA_REAL, 0, 12, 0, 0},   {"algorithm", GA_CATEGORICAL, 0, 0, 6, 0},
-    {"recombine", GA_BOOL, 0, 0, 0, 0},    {"smoothing", GA_INT, 0, 10, 0, 0},
-};
-
-/* A bowl with its minimum inside the box and a categorical penalty. */
-static double objective(const double *v)
-{
-    double s = 0;
-    for (int k = 0; k < 3; k++)
-        s += (v[k] - 0.7 - 0.5 * k) * (v[k] - 0.7 - 0.5 * k);
-    return 1 + s + (v[3] == 2 ? 0 : 0.3) + (v[4] ? 0 : 0.2) + 0.02 * fabs(v[5] - 4);
-}
 
 struct run {
     uv_loop_t loop;
@@ -120,7 +107,7 @@ static void generation(struct run *r)
         ga_ask(r->ga, &c, &n);
         for (size_t i = 0; i < n; i++)
             if (c[i].clone == GA_CLONE_NONE &&
-                ga_tell(r->ga, i, objective(c[i].values), 0, 0, err, sizeof err) != 0) {
+                ga_tell(r->ga, i, bench_objective(c[i].values), 0, 0, err, sizeof err) != 0) {
                 fprintf(stderr, "bench_breed: %s\n", err);
                 exit(1);
             }
@@ -132,15 +119,14 @@ static void generation(struct run *r)
 static void run_one(const char *label, const char *preset, int parzen, int off_loop,
                     uint64_t seed)
 {
-    struct ga_space space = {vars, sizeof vars / sizeof vars[0]};
-    struct ga_config cfg;
+        struct ga_config cfg;
     struct run r;
     char err[256], name[128];
     memset(&r, 0, sizeof r);
     ga_config_preset(preset, &cfg);
     if (parzen)
         cfg.surrogate = GA_SURROGATE_PARZEN;
-    r.ga = ga_new(&space, &cfg, seed, err, sizeof err);
+    r.ga = ga_new(&bench_space, &cfg, seed, err, sizeof err);
     if (!r.ga) {
         fprintf(stderr, "bench_breed: %s\n", err);
         exit(1);

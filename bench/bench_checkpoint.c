@@ -11,10 +11,11 @@
  * store writes the row at every evaluation). Run from anywhere; the machine is shared, so the
  * figures are of this run only.
  *
- * Measured (2 cores, load average 5.1): the whole state 29,938 bytes and 0.87 ms at generation
- * 10, 443,666 bytes and 19.9 ms at generation 200 (4,000 history entries), a job-row write
- * 0.27 then 2.0 ms; the head and the new entries 10,292 bytes and 0.28 ms at 10, 10,333 bytes
- * and 0.29 ms at 200, a job-row write 0.11 then 0.05 ms.
+ * Measured in two runs (2 cores, load average 5.1 and 5.1): the whole state 29,938 bytes and
+ * 0.87 / 0.61 ms at generation 10, 443,666 bytes and 19.9 / 11.7 ms at generation 200 (4,000
+ * history entries), a job-row write 0.27 / 0.20 then 2.0 / 0.56 ms; the head and the new
+ * entries 10,292 bytes and 0.28 / 0.28 ms at 10, 10,333 bytes and 0.29 / 0.30 ms at 200, a
+ * job-row write 0.11 / 0.07 then 0.05 / 0.05 ms.
  */
 #include <math.h>
 #include <stdio.h>
@@ -27,21 +28,9 @@
 #include "../ga/ga.h"
 #include "../util/sha256.h"
 #include "bench_clock.h"
+#include "bench_objective.h"
 #include "bench_result.h"
 
-static const struct ga_var vars[] = {
-    {"size", GA_REAL, 0.2, 2.0, 0, 0},   {"factor", GA_REAL, 0.5, 2.0, 0, 0},
-    {"curvature", GA_REAL, 0, 12, 0, 0}, {"algorithm", GA_CATEGORICAL, 0, 0, 6, 0},
-    {"recombine", GA_BOOL, 0, 0, 0, 0},  {"smoothing", GA_INT, 0, 10, 0, 0},
-};
-
-static double objective(const double *v)
-{
-    double s = 0;
-    for (int k = 0; k < 3; k++)
-        s += (v[k] - 0.7 - 0.5 * k) * (v[k] - 0.7 - 0.5 * k);
-    return 1 + s + (v[3] == 2 ? 0 : 0.3) + (v[4] ? 0 : 0.2) + 0.02 * fabs(v[5] - 4);
-}
 
 #define GENERATIONS 200
 #define WINDOW 5 /* generations averaged up to each measured one */
@@ -100,6 +89,25 @@ static void checkpoint(struct store *s, struct way *w, int incremental, struct g
     w->row_ms[g] = (bench_now() - t0) * 1e3;
 }
 
+/* Tells the current generation's candidates one at a time (asking again after each tell:
+ * the tell that completes the generation breeds the next one). */
+static void tell_generation(struct ga *ga)
+{
+    const struct ga_candidate *c;
+    struct ga_stats st;
+    size_t n, i;
+    ga_ask(ga, &c, &n);
+    ga_stats(ga, &st);
+    for (unsigned g = st.generation; st.generation == g && n > 0; ga_stats(ga, &st)) {
+        for (i = 0; i < n && (c[i].clone || c[i].told); i++)
+            ;
+        if (i == n)
+            break;
+        ga_tell(ga, i, bench_objective(c[i].values), 0, 0, NULL, 0);
+        ga_ask(ga, &c, &n);
+    }
+}
+
 static double mean_to(const double *v, unsigned g)
 {
     double sum = 0;
@@ -113,8 +121,7 @@ int main(void)
     char dir[] = "/tmp/bench_checkpoint.XXXXXX", path[128], err[512], hash[65];
     static const char geometry[] = "Point(1) = {0, 0, 0};\n";
     static struct way ways[2] = {{.name = "whole state"}, {.name = "head + new entries"}};
-    struct ga_space space = {vars, sizeof vars / sizeof vars[0]};
-    struct ga_config cfg;
+        struct ga_config cfg;
     struct store *s;
     struct ga *ga;
     json_t *spec = json_pack("{s:s}", "adapter", "bench");
@@ -140,24 +147,11 @@ int main(void)
     cfg.max_iterations = 0;
     cfg.converge_n = 0;
     cfg.clone_retries = 50;
-    ga = ga_new(&space, &cfg, 5, err, sizeof err);
+    ga = ga_new(&bench_space, &cfg, 5, err, sizeof err);
     if (!ga)
         fail("ga_new", err);
     for (unsigned g = 1; g <= GENERATIONS; g++) {
-        const struct ga_candidate *c;
-        size_t n;
-        ga_ask(ga, &c, &n);
-        size_t last = n;
-        for (size_t i = 0; i < n; i++)
-            if (!c[i].clone && !c[i].told)
-                last = i;
-        for (size_t i = 0; i < n; i++) {
-            if (c[i].clone || c[i].told)
-                continue;
-            ga_tell(ga, i, objective(c[i].values), 0, 0, NULL, 0);
-            if (i == last)
-                break;
-        }
+        tell_generation(ga);
         for (int w = 0; w < 2; w++)
             checkpoint(s, &ways[w], w, ga, g);
     }

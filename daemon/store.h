@@ -240,8 +240,9 @@ int store_job_set_observed(struct store *s, int64_t id, int64_t observed, char *
 /* The job as an object (new reference): id, project, state, priority, spec (object),
  * geometry_hash, adapter, checkpoint (object or null) and checkpoint_history (the array of its
  * stored history entries in seq order, empty for a checkpoint that holds its own, as those
- * written before schema version 6 do; STORE_ECORRUPT when one is missing), generation, best_eval, best_score,
- * default_eval, default_score, stop_reason, error, created, updated (null where unset),
+ * written before schema version 6 do; STORE_ECORRUPT when one is missing), generation,
+ * best_eval, best_score, default_eval, default_score, stop_reason, error, created, updated
+ * (null where unset),
  * history_before (evaluations with a lower id are what it may learn from; null for a job from
  * before schema version 4), observed (how many of them its optimizer was told),
  * best_mesh_size (bytes, or null), counts of its trajectory: evaluations (rows), meshed

@@ -591,6 +591,17 @@ static void use_db(const char *name)
     snprintf(db_path, sizeof db_path, "%s/%s", dir, name);
 }
 
+/* The reference run of submit_job, on a database of its own, which then leaves the test's
+ * own empty database to the run under test. */
+static void reference_run(int64_t (*submit_job)(void), struct outcome *ref)
+{
+    use_db("reference.db");
+    run_through(submit_job, ref);
+    cr_assert_str_eq(ref->state, "done");
+    control_remove("requests");
+    use_db("meshtune.db");
+}
+
 /* ---- tests ---- */
 
 Test(scheduler, a_job_runs_to_its_budget_and_done_follows_the_commit)
@@ -725,12 +736,7 @@ Test(scheduler, shutdown_with_evaluations_in_flight_then_resume_gives_the_same_r
     struct watch w2 = {0};
     int64_t id;
 
-    use_db("reference.db");
-    run_through(submit_ga_job, &ref);
-    cr_assert_str_eq(ref.state, "done");
-    control_remove("requests");
-
-    use_db("meshtune.db");
+    reference_run(submit_ga_job, &ref);
     /* a few evaluations in, the next one is held in the worker */
     id = run_interrupted(submit_ga_job, 2, 5, &w2);
     expect_same(&w2, id, &ref);
@@ -779,12 +785,7 @@ Test(scheduler, a_checkpoint_with_its_history_inline_resumes_to_the_same_result)
     json_t *row = NULL;
     int64_t id;
 
-    use_db("reference.db");
-    run_through(submit_ga_job, &ref);
-    cr_assert_str_eq(ref.state, "done");
-    control_remove("requests");
-
-    use_db("meshtune.db");
+    reference_run(submit_ga_job, &ref);
     id = run_interrupted_then(submit_ga_job, 2, 11, inline_the_history, &w2);
     expect_same(&w2, id, &ref);
     cr_assert_eq(store_job_get(store, id, &row, err, sizeof err), 0, "%s", err);
@@ -827,12 +828,7 @@ Test(scheduler, a_job_that_learnt_from_another_resumes_twice_to_the_same_result)
     size_t observed = 0, k;
     int64_t id;
 
-    use_db("reference.db");
-    run_through(submit_two_jobs, &ref);
-    cr_assert_str_eq(ref.state, "done");
-    control_remove("requests");
-
-    use_db("meshtune.db");
+    reference_run(submit_two_jobs, &ref);
     start(2, 3);
     id = submit_two_jobs();
     w1.hold_at = 4;

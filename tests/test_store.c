@@ -169,7 +169,8 @@ static void key_of(const json_t *params, char key[65])
 }
 
 /* What takes a fresh file back to schema version 5: no checkpoint history rows. */
-#define UNDO_VERSION_6 "DROP TABLE job_ga_history; ALTER TABLE jobs DROP COLUMN checkpoint_history; "
+#define UNDO_VERSION_6 \
+    "DROP TABLE job_ga_history; ALTER TABLE jobs DROP COLUMN checkpoint_history; "
 
 /* ---- opening, versions, refusals ---- */
 
@@ -1132,8 +1133,9 @@ Test(store, a_checkpoint_writes_only_the_history_entries_new_or_changed_since_th
         cr_assert_eq(store_job_checkpoint_history(s, id, c + 1, head, &h, 0, NAN, err,
                                                   sizeof(err)),
                      0, "%s", err);
-        cr_assert_eq(store_changes(s) - before, 1u + 5u + (c == 50), "checkpoint %d wrote %llu rows",
-                     c, (unsigned long long)(store_changes(s) - before));
+        cr_assert_eq(store_changes(s) - before, 1u + 5u + (c == 50),
+                     "checkpoint %d wrote %llu rows", c,
+                     (unsigned long long)(store_changes(s) - before));
         json_decref(appended);
         json_decref(changed);
     }
