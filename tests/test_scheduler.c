@@ -78,6 +78,12 @@ struct watch {
     int64_t late_history;      /* the GA's history entries at the last checkpoint */
     int64_t most_appended;     /* the most entries one checkpoint past generation 1 added */
     int checkpoints_seen;
+    /* track_observed: stored history entries seen with "observed", and how many of them
+     * later lost it (rewritten: a candidate repeated the observation) */
+    int track_observed;
+    unsigned char seen_observed[256];
+    int observed_rewritten;
+    int same_state_at_done; /* job.done: the stored head and entries are the GA in memory */
 };
 
 /* Breeding as start() sets it up for the next scheduler (sched_int.h's test hooks). */
@@ -410,12 +416,64 @@ static void note_checkpoint_bytes(struct watch *w)
     w->checkpoints_seen++;
 }
 
+/* The stored checkpoint of job id read back into a GA and serialized whole (a new string). */
+static char *stored_state_text(int64_t id)
+{
+    json_t *row = NULL, *state;
+    struct ga *ga;
+    char *text;
+    cr_assert_eq(store_job_get(store, id, &row, err, sizeof err), 0, "%s", err);
+    ga = ga_from_json_history(json_object_get(row, "checkpoint"),
+                              json_object_get(row, "checkpoint_history"), err, sizeof err);
+    cr_assert_not_null(ga, "%s", err);
+    state = ga_to_json(ga);
+    text = json_dumps(state, JSON_COMPACT);
+    cr_assert_not_null(text);
+    json_decref(state);
+    ga_free(ga);
+    json_decref(row);
+    return text;
+}
+
+static void note_observed(struct watch *w, const char *method)
+{
+    json_t *row = NULL, *e;
+    size_t k;
+    if (!w->track_observed)
+        return;
+    cr_assert_eq(store_job_get(store, w->id, &row, err, sizeof err), 0, "%s", err);
+    json_array_foreach(json_object_get(row, "checkpoint_history"), k, e) {
+        if (k >= sizeof w->seen_observed)
+            break;
+        if (json_is_true(json_object_get(e, "observed")))
+            w->seen_observed[k] = 1;
+        else if (w->seen_observed[k] == 1) {
+            w->seen_observed[k] = 2;
+            w->observed_rewritten++;
+        }
+    }
+    json_decref(row);
+    if (!strcmp(method, "job.done")) {
+        /* the last checkpoint is committed before job.done: the store holds the GA as it is */
+        for (struct sched_job *j = sched->jobs; j; j = j->next)
+            if (j->id == w->id) {
+                json_t *mem = ga_to_json(j->ga);
+                char *a = json_dumps(mem, JSON_COMPACT), *b = stored_state_text(w->id);
+                w->same_state_at_done = !strcmp(a, b);
+                free(a);
+                free(b);
+                json_decref(mem);
+            }
+    }
+}
+
 static void on_event(const char *method, json_t *event, void *data)
 {
     struct watch *w = data;
     if (strcmp(method, "job.state"))
         note_checkpoint(w);
     note_checkpoint_bytes(w);
+    note_observed(w, method);
     if (!strcmp(method, "job.progress")) {
         w->progress++;
         w->meshes = json_integer_value(json_object_get(event, "meshes"));
@@ -851,6 +909,35 @@ Test(scheduler, a_job_that_learnt_from_another_resumes_twice_to_the_same_result)
     watch(id, &w3);
     run_until(&w3.done);
     expect_same(&w3, id, &ref);
+    stop();
+}
+
+/* A space of 16 points, so that a later generation's children repeat observations the
+ * earlier checkpoints stored: the stored entry is rewritten without its "observed" flag. */
+#define TINY_VARIABLES "\"variables\": [{\"name\": \"a\", \"bits\": 2}, {\"name\": \"c\"}]," \
+                       " \"fixed\": {\"b\": 1}"
+#define TINY_GA(n) "\"ga\": {\"preset\": \"fast\", \"overrides\": {\"initial_population\": 3," \
+                   " \"population\": 3, \"max_generations\": 12, \"max_iterations\": " #n "," \
+                   " \"converge_n\": 0, \"mutation\": 0.3}}"
+static const char tiny_first[] = "{\"adapter\": \"fake\", " GEOMETRY ", " TINY_VARIABLES ", "
+                                 TINY_GA(8) ", \"seed\": 3}";
+static const char tiny_second[] = "{\"adapter\": \"fake\", " GEOMETRY ", " TINY_VARIABLES ", "
+                                  TINY_GA(30) ", \"seed\": 4}";
+
+Test(scheduler, an_observation_a_later_generation_repeats_is_rewritten_in_the_stored_history)
+{
+    struct watch w1 = {0}, w = {0};
+    start(1, 3);
+    watch(submit(tiny_first), &w1);
+    run_until(&w1.done);
+    cr_assert_str_eq(w1.state, "done", "%s", w1.error);
+    w.id = submit(tiny_second);
+    w.track_observed = 1;
+    watch(w.id, &w);
+    run_until(&w.done);
+    cr_assert_str_eq(w.state, "done", "%s", w.error);
+    cr_expect_gt(w.observed_rewritten, 0, "no stored observation was repeated later");
+    cr_expect(w.same_state_at_done, "the stored checkpoint is not the GA in memory");
     stop();
 }
 
