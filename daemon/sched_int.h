@@ -190,8 +190,10 @@ struct eval_ctx {
 #define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
 
 /* Shared between the files. */
-/* Writes j's GA state (a study: how far it got) and best to the store. 0, or a negative code
- * with err (logged). */
+/* Writes j's GA state (a study: how far it got) and best to the store: the head and the
+ * history entries new or changed since the last checkpoint, in a transaction of its own (never
+ * inside a store group, whose rollback would leave ckpt_history ahead of the store). 0, or a
+ * negative code with err (logged). */
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen);
 /* What a checkpoint of `ga` writes of its history when the store holds its first `saved`
  * entries and the first `changes_saved` of ga_history_changes: the entries from `saved` on,

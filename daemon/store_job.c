@@ -151,9 +151,8 @@ static int history_write(struct store *s, int64_t id, int64_t stored,
 
     if (first < stored)
         return store_fail(err, errlen, STORE_ECONFLICT, "checkpoint: job %lld: the history "
-                          "shrank: the checkpoint has %lld entries, %lld are stored and given "
-                          "from %lld on", (long long)id, (long long)stored, (long long)stored,
-                          (long long)first);
+                          "shrank: %lld entries are stored, the new ones start at %lld",
+                          (long long)id, (long long)stored, (long long)first);
     if (first > stored)
         return store_fail(err, errlen, STORE_ECONFLICT, "checkpoint: job %lld: a gap in the "
                           "history: %lld entries are stored, the new ones start at %lld",
