@@ -393,8 +393,9 @@ static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
 }
 
 /* --worker-policy and --worker-nice: unless given, those of a daemon that leads its own session
- * (systemd's), whose workers stay in its session as they stay in this process's here. */
-static int worker_policy = DAEMON_WORKER_POLICY_ALONE, worker_nice;
+ * (systemd's), whose workers stay in its session as they stay in this process's here; a policy
+ * given alone runs at this process's nice, as the daemon's does. */
+static int worker_policy = DAEMON_WORKER_POLICY_AUTO, worker_nice = DAEMON_WORKER_NICE_AUTO;
 
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
                              unsigned instances, char **args, size_t nargs)
@@ -456,7 +457,7 @@ static double min2(double a, double b)
 /* What the machine gives two processes right now: the same CPU-bound loop in 1 child, then in 2
  * at once. A speed-up of 2 workers can only be read against this ceiling. `as_workers`: the
  * loops under the workers' policy and nice, which decide how much of a shared machine's CPUs
- * they get (under SCHED_IDLE, less whenever anything else runs); 0: as this process. */
+ * they get; 0: as this process. */
 static double spin_ms(int procs, int as_workers)
 {
     pid_t pids[2];
@@ -489,82 +490,17 @@ static double machine_ceiling(void)
     return 2.0 * one / two;
 }
 
-int main(int argc, char **argv)
+/* The cost of one evaluation through 1 worker against in-process meshing, and where the
+ * isolation's time goes (the --overhead part). */
+static void overhead_report(uv_loop_t *loop, struct pool *pool, char geo[][PATH_MAX],
+                            const char *policy)
 {
-    int overhead_only = 0;
-    const char *build = getenv("BUILD"), *policy = "the default of a daemon leading its session";
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--overhead")) {
-            overhead_only = 1;
-        } else if (!strcmp(argv[i], "--worker-policy") && i + 1 < argc &&
-                   daemon_config_worker_policy(argv[i + 1]) >= 0) {
-            policy = argv[++i];
-            worker_policy = daemon_config_worker_policy(policy);
-        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc &&
-                   strspn(argv[i + 1], "0123456789") == strlen(argv[i + 1]) &&
-                   argv[i + 1][0] && strlen(argv[i + 1]) <= 2 && atoi(argv[i + 1]) <= 19) {
-            worker_nice = atoi(argv[++i]);
-        } else {
-            fprintf(stderr, "usage: bench_pool [--overhead] [--worker-policy idle|batch|normal] "
-                            "[--worker-nice N]\n  (the workers' scheduling, as the daemon's "
-                            "options; by default those of a daemon leading its session)\n");
-            return 2;
-        }
-    }
-    char rel[PATH_MAX], worker[PATH_MAX], geo[2][PATH_MAX];
-    snprintf(rel, sizeof rel, "%s/meshtune-worker-gmsh", build && *build ? build : "build");
-    if (!realpath(rel, worker)) {
-        fprintf(stderr, "bench_pool: %s: build the workers first (make)\n", rel);
-        return 1;
-    }
-    for (int g = 0; g < 2; g++)
-        if (!realpath(geometries[g], geo[g])) {
-            fprintf(stderr, "bench_pool: %s: run from the repository root\n", geometries[g]);
-            return 1;
-        }
-
-    inproc_init();
-    for (int g = 0; g < 2; g++)
-        inproc_load(geo[g], g);
-
-    /* One pool, two adapters over the same worker binary: "one" with 1 worker, "two" with 2.
-     * Idle workers cost nothing, so both stay up for the whole run. */
-    uv_loop_t loop;
-    struct pool pool;
-    uv_loop_init(&loop);
-    pool_init(&pool, &loop, NULL);
-    add_adapter(&pool, "one", worker, 1);
-    add_adapter(&pool, "two", worker, 2);
-    /* Every evaluation in a fresh child: what the default worker's reused children save. */
-    char *fresh_args[] = {"--fresh-children"};
-    add_adapter_args(&pool, "fresh", worker, 1, fresh_args, 1);
-    struct batch b;
-    /* The sandbox's cost: the same worker binary without it, warm and with every request
-     * loading its geometry (--cache 1, two geometries in turn). */
-    char *open_args[] = {"--no-sandbox"}, *cold_args[] = {"--cache", "1"};
-    char *cold_open_args[] = {"--cache", "1", "--no-sandbox"};
-    add_adapter_args(&pool, "open", worker, 1, open_args, 1);
-    add_adapter_args(&pool, "cold", worker, 1, cold_args, 2);
-    add_adapter_args(&pool, "cold-open", worker, 1, cold_open_args, 3);
-    for (int g = 0; g < 2; g++) { /* every worker loads both geometries before timing */
-        run_batch(&loop, &pool, "one", geo[g], N_WARMUP, &b);
-        run_batch(&loop, &pool, "two", geo[g], 2 * N_WARMUP, &b);
-        run_batch(&loop, &pool, "open", geo[g], N_WARMUP, &b);
-        run_batch(&loop, &pool, "fresh", geo[g], N_WARMUP, &b);
-    }
-
     double load[3] = {0, 0, 0};
-    getloadavg(load, 3);
-    printf("load average before: %.2f on %u cores (other work on the machine skews every "
-           "number; each is the best of %d rounds)\n", load[0], uv_available_parallelism(),
-           N_ROUNDS);
-    double ceiling = machine_ceiling();
-    printf("machine ceiling now: a CPU-bound loop in 2 processes runs %.2fx the throughput of 1\n",
-           ceiling);
+    struct batch b;
     double rt = 1e9;
     for (int r = 0; r < N_ROUNDS; r++) {
         double t0 = now_ms();
-        run_batch(&loop, &pool, "one", NULL, 10 * N_EVALS, &b);
+        run_batch(loop, pool, "one", NULL, 10 * N_EVALS, &b);
         rt = min2(rt, (now_ms() - t0) / (10 * N_EVALS));
     }
     printf("pool round trip of a describe request (JSON, pipes, loop; no fork, no mesh): "
@@ -584,14 +520,14 @@ int main(int argc, char **argv)
         for (int r = 0; r < N_ROUNDS; r++) {
             in = min2(in, inproc_measure(g, &ne_in));
             in_cpu = min2(in_cpu, inproc_cpu_ms);
-            p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne1));
+            p1 = min2(p1, pool_measure(loop, pool, "one", 1, geo[g], &w, &ne1));
             p1_cpu = min2(p1_cpu, pool_cpu_ms);
             reused = pool_reused;
             if (pool_eval_cpu_ms < ev_cpu) {
                 ev_cpu = pool_eval_cpu_ms;
                 faults = pool_faults;
             }
-            fr = min2(fr, pool_measure(&loop, &pool, "fresh", 1, geo[g], &w, &ne1));
+            fr = min2(fr, pool_measure(loop, pool, "fresh", 1, geo[g], &w, &ne1));
             fr_cpu = min2(fr_cpu, pool_cpu_ms);
             if (pool_eval_cpu_ms < fr_ev_cpu) {
                 fr_ev_cpu = pool_eval_cpu_ms;
@@ -612,7 +548,7 @@ int main(int argc, char **argv)
         printf("  (%.0f %% of the default worker's evaluations were served by a child that had "
                "served one before; the default worker against fresh children: %.2fx by the wall "
                "clock, %.2fx in CPU)\n", 100 * reused, p1 / fr, p1_cpu / fr_cpu);
-        double paced_cpu, paced = paced_measure(&loop, &pool, geo[g], &paced_cpu);
+        double paced_cpu, paced = paced_measure(loop, pool, geo[g], &paced_cpu);
         printf("%-30s %8s %10s %10.2f %7.2fx %+10.2f %-26s %-7s %8s %8s %8s %8s %8.2f\n",
                "  the same, paced", "", "", paced, paced / in, paced - in, "(one at a time)",
                g == 0 ? (paced <= 1.10 * in ? "met" : "missed")
@@ -683,11 +619,12 @@ int main(int argc, char **argv)
            "the child's address space; 2nd cpu = a second evaluation in the same child (what "
            "the default worker's reused children run at: a child serves several requests only "
            "of the settings measured to mesh there as in a fresh child)\n");
-    if (overhead_only) {
-        pool_close(&pool, on_closed);
-        uv_run(&loop, UV_RUN_DEFAULT);
-        return 0;
-    }
+}
+
+static void speedup_report(uv_loop_t *loop, struct pool *pool, char geo[][PATH_MAX],
+                           const char *policy, double ceiling)
+{
+    double load[3] = {0, 0, 0};
     /* The ceiling is measured again in the same rounds as the pool runs: on a shared machine
      * it moves within minutes. Each figure is the best of its rounds (the least contended):
      * the speed-up min(pool-1) / min(pool-2) against 2 min(spin 1) / min(spin 2). */
@@ -706,9 +643,9 @@ int main(int argc, char **argv)
             s2 = min2(s2, spin_ms(2, 1));
             n1 = min2(n1, spin_ms(1, 0));
             n2 = min2(n2, spin_ms(2, 0));
-            p1 = min2(p1, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
+            p1 = min2(p1, pool_measure(loop, pool, "one", 1, geo[g], &w, &ne));
             c1 = min2(c1, pool_cpu_ms);
-            p2 = min2(p2, pool_measure(&loop, &pool, "two", 2, geo[g], &w, &ne));
+            p2 = min2(p2, pool_measure(loop, pool, "two", 2, geo[g], &w, &ne));
             c2 = min2(c2, pool_cpu_ms);
         }
         double c = 2.0 * s1 / s2, of = (p1 / p2) / c;
@@ -723,6 +660,12 @@ int main(int argc, char **argv)
            "all the CPU per evaluation with N workers (parked children's prefault included); "
            "2-worker speed-up is bounded by the machine's ceiling (%.2fx at the start)\n",
            ceiling);
+    printf("speed-up = throughput of 2 workers / 1 (target >= 0.95x the ceiling)\n");
+}
+
+/* The sandbox's cost: the same worker with --no-sandbox, warm and loading every request. */
+static void sandbox_report(uv_loop_t *loop, struct pool *pool, char geo[][PATH_MAX])
+{
     printf("\nsandbox (user, Landlock, seccomp) against the same worker with --no-sandbox, "
            "1 worker, best of %d rounds:\n", N_ROUNDS);
     printf("%-30s %12s %12s %8s\n", "evaluation", "sandbox ms", "no-sandbox", "ratio");
@@ -730,19 +673,104 @@ int main(int argc, char **argv)
         double with = 1e9, without = 1e9, w;
         json_int_t ne;
         for (int r = 0; r < N_ROUNDS; r++) {
-            with = min2(with, pool_measure(&loop, &pool, "one", 1, geo[g], &w, &ne));
-            without = min2(without, pool_measure(&loop, &pool, "open", 1, geo[g], &w, &ne));
+            with = min2(with, pool_measure(loop, pool, "one", 1, geo[g], &w, &ne));
+            without = min2(without, pool_measure(loop, pool, "open", 1, geo[g], &w, &ne));
         }
         printf("%-30s %12.2f %12.2f %7.3fx\n", geometries[g], with, without, with / without);
     }
     double cold = 1e9, cold_open = 1e9;
     for (int r = 0; r < N_ROUNDS; r++) {
-        cold = min2(cold, cold_measure(&loop, &pool, "cold", geo));
-        cold_open = min2(cold_open, cold_measure(&loop, &pool, "cold-open", geo));
+        cold = min2(cold, cold_measure(loop, pool, "cold", geo));
+        cold_open = min2(cold_open, cold_measure(loop, pool, "cold-open", geo));
     }
     printf("%-30s %12.2f %12.2f %7.3fx\n", "load + evaluation (both, cold)", cold, cold_open,
            cold / cold_open);
-    printf("speed-up = throughput of 2 workers / 1 (target >= 0.95x the ceiling)\n");
+}
+
+int main(int argc, char **argv)
+{
+    enum { PART_ALL, PART_OVERHEAD, PART_SPEEDUP } part = PART_ALL;
+    const char *build = getenv("BUILD"), *policy = "the default of a daemon leading its session";
+    for (int i = 1; i < argc; i++) {
+        if (!strcmp(argv[i], "--overhead")) {
+            part = PART_OVERHEAD;
+        } else if (!strcmp(argv[i], "--speedup")) {
+            part = PART_SPEEDUP;
+        } else if (!strcmp(argv[i], "--worker-policy") && i + 1 < argc &&
+                   daemon_config_worker_policy(argv[i + 1]) >= 0) {
+            policy = argv[++i];
+            worker_policy = daemon_config_worker_policy(policy);
+        } else if (!strcmp(argv[i], "--worker-nice") && i + 1 < argc &&
+                   strspn(argv[i + 1], "0123456789") == strlen(argv[i + 1]) &&
+                   argv[i + 1][0] && strlen(argv[i + 1]) <= 2 && atoi(argv[i + 1]) <= 19) {
+            worker_nice = atoi(argv[++i]);
+        } else {
+            fprintf(stderr, "usage: bench_pool [--overhead|--speedup] "
+                            "[--worker-policy idle|batch|normal] [--worker-nice N]\n  (the "
+                            "workers' scheduling, as the daemon's options; by default those of "
+                            "a daemon leading its session)\n");
+            return 2;
+        }
+    }
+    struct daemon_config given = {.worker_batch = worker_policy, .worker_nice = worker_nice};
+    int own_sessions;
+    daemon_config_workers(&given, 1, 0, &worker_policy, &worker_nice, &own_sessions);
+    char rel[PATH_MAX], worker[PATH_MAX], geo[2][PATH_MAX];
+    snprintf(rel, sizeof rel, "%s/meshtune-worker-gmsh", build && *build ? build : "build");
+    if (!realpath(rel, worker)) {
+        fprintf(stderr, "bench_pool: %s: build the workers first (make)\n", rel);
+        return 1;
+    }
+    for (int g = 0; g < 2; g++)
+        if (!realpath(geometries[g], geo[g])) {
+            fprintf(stderr, "bench_pool: %s: run from the repository root\n", geometries[g]);
+            return 1;
+        }
+
+    inproc_init();
+    for (int g = 0; g < 2; g++)
+        inproc_load(geo[g], g);
+
+    /* One pool, two adapters over the same worker binary: "one" with 1 worker, "two" with 2.
+     * Idle workers cost nothing, so both stay up for the whole run. */
+    uv_loop_t loop;
+    struct pool pool;
+    uv_loop_init(&loop);
+    pool_init(&pool, &loop, NULL);
+    add_adapter(&pool, "one", worker, 1);
+    add_adapter(&pool, "two", worker, 2);
+    /* Every evaluation in a fresh child: what the default worker's reused children save. */
+    char *fresh_args[] = {"--fresh-children"};
+    add_adapter_args(&pool, "fresh", worker, 1, fresh_args, 1);
+    struct batch b;
+    /* The sandbox's cost: the same worker binary without it, warm and with every request
+     * loading its geometry (--cache 1, two geometries in turn). */
+    char *open_args[] = {"--no-sandbox"}, *cold_args[] = {"--cache", "1"};
+    char *cold_open_args[] = {"--cache", "1", "--no-sandbox"};
+    add_adapter_args(&pool, "open", worker, 1, open_args, 1);
+    add_adapter_args(&pool, "cold", worker, 1, cold_args, 2);
+    add_adapter_args(&pool, "cold-open", worker, 1, cold_open_args, 3);
+    for (int g = 0; g < 2; g++) { /* every worker loads both geometries before timing */
+        run_batch(&loop, &pool, "one", geo[g], N_WARMUP, &b);
+        run_batch(&loop, &pool, "two", geo[g], 2 * N_WARMUP, &b);
+        run_batch(&loop, &pool, "open", geo[g], N_WARMUP, &b);
+        run_batch(&loop, &pool, "fresh", geo[g], N_WARMUP, &b);
+    }
+
+    double load[3] = {0, 0, 0};
+    getloadavg(load, 3);
+    printf("load average before: %.2f on %u cores (other work on the machine skews every "
+           "number; each is the best of %d rounds)\n", load[0], uv_available_parallelism(),
+           N_ROUNDS);
+    double ceiling = machine_ceiling();
+    printf("machine ceiling now: a CPU-bound loop in 2 processes runs %.2fx the throughput of 1\n",
+           ceiling);
+    if (part != PART_SPEEDUP)
+        overhead_report(&loop, &pool, geo, policy);
+    if (part != PART_OVERHEAD)
+        speedup_report(&loop, &pool, geo, policy, ceiling);
+    if (part == PART_ALL)
+        sandbox_report(&loop, &pool, geo);
     pool_close(&pool, on_closed);
     uv_run(&loop, UV_RUN_DEFAULT);
     uv_loop_close(&loop);

@@ -72,13 +72,17 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
     return strv_push(v, n, s);
 }
 
-void daemon_config_workers(const struct daemon_config *c, int leads_session, int *policy,
-                           int *own_sessions)
+void daemon_config_workers(const struct daemon_config *c, int leads_session, int launched,
+                           int *policy, int *nice, int *own_sessions)
 {
     *own_sessions = !leads_session;
     *policy = c->worker_batch != DAEMON_WORKER_POLICY_AUTO ? c->worker_batch
               : leads_session                              ? DAEMON_WORKER_POLICY_ALONE
                                                            : BATCH_POLICY_NONE;
+    *nice = c->worker_nice != DAEMON_WORKER_NICE_AUTO ? c->worker_nice
+            : c->worker_batch == DAEMON_WORKER_POLICY_AUTO && leads_session && !launched
+                ? DAEMON_WORKER_NICE_ALONE
+                : 0;
 }
 
 int daemon_config_worker_policy(const char *v)
@@ -96,6 +100,7 @@ void daemon_config_init(struct daemon_config *c)
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
     c->worker_batch = DAEMON_WORKER_POLICY_AUTO;
+    c->worker_nice = DAEMON_WORKER_NICE_AUTO;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -284,11 +289,12 @@ static void usage(void)
            "children and meshers, run under SCHED_IDLE (idle: the daemon's loop and anything\n"
            "else in the daemon's session take a CPU from a mesh at once), SCHED_BATCH (batch:\n"
            "their wakeups never preempt the daemon) or SCHED_OTHER (normal: as the daemon).\n"
-           "By default idle, in the daemon's session, when the daemon leads a session of its\n"
-           "own (systemd, setsid); otherwise normal, each worker in a session of its own, so\n"
-           "that other work in the daemon's session and the meshing do not starve each\n"
-           "other. README says what each costs.\n"
-           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon.\n"
+           "--worker-nice N (0..19): also N steps nicer than the daemon.\n"
+           "By default batch at nice 19, in the daemon's session, when the daemon leads a\n"
+           "session of its own (systemd, setsid): there the nice weighs against the daemon's\n"
+           "loop only, never against other sessions' work. Otherwise normal at the daemon's\n"
+           "nice, each worker in a session of its own, so that other work in the daemon's\n"
+           "session and the meshing do not starve each other. README says what each costs.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
            "SIGHUP reloads the adapter registry (--adapters FILE).\n");

@@ -592,8 +592,14 @@ def case_workers_yield_to_the_daemon(d):
     mine = os.getpriority(os.PRIO_PROCESS, 0)
     expect_workers(d, None, os.SCHED_OTHER, mine)
     # A daemon leading a session of its own (as systemd starts it) keeps its workers in it,
-    # under SCHED_IDLE by default: its loop takes a CPU from a mesh at once.
-    expect_workers(d, None, os.SCHED_IDLE, mine, own_session=True)
+    # by default under SCHED_BATCH at nice 19 (its loop comes first, and the session's
+    # autogroup, the daemon's, keeps its nice: the check in expect_workers).
+    expect_workers(d, None, os.SCHED_BATCH, 19, own_session=True)
+    # --worker-policy idle there: SCHED_IDLE at the daemon's nice (a policy given alone).
+    expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, own_session=True)
+    # --worker-nice 5 there: the default policy, 5 nicer.
+    expect_workers(d, ["--worker-nice", "5"], os.SCHED_BATCH, min(mine + 5, 19),
+                   own_session=True)
     # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
     # the daemon's loop is not batch work.
     expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine)
