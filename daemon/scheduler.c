@@ -561,6 +561,16 @@ int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len
     return 0;
 }
 
+/* A job that cannot resume is failed with the reason, logged; left "running" if even that
+ * write fails: the next start tries again. */
+static void resume_failed(struct sched *s, int64_t id, const char *why)
+{
+    char serr[256];
+    fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, why);
+    if (store_job_set_state(s->store, id, "failed", NULL, why, serr, sizeof serr) != 0)
+        fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id, serr);
+}
+
 int sched_resume(struct sched *s, char *err, size_t errlen)
 {
     json_t *jobs = NULL, *row;
@@ -588,25 +598,25 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
         if (unread)
             fprintf(stderr, "meshtuned: job %" PRId64 ": cannot read its geometry: %s\n", id,
                     gerr);
+        const char *broken = json_string_value(json_object_get(row, "checkpoint_error"));
+        if (broken) {
+            /* Its checkpoint's history is not whole: a GA resumed from less would take
+             * another course, so the job fails, naming why; the others resume. */
+            snprintf(jerr, sizeof jerr, "its checkpoint cannot be read: %s", broken);
+            free(geo);
+            resume_failed(s, id, jerr);
+            continue;
+        }
         if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL,
                       json_object_get(row, "checkpoint_history"), geo, glen, unread, &j, jerr,
                       sizeof jerr) != 0) {
-            char serr[256];
             free(geo);
-            fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
-            /* Left "running" if even that fails: the next start tries again. */
-            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
-                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
-                        serr);
+            resume_failed(s, id, jerr);
             continue;
         }
         free(geo);
         if (json_object_get(spec, "areas") && sched_area_resume(j, jerr, sizeof jerr) != 0) {
-            char serr[256];
-            fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
-            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
-                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
-                        serr);
+            resume_failed(s, id, jerr);
             sched_job_free(j);
             continue;
         }

@@ -298,7 +298,9 @@ int store_history_query(struct store *s, const char *geometry_hash, const char *
 
 /* Queued and running jobs, for resuming after a restart, by priority (highest first) then id
  * (new reference): each as store_job_get describes it plus "evals", its trajectory as
- * store_job_evals returns it. */
+ * store_job_evals returns it. A job whose checkpoint history rows are missing or malformed
+ * has "checkpoint_error" (why) instead of "checkpoint_history": that job cannot resume, the
+ * others still do. */
 int store_jobs_unfinished(struct store *s, json_t **array, char *err, size_t errlen);
 
 #endif

@@ -437,16 +437,29 @@ static int checkpoint_history(struct store *s, int64_t id, int64_t count, json_t
     return r->rc;
 }
 
-/* A job row read with its checkpoint: the object with "checkpoint_history" too. */
-static json_t *job_with_checkpoint(struct store *s, struct store_row *r, sqlite3_stmt *st)
+/* A job row read with its checkpoint: the object with "checkpoint_history" too. `lenient`:
+ * history rows missing or malformed (STORE_ECORRUPT) are that job's "checkpoint_error" (the
+ * message) instead of an error of the whole read, so that a resume fails that job alone. */
+static json_t *job_with_checkpoint(struct store *s, struct store_row *r, sqlite3_stmt *st,
+                                   int lenient)
 {
     json_t *job = store_job_from_row(r, st, 1);
-    if (job && checkpoint_history(s, sqlite3_column_int64(st, JC_ID),
-                                  sqlite3_column_int64(st, JC_CHECKPOINT_HISTORY), job, r) < 0) {
-        json_decref(job);
-        return NULL;
+    char msg[256] = "", what[40];
+    struct store_row hr = {0, msg, sizeof msg, what};
+    snprintf(what, sizeof what, "job %lld", (long long)sqlite3_column_int64(st, JC_ID));
+    if (!job || checkpoint_history(s, sqlite3_column_int64(st, JC_ID),
+                                   sqlite3_column_int64(st, JC_CHECKPOINT_HISTORY), job,
+                                   &hr) == 0)
+        return job;
+    if (lenient && hr.rc == STORE_ECORRUPT) {
+        store_row_put(r, job, "checkpoint_error", json_string(msg));
+        if (r->rc == 0)
+            return job;
+    } else {
+        r->rc = store_fail(r->err, r->errlen, hr.rc, "%s", msg);
     }
-    return job;
+    json_decref(job);
+    return NULL;
 }
 
 static int job_get(struct store *s, int64_t id, int with_checkpoint, json_t **job, char *err,
@@ -464,7 +477,7 @@ static int job_get(struct store *s, int64_t id, int with_checkpoint, json_t **jo
     store_bind_int64(st, &b, 1, id);
     rc = b == SQLITE_OK ? sqlite3_step(st) : b;
     if (rc == SQLITE_ROW)
-        *job = with_checkpoint ? job_with_checkpoint(s, &r, st)
+        *job = with_checkpoint ? job_with_checkpoint(s, &r, st, 0)
                                : store_job_from_row(&r, st, 0),
         rc = r.rc;
     else if (rc == SQLITE_DONE)
@@ -628,7 +641,7 @@ int store_job_evals(struct store *s, int64_t job_id, json_t **array, char *err, 
  * still stepping; both are statements of one connection, so they read the same snapshot. */
 static json_t *build_unfinished(struct store *s, struct store_row *r, sqlite3_stmt *st)
 {
-    json_t *job = job_with_checkpoint(s, r, st), *evals = NULL;
+    json_t *job = job_with_checkpoint(s, r, st, 1), *evals = NULL;
     if (!job)
         return NULL;
     r->rc = job_evals(s, sqlite3_column_int64(st, JC_ID), &evals, r->err, r->errlen);

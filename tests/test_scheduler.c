@@ -370,18 +370,28 @@ static void note_checkpoint(struct watch *w)
     w->last_checkpoint = text;
 }
 
-static int64_t sql_int(const char *sql, int64_t a, int64_t b)
+static int64_t sql_int2_on(struct store *s, const char *sql, int64_t a, int64_t b)
 {
     sqlite3_stmt *st;
     int64_t v = -1;
-    cr_assert_eq(sqlite3_prepare_v2(store->db, sql, -1, &st, NULL), SQLITE_OK, "%s: %s", sql,
-                 sqlite3_errmsg(store->db));
+    cr_assert_eq(sqlite3_prepare_v2(s->db, sql, -1, &st, NULL), SQLITE_OK, "%s: %s", sql,
+                 sqlite3_errmsg(s->db));
     sqlite3_bind_int64(st, 1, a);
     sqlite3_bind_int64(st, 2, b);
     if (sqlite3_step(st) == SQLITE_ROW)
         v = sqlite3_column_int64(st, 0);
     sqlite3_finalize(st);
     return v;
+}
+
+static int64_t sql_int(const char *sql, int64_t a, int64_t b)
+{
+    return sql_int2_on(store, sql, a, b);
+}
+
+static int64_t sql_int_on(struct store *s, const char *sql, int64_t a)
+{
+    return sql_int2_on(s, sql, a, 0);
 }
 
 /* Notes what the checkpoint written since the last event cost in bytes: its GA state and the
@@ -909,6 +919,43 @@ Test(scheduler, a_job_that_learnt_from_another_resumes_twice_to_the_same_result)
     watch(id, &w3);
     run_until(&w3.done);
     expect_same(&w3, id, &ref);
+    stop();
+}
+
+/* A checkpoint whose history rows are not all there (a file damaged outside the daemon) is
+ * not resumed from less: that job fails, naming why, and the other jobs resume. */
+Test(scheduler, a_checkpoint_missing_history_rows_fails_its_job_and_the_others_resume)
+{
+    struct watch w = {0}, w2 = {0};
+    int64_t id, other;
+    json_t *row;
+    w.hold_at = 11;
+    start(2, 3);
+    id = submit_ga_job();
+    other = submit(job_params_other_seed);
+    watch(id, &w);
+    stop_when_holding(&w);
+    {
+        struct store *s;
+        cr_assert_eq(store_open(db_path, &s, err, sizeof err), 0, "%s", err);
+        cr_assert_gt(sql_int_on(s, "SELECT count(*) FROM job_ga_history WHERE job_id = ?1", id),
+                     3);
+        char sql[96];
+        snprintf(sql, sizeof sql, "DELETE FROM job_ga_history WHERE seq = 2 AND job_id = %lld",
+                 (long long)id);
+        cr_assert_eq(sqlite3_exec(s->db, sql, NULL, NULL, NULL), SQLITE_OK);
+        store_close(s);
+    }
+    start(2, 3);
+    cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
+    row = job_row(id);
+    cr_expect_str_eq(row_state(row), "failed");
+    cr_expect(strstr(json_string_value(json_object_get(row, "error")), "checkpoint history"),
+              "%s", json_string_value(json_object_get(row, "error")));
+    json_decref(row);
+    watch(other, &w2);
+    run_until(&w2.done);
+    cr_expect_str_eq(w2.state, "done", "%s", w2.error);
     stop();
 }
 

@@ -1195,8 +1195,16 @@ Test(store, a_history_that_shrank_or_has_a_gap_is_refused_and_writes_nothing)
     cr_expect_eq(store_job_get(s, id, &job, err, sizeof(err)), STORE_ECORRUPT);
     cr_expect(strstr(err, "checkpoint history"), "%s", err);
     cr_expect_null(job);
-    cr_expect_eq(store_jobs_unfinished(s, &list, err, sizeof(err)), STORE_ECORRUPT);
-    cr_expect_null(list);
+    /* a resume reads the other jobs, and this one with why it cannot resume */
+    cr_assert_eq(store_jobs_unfinished(s, &list, err, sizeof(err)), 0, "%s", err);
+    cr_assert_eq(json_array_size(list), 1);
+    cr_expect(strstr(json_string_value(json_object_get(json_array_get(list, 0),
+                                                       "checkpoint_error")),
+                     "2 of 4 was due"),
+              "%s", json_string_value(json_object_get(json_array_get(list, 0),
+                                                      "checkpoint_error")));
+    cr_expect_null(json_object_get(json_array_get(list, 0), "checkpoint_history"));
+    json_decref(list);
     json_decref(head);
     json_decref(four);
     json_decref(two);
