@@ -330,9 +330,10 @@ size_t ga_history_length(const struct ga *ga);
 json_t *ga_history_json(const struct ga *ga, size_t h);
 
 /* The indices of the history entries that changed since the GA was made (ga_new or a read
- * from JSON), in the order they changed, each at most once: *n of them, borrowed, valid until
- * the next ga_* call that tells or breeds. An entry of index >= what the caller last saved
- * needs no rewrite: it is saved whole. Allocates nothing (room is kept as entries are added). */
+ * from JSON), in the order they changed, each at most once: *n of them, borrowed (read them
+ * before the next ga_observe, which may move them; an ask, tell or breed only appends). An
+ * entry of index >= what the caller last saved needs no rewrite: it is saved whole. Allocates
+ * nothing: room for every observation's change is kept as it is added. */
 const size_t *ga_history_changes(const struct ga *ga, size_t *n);
 
 /* A GA from a head (ga_to_json_head) and its entries, `history` an array of exactly
