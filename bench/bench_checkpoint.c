@@ -8,14 +8,18 @@
  * JSON) and the time it took (serializing, encoding and the commit, mean of the five
  * generations up to it), and the time of one write to the job row then (store_job_set_state:
  * SQLite rewrites the whole row, the checkpoint column included, at every such write, and the
- * store writes the row at every evaluation). Run from anywhere; the machine is shared, so the
+ * store writes the row at every evaluation) and of job.get's read of it (store_job_summary,
+ * which leaves the checkpoint out but reads columns stored after it). Run from anywhere; the machine is shared, so the
  * figures are of this run only.
  *
  * Measured in two runs (2 cores, load average 5.1 and 5.1): the whole state 29,938 bytes and
  * 0.87 / 0.61 ms at generation 10, 443,666 bytes and 19.9 / 11.7 ms at generation 200 (4,000
  * history entries), a job-row write 0.27 / 0.20 then 2.0 / 0.56 ms; the head and the new
  * entries 10,292 bytes and 0.28 / 0.28 ms at 10, 10,333 bytes and 0.29 / 0.30 ms at 200, a
- * job-row write 0.11 / 0.07 then 0.05 / 0.05 ms.
+ * job-row write 0.11 / 0.07 then 0.05 / 0.05 ms. A third run (load 7.7) with job.get's read:
+ * the whole state 0.59 and 16.2 ms, a job-row write 4.8 (one outlier in five) and 1.6 ms, the
+ * read 0.024 and 0.029 ms; the head and new entries 0.30 and 0.31 ms, a write 0.11 and
+ * 0.05 ms, the read 0.014 and 0.015 ms.
  */
 #include <math.h>
 #include <stdio.h>
@@ -40,7 +44,7 @@ struct way {
     int64_t job;
     size_t saved, changes_saved; /* the incremental way: what the store holds */
     size_t bytes[GENERATIONS + 1];
-    double ms[GENERATIONS + 1], row_ms[GENERATIONS + 1];
+    double ms[GENERATIONS + 1], row_ms[GENERATIONS + 1], get_ms[GENERATIONS + 1];
 };
 
 static size_t text_bytes(const json_t *v)
@@ -87,6 +91,11 @@ static void checkpoint(struct store *s, struct way *w, int incremental, struct g
     if (store_job_set_state(s, w->job, "running", NULL, NULL, err, sizeof err) != 0)
         fail("job row", err);
     w->row_ms[g] = (bench_now() - t0) * 1e3;
+    t0 = bench_now();
+    if (store_job_summary(s, w->job, &state, err, sizeof err) != 0)
+        fail("job summary", err);
+    w->get_ms[g] = (bench_now() - t0) * 1e3;
+    json_decref(state);
 }
 
 /* Tells the current generation's candidates one at a time (asking again after each tell:
@@ -159,9 +168,10 @@ int main(void)
            "entries at the end):\n", GENERATIONS, ga_history_length(ga));
     for (int w = 0; w < 2; w++)
         for (unsigned g = 10; g <= GENERATIONS; g += GENERATIONS - 10)
-            printf("  %-20s generation %3u: %8zu bytes, %.3f ms; a job-row write then %.3f ms\n",
+            printf("  %-20s generation %3u: %8zu bytes, %.3f ms; then a job-row write %.3f ms,"
+                   " a job.get's read %.3f ms\n",
                    ways[w].name, g, ways[w].bytes[g], mean_to(ways[w].ms, g),
-                   mean_to(ways[w].row_ms, g));
+                   mean_to(ways[w].row_ms, g), mean_to(ways[w].get_ms, g));
     bench_result("checkpoint bytes at generation 200 / at 10", "<= 1.5",
                  (double)ways[1].bytes[GENERATIONS] <= 1.5 * (double)ways[1].bytes[10]
                      ? BENCH_MET
