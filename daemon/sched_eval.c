@@ -28,6 +28,42 @@
 #include "eval_cause.h"
 #include "sched_int.h"
 
+int sched_history_delta(const struct ga *ga, size_t saved, size_t changes_saved,
+                        struct store_history *h, int64_t **seqs)
+{
+    size_t n = ga_history_length(ga), nc, k = 0;
+    const size_t *ch = ga_history_changes(ga, &nc);
+    json_t *appended = json_array(), *changed = json_array();
+    int ok = appended && changed;
+
+    *seqs = nc > changes_saved ? malloc((nc - changes_saved) * sizeof **seqs) : NULL;
+    ok = ok && (*seqs || nc <= changes_saved);
+    for (size_t c = changes_saved; ok && c < nc; c++)
+        if (ch[c] < saved) {
+            (*seqs)[k++] = (int64_t)ch[c];
+            ok = json_array_append_new(changed, ga_history_json(ga, ch[c])) == 0;
+        }
+    for (size_t e = saved; ok && e < n; e++)
+        ok = json_array_append_new(appended, ga_history_json(ga, e)) == 0;
+    *h = (struct store_history){(int64_t)saved, appended, changed, *seqs};
+    if (!ok) {
+        json_decref(appended);
+        json_decref(changed);
+        free(*seqs);
+        *seqs = NULL;
+        *h = (struct store_history){0, NULL, NULL, NULL};
+        return SCHED_ENOMEM;
+    }
+    return 0;
+}
+
+void sched_history_delta_free(struct store_history *h, int64_t *seqs)
+{
+    json_decref((json_t *)h->appended);
+    json_decref((json_t *)h->changed);
+    free(seqs);
+}
+
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
 {
     /* The GA is the thread's while it is bred (sched_breed.c), and holds no checkpointable
@@ -36,20 +72,32 @@ int sched_checkpoint(struct sched_job *j, char *err, size_t errlen)
     /* A study's "checkpoint" only records how far it got (and its best): resuming needs
      * nothing but the spec and the store. */
     json_t *state = j->study ? json_pack("{s:I}", "study_points_told", (json_int_t)j->study->told)
-                             : ga_to_json(j->ga);
+                             : ga_to_json_head(j->ga);
+    struct store_history h = {0, NULL, NULL, NULL};
+    int64_t *seqs = NULL;
     struct ga_stats gs;
     int rc;
     sched_job_stats(j, &gs);
-    if (!state) {
+    if (!state || (!j->study && sched_history_delta(j->ga, j->ckpt_history, j->ckpt_changes,
+                                                    &h, &seqs) != 0)) {
         snprintf(err, errlen, "out of memory");
         rc = SCHED_ENOMEM;
     } else {
-        rc = store_job_checkpoint(j->s->store, j->id, (int)gs.generation, state,
-                                  j->best_eval < 0 ? 0 : j->best_eval,
-                                  isfinite(j->best_score) ? j->best_score : NAN, err, errlen);
+        rc = store_job_checkpoint_history(j->s->store, j->id, (int)gs.generation, state,
+                                          j->study ? NULL : &h,
+                                          j->best_eval < 0 ? 0 : j->best_eval,
+                                          isfinite(j->best_score) ? j->best_score : NAN, err,
+                                          errlen);
+        if (rc == 0 && !j->study) {
+            /* Only a commit moves what the store holds: a refused write is written whole next
+             * time. */
+            j->ckpt_history = ga_history_length(j->ga);
+            ga_history_changes(j->ga, &j->ckpt_changes);
+        }
     }
     if (rc < 0)
         fprintf(stderr, "meshtuned: job %" PRId64 ": checkpoint failed: %s\n", j->id, err);
+    sched_history_delta_free(&h, seqs);
     json_decref(state);
     return rc;
 }

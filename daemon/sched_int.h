@@ -118,6 +118,9 @@ struct sched_job {
     char paused_reason[512];
     uint64_t resume_at;     /* paused: when the next attempt to resume is due */
     int checkpoint_pending; /* the last checkpoint write failed: written before resuming */
+    /* What the store's checkpoint holds of the GA's history (sched_checkpoint): its first
+     * ckpt_history entries, and the first ckpt_changes of ga_history_changes rewritten. */
+    size_t ckpt_history, ckpt_changes;
     int geometry_pending;   /* resumed without room for its geometry file: written first */
     int observed_pending;   /* the count of observed evaluations is not stored yet */
 
@@ -187,9 +190,19 @@ struct eval_ctx {
 #define SLOT_DEFAULT ((size_t)-2) /* the mesher's own defaults: the job's reference mesh */
 
 /* Shared between the files. */
-/* Writes j's GA state (a study: how far it got) and best to the store. 0, or a negative code
- * with err (logged). */
+/* Writes j's GA state (a study: how far it got) and best to the store: the head and the
+ * history entries new or changed since the last checkpoint, in a transaction of its own (never
+ * inside a store group, whose rollback would leave ckpt_history ahead of the store). 0, or a
+ * negative code with err (logged). */
 int sched_checkpoint(struct sched_job *j, char *err, size_t errlen);
+/* What a checkpoint of `ga` writes of its history when the store holds its first `saved`
+ * entries and the first `changes_saved` of ga_history_changes: the entries from `saved` on,
+ * and the stored ones changed since (an observation a candidate repeated), so that a
+ * checkpoint costs what changed since the one before, not the job's age. *seqs backs
+ * h->changed_seq; free both with sched_history_delta_free. 0 or SCHED_ENOMEM. */
+int sched_history_delta(const struct ga *ga, size_t saved, size_t changes_saved,
+                        struct store_history *h, int64_t **seqs);
+void sched_history_delta_free(struct store_history *h, int64_t *seqs);
 void sched_emit(struct sched_job *j, const char *method, json_t *event);
 /* Completes a job.progress note (`event`: job, seq, generation, params, status, score, clone,
  * best_score; stolen) with the job's counters and `reason` (NULL: null) and sends it. */

@@ -333,12 +333,13 @@ int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen)
     return rc;
 }
 
-/* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it;
+/* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it and
+ * `history`, the entries the store keeps apart (empty for a checkpoint that holds its own);
  * otherwise a new GA is seeded with the mesher's defaults. `unread`: resuming, and the store
  * could not be read for the geometry's bytes (they are stored: the job waits for them). */
 static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *state,
-                     const void *geometry, size_t len, int unread, struct sched_job **out,
-                     char *err, size_t errlen)
+                     const json_t *history, const void *geometry, size_t len, int unread,
+                     struct sched_job **out, char *err, size_t errlen)
 {
     struct sched_job *j = calloc(1, sizeof(*j));
     struct ga_var gv[JOBSPEC_MAX_VARIABLES];
@@ -415,11 +416,14 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
             goto fail;
         }
     } else if (state) {
-        j->ga = ga_from_json(state, err, errlen);
+        j->ga = ga_from_json_history(state, history, err, errlen);
         if (!j->ga) {
             rc = SCHED_EINVAL;
             goto fail;
         }
+        /* The store holds these entries already; a checkpoint with its history inline has
+         * none apart, and the next checkpoint stores them all. */
+        j->ckpt_history = json_array_size(history);
     } else {
         double x[JOBSPEC_MAX_VARIABLES];
         space.vars = gv;
@@ -522,7 +526,7 @@ int sched_job_create(struct sched *s, json_t *spec, const void *geometry, size_t
     }
     /* Validate everything before the job exists in the store: a job row is only ever created
      * for a spec that can run. */
-    if ((rc = job_build(s, 0, stored, NULL, geometry, len, 0, &j, err, errlen)) < 0) {
+    if ((rc = job_build(s, 0, stored, NULL, NULL, geometry, len, 0, &j, err, errlen)) < 0) {
         json_decref(stored);
         return rc;
     }
@@ -557,6 +561,16 @@ int sched_submit(struct sched *s, json_t *spec, const void *geometry, size_t len
     return 0;
 }
 
+/* A job that cannot resume is failed with the reason, logged; left "running" if even that
+ * write fails: the next start tries again. */
+static void resume_failed(struct sched *s, int64_t id, const char *why)
+{
+    char serr[256];
+    fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, why);
+    if (store_job_set_state(s->store, id, "failed", NULL, why, serr, sizeof serr) != 0)
+        fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id, serr);
+}
+
 int sched_resume(struct sched *s, char *err, size_t errlen)
 {
     json_t *jobs = NULL, *row;
@@ -584,24 +598,25 @@ int sched_resume(struct sched *s, char *err, size_t errlen)
         if (unread)
             fprintf(stderr, "meshtuned: job %" PRId64 ": cannot read its geometry: %s\n", id,
                     gerr);
-        if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL, geo, glen, unread, &j, jerr,
-                      sizeof jerr) != 0) {
-            char serr[256];
+        const char *broken = json_string_value(json_object_get(row, "checkpoint_error"));
+        if (broken) {
+            /* Its checkpoint's history is not whole: a GA resumed from less would take
+             * another course, so the job fails, naming why; the others resume. */
+            snprintf(jerr, sizeof jerr, "its checkpoint cannot be read: %s", broken);
             free(geo);
-            fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
-            /* Left "running" if even that fails: the next start tries again. */
-            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
-                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
-                        serr);
+            resume_failed(s, id, jerr);
+            continue;
+        }
+        if (job_build(s, id, spec, json_is_object(cp) ? cp : NULL,
+                      json_object_get(row, "checkpoint_history"), geo, glen, unread, &j, jerr,
+                      sizeof jerr) != 0) {
+            free(geo);
+            resume_failed(s, id, jerr);
             continue;
         }
         free(geo);
         if (json_object_get(spec, "areas") && sched_area_resume(j, jerr, sizeof jerr) != 0) {
-            char serr[256];
-            fprintf(stderr, "meshtuned: job %" PRId64 " cannot resume: %s\n", id, jerr);
-            if (store_job_set_state(s->store, id, "failed", NULL, jerr, serr, sizeof serr) != 0)
-                fprintf(stderr, "meshtuned: job %" PRId64 ": cannot mark it failed: %s\n", id,
-                        serr);
+            resume_failed(s, id, jerr);
             sched_job_free(j);
             continue;
         }
