@@ -389,6 +389,19 @@ int sched_own(const struct sched_job *j, int64_t eval_id)
     return 0;
 }
 
+int sched_own_found(struct sched_job *j, const struct store_eval *e)
+{
+    if (sched_own(j, e->id))
+        return 1;
+    /* One whose answer came while the daemon shut down was stored, not told, and has no row:
+     * the resumed job asks for it again and finds its own mesh. (A deleted job's evaluations
+     * have no first job, so a reused id never claims them.) */
+    if (j->id <= 0 || e->first_job != j->id)
+        return 0;
+    sched_own_add(j, e->id);
+    return 1;
+}
+
 int sched_seen(const struct sched_job *j, int64_t eval_id)
 {
     size_t i;
@@ -628,7 +641,7 @@ static void job_lookups(struct sched_job *j)
             continue;
         }
         h->slot = i;
-        h->mine = sched_own(j, h->e.id);
+        h->mine = sched_own_found(j, &h->e);
         /* The seeded defaults are the reference: its trajectory row (generation 0) is theirs
          * too, so one mesh is one row. Not in a study: each grid point has a row of its own
          * (generation i + 1), also the point at the defaults (a categorical axis always holds

@@ -227,6 +227,10 @@ int sched_slot_resolve(struct sched_job *j, struct slot *sl, char *err, size_t e
 /* Whether j meshed evaluation `eval_id` itself / has it in its trajectory. */
 int sched_own(const struct sched_job *j, int64_t eval_id);
 int sched_seen(const struct sched_job *j, int64_t eval_id);
+/* Whether evaluation e, found in the store, is this job's own mesh: one it recorded as meshed,
+ * or one it meshed whose answer was stored but never told (it came during a shutdown); the
+ * latter becomes own from now on. */
+int sched_own_found(struct sched_job *j, const struct store_eval *e);
 /* Looks sl up in the store: 0 with *e filled (the caller clears it) on a hit j may use;
  * SCHED_ENOTFOUND on a miss (a stored accident or outdated statistics are misses). */
 int sched_slot_lookup(struct sched_job *j, struct slot *sl, struct store_eval *e);

@@ -165,6 +165,7 @@ void sched_default_lookup(struct sched_job *j)
         return;
     }
     if (sched_slot_lookup(j, &j->dflt, &e) == 0) {
+        (void)sched_own_found(j, &e); /* default_store counts its row by it */
         sched_default_record(j, e.id, e.status == STORE_EVAL_OK ? &e.stats : NULL,
                              e.mesh_ms, e.reason, NULL);
         store_eval_clear(&e);

@@ -614,7 +614,10 @@ struct outcome {
     double best_score;
     char *trajectory;
     size_t progress; /* job.progress events */
+    long long meshed, cached; /* the job's trajectory rows, by whether it meshed them */
 };
+
+static void rows_meshed_cached(int64_t id, long long *meshed, long long *cached);
 
 static void run_through(int64_t (*submit_job)(void), struct outcome *o)
 {
@@ -630,6 +633,7 @@ static void run_through(int64_t (*submit_job)(void), struct outcome *o)
     o->best_score = w.best_score;
     o->trajectory = trajectory(id);
     o->progress = w.progress;
+    rows_meshed_cached(id, &o->meshed, &o->cached);
     stop();
 }
 
@@ -807,6 +811,46 @@ Test(scheduler, shutdown_with_evaluations_in_flight_then_resume_gives_the_same_r
     reference_run(submit_ga_job, &ref);
     /* a few evaluations in, the next one is held in the worker */
     id = run_interrupted(submit_ga_job, 2, 5, &w2);
+    expect_same(&w2, id, &ref);
+    stop();
+}
+
+/* The evaluation held in the worker answers after the shutdown began: the answer is stored
+ * (a fact about its parameters) but not told, and the resumed job asks for it again. It finds
+ * it in the store as its own mesh, not as one from the cache: the same rows, meshed and cached,
+ * as the run never interrupted. */
+Test(scheduler, an_answer_during_shutdown_is_the_jobs_own_mesh_after_the_resume)
+{
+    struct outcome ref;
+    struct watch w = {0}, w2 = {0};
+    long long meshed, cached;
+    int64_t id;
+
+    reference_run(submit_ga_job, &ref);
+    w.hold_at = 5;
+    start(1, 3);
+    id = submit_ga_job();
+    watch(id, &w);
+    run_until_cond(holding, &w.done);
+    cr_assert_eq(w.done, 0);
+    sched_close(sched, on_sched_closed, &sched_closed);
+    control_remove("hold"); /* its answer arrives while the scheduler closes */
+    control_remove("holding");
+    run_until(&sched_closed);
+    pool_close(&pool, on_pool_closed);
+    run_until(&pool_closed);
+    store_close(store);
+    store = NULL;
+    sched = NULL;
+
+    start(1, 3);
+    cr_assert_eq(sched_resume(sched, err, sizeof err), 0, "%s", err);
+    watch(id, &w2);
+    run_until(&w2.done);
+    rows_meshed_cached(id, &meshed, &cached);
+    cr_expect_eq(meshed, ref.meshed, "meshed rows %lld, uninterrupted %lld", meshed, ref.meshed);
+    cr_expect_eq(cached, ref.cached, "cached rows %lld, uninterrupted %lld", cached, ref.cached);
+    cr_expect_eq(w2.meshes, ref.meshed, "live meshes %lld", (long long)w2.meshes);
     expect_same(&w2, id, &ref);
     stop();
 }
