@@ -11,6 +11,8 @@
 
 #include <gmshc.h>
 
+#include "../mesh/mesh_transition.h"
+
 #define TOPOLOGY_MAX_SURFACES 160 /* past these the topology is left out of the inspection, */
 #define TOPOLOGY_MAX_CURVES 640   /* whose text is bounded (worker_int.h) */
 #define CURVE_LENGTH_SAMPLES 64
@@ -326,8 +328,10 @@ static int common_point(int a, int b)
  * meshed as a structured grid: a transfinite surface on the corners where the sides meet, the
  * mapped mesh of its four sides (quadrangles where the parameters recombine). An area whose
  * sides do not match (a free curve's own choice, the user's counts) or whose boundary is not
- * one loop of distinct curves keeps the free mesher.
- * 0, or -1 with err. */
+ * one loop of distinct curves keeps the free mesher. With `area.transition` an area whose
+ * sides are one pair equal and the other an even number of edges apart is a structured
+ * transition instead (transition_mesh, once the area is alone in the model).
+ * 0, 1 for a transition, or -1 with err. */
 static int map_area(int surface, const json_t *area, const json_t *params, char *err,
                     size_t errlen)
 {
@@ -346,8 +350,15 @@ static int map_area(int surface, const json_t *area, const json_t *params, char 
             return 0;
         edges[s] += nodes - 1;
     }
-    if (edges[0] != edges[2] || edges[1] != edges[3])
-        return 0;
+    /* a transition (area.transition): one pair equal, the other an even number apart */
+    int transition = 0;
+    if (edges[0] != edges[2] || edges[1] != edges[3]) {
+        if (!json_is_true(json_object_get(area, "transition")) ||
+            !((edges[0] == edges[2] && (edges[1] - edges[3]) % 2 == 0) ||
+              (edges[1] == edges[3] && (edges[0] - edges[2]) % 2 == 0)))
+            return 0;
+        transition = 1;
+    }
     /* one loop (each curve meets the next: a hole's loop does not; a seam, one curve twice,
      * is a closed surface's: Gmsh aborts on those), its corners where a side ends */
     for (k = 0; k < n; k++)
@@ -371,12 +382,289 @@ static int map_area(int surface, const json_t *area, const json_t *params, char 
     }
     if (nc != 4)
         return 0;
+    if (transition)
+        return 1;
     gmshModelMeshSetTransfiniteSurface(surface, "Left", corners, 4, &ierr);
     if (ierr) {
         gmsh_last_error(err, errlen, "area: cannot map the surface");
         return -1;
     }
     return 0;
+}
+
+/* ---- a structured transition: opposite sides two, four, ... edges apart ---- */
+
+/* The loop of a four-sided area's boundary nodes after the 1D mesh: node tags, their
+ * coordinates and their parameters on the surface, in the boundary's order, and where each
+ * side starts (the index of its first corner). */
+struct area_loop {
+    size_t *tags;
+    double *xyz, *uv;
+    size_t n, cap;
+    size_t start[4];
+};
+
+static int loop_push(struct area_loop *l, size_t tag, const double *xyz)
+{
+    if (l->n == l->cap) {
+        size_t cap = l->cap ? 2 * l->cap : 64;
+        size_t *t = realloc(l->tags, cap * sizeof *t);
+        if (t)
+            l->tags = t;
+        double *x = realloc(l->xyz, 3 * cap * sizeof *x);
+        if (x)
+            l->xyz = x;
+        if (!t || !x)
+            return -1;
+        l->cap = cap;
+    }
+    l->tags[l->n] = tag;
+    memcpy(&l->xyz[3 * l->n++], xyz, 3 * sizeof *xyz);
+    return 0;
+}
+
+/* One node of a point, and the interior nodes of a curve in the loop's direction: away from
+ * the node loop_point put last (the plan's curve tags carry no orientation). */
+static int loop_point(struct area_loop *l, int point)
+{
+    size_t *tags = NULL, nt = 0, nc = 0, np = 0;
+    double *coord = NULL, *param = NULL;
+    int ierr = 0, rc = -1;
+    gmshModelMeshGetNodes(&tags, &nt, &coord, &nc, &param, &np, 0, point, 0, 0, &ierr);
+    if (!ierr && nt == 1 && nc == 3)
+        rc = loop_push(l, tags[0], coord);
+    gmshFree(tags);
+    gmshFree(coord);
+    gmshFree(param);
+    return rc;
+}
+
+static double dist2(const double *a, const double *b)
+{
+    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+           (a[2] - b[2]) * (a[2] - b[2]);
+}
+
+static int loop_curve(struct area_loop *l, int tag)
+{
+    size_t *tags = NULL, nt = 0, nc = 0, np = 0, *order = NULL;
+    double *coord = NULL, *param = NULL;
+    int ierr = 0, rc = -1;
+    gmshModelMeshGetNodes(&tags, &nt, &coord, &nc, &param, &np, 1, tag, 0, 1, &ierr);
+    if (ierr || nc != 3 * nt || np != nt || !(order = malloc((nt + 1) * sizeof *order)))
+        goto out;
+    /* by parameter (insertion: a curve has few nodes) */
+    for (size_t i = 0; i < nt; i++) {
+        size_t k = i;
+        for (; k > 0 && param[order[k - 1]] > param[i]; k--)
+            order[k] = order[k - 1];
+        order[k] = i;
+    }
+    const double *from = &l->xyz[3 * (l->n - 1)];
+    int sign = nt < 2 || dist2(&coord[3 * order[0]], from) <=
+                             dist2(&coord[3 * order[nt - 1]], from) ? 1 : -1;
+    rc = 0;
+    for (size_t i = 0; rc == 0 && i < nt; i++) {
+        size_t k = order[sign > 0 ? i : nt - 1 - i];
+        rc = loop_push(l, tags[k], &coord[3 * k]);
+    }
+out:
+    free(order);
+    gmshFree(tags);
+    gmshFree(coord);
+    gmshFree(param);
+    return rc;
+}
+
+/* The boundary of `surface` (entries of `curves` with their `sides`, in loop order) as
+ * meshed: 0, or -1 when it is not one loop of four sides or Gmsh cannot say. */
+static int area_loop_read(struct area_loop *l, int surface, const json_t *curves,
+                          const json_t *sides)
+{
+    size_t n = json_array_size(curves);
+    int seen = 0;
+    for (size_t k = 0; k < n; k++) {
+        int tag = (int)json_integer_value(json_array_get(json_array_get(curves, k), 0));
+        int prev = (int)json_integer_value(json_array_get(json_array_get(curves, (k + n - 1) % n),
+                                                          0));
+        int side = (int)json_integer_value(json_array_get(sides, k));
+        int point = common_point(abs(prev), abs(tag));
+        if (!point || side < 0 || side > 3)
+            return -1;
+        if (side != json_integer_value(json_array_get(sides, (k + n - 1) % n))) {
+            if (seen & (1 << side))
+                return -1;
+            seen |= 1 << side;
+            l->start[side] = l->n;
+        }
+        if (loop_point(l, point) || loop_curve(l, abs(tag)))
+            return -1;
+    }
+    if (seen != 15)
+        return -1;
+    double *uv = NULL;
+    size_t nuv = 0;
+    int ierr = 0;
+    gmshModelGetParametrization(2, surface, l->xyz, 3 * l->n, &uv, &nuv, &ierr);
+    if (ierr || nuv != 2 * l->n) {
+        gmshFree(uv);
+        return -1;
+    }
+    if (!(l->uv = malloc(nuv * sizeof *l->uv))) {
+        gmshFree(uv);
+        return -1;
+    }
+    memcpy(l->uv, uv, nuv * sizeof *uv);
+    gmshFree(uv);
+    return 0;
+}
+
+static void area_loop_free(struct area_loop *l)
+{
+    free(l->tags);
+    free(l->xyz);
+    free(l->uv);
+}
+
+/* The largest node tag of the model's mesh. */
+static size_t max_node_tag(void)
+{
+    size_t *tags = NULL, nt = 0, nc = 0, np = 0, top = 0;
+    double *coord = NULL, *param = NULL;
+    int ierr = 0;
+    gmshModelMeshGetNodes(&tags, &nt, &coord, &nc, &param, &np, -1, -1, 0, 0, &ierr);
+    for (size_t i = 0; !ierr && i < nt; i++)
+        if (tags[i] > top)
+            top = tags[i];
+    gmshFree(tags);
+    gmshFree(coord);
+    gmshFree(param);
+    return top;
+}
+
+/* Meshes `surface` (alone in the model, its curves' counts fixed) as the structured
+ * transition of mesh/mesh_transition.h: one pair of opposite sides (`sides`, the plan's) with
+ * equal edges, the other 2 k apart. Its 1D mesh is generated here and the surface's nodes and
+ * quadrangles are added to it (counter-clockwise in the surface's parameters, as Gmsh's own
+ * grids); Mesh.MeshOnlyEmpty keeps the mesher's 2D pass off it. 0, or -1 with err. */
+static int transition_mesh(int surface, const json_t *curves, const json_t *sides, char *err,
+                           size_t errlen)
+{
+    struct area_loop l = {0};
+    struct mesh_transition t = {0};
+    double *xyz = NULL, *runs = NULL;
+    size_t nxyz = 0, *ids = NULL, *quads = NULL;
+    int ierr = 0, rc = -1;
+    long e[4];
+
+    gmshModelMeshGenerate(1, &ierr);
+    if (ierr || area_loop_read(&l, surface, curves, sides) != 0) {
+        gmsh_last_error(err, errlen, "area: cannot read the boundary of a transition");
+        goto out;
+    }
+    for (int k = 0; k < 4; k++)
+        e[k] = (long)((l.start[(k + 1) % 4] + l.n - l.start[k]) % l.n);
+    int r = e[0] == e[2] && e[1] != e[3] ? 0 : 1; /* the bottom: a side of the equal pair */
+    long nl = e[(r + 3) % 4], nr = e[(r + 1) % 4], m = e[r];
+    long nf = nl < nr ? nl : nr, nm = nl < nr ? nr : nl;
+    if (e[r] != e[(r + 2) % 4] || !mesh_transition_fits(m, nf, nm)) {
+        snprintf(err, errlen, "area: surface %d's sides (%ld, %ld, %ld, %ld edges) take no "
+                 "transition", surface, e[0], e[1], e[2], e[3]);
+        goto out;
+    }
+    /* corners c0..c3 along the loop from the bottom's start: the bottom runs c0 to c1, the
+     * right side c1 to c2, the top c2 to c3, the left side c3 to c0; xi = 0 is the few side */
+    size_t c0 = l.start[r], c1 = l.start[(r + 1) % 4], c2 = l.start[(r + 2) % 4];
+    size_t c3 = l.start[(r + 3) % 4];
+    size_t at[4], len[4] = {(size_t)m, (size_t)m, (size_t)nf, (size_t)nm};
+    int dir[4];
+    if (nl < nr) {
+        at[MT_BOTTOM] = c0, at[MT_TOP] = c3, at[MT_FEW] = c0, at[MT_MANY] = c1;
+        dir[MT_BOTTOM] = 1, dir[MT_TOP] = -1, dir[MT_FEW] = -1, dir[MT_MANY] = 1;
+    } else {
+        at[MT_BOTTOM] = c1, at[MT_TOP] = c2, at[MT_FEW] = c1, at[MT_MANY] = c0;
+        dir[MT_BOTTOM] = -1, dir[MT_TOP] = 1, dir[MT_FEW] = 1, dir[MT_MANY] = -1;
+    }
+    size_t off[5] = {0};
+    for (int k = 0; k < 4; k++)
+        off[k + 1] = off[k] + len[k] + 1;
+    runs = malloc(2 * off[4] * sizeof *runs);
+    ids = malloc(off[4] * sizeof *ids); /* loop index of each run's points */
+    if (!runs || !ids)
+        goto nomem;
+    for (int k = 0; k < 4; k++)
+        for (size_t i = 0; i <= len[k]; i++) {
+            size_t li = (at[k] + l.n + (dir[k] > 0 ? i : l.n - i % l.n)) % l.n;
+            ids[off[k] + i] = li;
+            memcpy(&runs[2 * (off[k] + i)], &l.uv[2 * li], 2 * sizeof *runs);
+        }
+    int brc = mesh_transition_build(&t, runs + 2 * off[MT_BOTTOM], runs + 2 * off[MT_TOP],
+                                    runs + 2 * off[MT_FEW], runs + 2 * off[MT_MANY], m, nf, nm);
+    if (brc != 0)
+        goto nomem;
+    /* node ids to tags: the boundary's from the loop, the interior's new */
+    size_t first = max_node_tag() + 1, *tag_of = malloc(t.nboundary * sizeof *tag_of);
+    size_t *new_tags = malloc((t.ninterior + 1) * sizeof *new_tags);
+    quads = malloc(4 * t.nquads * sizeof *quads);
+    if (!tag_of || !new_tags || !quads) {
+        free(tag_of);
+        free(new_tags);
+        goto nomem;
+    }
+    for (int k = 0; k < 4; k++)
+        for (long i = 0; i <= (long)len[k]; i++)
+            tag_of[mesh_transition_id(&t, (enum mesh_transition_run)k, i)] =
+                l.tags[ids[off[k] + (size_t)i]];
+    for (size_t i = 0; i < t.ninterior; i++)
+        new_tags[i] = first + i;
+    /* the orientation: the sign of the summed area in the surface's parameters */
+    double turn = 0;
+    for (size_t q = 0; q < t.nquads; q++)
+        for (int v = 0; v < 4; v++) {
+            const double *p[2];
+            for (int w = 0; w < 2; w++) {
+                size_t id = t.quads[4 * q + (v + w) % 4];
+                p[w] = id < t.nboundary ? NULL : &t.uv[2 * (id - t.nboundary)];
+                for (int k = 0; !p[w] && k < 4; k++)
+                    for (long i = 0; !p[w] && i <= (long)len[k]; i++)
+                        if (mesh_transition_id(&t, (enum mesh_transition_run)k, i) == id)
+                            p[w] = &runs[2 * (off[k] + (size_t)i)];
+            }
+            turn += p[0][0] * p[1][1] - p[1][0] * p[0][1];
+        }
+    for (size_t q = 0; q < t.nquads; q++)
+        for (int v = 0; v < 4; v++) {
+            size_t id = t.quads[4 * q + (turn < 0 ? (4 - v) % 4 : v)];
+            quads[4 * q + v] = id < t.nboundary ? tag_of[id] : new_tags[id - t.nboundary];
+        }
+    free(tag_of);
+    if (t.ninterior) {
+        gmshModelGetValue(2, surface, t.uv, 2 * t.ninterior, &xyz, &nxyz, &ierr);
+        if (!ierr && nxyz == 3 * t.ninterior)
+            gmshModelMeshAddNodes(2, surface, new_tags, t.ninterior, xyz, nxyz, t.uv,
+                                  2 * t.ninterior, &ierr);
+    }
+    free(new_tags);
+    if (!ierr)
+        gmshModelMeshAddElementsByType(surface, 3, NULL, 0, quads, 4 * t.nquads, &ierr);
+    if (!ierr)
+        gmshOptionSetNumber("Mesh.MeshOnlyEmpty", 1, &ierr);
+    if (ierr) {
+        gmsh_last_error(err, errlen, "area: cannot add a transition's mesh");
+        goto out;
+    }
+    rc = 0;
+    goto out;
+nomem:
+    snprintf(err, errlen, "area: out of memory building a transition");
+out:
+    gmshFree(xyz);
+    free(runs);
+    free(ids);
+    free(quads);
+    mesh_transition_free(&t);
+    area_loop_free(&l);
+    return rc;
 }
 
 int gmsh_restrict_area(void *handle, const json_t *area, const json_t *params, char *err,
@@ -417,7 +705,8 @@ int gmsh_restrict_area(void *handle, const json_t *area, const json_t *params, c
             goto out;
         }
     }
-    if (map_area(st[1], area, params, err, errlen) != 0)
+    int mapped = map_area(st[1], area, params, err, errlen);
+    if (mapped < 0)
         goto out;
     gmshModelGetBoundary(bnd, nb, &pts, &np, 0, 0, 0, &ierr);
     if (ierr || remove_except(3, NULL, 0) || remove_except(2, st, 2) ||
@@ -425,6 +714,9 @@ int gmsh_restrict_area(void *handle, const json_t *area, const json_t *params, c
         gmsh_last_error(err, errlen, "area: cannot keep surface alone");
         goto out;
     }
+    if (mapped == 1 && transition_mesh(st[1], json_object_get(area, "curves"),
+                                       json_object_get(area, "mapped"), err, errlen) != 0)
+        goto out;
     rc = 0;
 out:
     gmshFree(bnd);

@@ -5,6 +5,7 @@
 #include <criterion/criterion.h>
 #include <math.h>
 
+#include "../mesh/mesh_merge.h"
 #include "../mesh/msh.h"
 #include "worker_client.h"
 
@@ -317,4 +318,81 @@ Test(worker_gmsh_area, a_side_of_two_curves_is_mapped_on_its_four_corners)
     cr_expect_neq(stat_of(st, "nodes"), 15);
     json_decref(a);
     unlink(geo);
+}
+
+/* Node tags of element edge (a, b) in either direction, for counting. */
+struct edge_count {
+    size_t a, b, n;
+};
+
+static void count_edge(struct edge_count *e, size_t *ne, size_t a, size_t b)
+{
+    if (a > b) {
+        size_t t = a;
+        a = b;
+        b = t;
+    }
+    for (size_t i = 0; i < *ne; i++)
+        if (e[i].a == a && e[i].b == b) {
+            e[i].n++;
+            return;
+        }
+    e[(*ne)++] = (struct edge_count){a, b, 1};
+}
+
+Test(worker_gmsh_area, sides_two_edges_apart_are_a_structured_transition)
+{
+    /* cavity1_0 (surface 71: spanwise 3 and 5, chordwise 43 and 30) with 17 spanwise edges on
+     * curve 3 and 19 on curve 5, 4 chordwise: a first column of 16 cells and one 1-to-3
+     * template (4 quadrangles, 2 nodes of its own), then 3 columns of 19: 77 quadrangles on
+     * 44 boundary and 3 x 18 + 2 interior nodes, every edge inside used twice, the
+     * boundary's once, on its curves */
+    char path[] = "/tmp/meshtune-test-area-XXXXXX.msh";
+    cr_assert_eq(worker_client_temp_file(path, 4), 0, "%s", strerror(errno));
+    const char *params = "{\"Mesh.RecombineAll\": true, \"Mesh.Algorithm\": 5}";
+    const char *counts = "[[3, 18], [43, 5], [5, 20], [30, 5]]";
+    json_t *req = json_pack("{s:s, s:i, s:{s:s}, s:o, s:{s:f}, s:{s:i, s:o, s:o, s:b}, "
+                            "s:{s:s}}", "op", "mesh", "id", 1, "geometry", "path",
+                            "data/fanblade.geo", "params", json_loads(params, 0, NULL),
+                            "metric", "size", 0.3, "area", "surface", 71, "curves",
+                            json_loads(counts, 0, NULL), "mapped",
+                            json_loads("[0, 1, 2, 3]", 0, NULL), "transition", 1, "output",
+                            "path", path);
+    json_t *a = call_ok(req);
+    const json_t *st = json_object_get(a, "stats");
+    cr_expect_eq(stat_of(st, "quads"), 77);
+    cr_expect_eq(stat_of(st, "triangles"), 0);
+    cr_expect_eq(stat_of(st, "nodes"), 100);
+    struct mesh m;
+    read_mesh(path, &m);
+    struct mesh_conformity c;
+    cr_assert_eq(mesh_conformity_check(&m, 1e-9, &c), 0);
+    cr_expect_eq(c.duplicate_nodes, 0);
+    cr_expect_eq(c.edges_over_two, 0);
+    cr_expect_eq(c.open_off_curves, 0, "a gap inside the area: %zu of %zu open edges", c.open_off_curves, c.open_edges);
+    cr_expect_eq(c.open_edges, 17 + 4 + 19 + 4);
+    /* all on surface 71, and two nodes of valence 3 inside (the template's E and F) */
+    struct edge_count *e = calloc(4 * m.nelems, sizeof *e);
+    size_t ne = 0;
+    cr_assert(e);
+    for (size_t i = 0; i < m.nelems; i++) {
+        cr_assert_eq(m.elems[i].entity, 71);
+        cr_assert_eq(m.elems[i].shape, 4);
+        for (int k = 0; k < 4; k++)
+            count_edge(e, &ne, m.elems[i].node[k], m.elems[i].node[(k + 1) % 4]);
+    }
+    size_t inner = 0;
+    for (size_t i = 0; i < ne; i++)
+        inner += e[i].n == 2;
+    cr_expect_eq(ne - inner, 44, "boundary edges");
+    /* Euler for a disc: V - E + F = 1 */
+    cr_expect_eq((long)m.nnodes - (long)ne + (long)m.nelems, 1);
+    free(e);
+    mesh_free(&m);
+    unlink(path);
+    json_decref(a);
+    /* without area.transition the same sides keep the free mesher */
+    st = mapped_mesh("data/fanblade.geo", 71, counts, "[0, 1, 2, 3]", params, &a);
+    cr_expect_neq(stat_of(st, "nodes"), 100);
+    json_decref(a);
 }
