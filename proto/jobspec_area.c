@@ -43,7 +43,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
 {
     const json_t *a = json_object_get(params, "areas");
     json_t *norm, *sel, *curves, *even, *divisions = NULL, *size = NULL, *mapped = NULL, *v;
-    json_t *counts = NULL;
+    json_t *counts = NULL, *transitions = NULL;
     const char *k;
 
     *areas = NULL;
@@ -56,7 +56,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         json_object_foreach((json_t *)a, k, v)
             if (strcmp(k, "select") && strcmp(k, "curves") && strcmp(k, "even") &&
                 strcmp(k, "divisions") && strcmp(k, "size") && strcmp(k, "mapped") &&
-                strcmp(k, "counts"))
+                strcmp(k, "counts") && strcmp(k, "transitions"))
                 return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD,
                                      FIELD ": unknown field '%s'", k);
         sel = json_object_get(a, "select");
@@ -66,6 +66,7 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
         size = json_object_get(a, "size");
         mapped = json_object_get(a, "mapped");
         counts = json_object_get(a, "counts");
+        transitions = json_object_get(a, "transitions");
     } else {
         sel = (json_t *)a;
         curves = even = NULL;
@@ -90,6 +91,9 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
     if (mapped && !json_is_boolean(mapped))
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".mapped",
                              FIELD ".mapped: expected true or false");
+    if (transitions && !json_is_boolean(transitions))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".transitions",
+                             FIELD ".transitions: expected true or false");
     if (counts && !(json_is_string(counts) && (!strcmp(json_string_value(counts), "grid") ||
                                                !strcmp(json_string_value(counts), "ceil"))))
         return rpc_error_set(e, RPC_INVALID_PARAMS, FIELD ".counts",
@@ -115,6 +119,12 @@ int jobspec_area_split(const json_t *params, json_t **job_params, json_t **areas
                      counts ? json_string_value(counts) : "grid");
     if (norm && size)
         json_object_set_new(norm, "size", json_real(json_number_value(size)));
+    /* only when asked: the normalized form of every other job stays as it was */
+    if (norm && json_is_true(transitions) &&
+        json_object_set_new(norm, "transitions", json_true()) != 0) {
+        json_decref(norm);
+        norm = NULL;
+    }
     *job_params = json_deep_copy(params);
     if (!norm || !*job_params) {
         json_decref(norm);
@@ -392,14 +402,15 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
         rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
         goto out;
     }
-    if (mapped && !strcmp(div, "matched") &&
-        !strcmp(json_string_value(json_object_get(areas, "counts")) ?: "", "grid")) {
-        struct metric_settings ms;
-        char merr[256];
-        metric_settings_default(&ms);
-        metric_settings_from_json(json_object_get(spec, "metric"), &ms, merr, sizeof merr);
+    int grid = mapped && !strcmp(div, "matched") &&
+               !strcmp(json_string_value(json_object_get(areas, "counts")) ?: "", "grid");
+    int transitions = grid && json_is_true(json_object_get(areas, "transitions"));
+    struct metric_settings ms;
+    char merr[256];
+    metric_settings_default(&ms);
+    metric_settings_from_json(json_object_get(spec, "metric"), &ms, merr, sizeof merr);
+    if (grid)
         plan_grid_counts(&p, &ms);
-    }
     for (i = 0; even && i < p.nareas; i++)
         if (plan_area_edges(&p, &p.areas[i]) % 2) {
             int r = plan_make_even(&p, i);
@@ -415,6 +426,10 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
                 goto out;
             }
         }
+    if (transitions && plan_transitions(&p, &ms) != 0) {
+        rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
+        goto out;
+    }
     if (by_areas)
         plan_waves(&p);
     if (by_classes)
@@ -472,6 +487,12 @@ int jobspec_area_plan(json_t *spec, const json_t *inspection, struct rpc_error *
         /* a four-sided area's sides, for the structured grid where they match */
         if (item && mapped && p.areas[i].side &&
             json_object_set_new(item, "mapped", area_sides_json(&p.areas[i])) != 0) {
+            json_decref(item);
+            item = NULL;
+        }
+        /* and a strip whose long sides differ: the structured transition */
+        if (item && transitions && plan_area_transition(&p, &p.areas[i]) &&
+            json_object_set_new(item, "transition", json_true()) != 0) {
             json_decref(item);
             item = NULL;
         }
@@ -536,6 +557,9 @@ long long jobspec_area_key(const json_t *spec)
     /* the sides a structured grid is mapped on (another mesh where they match) */
     if (what && json_object_get(a, "mapped"))
         json_object_set(what, "mapped", json_object_get(a, "mapped"));
+    /* a transition instead of the free mesher on sides that differ */
+    if (what && json_is_true(json_object_get(a, "transition")))
+        json_object_set_new(what, "transition", json_true());
     /* and the classes those curves are counted in (another rule: ceil over the class) */
     if (what && json_array_size(json_object_get(a, "classes")))
         json_object_set(what, "classes", json_object_get(a, "classes"));
@@ -567,6 +591,11 @@ json_t *jobspec_area_request(const json_t *spec)
     }
     if (r && json_object_get(a, "mapped") &&
         json_object_set(r, "mapped", json_object_get(a, "mapped")) != 0) {
+        json_decref(r);
+        return NULL;
+    }
+    if (r && json_is_true(json_object_get(a, "transition")) &&
+        json_object_set_new(r, "transition", json_true()) != 0) {
         json_decref(r);
         return NULL;
     }

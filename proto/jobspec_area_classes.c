@@ -330,8 +330,8 @@ out:
  * the surface's): the aspect ratio of its cells, eq. (3)'s element count, eq. (5)'s pattern
  * (on a grid only the four corners miss it) and the oversize share (every cell along a side
  * whose edges are longer than the limit). Weighted like the metric, times the area's size. */
-static double grid_cost(const struct plan *p, const struct plan_area *a,
-                        const struct metric_settings *ms)
+double plan_grid_cost(const struct plan *p, const struct plan_area *a,
+                      const struct metric_settings *ms)
 {
     double len[4] = {0, 0, 0, 0}, longest[4] = {0, 0, 0, 0};
     long n[4] = {0, 0, 0, 0};
@@ -362,13 +362,13 @@ static double grid_cost(const struct plan *p, const struct plan_area *a,
     return cost * area;
 }
 
-/* The summed grid_cost of the four-sided areas that use class k. */
+/* The summed plan_grid_cost of the four-sided areas that use class k. */
 static double class_cost(const struct plan *p, size_t k, const struct metric_settings *ms)
 {
     double sum = 0;
     for (size_t i = 0; i < p->nareas; i++)
         if (p->areas[i].side && uses(p, &p->areas[i], k))
-            sum += grid_cost(p, &p->areas[i], ms);
+            sum += plan_grid_cost(p, &p->areas[i], ms);
     return sum;
 }
 

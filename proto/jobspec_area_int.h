@@ -63,6 +63,25 @@ struct metric_settings;
  * turn until none moves. Never fewer edges than the plan's, so never longer ones. */
 void plan_grid_counts(struct plan *p, const struct metric_settings *ms);
 
+/* The model of the metric on four-sided area a's structured grid (plan_grid_counts), times
+ * its size: lower is better. */
+double plan_grid_cost(const struct plan *p, const struct plan_area *a,
+                      const struct metric_settings *ms);
+
+/* After the grid counts and the even rule: every class that may change and is one path of
+ * strips (four-sided areas whose opposite sides are its curves, e.g. a row of strips sharing
+ * their long sides) gets a count per curve, from the plan's fewest edges no longer than S up
+ * to twice that and of the class's parity, at which its strips cost least, where a strip whose
+ * long sides differ (by 2 or 4 edges) costs the grid model at the mean count plus what the
+ * metric scores its structured transition (mesh/mesh_transition.h) above the grid of that
+ * mean, both on a flat rectangle of the strip's size. A class whose curves end with different
+ * counts is split, one class per curve. 0, or -1 out of memory. */
+int plan_transitions(struct plan *p, const struct metric_settings *ms);
+
+/* Whether four-sided area a has one pair of opposite sides equal and the other an even
+ * number of edges apart that a transition takes (mesh_transition_fits). */
+int plan_area_transition(const struct plan *p, const struct plan_area *a);
+
 /* The even-boundary rule for area `odd` (its boundary has an odd number of edges): 0 made
  * even, 1 no class may change, -1 out of memory. */
 int plan_make_even(struct plan *p, size_t odd);

@@ -624,3 +624,72 @@ Test(jobspec_area, grid_counts_trade_cell_shape_against_element_count)
     cr_assert_str_eq(e.field, "params.areas.counts");
     json_decref(bad);
 }
+
+/* A row of strips sharing their long sides (1.2 long): twelve 0.1 wide, then one 3.0 wide.
+ * Long curves 100..113 (strip j between 100 + j and 101 + j), short ones 200 + j (bottom) and
+ * 300 + j (top); area j + 1 is [200 + j, 101 + j, 300 + j, 100 + j]. */
+static json_t *row_of_strips(void)
+{
+    json_t *curves = json_array(), *surfaces = json_array();
+    for (int j = 0; j <= 13; j++)
+        json_array_append_new(curves, json_pack("[i, f]", 100 + j, 1.2));
+    for (int j = 0; j < 13; j++) {
+        double w = j < 12 ? 0.1 : 3.0;
+        json_array_append_new(curves, json_pack("[i, f]", 200 + j, w));
+        json_array_append_new(curves, json_pack("[i, f]", 300 + j, w));
+        json_array_append_new(surfaces, json_pack("[i, [i, i, i, i]]", j + 1, 200 + j, 101 + j,
+                                                  300 + j, 100 + j));
+    }
+    return json_pack("{s:{s:o, s:o, s:{}}}", "topology", "curves", curves, "surfaces", surfaces,
+                     "groups");
+}
+
+Test(jobspec_area, transitions_split_a_row_where_a_strip_carries_one)
+{
+    struct rpc_error e;
+    /* one count for the row: the wide strip's few cells win the area-weighted model */
+    json_t *s = plan_at("{\"select\": \"each\"}", row_of_strips(), 0.3, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    for (size_t i = 0; i < 13; i++) {
+        cr_expect_null(json_object_get(area_entry(s, i), "transition"));
+        cr_expect_eq(nodes_of(s, 100 + (int)i), nodes_of(s, 101 + (int)i));
+    }
+    cr_expect_null(json_object_get(json_object_get(s, "areas"), "transitions"));
+    json_decref(s);
+    /* with transitions: the thin strips take finer cells, one strip changes the count by an
+     * even number (so every boundary stays even), the class split */
+    s = plan_at("{\"select\": \"each\", \"transitions\": true}", row_of_strips(), 0.3, &e);
+    cr_assert_not_null(s, "%s", e.message);
+    cr_expect(json_is_true(json_object_get(json_object_get(s, "areas"), "transitions")));
+    size_t carriers = 0;
+    for (size_t i = 0; i < 13; i++) {
+        long a = nodes_of(s, 100 + (int)i), b = nodes_of(s, 101 + (int)i);
+        int t = json_is_true(json_object_get(area_entry(s, i), "transition"));
+        carriers += t;
+        cr_expect_eq(t, a != b, "area %zu: %ld and %ld nodes, transition %d", i + 1, a, b, t);
+        cr_expect_eq((a - b) % 2, 0);
+        cr_expect_lt(labs(a - b), 5);
+        cr_expect_eq(edges_of(s, i) % 2, 0);
+    }
+    cr_expect_geq(carriers, 1);
+    cr_expect_gt(nodes_of(s, 100), nodes_of(s, 113), "the thin strips finer than the wide one");
+    /* the worker is asked for it, and the clone key tells the two meshes apart */
+    size_t t = 0;
+    while (t < 13 && !json_is_true(json_object_get(area_entry(s, t), "transition")))
+        t++;
+    cr_assert_lt(t, 13);
+    json_t *child = jobspec_area_child(s, t), *req = jobspec_area_request(child);
+    cr_expect(json_is_true(json_object_get(req, "transition")));
+    long long key = jobspec_area_key(child);
+    json_object_del(json_object_get(child, "area"), "transition");
+    cr_expect_neq(key, jobspec_area_key(child));
+    json_decref(req);
+    json_decref(child);
+    json_decref(s);
+    /* the option is a boolean */
+    json_t *params = json_loads("{\"areas\": {\"select\": \"each\", \"transitions\": 1}}", 0,
+                                NULL), *rest = NULL, *areas = NULL;
+    cr_expect_eq(jobspec_area_split(params, &rest, &areas, &e), -1);
+    cr_expect(strstr(e.message, "transitions"), "%s", e.message);
+    json_decref(params);
+}

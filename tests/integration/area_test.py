@@ -351,6 +351,61 @@ def case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class(d):
             (surface, quads[surface], [lines[abs(t)] for t in b])
 
 
+ROW = """// a planar row of strips 1.2 long sharing their long sides: twelve 0.1 wide, one 3.0 wide
+xs[] = {0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 4.2};
+For i In {0 : 13}
+  b[i] = newp; Point(b[i]) = {xs[i], 0, 0};
+  t[i] = newp; Point(t[i]) = {xs[i], 1.2, 0};
+  l[i] = newl; Line(l[i]) = {b[i], t[i]};
+EndFor
+For i In {0 : 12}
+  lb = newl; Line(lb) = {b[i], b[i + 1]};
+  lt = newl; Line(lt) = {t[i + 1], t[i]};
+  cl = newll; Curve Loop(cl) = {lb, l[i + 1], lt, -l[i]};
+  s = news; Plane Surface(s) = {cl};
+EndFor
+"""
+
+
+def case_transitions_split_a_row_and_the_model_conforms(d):
+    # "transitions": the thin strips of the row take finer spanwise cells than the wide one,
+    # a strip between them carries a structured transition (its long sides an even number of
+    # edges apart), and the assembled model is all quads and conforms
+    c = d.client()
+    geo = {"format": "geo", "content": ROW}
+    topology = c.result("geometry.check", {"geometry": geo})["geometry"]["topology"]
+    spec = area_spec(geometry=geo, fixed={"Mesh.RecombineAll": 1},
+                     areas={"select": "each", "transitions": True})
+    spec["variables"] = [v for v in spec["variables"] if v["name"] != "Mesh.RecombineAll"]
+    job, _, done = run_area_job(c, spec)
+    assert done["state"] == "done", done
+    g = c.result("job.get", {"job": job})["spec"]["areas"]
+    carriers = [a for a in g["list"] if a.get("transition")]
+    assert carriers, [a["curves"] for a in g["list"]]
+    res = c.result("job.result", {"job": job, "mesh": "msh"})
+    conf = res["areas"]["conformity"]
+    assert conf["duplicate_nodes"] == 0 and conf["edges_over_two"] == 0 and \
+        conf["open_shared"] == 0 and conf["open_off_curves"] == 0, conf
+    _, elems, _, _, _, _ = check_conforming(res["mesh"]["content"], topology)
+    assert all(etype == 3 for etype, edim, _, _ in elems if edim == 2), \
+        Counter(etype for etype, edim, _, _ in elems if edim == 2)
+    lines = Counter(etag for _, edim, etag, _ in elems if edim == 1)
+    quads = Counter(etag for _, edim, etag, _ in elems if edim == 2)
+    for a in carriers:
+        (bottom, _), (right, _), (top, _), (left, _) = a["curves"]
+        nf, nm = sorted((lines[abs(left)], lines[abs(right)]))
+        assert lines[abs(bottom)] == lines[abs(top)] and nm > nf and (nm - nf) % 2 == 0, \
+            [lines[abs(t)] for t, _ in a["curves"]]
+        # the 1-to-3 templates: a column of nf - k cells and k templates of 4, then nm rows
+        k, m = (nm - nf) // 2, lines[abs(bottom)]
+        assert quads[a["surface"]] == nf - k + 4 * k + (m - 1) * nm, \
+            (a["surface"], quads[a["surface"]], nf, nm, m)
+    # the rest are grids
+    for surface, b in topology["surfaces"]:
+        if surface not in {a["surface"] for a in carriers}:
+            assert quads[surface] == lines[abs(b[0])] * lines[abs(b[1])], surface
+
+
 def case_second_job_reuses_every_area(d):
     c = d.client()
     job1, _, done1 = run_area_job(c, area_spec(areas=["walls", 69]))
@@ -555,6 +610,7 @@ CASES = [case_refusals, case_answers_match_the_documented_schemas, case_cancel_c
          case_areas_choose_their_curves_and_neighbours_take_them,
          case_classes_give_opposite_sides_one_count,
          case_a_grid_of_rectangles_is_all_quads_with_one_count_per_class,
+         case_transitions_split_a_row_and_the_model_conforms,
          case_changed_model_starts_each_area_from_the_same_area_before,
          case_resume_after_kill9_mid_model, case_cli_table_and_whole_model_picture]
 
