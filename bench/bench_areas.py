@@ -24,8 +24,10 @@ areas and in total. What the counts could reach: every class's count swept over 
 plan chooses from, structured grids throughout, each area with its own best parameters (the
 share better than the per-curve global set at the count of each class that wins most of its
 areas), and what splitting a row's class would cost (each area free-meshed with one side two
-edges off its opposite, the best of a few parameter sets: how many stay better than that
-global set).
+edges off its opposite, the best of a few parameter sets, and the same strips as the
+structured transition "transitions" meshes them with: how many stay better than that global
+set), and the default with "transitions": true (how many strips the plan gives a transition,
+and its share and total against the per-curve global set).
 
 (b) The area job's wall time with 1 and with 2 local workers, and with 2 workers as Slurm job
 steps (srun) on the single-node cluster scripts/slurm-local starts (root only; the row says
@@ -110,6 +112,8 @@ def area_scores_each(params, plan, rule, classes=(), counts=None, mapped=True):
                 "curves": [[t, counts[t]] for t in tags] if counts else a["curves"]}
         if mapped and a.get("mapped"):
             area["mapped"] = a["mapped"]
+            if a.get("transition"):
+                area["transition"] = True
         if rule != "fixed":
             area.update(free=tags, size=METRIC["size"], even=True)
         if rule == "classes":
@@ -219,6 +223,31 @@ def free_transitions(rows, plan, counts, glob, base):
     return [(rows[i]["name"], rows[i]["score"], best[i], glob[i]) for i in sorted(best)]
 
 
+def structured_transitions(rows, plan, counts, glob):
+    """The same strips as free_transitions (one side two edges off its opposite), meshed as the
+    structured transition an area job with "transitions" meshes them with (its 1-to-3
+    templates), each under its own best parameters. Returns [(name, its score, the better of
+    the two such scores, the global set's)]."""
+    who, params, entries = [], [], []
+    for i, a in enumerate(plan):
+        if 2 not in (a.get("mapped") or []):
+            continue
+        side = a["curves"][a["mapped"].index(2)][0]
+        for d in (-2, 2):
+            if counts[side] + d < 2:
+                continue
+            trial = dict(counts)
+            trial[side] += d
+            who.append(i)
+            params.append(rows[i]["params"])
+            entries.append(dict(a, curves=[[t, trial[t]] for t, _ in a["curves"]],
+                                transition=True))
+    best = {}
+    for i, v in zip(who, area_scores_each(params, entries, "fixed")):
+        best[i] = min(best.get(i, float("inf")), v)
+    return [(rows[i]["name"], rows[i]["score"], best[i], glob[i]) for i in sorted(best)]
+
+
 def slurm_start():
     """SLURM_CONF of the local cluster and whether this run started it, or (None, why)."""
     if os.geteuid() != 0:
@@ -299,6 +328,9 @@ def main():
                     jobs["free"] = run(d, spec(areas={"select": "each", "mapped": False}))[0]
                     # and with the plan's counts as they were (ceil(L / S) per class)
                     jobs["ceil"] = run(d, spec(areas={"select": "each", "counts": "ceil"}))[0]
+                    # and with structured transitions where the plan would split a row
+                    jobs["transitions"] = run(d, spec(areas={"select": "each",
+                                                             "transitions": True}))[0]
                     areas_of = {}
                     for div, jid in jobs.items():
                         r = c.result("job.result", {"job": jid, "mesh": "msh"})
@@ -377,9 +409,17 @@ def main():
     for name, own, free, gl in transitions:
         print("%-12s structured %.4f, free with sides two edges apart %.4f, global %.4f"
               % (name, own, free, gl))
+    structured = structured_transitions(table, dspec["list"], dcounts, glob_curves)
+    for name, own, tr, gl in structured:
+        print("%-12s structured %.4f, structured transition with sides two edges apart %.4f, "
+              "global %.4f" % (name, own, tr, gl))
     ceiling = (at_job / len(table), at_best / len(table), best_total,
                sum(1 for _, _, free, gl in transitions if free < gl - 1e-12),
-               len(transitions))
+               len(transitions),
+               sum(1 for _, _, tr, gl in structured if tr < gl - 1e-12), len(structured),
+               min(tr for _, _, tr, _ in structured), max(tr for _, _, tr, _ in structured),
+               min(own for _, own, _, _ in structured), max(own for _, own, _, _ in structured))
+    carriers = sum(1 for a in areas_of["transitions"][1]["list"] if a.get("transition"))
     share, same, tot, tglob = compare(
         "area job (%s); global set of the same meshing work (%d meshes of the whole model) "
         "under the classes rule" % (default, BUDGET), areas_of[default][0]["areas"]["areas"],
@@ -388,16 +428,17 @@ def main():
                  same, tot, tglob))
     for div, rule in (("classes", "classes"), ("matched", None), ("areas", "curves"),
                       ("plan", None), ("free", "curves"), ("free", None), ("ceil", "curves"),
-                      ("ceil", None)):
+                      ("ceil", None), ("transitions", "curves")):
         if div == default:
             continue
         r, a = areas_of[div]
         glob = (glob_curves if rule == "curves" else
                 area_scores_of(gp, base, rule, classes) if rule else
                 area_scores_of(gp, a["list"], "fixed"))
-        variant = div in ("free", "ceil")
+        variant = div in ("free", "ceil", "transitions")
         name = {"free": "matched without structured grids",
-                "ceil": "matched with ceil(L / S) counts"}.get(div, "divisions " + div)
+                "ceil": "matched with ceil(L / S) counts",
+                "transitions": "matched with transitions"}.get(div, "divisions " + div)
         if not rule and variant:
             glob = area_scores_of(gp, a["list"], "fixed", counts=assembled_counts(
                 r["mesh"]["content"]), mapped=div != "free")
@@ -421,7 +462,12 @@ def main():
           " (total %.4f)\t-\tinfo" % ceiling[:3])
     print("RESULT\tareas: areas still better than that global set when free-meshed with "
           "sides two edges apart (what splitting a class would cost)\t%d of %d\t-\tinfo"
-          % ceiling[3:])
+          % ceiling[3:5])
+    print("RESULT\tareas: areas still better than that global set as structured transitions "
+          "with sides two edges apart (scores %.2f to %.2f; as grids %.2f to %.2f)\t%d of %d\t-"
+          "\tinfo" % (ceiling[7:11] + ceiling[5:7]))
+    print("RESULT\tareas: strips the plan gives a structured transition (\"transitions\": "
+          "true)\t%d of %d\t-\tinfo" % (carriers, len(table)))
     for label, share, same, tot, tglob in rows[4:6] + rows[8:]:
         print("RESULT\tareas: %s: better share, ties, totals\t%.2f, %.2f, %.4f vs %.4f\t-\t"
               "info" % (label, share, same, tot, tglob))

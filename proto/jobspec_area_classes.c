@@ -71,8 +71,7 @@ static int area_sides(struct plan_area *a, const json_t *turns)
     return 0;
 }
 
-/* The one entry of side s of area a, or -1 when it has several. */
-static long single_entry(const struct plan_area *a, int s)
+long plan_single_entry(const struct plan_area *a, int s)
 {
     long e = -1;
     for (size_t k = 0; k < a->ncurves; k++)
@@ -84,7 +83,7 @@ static long single_entry(const struct plan_area *a, int s)
     return e;
 }
 
-static long side_edges(const struct plan *p, const struct plan_area *a, int s)
+long plan_side_edges(const struct plan *p, const struct plan_area *a, int s)
 {
     long n = 0;
     for (size_t k = 0; k < a->ncurves; k++)
@@ -109,7 +108,7 @@ static void match_sums(struct plan *p, const size_t *members)
     for (size_t i = 0; i < p->nareas; i++) {
         struct plan_area *a = &p->areas[i];
         for (int s = 0; a->side && s < 2; s++) {
-            long d = side_edges(p, a, s + 2) - side_edges(p, a, s);
+            long d = plan_side_edges(p, a, s + 2) - plan_side_edges(p, a, s);
             for (int pass = 0; d != 0 && pass < 2; pass++) {
                 int want = (d > 0) == (pass == 0) ? s : s + 2; /* the side to change */
                 long by = want == s ? d : -d;
@@ -144,7 +143,7 @@ int plan_classes(struct plan *p, const json_t *turns, int match)
         if (area_sides(a, turns) < 0)
             goto out;
         for (int s = 0; a->side && s < 2; s++) {
-            long e = single_entry(a, s), f = single_entry(a, s + 2);
+            long e = plan_single_entry(a, s), f = plan_single_entry(a, s + 2);
             if (e >= 0 && f >= 0)
                 up[find(up, a->curves[e])] = find(up, a->curves[f]);
         }
@@ -196,7 +195,7 @@ int plan_classes(struct plan *p, const json_t *turns, int match)
     for (size_t i = 0; i < p->nareas; i++) {
         const struct plan_area *a = &p->areas[i];
         for (int s = 0; a->side && s < 2; s++)
-            if (single_entry(a, s) < 0 || single_entry(a, s + 2) < 0)
+            if (plan_single_entry(a, s) < 0 || plan_single_entry(a, s + 2) < 0)
                 for (size_t k = 0; k < a->ncurves; k++)
                     if (a->side[k] == s || a->side[k] == s + 2)
                         p->classes[p->curves[a->curves[k]].cls].fixed = 1;

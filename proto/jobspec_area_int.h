@@ -89,6 +89,11 @@ int plan_make_even(struct plan *p, size_t odd);
 /* Boundary edges of area a. */
 long plan_area_edges(const struct plan *p, const struct plan_area *a);
 
+/* Of a four-sided area a: the one boundary entry of side s (-1 when the side has several
+ * curves), and the edges of side s. */
+long plan_single_entry(const struct plan_area *a, int s);
+long plan_side_edges(const struct plan *p, const struct plan_area *a, int s);
+
 /* With matched classes, who chooses each: the first area in list order that uses it (not a
  * locked or fixed class), its step, and each area's wave: 0, or one past the latest wave of
  * the areas that choose its other classes. */

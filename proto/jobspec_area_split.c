@@ -15,27 +15,6 @@
 
 #define TRANSITION_MAX_K 2 /* a strip's long sides at most 2 k edges apart */
 
-/* The one entry of side s of area a, or -1 when it has several. */
-static long one_entry(const struct plan_area *a, int s)
-{
-    long e = -1;
-    for (size_t k = 0; k < a->ncurves; k++)
-        if (a->side[k] == s) {
-            if (e >= 0)
-                return -1;
-            e = (long)k;
-        }
-    return e;
-}
-
-static long edges_of(const struct plan *p, const struct plan_area *a, int s)
-{
-    long n = 0;
-    for (size_t k = 0; k < a->ncurves; k++)
-        n += a->side[k] == s ? p->curves[a->curves[k]].divisions : 0;
-    return n;
-}
-
 static double length_of(const struct plan *p, const struct plan_area *a, int s)
 {
     double l = 0;
@@ -50,7 +29,7 @@ int plan_area_transition(const struct plan *p, const struct plan_area *a)
         return 0;
     long e[4];
     for (int s = 0; s < 4; s++)
-        e[s] = edges_of(p, a, s);
+        e[s] = plan_side_edges(p, a, s);
     return (e[0] == e[2] && e[1] != e[3] &&
             mesh_transition_fits(e[0], e[1] < e[3] ? e[1] : e[3], e[1] < e[3] ? e[3] : e[1])) ||
            (e[1] == e[3] && e[0] != e[2] &&
@@ -150,12 +129,12 @@ static double strip_cost(struct plan *p, const struct link *k, long da, long db,
     ca->divisions = cb->divisions = mean;
     cost = plan_grid_cost(p, a, ms);
     if (da != db) {
-        long m = edges_of(p, a, (k->s + 1) % 4);
+        long m = plan_side_edges(p, a, (k->s + 1) % 4);
         double w = (length_of(p, a, (k->s + 1) % 4) + length_of(p, a, (k->s + 3) % 4)) / 2;
         double l = (ca->length + cb->length) / 2;
         double ft = flat_score(m, da < db ? da : db, da < db ? db : da, w, l, ms);
         double fg = flat_score(m, mean, mean, w, l, ms);
-        cost = m == edges_of(p, a, (k->s + 3) % 4) && isfinite(ft) && isfinite(fg)
+        cost = m == plan_side_edges(p, a, (k->s + 3) % 4) && isfinite(ft) && isfinite(fg)
                    ? cost + (ft - fg) * w * l
                    : INFINITY;
     }
@@ -182,7 +161,7 @@ static int class_path(const struct plan *p, size_t k, size_t *path, size_t *n,
         const struct plan_area *a = &p->areas[i];
         int pairs = 0;
         for (int s = 0; a->side && s < 2; s++) {
-            long e = one_entry(a, s), f = one_entry(a, s + 2);
+            long e = plan_single_entry(a, s), f = plan_single_entry(a, s + 2);
             if (e < 0 || f < 0 || p->curves[a->curves[e]].cls != k ||
                 p->curves[a->curves[f]].cls != k)
                 continue;

@@ -363,6 +363,7 @@ Test(worker_gmsh_area, sides_two_edges_apart_are_a_structured_transition)
     cr_expect_eq(stat_of(st, "quads"), 77);
     cr_expect_eq(stat_of(st, "triangles"), 0);
     cr_expect_eq(stat_of(st, "nodes"), 100);
+    cr_expect_eq(stat_of(st, "inverted"), 0);
     struct mesh m;
     read_mesh(path, &m);
     struct mesh_conformity c;
