@@ -244,7 +244,7 @@ int plan_transitions(struct plan *p, const struct metric_settings *ms)
         /* Viterbi along the path: v[i][d] the least cost of strips 0..i-1 with curve i at
          * count lo + 2 d */
         for (size_t d = 0; d < nd; d++)
-            v[d] = 0;
+            v[d] = 0, from[d] = d;
         for (size_t i = 1; i < n; i++)
             for (size_t d = 0; d < nd; d++) {
                 v[i * nd + d] = INFINITY;
@@ -270,7 +270,7 @@ int plan_transitions(struct plan *p, const struct metric_settings *ms)
         if (isfinite(v[(n - 1) * nd + best])) {
             for (size_t i = n; i-- > 0;) {
                 long d = lo + 2 * (long)best;
-                split |= d != lo + 2 * (long)from[i * nd + best] && i > 0;
+                split |= i > 0 && d != lo + 2 * (long)from[i * nd + best];
                 p->curves[path[i]].divisions = d;
                 best = i > 0 ? from[i * nd + best] : best;
             }
