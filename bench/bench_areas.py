@@ -194,6 +194,23 @@ def count_ceiling(rows, plan, classes, counts, lengths, glob):
     return wins(range(len(plan)), score), wins(range(len(plan)), s), total, report
 
 
+def two_apart(plan, counts):
+    """Each four-sided area of `plan` with side 2 two edges fewer and two more than `counts`
+    give it (its opposite side as it is): [(area index, its entry so)]."""
+    out = []
+    for i, a in enumerate(plan):
+        if 2 not in (a.get("mapped") or []):
+            continue
+        side = a["curves"][a["mapped"].index(2)][0]
+        for d in (-2, 2):
+            if counts[side] + d < 2:
+                continue
+            trial = dict(counts)
+            trial[side] += d
+            out.append((i, dict(a, curves=[[t, trial[t]] for t, _ in a["curves"]])))
+    return out
+
+
 def free_transitions(rows, plan, counts, glob, base):
     """What splitting a row's class would cost: each four-sided area meshed by the free mesher
     with one of its sides two edges off its opposite (so a row of strips could change its count
@@ -204,19 +221,11 @@ def free_transitions(rows, plan, counts, glob, base):
                           "Mesh.RecombinationAlgorithm": ra, "Mesh.Smoothing": 10})
             for alg, ra in ((6, 1), (9, 1), (9, 0))]
     who, params, entries = [], [], []
-    for i, a in enumerate(plan):
-        if 2 not in (a.get("mapped") or []):
-            continue
-        side = a["curves"][a["mapped"].index(2)][0]
-        for d in (-2, 2):
-            if counts[side] + d < 2:
-                continue
-            trial = dict(counts)
-            trial[side] += d
-            for p in sets:
-                who.append(i)
-                params.append(p)
-                entries.append(dict(a, curves=[[t, trial[t]] for t, _ in a["curves"]]))
+    for i, entry in two_apart(plan, counts):
+        for p in sets:
+            who.append(i)
+            params.append(p)
+            entries.append(entry)
     best = {}
     for i, v in zip(who, area_scores_each(params, entries, "fixed", mapped=False)):
         best[i] = min(best.get(i, float("inf")), v)
@@ -229,19 +238,10 @@ def structured_transitions(rows, plan, counts, glob):
     templates), each under its own best parameters. Returns [(name, its score, the better of
     the two such scores, the global set's)]."""
     who, params, entries = [], [], []
-    for i, a in enumerate(plan):
-        if 2 not in (a.get("mapped") or []):
-            continue
-        side = a["curves"][a["mapped"].index(2)][0]
-        for d in (-2, 2):
-            if counts[side] + d < 2:
-                continue
-            trial = dict(counts)
-            trial[side] += d
-            who.append(i)
-            params.append(rows[i]["params"])
-            entries.append(dict(a, curves=[[t, trial[t]] for t, _ in a["curves"]],
-                                transition=True))
+    for i, entry in two_apart(plan, counts):
+        who.append(i)
+        params.append(rows[i]["params"])
+        entries.append(dict(entry, transition=True))
     best = {}
     for i, v in zip(who, area_scores_each(params, entries, "fixed")):
         best[i] = min(best.get(i, float("inf")), v)
