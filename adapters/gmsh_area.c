@@ -350,12 +350,14 @@ static int map_area(int surface, const json_t *area, const json_t *params, char 
             return 0;
         edges[s] += nodes - 1;
     }
-    /* a transition (area.transition): one pair equal, the other an even number apart */
+    /* a transition (area.transition): one pair equal, the other apart as one fits */
     int transition = 0;
     if (edges[0] != edges[2] || edges[1] != edges[3]) {
+        int r = edges[0] == edges[2] ? 0 : 1; /* the equal pair, if any */
+        long a = edges[r + 1], b = edges[(r + 3) % 4];
         if (!json_is_true(json_object_get(area, "transition")) ||
-            !((edges[0] == edges[2] && (edges[1] - edges[3]) % 2 == 0) ||
-              (edges[1] == edges[3] && (edges[0] - edges[2]) % 2 == 0)))
+            edges[r] != edges[r + 2] ||
+            !mesh_transition_fits(edges[r], a < b ? a : b, a < b ? b : a))
             return 0;
         transition = 1;
     }
