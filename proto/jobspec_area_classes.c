@@ -71,8 +71,7 @@ static int area_sides(struct plan_area *a, const json_t *turns)
     return 0;
 }
 
-/* The one entry of side s of area a, or -1 when it has several. */
-static long single_entry(const struct plan_area *a, int s)
+long plan_single_entry(const struct plan_area *a, int s)
 {
     long e = -1;
     for (size_t k = 0; k < a->ncurves; k++)
@@ -84,7 +83,7 @@ static long single_entry(const struct plan_area *a, int s)
     return e;
 }
 
-static long side_edges(const struct plan *p, const struct plan_area *a, int s)
+long plan_side_edges(const struct plan *p, const struct plan_area *a, int s)
 {
     long n = 0;
     for (size_t k = 0; k < a->ncurves; k++)
@@ -109,7 +108,7 @@ static void match_sums(struct plan *p, const size_t *members)
     for (size_t i = 0; i < p->nareas; i++) {
         struct plan_area *a = &p->areas[i];
         for (int s = 0; a->side && s < 2; s++) {
-            long d = side_edges(p, a, s + 2) - side_edges(p, a, s);
+            long d = plan_side_edges(p, a, s + 2) - plan_side_edges(p, a, s);
             for (int pass = 0; d != 0 && pass < 2; pass++) {
                 int want = (d > 0) == (pass == 0) ? s : s + 2; /* the side to change */
                 long by = want == s ? d : -d;
@@ -144,7 +143,7 @@ int plan_classes(struct plan *p, const json_t *turns, int match)
         if (area_sides(a, turns) < 0)
             goto out;
         for (int s = 0; a->side && s < 2; s++) {
-            long e = single_entry(a, s), f = single_entry(a, s + 2);
+            long e = plan_single_entry(a, s), f = plan_single_entry(a, s + 2);
             if (e >= 0 && f >= 0)
                 up[find(up, a->curves[e])] = find(up, a->curves[f]);
         }
@@ -196,7 +195,7 @@ int plan_classes(struct plan *p, const json_t *turns, int match)
     for (size_t i = 0; i < p->nareas; i++) {
         const struct plan_area *a = &p->areas[i];
         for (int s = 0; a->side && s < 2; s++)
-            if (single_entry(a, s) < 0 || single_entry(a, s + 2) < 0)
+            if (plan_single_entry(a, s) < 0 || plan_single_entry(a, s + 2) < 0)
                 for (size_t k = 0; k < a->ncurves; k++)
                     if (a->side[k] == s || a->side[k] == s + 2)
                         p->classes[p->curves[a->curves[k]].cls].fixed = 1;
@@ -330,8 +329,8 @@ out:
  * the surface's): the aspect ratio of its cells, eq. (3)'s element count, eq. (5)'s pattern
  * (on a grid only the four corners miss it) and the oversize share (every cell along a side
  * whose edges are longer than the limit). Weighted like the metric, times the area's size. */
-static double grid_cost(const struct plan *p, const struct plan_area *a,
-                        const struct metric_settings *ms)
+double plan_grid_cost(const struct plan *p, const struct plan_area *a,
+                      const struct metric_settings *ms)
 {
     double len[4] = {0, 0, 0, 0}, longest[4] = {0, 0, 0, 0};
     long n[4] = {0, 0, 0, 0};
@@ -362,13 +361,13 @@ static double grid_cost(const struct plan *p, const struct plan_area *a,
     return cost * area;
 }
 
-/* The summed grid_cost of the four-sided areas that use class k. */
+/* The summed plan_grid_cost of the four-sided areas that use class k. */
 static double class_cost(const struct plan *p, size_t k, const struct metric_settings *ms)
 {
     double sum = 0;
     for (size_t i = 0; i < p->nareas; i++)
         if (p->areas[i].side && uses(p, &p->areas[i], k))
-            sum += grid_cost(p, &p->areas[i], ms);
+            sum += plan_grid_cost(p, &p->areas[i], ms);
     return sum;
 }
 
