@@ -392,17 +392,19 @@ static double paced_measure(uv_loop_t *loop, struct pool *pool, const char *geo,
     return ms[N_EVALS / 4];
 }
 
-/* --worker-policy and --worker-nice: unless given, those of a daemon that leads its own session
- * (systemd's), whose workers stay in its session as they stay in this process's here; a policy
- * given alone runs at this process's nice, as the daemon's does. */
-static int worker_policy = DAEMON_WORKER_POLICY_AUTO, worker_nice = DAEMON_WORKER_NICE_AUTO;
+/* --worker-policy, --worker-nice and --worker-affinity: unless given, those of a daemon that
+ * leads its own session (systemd's), whose workers stay in its session as they stay in this
+ * process's here. */
+static int worker_policy = DAEMON_WORKER_POLICY_AUTO, worker_nice,
+           worker_affinity = DAEMON_WORKER_AFFINITY_AUTO, worker_spread;
 
 static void add_adapter_args(struct pool *pool, const char *name, const char *worker,
                              unsigned instances, char **args, size_t nargs)
 {
     struct adapter_entry e = {.name = (char *)name, .executable = (char *)worker,
                               .instances = instances, .timeout_ms = 30000, .args = args,
-                              .nargs = nargs, .batch = worker_policy, .nice = worker_nice};
+                              .nargs = nargs, .batch = worker_policy, .nice = worker_nice,
+                              .spread_cpus = worker_spread};
     char err[256];
     if (pool_add(pool, &e, err, sizeof err) != 0) {
         fprintf(stderr, "bench_pool: %s\n", err);
@@ -631,8 +633,9 @@ static void speedup_report(uv_loop_t *loop, struct pool *pool, char geo[][PATH_M
     getloadavg(load, 3);
     printf("\n2 workers against 1, best of %d rounds, beside the machine's 2-process ceiling "
            "measured in the same rounds (load average %.2f), its loops under the workers' "
-           "policy (%s, nice %d; as this process: \"normal ceiling\"):\n%-30s %10s %10s %9s "
-           "%9s %12s %10s %10s %15s\n", N_ROUNDS, load[0], policy, worker_nice, "geometry",
+           "policy (%s, nice %d; as this process: \"normal ceiling\"); the 2 workers %s:\n"
+           "%-30s %10s %10s %9s %9s %12s %10s %10s %15s\n", N_ROUNDS, load[0], policy,
+           worker_nice, worker_spread ? "each on a CPU of its own" : "unpinned", "geometry",
            "pool-1 ms", "pool-2 ms", "speed-up", "ceiling", "of ceiling", "cpu/eval 1",
            "cpu/eval 2", "normal ceiling");
     for (int g = 0; g < 2; g++) {
@@ -704,17 +707,22 @@ int main(int argc, char **argv)
                    strspn(argv[i + 1], "0123456789") == strlen(argv[i + 1]) &&
                    argv[i + 1][0] && strlen(argv[i + 1]) <= 2 && atoi(argv[i + 1]) <= 19) {
             worker_nice = atoi(argv[++i]);
+        } else if (!strcmp(argv[i], "--worker-affinity") && i + 1 < argc &&
+                   daemon_config_worker_affinity(argv[i + 1]) >= 0) {
+            worker_affinity = daemon_config_worker_affinity(argv[++i]);
         } else {
             fprintf(stderr, "usage: bench_pool [--overhead|--speedup] "
-                            "[--worker-policy idle|batch|normal] [--worker-nice N]\n  (the "
+                            "[--worker-policy idle|batch|normal] [--worker-nice N]\n"
+                            "       [--worker-affinity spread|none]\n  (the "
                             "workers' scheduling, as the daemon's options; by default those of "
                             "a daemon leading its session)\n");
             return 2;
         }
     }
-    struct daemon_config given = {.worker_batch = worker_policy, .worker_nice = worker_nice};
+    struct daemon_config given = {.worker_batch = worker_policy,
+                                  .worker_affinity = worker_affinity};
     int own_sessions;
-    daemon_config_workers(&given, 1, 0, &worker_policy, &worker_nice, &own_sessions);
+    daemon_config_workers(&given, 1, 0, &worker_policy, &worker_spread, &own_sessions);
     char rel[PATH_MAX], worker[PATH_MAX], geo[2][PATH_MAX];
     snprintf(rel, sizeof rel, "%s/meshtune-worker-gmsh", build && *build ? build : "build");
     if (!realpath(rel, worker)) {

@@ -62,6 +62,8 @@ struct adapter_entry {
                               both set by the daemon, not read from the file */
     int own_sessions;      /* 1: each worker starts in a session of its own (the daemon
                               shares its session with other work, config.h); set by the daemon */
+    int spread_cpus;       /* 1: each worker of 2 to as many instances as the daemon has CPUs
+                              runs on a CPU of its own (config.h, pool.c); set by the daemon */
     char *error;           /* why the entry cannot be used ("unknown field \"x\""), or NULL;
                               an entry with an error has a name and nothing else the pool
                               needs, and adapters.list shows it with this message */

@@ -73,16 +73,23 @@ static int strv_opt(char ***v, size_t *n, int *given, const char *s)
 }
 
 void daemon_config_workers(const struct daemon_config *c, int leads_session, int launched,
-                           int *policy, int *nice, int *own_sessions)
+                           int *policy, int *spread_cpus, int *own_sessions)
 {
     *own_sessions = !leads_session;
     *policy = c->worker_batch != DAEMON_WORKER_POLICY_AUTO ? c->worker_batch
               : leads_session                              ? DAEMON_WORKER_POLICY_ALONE
                                                            : BATCH_POLICY_NONE;
-    *nice = c->worker_nice != DAEMON_WORKER_NICE_AUTO ? c->worker_nice
-            : c->worker_batch == DAEMON_WORKER_POLICY_AUTO && leads_session && !launched
-                ? DAEMON_WORKER_NICE_ALONE
-                : 0;
+    *spread_cpus = !launched && (c->worker_affinity != DAEMON_WORKER_AFFINITY_AUTO
+                                     ? c->worker_affinity == DAEMON_WORKER_AFFINITY_SPREAD
+                                     : leads_session);
+}
+
+int daemon_config_worker_affinity(const char *v)
+{
+    return !v                     ? -1
+           : !strcmp(v, "spread") ? DAEMON_WORKER_AFFINITY_SPREAD
+           : !strcmp(v, "none")   ? DAEMON_WORKER_AFFINITY_NONE
+                                  : -1;
 }
 
 int daemon_config_worker_policy(const char *v)
@@ -100,7 +107,7 @@ void daemon_config_init(struct daemon_config *c)
     memset(c, 0, sizeof(*c));
     c->state_dir = xstrdup(sd && *sd ? sd : "/var/lib/meshtuned");
     c->worker_batch = DAEMON_WORKER_POLICY_AUTO;
-    c->worker_nice = DAEMON_WORKER_NICE_AUTO;
+    c->worker_affinity = DAEMON_WORKER_AFFINITY_AUTO;
     c->limits.max_line = 16u << 20;
     c->limits.max_geometry = 8u << 20;
     c->limits.max_connections = 256;
@@ -262,10 +269,19 @@ int daemon_config_load(struct daemon_config *c, const char *path, char *err, siz
                 goto out;
             }
             c->worker_nice = (int)json_integer_value(v);
+        } else if (!strcmp(key, "worker_affinity")) {
+            int a = daemon_config_worker_affinity(json_string_value(v));
+            if (a < 0) {
+                snprintf(err, errlen, "%s: worker_affinity: expected \"spread\" or \"none\"",
+                         path);
+                goto out;
+            }
+            c->worker_affinity = a;
         } else {
             snprintf(err, errlen,
                      "%s: %s: unknown field (listen, state_dir, database, adapters, worker_dir, "
-                     "geometry_dirs, token_file, limits, worker_policy, worker_nice)",
+                     "geometry_dirs, token_file, limits, worker_policy, worker_nice, "
+                     "worker_affinity)",
                      path, key);
             goto out;
         }
@@ -282,6 +298,7 @@ static void usage(void)
            "                 [--db FILE] [--adapters FILE] [--worker-dir DIR]\n"
            "                 [--geometry-dir DIR]... [--token-file FILE] [--port-file FILE]\n"
            "                 [--worker-policy batch|idle|normal] [--worker-nice N]\n"
+           "                 [--worker-affinity spread|none]\n"
            "                 [--verbose]\n"
            "Listens for JSON-RPC requests (proto/PROTOCOL.md), 127.0.0.1:7878 by default.\n"
            "Options override the config file; --listen and --geometry-dir may repeat.\n"
@@ -289,12 +306,14 @@ static void usage(void)
            "children and meshers, run under SCHED_IDLE (idle: the daemon's loop and anything\n"
            "else in the daemon's session take a CPU from a mesh at once), SCHED_BATCH (batch:\n"
            "their wakeups never preempt the daemon) or SCHED_OTHER (normal: as the daemon).\n"
-           "--worker-nice N (0..19): also N steps nicer than the daemon.\n"
-           "By default batch at nice 19, in the daemon's session, when the daemon leads a\n"
-           "session of its own (systemd, setsid): there the nice weighs against the daemon's\n"
-           "loop only, never against other sessions' work. Otherwise normal at the daemon's\n"
-           "nice, each worker in a session of its own, so that other work in the daemon's\n"
-           "session and the meshing do not starve each other. README says what each costs.\n"
+           "--worker-affinity spread: each worker of an adapter with 2 to as many instances as\n"
+           "the daemon has CPUs runs on a CPU of its own; none: wherever the kernel puts it.\n"
+           "By default idle and spread, in the daemon's session, when the daemon leads a\n"
+           "session of its own (systemd, setsid); otherwise normal and unpinned, each worker\n"
+           "in a session of its own, so that other work in the daemon's session and the\n"
+           "meshing do not starve each other. Workers started through a launcher are never\n"
+           "pinned. README says what each costs.\n"
+           "--worker-nice N (1..19, default 0): also N steps nicer than the daemon.\n"
            "--verbose: the workers log their mesher's progress messages too (Gmsh's Info\n"
            "lines); by default only its warnings and errors reach the log.\n"
            "SIGHUP reloads the adapter registry (--adapters FILE).\n");
@@ -337,6 +356,15 @@ int daemon_config_args(struct daemon_config *c, int argc, char **argv, char *err
                 snprintf(err, errlen, "--worker-policy: batch, idle or normal, not \"%s\"", v);
                 return -1;
             }
+            i++;
+            continue;
+        } else if (!strcmp(a, "--worker-affinity")) {
+            int aff = daemon_config_worker_affinity(v);
+            if (aff < 0) {
+                snprintf(err, errlen, "--worker-affinity: spread or none, not \"%s\"", v);
+                return -1;
+            }
+            c->worker_affinity = aff;
             i++;
             continue;
         } else if (!strcmp(a, "--worker-nice")) {

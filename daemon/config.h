@@ -9,19 +9,20 @@
 
 #include "../util/batch.h"
 
-/* --worker-policy and --worker-nice not given (README "Workers yield to the daemon"): a daemon
- * that leads a session of its own (systemd starts it so) keeps its workers in that session under
- * DAEMON_WORKER_POLICY_ALONE at DAEMON_WORKER_NICE_ALONE steps nicer, so its loop comes first;
- * a daemon that shares its session with other work (a shell's, a script's) starts each worker
- * in a session of its own under SCHED_OTHER at its own nice, so that neither that work nor the
- * meshing starves the other. Not SCHED_IDLE in the daemon's session: a CPU running only
- * SCHED_IDLE tasks counts as idle where the kernel places a waking or forked task, so a second
- * worker's mesh was put beside the first one's while the other CPU idled.
- * bench/bench_pool.c measures the workers as the first. */
+/* --worker-policy and --worker-affinity not given (README "Workers yield to the daemon"): a
+ * daemon that leads a session of its own (systemd starts it so) keeps its workers in that
+ * session under DAEMON_WORKER_POLICY_ALONE, so its loop always comes first, and gives each
+ * worker of an adapter with 2 to as many instances as it has CPUs a CPU of its own (a CPU that
+ * runs only SCHED_IDLE tasks counts as idle where the kernel places a waking or forked task,
+ * so unpinned, a second worker's mesh was put beside the first one's while the other CPU
+ * idled); a daemon that shares its session with other work (a shell's, a script's) starts each
+ * worker in a session of its own under SCHED_OTHER, unpinned, so that neither that work nor the
+ * meshing starves the other. bench/bench_pool.c measures the workers as the first. */
 #define DAEMON_WORKER_POLICY_AUTO (-1)
-#define DAEMON_WORKER_POLICY_ALONE BATCH_POLICY_BATCH
-#define DAEMON_WORKER_NICE_AUTO (-1)
-#define DAEMON_WORKER_NICE_ALONE 19
+#define DAEMON_WORKER_POLICY_ALONE BATCH_POLICY_IDLE
+#define DAEMON_WORKER_AFFINITY_AUTO (-1)
+#define DAEMON_WORKER_AFFINITY_NONE 0
+#define DAEMON_WORKER_AFFINITY_SPREAD 1
 
 struct daemon_limits {
     size_t max_line;           /* bytes per request line (= request size) */
@@ -53,27 +54,33 @@ struct daemon_config {
     int verbose; /* --verbose: workers log their mesher's progress (adapter_entry.verbose) */
     int worker_batch; /* --worker-policy: BATCH_POLICY_IDLE, _BATCH or _NONE (normal)
                        * (adapter_entry.batch); DAEMON_WORKER_POLICY_AUTO by default */
-    int worker_nice;  /* --worker-nice: the workers this much nicer (0..19) (adapter_entry.nice);
-                       * DAEMON_WORKER_NICE_AUTO by default */
+    int worker_nice;  /* --worker-nice: the workers this much nicer (1..19); 0 (default) at
+                       * the daemon's (adapter_entry.nice) */
+    int worker_affinity; /* --worker-affinity: DAEMON_WORKER_AFFINITY_SPREAD or _NONE
+                          * (adapter_entry.spread_cpus); DAEMON_WORKER_AFFINITY_AUTO by default */
 };
 
 /* Defaults: listen 127.0.0.1:7878, state dir /var/lib/meshtuned (or $STATE_DIRECTORY, which
  * systemd sets), database STATE_DIR/meshtuned.db, limits as in proto/PROTOCOL.md, the
- * workers' policy and nice by the rule above DAEMON_WORKER_POLICY_AUTO. */
+ * workers' policy and CPUs by the rule above DAEMON_WORKER_POLICY_AUTO, at the daemon's nice. */
 void daemon_config_init(struct daemon_config *c);
 
 /* BATCH_POLICY_* for a --worker-policy value ("idle", "batch", "normal"), -1 for anything
  * else (NULL too). */
 int daemon_config_worker_policy(const char *name);
 
+/* For a --worker-affinity value: DAEMON_WORKER_AFFINITY_SPREAD for
+ * "spread", _NONE for "none", -1 for anything else (NULL too). */
+int daemon_config_worker_affinity(const char *name);
+
 /* How the workers run (the rule above DAEMON_WORKER_POLICY_AUTO): their BATCH_POLICY_* in
- * *policy, how many steps nicer than the daemon in *nice, and in *own_sessions 1 when each
- * starts in a session of its own, for a daemon that leads its own session (`leads_session`)
- * or not. A policy given without a nice runs at the daemon's nice. `launched`: the workers start through a launcher (ssh, srun), which gives each a
- * session of its own wherever it runs; a nice there would renice that session against every
- * other one, so only a nice the user asked for is passed. */
+ * *policy, in *spread_cpus 1 when each worker of an adapter gets a CPU of its own
+ * (pool.c decides which, and whether the adapter's instances fit), and in *own_sessions 1 when
+ * each starts in a session of its own, for a daemon that leads its own session
+ * (`leads_session`) or not. `launched`: the workers start through a launcher (ssh, srun), on
+ * CPUs that are not the daemon's: never spread. */
 void daemon_config_workers(const struct daemon_config *c, int leads_session, int launched,
-                           int *policy, int *nice, int *own_sessions);
+                           int *policy, int *spread_cpus, int *own_sessions);
 void daemon_config_free(struct daemon_config *c);
 
 /* Reads a JSON config file over the current values. Unknown fields, wrong types and bad

@@ -241,8 +241,9 @@ static void adapter_start(struct daemon *d, struct adapter_entry *e, int startup
     json_t *op;
 
     e->verbose = d->cfg.verbose;
-    daemon_config_workers(&d->cfg, getsid(0) == getpid(), e->nlauncher > 0, &e->batch, &e->nice,
-                          &e->own_sessions);
+    daemon_config_workers(&d->cfg, getsid(0) == getpid(), e->nlauncher > 0, &e->batch,
+                          &e->spread_cpus, &e->own_sessions);
+    e->nice = d->cfg.worker_nice;
     if (pool_add(&d->pool, e, err, sizeof err) != 0) {
         fprintf(stderr, "meshtuned: adapter %s: %s\n", e->name, err);
         (void)adapters_config_set_error(e, err);

@@ -3,7 +3,10 @@
  * scheduler, and not the life of a worker process (daemon/pool_worker.c): this file owns the
  * adapters, their queues and the pool's shutdown.
  */
+#define _GNU_SOURCE /* cpu_set_t, sched_getaffinity */
 #include "pool.h"
+
+#include <sched.h>
 
 #include <errno.h>
 #include <fcntl.h>
@@ -441,6 +444,23 @@ int pool_retire(struct pool *pool, const char *name)
     return 0;
 }
 
+/* The CPU worker i of n gets when the adapter spreads its workers (adapter_entry.spread_cpus):
+ * the i-th of the CPUs this thread may run on, or -1 when there are fewer than n of them or n
+ * is 1 (one worker is never stacked on another's CPU: pinning it would only keep it from a
+ * free one). */
+static int worker_cpu(unsigned i, unsigned n)
+{
+    cpu_set_t allowed;
+    unsigned seen = 0;
+    if (n < 2 || sched_getaffinity(0, sizeof allowed, &allowed) != 0 ||
+        (unsigned)CPU_COUNT(&allowed) < n)
+        return -1;
+    for (int cpu = 0; cpu < CPU_SETSIZE; cpu++)
+        if (CPU_ISSET(cpu, &allowed) && seen++ == i)
+            return cpu;
+    return -1;
+}
+
 int pool_add(struct pool *pool, const struct adapter_entry *e, char *err, size_t errlen)
 {
     if (pool->closing) {
@@ -490,7 +510,8 @@ int pool_add(struct pool *pool, const struct adapter_entry *e, char *err, size_t
         char name[64];
         snprintf(name, sizeof name, "%s#%u", ad->name, i);
         pool->open_handles++;
-        pool_worker_init(&ad->workers[i], name, &ad->cfg, ad);
+        pool_worker_init(&ad->workers[i], name, &ad->cfg,
+                         e->spread_cpus ? worker_cpu(i, ad->nworkers) : -1, ad);
         if (ad->workers[i].start_error[0])
             snprintf(ad->start_error, sizeof ad->start_error, "%s", ad->workers[i].start_error);
     }

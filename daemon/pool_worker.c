@@ -9,7 +9,10 @@
  * single answer. One timer serves each phase in turn (request timeout, kill escalation, drain,
  * restart), so `action` says what it is armed for.
  */
+#define _GNU_SOURCE /* cpu_set_t, sched_setaffinity */
 #include "pool_worker.h"
+
+#include <sched.h>
 
 #include <signal.h>
 #include <stdarg.h>
@@ -677,7 +680,19 @@ static void worker_start(struct pool_worker *w)
         .stdio_count = 3,
         .stdio = stdio,
     };
+    /* A worker with a CPU of its own is spawned from this thread pinned to that CPU: the child
+     * inherits the mask at the fork, so the worker and everything it ever starts run there
+     * from their first instruction. The thread's own mask comes back right after. */
+    cpu_set_t saved, one;
+    int pinned = 0;
+    if (w->cpu >= 0 && w->cpu < CPU_SETSIZE && sched_getaffinity(0, sizeof saved, &saved) == 0) {
+        CPU_ZERO(&one);
+        CPU_SET(w->cpu, &one);
+        pinned = sched_setaffinity(0, sizeof one, &one) == 0;
+    }
     int r = uv_spawn(loop, &w->proc, &po);
+    if (pinned)
+        (void)sched_setaffinity(0, sizeof saved, &saved);
     /* Even a failed spawn leaves four initialised handles that must be closed. */
     w->proc_handles = 4;
     if (r < 0) {
@@ -704,11 +719,12 @@ static void worker_start(struct pool_worker *w)
 /* ---- public (to pool.c) ---- */
 
 void pool_worker_init(struct pool_worker *w, const char *name,
-                      const struct pool_worker_config *cfg, void *data)
+                      const struct pool_worker_config *cfg, int cpu, void *data)
 {
     memset(w, 0, sizeof *w);
     w->data = data;
     w->cfg = cfg;
+    w->cpu = cpu;
     snprintf(w->name, sizeof w->name, "%s", name);
     uv_timer_init(cfg->loop, &w->timer);
     w->timer.data = w;

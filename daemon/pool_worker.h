@@ -109,6 +109,7 @@ struct pool_worker {
     int answered;       /* this life answered at least one request */
     uint64_t requests_this_life;
     char start_error[POOL_REASON]; /* this life failed to start; "" otherwise */
+    int cpu;            /* the CPU its processes run on, or -1 (pool_worker_init) */
     unsigned unproductive; /* consecutive lives that ended without an answer */
     struct pool_request *inflight;
     struct pool_request *queued; /* written behind `inflight`, which the worker answers first */
@@ -127,10 +128,11 @@ struct pool_worker {
     uint64_t requests, failures, restarts, starts;
 };
 
-/* Sets the worker up (it does not own `cfg`) and starts its first process. Never calls an owner
- * callback synchronously. */
+/* Sets the worker up (it does not own `cfg`) and starts its first process. `cpu` >= 0: every
+ * process of this worker's runs on that CPU alone (inherited from its first instruction); -1:
+ * wherever the kernel puts it. Never calls an owner callback synchronously. */
 void pool_worker_init(struct pool_worker *w, const char *name,
-                      const struct pool_worker_config *cfg, void *data);
+                      const struct pool_worker_config *cfg, int cpu, void *data);
 
 /* 1 when the worker runs and has nothing in flight: pool_worker_send() may be called. */
 int pool_worker_idle(const struct pool_worker *w);

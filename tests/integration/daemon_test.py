@@ -540,7 +540,8 @@ def meshing_tree(d):
     got = {}
     for pid, depth in tree.items():
         try:
-            got[pid] = (depth,) + scheduling(pid) + (os.getsid(pid), os.getpgid(pid))
+            got[pid] = (depth,) + scheduling(pid) + (os.getsid(pid), os.getpgid(pid),
+                                                     frozenset(os.sched_getaffinity(pid)))
         except OSError:
             pass  # an evaluation child that ended meanwhile
     c.result("job.cancel", {"job": job})
@@ -548,7 +549,7 @@ def meshing_tree(d):
     return got
 
 
-def expect_workers(d, extra, policy, nice, own_session=False):
+def expect_workers(d, extra, policy, nice, own_session=False, spread=False):
     """Restarts d with `extra` (None: as it is), in a session of its own if `own_session`, and
     checks every process under it while a job meshes: the scheduling policy and the nice; each
     worker leading a process group of its own (the daemon's kill reaches all it started) that
@@ -556,19 +557,23 @@ def expect_workers(d, extra, policy, nice, own_session=False):
     (where the kernel has autogroups, a session of their own would share the CPUs with the
     daemon's loop as another session, whatever their policy), when the daemon leads it, or
     each worker's own when the daemon shares its session with other work (this test's). The
-    daemon itself stays under SCHED_OTHER at the caller's nice."""
+    daemon itself stays under SCHED_OTHER at the caller's nice, on all of the caller's CPUs.
+    `spread`: with two or more CPUs, each worker's processes run on one CPU, the worker's, and
+    an adapter's workers on different ones; otherwise everything runs on the daemon's CPUs."""
     if extra is not None or own_session:
         d.stop()
         if extra is not None:
             d.extra = list(extra)
         d.start(own_session=own_session)
     normal = (os.SCHED_OTHER, os.getpriority(os.PRIO_PROCESS, 0))
+    cpus = frozenset(os.sched_getaffinity(0))
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
     ag, sid = scheduling(d.proc.pid)[2], os.getsid(d.proc.pid)
     assert (sid == d.proc.pid) == own_session, (sid, d.proc.pid)
     tree = meshing_tree(d)
+    pinned = spread and len(cpus) >= 2
     for pid, got in tree.items():
-        depth, pol, ni, ag_nice, s, pg = got
+        depth, pol, ni, ag_nice, s, pg, aff = got
         assert (pol, ni) == (policy, nice), (pid, got)
         assert depth > 1 or pg == pid, ("a worker leads its own process group", pid, got)
         if depth == 2:
@@ -579,6 +584,17 @@ def expect_workers(d, extra, policy, nice, own_session=False):
         else:
             assert s != sid, ("each worker in a session of its own", pid, got)
             assert depth > 1 or s == pid, ("a worker leads its session", pid, got)
+        if not pinned:
+            assert aff == cpus, ("on the daemon's CPUs", pid, got)
+        elif depth == 1:
+            assert len(aff) == 1 and aff <= cpus, ("a worker on a CPU of its own", pid, got)
+    if pinned:
+        workers = {pid: g for pid, g in tree.items() if g[0] == 1}
+        assert len({g[6] for g in workers.values()}) >= 2, ("workers on different CPUs", workers)
+        for pid, g in tree.items():
+            if g[0] > 1 and g[5] in workers:  # the geometry processes, in the worker's group
+                assert g[6] == workers[g[5]][6], ("a worker's processes on its CPU", pid, g)
+    assert frozenset(os.sched_getaffinity(d.proc.pid)) == cpus, "the daemon kept its CPUs"
     assert scheduling(d.proc.pid)[:2] == normal, scheduling(d.proc.pid)
     if own_session:
         d.stop()
@@ -592,22 +608,21 @@ def case_workers_yield_to_the_daemon(d):
     mine = os.getpriority(os.PRIO_PROCESS, 0)
     expect_workers(d, None, os.SCHED_OTHER, mine)
     # A daemon leading a session of its own (as systemd starts it) keeps its workers in it,
-    # by default under SCHED_BATCH at nice 19 (its loop comes first, and the session's
-    # autogroup, the daemon's, keeps its nice: the check in expect_workers).
-    expect_workers(d, None, os.SCHED_BATCH, 19, own_session=True)
-    # --worker-policy idle there: SCHED_IDLE at the daemon's nice (a policy given alone).
-    expect_workers(d, ["--worker-policy", "idle"], os.SCHED_IDLE, mine, own_session=True)
-    # --worker-nice 5 there: the default policy, 5 nicer.
-    expect_workers(d, ["--worker-nice", "5"], os.SCHED_BATCH, min(mine + 5, 19),
-                   own_session=True)
+    # by default under SCHED_IDLE (its loop takes a CPU from a mesh at once), each worker and
+    # all it starts on a CPU of its own.
+    expect_workers(d, None, os.SCHED_IDLE, mine, own_session=True, spread=True)
+    # --worker-affinity none there: unpinned; spread in the shell's session: pinned.
+    expect_workers(d, ["--worker-affinity", "none"], os.SCHED_IDLE, mine, own_session=True)
+    expect_workers(d, ["--worker-affinity", "spread"], os.SCHED_OTHER, mine, spread=True)
     # --worker-policy batch: every process under the daemon under SCHED_BATCH at its nice;
     # the daemon's loop is not batch work.
     expect_workers(d, ["--worker-policy", "batch"], os.SCHED_BATCH, mine)
     # --worker-policy batch --worker-nice 10: also 10 nicer.
     expect_workers(d, ["--worker-policy", "batch", "--worker-nice", "10"], os.SCHED_BATCH,
                    min(mine + 10, 19))
-    # --worker-policy normal in a session of its own: as the daemon, in its session.
-    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine, own_session=True)
+    # --worker-policy normal in a session of its own: as the daemon, in its session, spread.
+    expect_workers(d, ["--worker-policy", "normal"], os.SCHED_OTHER, mine, own_session=True,
+                   spread=True)
     # --worker-nice 5 alone: the default policy, 5 nicer.
     expect_workers(d, ["--worker-nice", "5"], os.SCHED_OTHER, min(mine + 5, 19))
 
