@@ -69,8 +69,8 @@ void daemon_config_init(struct daemon_config *c);
  * else (NULL too). */
 int daemon_config_worker_policy(const char *name);
 
-/* For a --worker-affinity value: DAEMON_WORKER_AFFINITY_SPREAD for
- * "spread", _NONE for "none", -1 for anything else (NULL too). */
+/* DAEMON_WORKER_AFFINITY_SPREAD for a --worker-affinity value of "spread", _NONE for "none",
+ * -1 for anything else (NULL too). */
 int daemon_config_worker_affinity(const char *name);
 
 /* How the workers run (the rule above DAEMON_WORKER_POLICY_AUTO): their BATCH_POLICY_* in

@@ -6,10 +6,9 @@
 #define _GNU_SOURCE /* cpu_set_t, sched_getaffinity */
 #include "pool.h"
 
-#include <sched.h>
-
 #include <errno.h>
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -445,9 +444,9 @@ int pool_retire(struct pool *pool, const char *name)
 }
 
 /* The CPU worker i of n gets when the adapter spreads its workers (adapter_entry.spread_cpus):
- * the i-th of the CPUs this thread may run on, or -1 when there are fewer than n of them or n
- * is 1 (one worker is never stacked on another's CPU: pinning it would only keep it from a
- * free one). */
+ * the i-th of the CPUs this thread may run on, or -1 (unpinned) when there are fewer than n of
+ * them, or when n is 1: a lone worker has no other worker to be stacked with, and a pin would
+ * only keep it off a free CPU. */
 static int worker_cpu(unsigned i, unsigned n)
 {
     cpu_set_t allowed;

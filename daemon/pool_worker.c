@@ -13,7 +13,6 @@
 #include "pool_worker.h"
 
 #include <sched.h>
-
 #include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
