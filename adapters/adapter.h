@@ -3,7 +3,7 @@
  * A worker binary is adapters/worker*.c (the stdin/stdout JSON-lines protocol, geometry cache,
  * limits, scoring with mesh/metric) linked with exactly one adapter that exports `adapter_ops`.
  * What the adapter declares here (name, formats, script check, parameter space, recommended
- * variables) reaches the daemon only through the worker's describe answer. The
+ * variables, start designs) reaches the daemon only through the worker's describe answer. The
  * adapter only turns (geometry, parameter values) into a struct mesh; it never scores and never
  * writes to stdout (stdout is the protocol channel; logs go to stderr).
  *
@@ -38,11 +38,7 @@ enum adapter_param_type { PARAM_REAL, PARAM_INT, PARAM_CATEGORICAL, PARAM_BOOL }
  * length that a request may give as a fraction of the job's target size S (the paper's ESIZE). */
 struct adapter_param {
     const char *name;
-    /* mesh()'s code for a failure the sandbox explains (the geometry's fault). Not -EPERM, which
- * is -1: what most failures return. */
-#define ADAPTER_EREFUSED (-EACCES)
-
-enum adapter_param_type type;
+    enum adapter_param_type type;
     double min, max;
     const double *values;
     size_t nvalues;
@@ -81,6 +77,13 @@ struct adapter_ops {
      * array in job.submit's variable form (proto/PROTOCOL.md), e.g. narrower ranges that are
      * worth searching and sizes relative to the target size. Describe passes it on. */
     const char *recommended;
+    /* Optional (NULL if none): start designs, parameter sets that measured well across parts,
+     * as a JSON array of objects {parameter: value} in the form job.submit's "fixed" takes
+     * (a relative length as {"relative": r}, a fraction of the job's target size S). A job of
+     * the guided preset tries them in generation 1 right after the mesher's defaults and its
+     * warm starts: a meta-learned initial design ("Initializing Bayesian Hyperparameter
+     * Optimization via Meta-Learning"). Describe passes on those the space takes. */
+    const char *starts;
     /* Optional (NULL for adapters that run no program): the one program an evaluation may
      * start, as its path and (in *fd) a descriptor opened at init, which the sandbox lets
      * through execveat(fd, "", ..., AT_EMPTY_PATH) and Landlock's execute right (exec.c). */

@@ -585,6 +585,23 @@ static int gmsh_inspect(void *handle, json_t *out, char *err, size_t errlen)
     return 0;
 }
 
+/* The start designs a guided job tries first (adapter.h, "starts"), sizes relative to S.
+ * Where they come from: a greedy portfolio over the project's benchmark parts
+ * (bench/bench_optimizers.py), measured leave-one-out. Provisional values until that
+ * portfolio's list replaces them; this initializer is the one place they live. */
+static const char gmsh_starts[] =
+    "["
+    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.25}, \"Mesh.MeshSizeFactor\": 0.55,"
+    " \"Mesh.MeshSizeFromCurvature\": 6, \"Mesh.Smoothing\": 8},"
+    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 1,"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 0.7}, \"Mesh.MeshSizeFactor\": 0.95,"
+    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 7},"
+    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.45}, \"Mesh.MeshSizeFactor\": 0.56,"
+    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 10}"
+    "]";
+
 const struct adapter_ops adapter_ops = {
     .name = "gmsh",
     .version = gmsh_version,
@@ -617,4 +634,5 @@ const struct adapter_ops adapter_ops = {
                    "{\"name\": \"Mesh.RecombinationAlgorithm\"},"
                    "{\"name\": \"Mesh.Smoothing\", \"min\": 0, \"max\": 10}"
                    "]",
+    .starts = gmsh_starts,
 };

@@ -49,6 +49,50 @@ json_t *worker_failed(const json_t *id, const char *reason)
 }
 /* ---- requests ---- */
 
+/* Whether the (possibly operator-narrowed) space takes every value of start design `start`.
+ * A relative length is checked for its form only: its range depends on the job's S, which
+ * the daemon checks at submission. */
+static int start_fits(const struct space *sp, const json_t *start)
+{
+    const char *name;
+    json_t *v;
+    char why[256];
+    if (!json_is_object(start))
+        return 0;
+    json_object_foreach((json_t *)start, name, v) {
+        const struct adapter_param *p = space_find(sp, name);
+        const json_t *r = json_object_get(v, "relative");
+        double x;
+        if (!p)
+            return 0;
+        if (json_is_object(v) ? !p->relative || json_object_size(v) != 1 || !json_is_number(r) ||
+                                    !(json_number_value(r) > 0)
+                              : space_value(p, v, 0, &x, why, sizeof why) != 0)
+            return 0;
+    }
+    return 1;
+}
+
+/* The adapter's start designs the space takes (new reference), or NULL when it has none:
+ * a start naming a parameter the space lacks, or a value it refuses, is left out and the
+ * others kept. */
+static json_t *describe_starts(const struct worker *w)
+{
+    json_t *starts = adapter_ops.starts ? json_loads(adapter_ops.starts, 0, NULL) : NULL;
+    size_t i;
+    if (!json_is_array(starts)) {
+        json_decref(starts);
+        return NULL;
+    }
+    for (i = 0; i < json_array_size(starts);) {
+        if (start_fits(&w->space, json_array_get(starts, i)))
+            i++;
+        else
+            json_array_remove(starts, i);
+    }
+    return starts;
+}
+
 static json_t *op_describe(struct worker *w)
 {
     char version[128] = "";
@@ -87,6 +131,11 @@ static json_t *op_describe(struct worker *w)
             json_object_set(d, "recommended", rec);
         }
         json_decref(rec);
+    }
+    json_t *starts = describe_starts(w);
+    if (starts && json_object_set_new(d, "starts", starts) != 0) {
+        json_decref(d);
+        return NULL;
     }
     return d;
 }

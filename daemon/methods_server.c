@@ -16,7 +16,7 @@ json_t *methods_adapters_json(const struct methods *m)
     static const struct methods_field fields[] = {
         {"version", "version"},     {"parameters", "parameters"},
         {"formats", "formats"},     {"script_check", "script_check"},
-        {"recommended", "recommended"}, {NULL, NULL}};
+        {"recommended", "recommended"}, {"starts", "starts"}, {NULL, NULL}};
     json_t *list = sched_adapters_json(m->sched), *o = json_object(), *a;
     size_t i;
     if (!list || !o)
@@ -152,13 +152,18 @@ static int m_adapters_list(struct methods *m, struct conn *c, const json_t *p, j
     json_object_foreach(descs, name, d) {
         struct rpc_error re;
         json_t *rec = jobspec_recommended(d, &re);
-        if (json_array_append_new(out, json_pack("{s:s, s:O, s:O*, s:O*, s:O, s:o*}", "name",
-                                                 name, "version", json_object_get(d, "version"),
-                                                 "formats", json_object_get(d, "formats"),
-                                                 "script_check",
+        /* starts: as the worker described them ([] when it has none); what a guided job
+         * without "starts" seeds of them depends on its size (proto/PROTOCOL.md). */
+        const json_t *starts = json_object_get(d, "starts");
+        if (json_array_append_new(out, json_pack("{s:s, s:O, s:O*, s:O*, s:O, s:o*, s:o}",
+                                                 "name", name, "version",
+                                                 json_object_get(d, "version"), "formats",
+                                                 json_object_get(d, "formats"), "script_check",
                                                  json_object_get(d, "script_check"),
                                                  "parameters", json_object_get(d, "parameters"),
-                                                 "recommended", rec)) < 0)
+                                                 "recommended", rec, "starts",
+                                                 starts ? json_incref((json_t *)starts)
+                                                        : json_array())) < 0)
             goto oom;
     }
     /* Registry entries that cannot serve, with the reason (a bad field, a worker that cannot

@@ -1,8 +1,8 @@
 /* sched_history.c: what a new job's GA learns before its first generation (scheduler.h): the
  * store's evaluations of the same geometry, adapter and mesher version, re-scored under the
  * job's metric and told to the GA as observations, and the best parameter sets of earlier jobs
- * the submission names in warm_start, seeded into generation 1. Not for resumed GAs: their
- * checkpoint already holds both.
+ * the submission names in warm_start and the spec's start designs, seeded into generation 1.
+ * Not for resumed GAs: their checkpoint already holds all of it.
  */
 #include "scheduler.h"
 
@@ -229,10 +229,34 @@ static int warm_start_values(struct sched_job *j, json_int_t id, const char *whe
     return rc;
 }
 
+/* The designs seeded into generation 1 so far, in order: a start repeating one is left out. */
+struct seeded {
+    double *values; /* n x nvars */
+    size_t n, cap, nvars;
+};
+
+static int seeded_has(const struct seeded *sd, const double *x)
+{
+    for (size_t i = 0; i < sd->n; i++) {
+        size_t k = 0;
+        while (k < sd->nvars && sd->values[i * sd->nvars + k] == x[k])
+            k++;
+        if (k == sd->nvars)
+            return 1;
+    }
+    return 0;
+}
+
+static void seeded_add(struct seeded *sd, const double *x)
+{
+    if (sd->n < sd->cap)
+        memcpy(&sd->values[sd->n++ * sd->nvars], x, sd->nvars * sizeof *x);
+}
+
 /* Seeds generation 1 with the best of each job in the spec's warm_start, after the defaults:
  * the design-iteration case, where the next variant of a part starts from what worked for
  * the last one. */
-int sched_warm_start(struct sched_job *j, char *err, size_t errlen)
+static int warm_start(struct sched_job *j, struct seeded *sd, char *err, size_t errlen)
 {
     const json_t *list = json_object_get(j->spec, "warm_start");
     double x[JOBSPEC_MAX_VARIABLES];
@@ -257,6 +281,56 @@ int sched_warm_start(struct sched_job *j, char *err, size_t errlen)
                                                         "initial_population")));
             return SCHED_EINVAL;
         }
+        seeded_add(sd, x);
     }
     return 0;
+}
+
+/* Seeds the spec's start designs after the warm starts (README, "History that teaches").
+ * They are advice, so nothing here fails the job: a start equal to a design already seeded
+ * is left out (generation 1 would only clone it), and the starts stop where generation 1
+ * is full. */
+static void starts_seed(struct sched_job *j, struct seeded *sd)
+{
+    const json_t *list = json_object_get(j->spec, "starts");
+    json_int_t room = json_integer_value(
+        json_object_get(json_object_get(j->spec, "ga"), "initial_population"));
+    double x[JOBSPEC_MAX_VARIABLES];
+    char gerr[256];
+    size_t i;
+    json_t *v;
+
+    json_array_foreach(list, i, v) {
+        if ((json_int_t)sd->n >= room)
+            return;
+        if (jobspec_start_values(j->spec, v, x) < 0 || seeded_has(sd, x))
+            continue;
+        if (ga_seed_design(j->ga, x, gerr, sizeof gerr) != 0) {
+            fprintf(stderr, "meshtuned: job %" PRId64 ": starts[%zu] not seeded: %s\n", j->id,
+                    i, gerr);
+            continue;
+        }
+        seeded_add(sd, x);
+    }
+}
+
+int sched_seed_designs(struct sched_job *j, char *err, size_t errlen)
+{
+    struct seeded sd = {.nvars = j->nvars};
+    double x[JOBSPEC_MAX_VARIABLES];
+    int rc;
+
+    if (!j->ga)
+        return warm_start(j, &sd, err, errlen); /* a study: refuses warm starts */
+    sd.cap = 1 + json_array_size(json_object_get(j->spec, "warm_start")) +
+             json_array_size(json_object_get(j->spec, "starts"));
+    if (!(sd.values = calloc(sd.cap, j->nvars * sizeof *sd.values)))
+        return SCHED_ENOMEM;
+    /* job_build seeded the defaults when they have a design (the same rule as here). */
+    if (jobspec_default_values(j->spec, x) >= 0)
+        seeded_add(&sd, x);
+    if ((rc = warm_start(j, &sd, err, errlen)) == 0)
+        starts_seed(j, &sd);
+    free(sd.values);
+    return rc;
 }

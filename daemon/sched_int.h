@@ -277,7 +277,10 @@ void sched_breed(struct sched_job *j, int boundary);
 void sched_breed_close(struct sched *s);
 
 /* sched_history.c: before the first generation of a new GA. */
-int sched_warm_start(struct sched_job *j, char *err, size_t errlen);
+/* Seeds generation 1 after the defaults job_build seeded: the best of each warm_start job
+ * (one that cannot be had refuses the job: err names it), then the spec's "starts" (advice:
+ * one repeating a seeded design is left out, none past a full generation 1). */
+int sched_seed_designs(struct sched_job *j, char *err, size_t errlen);
 void sched_history_observe(struct sched_job *j);
 void sched_pump(struct sched *s);
 void sched_free(struct sched *s);

@@ -335,7 +335,8 @@ int sched_job_geometry_restore(struct sched_job *j, char *err, size_t errlen)
 
 /* Builds the in-memory job for `spec`. With `state` (a checkpoint) the GA resumes from it and
  * `history`, the entries the store keeps apart (empty for a checkpoint that holds its own);
- * otherwise a new GA is seeded with the mesher's defaults. `unread`: resuming, and the store
+ * otherwise a new GA is seeded with the mesher's defaults, then its warm starts and start
+ * designs (sched_seed_designs). `unread`: resuming, and the store
  * could not be read for the geometry's bytes (they are stored: the job waits for them). */
 static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *state,
                      const json_t *history, const void *geometry, size_t len, int unread,
@@ -447,7 +448,7 @@ static int job_build(struct sched *s, int64_t id, json_t *spec, const json_t *st
     /* Generations are built on libuv's thread pool, not inside the tell (sched_breed.c). */
     if (j->ga)
         ga_defer_breeding(j->ga, 1);
-    if (!state && (rc = sched_warm_start(j, err, errlen)) != 0)
+    if (!state && (rc = sched_seed_designs(j, err, errlen)) != 0)
         goto fail;
     *out = j;
     return 0;

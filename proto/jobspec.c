@@ -90,7 +90,7 @@ static int script_check(const json_t *desc, const char *adapter, const json_t *g
 
 static const char *const submit_fields[] = {"project", "geometry", "adapter", "variables",
                                             "fixed", "ga", "metric", "seed", "priority",
-                                            "warm_start", "sweep", NULL};
+                                            "warm_start", "starts", "sweep", NULL};
 
 /* warm_start: earlier jobs whose best seeds generation 1. Only its shape is checked here;
  * whether the jobs exist and fit is the daemon's to say (it has the store). */
@@ -162,7 +162,7 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
     struct jobspec_space space = {0};
     struct jobspec js = {0};
     json_t *vars = NULL, *fixed = NULL, *ga = NULL, *metric = NULL, *geo = NULL, *warm = NULL;
-    json_t *sweep = NULL;
+    json_t *sweep = NULL, *starts = NULL;
     json_int_t seed = 0, priority = 0;
     int rc = -1;
 
@@ -208,6 +208,10 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
         goto out;
     if (!(warm = warm_start_normalize(json_object_get(params, "warm_start"), e)))
         goto out;
+    if (!(starts = jobspec_starts_normalize(&space, json_object_get(params, "starts"), desc,
+                                            json_string_value(json_object_get(ga, "preset")),
+                                            ms.size, e)))
+        goto out;
     list = json_object_get(params, "sweep");
     if (list && !json_is_null(list) && !(sweep = jobspec_sweep_normalize(list, ms.size, e)))
         goto out;
@@ -219,11 +223,11 @@ int jobspec_validate(const json_t *params_in, const json_t *adapters,
     }
 
     version = json_string_value(json_object_get(desc, "version"));
-    js.spec = json_pack("{s:s, s:s, s:o, s:O, s:O, s:O, s:O, s:O, s:I, s:I, s:O}", "project",
-                        project, "adapter", adapter, "mesher_version",
+    js.spec = json_pack("{s:s, s:s, s:o, s:O, s:O, s:O, s:O, s:O, s:I, s:I, s:O, s:O}",
+                        "project", project, "adapter", adapter, "mesher_version",
                         version ? json_string(version) : json_null(), "geometry", geo,
                         "variables", vars, "fixed", fixed, "ga", ga, "metric", metric, "seed",
-                        seed, "priority", priority, "warm_start", warm);
+                        seed, "priority", priority, "warm_start", warm, "starts", starts);
     if (!js.spec || (sweep && json_object_set(js.spec, "sweep", sweep) < 0)) {
         jobspec_free(&js);
         goto oom;
@@ -235,6 +239,7 @@ oom:
     rpc_error_set(e, RPC_INTERNAL_ERROR, NULL, "out of memory");
 out:
     json_decref(sweep);
+    json_decref(starts);
     json_decref(warm);
     json_decref(geo);
     json_decref(ga);

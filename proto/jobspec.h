@@ -24,6 +24,7 @@
 #define JOBSPEC_DEFAULT_MAX_GEOMETRY (8u << 20)
 #define JOBSPEC_MAX_SEED 9007199254740992LL /* 2^53: exact in every JSON implementation */
 #define JOBSPEC_MAX_WARM_START 16            /* earlier jobs a job.submit may start from */
+#define JOBSPEC_MAX_STARTS 16                /* start designs a job may seed */
 
 /* What the operator allows. */
 struct jobspec_limits {
@@ -58,6 +59,9 @@ struct jobspec {
  *    "metric": {metric_settings_to_json form},
  *    "seed": 0, "priority": 0,
  *    "warm_start": [earlier job ids as given, [] by default; the daemon checks them],
+ *    "starts": [start designs seeded into generation 1 after the warm starts: objects
+ *               {parameter: number | {"relative": r}}; given, or the adapter's for the guided
+ *               preset, [] for the others and for a study],
  *    "sweep": (only when given) {"extrude": [dx, dy, dz]} or {"revolve": {"axis": [x, y, z],
  *              "point": [x, y, z], "angle": degrees}}, with "layers": n | null,
  *              "layer_size": length (resolved from {"relative": r}) | null,
@@ -67,7 +71,8 @@ struct jobspec {
 /* Validates `params` (borrowed; NULL = absent) of job.submit. `adapters` (borrowed) is an
  * object mapping each registered adapter's name to its description:
  *   {"version": "4.8.4", "parameters": [worker describe form, adapters/space.h],
- *    "formats": ["geo", ...], "recommended"?: [variables as job.submit takes them]}
+ *    "formats": ["geo", ...], "recommended"?: [variables as job.submit takes them],
+ *    "starts"?: [start designs as job.submit's "starts" takes them]}
  * (the worker's describe answer; "formats" missing: any format name is taken).
  * A geometry of the format the description names as "script_check" ("geo") must pass the
  * untrusted-.geo check (adapters/geo_check.h).
@@ -121,6 +126,12 @@ int jobspec_default_values(const json_t *spec, double *values);
  * -1: a malformed spec or params not an object. */
 int jobspec_values_from_params(const json_t *spec, const json_t *params, double size,
                                int clamp, double *values);
+/* The GA decoded values (nvars doubles) of start design `start` (borrowed; one of the spec's
+ * "starts"): a relative length against the spec's own metric.size, then as
+ * jobspec_values_from_params clamped (a variable the start does not set at its default, a
+ * parameter that is no variable ignored). 0, 1 when something had to change, -1 when the
+ * spec or the start is malformed. */
+int jobspec_start_values(const json_t *spec, const json_t *start, double *values);
 
 /* The spec's "sweep" as mesh/sweep.h takes it: 1 with *out filled, 0 when the job sweeps
  * nothing (*out zeroed), -1 for a malformed one. */

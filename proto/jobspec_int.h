@@ -1,8 +1,8 @@
 /* jobspec_int.h: what the job spec's files share (proto/jobspec*.c), private to them.
  * jobspec.c validates the whole job.submit; jobspec_vars.c the variables and fixed values
  * against the adapter's parameter space (adapters/space.h, the worker's own parser and
- * validator) and their use by the GA; jobspec_ga.c the GA settings; jobspec_geometry.c the
- * geometry and the path policy.
+ * validator) and their use by the GA; jobspec_ga.c the GA settings; jobspec_starts.c the
+ * start designs; jobspec_geometry.c the geometry and the path policy.
  */
 #ifndef PROTO_JOBSPEC_INT_H
 #define PROTO_JOBSPEC_INT_H
@@ -43,6 +43,14 @@ json_t *jobspec_fixed_normalize(const struct jobspec_space *s, const json_t *giv
 
 /* params.ga (borrowed, NULL = defaults) → the spec's "ga" (new reference), or NULL. */
 json_t *jobspec_ga_normalize(const json_t *ga, struct rpc_error *e);
+
+/* params.starts (borrowed, NULL or null = the default) → the spec's "starts" (new reference;
+ * jobspec_starts.c), or NULL with *e set. Without one, a job of the "guided" `preset` gets
+ * the description's "starts" (desc, borrowed) that fit it, any other preset none. size:
+ * metric.size, 0 = none. */
+json_t *jobspec_starts_normalize(const struct jobspec_space *s, const json_t *given,
+                                 const json_t *desc, const char *preset, double size,
+                                 struct rpc_error *e);
 
 /* params.sweep (borrowed, an object) → the spec's "sweep" (new reference; jobspec_sweep.c),
  * or NULL with *e set. size: metric.size, 0 = none. */

@@ -100,6 +100,12 @@ int studyspec_split(const json_t *params, json_t **job_params, json_t **study,
         return rpc_error_set(e, RPC_INVALID_PARAMS, "params.variables",
                              "params.variables: a study's variables are its two axes; give "
                              "others in \"fixed\"");
+    /* A grid is meshed point by point: no generation to seed. */
+    const json_t *starts = json_object_get(params, "starts");
+    if (starts && !json_is_null(starts))
+        return rpc_error_set(e, RPC_INVALID_PARAMS, "params.starts",
+                             "params.starts: a study meshes its grid, it has no generation to "
+                             "seed");
     if (axis_check(json_object_get(s, "x"), "x", &x, &vx, e) < 0)
         return -1;
     if (axis_check(json_object_get(s, "y"), "y", &y, &vy, e) < 0)
@@ -118,6 +124,7 @@ int studyspec_split(const json_t *params, json_t **job_params, json_t **study,
     copy = json_deep_copy(params);
     json_object_del(copy, "study");
     json_object_set_new(copy, "variables", json_pack("[o, o]", vx, vy));
+    json_object_set_new(copy, "starts", json_array());
     *job_params = copy;
     *study = json_pack("{s:o, s:o}", "x", x, "y", y);
     return 0;

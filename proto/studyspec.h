@@ -21,7 +21,8 @@
  * params and *study NULL. With it: *study is the validated {"x": axis, "y": axis} (new
  * reference), an axis {"name", "min", "max", "steps"} (a range), {"name", "values"} or
  * {"name"} (a categorical or bool parameter's values, or all of them), and *job_params a copy
- * without it whose "variables" are the two axes (a study must not give "variables" itself).
+ * without it whose "variables" are the two axes and whose "starts" are none (a study must give
+ * neither "variables" nor "starts" itself).
  * -1 with *e (-32602). */
 int studyspec_split(const json_t *params, json_t **job_params, json_t **study,
                     struct rpc_error *e);
