@@ -165,8 +165,8 @@ void client_submit_usage(FILE *f)
             "          [--set NAME=VALUE|NAME=RS]... [--size S] [--max-edge L|RS|none]\n"
             "          [--max-span-deg D] [--weights default|paper|NAME=W,...]\n"
             "          [--typical NAME=V,...] [--metric SETTINGS.json] [--seed N]\n"
-            "          [--priority N] [--warm-start JOB]... [--areas each|LIST]\n"
-            "          [--curve-nodes TAG=N]...\n"
+            "          [--priority N] [--warm-start JOB]... [--no-starts]\n"
+            "          [--areas each|LIST] [--curve-nodes TAG=N]...\n"
             "          [--sweep extrude:DX,DY,DZ[:LAYERS][:volume]|\n"
             "                   revolve:AX,AY,AZ:PX,PY,PZ:ANGLE[:LAYERS][:volume]]\n"
             "          [--watch] [--connect ADDR] [--token-file FILE] [--json]\n"
@@ -211,6 +211,8 @@ void client_submit_usage(FILE *f)
             "  --seed N      the GA's random seed (default 0)\n"
             "  --priority N  -100..100, higher runs first (default 0)\n"
             "  --warm-start JOB  start from the best of earlier job JOB (repeat for several)\n"
+            "  --no-starts   seed none of the adapter's start designs into generation 1\n"
+            "                (a guided job tries them after the defaults and warm starts)\n"
             "  --areas       an area job: each surface (each) or those of LIST (surface tags and\n"
             "                physical surface names, comma-separated) optimized on its own, the\n"
             "                model delivered as one conforming mesh; needs --size\n"
@@ -337,6 +339,8 @@ int client_submit_args(int argc, char **argv, struct client_submit *a)
             json_t *sweep;
             VALUE() if (!(sweep = client_parse_sweep(cmd, v))) goto out;
             json_object_set_new(a->params, "sweep", sweep);
+        } else if (!strcmp(arg, "--no-starts")) {
+            json_object_set_new(a->params, "starts", json_array());
         } else if (!strcmp(arg, "--watch")) {
             a->watch = 1;
         } else if (arg[0] == '-' && arg[1]) {

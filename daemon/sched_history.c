@@ -286,7 +286,7 @@ static int warm_start(struct sched_job *j, struct seeded *sd, char *err, size_t 
     return 0;
 }
 
-/* Seeds the spec's start designs after the warm starts (README, "History that teaches").
+/* Seeds the spec's start designs after the warm starts (proto/PROTOCOL.md, job.submit).
  * They are advice, so nothing here fails the job: a start equal to a design already seeded
  * is left out (generation 1 would only clone it), and the starts stop where generation 1
  * is full. */
@@ -305,11 +305,10 @@ static void starts_seed(struct sched_job *j, struct seeded *sd)
             return;
         if (jobspec_start_values(j->spec, v, x) < 0 || seeded_has(sd, x))
             continue;
-        if (ga_seed_design(j->ga, x, gerr, sizeof gerr) != 0) {
-            fprintf(stderr, "meshtuned: job %" PRId64 ": starts[%zu] not seeded: %s\n", j->id,
-                    i, gerr);
-            continue;
-        }
+        /* Clamped into the space and with room left, so the GA takes it; should it not, the
+         * job goes on without the rest, as it would without starts. */
+        if (ga_seed_design(j->ga, x, gerr, sizeof gerr) != 0)
+            return;
         seeded_add(sd, x);
     }
 }

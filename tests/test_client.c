@@ -327,6 +327,7 @@ static const struct {
      "--warm-start 5 --format geo --watch --json",
      "{\"project\": \"p\", \"adapter\": \"netgen\", \"seed\": 7, \"priority\": -3, "
      "\"warm_start\": [4, 5]}", 0, NULL},
+    {"submit g.geo --no-starts", "{\"starts\": []}", 0, NULL},
     /* refusals: a usage error naming the option and the value */
     {"submit", NULL, EXIT_USAGE, "usage: meshtune submit"},
     {"submit g.geo h.geo", NULL, EXIT_USAGE, "'h.geo' is a second"},

@@ -1773,3 +1773,130 @@ Test(scheduler, shutdown_during_breeds_waits_for_them_and_resume_takes_the_same_
     free(ref.o.trajectory);
     free(ref.checkpoints);
 }
+
+/* ---- start designs (sched_history.c) ---- */
+
+/* The fake adapter's describe with start designs, as a worker gives them. */
+static const char describe_starts_json[] =
+    "{\"version\": \"1.0\", \"limits\": {\"timeout_ms\": 600000}, \"formats\": [\"geo\"],"
+    " \"parameters\": ["
+    " {\"name\": \"a\", \"type\": \"real\", \"min\": 0, \"max\": 2, \"default\": 1,"
+    "  \"meaning\": \"\"},"
+    " {\"name\": \"b\", \"type\": \"real\", \"min\": 0, \"max\": 2, \"default\": 1,"
+    "  \"meaning\": \"\"},"
+    " {\"name\": \"c\", \"type\": \"int\", \"min\": 0, \"max\": 3, \"default\": 1,"
+    "  \"meaning\": \"\"}],"
+    " \"starts\": [{\"a\": 0.25, \"b\": 1.75, \"c\": 3}, {\"a\": 1.5}]}";
+
+/* Submits params validated against describe_starts_json. 0, or the scheduler's error. */
+static int submit_described(const char *params_json, int64_t *id)
+{
+    json_t *params = json_loads(params_json, 0, NULL), *adapters;
+    struct jobspec_limits lim = {0};
+    struct rpc_error e = {0};
+    struct jobspec js;
+    int rc;
+    cr_assert_not_null(params, "%s", params_json);
+    adapters = json_pack("{s:o}", "fake", json_loads(describe_starts_json, 0, NULL));
+    cr_assert_eq(jobspec_validate(params, adapters, &lim, &js, &e), 0, "%s", e.message);
+    json_decref(params);
+    json_decref(adapters);
+    rc = sched_submit(sched, js.spec, js.geometry, js.geometry_len, id, err, sizeof err);
+    jobspec_free(&js);
+    return rc;
+}
+
+/* Generations 0 (the reference) and 1 of job `id` as the store holds them, in seq order:
+ * "generation:a,b,c;" per row, a clone's marked "=" (a new string). */
+static char *generation_one(int64_t id)
+{
+    json_t *evals = NULL, *e;
+    size_t i, n = 0;
+    char *out = calloc(4096, 1);
+    cr_assert_not_null(out);
+    cr_assert_eq(store_job_evals(store, id, &evals, err, sizeof err), 0, "%s", err);
+    json_array_foreach(evals, i, e) {
+        const json_t *p = json_object_get(e, "params");
+        json_int_t g = json_integer_value(json_object_get(e, "generation"));
+        if (g > 1 || n > 3900)
+            continue;
+        n += (size_t)snprintf(out + n, 4096 - n, "%d:%s%g,%g,%g;", (int)g,
+                              json_is_true(json_object_get(e, "clone")) ? "=" : "",
+                              json_number_value(json_object_get(p, "a")),
+                              json_number_value(json_object_get(p, "b")),
+                              json_number_value(json_object_get(p, "c")));
+    }
+    json_decref(evals);
+    return out;
+}
+
+/* Runs params (validated against describe_starts_json) to its end, on a database of its own
+ * (nothing learnt from another run); generation_one of it. */
+static char *run_described(const char *db, const char *params_json)
+{
+    struct watch w = {0};
+    int64_t id = 0;
+    char *g;
+    use_db(db);
+    start(1, 3);
+    cr_assert_eq(submit_described(params_json, &id), 0, "%s", err);
+    watch(id, &w);
+    run_until(&w.done);
+    cr_expect_str_eq(w.state, "done", "%s", w.error);
+    g = generation_one(id);
+    stop();
+    return g;
+}
+
+/* How many rows of generation_one's text are generation 1's. */
+static size_t rows_of_one(const char *g)
+{
+    size_t n = 0;
+    for (const char *p = g; (p = strstr(p, "1:")) != NULL; p += 2)
+        n += p == g || p[-1] == ';';
+    return n;
+}
+
+/* a narrowed, b whole, c fixed (at its default) */
+#define STARTS_VARIABLES "\"variables\": [{\"name\": \"a\", \"min\": 0.5, \"max\": 1.5}," \
+    " {\"name\": \"b\"}]"
+#define STARTS_GA(preset, n) "\"ga\": {\"preset\": \"" preset "\", \"overrides\": "            \
+    "{\"initial_population\": " #n ", \"population\": 2, \"max_iterations\": " #n "}}"
+
+/* The defaults (the reference, which is also generation 1's seeded individual and meshed
+ * once), then each start in order, mapped into the job's space: c is fixed, so a start's c
+ * is ignored; a is clamped into 0.5..1.5; an unset variable takes its default. A start equal
+ * to the defaults or to an earlier start is left out, so generation 1 still holds six
+ * distinct designs, none a clone. */
+Test(scheduler, generation_one_is_the_defaults_then_the_starts_in_order)
+{
+    char *g = run_described("given.db", "{\"adapter\": \"fake\", " GEOMETRY ", "
+                            STARTS_VARIABLES ", " STARTS_GA("guided", 6) ", \"starts\": [{\"a\": 0.75, \"b\": 1.5,"
+                            " \"c\": 2}, {\"a\": 1, \"b\": 1, \"c\": 3}, {\"a\": 0.75,"
+                            " \"b\": 1.5}, {\"b\": 0.25}, {\"a\": 1.9, \"c\": 3}]}");
+    static const char want[] = "0:1,1,1;1:0.75,1.5,1;1:1,0.25,1;1:1.5,1,1;";
+    cr_expect(!strncmp(g, want, strlen(want)), "generation 1: %s", g);
+    cr_expect_eq(rows_of_one(g), 5, "generation 1: %s", g); /* six, the defaults in 0 */
+    cr_expect_null(strchr(g, '='), "a clone in generation 1: %s", g);
+    free(g);
+}
+
+/* The adapter's starts: a guided job tries them until generation 1 is full, and a full one is
+ * no reason to refuse the job; a paper preset gets none. */
+Test(scheduler, the_adapters_starts_fill_generation_one_only_for_guided_jobs)
+{
+    char *g = run_described("full.db", "{\"adapter\": \"fake\", " GEOMETRY ", "
+                            STARTS_VARIABLES ", " STARTS_GA("guided", 2) "}");
+    cr_expect_str_eq(g, "0:1,1,1;1:0.5,1.75,1;");
+    free(g);
+    g = run_described("guided.db", "{\"adapter\": \"fake\", " GEOMETRY ", " STARTS_VARIABLES
+                      ", " STARTS_GA("guided", 4) "}");
+    cr_expect(!strncmp(g, "0:1,1,1;1:0.5,1.75,1;1:1.5,1,1;", 31), "guided: %s", g);
+    free(g);
+    g = run_described("fast.db", "{\"adapter\": \"fake\", " GEOMETRY ", " STARTS_VARIABLES
+                      ", " STARTS_GA("fast", 4) "}");
+    cr_expect_eq(rows_of_one(g), 3, "fast: %s", g);
+    cr_expect_null(strstr(g, "1:0.5,1.75,1;"), "fast: %s", g);
+    cr_expect_null(strstr(g, "1:1.5,1,1;"), "fast: %s", g);
+    free(g);
+}
