@@ -93,6 +93,54 @@ Test(worker_gmsh, describe_lists_gmsh_defaults)
     json_decref(req);
 }
 
+/* The start designs describe lists (what a guided job seeds after the defaults), each of them
+ * a set the worker meshes; a space narrowed by the operator leaves out the starts it refuses
+ * and keeps the others. */
+static size_t describe_starts(struct worker_client *c, json_t **starts)
+{
+    json_t *req = json_pack("{s:s}", "op", "describe");
+    json_t *a = worker_client_call(c, req);
+    json_decref(req);
+    cr_assert_str_eq(answer_status(a), "ok");
+    *starts = json_incref(json_object_get(a, "starts"));
+    json_decref(a);
+    return json_array_size(*starts);
+}
+
+Test(worker_gmsh, describe_lists_the_start_designs_the_space_takes)
+{
+    struct worker_client narrowed;
+    json_t *starts, *s, *fewer;
+    size_t i;
+
+    cr_assert_eq(describe_starts(&wc, &starts), 3);
+    json_array_foreach(starts, i, s) {
+        cr_expect_eq(json_integer_value(json_object_get(s, "Mesh.Algorithm")), 9, "start %zu", i);
+        cr_expect_gt(json_number_value(json_object_get(json_object_get(s, "Mesh.MeshSizeMax"),
+                                                       "relative")), 0, "start %zu", i);
+        /* a set the worker takes: sizes relative to a target size of 0.2 */
+        char *text = json_dumps(s, 0);
+        json_t *a = mesh_call("tests/data/square_quad.geo", text, 0.2);
+        cr_expect_str_eq(answer_status(a), "ok", "start %zu: %s", i, answer_reason(a));
+        json_decref(a);
+        free(text);
+    }
+    cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",
+                                            "{\"Mesh.Smoothing\": {\"max\": 9}}"), 0);
+    cr_expect_eq(describe_starts(&narrowed, &fewer), 2);
+    cr_expect(json_equal(json_array_get(fewer, 0), json_array_get(starts, 0)));
+    cr_expect(json_equal(json_array_get(fewer, 1), json_array_get(starts, 1)));
+    json_decref(fewer);
+    worker_client_stop(&narrowed);
+    cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",
+                                            "{\"Mesh.Algorithm\": {\"values\": [1, 2, 5, 6]}}"),
+                 0);
+    cr_expect_eq(describe_starts(&narrowed, &fewer), 0);
+    json_decref(fewer);
+    worker_client_stop(&narrowed);
+    json_decref(starts);
+}
+
 /* The formats describe names are the ones the worker loads, and only those: the daemon takes
  * them from here (a .msh is a mesh, which Gmsh's merge would read without a surface to mesh). */
 Test(worker_gmsh, describe_names_the_formats_it_loads_and_the_script_check)

@@ -3,7 +3,8 @@
 Daemon) with real gmsh workers and a real store. Checks that a job never evaluates more than its
 max_iterations and meshes the mesher's defaults once, that a job learns from the store's
 history of its geometry (job.get's "observed"), that warm_start seeds the first generation
-with an earlier job's best, and that a job killed with SIGKILL resumes to the same result.
+with an earlier job's best, that a guided job meshes the adapter's start designs there, and
+that a job killed with SIGKILL resumes to the same result.
 Prints one line per case and "optimizer: N passed, M failed" (scripts/run-tests adds it up).
 Usage: optimizer_test.py [CASE...]   (BUILD selects the build directory, default "build")
 """
@@ -179,6 +180,39 @@ def case_warm_start_seeds_the_first_generation(d):
     assert r.returncode == 1 and "--warm-start" in r.stderr, (r.returncode, r.stderr)
 
 
+def case_starts_follow_the_defaults_in_a_guided_jobs_first_generation(d):
+    """The gmsh adapter's start designs (adapters.list) are the resolved spec's "starts" of a
+    guided job, which meshes each of them in generation 1, relative sizes against its own S;
+    a paper preset and --no-starts get none; a given start is checked like "fixed"."""
+    c = d.client()
+    ads = {a["name"]: a for a in c.result("adapters.list")["adapters"]}
+    starts = ads["gmsh"]["starts"]
+    assert len(starts) == 3 and ads["netgen"]["starts"] == [], (starts, ads["netgen"])
+    guided = {"project": "starts", "geometry": {"format": "geo", "content": open(FILLET).read()},
+              "metric": {"size": 0.1}, "seed": 3,
+              "ga": {"preset": "guided", "overrides": {"max_iterations": 8}}}
+    job = c.result("job.submit", guided)["job"]
+    progress, done = c.wait_done(job)
+    assert done["state"] == "done", done
+    assert c.result("job.get", {"job": job})["spec"]["starts"] == starts
+    gen1 = [p["params"] for p in progress if p["generation"] == 1]
+    for i, st in enumerate(starts):
+        want = {k: (v["relative"] * 0.1 if isinstance(v, dict) else v) for k, v in st.items()}
+        assert any(all(abs(p[k] - x) <= 1e-9 * max(1, abs(x)) for k, x in want.items())
+                   for p in gen1), "start %d %s is not in generation 1: %s" % (i, want, gen1)
+    fast = c.result("job.submit", dict(guided, ga={"preset": "fast"}))["job"]
+    assert c.result("job.get", {"job": fast})["spec"]["starts"] == []
+    c.result("job.cancel", {"job": fast})
+    r = d.cli("submit", FILLET, "--size", "0.1", "--no-starts", "--json")
+    off = json.loads(r.stdout)["job"]
+    assert c.result("job.get", {"job": off})["spec"]["starts"] == []
+    c.result("job.cancel", {"job": off})
+    e = c.error("job.submit", dict(guided, starts=[{}, {"Mesh.Algorithm": 4}]))
+    assert e["code"] == -32602 and \
+        "params.starts[1].Mesh.Algorithm: 4 is not one of its values" in e["message"], e
+    assert e.get("data", {}).get("field") == "params.starts[1].Mesh.Algorithm", e
+
+
 def case_kill9_resume_with_history_same_result(d):
     """A job that learnt from the history, killed with SIGKILL in its first generation (before
     any checkpoint) and resumed, ends as the same job uninterrupted."""
@@ -277,6 +311,7 @@ CASES = [
     case_max_iterations_exact_and_defaults_meshed_once,
     case_second_job_observes_the_first,
     case_warm_start_seeds_the_first_generation,
+    case_starts_follow_the_defaults_in_a_guided_jobs_first_generation,
     case_kill9_resume_with_history_same_result,
     case_kill9_thrice_and_an_inline_checkpoint_resume_to_the_same_result,
 ]
