@@ -585,21 +585,22 @@ static int gmsh_inspect(void *handle, json_t *out, char *err, size_t errlen)
     return 0;
 }
 
-/* The start designs a guided job tries first (adapter.h, "starts"), sizes relative to S.
- * Where they come from: a greedy portfolio over the project's benchmark parts
- * (bench/bench_optimizers.py), measured leave-one-out. Provisional values until that
- * portfolio's list replaces them; this initializer is the one place they live. */
+/* The start designs a guided job tries first (adapter.h, "starts"), sizes relative to S: a
+ * greedy portfolio over the project's eight benchmark parts (bench/parts), each the best mesh
+ * known on one part, chosen so that every part has one within the least ratio of its best
+ * (bench/bench_optimizers.py; ga/README.md, "Start designs", says how it was measured). This
+ * initializer is the one place they live. */
 static const char gmsh_starts[] =
     "["
     "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 1.25}, \"Mesh.MeshSizeFactor\": 0.55,"
-    " \"Mesh.MeshSizeFromCurvature\": 6, \"Mesh.Smoothing\": 8},"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.25}, \"Mesh.MeshSizeFactor\": 0.528,"
+    " \"Mesh.MeshSizeFromCurvature\": 8, \"Mesh.Smoothing\": 8},"
     "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 1,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 0.7}, \"Mesh.MeshSizeFactor\": 0.95,"
-    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 7},"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 0.673}, \"Mesh.MeshSizeFactor\": 0.979,"
+    " \"Mesh.MeshSizeFromCurvature\": 8, \"Mesh.Smoothing\": 1},"
     "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 1.45}, \"Mesh.MeshSizeFactor\": 0.56,"
-    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 10}"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.185}, \"Mesh.MeshSizeFactor\": 0.582,"
+    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 4}"
     "]";
 
 const struct adapter_ops adapter_ops = {

@@ -198,9 +198,12 @@ Test(jobspec_area, an_area_job_spec_and_its_key)
 {
     struct rpc_error e;
     json_t *s = plan("\"each\"", topology(2.0, 1.0, 1.0), &e);
+    /* the areas seed the job's resolved start designs */
+    json_object_set_new(s, "starts", json_pack("[{s:i}]", "Mesh.Smoothing", 3));
     json_t *c0 = jobspec_area_child(s, 0), *c1 = jobspec_area_child(s, 1);
     cr_assert_not_null(c0);
     cr_assert_null(json_object_get(c0, "areas"));
+    cr_expect(json_equal(json_object_get(c1, "starts"), json_object_get(s, "starts")));
     cr_assert_eq(json_integer_value(json_object_get(json_object_get(c1, "area"), "surface")), 2);
     cr_assert_null(jobspec_area_child(s, 2));
     long long k0 = jobspec_area_key(c0), k1 = jobspec_area_key(c1);

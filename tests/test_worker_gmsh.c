@@ -125,11 +125,12 @@ Test(worker_gmsh, describe_lists_the_start_designs_the_space_takes)
         json_decref(a);
         free(text);
     }
+    /* the first start smooths 8 times, the others fewer */
     cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",
-                                            "{\"Mesh.Smoothing\": {\"max\": 9}}"), 0);
+                                            "{\"Mesh.Smoothing\": {\"max\": 5}}"), 0);
     cr_expect_eq(describe_starts(&narrowed, &fewer), 2);
-    cr_expect(json_equal(json_array_get(fewer, 0), json_array_get(starts, 0)));
-    cr_expect(json_equal(json_array_get(fewer, 1), json_array_get(starts, 1)));
+    cr_expect(json_equal(json_array_get(fewer, 0), json_array_get(starts, 1)));
+    cr_expect(json_equal(json_array_get(fewer, 1), json_array_get(starts, 2)));
     json_decref(fewer);
     worker_client_stop(&narrowed);
     cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",
