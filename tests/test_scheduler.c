@@ -1900,3 +1900,50 @@ Test(scheduler, the_adapters_starts_fill_generation_one_only_for_guided_jobs)
     cr_expect_null(strstr(g, "1:1.5,1,1;"), "fast: %s", g);
     free(g);
 }
+
+static int64_t submit_guided_with_starts(void)
+{
+    int64_t id = 0;
+    cr_assert_eq(submit_described("{\"adapter\": \"fake\", " GEOMETRY ", " STARTS_VARIABLES ", "
+                                  "\"ga\": {\"preset\": \"guided\", \"overrides\": "
+                                  "{\"initial_population\": 6, \"population\": 4, "
+                                  "\"max_iterations\": 14}}, \"seed\": 7}",
+                                  &id),
+                 0, "%s", err);
+    return id;
+}
+
+/* The store as a job killed in generation 1 leaves it: no checkpoint yet (a shutdown writes
+ * one; SIGKILL does not). */
+static void drop_the_checkpoint(int64_t id)
+{
+    struct store *s;
+    sqlite3_stmt *st;
+    cr_assert_eq(store_open(db_path, &s, err, sizeof err), 0, "%s", err);
+    cr_assert_eq(sqlite3_prepare_v2(s->db, "UPDATE jobs SET checkpoint = NULL, generation = 0, "
+                                    "checkpoint_history = 0 WHERE id = ?1", -1, &st, NULL),
+                 SQLITE_OK);
+    sqlite3_bind_int64(st, 1, id);
+    cr_assert_eq(sqlite3_step(st), SQLITE_DONE);
+    cr_assert_eq(sqlite3_changes(s->db), 1);
+    sqlite3_finalize(st);
+    cr_assert_eq(sqlite3_exec(s->db, "DELETE FROM job_ga_history", NULL, NULL, NULL), SQLITE_OK);
+    store_close(s);
+}
+
+/* Stopped in generation 1 before any checkpoint, the job is rebuilt from its spec: the same
+ * starts seeded in the same places, so it ends as the job never interrupted. */
+Test(scheduler, a_job_resumed_before_its_first_checkpoint_seeds_the_same_starts)
+{
+    struct outcome ref;
+    struct watch w2 = {0};
+    int64_t id;
+
+    reference_run(submit_guided_with_starts, &ref);
+    id = run_interrupted_then(submit_guided_with_starts, 1, 3, drop_the_checkpoint, &w2);
+    expect_same(&w2, id, &ref);
+    char *g = generation_one(id);
+    cr_expect(!strncmp(g, "0:1,1,1;1:0.5,1.75,1;1:1.5,1,1;", 31), "%s", g);
+    free(g);
+    stop();
+}
