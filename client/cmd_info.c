@@ -84,13 +84,28 @@ static void print_param(const json_t *p, const json_t *recommended)
            type ? type : "?", range, client_num(d, sizeof d, json_object_get(p, "default")));
 }
 
+/* One start design as --set would write its values: NAME=VALUE, a relative length NAME=RS. */
+static void print_start(size_t i, const json_t *start)
+{
+    const char *name;
+    const json_t *v;
+    char num[32];
+    printf("  start %zu:", i + 1);
+    json_object_foreach((json_t *)start, name, v) {
+        const json_t *r = json_object_get(v, "relative");
+        printf(" %s=%s%s", name, client_num(num, sizeof num, r ? r : v), r ? "S" : "");
+    }
+    printf("\n");
+}
+
 int cmd_adapters(int argc, char **argv)
 {
     struct client_opts o = {0};
     json_t *r = NULL;
     int rc = simple_args("adapters", argc, argv, &o,
                          "meshtune adapters [--connect ADDR] [--token-file FILE] [--json]\n"
-                         "  each adapter's parameters; * marks the default design variables");
+                         "  each adapter's parameters; * marks the default design variables;\n"
+                         "  then the start designs a guided job tries first (RS: R times the size S)");
 
     if (rc)
         return rc < 0 ? EXIT_USAGE : EXIT_OK;
@@ -115,6 +130,8 @@ int cmd_adapters(int argc, char **argv)
                 printf("\n");
                 json_array_foreach(json_object_get(a, "parameters"), k, p)
                     print_param(p, json_object_get(a, "recommended"));
+                json_array_foreach(json_object_get(a, "starts"), k, p)
+                    print_start(k, p);
             }
         }
     }
