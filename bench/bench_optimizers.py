@@ -27,10 +27,15 @@ runs are meshed again (and TPE at 400 is run once per part and seed).
 Usage: bench/bench_optimizers.py [--parts a,b] [--seeds 5] [--budgets 50,90,400]
        [--methods meshtune,fast,tpe,random] [--long tpe] [--workers N] [--max-edge 1.5]
        [--metric JSON] [--json OUT] [--overrides JSON] [--tpe-seeds N] [--budget-runs]
+       [--starts adapter|none|FILE]
+--starts gives meshtune's start designs (ga/README.md, "Start designs"): the worker's, as a
+guided job seeds them (the default), none, or a JSON file, a list or lists by part (how the
+leave-one-out figures were measured: each part's designs chosen without it).
 --tpe-seeds N compares meshtune's --seeds with the Optuna runs of seeds 1 .. N kept in
 --run-cache (none is run); --budget-runs runs meshtune once per budget, for settings whose
 course depends on the budget (the endgame). The parts fork and tee were drawn for validation
-only (ga/README.md).
+only (ga/README.md); clevis, gear and rib after the start designs were chosen, which they
+were not chosen from.
 Only the --long methods run to the largest budget, the others to the next one (the targets
 compare meshtune at 90 with TPE at 400). Optuna comes from Debian's python3-optuna, hence
 /usr/bin/python3.
@@ -61,6 +66,9 @@ PARTS = {
     "airfoil": 0.1,
     "fork": 0.1,
     "tee": 0.1,
+    "clevis": 0.1,
+    "gear": 0.1,
+    "rib": 0.1,
 }
 
 
@@ -238,12 +246,51 @@ def curve_of(scores):
     return out
 
 
-def run_ga(ev, path, space, preset, seed, budget, overrides=None):
+def ensure_driver():
+    """Builds the GA driver through make unless BENCH_GA_DRIVER names one: always, because a
+    driver older than ga/ would measure an optimizer that is gone."""
+    if "BENCH_GA_DRIVER" not in os.environ:
+        subprocess.run(["make", "-s", "-C", ROOT, f"BUILD={BUILD}", GA_DRIVER], check=True)
+
+
+def start_values(space, params):
+    """A start design (parameters as job.submit takes them) as GA values, as the daemon seeds
+    it (jobspec_values_from_params, clamped): a variable the start does not set at its
+    default, a value outside its range clamped into it, an unknown categorical value at the
+    default."""
+    x = default_design(space)
+    for i, v in enumerate(space):
+        if v["name"] not in params:
+            continue
+        p = params[v["name"]]
+        if v["type"] == "categorical":
+            if p in v["values"]:
+                x[i] = float(v["values"].index(p))
+        elif v["type"] == "bool":
+            x[i] = 1.0 if p else 0.0
+        else:
+            p = float(p["relative"]) if isinstance(p, dict) else float(p)
+            x[i] = min(max(p, v["min"]), v["max"])
+    return x
+
+
+def seeded_designs(space, starts):
+    """Generation 1's seeded designs as a job seeds them: the defaults, then each start not
+    equal to one already seeded."""
+    designs = [default_design(space)]
+    for params in starts or []:
+        x = start_values(space, params)
+        if x not in designs:
+            designs.append(x)
+    return designs
+
+
+def run_ga(ev, path, space, preset, seed, budget, overrides=None, starts=None):
     """meshtune's optimizer; returns (best-so-far per mesh, optimizer seconds, mesh seconds)."""
     drv = subprocess.Popen([GA_DRIVER], stdin=subprocess.PIPE,
                            stdout=subprocess.PIPE, text=True, bufsize=1)
     setup = {"space": ga_space(space), "preset": preset, "seed": seed,
-             "designs": [default_design(space)]}
+             "designs": seeded_designs(space, starts)}
     setup["overrides"] = dict(overrides or {})
     if budget is not None:
         setup["overrides"]["max_iterations"] = budget
@@ -412,6 +459,11 @@ def main():
                     help="run meshtune once per budget up to the short one, each budget's best "
                     "from the run of that budget (for settings that depend on the budget, "
                     "as the endgame does); else the budgets are cut from one run")
+    ap.add_argument("--starts", default="adapter",
+                    help="meshtune's start designs: 'adapter' (the worker's, as a job of the "
+                    "guided preset gets them), 'none', or a JSON file with a list of parameter "
+                    "sets, or an object of such lists by part (e.g. each part's leave-one-out "
+                    "portfolio)")
     ap.add_argument("--reuse", help="take the runs of a part and method found in this --json "
                     "file of an earlier run (same seeds and settings) instead of running them")
     args = ap.parse_args()
@@ -425,9 +477,7 @@ def main():
     for p in parts:
         if not os.path.exists(os.path.join(HERE, "parts", p + ".geo")):
             sys.exit(f"bench_optimizers: no part {p!r} in bench/parts")
-    if not os.path.exists(GA_DRIVER):
-        subprocess.run(["make", "-s", "-C", ROOT, f"BUILD={BUILD}",
-                        os.path.join(BUILD, "bench", "ga_driver")], check=True)
+    ensure_driver()
 
     reuse = {}
     if args.reuse:
@@ -446,6 +496,14 @@ def main():
         space = recommended_space(ev.describe())
         path = os.path.join(HERE, "parts", part + ".geo")
         default = ev.evaluate(path, [to_params(space, default_design(space))])[0][0]
+        starts = []
+        if args.preset == "guided" and args.starts == "adapter":
+            starts = ev.describe().get("starts", [])
+        elif args.starts not in ("adapter", "none"):
+            with open(args.starts) as f:
+                starts = json.load(f)
+            if isinstance(starts, dict):
+                starts = starts.get(part, [])
         results[part] = {"default": default}
         for m in methods:
             if m in reuse.get(part, {}) and len(reuse[part][m]) >= args.seeds:
@@ -461,7 +519,7 @@ def main():
                     if b < short:
                         results[part][f"meshtune@{b}"] = [
                             run_ga(ev, path, space, args.preset, seed, b,
-                                   json.loads(args.overrides))
+                                   json.loads(args.overrides), starts)
                             for seed in range(1, args.seeds + 1)]
                         results[part][f"meshtune@{b}"] = [
                             {"curve": r[0], "optimizer_s": r[1], "mesh_s": r[2]}
@@ -470,6 +528,8 @@ def main():
                 ga_setup = None
                 if m == "meshtune":
                     ga_setup = [args.preset, json.loads(args.overrides), budget]
+                    if starts:
+                        ga_setup.append(starts)
                 elif m == "fast":
                     ga_setup = ["fast"]
                 key = run_key(m, seed, space, metric, args.timeout_ms, path, ga_setup)
@@ -488,7 +548,8 @@ def main():
                     results[part][m] = runs
                     continue
                 if m == "meshtune":
-                    r = run_ga(ev, path, space, args.preset, seed, budget, json.loads(args.overrides))
+                    r = run_ga(ev, path, space, args.preset, seed, budget,
+                               json.loads(args.overrides), starts)
                 elif m == "fast":
                     r = run_ga(ev, path, space, "fast", seed, None)  # as shipped: 50 at most
                 else:

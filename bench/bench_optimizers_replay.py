@@ -20,6 +20,7 @@ exploration before (ga/README.md, "The climbed acquisition").
 
 Usage: bench/bench_optimizers_replay.py --cache EVALS.jsonl [--run-cache DIR] [--seeds 100]
        [--first-seed 1] [--parts a,b] [--budget 90] [--overrides JSON]
+       [--starts adapter|none|FILE]
 Needs numpy (Debian's python3-numpy, which python3-optuna depends on).
 """
 import argparse
@@ -82,11 +83,11 @@ class Replay:
         return self.answers[i]
 
 
-def run(driver, replay, space, seed, budget, overrides):
+def run(driver, replay, space, seed, budget, overrides, starts):
     proc = subprocess.Popen([driver], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             text=True, bufsize=1)
     setup = {"space": bo.ga_space(space), "preset": "guided", "seed": seed,
-             "designs": [bo.default_design(space)],
+             "designs": bo.seeded_designs(space, starts),
              "overrides": dict(overrides, max_iterations=budget)}
     proc.stdin.write(json.dumps(setup) + "\n")
     scores = []
@@ -135,11 +136,20 @@ def main():
     ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--budget", type=int, default=90)
     ap.add_argument("--overrides", default="{}")
+    ap.add_argument("--starts", default="adapter",
+                    help="as bench_optimizers.py's: 'adapter', 'none' or a JSON file (a list, "
+                    "or lists by part)")
     args = ap.parse_args()
 
+    bo.ensure_driver()
     ev = bo.Evaluator(1, 5000, {})
-    space = bo.recommended_space(ev.describe())
+    describe = ev.describe()
     ev.close()
+    space = bo.recommended_space(describe)
+    starts = describe.get("starts", []) if args.starts == "adapter" else []
+    if args.starts not in ("adapter", "none"):
+        with open(args.starts) as f:
+            starts = json.load(f)
     rows = {}
     with open(args.cache) as f:
         for line in f:
@@ -162,8 +172,9 @@ def main():
             continue
         replay = Replay(space, rows[part])
         with ThreadPoolExecutor(2) as ex:
+            mine = starts.get(part, []) if isinstance(starts, dict) else starts
             curves = list(ex.map(lambda s: run(bo.GA_DRIVER, replay, space, s, args.budget,
-                                               overrides), seeds))
+                                               overrides, mine), seeds))
         t90, t400 = tpe_medians(args.run_cache, part)
         m50 = statistics.median(bo.at(c, 50) for c in curves)
         m90 = statistics.median(bo.at(c, 90) for c in curves)
