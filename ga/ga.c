@@ -74,7 +74,9 @@ struct preset {
  * first (Optuna's TPE also starts with 10 random trials), then generations of 4 chosen from
  * 24 candidates each, ranked by the Gaussian process of ga/gp.c and each pick climbed from
  * there (the Parzen ranking of ga/model.c is surrogate = GA_SURROGATE_PARZEN, the fixed
- * pool's ranking acquisition = GA_ACQUISITION_POOL). The budget, not a convergence rule, ends
+ * pool's ranking acquisition = GA_ACQUISITION_POOL), and the last third of the budget spent
+ * refining the best three basins (the endgame: with the adapter's start designs in generation
+ * 1 a run is mostly in the best basin by then). The budget, not a convergence rule, ends
  * the run: on meshes the paper's rule stopped most jobs on a plateau of near-equal meshes
  * long before they stopped improving. max_generations only bounds the loop. */
 static const struct preset presets[] = {
@@ -90,7 +92,7 @@ static const struct preset presets[] = {
              .crossover = 1.0, .mutation = 0.02, .converge_n = 0, .converge_tol = 0.1,
              .max_iterations = 90, .selection = GA_ROULETTE, .tournament_size = 2,
              .stratified = 1, .clone_retries = 1, .guided = 24,
-             .surrogate = GA_SURROGATE_GP, .acquisition = GA_ACQUISITION_CLIMB}},
+             .surrogate = GA_SURROGATE_GP, .acquisition = GA_ACQUISITION_CLIMB, .endgame = 0.33}},
 };
 
 int ga_config_preset(const char *name, struct ga_config *cfg)

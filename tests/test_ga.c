@@ -2482,11 +2482,14 @@ Test(explore, resumed_run_continues_and_old_states_explore_uniformly)
 /* ---- the held sweep and the inert-clone prediction ---- */
 
 /* The guided preset with the sweep held or climbed and the inert-clone prediction set. */
+/* The held sweep and the inert prediction as they were measured: on the guided preset without
+ * its endgame, whose last picks climb around the best basins instead of sweeping. */
 static struct ga *make_sweep(uint64_t seed, enum ga_sweep sweep, int inert)
 {
     struct ga_config cfg = guided_config();
     cfg.sweep = sweep;
     cfg.inert = inert;
+    cfg.endgame = 0;
     return make(NULL, seed, &cfg);
 }
 
