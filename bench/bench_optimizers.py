@@ -26,14 +26,15 @@ runs are meshed again (and TPE at 400 is run once per part and seed).
 
 Usage: bench/bench_optimizers.py [--parts a,b] [--seeds 5] [--budgets 50,90,400]
        [--methods meshtune,fast,tpe,random] [--long tpe] [--workers N] [--max-edge 1.5]
-       [--metric JSON] [--json OUT] [--overrides JSON] [--tpe-seeds N] [--budget-runs]
-       [--starts adapter|none|FILE]
+       [--metric JSON] [--json OUT] [--overrides JSON] [--tpe-seeds N] [--one-run]
+       [--starts adapter|none|FILE] [--best-meshes DIR]
 --starts gives meshtune's start designs (ga/README.md, "Start designs"): the worker's, as a
 guided job seeds them (the default), none, or a JSON file, a list or lists by part (how the
 leave-one-out figures were measured: each part's designs chosen without it).
 --tpe-seeds N compares meshtune's --seeds with the Optuna runs of seeds 1 .. N kept in
---run-cache (none is run); --budget-runs runs meshtune once per budget, for settings whose
-course depends on the budget (the endgame). The parts fork and tee were drawn for validation
+--run-cache (none is run). meshtune runs once per budget, each budget's best from the run
+of that budget, because the guided preset's endgame (its last third) depends on the budget;
+--one-run cuts every budget from one run instead, for settings without an endgame. The parts fork and tee were drawn for validation
 only (ga/README.md); clevis, gear and rib after the start designs were chosen, which they
 were not chosen from.
 Only the --long methods run to the largest budget, the others to the next one (the targets
@@ -311,6 +312,7 @@ def run_ga(ev, path, space, preset, seed, budget, overrides=None, starts=None):
     drv.stdin.close()
     drv.wait()
     total = time.monotonic() - t0
+    run_ga.last_best = msg.get("best")
     return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
 
 
@@ -362,7 +364,42 @@ def run_optuna(ev, path, space, sampler_name, seed, budget):
         else:
             study.tell(trial, score)
     total = time.monotonic() - t0
+    run_optuna.last_best = None
+    if any(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials):
+        p = study.best_trial.params
+        run_optuna.last_best = [
+            float(v["values"].index(p[v["name"]])) if v["type"] == "categorical" else
+            (1.0 if p[v["name"]] else 0.0) if v["type"] == "bool" else float(p[v["name"]])
+            for v in space]
     return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
+
+
+def write_best_meshes(ev, path, part, space, results, methods, budget, args, starts, out):
+    """For meshtune and TPE, the best mesh after `budget` meshes of the seed whose best is the
+    median (the lower middle one for an even count), run again on the evaluation cache and
+    meshed into OUT/PART-METHOD.msh; prints the scores."""
+    os.makedirs(out, exist_ok=True)
+    for m in ("meshtune", "tpe"):
+        if m not in methods or not results.get(m):
+            continue
+        finals = sorted((at(r["curve"], budget), seed + 1) for seed, r in enumerate(results[m]))
+        score, seed = finals[(len(finals) - 1) // 2]
+        if m == "meshtune":
+            run_ga(ev, path, space, args.preset, seed, budget, json.loads(args.overrides),
+                   starts)
+            best = run_ga.last_best
+        else:
+            run_optuna(ev, path, space, "tpe", seed, budget)
+            best = run_optuna.last_best
+        if best is None:
+            continue
+        dest = os.path.join(out, f"{part}-{m}.msh")
+        ans = ev.workers[0].request({"op": "mesh", "geometry": {"path": path},
+                                     "params": to_params(space, best), "metric": ev.metric,
+                                     "output": {"path": os.path.abspath(dest)}})
+        got = ans.get("score", {}).get("total")
+        print(f"{part} {m}: seed {seed}, median best at {budget} {score:.4f}, mesh {dest} "
+              f"(scored {got if got is None else round(got, 4)})")
 
 
 class RunCache:
@@ -455,15 +492,18 @@ def main():
                     help="take Optuna's samplers' runs of seeds 1 .. N from --run-cache, as "
                     "long as they were kept, and run none (to compare more meshtune seeds, or "
                     "variants, with the TPE runs already kept)")
-    ap.add_argument("--budget-runs", action="store_true",
-                    help="run meshtune once per budget up to the short one, each budget's best "
-                    "from the run of that budget (for settings that depend on the budget, "
-                    "as the endgame does); else the budgets are cut from one run")
+    ap.add_argument("--one-run", dest="budget_runs", action="store_false",
+                    help="cut meshtune's budgets from one run (for settings without the "
+                    "endgame); by default each budget's best comes from a run of that budget, "
+                    "as a job of that max_iterations would run")
     ap.add_argument("--starts", default="adapter",
                     help="meshtune's start designs: 'adapter' (the worker's, as a job of the "
                     "guided preset gets them), 'none', or a JSON file with a list of parameter "
                     "sets, or an object of such lists by part (e.g. each part's leave-one-out "
                     "portfolio)")
+    ap.add_argument("--best-meshes", metavar="DIR",
+                    help="also write, per part, the best mesh at the short budget of meshtune's "
+                    "and TPE's median seed to DIR/PART-METHOD.msh (for meshtune render)")
     ap.add_argument("--reuse", help="take the runs of a part and method found in this --json "
                     "file of an earlier run (same seeds and settings) instead of running them")
     args = ap.parse_args()
@@ -564,6 +604,9 @@ def main():
                       f"meshes ({r[1]:.1f} s optimizer, {r[2]:.1f} s meshing)",
                       file=sys.stderr, flush=True)
             results[part][m] = runs
+        if args.best_meshes:
+            write_best_meshes(ev, path, part, space, results[part], methods, short, args,
+                              starts, args.best_meshes)
         ev.close()
 
     print(f"median best over {args.seeds} seeds (lower is better); metric: "
