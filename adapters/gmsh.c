@@ -586,21 +586,25 @@ static int gmsh_inspect(void *handle, json_t *out, char *err, size_t errlen)
 }
 
 /* The start designs a guided job tries first (adapter.h, "starts"), sizes relative to S: a
- * greedy portfolio over the project's eight benchmark parts (bench/parts), each the best mesh
- * known on one part, chosen so that every part has one within the least ratio of its best
+ * greedy portfolio over the project's eleven benchmark parts (bench/parts), each the best mesh
+ * known on one of them (the rib's, the sector's, the L-bracket's, the channel's), chosen so
+ * that the mean over the parts of each part's best ratio to its best mesh known is least
  * (bench/bench_optimizers.py; ga/README.md, "Start designs", says how it was measured). This
  * initializer is the one place they live. */
 static const char gmsh_starts[] =
     "["
     "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 1.25}, \"Mesh.MeshSizeFactor\": 0.528,"
-    " \"Mesh.MeshSizeFromCurvature\": 8, \"Mesh.Smoothing\": 8},"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.324}, \"Mesh.MeshSizeFactor\": 0.5,"
+    " \"Mesh.MeshSizeFromCurvature\": 5, \"Mesh.Smoothing\": 6},"
     "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 1,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 0.673}, \"Mesh.MeshSizeFactor\": 0.979,"
-    " \"Mesh.MeshSizeFromCurvature\": 8, \"Mesh.Smoothing\": 1},"
-    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 3,"
-    " \"Mesh.MeshSizeMax\": {\"relative\": 1.185}, \"Mesh.MeshSizeFactor\": 0.582,"
-    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 4}"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 0.69}, \"Mesh.MeshSizeFactor\": 1.172,"
+    " \"Mesh.MeshSizeFromCurvature\": 3, \"Mesh.Smoothing\": 3},"
+    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 2,"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 1.288}, \"Mesh.MeshSizeFactor\": 0.576,"
+    " \"Mesh.MeshSizeFromCurvature\": 0, \"Mesh.Smoothing\": 9},"
+    "{\"Mesh.Algorithm\": 9, \"Mesh.RecombineAll\": 1, \"Mesh.RecombinationAlgorithm\": 1,"
+    " \"Mesh.MeshSizeMax\": {\"relative\": 0.671}, \"Mesh.MeshSizeFactor\": 0.94,"
+    " \"Mesh.MeshSizeFromCurvature\": 8, \"Mesh.Smoothing\": 1}"
     "]";
 
 const struct adapter_ops adapter_ops = {

@@ -113,7 +113,7 @@ Test(worker_gmsh, describe_lists_the_start_designs_the_space_takes)
     json_t *starts, *s, *fewer;
     size_t i;
 
-    cr_assert_eq(describe_starts(&wc, &starts), 3);
+    cr_assert_eq(describe_starts(&wc, &starts), 4);
     json_array_foreach(starts, i, s) {
         cr_expect_eq(json_integer_value(json_object_get(s, "Mesh.Algorithm")), 9, "start %zu", i);
         cr_expect_gt(json_number_value(json_object_get(json_object_get(s, "Mesh.MeshSizeMax"),
@@ -125,12 +125,12 @@ Test(worker_gmsh, describe_lists_the_start_designs_the_space_takes)
         json_decref(a);
         free(text);
     }
-    /* the first start smooths 8 times, the others fewer */
+    /* the first and the third start smooth 6 and 9 times, the others 3 times and once */
     cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",
                                             "{\"Mesh.Smoothing\": {\"max\": 5}}"), 0);
     cr_expect_eq(describe_starts(&narrowed, &fewer), 2);
     cr_expect(json_equal(json_array_get(fewer, 0), json_array_get(starts, 1)));
-    cr_expect(json_equal(json_array_get(fewer, 1), json_array_get(starts, 2)));
+    cr_expect(json_equal(json_array_get(fewer, 1), json_array_get(starts, 3)));
     json_decref(fewer);
     worker_client_stop(&narrowed);
     cr_assert_eq(worker_client_start_binary(&narrowed, "meshtune-worker-gmsh", "--space",

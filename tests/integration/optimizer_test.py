@@ -187,10 +187,10 @@ def case_starts_follow_the_defaults_in_a_guided_jobs_first_generation(d):
     c = d.client()
     ads = {a["name"]: a for a in c.result("adapters.list")["adapters"]}
     starts = ads["gmsh"]["starts"]
-    assert len(starts) == 3 and ads["netgen"]["starts"] == [], (starts, ads["netgen"])
+    assert len(starts) == 4 and ads["netgen"]["starts"] == [], (starts, ads["netgen"])
     out = d.cli("adapters").stdout
-    assert "  start 1: Mesh.Algorithm=9 " in out and "Mesh.MeshSizeMax=1.25S" in out, out
-    assert "start 4:" not in out, out
+    assert "  start 1: Mesh.Algorithm=9 " in out and "Mesh.MeshSizeMax=1.324S" in out, out
+    assert "start 5:" not in out, out
     guided = {"project": "starts", "geometry": {"format": "geo", "content": open(FILLET).read()},
               "metric": {"size": 0.1}, "seed": 3,
               "ga": {"preset": "guided", "overrides": {"max_iterations": 8}}}
