@@ -287,7 +287,8 @@ def seeded_designs(space, starts):
 
 
 def run_ga(ev, path, space, preset, seed, budget, overrides=None, starts=None):
-    """meshtune's optimizer; returns (best-so-far per mesh, optimizer seconds, mesh seconds)."""
+    """meshtune's optimizer; returns (best-so-far per mesh, optimizer seconds, mesh seconds,
+    the best design's GA values or None)."""
     drv = subprocess.Popen([GA_DRIVER], stdin=subprocess.PIPE,
                            stdout=subprocess.PIPE, text=True, bufsize=1)
     setup = {"space": ga_space(space), "preset": preset, "seed": seed,
@@ -312,8 +313,7 @@ def run_ga(ev, path, space, preset, seed, budget, overrides=None, starts=None):
     drv.stdin.close()
     drv.wait()
     total = time.monotonic() - t0
-    run_ga.last_best = msg.get("best")
-    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
+    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s, msg.get("best")
 
 
 def optuna_distributions(space):
@@ -333,7 +333,8 @@ def optuna_distributions(space):
 
 def run_optuna(ev, path, space, sampler_name, seed, budget):
     """Optuna 3.1's TPE (defaults) or random sampler, one trial at a time (TPE's best case).
-    A failed mesh is a failed trial, as an Optuna user would report it."""
+    A failed mesh is a failed trial, as an Optuna user would report it. Returns what run_ga
+    does, the best trial's values in the GA's form."""
     try:
         import optuna
     except ImportError:
@@ -364,14 +365,14 @@ def run_optuna(ev, path, space, sampler_name, seed, budget):
         else:
             study.tell(trial, score)
     total = time.monotonic() - t0
-    run_optuna.last_best = None
+    best = None
     if any(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials):
         p = study.best_trial.params
-        run_optuna.last_best = [
+        best = [
             float(v["values"].index(p[v["name"]])) if v["type"] == "categorical" else
             (1.0 if p[v["name"]] else 0.0) if v["type"] == "bool" else float(p[v["name"]])
             for v in space]
-    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s
+    return curve_of(scores), max(total - mesh_s, 0.0), mesh_s, best
 
 
 def write_best_meshes(ev, path, part, space, results, methods, budget, args, starts, out):
@@ -385,12 +386,10 @@ def write_best_meshes(ev, path, part, space, results, methods, budget, args, sta
         finals = sorted((at(r["curve"], budget), seed + 1) for seed, r in enumerate(results[m]))
         score, seed = finals[(len(finals) - 1) // 2]
         if m == "meshtune":
-            run_ga(ev, path, space, args.preset, seed, budget, json.loads(args.overrides),
-                   starts)
-            best = run_ga.last_best
+            best = run_ga(ev, path, space, args.preset, seed, budget,
+                          json.loads(args.overrides), starts)[3]
         else:
-            run_optuna(ev, path, space, "tpe", seed, budget)
-            best = run_optuna.last_best
+            best = run_optuna(ev, path, space, "tpe", seed, budget)[3]
         if best is None:
             continue
         dest = os.path.join(out, f"{part}-{m}.msh")
